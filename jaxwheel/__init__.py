@@ -1,0 +1,19 @@
+"""jaxwheel: the SlipWheelJoint of Multibody.jl as a differentiable, jit-compiled reduced ODE."""
+
+import importlib.metadata
+
+from .friction import limit_S_triple as limit_S_triple
+from .simulate import Status as Status
+from .simulate import Trajectory as Trajectory
+from .simulate import simulate as simulate
+from .simulate import simulate_batch as simulate_batch
+from .state import WheelState as WheelState
+from .state import initial_state as initial_state
+from .wheel import SlippingWheel as SlippingWheel
+from .wheel import SlipWheelJoint as SlipWheelJoint
+from .wheel import WheelBody as WheelBody
+
+try:
+    __version__ = importlib.metadata.version("jaxwheel")
+except importlib.metadata.PackageNotFoundError:  # running from a source tree
+    __version__ = "0.0.0+unknown"

@@ -1,0 +1,81 @@
+"""Parameter bounds, checked twice from one table.
+
+Outside jit (concrete values) a violated bound is a `ValueError` naming the
+parameter, its value and the allowed range. Inside jit (traced values, e.g. one
+element of a batch) the same table gives a boolean that marks the trajectory as
+`Status.invalid_parameters` instead of letting NaNs through.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One rule: `test(xp, *values)` is true where the fields are admissible."""
+
+    fields: tuple[str, ...]
+    test: Callable
+    allowed: str
+
+
+def positive(name: str) -> Bound:
+    return Bound((name,), lambda xp, v: v > 0, f"{name} > 0")
+
+
+def nonnegative(name: str) -> Bound:
+    return Bound((name,), lambda xp, v: v >= 0, f"{name} >= 0")
+
+
+CORE_NDIM = {"color": 1, "n": 1}
+"""Fields whose unbatched value is a vector; every other field is a scalar."""
+
+
+def is_concrete(x) -> bool:
+    return not isinstance(x, jax.core.Tracer)
+
+
+def _fmt(v) -> str:
+    v = np.asarray(v)
+    return repr(v.item()) if v.ndim == 0 else np.array2string(v, threshold=8)
+
+
+def check_concrete(owner: str, module, bounds: tuple[Bound, ...], *, scalar_only: bool):
+    """Raise ValueError for the first violated bound, using NumPy on concrete values.
+
+    With `scalar_only`, bounds that involve a batched (ndim > 0 beyond the
+    field's own shape) or traced value are skipped: those are checked per
+    element inside the solve.
+    """
+    for name in {f for b in bounds for f in b.fields}:
+        value = getattr(module, name)
+        if is_concrete(value) and not np.all(np.isfinite(np.asarray(value))):
+            raise ValueError(f"{owner}.{name} = {_fmt(value)}: must be finite")
+    for bound in bounds:
+        values = [getattr(module, f) for f in bound.fields]
+        if not all(is_concrete(v) for v in values):
+            continue
+        arrays = [np.asarray(v, dtype=np.float64) for v in values]
+        if scalar_only and any(
+            a.ndim > CORE_NDIM.get(f, 0) for f, a in zip(bound.fields, arrays)
+        ):
+            continue
+        ok = np.asarray(bound.test(np, *arrays))
+        if not np.all(ok):
+            shown = ", ".join(f"{f} = {_fmt(a)}" for f, a in zip(bound.fields, arrays))
+            raise ValueError(f"{owner}: {shown} violates {bound.allowed}")
+
+
+def traced_valid(module, bounds: tuple[Bound, ...]) -> jax.Array:
+    """True where every bound holds and every value is finite (works under jit/vmap)."""
+    ok = jnp.array(True)
+    for name in {f for b in bounds for f in b.fields}:
+        ok = ok & jnp.all(jnp.isfinite(jnp.asarray(getattr(module, name))))
+    for bound in bounds:
+        values = [jnp.asarray(getattr(module, f)) for f in bound.fields]
+        ok = ok & jnp.all(bound.test(jnp, *values))
+    return ok

@@ -1,0 +1,398 @@
+"""Solving the reduced ODE with diffrax and reporting the spec's variables."""
+
+import enum
+import math
+from collections.abc import Callable
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._types import Array, ArrayLike, Bool, Float, Int
+from .dynamics import mechanics, pack, vector_field
+from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
+from .state import WheelState
+from .wheel import SlippingWheel, check_wheel, wheel_valid
+
+
+class Status(enum.IntEnum):
+    """Outcome of one trajectory."""
+
+    success = 0
+    """Integrated to the last time."""
+    max_steps_reached = 1
+    """The solver needed more than max_steps steps; the trajectory ends early."""
+    negative_normal_force = 2
+    """Rigid contact: f_n < 0 at some time, so the wheel would lift off and the
+    model is invalid from then on (the spec's warning). Integrated to the end."""
+    wheel_lying_flat = 3
+    """|e_n_0 . e_axis_0| reached 0.99, the spec's assert; integration stopped there."""
+    invalid_parameters = 4
+    """A parameter or initial value is out of range or not finite; nothing integrated."""
+    solver_failed = 5
+    """Any other failure of the ODE solver."""
+
+    @property
+    def message(self) -> str:
+        return _MESSAGES[self]
+
+
+_MESSAGES = {
+    Status.success: "success",
+    Status.max_steps_reached: "max_steps reached before the final time",
+    Status.negative_normal_force: "normal force f_n became negative: the wheel would lift off (model invalid)",
+    Status.wheel_lying_flat: "wheel lies nearly on the ground (|e_n . e_axis| >= 0.99); integration stopped",
+    Status.invalid_parameters: "invalid parameters or initial state; not integrated",
+    Status.solver_failed: "the ODE solver failed",
+}
+
+
+class Trajectory(eqx.Module):
+    """The spec's variables at the output times, with the trajectory's status.
+
+    Per-time arrays have shape (*batch, times, ...). Samples after an early stop
+    (see `t_end`, `status`) are NaN: they were not simulated.
+    """
+
+    ts: Float[Array, " times"]
+    """Output times [s]."""
+    x: Float[Array, "*b times"]
+    """x-position of the wheel axis [m]."""
+    y: Float[Array, "*b times"]
+    """y-position of the wheel axis [m]."""
+    z: Float[Array, "*b times"]
+    """z-position of the wheel axis [m]."""
+    angles: Float[Array, "*b times 3"]
+    """Cardan angles in the joint's sequence that rotate the world frame into frame_a [rad];
+    continued from the initial angles (they accumulate rather than wrap)."""
+    der_angles: Float[Array, "*b times 3"]
+    """Time derivatives of angles [rad/s] (unbounded at gimbal lock, as in the spec)."""
+    phi_roll: Float[Array, "*b times"]
+    """Wheel rolling angle angles[2] [rad]."""
+    w_roll: Float[Array, "*b times"]
+    """Wheel rolling angular velocity der(angles[2]) [rad/s]. Equals the axial spin
+    w_axis for an upright wheel; differs (dips to 0) for a leaning one."""
+    w_axis: Float[Array, "*b times"]
+    """Spin about the wheel axis, w_0 . e_axis_0 [rad/s] (not a spec variable)."""
+    R: Float[Array, "*b times 3 3"]
+    """frame_a.R: maps world vectors to frame_a (the spec's Rleaf = Rroot)."""
+    r_road_0: Float[Array, "*b times 3"]
+    """Position of the contact point on the road [m]."""
+    f_wheel_0: Float[Array, "*b times 3"]
+    """Force on the wheel at the contact point [N]."""
+    f_n: Float[Array, "*b times"]
+    """Normal contact force on the wheel [N]."""
+    f_lat: Float[Array, "*b times"]
+    """Lateral contact force [N]."""
+    f_long: Float[Array, "*b times"]
+    """Longitudinal contact force [N]."""
+    e_axis_0: Float[Array, "*b times 3"]
+    """Unit vector along the wheel axis."""
+    delta_0: Float[Array, "*b times 3"]
+    """Vector from wheel centre to contact point [m]."""
+    pen: Float[Array, "*b times"]
+    """Tire penetration depth [m] (0 for rigid contact)."""
+    e_n_0: Float[Array, "*b times 3"]
+    """Road normal at the contact point."""
+    e_lat_0: Float[Array, "*b times 3"]
+    """Lateral unit vector of the contact frame."""
+    e_long_0: Float[Array, "*b times 3"]
+    """Longitudinal unit vector of the contact frame."""
+    e_s_0: Float[Array, "*b times 3"]
+    """Road heading."""
+    s: Float[Array, "*b times"]
+    """Road surface parameter 1 (contact point x) [m]."""
+    w: Float[Array, "*b times"]
+    """Road surface parameter 2 (contact point z) [m]."""
+    v_0: Float[Array, "*b times 3"]
+    """Velocity of the wheel centre [m/s]."""
+    w_0: Float[Array, "*b times 3"]
+    """Angular velocity of the wheel [rad/s]."""
+    vContact_0: Float[Array, "*b times 3"]
+    """Velocity of the wheel's material point at the contact [m/s]."""
+    aux: Float[Array, "*b times 3"]
+    """Auxiliary vector e_n_0 x e_axis_0."""
+    v_slip_long: Float[Array, "*b times"]
+    """Longitudinal slip velocity [m/s]."""
+    v_slip_lat: Float[Array, "*b times"]
+    """Lateral slip velocity [m/s]."""
+    v_slip: Float[Array, "*b times"]
+    """Slip velocity magnitude plus v_small [m/s]."""
+    slip_ratio: Float[Array, "*b times"]
+    """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
+    f: Float[Array, "*b times"]
+    """Total traction force f_n * mu(v_slip) [N]."""
+    vAdhesion: Float[Array, "*b times"]
+    """Slip velocity of the adhesion peak [m/s]."""
+    vSlide: Float[Array, "*b times"]
+    """Slip velocity where the sliding plateau starts [m/s]."""
+    energy: Float[Array, "*b times"]
+    """Kinetic plus potential energy of the wheel [J]."""
+    status: Int[Array, "*b"]
+    """A `Status` code per trajectory."""
+    t_end: Float[Array, "*b"]
+    """Time the integration reached [s]."""
+    num_steps: Int[Array, "*b"]
+    """Solver steps taken (accepted and rejected)."""
+    num_accepted_steps: Int[Array, "*b"]
+    """Accepted solver steps."""
+    liftoff_impulse: Float[Array, "*b"]
+    """Integral of max(0, -f_n) dt [N*s]; > 0 means status negative_normal_force."""
+
+    @property
+    def Rleaf(self):
+        return self.R
+
+    @property
+    def Rroot(self):
+        return self.R
+
+    @property
+    def ok(self) -> Bool[Array, "*b"]:
+        return self.status == Status.success
+
+    def messages(self) -> list[str]:
+        """Readable status of every trajectory (flattened over batch axes)."""
+        return [Status(int(c)).message for c in np.ravel(np.asarray(self.status))]
+
+
+OBSERVED = tuple(
+    name
+    for name in Trajectory.__dataclass_fields__
+    if name
+    not in {"ts", "angles", "der_angles", "phi_roll", "w_roll", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse"}
+)
+
+
+def _continue_angles(sequence, angles0, R_t, w_t):
+    """Cardan angles along the trajectory, continuous from angles0.
+
+    Each sample takes whichever of the two angle sets of its orientation, shifted
+    by multiples of 2 pi, lies closest to the previous sample, so phi_roll keeps
+    accumulating through the gimbal-lock configurations of a spinning wheel.
+    """
+    two_pi = 2.0 * math.pi
+
+    def step(prev, Rw):
+        Rb2w, w = Rw
+        p = matrix_to_angles(sequence, Rb2w)
+        best, best_d = None, None
+        for cand in (p, alternative_angles(sequence, p)):
+            cand = cand + two_pi * jnp.round((prev - cand) / two_pi)
+            dist = jnp.sum((cand - prev) ** 2)
+            if best is None:
+                best, best_d = cand, dist
+            else:
+                take = dist < best_d
+                best, best_d = jnp.where(take, cand, best), jnp.where(take, dist, best_d)
+        return best, (best, w_to_angles_rates(sequence, best, w))
+
+    # R_t holds frame_a.R (world -> frame_a); the angles describe its transpose.
+    _, (ang, dang) = jax.lax.scan(step, angles0, (jnp.swapaxes(R_t, -1, -2), w_t))
+    return ang, dang
+
+
+def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
+    valid = wheel_valid(wheel) & jnp.all(
+        jnp.stack([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(state0)])
+    ) & (ts[-1] > ts[0])
+    # An invalid element is integrated with a harmless default wheel for one
+    # step (so no NaN can arise), stopped by the event, then masked.
+    leaves, treedef = jax.tree_util.tree_flatten(wheel)
+    safe = jax.tree_util.tree_unflatten(treedef, jax.tree_util.tree_leaves(SlippingWheel()))
+    wheel_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), wheel, safe)
+    safe_state = WheelState(
+        r_0=jnp.array([0.0, 0.3, 0.0]), v_0=jnp.zeros(3), q=jnp.array([1.0, 0, 0, 0]),
+        w_0=jnp.zeros(3), angles=jnp.zeros(3),
+    )
+    state_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), state0, safe_state)
+    y0 = pack(wheel_used, state_used)
+    t0 = jnp.where(valid, ts[0], 0.0)
+    t1 = jnp.where(valid, ts[-1], 1.0)
+    ts_used = jnp.where(valid, ts, jnp.linspace(0.0, 1.0, ts.shape[0]))
+
+    def flat(t, y, args, **kwargs):
+        return mechanics(args, y)["flatness"] >= 0.99
+
+    def invalid(t, y, args, **kwargs):
+        return ~valid
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        solver,
+        t0,
+        t1,
+        None,
+        y0,
+        args=wheel_used,
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts_used), diffrax.SubSaveAt(t1=True)]),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        event=diffrax.Event(cond_fn=[flat, invalid]),
+        max_steps=max_steps,
+        throw=False,
+    )
+    ys, y_end = sol.ys[0], sol.ys[1][0]
+    t_end = sol.ts[1][0]
+    obs = jax.vmap(lambda s: mechanics(wheel_used, s))(jnp.where(jnp.isfinite(ys), ys, y0))
+    del obs["deriv"]
+    flatness = obs.pop("flatness")
+    angles, der_angles = _continue_angles(wheel.joint.sequence, state_used.angles, obs["R"], obs["w_0"])
+    obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
+    simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
+    obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
+    liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[-1]
+
+    event_flat, event_invalid = sol.event_mask if sol.event_mask is not None else (False, False)
+    result = sol.result
+    status = jnp.where(
+        result == diffrax.RESULTS.successful,
+        Status.success,
+        jnp.where(result == diffrax.RESULTS.max_steps_reached, Status.max_steps_reached, Status.solver_failed),
+    )
+    status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, Status.wheel_lying_flat, status)
+    status = jnp.where((status == Status.success) & (liftoff > 0), Status.negative_normal_force, status)
+    status = jnp.where(valid, status, Status.invalid_parameters)
+    del flatness
+    return dict(
+        obs,
+        status=status.astype(jnp.int32),
+        t_end=jnp.where(valid, t_end, ts[0]),
+        num_steps=sol.stats["num_steps"],
+        num_accepted_steps=sol.stats["num_accepted_steps"],
+        liftoff_impulse=liftoff,
+    )
+
+
+TRACE_COUNT = {"n": 0}
+"""Number of times the solver has been traced (compiled); for tests."""
+
+
+@eqx.filter_jit
+def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size):
+    TRACE_COUNT["n"] += 1
+    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver)
+    if batch_size is None:
+        return jax.vmap(fn)((wheel, state0))
+    return jax.lax.map(fn, (wheel, state0), batch_size=batch_size)
+
+
+_CORE_NDIM = {"color": 1, "n": 1, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
+
+
+def _field_names(tree):
+    """(path name, leaf) pairs of a module pytree's array leaves."""
+    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return [(getattr(path[-1], "name", str(path[-1])), leaf) for path, leaf in flat]
+
+
+def _batch_shape(*trees) -> tuple[int, ...]:
+    shapes = []
+    for tree in trees:
+        for name, leaf in _field_names(tree):
+            arr = np.shape(leaf)
+            shapes.append(arr[: len(arr) - _CORE_NDIM.get(name, 0)])
+    return np.broadcast_shapes(*shapes) if shapes else ()
+
+
+def _broadcast(tree, batch):
+    names = iter(_field_names(tree))
+
+    def b(leaf):
+        name, _ = next(names)
+        core = np.shape(leaf)[np.ndim(leaf) - _CORE_NDIM.get(name, 0):]
+        return jnp.broadcast_to(jnp.asarray(leaf, dtype=float), batch + core).reshape((-1,) + core)
+
+    return jax.tree_util.tree_map(b, tree)
+
+
+def _require_x64():
+    if not jax.config.jax_enable_x64:
+        raise RuntimeError(
+            "jaxwheel needs float64: call jax.config.update('jax_enable_x64', True) "
+            "(or set JAX_ENABLE_X64=1) before creating arrays"
+        )
+
+
+def _check_common(ts, rtol, atol, max_steps):
+    ts = np.asarray(ts, dtype=np.float64)
+    if ts.ndim != 1 or ts.size < 2:
+        raise ValueError(f"ts: must be a 1-d array of at least 2 times, got shape {ts.shape}")
+    if not np.all(np.isfinite(ts)) or not np.all(np.diff(ts) > 0):
+        raise ValueError("ts: must be finite and strictly increasing")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r}: must be > 0")
+    if not (isinstance(max_steps, int) and max_steps > 0):
+        raise ValueError(f"max_steps = {max_steps!r}: must be a positive integer")
+    return ts
+
+
+def simulate_batch(
+    wheel: SlippingWheel,
+    state0: WheelState,
+    ts: Float[ArrayLike, " times"],
+    *,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 65536,
+    batch_size: int | None = None,
+    solver: diffrax.AbstractSolver | None = None,
+) -> Trajectory:
+    """Simulate many wheels at once.
+
+    Any numeric field of `wheel` and `state0` may carry leading batch axes; they
+    broadcast like NumPy. Each element gets its own status: an invalid or failing
+    element never spoils the others.
+
+    **Arguments:**
+
+    - `wheel`, `state0`: parameters and initial states (see `initial_state`).
+    - `ts`: output times; the solve runs from ts[0] to ts[-1].
+    - `rtol`, `atol`: tolerances of the PID step-size controller.
+    - `max_steps`: solver step budget per element.
+    - `batch_size`: elements solved in lockstep (`jax.lax.map`); None vmaps all.
+    - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
+
+    **Returns:**
+
+    A `Trajectory` with arrays of shape (*batch, times, ...).
+    """
+    _require_x64()
+    ts = _check_common(ts, rtol, atol, max_steps)
+    batch = tuple(_batch_shape(wheel, state0))
+    out = _solve_batch(
+        _broadcast(wheel, batch),
+        _broadcast(state0, batch),
+        jnp.asarray(ts),
+        jnp.asarray(rtol, dtype=float),
+        jnp.asarray(atol, dtype=float),
+        max_steps=max_steps,
+        solver=diffrax.Tsit5() if solver is None else solver,
+        batch_size=batch_size,
+    )
+    out = {k: v.reshape(batch + v.shape[1:]) for k, v in out.items()}
+    return Trajectory(ts=jnp.asarray(ts), **out)
+
+
+def simulate(
+    wheel: SlippingWheel,
+    state0: WheelState,
+    ts: Float[ArrayLike, " times"],
+    *,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 65536,
+    solver: diffrax.AbstractSolver | None = None,
+) -> Trajectory:
+    """Simulate one wheel from `state0`, saving the spec's variables at `ts`.
+
+    Parameters out of range raise `ValueError` here, before anything compiles.
+    Changing numeric parameters or the initial state reuses the compiled solver.
+    See `simulate_batch` for the arguments.
+    """
+    check_wheel(wheel)
+    if _batch_shape(wheel, state0) != ():
+        raise ValueError("simulate: batched parameters or states; use simulate_batch")
+    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver)

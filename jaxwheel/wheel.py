@@ -1,0 +1,190 @@
+"""Parameter modules: the SlipWheelJoint, the wheel's rigid body, and both together.
+
+Numeric fields are arrays (NumPy float64 when given as Python numbers), so a
+module can be vmapped over and differentiated without recompiling. Structural
+switches are static fields: changing one compiles a new solver, as in the
+spec, where they are `structural parameter`s.
+"""
+
+import jax
+import numpy as np
+import equinox as eqx
+
+from ._types import Array, Float
+from ._validation import Bound, check_concrete, nonnegative, positive, traced_valid
+from .rotations import check_sequence
+
+
+def _real(value):
+    """Keep JAX arrays and tracers as they are; make everything else float64."""
+    if isinstance(value, (jax.Array, jax.core.Tracer)):
+        return value
+    return np.asarray(value, dtype=np.float64)
+
+
+JOINT_BOUNDS = (
+    positive("radius"),
+    positive("width"),
+    positive("c_z"),
+    nonnegative("d_z"),
+    positive("vAdhesion_min"),
+    Bound(
+        ("vAdhesion_min", "vSlide_min"),
+        lambda xp, a, s: s > a,
+        "0 < vAdhesion_min < vSlide_min",
+    ),
+    nonnegative("sAdhesion"),
+    Bound(("sAdhesion", "sSlide"), lambda xp, a, s: s > a, "0 <= sAdhesion < sSlide"),
+    nonnegative("mu_A"),
+    nonnegative("mu_S"),
+    positive("v_small"),
+    nonnegative("specular_coefficient"),
+    Bound(("color",), lambda xp, c: (c >= 0) & (c <= 1), "0 <= color <= 1 (RGBA)"),
+)
+
+BODY_BOUNDS = (
+    positive("m"),
+    positive("I_axis"),
+    positive("I_long"),
+    Bound(
+        ("I_axis", "I_long"),
+        lambda xp, ia, il: ia <= 2 * il,
+        "I_axis <= 2 * I_long (a rigid axisymmetric body)",
+    ),
+)
+
+WORLD_BOUNDS = (
+    nonnegative("g"),
+    Bound(("n",), lambda xp, n: xp.sum(n * n, axis=-1) > 0, "n != 0 (gravity direction)"),
+)
+
+
+class SlipWheelJoint(eqx.Module):
+    """The spec's SlipWheelJoint: contact geometry, normal contact and friction law.
+
+    Defaults, names and units are the spec's. Scalar values out of range raise a
+    `ValueError` here; batched values are checked per element by the solver.
+    """
+
+    radius: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    """Radius of the wheel [m]."""
+    width: Float[Array, "*b"] = eqx.field(default=0.035, converter=_real)
+    """Width of the wheel in animations [m]."""
+    c_z: Float[Array, "*b"] = eqx.field(default=250000.0, converter=_real)
+    """Vertical contact stiffness, used only when elastic_contact = true [N/m]."""
+    d_z: Float[Array, "*b"] = eqx.field(default=500.0, converter=_real)
+    """Vertical contact damping, used only when elastic_contact = true [N*s/m]."""
+    vAdhesion_min: Float[Array, "*b"] = eqx.field(default=0.05, converter=_real)
+    """Minimum velocity for the peak of the adhesion curve (regularization) [m/s]."""
+    vSlide_min: Float[Array, "*b"] = eqx.field(default=0.15, converter=_real)
+    """Minimum velocity for the start of the flat region of the slip curve [m/s]."""
+    sAdhesion: Float[Array, "*b"] = eqx.field(default=0.04, converter=_real)
+    """Adhesion slippage: the adhesion peak is at slip velocity sAdhesion*|radius*w_roll| [1]."""
+    sSlide: Float[Array, "*b"] = eqx.field(default=0.12, converter=_real)
+    """Sliding slippage: the flat region starts at slip velocity sSlide*|radius*w_roll| [1]."""
+    mu_A: Float[Array, "*b"] = eqx.field(default=0.8, converter=_real)
+    """Friction coefficient at the adhesion peak [1]."""
+    mu_S: Float[Array, "*b"] = eqx.field(default=0.6, converter=_real)
+    """Friction coefficient at full sliding [1]."""
+    v_small: Float[Array, "*b"] = eqx.field(default=1e-5, converter=_real)
+    """Small value added to v_slip to avoid division by zero in the slip model [m/s]."""
+    color: Float[Array, "*b 4"] = eqx.field(default=(1.0, 0.0, 0.0, 1.0), converter=_real)
+    """Tire colour in animations, RGBA in [0, 1]."""
+    specular_coefficient: Float[Array, "*b"] = eqx.field(default=1.5, converter=_real)
+    """Specular reflection coefficient of the tire in animations [1]."""
+    render: bool = eqx.field(default=True, static=True)
+    """Draw the wheel in animations."""
+    surface: bool = eqx.field(default=False, static=True)
+    """Use an external road surface (else flat ground y = 0)."""
+    elastic_contact: bool = eqx.field(default=False, static=True)
+    """Compliant normal contact f_n = max(0, c_z*pen + d_z*der(pen)) instead of the
+    rigid no-penetration constraint; the wheel height becomes a state."""
+    angular_state: bool = eqx.field(default=True, static=True)
+    """The wheel carries its own orientation state (else taken from frame_a)."""
+    sequence: tuple[int, int, int] = eqx.field(default=(2, 3, 1), static=True, converter=check_sequence)
+    """Rotation axis sequence of the Cardan angles that orient frame_a (1-based)."""
+    iscut: bool = eqx.field(default=False, static=True)
+    """CutJoint switch: impose the orientation as a 3-residue cut. Always false for
+    a free wheel: there is no kinematic loop to cut."""
+
+    def __check_init__(self):
+        if not isinstance(self.render, bool):
+            raise ValueError(f"SlipWheelJoint.render = {self.render!r}: must be true or false")
+        for name in ("surface", "elastic_contact", "angular_state", "iscut"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"SlipWheelJoint.{name} = {getattr(self, name)!r}: must be true or false"
+                )
+        if self.surface:
+            raise ValueError(
+                "SlipWheelJoint.surface = true: road surfaces are not implemented yet "
+                "(planned: road surfaces and vehicles, issue 5); only the flat plane y = 0 is"
+            )
+        if not self.angular_state:
+            raise ValueError(
+                "SlipWheelJoint.angular_state = false: wheels mounted on an axle are not "
+                "implemented yet (planned with vehicles, issue 5); a free wheel needs "
+                "angular_state = true"
+            )
+        if self.iscut:
+            raise ValueError(
+                "SlipWheelJoint.iscut = true: a free wheel has no kinematic loop to cut; "
+                "iscut must be false"
+            )
+        check_concrete("SlipWheelJoint", self, JOINT_BOUNDS, scalar_only=True)
+
+
+class WheelBody(eqx.Module):
+    """The wheel's rigid body, centred on frame_a, axisymmetric about frame_a's z axis.
+
+    Defaults are Dyad MultibodyComponents' SlippingWheel.
+    """
+
+    m: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Mass [kg]."""
+    I_axis: Float[Array, "*b"] = eqx.field(default=0.06, converter=_real)
+    """Moment of inertia about the spin axis (frame_a z) [kg*m^2]."""
+    I_long: Float[Array, "*b"] = eqx.field(default=0.12, converter=_real)
+    """Moment of inertia about any diameter (frame_a x and y) [kg*m^2]."""
+
+    def __check_init__(self):
+        check_concrete("WheelBody", self, BODY_BOUNDS, scalar_only=True)
+
+
+class SlippingWheel(eqx.Module):
+    """A SlipWheelJoint with its WheelBody in a uniform gravity field.
+
+    Like Multibody.jl's World, gravity is `g * n` with n normalised.
+    """
+
+    joint: SlipWheelJoint = eqx.field(default_factory=SlipWheelJoint)
+    """The contact and friction model."""
+    body: WheelBody = eqx.field(default_factory=WheelBody)
+    """The wheel's rigid body."""
+    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    """Gravity acceleration magnitude [m/s^2]."""
+    n: Float[Array, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
+    """Direction of gravity, world frame [1] (normalised before use)."""
+
+    def __check_init__(self):
+        if not isinstance(self.joint, SlipWheelJoint):
+            raise ValueError(f"SlippingWheel.joint must be a SlipWheelJoint, got {type(self.joint).__name__}")
+        if not isinstance(self.body, WheelBody):
+            raise ValueError(f"SlippingWheel.body must be a WheelBody, got {type(self.body).__name__}")
+        check_concrete("SlippingWheel", self, WORLD_BOUNDS, scalar_only=True)
+
+
+def check_wheel(wheel: SlippingWheel) -> None:
+    """Raise ValueError if any concrete value of `wheel` (batched or not) is out of range."""
+    check_concrete("SlipWheelJoint", wheel.joint, JOINT_BOUNDS, scalar_only=False)
+    check_concrete("WheelBody", wheel.body, BODY_BOUNDS, scalar_only=False)
+    check_concrete("SlippingWheel", wheel, WORLD_BOUNDS, scalar_only=False)
+
+
+def wheel_valid(wheel: SlippingWheel) -> jax.Array:
+    """Scalar bool: every bound holds (for one unbatched wheel, traceable)."""
+    return (
+        traced_valid(wheel.joint, JOINT_BOUNDS)
+        & traced_valid(wheel.body, BODY_BOUNDS)
+        & traced_valid(wheel, WORLD_BOUNDS)
+    )
