@@ -1,0 +1,23 @@
+import jax
+
+# The tests are an entry point: float64 is switched on here, never by importing jaxwheel.
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import pytest  # noqa: E402
+
+import jaxwheel as jw  # noqa: E402
+
+N_SAVE = 201
+"""Every simulation in the suite saves N_SAVE points, so one compiled solver per
+structural configuration serves all tests (ts values are traced, not static)."""
+
+
+def grid(t1: float, t0: float = 0.0):
+    return jnp.linspace(t0, t1, N_SAVE)
+
+
+@pytest.fixture(scope="session")
+def reference_wheel():
+    """The reference's body: radius 0.3, m 2, I_axis 0.06, I_long 0.12."""
+    return jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
