@@ -1,0 +1,147 @@
+"""TOML configuration of a simulation: every field of the parameter modules can be set.
+
+Sections and keys (unknown ones are errors):
+
+    [joint]    any SlipWheelJoint field (radius, mu_A, elastic_contact, sequence, ...)
+    [body]     m, I_axis, I_long
+    [world]    g, n
+    [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`)
+    [time]     t0, t1, n_save    (n_save output points from t0 to t1, inclusive)
+    [solver]   rtol, atol, max_steps
+    [output]   directory, name, trajectory, plot
+"""
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .state import initial_state
+from .wheel import SlippingWheel, SlipWheelJoint, WheelBody
+
+_BOOL = ("render", "surface", "elastic_contact", "angular_state", "iscut")
+
+
+def _module_keys(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+SCHEMA: dict[str, dict[str, Any]] = {
+    "joint": {k: None for k in _module_keys(SlipWheelJoint)},
+    "body": {k: None for k in _module_keys(WheelBody)},
+    "world": {"g": None, "n": None},
+    "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
+    "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
+    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536},
+    "output": {"directory": "out", "name": "trajectory", "trajectory": True, "plot": True},
+}
+TOP_LEVEL = ("description",)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationConfig:
+    """A parsed, validated simulation config."""
+
+    wheel: SlippingWheel
+    initial: dict
+    ts: np.ndarray
+    rtol: float
+    atol: float
+    max_steps: int
+    output_directory: Path
+    output_name: str
+    write_trajectory: bool
+    write_plot: bool
+    source: str
+    """The TOML text the config was read from (stored with the results)."""
+    description: str = ""
+
+    def state0(self):
+        return initial_state(self.wheel, **self.initial)
+
+
+def _type_check(where: str, key: str, value, section: str):
+    if section == "joint" and key in _BOOL or section == "output" and key in ("trajectory", "plot"):
+        if not isinstance(value, bool):
+            raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be true or false")
+        return
+    if section == "output" and key in ("directory", "name"):
+        if not isinstance(value, str) or not value:
+            raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be a non-empty string")
+        return
+    if section == "solver" and key == "max_steps" or section == "time" and key == "n_save":
+        if not isinstance(value, int) or isinstance(value, bool) or value < 2:
+            raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be an integer >= 2")
+        return
+    vector = {"sequence": 3, "color": 4, "n": 3, "angles": 3, "der_angles": 3}.get(key)
+    if vector:
+        ok = isinstance(value, list) and len(value) == vector and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        )
+        if not ok:
+            raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be a list of {vector} numbers")
+        return
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be a number")
+
+
+def parse_config(text: str, where: str = "<config>", overrides: dict | None = None) -> SimulationConfig:
+    """Parse TOML text into a `SimulationConfig`; `overrides` maps 'section.key' to values."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{where}: not valid TOML: {e}") from None
+    for dotted, value in (overrides or {}).items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            raise ValueError(f"override {dotted!r}: must be section.key, e.g. joint.mu_A")
+        raw.setdefault(section, {})[key] = value
+    for name, value in raw.items():
+        if name in TOP_LEVEL:
+            continue
+        if name not in SCHEMA:
+            raise ValueError(f"{where}: unknown section [{name}]; allowed: {', '.join('[' + s + ']' for s in SCHEMA)}")
+        if not isinstance(value, dict):
+            raise ValueError(f"{where}: {name} must be a [{name}] table")
+        for key, v in value.items():
+            if key not in SCHEMA[name]:
+                raise ValueError(
+                    f"{where}: unknown key {key!r} in [{name}]; allowed: {', '.join(SCHEMA[name])}"
+                )
+            _type_check(where, key, v, name)
+    sec = {name: {**{k: v for k, v in SCHEMA[name].items() if v is not None}, **raw.get(name, {})} for name in SCHEMA}
+    try:
+        joint = SlipWheelJoint(**sec["joint"])
+        body = WheelBody(**sec["body"])
+        wheel = SlippingWheel(joint, body, **sec["world"])
+        if sec["time"]["t1"] <= sec["time"]["t0"]:
+            raise ValueError(f"[time] t1 = {sec['time']['t1']} must be > t0 = {sec['time']['t0']}")
+        cfg = SimulationConfig(
+            wheel=wheel,
+            initial=sec["initial"],
+            ts=np.linspace(sec["time"]["t0"], sec["time"]["t1"], sec["time"]["n_save"]),
+            rtol=float(sec["solver"]["rtol"]),
+            atol=float(sec["solver"]["atol"]),
+            max_steps=int(sec["solver"]["max_steps"]),
+            output_directory=Path(sec["output"]["directory"]),
+            output_name=sec["output"]["name"],
+            write_trajectory=sec["output"]["trajectory"],
+            write_plot=sec["output"]["plot"],
+            source=text,
+            description=str(raw.get("description", "")),
+        )
+        cfg.state0()  # validates the initial state (consistency, flat wheel) now
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
+    return cfg
+
+
+def load_config(path: str | Path, overrides: dict | None = None) -> SimulationConfig:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read config: {e.strerror}") from None
+    return parse_config(text, str(path), overrides)

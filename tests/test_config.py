@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+import jaxwheel as jw
+from jaxwheel.config import load_config, parse_config
+
+
+def test_default_config_is_the_reference_scenario():
+    cfg = load_config("configs/default.toml")
+    w = cfg.wheel
+    assert (float(w.joint.radius), float(w.body.m), float(w.body.I_axis), float(w.body.I_long)) == (0.3, 2.0, 0.06, 0.12)
+    assert (float(w.joint.mu_A), float(w.joint.mu_S)) == (0.95, 0.5)
+    assert cfg.initial == dict(x=0.2, z=0.2, angles=[0.0, 0.0, 0.0], der_angles=[0.0, 25.0, 0.1])
+    assert cfg.ts[0] == 0.0 and cfg.ts[-1] == 3.0
+
+
+def test_every_parameter_can_be_set():
+    cfg = parse_config(
+        """
+        [joint]
+        radius = 0.25
+        width = 0.05
+        c_z = 1e6
+        d_z = 800
+        vAdhesion_min = 0.02
+        vSlide_min = 0.3
+        sAdhesion = 0.05
+        sSlide = 0.2
+        mu_A = 1.1
+        mu_S = 0.9
+        v_small = 1e-6
+        color = [0.1, 0.2, 0.3, 1.0]
+        specular_coefficient = 0.5
+        render = false
+        elastic_contact = true
+        sequence = [3, 1, 2]
+        [body]
+        m = 3.0
+        I_axis = 0.1
+        I_long = 0.07
+        [world]
+        g = 9.81
+        n = [0.0, -1.0, 0.0]
+        [initial]
+        y = 0.24
+        vy = 0.0
+        """
+    )
+    j = cfg.wheel.joint
+    assert j.elastic_contact and not j.render and j.sequence == (3, 1, 2)
+    assert float(j.c_z) == 1e6 and float(j.v_small) == 1e-6
+    np.testing.assert_allclose(j.color, [0.1, 0.2, 0.3, 1.0])
+    assert float(cfg.wheel.g) == 9.81
+    assert float(cfg.state0().r_0[1]) == 0.24
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("[joint]\nmuA = 0.9", "unknown key 'muA' in \\[joint\\]; allowed: radius"),
+        ("[wheel]\nm = 1", "unknown section \\[wheel\\]"),
+        ("[joint]\nmu_A = 'high'", "mu_A = 'high': must be a number"),
+        ("[joint]\nelastic_contact = 1", "elastic_contact = 1: must be true or false"),
+        ("[joint]\nsequence = [2, 3]", "must be a list of 3 numbers"),
+        ("[joint]\nmu_A = -1.0", "mu_A = -1.0 violates mu_A >= 0"),
+        ("[body]\nI_axis = 1.0", "I_axis <= 2 \\* I_long"),
+        ("[time]\nt1 = -1.0", "t1 = -1.0 must be > t0"),
+        ("[initial]\ny = 0.5", "contradicts the rigid contact constraint"),
+        ("[joint\nmu_A = 1", "not valid TOML"),
+    ],
+)
+def test_config_errors_name_the_problem(text, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        parse_config(text, "test.toml")
+
+
+def test_overrides():
+    cfg = load_config("configs/default.toml", {"joint.mu_A": 1.2, "time.t1": 1.0})
+    assert float(cfg.wheel.joint.mu_A) == 1.2 and cfg.ts[-1] == 1.0
