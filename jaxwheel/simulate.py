@@ -14,6 +14,7 @@ from ._types import Array, ArrayLike, Bool, Float, Int
 from .dynamics import mechanics, pack, vector_field
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
+from ._validation import is_concrete
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 
 
@@ -172,25 +173,23 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     Each sample takes whichever of the two angle sets of its orientation, shifted
     by multiples of 2 pi, lies closest to the previous sample, so phi_roll keeps
     accumulating through the gimbal-lock configurations of a spinning wheel.
+    Both candidate sets are computed for all samples at once; the sequential scan
+    only picks between them.
     """
     two_pi = 2.0 * math.pi
-
-    def step(prev, Rw):
-        Rb2w, w = Rw
-        p = matrix_to_angles(sequence, Rb2w)
-        best, best_d = None, None
-        for cand in (p, alternative_angles(sequence, p)):
-            cand = cand + two_pi * jnp.round((prev - cand) / two_pi)
-            dist = jnp.sum((cand - prev) ** 2)
-            if best is None:
-                best, best_d = cand, dist
-            else:
-                take = dist < best_d
-                best, best_d = jnp.where(take, cand, best), jnp.where(take, dist, best_d)
-        return best, (best, w_to_angles_rates(sequence, best, w))
-
     # R_t holds frame_a.R (world -> frame_a); the angles describe its transpose.
-    _, (ang, dang) = jax.lax.scan(step, angles0, (jnp.swapaxes(R_t, -1, -2), w_t))
+    principal = jax.vmap(lambda R: matrix_to_angles(sequence, R.T))(R_t)
+    other = jax.vmap(lambda a: alternative_angles(sequence, a))(principal)
+
+    def step(prev, cands):
+        p, o = cands
+        p = p + two_pi * jnp.round((prev - p) / two_pi)
+        o = o + two_pi * jnp.round((prev - o) / two_pi)
+        best = jnp.where(jnp.sum((o - prev) ** 2) < jnp.sum((p - prev) ** 2), o, p)
+        return best, best
+
+    _, ang = jax.lax.scan(step, angles0, (principal, other), unroll=8)
+    dang = jax.vmap(lambda a, w: w_to_angles_rates(sequence, a, w))(ang, w_t)
     return ang, dang
 
 
@@ -270,12 +269,18 @@ TRACE_COUNT = {"n": 0}
 
 
 @eqx.filter_jit
-def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size):
+def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch):
+    """Solve a flat batch (or, with batch == (), one element) and reshape to `batch`."""
     TRACE_COUNT["n"] += 1
     fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver)
-    if batch_size is None:
-        return jax.vmap(fn)((wheel, state0))
-    return jax.lax.map(fn, (wheel, state0), batch_size=batch_size)
+    if batch == ():  # one element: no vmap, whose batched while loop costs time
+        out = fn((wheel, state0))
+    elif batch_size is None:
+        out = jax.vmap(fn)((wheel, state0))
+    else:
+        out = jax.lax.map(fn, (wheel, state0), batch_size=batch_size)
+    out = {k: v.reshape(batch + v.shape[1:]) if batch else v for k, v in out.items()}
+    return Trajectory(ts=ts, **out)
 
 
 _CORE_NDIM = {"color": 1, "n": 1, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
@@ -361,19 +366,24 @@ def simulate_batch(
     """
     _require_x64()
     ts = _check_common(ts, rtol, atol, max_steps)
+    if batch_size is not None and not (isinstance(batch_size, int) and batch_size > 0):
+        raise ValueError(f"batch_size = {batch_size!r}: must be a positive integer or None")
     batch = tuple(_batch_shape(wheel, state0))
-    out = _solve_batch(
-        _broadcast(wheel, batch),
-        _broadcast(state0, batch),
+    if batch == ():
+        wheel_b, state_b = wheel, state0
+    else:
+        wheel_b, state_b = _broadcast(wheel, batch), _broadcast(state0, batch)
+    return _solve_batch(
+        wheel_b,
+        state_b,
         jnp.asarray(ts),
         jnp.asarray(rtol, dtype=float),
         jnp.asarray(atol, dtype=float),
         max_steps=max_steps,
         solver=diffrax.Tsit5() if solver is None else solver,
         batch_size=batch_size,
+        batch=batch,
     )
-    out = {k: v.reshape(batch + v.shape[1:]) for k, v in out.items()}
-    return Trajectory(ts=jnp.asarray(ts), **out)
 
 
 def simulate(
@@ -393,6 +403,9 @@ def simulate(
     See `simulate_batch` for the arguments.
     """
     check_wheel(wheel)
+    for name, leaf in _field_names(state0):
+        if is_concrete(leaf) and not np.all(np.isfinite(np.asarray(leaf))):
+            raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():
         raise ValueError("simulate: batched parameters or states; use simulate_batch")
     return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver)

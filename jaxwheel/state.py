@@ -83,6 +83,10 @@ def initial_state(
 
     A `WheelState`.
     """
+    given = dict(x=x, z=z, angles=angles, der_angles=der_angles, vx=vx, vz=vz, y=y, vy=vy)
+    for name, value in given.items():
+        if value is not None and is_concrete(value) and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            raise ValueError(f"initial_state: {name} = {np.asarray(value).tolist()}: must be finite")
     radius = wheel.joint.radius
     fn = jnp.vectorize(
         lambda *a: _single(*a, sequence=wheel.joint.sequence),

@@ -62,3 +62,12 @@ def test_batched_initial_states(reference_wheel):
     s = jw.initial_state(reference_wheel, vx=np.array([1.0, 2.0, 3.0]), angles=np.array([[0, 0, 0.1]] * 3))
     assert s.r_0.shape == (3, 3) and s.q.shape == (3, 4) and s.angles.shape == (3, 3)
     np.testing.assert_allclose(s.v_0[:, 0], [1, 2, 3])
+
+
+def test_non_finite_inputs_rejected(reference_wheel):
+    with pytest.raises(ValueError, match=r"der_angles = \[0.0, nan, 0.0\]: must be finite"):
+        jw.initial_state(reference_wheel, der_angles=(0.0, float("nan"), 0.0))
+    s = jw.initial_state(reference_wheel)
+    bad = jw.WheelState(r_0=s.r_0, v_0=np.array([np.inf, 0, 0]), q=s.q, w_0=s.w_0, angles=s.angles)
+    with pytest.raises(ValueError, match="state0.v_0 = \\[inf, 0.0, 0.0\\]: must be finite"):
+        jw.simulate(reference_wheel, bad, np.linspace(0, 1, 3))
