@@ -215,11 +215,19 @@ def test_batch_equals_single_runs_and_isolates_failures(reference_wheel):
     mu_A = np.array([0.8, 1.0, -1.0, 1.3])  # element 2 is invalid
     wheel = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu_A)
     s0 = jw.initial_state(reference_wheel, der_angles=(0, 25, 0.1), x=0.2, z=0.2)
-    tb = jw.simulate_batch(wheel, s0, grid(1.0))
+    tol = dict(rtol=1e-10, atol=1e-10)
+    tb = jw.simulate_batch(wheel, s0, grid(1.0), **tol)
     assert tb.x.shape == (4, 201) and tb.e_axis_0.shape == (4, 201, 3)
     np.testing.assert_array_equal(tb.status, [0, 0, jw.Status.invalid_parameters, 0])
     assert np.all(np.isnan(np.asarray(tb.x[2])))
     for i in (0, 1, 3):
-        single = jw.simulate(wheel_with(mu_A=mu_A[i]), s0, grid(1.0))
-        for name in ("x", "z", "w_roll", "f_long", "angles"):
-            np.testing.assert_allclose(getattr(tb, name)[i], getattr(single, name), rtol=1e-10, atol=1e-12)
+        single = jw.simulate(wheel_with(mu_A=mu_A[i]), s0, grid(1.0), **tol)
+        # vmapped and unbatched code are compiled differently, so round-off can
+        # flip a step acceptance; the trajectories then agree to the solver tolerance.
+        for name in ("x", "z", "v_0", "w_0", "w_roll", "angles"):
+            ref = np.asarray(getattr(single, name))
+            np.testing.assert_allclose(getattr(tb, name)[i], ref, rtol=1e-7, atol=1e-8 * np.max(np.abs(ref)))
+        # Near rolling f_long = f_n mu'(0) v_slip: the stiff damper (about 560 N per m/s
+        # here) magnifies state round-off, so forces agree to 1e-6 of their range.
+        ref = np.asarray(single.f_long)
+        np.testing.assert_allclose(tb.f_long[i], ref, atol=1e-6 * np.max(np.abs(ref)))
