@@ -1,8 +1,49 @@
-"""Figures of trajectories (matplotlib; install with `pip install jaxwheel[viz]`)."""
+"""Figures and animations of results (install with `pip install jaxwheel[viz]`).
 
+Plots (matplotlib, Agg backend; each returns the Figure, or saves it and returns
+the path when `path` is given):
+
+- `plot_trajectory`: the dashboard of one trajectory.
+- `plot_slip_curve`: the friction curve mu(v_slip), several curves overlaid.
+- `plot_sweep`: heatmaps and line plots over the swept coordinates of a sweep.
+- `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
+- `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
+
+3D (`jaxwheel.render`, no matplotlib): `render_animation` (.mp4, .gif, .png),
+`render_frame`, `wheel_scene`, `Camera`, `follow_camera`; `write_html` writes a
+self-contained interactive viewer (`jaxwheel.render_html`).
+
+`load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
+"""
+
+import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from .render import Camera as Camera
+from .render import follow_camera as follow_camera
+from .render import render_animation as render_animation
+from .render import render_frame as render_frame
+from .render import wheel_parameters as wheel_parameters
+from .render import wheel_scene as wheel_scene
+from .render_html import write_html as write_html
+
+SLIP_PARAMETERS = ("vAdhesion_min", "vSlide_min", "sAdhesion", "sSlide", "mu_A", "mu_S")
+_SPEC_DEFAULTS = {"vAdhesion_min": 0.05, "vSlide_min": 0.15, "sAdhesion": 0.04, "sSlide": 0.12, "mu_A": 0.8, "mu_S": 0.6}
+_STYLE = {
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "savefig.bbox": "tight",
+}
+_REGIME_COLORS = {"sliding": "tab:red", "transition": "gold"}
 
 
 def _pyplot():
@@ -16,71 +57,589 @@ def _pyplot():
     return plt
 
 
-def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = None):
-    """Six panels of the key signals of one trajectory.
+def _finish(fig, path, dpi):
+    plt = _pyplot()
+    if path is None:
+        return fig
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def load_result(path: str | Path, select: Mapping[str, object] | None = None):
+    """Open a stored trajectory or sweep as an xarray Dataset (loaded into memory).
+
+    `.nc` (and other files) are read as NetCDF with h5netcdf, a `.zarr` folder with
+    zarr (if installed). `select` picks members of a sweep: `{dim: value}` selects
+    the nearest coordinate value, an integer for a dimension without coordinates
+    is a position. Errors are `ValueError`s naming the file.
+    """
+    import xarray as xr
+
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: no such file")
+    try:
+        if path.suffix == ".zarr" or (path.is_dir() and ((path / ".zgroup").exists() or (path / "zarr.json").exists())):
+            try:  # a sweep store: open_sweep drops the cases of unfinished chunks
+                from .sweep_store import open_sweep
+            except ImportError:
+                ds = xr.open_zarr(path, consolidated=False).load()
+            else:
+                ds = open_sweep(path).load()
+        elif path.is_dir():
+            raise ValueError("a folder that is not a zarr store")
+        else:
+            with xr.open_dataset(path, engine="h5netcdf") as f:
+                ds = f.load()
+    except ImportError as e:
+        raise ValueError(f"{path}: cannot read it: {e}") from None
+    except (OSError, ValueError, TypeError) as e:
+        raise ValueError(f"{path}: cannot read it as a NetCDF trajectory or sweep ({type(e).__name__}: {e})") from None
+    return select_members(ds, select, source=str(path)) if select else ds
+
+
+def select_members(ds, select: Mapping[str, object], *, source: str = "the data"):
+    """`ds` reduced by `{dim: value}` (nearest coordinate value, or a position for a
+    dimension without coordinates); unknown dimensions are errors."""
+    for key, value in select.items():
+        if key not in ds.dims:
+            raise ValueError(f"{source}: cannot select {key}={value}: dimensions are {list(ds.dims)}")
+        if key in ds.indexes:
+            try:
+                ds = ds.sel({key: value}, method="nearest")
+            except (TypeError, ValueError, KeyError):
+                ds = ds.sel({key: value})
+        else:
+            ds = ds.isel({key: int(value)})
+    return ds
+
+
+DASHBOARD_VARIABLES = ("x", "z", "s", "w", "v_0", "w_roll", "v_slip_long", "v_slip_lat", "v_slip", "vAdhesion",
+                       "vSlide", "f_n", "f_long", "f_lat", "slip_ratio", "energy", "e_axis_0")
+
+
+def is_trajectory(ds) -> bool:
+    """True for one trajectory (the wheel position depends on time only)."""
+    return "x" in ds.variables and tuple(ds["x"].dims) == ("time",)
+
+
+def _stored_parameters(ds) -> dict:
+    """The parameter attribute of a trajectory (`parameters`) or sweep (`base_parameters`),
+    overridden by scalar coordinates of a selected sweep member (`joint.mu_A`, ...)."""
+    p = json.loads(ds.attrs.get("parameters") or ds.attrs.get("base_parameters") or "{}")
+    for name in ds.coords:
+        if "." in str(name) and np.ndim(ds[name]) == 0:
+            p[str(name)] = ds[name].item()
+    return p
+
+
+def _label(da, name: str | None = None) -> str:
+    name = name or da.name or ""
+    unit = da.attrs.get("units", "")
+    return f"{name} [{unit}]" if unit else str(name)
+
+
+# ----------------------------------------------------------------------------- dashboard
+
+
+def _runs(mask: np.ndarray):
+    """(start, stop) index pairs of the True runs of mask."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def contact_events(ds) -> dict:
+    """Times where something happened in a trajectory.
+
+    Returns {'regime': array of 'adhesion' / 'transition' / 'sliding' per sample
+    (v_slip below vAdhesion, between, above vSlide), 'rolling_from': first time
+    after which the contact stays in adhesion (or None), 'negative_f_n': times
+    with f_n < 0, 't_end' and 'status' (message)}.
+    """
+    t = ds["time"].values
+    v, va, vs = (np.asarray(ds[k].values, float) for k in ("v_slip", "vAdhesion", "vSlide"))
+    with np.errstate(invalid="ignore"):
+        regime = np.where(v > vs, "sliding", np.where(v > va, "transition", "adhesion"))
+        adh = v <= va
+    valid = np.isfinite(v)
+    rolling_from = None
+    if valid.any() and adh[valid][-1]:
+        last = np.flatnonzero(valid)[-1]
+        not_adh = np.flatnonzero(~adh[: last + 1] & valid[: last + 1])
+        rolling_from = float(t[not_adh[-1] + 1]) if len(not_adh) else float(t[0])
+    with np.errstate(invalid="ignore"):
+        neg = t[np.asarray(ds["f_n"].values) < 0]
+    t_end = float(ds["t_end"].values) if "t_end" in ds.variables else float(t[-1])
+    return {"regime": np.where(valid, regime, ""), "rolling_from": rolling_from, "negative_f_n": neg,
+            "t_end": t_end, "status": ds.attrs.get("status_message", ""),
+            "status_code": int(ds["status"].values) if "status" in ds.variables else 0}
+
+
+def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = None, dpi: int = 110):
+    """The dashboard of one trajectory: six panels sharing the time axis.
+
+    Path of the centre and the contact track in the x-z plane; horizontal speed
+    and radius*|w_roll|; slip velocities with vAdhesion and vSlide; f_n, f_long,
+    f_lat; slip ratio; energy and camber. The contact regime shades every time
+    panel (yellow: v_slip between vAdhesion and vSlide, red: sliding beyond
+    vSlide); markers show the start, the time rolling is reached, samples with
+    f_n < 0 and an early end of the integration (status).
 
     **Arguments:**
 
     - `ds`: an xarray Dataset from `jaxwheel.io.to_dataset` / `load_trajectory`.
-    - `path`: where to save a PNG; None returns the figure unsaved.
+    - `path`: where to save (PNG, PDF, SVG by suffix); None returns the figure.
     - `title`: figure title (default: the status message).
     """
     plt = _pyplot()
+    if not is_trajectory(ds):
+        raise ValueError("plot_trajectory needs one trajectory (x over time only); select a sweep member first")
+    missing = [v for v in DASHBOARD_VARIABLES if v not in ds.variables]
+    if missing:
+        raise ValueError(f"the dashboard needs the trajectory variables {missing}, which are not stored")
     t = ds["time"].values
-    fig, ax = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
-    a = ax[0, 0]
-    a.plot(ds["x"], ds["z"], label="wheel centre")
-    a.plot(ds["s"], ds["w"], "--", lw=0.8, label="contact track")
-    a.plot(ds["x"][0], ds["z"][0], "go", label="start")
-    a.set(xlabel="x [m]", ylabel="z [m]", title="path in the ground plane")
-    a.set_aspect("equal", adjustable="datalim")
-    a.legend(fontsize=8)
+    radius = wheel_parameters(ds)["radius"]
+    ev = contact_events(ds)
+    with plt.rc_context(_STYLE):
+        fig, ax = plt.subplots(2, 3, figsize=(13, 7.2), constrained_layout=True)
+        time_axes = list(ax.flat[1:])
+        for a in time_axes[1:]:
+            a.sharex(time_axes[0])
 
-    radius = float(np.nanmax(np.linalg.norm(ds["delta_0"].values, axis=-1)))
-    speed = np.linalg.norm(ds["v_0"].values[:, [0, 2]], axis=-1)
-    a = ax[0, 1]
-    a.plot(t, speed, label="|v_0| horizontal")
-    a.plot(t, radius * np.abs(ds["w_axis"].values), "--", label="radius*|w_axis|")
-    a.plot(t, radius * np.abs(ds["w_roll"].values), ":", label="radius*|w_roll|")
-    a.set(xlabel="t [s]", ylabel="[m/s]", title="speed and rolling speed")
-    a.legend(fontsize=8)
+        a = ax[0, 0]
+        a.plot(ds["x"], ds["z"], color="C0", label="wheel centre (x, z)")
+        a.plot(ds["s"], ds["w"], "--", color="0.3", lw=0.8, label="contact track (s, w)")
+        a.plot(ds["x"][0], ds["z"][0], "o", color="tab:green", label="start")
+        valid = np.flatnonzero(np.isfinite(ds["x"].values))
+        if len(valid):
+            a.plot(ds["x"][valid[-1]], ds["z"][valid[-1]], "s", color="k", label=f"end t = {t[valid[-1]]:.3g} s")
+        if ev["rolling_from"] is not None:
+            k = int(np.searchsorted(t, ev["rolling_from"]))
+            a.plot(ds["x"][k], ds["z"][k], "*", ms=10, color="tab:orange", label=f"rolling from t = {ev['rolling_from']:.3g} s")
+        a.set(xlabel="x [m]", ylabel="z [m]", title="path in the ground plane (x-z)")
+        a.set_aspect("equal", adjustable="datalim")
+        a.legend(loc="best")
 
-    a = ax[0, 2]
-    a.plot(t, ds["v_slip_long"], label="v_slip_long")
-    a.plot(t, ds["v_slip_lat"], label="v_slip_lat")
-    a.plot(t, ds["vAdhesion"], "k:", lw=0.8, label="vAdhesion")
-    a.plot(t, ds["vSlide"], "k--", lw=0.8, label="vSlide")
-    a.set(xlabel="t [s]", ylabel="[m/s]", title="slip velocities")
-    a.legend(fontsize=8)
+        speed = np.linalg.norm(ds["v_0"].values[:, [0, 2]], axis=-1)
+        a = ax[0, 1]
+        a.plot(t, speed, label="|v_0| horizontal")
+        a.plot(t, radius * np.abs(ds["w_roll"].values), "--", label="radius·|w_roll|")
+        if "w_axis" in ds.variables:
+            a.plot(t, radius * np.abs(ds["w_axis"].values), ":", label="radius·|w_axis|")
+        a.set(ylabel="speed [m/s]", title="centre speed and rolling speed")
+        a.legend(loc="best")
 
-    a = ax[1, 0]
-    for name in ("f_n", "f_long", "f_lat"):
-        a.plot(t, ds[name], label=name)
-    a.set(xlabel="t [s]", ylabel="[N]", title="contact forces")
-    a.legend(fontsize=8)
+        a = ax[0, 2]
+        a.plot(t, ds["v_slip_long"], label="v_slip_long")
+        a.plot(t, ds["v_slip_lat"], label="v_slip_lat")
+        a.plot(t, ds["vAdhesion"], "k:", lw=0.9, label="vAdhesion")
+        a.plot(t, ds["vSlide"], "k--", lw=0.9, label="vSlide")
+        a.set(ylabel="slip velocity [m/s]", title="slip velocities")
+        a.legend(loc="best")
 
-    a = ax[1, 1]
-    a.plot(t, np.clip(ds["slip_ratio"].values, -2, 2))
-    a.set(xlabel="t [s]", ylabel="[1]", title="slip_ratio (clipped to +-2)")
+        a = ax[1, 0]
+        for name in ("f_n", "f_long", "f_lat"):
+            a.plot(t, ds[name], label=name)
+        if len(ev["negative_f_n"]):
+            a.plot(ev["negative_f_n"], np.zeros(len(ev["negative_f_n"])), "rx", label="f_n < 0")
+        a.set(ylabel="force [N]", title="contact forces")
+        a.legend(loc="best")
 
-    a = ax[1, 2]
-    a.plot(t, ds["energy"], label="energy [J]")
-    camber = np.degrees(np.arcsin(np.clip(np.abs(ds["e_axis_0"].values[:, 1]), 0, 1)))
-    a2 = a.twinx()
-    a2.plot(t, camber, "C1", label="camber [deg]")
-    a.set(xlabel="t [s]", ylabel="energy [J]", title="energy and camber")
-    a2.set_ylabel("camber [deg]")
+        a = ax[1, 1]
+        sr = ds["slip_ratio"].values
+        a.plot(t, np.clip(sr, -2, 2), color="C4")
+        a.set(ylabel="slip ratio [1]", title="slip_ratio (clipped to ±2)", ylim=(-2.1, 2.1))
 
-    status = int(ds["status"].values)
-    if status != 0:
-        t_end = float(ds["t_end"].values)
-        for a in ax.flat[1:]:
-            a.axvline(t_end, color="r", lw=1)
-    fig.suptitle(title or f"jaxwheel: {ds.attrs.get('status_message', '')}")
-    if path is not None:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        return path
-    return fig
+        a = ax[1, 2]
+        a.plot(t, ds["energy"], label="energy")
+        a.set(ylabel="energy [J]", title="energy and camber")
+        camber = np.degrees(np.arcsin(np.clip(np.abs(ds["e_axis_0"].values[:, 1]), 0, 1)))
+        a2 = a.twinx()
+        a2.plot(t, camber, color="C1", label="camber")
+        a2.set_ylabel("camber [deg]", color="C1")
+        a2.grid(False)
+
+        for a in ax[1, :]:
+            a.set_xlabel("t [s]")
+        for a in ax[0, 1:]:
+            a.set_xlabel("t [s]")
+        regime = ev["regime"]
+        for a in time_axes:
+            for name, color in _REGIME_COLORS.items():
+                for i0, i1 in _runs(regime == name):
+                    a.axvspan(t[i0], t[min(i1, len(t) - 1)], color=color, alpha=0.12, lw=0)
+            if ev["rolling_from"] is not None:
+                a.axvline(ev["rolling_from"], color="tab:orange", lw=0.9, ls="-.")
+            if ev["status_code"] != 0:
+                a.axvline(ev["t_end"], color="r", lw=1.2)
+        from matplotlib.patches import Patch
+
+        handles = [Patch(color=c, alpha=0.25, label=f"{n} (v_slip {'> vSlide' if n == 'sliding' else 'in (vAdhesion, vSlide]'})")
+                   for n, c in _REGIME_COLORS.items()]
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="tab:orange", ls="-.", label="rolling reached (v_slip <= vAdhesion from here)"))
+        if ev["status_code"] != 0:
+            handles.append(Line2D([], [], color="r", label=f"integration ended: {ev['status']}"))
+        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
+        fig.suptitle(title or f"jaxwheel trajectory: {ev['status']}")
+    return _finish(fig, path, dpi)
+
+
+# ----------------------------------------------------------------------------- slip curve
+
+
+def slip_parameters(p=None) -> dict:
+    """The six slip-law parameters of a SlipWheelJoint, SlippingWheel, mapping
+    (keys with or without the `joint.` prefix; missing ones take the spec's
+    defaults) or trajectory Dataset (its `parameters` attribute)."""
+    out = dict(_SPEC_DEFAULTS)
+    if p is None:
+        return out
+    if hasattr(p, "attrs") and hasattr(p, "variables"):
+        p = _stored_parameters(p)
+    if hasattr(p, "joint") and not isinstance(p, Mapping):
+        p = p.joint
+    for k in SLIP_PARAMETERS:
+        if isinstance(p, Mapping):
+            for name in (k, f"joint.{k}"):
+                if name in p:
+                    out[k] = float(np.asarray(p[name]))
+        elif hasattr(p, k):
+            out[k] = float(np.asarray(getattr(p, k)))
+    return out
+
+
+def slip_curve(params=None, v_slip=None, rolling_speed: float = 0.0):
+    """(v_slip, mu, vAdhesion, vSlide) of the friction law at a rolling speed
+    radius*|w_roll| [m/s]: vAdhesion = max(vAdhesion_min, sAdhesion*rolling_speed)
+    and likewise vSlide (spec), mu = limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)."""
+    from .friction import limit_S_triple
+
+    p = slip_parameters(params)
+    va = max(p["vAdhesion_min"], p["sAdhesion"] * abs(rolling_speed))
+    vs = max(p["vSlide_min"], p["sSlide"] * abs(rolling_speed))
+    if v_slip is None:
+        v_slip = np.linspace(0.0, 2.5 * vs, 400)
+    v_slip = np.asarray(v_slip, float)
+    mu = np.asarray(limit_S_triple(va, vs, p["mu_A"], p["mu_S"], v_slip), float)
+    return v_slip, mu, va, vs
+
+
+def _draw_slip_curves(a, params, rolling_speed, labels, v_max, style="-", colors=None, mark=True):
+    param_list = list(params) if isinstance(params, (list, tuple)) else [params]
+    speeds = list(np.atleast_1d(rolling_speed)) if rolling_speed is not None else [0.0]
+    curves = [(p, s) for p in param_list for s in speeds]
+    if v_max is None:
+        v_max = 2.0 * max(slip_curve(p, [0.0], s)[3] for p, s in curves)
+    for i, (p, s) in enumerate(curves):
+        v, mu, va, vs = slip_curve(p, np.linspace(0.0, v_max, 500), s)
+        q = slip_parameters(p)
+        if labels is not None:
+            label = labels[i]
+        else:
+            label = f"mu_A={q['mu_A']:.3g}, mu_S={q['mu_S']:.3g}" + (f", r|w_roll|={s:.3g} m/s" if len(speeds) > 1 or s else "")
+        c = colors[i] if colors is not None else f"C{i % 10}"
+        a.plot(v, mu, style, color=c, label=label)
+        if mark:
+            a.plot([va], [q["mu_A"]], "o", color=c, ms=5)
+            a.plot([vs], [q["mu_S"]], "s", color=c, ms=5)
+            a.axvline(va, color=c, ls=":", lw=0.8)
+            a.axvline(vs, color=c, ls="--", lw=0.8)
+    return v_max
+
+
+def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_speed: float | Sequence[float] = 0.0,
+                    v_slip_max: float | None = None, labels: Sequence[str] | None = None, trajectory=None,
+                    title: str | None = None, dpi: int = 110):
+    """The friction curve mu(v_slip) = f / f_n with vAdhesion (circle, dotted line)
+    and vSlide (square, dashed line) marked; several curves overlaid.
+
+    **Arguments:**
+
+    - `params`: one parameter set or a list of them (SlipWheelJoint, SlippingWheel,
+      mapping of SLIP_PARAMETERS, or a trajectory Dataset); None: the spec's defaults.
+    - `rolling_speed`: radius*|w_roll| [m/s], one or several (a curve each): it
+      moves vAdhesion and vSlide (spec: max(vAdhesion_min, sAdhesion*|radius*w_roll|)).
+    - `v_slip_max`: right end of the axis (default twice the largest vSlide).
+    - `labels`: one per curve (params x rolling speeds).
+    - `trajectory`: a trajectory Dataset whose samples (v_slip, f/f_n) are drawn
+      as operating points, coloured by time.
+    """
+    plt = _pyplot()
+    with plt.rc_context(_STYLE):
+        fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+        if trajectory is not None and v_slip_max is None:
+            v_slip_max = 1.05 * float(np.nanmax(trajectory["v_slip"].values))
+        v_max = _draw_slip_curves(a, params, rolling_speed, labels, v_slip_max)
+        if trajectory is not None:
+            f_n = np.asarray(trajectory["f_n"].values, float)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mu = np.asarray(trajectory["f"].values, float) / f_n
+            sc = a.scatter(trajectory["v_slip"].values, mu, c=trajectory["time"].values, s=6, cmap="viridis",
+                           zorder=3, label="trajectory samples")
+            fig.colorbar(sc, ax=a, label="t [s]")
+        a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", xlim=(0, v_max), ylim=(0, None),
+              title=title or "slip curve limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)")
+        from matplotlib.lines import Line2D
+
+        handles, _ = a.get_legend_handles_labels()
+        handles += [Line2D([], [], color="0.3", ls=":", marker="o", label="vAdhesion (peak mu_A)"),
+                    Line2D([], [], color="0.3", ls="--", marker="s", label="vSlide (plateau mu_S)")]
+        a.legend(handles=handles, loc="lower right")
+    return _finish(fig, path, dpi)
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+_REDUCTIONS = ("final", "max", "min", "mean", "absmax")
+
+
+def _reduce_time(da, how):
+    if "time" not in da.dims or how is None:
+        return da
+    if how == "final":
+        # the last finite sample of each member (early stops leave NaN after t_end)
+        ok = np.isfinite(da)
+        idx = (ok * np.arange(da.sizes["time"])).max("time")
+        out = da.isel(time=idx.astype(int))
+        out = out.drop_vars("time", errors="ignore")
+        out.attrs = dict(da.attrs)
+        out.name = f"{da.name} (final)"
+        return out
+    if how not in _REDUCTIONS:
+        raise ValueError(f"reduce = {how!r}: choose one of {_REDUCTIONS} or None")
+    out = abs(da).max("time") if how == "absmax" else getattr(da, how)("time")
+    out.attrs = dict(da.attrs)
+    out.name = f"{da.name} ({how} over time)"
+    return out
+
+
+def _unstack_runs(da, x, y):
+    """A sweep stored along one run dimension, with x (and y) as coordinates on
+    it, becomes a grid over x (and y)."""
+    names = [n for n in (x, y) if n is not None]
+    if not names or any(n in da.dims for n in names):
+        return da
+    dims = {da[n].dims for n in names if n in da.coords}
+    if len(dims) == 1 and len(next(iter(dims))) == 1:
+        dim = next(iter(dims))[0]
+        try:
+            return da.set_index({dim: names}).unstack(dim)
+        except ValueError:
+            return da
+    return da
+
+
+def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, x: str | None = None,
+               y: str | None = None, reduce: str | None = "final", kind: str = "auto",
+               title: str | None = None, dpi: int = 110):
+    """A heatmap or line plot of a quantity over the swept coordinates of a sweep.
+
+    **Arguments:**
+
+    - `data`: an xarray DataArray, or a Dataset with `var` the variable to show.
+      Swept parameters are its (named) coordinates; a sweep stored along one run
+      dimension with the parameters as coordinates on it is unstacked to a grid.
+    - `x`, `y`: the coordinates on the axes (default: the first two dimensions).
+    - `reduce`: how a `time` dimension collapses: 'final' (last finite sample),
+      'max', 'min', 'mean', 'absmax', or None to keep time as a coordinate.
+    - `kind`: 'heatmap' (two dimensions), 'line' (x on the axis, one curve per
+      value of the other dimension), or 'auto' (heatmap for two, line for one).
+    """
+    plt = _pyplot()
+    if hasattr(data, "data_vars"):
+        if var is None:
+            raise ValueError(f"plot_sweep: name the variable to plot (var=...); variables: {sorted(data.data_vars)}")
+        if var not in data.data_vars:
+            raise ValueError(f"plot_sweep: no variable {var!r}; variables: {sorted(data.data_vars)}")
+        da = data[var]
+    else:
+        da = data
+        var = da.name or "value"
+    da = _reduce_time(da, reduce)
+    if x is None and y is None:
+        # a sweep along one case dimension: its grid axes (sweep store attrs) or its swept coordinates
+        axes = [a[0] for a in json.loads(getattr(data, "attrs", {}).get("grid_axes", "[]") or "[]")]
+        if not axes and da.ndim == 1:
+            axes = [str(c) for c in da.coords if c not in da.dims and da[c].dims == da.dims]
+        if 1 <= len(axes) <= 2 and all(a in da.coords for a in axes):
+            x, y = axes[0], (axes[1] if len(axes) > 1 else None)
+    da = _unstack_runs(da, x, y)
+    dims = list(da.dims)
+    if not dims:
+        raise ValueError(f"plot_sweep: {var} has no dimensions left to plot")
+    x = x or dims[0]
+    if x not in dims:
+        raise ValueError(f"plot_sweep: x = {x!r} is not a dimension of {var}: {dims}")
+    rest = [d for d in dims if d != x]
+    if y is None and rest:
+        y = rest[0]
+    if y is not None and y not in dims:
+        raise ValueError(f"plot_sweep: y = {y!r} is not a dimension of {var}: {dims}")
+    others = [d for d in dims if d not in (x, y)]
+    if others:
+        raise ValueError(f"plot_sweep: {var} has more dimensions {dims} than the axes {x!r}, {y!r}: "
+                         f"select the others first (e.g. --select {others[0]}=...)")
+    if kind == "auto":
+        kind = "heatmap" if y is not None else "line"
+    if kind == "heatmap" and y is None:
+        raise ValueError("plot_sweep: a heatmap needs two dimensions")
+    label = _label(da, str(var) if reduce is None or "time" not in data.dims else da.name)
+    with plt.rc_context(_STYLE):
+        fig, a = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+        xs = da[x].values if x in da.coords else np.arange(da.sizes[x])
+        if kind == "heatmap":
+            ys = da[y].values if y in da.coords else np.arange(da.sizes[y])
+            z = da.transpose(y, x).values
+            m = a.pcolormesh(xs, ys, np.ma.masked_invalid(z), shading="nearest", cmap="viridis")
+            fig.colorbar(m, ax=a, label=label)
+            a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=_label(da[y], y) if y in da.coords else y)
+            a.grid(False)
+        elif kind == "line":
+            if y is None:
+                a.plot(xs, da.values, "o-", ms=3)
+            else:
+                ys = da[y].values if y in da.coords else np.arange(da.sizes[y])
+                cmap = plt.get_cmap("viridis")
+                for i, yv in enumerate(ys):
+                    a.plot(xs, da.isel({y: i}).values, "o-", ms=3, color=cmap(i / max(len(ys) - 1, 1)),
+                           label=f"{y} = {yv:.4g}" if np.issubdtype(np.asarray(yv).dtype, np.number) else f"{y} = {yv}")
+                a.legend(loc="best", ncols=1 + len(ys) // 8)
+            a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=label)
+        else:
+            raise ValueError(f"plot_sweep: kind = {kind!r}: choose 'auto', 'heatmap' or 'line'")
+        a.set_title(title or f"{var} over {x}" + (f" and {y}" if y is not None else ""))
+    return _finish(fig, path, dpi)
+
+
+# ----------------------------------------------------------------------------- fits
+
+
+def _signals(obj, names):
+    """{name: (t, values)} from a Dataset (time coordinate) or mapping with a 'time' entry."""
+    if hasattr(obj, "data_vars"):
+        return {n: (obj["time"].values, np.asarray(obj[n].values, float)) for n in names}
+    if "time" not in obj:
+        raise ValueError("plot_fit: a mapping of signals needs a 'time' entry")
+    return {n: (np.asarray(obj["time"], float), np.asarray(obj[n], float)) for n in names}
+
+
+def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Sequence[str] | None = None,
+             true_params=None, fitted_params=None, rolling_speed: float = 0.0, title: str | None = None,
+             units: Mapping[str, str] | None = None, dpi: int = 110):
+    """Measured data versus a fitted model, and the true versus fitted slip curve.
+
+    **Arguments:**
+
+    - `measured`, `fitted`: Datasets with a time coordinate (trajectories) or
+      mappings {'time': t, name: values, ...}; the fitted signals are drawn as
+      lines over the measured points, with the residual below each.
+    - `variables`: the signals to show (default: those in both, at most 4).
+    - `true_params`, `fitted_params`: slip-law parameter sets (anything
+      `slip_parameters` reads); when given, a last panel overlays the two curves.
+    - `rolling_speed`: radius*|w_roll| [m/s] for the slip-curve panel.
+    - `units`: {name: unit} for mappings (Datasets carry their own).
+    """
+    plt = _pyplot()
+    m_names = set(measured.data_vars) if hasattr(measured, "data_vars") else set(measured) - {"time"}
+    f_names = set(fitted.data_vars) if hasattr(fitted, "data_vars") else set(fitted) - {"time"}
+    if variables is None:
+        order = [n for n in ("x", "z", "v_slip_long", "w_roll", "f_long", "f_lat") if n in m_names & f_names]
+        variables = order[:4] or sorted(m_names & f_names)[:4]
+    missing = [v for v in variables if v not in m_names or v not in f_names]
+    if missing:
+        raise ValueError(f"plot_fit: {missing} missing from the measured or fitted signals")
+    if not variables:
+        raise ValueError("plot_fit: no common signals to compare")
+    meas, fit = _signals(measured, variables), _signals(fitted, variables)
+    units = dict(units or {})
+    for src in (measured, fitted):
+        if hasattr(src, "data_vars"):
+            for n in variables:
+                units.setdefault(n, src[n].attrs.get("units", ""))
+    curve = true_params is not None or fitted_params is not None
+    ncol = len(variables) + int(curve)
+    with plt.rc_context(_STYLE):
+        fig, ax = plt.subplots(2, ncol, figsize=(3.6 * ncol, 5.2), constrained_layout=True,
+                               gridspec_kw={"height_ratios": [3, 1]}, squeeze=False)
+        for i, n in enumerate(variables):
+            tm, ym = meas[n]
+            tf, yf = fit[n]
+            u = units.get(n, "")
+            lab = f"{n} [{u}]" if u else n
+            a = ax[0, i]
+            a.plot(tm, ym, "o", ms=2.5, color="0.35", label="measured")
+            a.plot(tf, yf, "-", color="C3", lw=1.4, label="fit")
+            a.set(ylabel=lab, title=n)
+            a.legend(loc="best")
+            r = ax[1, i]
+            res = ym - np.interp(tm, tf, yf)
+            r.plot(tm, res, ".", ms=2.5, color="C0")
+            r.axhline(0, color="k", lw=0.6)
+            rms = float(np.sqrt(np.nanmean(res**2)))
+            r.set(xlabel="t [s]", ylabel=f"residual [{u}]" if u else "residual", title=f"rms {rms:.3g}")
+            r.sharex(a)
+        if curve:
+            a = ax[0, -1]
+            sets, labels, styles = [], [], []
+            if true_params is not None:
+                sets.append(true_params)
+                labels.append("true")
+            if fitted_params is not None:
+                sets.append(fitted_params)
+                labels.append("fitted")
+            v_max = 2.0 * max(slip_curve(p, [0.0], rolling_speed)[3] for p in sets)
+            for p, lab, style, c in zip(sets, labels, ("-", "--"), ("0.2", "C3")):
+                _draw_slip_curves(a, p, rolling_speed, [lab], v_max, style=style, colors=[c])
+            a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", title="slip curve: true vs fitted",
+                  xlim=(0, v_max), ylim=(0, None))
+            a.legend(loc="lower right")
+            txt = ax[1, -1]
+            txt.axis("off")
+            rows = []
+            for k in SLIP_PARAMETERS:
+                tv = slip_parameters(true_params)[k] if true_params is not None else None
+                fv = slip_parameters(fitted_params)[k] if fitted_params is not None else None
+                rows.append([k, "" if tv is None else f"{tv:.4g}", "" if fv is None else f"{fv:.4g}"])
+            tab = txt.table(cellText=rows, colLabels=["parameter", "true", "fitted"], loc="center", cellLoc="right")
+            tab.auto_set_font_size(False)
+            tab.set_fontsize(7.5)
+            tab.scale(1.0, 0.95)
+        fig.suptitle(title or "fit: measured vs fitted")
+    return _finish(fig, path, dpi)
+
+
+# ----------------------------------------------------------------------------- dispatcher
+
+PLOT_KINDS = ("auto", "dashboard", "slip-curve", "sweep")
+
+
+def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x: str | None = None,
+         y: str | None = None, reduce: str | None = "final", title: str | None = None):
+    """Plot a stored result: the dashboard of a trajectory ('auto' / 'dashboard'),
+    its slip curve with the operating points ('slip-curve'), or a sweep figure
+    ('sweep', the default for anything that is not one trajectory)."""
+    if kind not in PLOT_KINDS:
+        raise ValueError(f"kind = {kind!r}: choose one of {PLOT_KINDS}")
+    traj = is_trajectory(ds)
+    if kind == "auto":
+        kind = "dashboard" if traj else "sweep"
+    if kind in ("dashboard", "slip-curve") and not traj:
+        dims = [d for d in ds.dims if d != "time"] if "x" not in ds.variables else [d for d in ds["x"].dims if d != "time"]
+        raise ValueError(f"kind {kind} needs one trajectory, this has dimensions {dims}: select one member "
+                         f"(--select DIM=VALUE) or use --kind sweep")
+    if kind == "dashboard":
+        return plot_trajectory(ds, path, title=title)
+    if kind == "slip-curve":
+        # curves at rest and at the fastest rolling speed of the run, which span its vAdhesion, vSlide
+        fastest = float(np.nanmax(wheel_parameters(ds)["radius"] * np.abs(ds["w_roll"].values)))
+        speeds = [0.0, round(fastest, 3)] if fastest > 0 else [0.0]
+        return plot_slip_curve(ds, path, rolling_speed=speeds, trajectory=ds, title=title)
+    return plot_sweep(ds, var, path, x=x, y=y, reduce=reduce, title=title)

@@ -1,0 +1,633 @@
+"""3D animation of trajectories: a small deterministic software renderer.
+
+The scene is what the spec's `Renderable` draws (spec `tire_shape`, `rim1_shape`,
+`rim2_shape`): a tire cylinder centred on frame_a with its axis along frame_a z,
+length `width`, diameter `2 radius`, colour `color`, and two thin rim spokes
+(diameter radius/3) along frame_a x and frame_a y, colour (0.8, 0.8, 0.8), that
+turn with the wheel. Around it: the ground y = 0 (checkerboard), the contact
+track r_road_0, optional contact-force arrows and a time label.
+
+Everything is drawn by a pinhole `Camera` and a NumPy z-buffer rasteriser
+(flat-shaded triangles, the ground ray-cast per pixel), so a frame is a pure
+function of the trajectory and the camera: tests project a body point with the
+same `Camera.project` and look at the pixel. Text, the track and the arrows go
+through Pillow; videos through imageio (`.mp4` with the ffmpeg binary shipped in
+the imageio-ffmpeg wheel, `.gif` with Pillow). Nothing here imports matplotlib.
+
+A scene is a list of `RigidBody`s, each a list of `Mesh`es in its body frame and
+a pose per sample. A wheel is one body; a vehicle (issue 5) adds its wheels and a
+chassis `box_mesh` body to the same list.
+"""
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+
+RIM_COLOR = (0.8, 0.8, 0.8)
+"""Colour of the rim spokes (spec `rim1_shape`, `rim2_shape`)."""
+SKY_COLOR = np.array([0.93, 0.95, 0.98])
+GROUND_COLORS = (np.array([0.78, 0.80, 0.76]), np.array([0.70, 0.72, 0.68]))
+TRACK_COLOR = (40, 40, 40)
+NORMAL_FORCE_COLOR = (0, 140, 0)
+FRICTION_FORCE_COLOR = (20, 60, 220)
+LIGHT_DIR = np.array([0.35, 0.85, 0.40]) / np.linalg.norm([0.35, 0.85, 0.40])
+
+
+# ----------------------------------------------------------------------------- meshes
+
+
+@dataclasses.dataclass(frozen=True)
+class Mesh:
+    """Triangles in a body frame with one colour.
+
+    `vertices` (n, 3) [m] in the body frame, `faces` (m, 3) vertex indices ordered
+    counter-clockwise seen from outside (outward normals), `color` RGB in [0, 1],
+    `specular` the highlight strength (the spec's specular_coefficient).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    color: tuple[float, float, float]
+    specular: float = 0.0
+    name: str = ""
+
+
+def _perpendicular_basis(axis: np.ndarray, width_direction: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    a = axis / np.linalg.norm(axis)
+    w = np.asarray(width_direction, float)
+    w = w - a * (w @ a)
+    if np.linalg.norm(w) < 1e-9:  # width_direction parallel to the axis: any perpendicular
+        w = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    w = w / np.linalg.norm(w)
+    return w, np.cross(a, w)
+
+
+def cylinder_mesh(
+    r_shape: Sequence[float],
+    length_direction: Sequence[float],
+    length: float,
+    width: float,
+    height: float,
+    color: Sequence[float],
+    *,
+    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+    specular: float = 0.0,
+    segments: int = 32,
+    name: str = "cylinder",
+) -> Mesh:
+    """A closed cylinder as Multibody.jl's `CylinderShape` describes it.
+
+    It starts at `r_shape` and extends `length` along `length_direction`; its
+    cross-section is an ellipse of diameters `width` (along `width_direction`
+    made perpendicular to the axis) and `height`. All in the body frame.
+    """
+    axis = np.asarray(length_direction, float)
+    axis = axis / np.linalg.norm(axis)
+    u, v = _perpendicular_basis(axis, width_direction)
+    phi = 2 * np.pi * np.arange(segments) / segments
+    ring = np.cos(phi)[:, None] * (0.5 * width) * u + np.sin(phi)[:, None] * (0.5 * height) * v
+    start = np.asarray(r_shape, float)
+    end = start + length * axis
+    verts = np.concatenate([start + ring, end + ring, [start, end]])
+    i = np.arange(segments)
+    j = (i + 1) % segments
+    c0, c1 = 2 * segments, 2 * segments + 1
+    # ring goes counter-clockwise about +axis, so these windings face outward
+    side = np.concatenate([np.stack([i, j, segments + j], 1), np.stack([i, segments + j, segments + i], 1)])
+    cap0 = np.stack([np.full(segments, c0), j, i], 1)
+    cap1 = np.stack([np.full(segments, c1), segments + i, segments + j], 1)
+    faces = np.concatenate([side, cap0, cap1])
+    return Mesh(verts, faces, tuple(float(c) for c in color[:3]), float(specular), name)
+
+
+def box_mesh(
+    r_shape: Sequence[float],
+    length_direction: Sequence[float],
+    length: float,
+    width: float,
+    height: float,
+    color: Sequence[float],
+    *,
+    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+    specular: float = 0.0,
+    name: str = "box",
+) -> Mesh:
+    """A box as Multibody.jl's `BoxShape` (e.g. a chassis): from `r_shape` along
+    `length_direction`, centred across, `width` along `width_direction`."""
+    a = np.asarray(length_direction, float)
+    a = a / np.linalg.norm(a)
+    u, v = _perpendicular_basis(a, width_direction)
+    start = np.asarray(r_shape, float)
+    corners = np.array([[i, j, k] for i in (0, 1) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
+    verts = start + corners[:, :1] * length * a + corners[:, 1:2] * width * u + corners[:, 2:3] * height * v
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = []
+    centre = verts.mean(0)
+    for q in quads:
+        t1, t2 = (q[0], q[1], q[2]), (q[0], q[2], q[3])
+        for t in (t1, t2):
+            n = np.cross(verts[t[1]] - verts[t[0]], verts[t[2]] - verts[t[0]])
+            faces.append(t if n @ (verts[t[0]] - centre) > 0 else (t[0], t[2], t[1]))
+    return Mesh(verts, np.array(faces), tuple(float(c) for c in color[:3]), float(specular), name)
+
+
+def wheel_meshes(radius: float, width: float, color: Sequence[float], specular_coefficient: float = 1.5,
+                 *, segments: int = 48) -> list[Mesh]:
+    """The spec's tire_shape, rim1_shape and rim2_shape in frame_a."""
+    tire = cylinder_mesh([0, 0, -width / 2], [0, 0, 1], width, 2 * radius, 2 * radius, color,
+                         specular=specular_coefficient, segments=segments, name="tire")
+    rim1 = cylinder_mesh([-radius, 0, 0], [1, 0, 0], 2 * radius, radius / 3, radius / 3, RIM_COLOR,
+                         specular=specular_coefficient, segments=12, name="rim1")
+    rim2 = cylinder_mesh([0, -radius, 0], [0, 1, 0], 2 * radius, radius / 3, radius / 3, RIM_COLOR,
+                         specular=specular_coefficient, segments=12, name="rim2")
+    return [tire, rim1, rim2]
+
+
+# ----------------------------------------------------------------------------- bodies and scene
+
+
+def _valid_samples(times: np.ndarray, *arrays: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(times)
+    for a in arrays:
+        ok &= np.all(np.isfinite(a.reshape(len(times), -1)), axis=1)
+    return ok
+
+
+def _orthonormalize(M: np.ndarray) -> np.ndarray:
+    u, _, vt = np.linalg.svd(M)
+    return u @ vt
+
+
+@dataclasses.dataclass(frozen=True)
+class RigidBody:
+    """Meshes moving with a frame: body point p sits at r_0 + R.T @ p.
+
+    `R` (T, 3, 3) maps world vectors into the body frame, like the spec's
+    frame_a.R, so its transpose is the spec's shape `R = transpose(frame_a.R)`.
+    """
+
+    meshes: list[Mesh]
+    times: np.ndarray
+    r_0: np.ndarray
+    R: np.ndarray
+    name: str = "body"
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(r_0, R) at time t, linear in r_0 and in R (re-orthonormalised) between samples."""
+        r, R = _interp(self.times, self.r_0, t), _interp(self.times, self.R, t)
+        return r, _orthonormalize(R)
+
+    def world_vertices(self, mesh: Mesh, t: float) -> np.ndarray:
+        r, R = self.pose(t)
+        return r + mesh.vertices @ R  # (R.T @ p).T == p.T @ R
+
+
+def _interp(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
+    k = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
+    if k == len(times) - 1 or times[k + 1] == times[k]:
+        return values[k]
+    a = (t - times[k]) / (times[k + 1] - times[k])
+    return (1 - a) * values[k] + a * values[k + 1]
+
+
+@dataclasses.dataclass(frozen=True)
+class Arrow:
+    """A force arrow drawn from `origin` (T, 3) along `vector` (T, 3) * scale."""
+
+    origin: np.ndarray
+    vector: np.ndarray
+    color: tuple[int, int, int]
+    label: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """Bodies, contact tracks and arrows sampled at `times` (valid samples only)."""
+
+    times: np.ndarray
+    bodies: list[RigidBody]
+    tracks: list[np.ndarray] = dataclasses.field(default_factory=list)
+    arrows: list[Arrow] = dataclasses.field(default_factory=list)
+    ground_height: float = 0.0
+    tile: float = 0.5
+    title: str = ""
+    length_scale: float = 0.3
+    """Typical body size [m] (the wheel radius): sets the camera distance."""
+
+    @property
+    def t0(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.times[-1])
+
+    def centre(self, t: float) -> np.ndarray:
+        """Mean position of the bodies: what the follow camera looks at."""
+        return np.mean([b.pose(t)[0] for b in self.bodies], axis=0) if self.bodies else np.zeros(3)
+
+
+def wheel_parameters(ds) -> dict:
+    """radius, width, color, specular_coefficient, render of the wheel in a Dataset.
+
+    Read from the `parameters` attribute (JSON) that `jaxwheel.io.to_dataset`
+    writes (a sweep store's `base_parameters`); a scalar coordinate or variable named like the parameter
+    (`joint.radius` or `radius`, e.g. a swept coordinate of a sweep store) wins.
+    """
+    params = json.loads(ds.attrs.get("parameters") or ds.attrs.get("base_parameters") or "{}")
+    out = {"radius": 0.3, "width": 0.035, "color": [1.0, 0.0, 0.0, 1.0], "specular_coefficient": 1.5, "render": True}
+    for key in out:
+        for name in (f"joint.{key}", key):
+            if name in params:
+                out[key] = params[name]
+            if name in getattr(ds, "variables", {}) and np.ndim(ds[name]) == 0 and key != "color":
+                out[key] = ds[name].item()
+    out["radius"] = float(out["radius"])
+    out["width"] = float(out["width"])
+    out["color"] = [float(c) for c in np.ravel(out["color"])]
+    out["specular_coefficient"] = float(out["specular_coefficient"])
+    out["render"] = bool(out["render"])
+    return out
+
+
+_REQUIRED = ("x", "y", "z", "R")
+
+
+def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
+    """A Scene of one wheel from a trajectory Dataset (`jaxwheel.io.to_dataset` /
+    `load_trajectory`, or one member selected from a sweep store).
+
+    Only samples up to t_end with finite values are used (after an early stop the
+    trajectory holds NaN). With `forces`, arrows show the normal force f_n e_n_0
+    (green) and the friction force -f_lat e_lat_0 - f_long e_long_0 (blue) at the
+    contact point, scaled so the largest f_n is 1.5 radius long.
+    """
+    missing = [k for k in _REQUIRED if k not in ds.variables]
+    if missing:
+        raise ValueError(f"not a wheel trajectory: variables {missing} are missing (have {sorted(ds.data_vars)[:12]}...)")
+    extra = [d for d in ds["x"].dims if d != "time"]
+    if extra:
+        raise ValueError(f"the trajectory has extra dimensions {extra} (a sweep?): select one member first, "
+                         f"e.g. --select {extra[0]}=0")
+    p = wheel_parameters(ds)
+    t = np.asarray(ds["time"].values, float)
+    r_0 = np.stack([ds[k].values for k in ("x", "y", "z")], -1).astype(float)
+    R = np.asarray(ds["R"].values, float)
+    ok = _valid_samples(t, r_0, R)
+    if "t_end" in ds.variables:
+        ok &= t <= float(ds["t_end"].values) + 1e-12
+    if ok.sum() < 1:
+        raise ValueError("the trajectory has no valid samples to render")
+    t, r_0, R = t[ok], r_0[ok], R[ok]
+    meshes = wheel_meshes(p["radius"], p["width"], p["color"], p["specular_coefficient"]) if p["render"] else []
+    tracks = [np.asarray(ds["r_road_0"].values, float)[ok]] if "r_road_0" in ds.variables else []
+    arrows = []
+    if forces and all(k in ds.variables for k in ("f_n", "e_n_0", "f_lat", "e_lat_0", "f_long", "e_long_0", "r_road_0")):
+        f_n = np.asarray(ds["f_n"].values, float)[ok]
+        scale = 1.5 * p["radius"] / max(float(np.max(np.abs(f_n))), 1e-12)
+        origin = tracks[0]
+        normal = f_n[:, None] * ds["e_n_0"].values[ok]
+        friction = -(np.asarray(ds["f_lat"].values)[ok, None] * ds["e_lat_0"].values[ok]
+                     + np.asarray(ds["f_long"].values)[ok, None] * ds["e_long_0"].values[ok])
+        arrows = [Arrow(origin, scale * normal, NORMAL_FORCE_COLOR, "f_n"),
+                  Arrow(origin, scale * friction, FRICTION_FORCE_COLOR, "friction")]
+    return Scene(t, [RigidBody(meshes, t, r_0, R, name="wheel")], tracks, arrows,
+                 tile=tile if tile is not None else max(2 * p["radius"], 0.1), length_scale=p["radius"],
+                 title=ds.attrs.get("status_message", ""))
+
+
+# ----------------------------------------------------------------------------- camera
+
+
+@dataclasses.dataclass(frozen=True)
+class Camera:
+    """A pinhole camera: `eye` looks at `target`, vertical field of view `fov_y` [deg],
+    image `width` x `height` pixels. Pixel (row i, column j) covers
+    [j, j+1) x [i, i+1) of the image plane; rows grow downward."""
+
+    eye: np.ndarray
+    target: np.ndarray
+    width: int = 640
+    height: int = 480
+    fov_y: float = 40.0
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(right, up, forward) unit vectors in the world."""
+        f = np.asarray(self.target, float) - np.asarray(self.eye, float)
+        f = f / np.linalg.norm(f)
+        r = np.cross(f, self.up)
+        r = r / np.linalg.norm(r)
+        return r, np.cross(r, f), f
+
+    @property
+    def focal(self) -> float:
+        return 0.5 * self.height / math.tan(math.radians(self.fov_y) / 2)
+
+    def to_view(self, points: np.ndarray) -> np.ndarray:
+        """World points (..., 3) -> camera coordinates (right, up, depth)."""
+        r, u, f = self.basis()
+        d = np.asarray(points, float) - np.asarray(self.eye, float)
+        return np.stack([d @ r, d @ u, d @ f], -1)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """World points (..., 3) -> (column, row, depth): continuous pixel coordinates
+        (the pixel is (int(row), int(column))) and the depth along the view axis [m]."""
+        v = self.to_view(points)
+        z = v[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            col = 0.5 * self.width + self.focal * v[..., 0] / z
+            row = 0.5 * self.height - self.focal * v[..., 1] / z
+        return np.stack([col, row, z], -1)
+
+
+def follow_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480), azimuth: float = 35.0,
+                  elevation: float = 20.0, distance: float | None = None, fov_y: float = 40.0) -> Camera:
+    """A camera at a fixed offset from the bodies' centre at time t: it follows the wheel.
+
+    `azimuth` [deg] turns the view from the world +z side (looking at the wheel's
+    initial axis) toward +x; `elevation` [deg] above the ground; `distance`
+    defaults to 7 body sizes (radius).
+    """
+    c = scene.centre(t)
+    d = distance if distance is not None else 7.0 * scene.length_scale
+    az, el = math.radians(azimuth), math.radians(elevation)
+    offset = d * np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
+    return Camera(c + offset, c, width=size[0], height=size[1], fov_y=fov_y)
+
+
+# ----------------------------------------------------------------------------- rasteriser
+
+
+def _shade(color: np.ndarray, normals: np.ndarray, view_dirs: np.ndarray, specular: float) -> np.ndarray:
+    """Flat Blinn-Phong: ambient + diffuse from LIGHT_DIR + white highlight of
+    strength 0.25 * specular (the spec's specular_coefficient)."""
+    lam = np.clip(normals @ LIGHT_DIR, 0.0, 1.0)
+    h = LIGHT_DIR - view_dirs
+    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    spec = 0.25 * specular * np.clip(np.sum(normals * h, -1), 0.0, 1.0) ** 24
+    rgb = color[None, :] * (0.45 + 0.55 * lam[:, None]) + spec[:, None]
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def _raster_triangles(img: np.ndarray, zbuf: np.ndarray, tri: np.ndarray, colors: np.ndarray) -> None:
+    """Fill triangles tri (n, 3, 3) of (column, row, depth) into img/zbuf (z-test,
+    pixel centres sampled, depth interpolated as 1/z)."""
+    H, W = zbuf.shape
+    for (p0, p1, p2), c in zip(tri, colors):
+        x0 = max(int(math.floor(min(p0[0], p1[0], p2[0]))), 0)
+        x1 = min(int(math.ceil(max(p0[0], p1[0], p2[0]))), W)
+        y0 = max(int(math.floor(min(p0[1], p1[1], p2[1]))), 0)
+        y1 = min(int(math.ceil(max(p0[1], p1[1], p2[1]))), H)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        area = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0])
+        if abs(area) < 1e-12:
+            continue
+        xs = np.arange(x0, x1) + 0.5
+        ys = (np.arange(y0, y1) + 0.5)[:, None]
+        w0 = ((p1[0] - xs) * (p2[1] - ys) - (p1[1] - ys) * (p2[0] - xs)) / area
+        w1 = ((p2[0] - xs) * (p0[1] - ys) - (p2[1] - ys) * (p0[0] - xs)) / area
+        w2 = 1.0 - w0 - w1
+        inside = (w0 >= 0) & (w1 >= 0) & (w2 >= 0)
+        if not inside.any():
+            continue
+        z = 1.0 / (w0 / p0[2] + w1 / p1[2] + w2 / p2[2])
+        zb = zbuf[y0:y1, x0:x1]
+        m = inside & (z < zb)
+        zb[m] = z[m]
+        img[y0:y1, x0:x1][m] = c
+
+
+def _ground(cam: Camera, scene: Scene, H: int, W: int) -> tuple[np.ndarray, np.ndarray]:
+    """Ray-cast the checkerboard plane y = ground_height; sky above the horizon.
+
+    The camera has no roll (its right vector is horizontal), so a ray's slope, its
+    distance to the plane and the fog depend on the image row only.
+    """
+    r, u, f = cam.basis()
+    cols = ((np.arange(W) + 0.5 - 0.5 * W) / cam.focal).astype(np.float32)
+    rows = (0.5 * H - (np.arange(H) + 0.5)) / cam.focal
+    eye = np.asarray(cam.eye, float)
+    dy = f[1] + rows * u[1]  # r[1] == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (scene.ground_height - eye[1]) / dy
+    hit = (dy < 0) & (t > 0)
+    t = np.where(hit, t, np.inf)
+    img = np.empty((H, W, 3), np.float32)
+    img[~hit] = SKY_COLOR
+    if hit.any():
+        th = t[hit][:, None].astype(np.float32)
+        rh = rows[hit][:, None].astype(np.float32)
+        px = np.float32(eye[0] / scene.tile) + th * ((np.float32(f[0]) + rh * np.float32(u[0]) + cols * np.float32(r[0])) / np.float32(scene.tile))
+        pz = np.float32(eye[2] / scene.tile) + th * ((np.float32(f[2]) + rh * np.float32(u[2]) + cols * np.float32(r[2])) / np.float32(scene.tile))
+        checker = ((np.floor(px) + np.floor(pz)) % 2).astype(np.intp)
+        # fade the far ground into the sky so the checkerboard does not alias there
+        fog = np.clip((t[hit] - 12 * scene.tile) / (60 * scene.tile), 0, 1)[:, None, None]
+        palette = (1 - fog) * np.stack(GROUND_COLORS)[None] + fog * SKY_COLOR  # (rows, 2, 3)
+        img[hit] = palette.astype(np.float32)[np.arange(len(th))[:, None], checker]
+    return img, np.broadcast_to(t[:, None], (H, W)).copy()  # rays have unit forward component: t is the depth
+
+
+def _polyline_px(cam: Camera, pts: np.ndarray, near: float) -> list[tuple[float, float]]:
+    p = cam.project(pts)
+    keep = p[:, 2] > near
+    return [(float(a), float(b)) for a, b in p[keep, :2]]
+
+
+def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: tuple[int, int] = (640, 480),
+                 forces: bool = True, label: str | None = None, near: float = 0.05,
+                 supersample: int = 1) -> np.ndarray:
+    """One frame at time t as an (height, width, 3) uint8 array.
+
+    **Arguments:**
+
+    - `scene`: from `wheel_scene`.
+    - `t`: time [s], clipped to the scene's samples.
+    - `camera`: default `follow_camera(scene, t, size=size)`.
+    - `forces`: draw the scene's force arrows.
+    - `label`: text in the top-left corner (default `t = ... s`).
+    - `supersample`: anti-aliasing factor (2 renders 4x the pixels and averages).
+    """
+    from PIL import Image, ImageDraw
+
+    t = float(np.clip(t, scene.t0, scene.t1))
+    cam = camera if camera is not None else follow_camera(scene, t, size=size)
+    if supersample > 1:  # render s times larger with the same view, then average s x s blocks
+        s = int(supersample)
+        big = dataclasses.replace(cam, width=cam.width * s, height=cam.height * s)
+        frame = render_frame(scene, t, big, forces=forces, label=label, near=near).astype(np.float32)
+        frame = frame.reshape(cam.height, s, cam.width, s, 3).mean(axis=(1, 3))
+        return (frame + 0.5).astype(np.uint8)
+    W, H = cam.width, cam.height
+    ground, zbuf = _ground(cam, scene, H, W)
+    img = Image.fromarray((ground * 255).astype(np.uint8))
+    draw = ImageDraw.Draw(img)
+    lw = max(1, round(H / 240))
+    for track in scene.tracks:  # the track lies on the ground: drawn before the bodies, which occlude it
+        upto = track[: np.searchsorted(scene.times, t, side="right")]
+        line = _polyline_px(cam, upto, near)
+        if len(line) >= 2:
+            draw.line(line, fill=TRACK_COLOR, width=lw, joint="curve")
+    rgb = np.asarray(img, dtype=np.float64) / 255.0
+    rgb = np.array(rgb)
+    r_cam, u_cam, f_cam = cam.basis()
+    for body in scene.bodies:
+        for mesh in body.meshes:
+            v = body.world_vertices(mesh, t)
+            tri_w = v[mesh.faces]
+            n = np.cross(tri_w[:, 1] - tri_w[:, 0], tri_w[:, 2] - tri_w[:, 0])
+            n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+            cen = tri_w.mean(1)
+            view = cen - np.asarray(cam.eye)
+            view = view / np.linalg.norm(view, axis=-1, keepdims=True)
+            front = np.sum(n * view, -1) < 0  # back faces of a closed mesh are hidden anyway
+            proj = cam.project(v)[mesh.faces]
+            front &= np.all(proj[..., 2] > near, axis=1)
+            if not front.any():
+                continue
+            cols = _shade(np.asarray(mesh.color), n[front], view[front], mesh.specular)
+            _raster_triangles(rgb, zbuf, proj[front], cols)
+    img = Image.fromarray((rgb * 255 + 0.5).astype(np.uint8))
+    draw = ImageDraw.Draw(img)
+    if forces and scene.arrows:
+        for arrow in scene.arrows:
+            o, vec = _interp(scene.times, arrow.origin, t), _interp(scene.times, arrow.vector, t)
+            _draw_arrow(draw, cam, o, o + vec, arrow.color, 2 * lw, near)
+    font = _font(max(10, H // 26))
+    text = label if label is not None else f"t = {t:6.3f} s"
+    draw.text((8, 6), text, fill=(0, 0, 0), font=font)
+    if forces and scene.arrows:
+        step = H // 26 + 4
+        y = H - 8 - len(scene.arrows) * step
+        for arrow in scene.arrows:
+            draw.line([(8, y + step // 2), (8 + 2 * step, y + step // 2)], fill=arrow.color, width=2 * lw)
+            draw.text((12 + 2 * step, y), arrow.label, fill=arrow.color, font=font)
+            y += step
+    return np.asarray(img)
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1 has one bitmap size only
+        return ImageFont.load_default()
+
+
+def _draw_arrow(draw, cam: Camera, a: np.ndarray, b: np.ndarray, color, width: int, near: float) -> None:
+    pa, pb = cam.project(np.stack([a, b]))
+    if pa[2] <= near or pb[2] <= near:
+        return
+    d = pb[:2] - pa[:2]
+    L = float(np.hypot(*d))
+    if L < 2:
+        return
+    draw.line([tuple(pa[:2]), tuple(pb[:2])], fill=color, width=width)
+    e = d / L
+    n = np.array([-e[1], e[0]])
+    head = min(0.3 * L, 6.0 * width)
+    tip = pb[:2]
+    draw.polygon([tuple(tip), tuple(tip - head * e + 0.5 * head * n), tuple(tip - head * e - 0.5 * head * n)], fill=color)
+
+
+# ----------------------------------------------------------------------------- animation
+
+
+def frame_times(t0: float, t1: float, fps: float = 30.0, speed: float = 1.0) -> np.ndarray:
+    """Simulation times of the frames: playback at `speed` times real time,
+    `fps` frames per second of video, from t0 through t1 (last frame <= t1)."""
+    if fps <= 0 or speed <= 0:
+        raise ValueError(f"fps = {fps} and speed = {speed} must be > 0")
+    n = int(math.floor((t1 - t0) * fps / speed + 1e-9)) + 1
+    return t0 + np.arange(n) * (speed / fps)
+
+
+def render_frames(scene: Scene, times: Sequence[float], *, size: tuple[int, int] = (640, 480),
+                  forces: bool = True, camera: Callable[[Scene, float], Camera] | None = None,
+                  speed: float | None = None, supersample: int = 1) -> Iterator[np.ndarray]:
+    """Frames at the given times (a generator of (height, width, 3) uint8 arrays)."""
+    for t in times:
+        cam = camera(scene, t) if camera is not None else follow_camera(scene, t, size=size)
+        label = f"t = {t:6.3f} s" + (f"   x{speed:g}" if speed is not None and speed != 1 else "")
+        yield render_frame(scene, t, cam, forces=forces, label=label, supersample=supersample)
+
+
+def write_video(frames, path: str | Path, fps: float = 30.0) -> Path:
+    """Write frames to .mp4 (H.264 through imageio-ffmpeg's bundled ffmpeg) or .gif (Pillow).
+
+    Returns the path; the file is written under a temporary name and renamed.
+    """
+    try:
+        import imageio.v2 as iio
+    except ImportError:
+        raise ImportError("video output needs imageio and imageio-ffmpeg: pip install 'jaxwheel[viz]'") from None
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".mp4", ".gif"):
+        raise ValueError(f"{path}: video format must be .mp4 or .gif")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".partial" + path.suffix)
+    n = 0
+    if suffix == ".mp4":
+        writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8,
+                                pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
+                                output_params=["-preset", "veryfast"])
+    else:
+        # GIF frame durations are whole hundredths of a second.
+        writer = iio.get_writer(tmp, format="GIF-PIL", mode="I", duration=round(100 / fps) * 10, loop=0)
+    try:
+        for frame in frames:
+            if suffix == ".mp4" and (frame.shape[0] % 2 or frame.shape[1] % 2):
+                raise ValueError(f"{path}: H.264 needs an even frame size, got {frame.shape[1]}x{frame.shape[0]}")
+            writer.append_data(frame)
+            n += 1
+    finally:
+        writer.close()
+    if n == 0:
+        tmp.unlink(missing_ok=True)
+        raise ValueError(f"{path}: no frames to write")
+    tmp.replace(path)
+    return path
+
+
+def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed: float = 1.0,
+                     size: tuple[int, int] = (640, 480), forces: bool = True,
+                     t_range: tuple[float | None, float | None] = (None, None),
+                     camera: Callable[[Scene, float], Camera] | None = None, supersample: int = 1) -> Path:
+    """Animate a trajectory to `path` (.mp4 or .gif; .png writes the first frame).
+
+    **Arguments:**
+
+    - `ds_or_scene`: a trajectory Dataset or a `Scene`.
+    - `fps`: video frames per second; `speed`: simulated seconds per real second
+      (1 = real time, 0.25 = slow motion).
+    - `size`: (width, height) in pixels.
+    - `forces`: draw the contact-force arrows.
+    - `t_range`: (start, stop) simulation times, None for the trajectory's ends.
+    - `camera`: `(scene, t) -> Camera`; default follows the wheel.
+    - `supersample`: anti-aliasing factor (2: four times the work per frame).
+
+    **Returns:** the path written.
+    """
+    scene = ds_or_scene if isinstance(ds_or_scene, Scene) else wheel_scene(ds_or_scene, forces=forces)
+    t0 = scene.t0 if t_range[0] is None else max(scene.t0, float(t_range[0]))
+    t1 = scene.t1 if t_range[1] is None else min(scene.t1, float(t_range[1]))
+    if t1 < t0:
+        raise ValueError(f"empty time range {t0}..{t1} (the trajectory covers {scene.t0}..{scene.t1} s)")
+    times = frame_times(t0, t1, fps, speed)
+    path = Path(path)
+    if path.suffix.lower() == ".png":
+        from PIL import Image
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cam = camera(scene, t0) if camera is not None else None
+        Image.fromarray(render_frame(scene, t0, cam, size=size, forces=forces, supersample=supersample)).save(path)
+        return path
+    frames = render_frames(scene, times, size=size, forces=forces, camera=camera, speed=speed, supersample=supersample)
+    return write_video(frames, path, fps)
