@@ -25,15 +25,16 @@ The orientation is a quaternion (see `rotations`), w_0 the world angular velocit
 import jax.numpy as jnp
 
 from ._types import Array, Float
+from ._vec import V3, quat_columns, quat_rate
 from .friction import limit_S_triple
-from .rotations import abs_middle_rate, quat_derivative, quat_to_matrix
 from .state import WheelState
 from .wheel import SlippingWheel
 
-E_N = jnp.array([0.0, 1.0, 0.0])
+E_N = V3(0.0, 1.0, 0.0)
 """e_n_0 of the flat road."""
-E_S = jnp.array([1.0, 0.0, 0.0])
+E_S = V3(1.0, 0.0, 0.0)
 """e_s_0 of the flat road (its heading)."""
+_UNIT = {1: V3(1.0, 0.0, 0.0), 2: V3(0.0, 1.0, 0.0), 3: V3(0.0, 0.0, 1.0)}
 
 
 def state_size(wheel: SlippingWheel) -> int:
@@ -56,29 +57,42 @@ def _safe_norm2(a, b):
     return jnp.where(nz, jnp.sqrt(jnp.where(nz, sq, 1.0)), 0.0)
 
 
-def mechanics(wheel: SlippingWheel, s: Float[Array, " n"]) -> dict[str, Array]:
+def _abs_middle_rate(sequence, columns, w_0: V3):
+    """|der(angles[2])| from the orientation alone (see rotations.abs_middle_rate)."""
+    i, j, k = sequence
+    n = _UNIT[i].cross(columns[k - 1])
+    n2 = n.dot(n)
+    locked = n2 < 1e-24
+    inv = 1.0 / jnp.sqrt(jnp.where(locked, 1.0, n2))
+    fallback = w_0.dot(columns[j - 1])
+    return jnp.abs(jnp.where(locked, fallback, w_0.dot(n) * inv))
+
+
+def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], *, observe: bool = True) -> dict:
     """Every quantity of the spec at the flat state `s`, plus `deriv` = ds/dt.
 
-    The vector field uses only `deriv`; XLA removes the rest there.
+    Vectors are `V3` triples of scalars so that the batched right-hand side
+    vectorises (see `_vec`). With `observe=False` only `deriv` and `flatness`
+    are returned (the vector field).
     """
     joint, body = wheel.joint, wheel.body
     radius = joint.radius
     if joint.elastic_contact:
         x, y, z, vx, vy, vz = (s[i] for i in range(6))
-        q, w_0 = s[6:10], s[10:13]
+        q, w_0 = s[6:10], V3(s[10], s[11], s[12])
     else:
         x, z, vx, vz = (s[i] for i in range(4))
-        q, w_0 = s[4:8], s[8:11]
-    R = quat_to_matrix(q)
-    e_axis = R[:, 2]
+        q, w_0 = s[4:8], V3(s[8], s[9], s[10])
+    columns = quat_columns(q)
+    e_axis = columns[2]
     # Contact frame (the spec's aux, e_long_0, e_lat_0); on y = 0, aux = (a_z, 0, -a_x).
-    aux = jnp.cross(E_N, e_axis)
-    cos_camber = jnp.sqrt(jnp.maximum(aux @ aux, 1e-12))
+    aux = E_N.cross(e_axis)
+    cos_camber = jnp.sqrt(jnp.maximum(aux.dot(aux), 1e-12))
     e_long = aux / cos_camber
-    e_lat = -jnp.cross(e_long, E_N)
-    d = jnp.cross(e_long, e_axis)
-    a_dot = jnp.cross(w_0, e_axis)
-    cos_camber_dot = -e_axis[1] * a_dot[1] / cos_camber
+    e_lat = -e_long.cross(E_N)
+    d = e_long.cross(e_axis)
+    a_dot = w_0.cross(e_axis)
+    cos_camber_dot = -e_axis.y * a_dot.y / cos_camber
     if joint.elastic_contact:
         lam = y / cos_camber
         pen = radius - lam
@@ -87,33 +101,32 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"]) -> dict[str, Array]:
         lam = radius
         y, vy = radius * cos_camber, radius * cos_camber_dot
         pen = jnp.zeros_like(radius)
-    r_0 = jnp.stack([x, y, z])
-    v_0 = jnp.stack([vx, vy, vz])
-    delta = lam * d
-    r_road = r_0 + delta
-    v_contact = v_0 + jnp.cross(w_0, delta)
-    v_slip_long = v_contact @ e_long
-    v_slip_lat = v_contact @ e_lat
+    v_0 = V3(vx, vy, vz)
+    delta = d * lam
+    v_contact = v_0 + w_0.cross(delta)
+    v_slip_long = v_contact.dot(e_long)
+    v_slip_lat = v_contact.dot(e_lat)
     v_slip = _safe_norm2(v_slip_long, v_slip_lat) + joint.v_small
     # Only |w_roll| enters the slip law, and it is the same on both Cardan
     # branches, so it is well defined from the quaternion.
-    w_roll_abs = abs_middle_rate(joint.sequence, R, w_0)
+    w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
     vAdhesion = jnp.maximum(joint.vAdhesion_min, joint.sAdhesion * jnp.abs(radius * w_roll_abs))
     vSlide = jnp.maximum(joint.vSlide_min, joint.sSlide * jnp.abs(radius * w_roll_abs))
     mu = limit_S_triple(vAdhesion, vSlide, joint.mu_A, joint.mu_S, v_slip)
     # f_wheel_0 = f_n * u: friction opposes the contact-point slip velocity.
-    u = E_N - mu * (v_slip_lat * e_lat + v_slip_long * e_long) / v_slip
+    u = E_N - (e_lat * v_slip_lat + e_long * v_slip_long) * (mu / v_slip)
 
     m, I_axis, I_long = body.m, body.I_axis, body.I_long
-    gvec = wheel.g * wheel.n / jnp.sqrt(wheel.n @ wheel.n)
+    n_g = V3.of(wheel.n)
+    gvec = n_g * (wheel.g / jnp.sqrt(n_g.dot(n_g)))
 
     def inv_inertia(vec):
         # World inertia I_long*1 + (I_axis - I_long) e_axis e_axis^T, inverted.
-        return vec / I_long + (1.0 / I_axis - 1.0 / I_long) * e_axis * (e_axis @ vec)
+        return vec / I_long + e_axis * ((1.0 / I_axis - 1.0 / I_long) * e_axis.dot(vec))
 
-    w_axis = w_0 @ e_axis
-    gyro = (I_axis - I_long) * w_axis * jnp.cross(w_0, e_axis)  # w_0 x (I w_0)
-    p = inv_inertia(jnp.cross(delta, u))  # angular acceleration per unit f_n
+    w_axis = w_0.dot(e_axis)
+    gyro = w_0.cross(e_axis) * ((I_axis - I_long) * w_axis)  # w_0 x (I w_0)
+    p = inv_inertia(delta.cross(u))  # angular acceleration per unit f_n
     w_dot0 = -inv_inertia(gyro)
     if joint.elastic_contact:
         f_n = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot)
@@ -121,53 +134,59 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"]) -> dict[str, Array]:
         # ddot(y) = f_n u_y/m + g_y must equal radius*ddot(cos_camber), with
         # ddot(cos_camber) = -a_dot_y^2/cos^3 - a_y*ddot(a_y)/cos and
         # ddot(a_y) = w_dot . (e_axis x e_y) + (w_0 x a_dot)_y, w_dot = f_n p + w_dot0.
-        k = jnp.cross(e_axis, E_N)
-        ratio = radius * e_axis[1] / cos_camber
-        alpha = u[1] / m + ratio * (p @ k)
+        k = e_axis.cross(E_N)
+        ratio = radius * e_axis.y / cos_camber
+        alpha = u.y / m + ratio * p.dot(k)
         beta = (
-            -gvec[1]
-            - radius * a_dot[1] ** 2 / cos_camber**3
-            - ratio * (w_dot0 @ k + jnp.cross(w_0, a_dot)[1])
+            -gvec.y
+            - radius * a_dot.y**2 / cos_camber**3
+            - ratio * (w_dot0.dot(k) + w_0.cross(a_dot).y)
         )
         f_n = beta / alpha
-    f_wheel = f_n * u
+    f_wheel = u * f_n
     acc = f_wheel / m + gvec
-    w_dot = f_n * p + w_dot0
-    q_dot = quat_derivative(q, w_0)
+    w_dot = p * f_n + w_dot0
+    q_dot = quat_rate(q, w_0)
     if joint.elastic_contact:
-        deriv = jnp.concatenate([v_0, acc, q_dot, w_dot])
+        deriv = (vx, vy, vz, acc.x, acc.y, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z)
     else:
-        liftoff = jnp.maximum(0.0, -f_n)
-        deriv = jnp.concatenate([v_0[::2], acc[::2], q_dot, w_dot, liftoff[None]])
+        deriv = (vx, vz, acc.x, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z, jnp.maximum(0.0, -f_n))
+    out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=s.dtype) for c in deriv]), flatness=jnp.abs(e_axis.y))
+    if not observe:
+        return out
 
+    r_0 = V3(x, y, z)
+    r_road = r_0 + delta
     f = f_n * mu
-    v_along = v_0 @ e_long
+    v_along = v_0.dot(e_long)
     denom = jnp.where(jnp.abs(v_along) < joint.v_small, joint.v_small, v_along)
-    energy = 0.5 * m * (v_0 @ v_0) + 0.5 * (I_long * (w_0 @ w_0) + (I_axis - I_long) * w_axis**2) - m * (gvec @ r_0)
+    energy = 0.5 * m * v_0.dot(v_0) + 0.5 * (I_long * w_0.dot(w_0) + (I_axis - I_long) * w_axis**2) - m * gvec.dot(r_0)
+    full = lambda c: jnp.broadcast_to(jnp.asarray(c, dtype=s.dtype), x.shape)
+    vec = lambda v: jnp.stack([full(v.x), full(v.y), full(v.z)], axis=-1)
     return dict(
-        deriv=deriv,
+        out,
         x=x,
         y=y,
         z=z,
-        R=R.T,
-        r_road_0=r_road,
-        f_wheel_0=f_wheel,
+        R=jnp.stack([vec(c) for c in columns], axis=-2),  # rows of frame_a.R = columns of body->world
+        r_road_0=vec(r_road),
+        f_wheel_0=vec(f_wheel),
         f_n=f_n,
         f_lat=f * v_slip_lat / v_slip,
         f_long=f * v_slip_long / v_slip,
-        e_axis_0=e_axis,
-        delta_0=delta,
+        e_axis_0=vec(e_axis),
+        delta_0=vec(delta),
         pen=pen,
-        e_n_0=E_N,
-        e_lat_0=e_lat,
-        e_long_0=e_long,
-        e_s_0=E_S,
-        s=r_road[0],
-        w=r_road[2],
-        v_0=v_0,
-        w_0=w_0,
-        vContact_0=v_contact,
-        aux=aux,
+        e_n_0=vec(E_N),
+        e_lat_0=vec(e_lat),
+        e_long_0=vec(e_long),
+        e_s_0=vec(E_S),
+        s=r_road.x,
+        w=r_road.z,
+        v_0=vec(v_0),
+        w_0=vec(w_0),
+        vContact_0=vec(v_contact),
+        aux=vec(aux),
         v_slip_long=v_slip_long,
         v_slip_lat=v_slip_lat,
         v_slip=v_slip,
@@ -177,10 +196,9 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"]) -> dict[str, Array]:
         vSlide=vSlide,
         w_axis=w_axis,
         energy=energy,
-        flatness=jnp.abs(e_axis @ E_N),
     )
 
 
 def vector_field(t, s, wheel: SlippingWheel):
     """diffrax vector field: d(state)/dt."""
-    return mechanics(wheel, s)["deriv"]
+    return mechanics(wheel, s, observe=False)["deriv"]

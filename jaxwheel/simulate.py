@@ -213,7 +213,7 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
     ts_used = jnp.where(valid, ts, jnp.linspace(0.0, 1.0, ts.shape[0]))
 
     def flat(t, y, args, **kwargs):
-        return mechanics(args, y)["flatness"] >= 0.99
+        return mechanics(args, y, observe=False)["flatness"] >= 0.99
 
     def invalid(t, y, args, **kwargs):
         return ~valid
@@ -235,8 +235,7 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
     ys, y_end = sol.ys[0], sol.ys[1][0]
     t_end = sol.ts[1][0]
     obs = jax.vmap(lambda s: mechanics(wheel_used, s))(jnp.where(jnp.isfinite(ys), ys, y0))
-    del obs["deriv"]
-    flatness = obs.pop("flatness")
+    del obs["deriv"], obs["flatness"]
     angles, der_angles = _continue_angles(wheel.joint.sequence, state_used.angles, obs["R"], obs["w_0"])
     obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
     simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
@@ -253,7 +252,6 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
     status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, Status.wheel_lying_flat, status)
     status = jnp.where((status == Status.success) & (liftoff > 0), Status.negative_normal_force, status)
     status = jnp.where(valid, status, Status.invalid_parameters)
-    del flatness
     return dict(
         obs,
         status=status.astype(jnp.int32),
