@@ -2,6 +2,8 @@ import jax
 
 # The tests are an entry point: float64 is switched on here, never by importing jaxwheel.
 jax.config.update("jax_enable_x64", True)
+# Two XLA CPU devices, for the multi-device sweep tests (must precede any JAX computation).
+jax.config.update("jax_num_cpu_devices", 2)
 
 import jax.numpy as jnp  # noqa: E402
 import pytest  # noqa: E402

@@ -1,0 +1,380 @@
+"""Sweep definitions: a TOML file names a base wheel, the swept parameters and the outputs.
+
+A sweep TOML has the sections of a simulation config ([joint], [body], [world],
+[initial], [time], [solver]; see `jaxwheel.config`) for the base case, plus
+
+    [sweep]            chunk_size, batch_size, samples, seed, sort
+    [sweep.parameters] one entry per swept parameter, named in config terms:
+                       "joint.mu_A" = {linspace = [0.2, 1.2, 11]}
+                       "joint.sAdhesion" = {geomspace = [0.01, 0.1, 5]}
+                       "body.m" = {values = [1.0, 2.0]}
+                       "initial.vx" = {uniform = [1.0, 10.0]}       (random)
+                       "initial.der_angles[2]" = {loguniform = [1, 50]}
+    [sweep.table]      explicit cases: equal-length columns, or file = "cases.csv"
+    [outputs]          directory, name, metrics, trajectories
+
+The case table is the outer product of the grid axes (`values`, `linspace`,
+`logspace`, `geomspace`, `arange`), of one block of `samples` random draws of
+every random parameter (`uniform`, `loguniform`, `normal`, `integers`), drawn
+from `seed`, and of the explicit table. Cases are numbered in C order (the last
+axis varies fastest); the store keeps them along one flat `case` dimension.
+"""
+
+import csv
+import dataclasses
+import hashlib
+import io as _io
+import itertools
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .config import SimulationConfig, parse_config
+from .io import VARIABLES
+
+PARAMETER_UNITS: dict[str, str] = {
+    "joint.radius": "m",
+    "joint.width": "m",
+    "joint.c_z": "N/m",
+    "joint.d_z": "N*s/m",
+    "joint.vAdhesion_min": "m/s",
+    "joint.vSlide_min": "m/s",
+    "joint.sAdhesion": "1",
+    "joint.sSlide": "1",
+    "joint.mu_A": "1",
+    "joint.mu_S": "1",
+    "joint.v_small": "m/s",
+    "joint.specular_coefficient": "1",
+    "body.m": "kg",
+    "body.I_axis": "kg*m^2",
+    "body.I_long": "kg*m^2",
+    "world.g": "m/s^2",
+    "initial.x": "m",
+    "initial.z": "m",
+    "initial.vx": "m/s",
+    "initial.vz": "m/s",
+    "initial.y": "m",
+    "initial.vy": "m/s",
+    **{f"initial.angles[{i}]": "rad" for i in (1, 2, 3)},
+    **{f"initial.der_angles[{i}]": "rad/s" for i in (1, 2, 3)},
+}
+"""Every sweepable parameter and its unit. Vector initial values are swept per
+component with the spec's 1-based index (der_angles[2] is the rolling rate)."""
+
+METRICS: dict[str, tuple[str, str]] = {
+    "status": ("1", "jaxwheel Status code (0 success, 1 max_steps_reached, 2 negative_normal_force, "
+                    "3 wheel_lying_flat, 4 invalid_parameters, 5 solver_failed)"),
+    "t_end": ("s", "time the integration reached"),
+    "num_steps": ("1", "solver steps (accepted and rejected)"),
+    "final_speed": ("m/s", "|v_0| at the last simulated output time"),
+    "final_w_axis": ("rad/s", "spin about the wheel axis at the last simulated output time"),
+    "distance": ("m", "path length of the wheel centre in the ground plane (x, z) over the simulated "
+                      "output times"),
+    "time_to_rolling": ("s", "first output time from which v_slip < vAdhesion holds to the end "
+                             "(NaN: not rolling at the end)"),
+    "braking_distance": ("m", "path length of the wheel centre in the ground plane until time_to_rolling: "
+                              "the skid (NaN: not rolling at the end)"),
+    "peak_f_long": ("N", "max |f_long| over the output times"),
+    "max_slip_ratio": ("1", "max |slip_ratio| over the output times"),
+    "min_f_n": ("N", "min f_n over the output times"),
+    "energy_dissipated": ("J", "energy at the first minus at the last simulated output time"),
+}
+"""Scalar metrics per case, computed from the saved samples (NaN samples after an
+early stop are ignored)."""
+
+DEFAULT_METRICS = tuple(METRICS)
+
+_AXES = ("values", "linspace", "logspace", "geomspace", "arange")
+_RANDOM = ("uniform", "loguniform", "normal", "integers")
+SWEEP_KEYS = {"chunk_size": 1024, "batch_size": 32, "samples": None, "seed": 0, "sort": True}
+OUTPUT_KEYS = {"directory": "out", "name": "sweep", "metrics": list(DEFAULT_METRICS), "trajectories": []}
+_BASE_SECTIONS = ("joint", "body", "world", "initial", "time", "solver")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep: the base case, the case table and what to keep."""
+
+    base: SimulationConfig
+    """The base simulation (parameters not swept, time grid, tolerances)."""
+    names: tuple[str, ...]
+    """Swept parameters in config terms ('joint.mu_A', 'initial.der_angles[2]', ...)."""
+    cases: np.ndarray
+    """(n_cases, len(names)) float64 case table."""
+    grid_axes: tuple[tuple[str, int], ...]
+    """(name, size) of each grid axis, in case-numbering order; () if not a pure grid."""
+    metrics: tuple[str, ...]
+    trajectories: tuple[str, ...]
+    chunk_size: int
+    batch_size: int
+    sort: bool
+    output_directory: Path
+    output_name: str
+    source: str
+    """The sweep TOML text (stored with the results)."""
+    where: str = "<sweep>"
+
+    @property
+    def n_cases(self) -> int:
+        return int(self.cases.shape[0])
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_cases // self.chunk_size)
+
+    def chunk_slice(self, i: int) -> slice:
+        return slice(i * self.chunk_size, min((i + 1) * self.chunk_size, self.n_cases))
+
+    @property
+    def fingerprint(self) -> str:
+        """Hash of everything that determines the results (not of the output location)."""
+        h = hashlib.sha256()
+        h.update(self.source.encode())
+        h.update(np.ascontiguousarray(self.cases).tobytes())
+        h.update(json.dumps([self.names, self.chunk_size, self.batch_size, self.sort,
+                             self.metrics, self.trajectories]).encode())
+        return h.hexdigest()[:16]
+
+    @property
+    def store_path(self) -> Path:
+        return self.output_directory / f"{self.output_name}.zarr"
+
+
+def _err(where, msg):
+    return ValueError(f"{where}: {msg}")
+
+
+def _numbers(where, key, value, n=None):
+    ok = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    if not ok or (n is not None and len(value) != n) or not value:
+        want = f"a list of {n} numbers" if n else "a non-empty list of numbers"
+        raise _err(where, f"[sweep.parameters] {key} = {value!r}: must be {want}")
+    if not all(math.isfinite(v) for v in value):
+        raise _err(where, f"[sweep.parameters] {key} = {value!r}: values must be finite")
+    return [float(v) for v in value]
+
+
+def _count(where, key, n):
+    if n != int(n) or n < 1:
+        raise _err(where, f"[sweep.parameters] {key}: the number of points {n:g} must be an integer >= 1")
+    return int(n)
+
+
+def _axis(where, name, kind, arg) -> np.ndarray:
+    key = f'"{name}" = {{{kind} = {arg!r}}}'
+    if kind == "values":
+        return np.asarray(_numbers(where, key, arg), dtype=float)
+    if kind == "arange":
+        a, b, step = _numbers(where, key, arg, 3)
+        if step <= 0 or b <= a:
+            raise _err(where, f"[sweep.parameters] {key}: needs start < stop and step > 0")
+        return np.arange(a, b, step)
+    a, b, n = _numbers(where, key, arg, 3)
+    n = _count(where, key, n)
+    if kind == "linspace":
+        return np.linspace(a, b, n)
+    if kind == "logspace":  # exponents, base 10, like numpy.logspace
+        return np.logspace(a, b, n)
+    if a <= 0 or b <= 0:  # geomspace
+        raise _err(where, f"[sweep.parameters] {key}: geomspace needs start > 0 and stop > 0")
+    return np.geomspace(a, b, n)
+
+
+def _random(where, name, kind, arg, rng, n) -> np.ndarray:
+    key = f'"{name}" = {{{kind} = {arg!r}}}'
+    a, b = _numbers(where, key, arg, 2)
+    if kind == "normal":
+        if b <= 0:
+            raise _err(where, f"[sweep.parameters] {key}: normal = [mean, std] needs std > 0")
+        return rng.normal(a, b, n)
+    if b <= a:
+        raise _err(where, f"[sweep.parameters] {key}: needs low < high")
+    if kind == "uniform":
+        return rng.uniform(a, b, n)
+    if kind == "integers":
+        return rng.integers(int(a), int(b), n, endpoint=True).astype(float)
+    if a <= 0:
+        raise _err(where, f"[sweep.parameters] {key}: loguniform needs low > 0")
+    return np.exp(rng.uniform(np.log(a), np.log(b), n))
+
+
+def _check_name(where, name, section="[sweep.parameters]"):
+    if name not in PARAMETER_UNITS:
+        raise _err(where, f"{section}: unknown parameter {name!r}; allowed: {', '.join(PARAMETER_UNITS)}")
+
+
+def _read_table(where, table, base_dir):
+    table = dict(table)
+    if "file" in table:
+        fname = table.pop("file")
+        if table:
+            raise _err(where, "[sweep.table]: give either file = '...' or columns, not both")
+        path = Path(fname) if Path(fname).is_absolute() else base_dir / fname
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise _err(where, f"[sweep.table] file = {fname!r}: cannot read: {e.strerror}") from None
+        rows = list(csv.reader(_io.StringIO(text)))
+        if len(rows) < 2:
+            raise _err(where, f"[sweep.table] file = {fname!r}: needs a header row and at least one case")
+        header = [h.strip() for h in rows[0]]
+        try:
+            data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
+        except ValueError as e:
+            raise _err(where, f"[sweep.table] file = {fname!r}: {e}") from None
+        if data.shape[1] != len(header):
+            raise _err(where, f"[sweep.table] file = {fname!r}: rows must have {len(header)} values")
+        table = {h: data[:, j].tolist() for j, h in enumerate(header)}
+    if not table:
+        raise _err(where, "[sweep.table]: empty; give columns or file = '...'")
+    lengths = set()
+    for name, col in table.items():
+        _check_name(where, name, "[sweep.table]")
+        _numbers(where, name, col)
+        lengths.add(len(col))
+    if len(lengths) != 1:
+        raise _err(where, f"[sweep.table]: columns must have equal lengths, got {sorted(lengths)}")
+    return {k: np.asarray(v, dtype=float) for k, v in table.items()}
+
+
+def _positive_int(where, section, key, value):
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise _err(where, f"[{section}] {key} = {value!r}: must be an integer >= 1")
+    return value
+
+
+def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -> SweepSpec:
+    """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here)."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise _err(where, f"not valid TOML: {e}") from None
+    allowed = ("description",) + _BASE_SECTIONS + ("sweep", "outputs")
+    for key in raw:
+        if key not in allowed:
+            hint = " (a sweep writes [outputs], not [output])" if key == "output" else ""
+            raise _err(where, f"unknown section or key {key!r}{hint}; allowed: {', '.join(allowed)}")
+    overrides = {}
+    for section in _BASE_SECTIONS:
+        value = raw.get(section, {})
+        if not isinstance(value, dict):
+            raise _err(where, f"{section} must be a [{section}] table")
+        overrides.update({f"{section}.{k}": v for k, v in value.items()})
+    base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides)
+
+    sweep = raw.get("sweep")
+    if not isinstance(sweep, dict):
+        raise _err(where, "missing [sweep] table with [sweep.parameters] and/or [sweep.table]")
+    for key in sweep:
+        if key not in tuple(SWEEP_KEYS) + ("parameters", "table"):
+            raise _err(where, f"unknown key {key!r} in [sweep]; allowed: {', '.join(tuple(SWEEP_KEYS) + ('parameters', 'table'))}")
+    opts = {**SWEEP_KEYS, **{k: v for k, v in sweep.items() if k in SWEEP_KEYS}}
+    chunk_size = _positive_int(where, "sweep", "chunk_size", opts["chunk_size"])
+    batch_size = _positive_int(where, "sweep", "batch_size", opts["batch_size"])
+    batch_size = min(batch_size, chunk_size)
+    if chunk_size % batch_size:
+        raise _err(where, f"[sweep] chunk_size = {chunk_size} must be a multiple of batch_size = {batch_size}")
+    if not isinstance(opts["seed"], int) or isinstance(opts["seed"], bool):
+        raise _err(where, f"[sweep] seed = {opts['seed']!r}: must be an integer")
+    if not isinstance(opts["sort"], bool):
+        raise _err(where, f"[sweep] sort = {opts['sort']!r}: must be true or false")
+
+    params = sweep.get("parameters", {})
+    if not isinstance(params, dict):
+        raise _err(where, "[sweep.parameters] must be a table")
+    blocks = []  # (names, columns (n, k)) combined by outer product
+    grid_axes = []
+    random = []
+    for name, spec in params.items():
+        _check_name(where, name)
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in _AXES + _RANDOM:
+            raise _err(where, f'[sweep.parameters] "{name}" = {spec!r}: must be one of '
+                              + ", ".join(f"{{{k} = [...]}}" for k in _AXES + _RANDOM))
+        (kind, arg), = spec.items()
+        if kind in _AXES:
+            ax = _axis(where, name, kind, arg)
+            blocks.append(((name,), ax[:, None]))
+            grid_axes.append((name, ax.size))
+        else:
+            random.append((name, kind, arg))
+    if random:
+        for name, kind, arg in random:  # ranges first: they are the likelier mistake
+            _random(where, name, kind, arg, np.random.default_rng(0), 0)
+        n = opts["samples"]
+        if n is None:
+            raise _err(where, "[sweep] samples = N is needed for random parameters "
+                              f"({', '.join(r[0] for r in random)})")
+        n = _positive_int(where, "sweep", "samples", n)
+        rng = np.random.default_rng(opts["seed"])
+        cols = [_random(where, name, kind, arg, rng, n) for name, kind, arg in random]
+        blocks.append((tuple(r[0] for r in random), np.stack(cols, axis=1)))
+    elif opts["samples"] is not None:
+        raise _err(where, "[sweep] samples is given but no parameter is random (uniform, loguniform, normal, integers)")
+    if "table" in sweep:
+        if not isinstance(sweep["table"], dict):
+            raise _err(where, "[sweep.table] must be a table")
+        table = _read_table(where, sweep["table"], Path(base_dir))
+        blocks.append((tuple(table), np.stack(list(table.values()), axis=1)))
+    if not blocks:
+        raise _err(where, "[sweep] defines no cases: add [sweep.parameters] or [sweep.table]")
+    names = tuple(itertools.chain.from_iterable(b[0] for b in blocks))
+    for name in ("initial.y", "initial.vy"):
+        if name in names and not base.wheel.joint.elastic_contact:
+            raise _err(where, f"{name} can be swept only with [joint] elastic_contact = true "
+                              "(rigid contact fixes the height and its rate)")
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise _err(where, f"parameter(s) {sorted(dup)} swept twice")
+    idx = np.indices([b[1].shape[0] for b in blocks]).reshape(len(blocks), -1)
+    cases = np.concatenate([b[1][i] for b, i in zip(blocks, idx)], axis=1)
+    pure_grid = not random and "table" not in sweep
+
+    outputs = raw.get("outputs", {})
+    if not isinstance(outputs, dict):
+        raise _err(where, "outputs must be an [outputs] table")
+    for key in outputs:
+        if key not in OUTPUT_KEYS:
+            raise _err(where, f"unknown key {key!r} in [outputs]; allowed: {', '.join(OUTPUT_KEYS)}")
+    out = {**OUTPUT_KEYS, **outputs}
+    metrics = out["metrics"]
+    if metrics == "all":
+        metrics = list(DEFAULT_METRICS)
+    for key, value, allowed_names in (("metrics", metrics, METRICS), ("trajectories", out["trajectories"], VARIABLES)):
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise _err(where, f"[outputs] {key} = {value!r}: must be a list of names")
+        for v in value:
+            if v not in allowed_names:
+                raise _err(where, f"[outputs] {key}: unknown name {v!r}; allowed: {', '.join(allowed_names)}")
+    if "status" not in metrics:  # the status is always kept: it says which results mean anything
+        metrics = ["status"] + list(metrics)
+    for key in ("directory", "name"):
+        if not isinstance(out[key], str) or not out[key]:
+            raise _err(where, f"[outputs] {key} = {out[key]!r}: must be a non-empty string")
+    return SweepSpec(
+        base=base,
+        names=names,
+        cases=cases,
+        grid_axes=tuple(grid_axes) if pure_grid else (),
+        metrics=tuple(dict.fromkeys(metrics)),
+        trajectories=tuple(dict.fromkeys(out["trajectories"])),
+        chunk_size=chunk_size,
+        batch_size=batch_size,
+        sort=opts["sort"],
+        output_directory=Path(out["directory"]),
+        output_name=out["name"],
+        source=text,
+        where=where,
+    )
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep TOML file (relative table files resolve beside it)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read sweep config: {e.strerror}") from None
+    return parse_sweep(text, str(path), path.parent)

@@ -1,0 +1,244 @@
+"""The on-disk sweep store: one zarr group (through xarray), written chunk by chunk.
+
+Layout. Cases lie along one flat `case` dimension; every swept parameter is a
+coordinate along it (`joint.mu_A`, `initial.vx`, ...), and a grid sweep's axes
+are listed in the attrs (`to_grid` reshapes to one dimension per parameter).
+A flat dimension keeps chunked writing, resume and sharding the same for grids,
+random samples and tables: sweep chunk i is the case range
+[i * chunk_size, (i + 1) * chunk_size), which is exactly zarr chunk i of every
+variable, so each chunk is an independent region write and concurrent writers
+(threads, Dask workers, shards) never touch the same file.
+
+Visibility. The store is created up front with all coordinates and metadata and
+no data. A chunk is written as a region, then its flag in `chunk_complete`
+(one zarr chunk per flag) is set last: a chunk whose flag is unset counts as
+not written (a killed writer leaves at most such a chunk) and is redone on
+resume. Readers should use `open_sweep`, which masks incomplete chunks.
+"""
+
+import json
+import os
+import shutil
+import uuid
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .io import VARIABLES, _dims
+from .sweep_spec import METRICS, PARAMETER_UNITS, SweepSpec
+
+FORMAT = "jaxwheel-sweep-1"
+_INT_METRICS = ("status", "num_steps")
+
+
+def _extra(name: str) -> tuple[int, ...]:
+    """Trailing core shape of a Trajectory variable."""
+    vectors = {"angles", "der_angles", "r_road_0", "f_wheel_0", "e_axis_0", "delta_0", "e_n_0", "e_lat_0",
+               "e_long_0", "e_s_0", "v_0", "w_0", "vContact_0", "aux"}
+    return (3, 3) if name == "R" else (3,) if name in vectors else ()
+
+
+def flat_parameters(module, prefix: str = "") -> dict:
+    """{'joint.mu_A': value, ...} of every field of the base wheel, nested modules included."""
+    import dataclasses
+
+    out = {}
+    for f in dataclasses.fields(module):
+        v = getattr(module, f.name)
+        if prefix == "" and f.name in ("joint", "body"):
+            key = f.name + "."
+        elif prefix == "":
+            key = f"world.{f.name}"
+        else:
+            key = prefix + f.name
+        if dataclasses.is_dataclass(v):
+            if not key.endswith("."):
+                out[key] = type(v).__name__
+                key += "."
+            out.update(flat_parameters(v, key))
+        elif isinstance(v, (bool, str, tuple)):
+            out[key] = list(v) if isinstance(v, tuple) else v
+        else:
+            out[key] = np.asarray(v).tolist()
+    return out
+
+
+def bytes_per_case(spec: SweepSpec) -> int:
+    """Uncompressed bytes one case takes in the store."""
+    n_t = spec.base.ts.size
+    traj = sum(n_t * int(np.prod(_extra(v))) for v in spec.trajectories)
+    return 8 * (len(spec.metrics) + traj + len(spec.names))
+
+
+def _attrs(spec: SweepSpec) -> dict:
+    from . import __version__
+
+    cfg = spec.base
+    return dict(
+        title="jaxwheel parameter sweep",
+        format=FORMAT,
+        jaxwheel_version=__version__,
+        description=cfg.description,
+        config=spec.source,
+        config_file=spec.where,
+        fingerprint=spec.fingerprint,
+        swept_parameters=json.dumps(list(spec.names)),
+        grid_axes=json.dumps([list(a) for a in spec.grid_axes]),
+        base_parameters=json.dumps(flat_parameters(cfg.wheel)),
+        base_initial=json.dumps({k: np.asarray(v).tolist() for k, v in cfg.initial.items()}),
+        rtol=cfg.rtol,
+        atol=cfg.atol,
+        max_steps=cfg.max_steps,
+        n_cases=spec.n_cases,
+        chunk_size=spec.chunk_size,
+        n_chunks=spec.n_chunks,
+        batch_size=spec.batch_size,
+        sorted_by_expected_cost=int(spec.sort),
+        status_codes=json.dumps({s.name: int(s) for s in __import__("jaxwheel").Status}),
+    )
+
+
+def template(spec: SweepSpec) -> xr.Dataset:
+    """The store's layout: coordinates and metadata, data as lazy (never computed) dask arrays."""
+    import dask.array as da
+
+    n, c = spec.n_cases, spec.chunk_size
+    coords = {
+        "case": ("case", np.arange(n, dtype=np.int64), {"long_name": "case number (C order over the grid axes)"}),
+        "time": ("time", np.asarray(spec.base.ts), {"units": "s", "long_name": "output time"}),
+    }
+    for j, name in enumerate(spec.names):
+        coords[name] = ("case", spec.cases[:, j], {"units": PARAMETER_UNITS[name], "long_name": f"swept parameter {name}"})
+    data = {}
+    for name in spec.metrics:
+        dtype = np.int32 if name in _INT_METRICS else np.float64
+        unit, long_name = METRICS[name]
+        data[name] = xr.Variable(("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name})
+    for name in spec.trajectories:
+        extra = _extra(name)
+        dims = ("case", "time") + _dims(name, len(extra))
+        shape = (n, spec.base.ts.size) + extra
+        unit, long_name = VARIABLES[name]
+        data[name] = xr.Variable(dims, da.zeros(shape, chunks=(c,) + shape[1:]), {"units": unit, "long_name": long_name})
+    data["chunk_complete"] = xr.Variable(
+        ("chunk",), da.zeros((spec.n_chunks,), dtype=np.int8, chunks=1),
+        {"long_name": "1 once every case of the chunk is written (set last)"},
+    )
+    if any(_extra(t) for t in spec.trajectories):
+        coords.update(component=np.array(["x", "y", "z"], dtype=object), angle=[1, 2, 3], row=[1, 2, 3], col=[1, 2, 3])
+    ds = xr.Dataset(data, coords=coords, attrs=_attrs(spec))
+    return ds
+
+
+def _encoding(ds: xr.Dataset) -> dict:
+    enc = {}
+    for name, v in ds.data_vars.items():
+        if np.issubdtype(v.dtype, np.floating):
+            enc[name] = {"fill_value": np.nan}
+        if name == "chunk_complete":
+            enc[name] = {"chunks": (1,)}
+    return enc
+
+
+def check_writable(path: Path, need_bytes: int) -> None:
+    """Fail early, with a clear message, when the output cannot be written or will not fit."""
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        probe = parent / f".jaxwheel-write-test-{uuid.uuid4().hex}"
+        probe.write_bytes(b"x")
+        probe.unlink()
+    except OSError as e:
+        raise ValueError(f"output directory {parent}: not writable ({e.strerror})") from None
+    free = shutil.disk_usage(parent).free
+    if need_bytes > free:
+        raise ValueError(
+            f"{path}: the sweep needs about {need_bytes / 1e9:.3g} GB (uncompressed) but only "
+            f"{free / 1e9:.3g} GB are free at {parent}; keep fewer trajectories, or write elsewhere "
+            "(--output-dir)"
+        )
+
+
+def create_store(spec: SweepSpec, path: Path, *, resume: bool = False, overwrite: bool = False) -> Path:
+    """Create (or, with resume, reopen and check) the store for `spec` at `path`."""
+    path = Path(path)
+    if path.exists():
+        if resume:
+            attrs = _read_attrs(path)
+            if attrs.get("fingerprint") != spec.fingerprint:
+                raise ValueError(
+                    f"{path}: --resume: the store was written for a different sweep definition "
+                    f"(fingerprint {attrs.get('fingerprint')!r}, this config {spec.fingerprint!r}); "
+                    "use --overwrite to start again, or another [outputs] name"
+                )
+            return path
+        if not overwrite:
+            raise ValueError(f"{path}: exists; use --resume to continue it or --overwrite to replace it")
+        shutil.rmtree(path)
+    check_writable(path, bytes_per_case(spec) * spec.n_cases)
+    ds = template(spec)
+    tmp = path.with_name(f"{path.name}.creating-{uuid.uuid4().hex[:8]}")
+    ds.to_zarr(tmp, mode="w-", compute=False, encoding=_encoding(ds), consolidated=False, zarr_format=3)
+    os.replace(tmp, path)  # the store appears complete (layout + coordinates) or not at all
+    return path
+
+
+def _read_attrs(path: Path) -> dict:
+    try:
+        import zarr
+
+        return dict(zarr.open_group(str(path), mode="r").attrs)
+    except Exception as e:  # noqa: BLE001 - any failure means: not one of our stores
+        raise ValueError(f"{path}: not a jaxwheel sweep store ({e})") from None
+
+
+def completed_chunks(path: Path) -> np.ndarray:
+    """Boolean per chunk: written completely."""
+    import zarr
+
+    return np.asarray(zarr.open_array(str(path), path="chunk_complete", mode="r")[:]) == 1
+
+
+def write_chunk(spec: SweepSpec, path: Path, i: int, out: dict) -> None:
+    """Write chunk i's outputs (NumPy, cut to the chunk's true size) as one region, then flag it."""
+    import zarr
+
+    sl = spec.chunk_slice(i)
+    group = zarr.open_group(str(path), mode="r+")
+    for key, value in out.items():
+        name = key.removeprefix("traj/")
+        group[name][sl] = value
+    group["chunk_complete"][i] = 1  # last: the chunk becomes visible
+
+
+def copy_chunk(spec: SweepSpec, src: Path, dst: Path, i: int) -> None:
+    """Copy chunk i of store `src` into store `dst` (for merging shards)."""
+    import zarr
+
+    sl = spec.chunk_slice(i)
+    g = zarr.open_group(str(src), mode="r")
+    out = {name: g[name][sl] for name in list(spec.metrics) + list(spec.trajectories)}
+    write_chunk(spec, dst, i, out)
+
+
+def open_sweep(path: str | Path, *, complete_only: bool = True) -> xr.Dataset:
+    """Open a sweep store lazily. With complete_only, cases of unfinished chunks are dropped."""
+    path = Path(path)
+    _read_attrs(path)
+    ds = xr.open_zarr(path, consolidated=False)
+    if complete_only:
+        done = completed_chunks(path)
+        if not done.all():
+            c = int(ds.attrs["chunk_size"])
+            keep = np.repeat(done, c)[: ds.sizes["case"]]
+            ds = ds.isel(case=np.flatnonzero(keep))
+    return ds
+
+
+def to_grid(ds: xr.Dataset) -> xr.Dataset:
+    """A grid sweep with one dimension per swept parameter instead of `case`."""
+    axes = [a[0] for a in json.loads(ds.attrs.get("grid_axes", "[]"))]
+    if not axes:
+        raise ValueError("to_grid: not a pure grid sweep (random or table cases); use the case dimension")
+    return ds.drop_vars("case").set_index(case=axes).unstack("case")
