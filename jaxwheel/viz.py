@@ -295,6 +295,20 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
 # ----------------------------------------------------------------------------- slip curve
 
 
+_JIT_CURVE = []
+
+
+def _limit_S_triple():
+    """jaxwheel.limit_S_triple, jitted once (eager jax would compile every primitive per shape)."""
+    if not _JIT_CURVE:
+        import jax
+
+        from .friction import limit_S_triple
+
+        _JIT_CURVE.append(jax.jit(limit_S_triple))
+    return _JIT_CURVE[0]
+
+
 def slip_parameters(p=None) -> dict:
     """The six slip-law parameters of a SlipWheelJoint, SlippingWheel, mapping
     (keys with or without the `joint.` prefix; missing ones take the spec's
@@ -320,15 +334,13 @@ def slip_curve(params=None, v_slip=None, rolling_speed: float = 0.0):
     """(v_slip, mu, vAdhesion, vSlide) of the friction law at a rolling speed
     radius*|w_roll| [m/s]: vAdhesion = max(vAdhesion_min, sAdhesion*rolling_speed)
     and likewise vSlide (spec), mu = limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)."""
-    from .friction import limit_S_triple
-
     p = slip_parameters(params)
     va = max(p["vAdhesion_min"], p["sAdhesion"] * abs(rolling_speed))
     vs = max(p["vSlide_min"], p["sSlide"] * abs(rolling_speed))
     if v_slip is None:
         v_slip = np.linspace(0.0, 2.5 * vs, 400)
     v_slip = np.asarray(v_slip, float)
-    mu = np.asarray(limit_S_triple(va, vs, p["mu_A"], p["mu_S"], v_slip), float)
+    mu = np.asarray(_limit_S_triple()(va, vs, p["mu_A"], p["mu_S"], v_slip), float)
     return v_slip, mu, va, vs
 
 
@@ -430,6 +442,9 @@ def _unstack_runs(da, x, y):
     dims = {da[n].dims for n in names if n in da.coords}
     if len(dims) == 1 and len(next(iter(dims))) == 1:
         dim = next(iter(dims))[0]
+        if len(names) == 1:
+            values = da[names[0]].values
+            return da.swap_dims({dim: names[0]}) if len(np.unique(values)) == len(values) else da
         try:
             return da.set_index({dim: names}).unstack(dim)
         except ValueError:

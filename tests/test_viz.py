@@ -1,0 +1,403 @@
+"""Figures, the 3D renderer, videos and the HTML viewer (no display needed: Agg, Pillow, imageio)."""
+
+import json
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import xarray as xr
+from conftest import grid
+
+import jaxwheel as jw
+from jaxwheel import render, viz
+from jaxwheel.config import load_config
+from jaxwheel.cli import _time_to_rolling, main
+from jaxwheel.io import to_dataset
+from jaxwheel.render_html import read_html_data
+
+PIL = pytest.importorskip("PIL")
+from PIL import Image  # noqa: E402
+
+iio = pytest.importorskip("imageio.v2")
+
+
+@pytest.fixture(scope="module")
+def run():
+    """The default scenario (slip wheel in world) for 1 s: it slides, then rolls."""
+    cfg = load_config("configs/default.toml")
+    traj = jw.simulate(cfg.wheel, cfg.state0(), grid(1.0))
+    return to_dataset(traj, cfg.wheel)
+
+
+@pytest.fixture(scope="module")
+def run_file(run, tmp_path_factory):
+    path = tmp_path_factory.mktemp("run") / "run.nc"
+    run.to_netcdf(path, engine="h5netcdf")  # what save_trajectory writes
+    return path
+
+
+def _png_size(path):
+    with Image.open(path) as im:
+        return im.size, np.asarray(im.convert("RGB"))
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def test_dashboard_axes_units_events_and_size(run, tmp_path):
+    fig = viz.plot_trajectory(run)
+    axes = [a for a in fig.axes if a.get_title()]
+    assert len(axes) == 6
+    for a in axes:  # every panel labelled, with units
+        assert re.search(r"\[.+\]", a.get_xlabel()) and re.search(r"\[.+\]", a.get_ylabel()), a.get_title()
+    ev = viz.contact_events(run)
+    # the time rolling is reached agrees with the CLI summary's definition
+    assert ev["rolling_from"] == pytest.approx(_time_to_rolling(run.time.values, run.v_slip.values, run.vAdhesion.values))
+    assert 0.2 < ev["rolling_from"] < 0.6
+    assert ev["regime"][0] == "sliding" and ev["regime"][-1] == "adhesion"
+    out = viz.plot_trajectory(run, tmp_path / "dash.png", dpi=50)
+    (w, h), img = _png_size(out)
+    assert (w, h) == (650, 360)  # figsize (13, 7.2) at 50 dpi
+    # the sliding phase is shaded red: a pinkish band exists in the image
+    pink = (img[..., 0] > 230) & (img[..., 1] > 200) & (img[..., 1] < 230) & (img[..., 2] < 230)
+    assert pink.sum() > 200
+
+
+def test_dashboard_marks_an_early_stop(run):
+    ds = run.copy()
+    ds["status"] = xr.DataArray(np.int32(jw.Status.wheel_lying_flat))
+    ds["t_end"] = xr.DataArray(0.5)
+    fig = viz.plot_trajectory(ds)
+    red_vlines = [ln for a in fig.axes for ln in a.get_lines() if ln.get_color() == "r" and np.allclose(ln.get_xdata(), 0.5)]
+    assert len(red_vlines) == 5  # one per time panel
+    assert any("integration ended" in t.get_text() for lg in fig.legends for t in lg.get_texts())
+
+
+def test_slip_curve_values_and_markers(tmp_path):
+    params = [jw.SlipWheelJoint(), {"mu_A": 1.1, "mu_S": 0.7, "vAdhesion_min": 0.08, "vSlide_min": 0.2}]
+    fig = viz.plot_slip_curve(params, rolling_speed=[0.0, 3.0])
+    curves = [ln for ln in fig.axes[0].get_lines() if len(ln.get_xdata()) > 10]
+    assert len(curves) == 4  # 2 parameter sets x 2 rolling speeds
+    v, mu = curves[0].get_xdata(), curves[0].get_ydata()
+    np.testing.assert_allclose(mu, jw.limit_S_triple(0.05, 0.15, 0.8, 0.6, v), atol=1e-6)
+    # at rolling speed 3 m/s: vAdhesion = max(0.05, 0.04*3) = 0.12, vSlide = max(0.15, 0.12*3) = 0.36
+    _, _, va, vs = viz.slip_curve(params[0], rolling_speed=3.0)
+    assert (va, vs) == pytest.approx((0.12, 0.36))
+    markers = [(ln.get_xdata()[0], ln.get_ydata()[0]) for ln in fig.axes[0].get_lines() if len(ln.get_xdata()) == 1]
+    assert (pytest.approx(0.12), pytest.approx(0.8)) in markers and (pytest.approx(0.36), pytest.approx(0.6)) in markers
+    out = viz.plot_slip_curve(None, tmp_path / "mu.png", dpi=50)
+    assert _png_size(out)[0] == (320, 210)
+
+
+def test_slip_curve_of_a_trajectory(run, tmp_path):
+    assert viz.slip_parameters(run)["mu_A"] == 0.95  # read from the stored parameters
+    out = viz.plot(run, tmp_path / "s.png", kind="slip-curve")
+    assert out.stat().st_size > 10000
+
+
+def _sweep(n_t=5):
+    mu = np.repeat([0.6, 0.8, 1.0], 4)
+    sa = np.tile([0.02, 0.04, 0.06, 0.08], 3)
+    v = np.outer(mu + sa, np.linspace(0, 1, n_t))
+    v[0, -1] = np.nan  # an early stop: 'final' is the last finite sample
+    return xr.Dataset(
+        {"distance": (("case",), 10 * mu + sa, {"units": "m", "long_name": "distance"}),
+         "speed": (("case", "time"), v, {"units": "m/s"})},
+        coords={"case": np.arange(12), "time": ("time", np.linspace(0, 1, n_t), {"units": "s"}),
+                "joint.mu_A": ("case", mu, {"units": "1"}), "joint.sAdhesion": ("case", sa, {"units": "1"})},
+        attrs={"grid_axes": json.dumps([["joint.mu_A", "values"], ["joint.sAdhesion", "values"]])},
+    )
+
+
+def test_sweep_heatmap_over_grid_axes(tmp_path):
+    ds = _sweep()
+    fig = viz.plot_sweep(ds, "distance")
+    a = fig.axes[0]
+    mesh = a.collections[0]
+    z = np.asarray(mesh.get_array()).reshape(4, 3)  # rows: sAdhesion, columns: mu_A
+    np.testing.assert_allclose(z, (10 * ds["joint.mu_A"] + ds["joint.sAdhesion"]).values.reshape(3, 4).T)
+    assert a.get_xlabel() == "joint.mu_A [1]" and a.get_ylabel() == "joint.sAdhesion [1]"
+    assert fig.axes[1].get_ylabel() == "distance [m]"  # the colour bar
+    assert viz.plot_sweep(ds, "distance", tmp_path / "h.png", dpi=50).stat().st_size > 3000
+
+
+def test_sweep_lines_and_reductions():
+    ds = _sweep()
+    fig = viz.plot_sweep(ds, "speed", kind="line", reduce="final")
+    lines = fig.axes[0].get_lines()
+    assert len(lines) == 4  # one per sAdhesion value, over mu_A
+    # case 0 (mu 0.6, sA 0.02) stopped early: its final value is the sample before the NaN
+    assert lines[0].get_ydata()[0] == pytest.approx(0.62 * 0.75)
+    assert lines[1].get_ydata()[2] == pytest.approx(1.04)
+    fig = viz.plot_sweep(ds.speed, x="time", y="case", reduce=None, kind="line")
+    assert len(fig.axes[0].get_lines()) == 12
+    fig = viz.plot_sweep(ds.speed.isel(case=slice(0, 4)), reduce="max", x="joint.sAdhesion")
+    # max skips the NaN of the early stop
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), [0.62 * 0.75, 0.64, 0.66, 0.68])
+
+
+def test_sweep_errors_name_the_problem():
+    ds = _sweep()
+    with pytest.raises(ValueError, match="variables: \\['distance', 'speed'\\]"):
+        viz.plot_sweep(ds)
+    three = xr.DataArray(np.zeros((2, 2, 2)), dims=("a", "b", "c"), name="q")
+    with pytest.raises(ValueError, match="select the others first"):
+        viz.plot_sweep(three)
+    with pytest.raises(ValueError, match="not a dimension"):
+        viz.plot_sweep(three.isel(c=0), x="zz")
+
+
+def test_fit_figure(tmp_path):
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 50)
+    true = {"mu_A": 0.95, "mu_S": 0.5, "sAdhesion": 0.04, "sSlide": 0.12, "vAdhesion_min": 0.05, "vSlide_min": 0.15}
+    fitted = dict(true, mu_A=0.9, mu_S=0.55)
+    signal = {"time": t, "x": np.sin(t), "f_long": 10 * np.exp(-3 * t)}
+    measured = {"time": t, "x": np.sin(t) + 0.01 * rng.normal(size=t.size), "f_long": signal["f_long"] + 0.1 * rng.normal(size=t.size)}
+    fig = viz.plot_fit(measured, signal, true_params=true, fitted_params=fitted, units={"x": "m", "f_long": "N"})
+    assert len(fig.axes) == 6  # 2 signals + slip-curve column, data over residual
+    assert fig.axes[0].get_ylabel() == "x [m]"
+    res = measured["x"] - signal["x"]
+    assert fig.axes[3].get_title() == f"rms {np.sqrt(np.mean(res**2)):.3g}"  # residual panel of x
+    curves = [ln for ln in fig.axes[2].get_lines() if len(ln.get_xdata()) > 10]
+    assert len(curves) == 2 and max(curves[0].get_ydata()) == pytest.approx(0.95, abs=1e-3)
+    assert max(curves[1].get_ydata()) == pytest.approx(0.9, abs=1e-3)
+    with pytest.raises(ValueError, match="missing"):
+        viz.plot_fit(measured, signal, variables=["z"])
+    assert viz.plot_fit(measured, signal, tmp_path / "fit.png", dpi=40).stat().st_size > 3000
+
+
+# ----------------------------------------------------------------------------- 3D scene
+
+
+def test_meshes_match_the_spec_geometry():
+    r, w = 0.3, 0.035
+    tire, rim1, rim2 = render.wheel_meshes(r, w, (1, 0, 0, 1))
+    ring = tire.vertices[:-2]
+    np.testing.assert_allclose(np.hypot(ring[:, 0], ring[:, 1]), r)
+    assert set(np.round(ring[:, 2], 12)) == {-w / 2, w / 2}
+    assert rim1.vertices[:, 0].min() == pytest.approx(-r) and rim1.vertices[:, 0].max() == pytest.approx(r)
+    assert rim2.vertices[:, 1].min() == pytest.approx(-r) and rim2.vertices[:, 1].max() == pytest.approx(r)
+    assert np.ptp(rim1.vertices[:, 1]) == pytest.approx(r / 3) and rim1.color == render.RIM_COLOR
+    for m in (tire, rim1, render.box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))):
+        tri = m.vertices[m.faces]
+        # outward windings: the divergence theorem gives a positive volume
+        vol = np.sum(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))) / 6
+        assert vol > 0
+    box = render.box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))
+    tri = box.vertices[box.faces]
+    assert np.sum(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))) / 6 == pytest.approx(1.0)
+
+
+def test_camera_projects_the_target_to_the_image_centre():
+    cam = render.Camera(np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.3, -1.0]), width=200, height=100)
+    col, row, depth = cam.project(cam.target)
+    assert (col, row) == pytest.approx((100, 50)) and depth == pytest.approx(np.linalg.norm(cam.target - cam.eye))
+    right, up, _ = cam.basis()
+    c2, r2, _ = cam.project(cam.target + 0.1 * right + 0.1 * up)
+    assert c2 > 100 and r2 < 50  # right is +column, up is -row
+
+
+def _is_tire(px, color=(1, 0, 0)):
+    px = np.asarray(px, float)
+    main = int(np.argmax(color))
+    others = [i for i in range(3) if i != main]
+    return px[main] > 90 and all(px[i] < 0.55 * px[main] for i in others)
+
+
+def _is_grey(px):
+    px = np.asarray(px, float)
+    return px.min() > 100 and np.ptp(px) < 25
+
+
+def _body_point_px(scene, k, p_body, size):
+    """Pixel (row, col) of a body point of the wheel at sample k, by the renderer's camera."""
+    body = scene.bodies[0]
+    t = float(scene.times[k])
+    cam = render.follow_camera(scene, t, size=size)
+    r_0, R = body.pose(t)
+    col, row, _ = cam.project(r_0 + R.T @ np.asarray(p_body))
+    return int(row), int(col), cam, r_0, R
+
+
+@pytest.mark.parametrize("k", [0, 60, 140, 200])
+def test_tire_and_spokes_are_drawn_where_the_trajectory_says(run, k):
+    scene = render.wheel_scene(run)
+    size = (320, 240)
+    frame = render.render_frame(scene, float(scene.times[k]), size=size, forces=False)
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+    radius, width = 0.3, 0.035
+    _, _, cam, r_0, R = _body_point_px(scene, k, [0, 0, 0], size)
+    side = np.sign((cam.eye - r_0) @ R[2])  # the tire face toward the camera (frame_a z = R[2] in world)
+    # between the spokes (45 deg in frame_a) at 0.75 radius: tire colour
+    for ang in (45, 135, 225, 315):
+        p = [0.75 * radius * np.cos(np.radians(ang)), 0.75 * radius * np.sin(np.radians(ang)), side * width / 2]
+        i, j, *_ = _body_point_px(scene, k, p, size)
+        assert _is_tire(frame[i, j]), (k, ang, frame[i, j])
+    # on the spokes (frame_a x and y axes, which turn with phi_roll): rim grey
+    for p in ([0.6 * radius, 0, side * radius / 6], [0, -0.6 * radius, side * radius / 6]):
+        i, j, *_ = _body_point_px(scene, k, p, size)
+        assert _is_grey(frame[i, j]), (k, p, frame[i, j])
+    # outside the tire, 1.3 radii from the centre in the wheel plane: no tire colour
+    i, j, *_ = _body_point_px(scene, k, [1.3 * radius * np.cos(0.3), 1.3 * radius * np.sin(0.3), 0], size)
+    assert not _is_tire(frame[i, j])
+
+
+def test_color_and_radius_come_from_the_parameters(run):
+    ds = run.copy()
+    params = json.loads(ds.attrs["parameters"])
+    params["joint.color"] = [0.0, 0.2, 1.0, 1.0]
+    ds.attrs["parameters"] = json.dumps(params)
+    scene = render.wheel_scene(ds)
+    assert render.wheel_parameters(ds)["color"] == [0.0, 0.2, 1.0, 1.0]
+    frame = render.render_frame(scene, 0.0, size=(320, 240), forces=False)
+    i, j, *_ = _body_point_px(scene, 0, [0.2, 0.2, 0.02], (320, 240))
+    assert _is_tire(frame[i, j], color=(0, 0.2, 1)), frame[i, j]
+    params["joint.render"] = False  # the spec's render switch: nothing of the wheel is drawn
+    ds.attrs["parameters"] = json.dumps(params)
+    frame = render.render_frame(render.wheel_scene(ds), 0.0, size=(320, 240), forces=False)
+    assert not _is_tire(frame[i, j], color=(0, 0.2, 1))
+
+
+def test_scene_drops_samples_after_an_early_stop(run):
+    ds = run.copy()
+    ds["t_end"] = xr.DataArray(0.5)
+    x = ds["x"].values.copy()
+    x[ds.time.values > 0.5] = np.nan
+    ds["x"] = ("time", x)
+    scene = render.wheel_scene(ds)
+    assert scene.t1 <= 0.5 and np.all(np.isfinite(scene.bodies[0].r_0))
+
+
+def test_frame_times_follow_playback_speed():
+    np.testing.assert_allclose(render.frame_times(0.0, 1.0, fps=10), np.linspace(0, 1, 11))
+    assert len(render.frame_times(0.0, 1.0, fps=10, speed=0.5)) == 21
+    assert len(render.frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
+
+
+def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
+    size = (160, 120)
+    scene = render.wheel_scene(run)
+    # no force arrows: they are drawn on top and may cover the probed point
+    out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
+    reader = iio.get_reader(out)
+    frames = [f for f in reader]
+    reader.close()
+    times = render.frame_times(0.2, 0.5, 10)
+    assert len(frames) == len(times) == 4 and frames[0].shape == (120, 160, 3)
+    gif = viz.render_animation(run, tmp_path / "wheel.gif", fps=10, t_range=(0.2, 0.5), size=size, speed=0.5,
+                               forces=False)
+    g = iio.mimread(gif)
+    assert len(g) == 7 and g[0].shape[:2] == (120, 160)
+    # the (lossy) video frame k still shows the tire where the trajectory puts it
+    for k in (0, 3):
+        t = times[k]
+        cam = render.follow_camera(scene, t, size=size)
+        r_0, R = scene.bodies[0].pose(t)
+        side = np.sign((cam.eye - r_0) @ R[2])
+        col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
+        assert _is_tire(frames[k][int(row), int(col)]), frames[k][int(row), int(col)]
+        assert _is_tire(g[2 * k][int(row), int(col)][:3])
+
+
+def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path):
+    out = viz.write_html(run, tmp_path / "view.html")
+    text = out.read_text()
+    assert "<canvas" in text and 'type="range"' in text
+    assert not re.search(r"https?://", text) and not re.search(r"\b(src|href)\s*=", text)
+    assert not re.search(r"\b(fetch|XMLHttpRequest|import)\s*\(", text)
+    data = read_html_data(out)
+    np.testing.assert_allclose(data["times"], run.time.values)
+    body = data["bodies"][0]
+    np.testing.assert_allclose(np.array(body["r_0"]), np.stack([run.x, run.y, run.z], -1))
+    np.testing.assert_allclose(np.array(body["R"]).reshape(-1, 3, 3), run.R.values)
+    np.testing.assert_allclose(data["tracks"][0], run.r_road_0.values)
+    assert body["meshes"][0]["color"] == [1.0, 0.0, 0.0] and len(body["meshes"]) == 3
+    np.testing.assert_allclose(np.hypot(*np.array(body["meshes"][0]["vertices"])[:-2, :2].T), 0.3)
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="node.js not installed")
+def test_html_script_runs(run, tmp_path):
+    """The page's script, run by node with a stub canvas: it draws, the slider moves the time."""
+    out = viz.write_html(run, tmp_path / "view.html")
+    text = out.read_text()
+    data = text.split('id="jaxwheel-data">', 1)[1].split("</script>", 1)[0]
+    script = text.rsplit("<script>", 1)[1].split("</script>", 1)[0]
+    stub = """
+const calls = {fill: 0};
+const CTX = new Proxy({}, {get: (o, k) => (k in o ? o[k] : (k === "fill" ? () => calls.fill++ : () => {})),
+                           set: (o, k, v) => { o[k] = v; return true; }});
+const ELS = {};
+function EL(id) { if (!ELS[id]) ELS[id] = {value: "1", max: "0", checked: true, width: 320, height: 240,
+  textContent: id === "jaxwheel-data" ? DATA : "", getContext: () => CTX,
+  addEventListener: (ev, f) => { ELS[id]["on" + ev] = f; }}; return ELS[id]; }
+const document = {getElementById: EL};
+const window = {addEventListener: () => {}};
+function requestAnimationFrame(f) {}
+"""
+    tail = """
+const first = calls.fill;
+EL("slider").value = "100"; EL("slider").oninput();
+console.log(JSON.stringify({max: EL("slider").max, first, label: EL("time").textContent}));
+"""
+    js = tmp_path / "run.js"
+    js.write_text("const DATA = " + json.dumps(data) + ";\n" + stub + script + tail)
+    res = subprocess.run(["node", str(js)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert int(out["max"]) == run.sizes["time"] - 1
+    assert out["first"] > 300  # ground tiles and wheel faces were filled
+    assert out["label"].startswith(f"t = {run.time.values[100]:.3f} s")
+
+
+# ----------------------------------------------------------------------------- CLI and loading
+
+
+def test_cli_render_and_plot(run_file, tmp_path, capsys):
+    assert main(["render", str(run_file), "-o", str(tmp_path / "f.png"), "--size", "160x120", "--t0", "0.5"]) == 0
+    (w, h), img = _png_size(tmp_path / "f.png")
+    assert (w, h) == (160, 120)
+    assert main(["render", str(run_file), "-o", str(tmp_path / "v.gif"), "--size", "96x64", "--fps", "10",
+                 "--t1", "0.2", "--no-forces"]) == 0
+    assert len(iio.mimread(tmp_path / "v.gif")) == 3
+    assert main(["render", str(run_file), "-o", str(tmp_path / "v.html")]) == 0
+    assert read_html_data(tmp_path / "v.html")["times"][-1] == pytest.approx(1.0)
+    assert main(["plot", str(run_file), "-o", str(tmp_path / "mu.png"), "--kind", "slip-curve"]) == 0
+    sweep = tmp_path / "sweep.nc"
+    _sweep().to_netcdf(sweep, engine="h5netcdf")
+    assert main(["plot", str(sweep), "--var", "distance", "-o", str(tmp_path / "sw.png")]) == 0
+    assert main(["plot", str(sweep), "--var", "speed", "--select", "case=5", "--x", "time", "--reduce", "",
+                 "-o", str(tmp_path / "sw5.png")]) == 0
+    assert (tmp_path / "sw5.png").stat().st_size > 3000
+
+
+def test_cli_errors_name_the_file(run_file, tmp_path, capsys):
+    missing = tmp_path / "nope.nc"
+    assert main(["render", str(missing), "-o", str(tmp_path / "a.mp4")]) == 2
+    assert f"jaxwheel: error: {missing}: no such file" in capsys.readouterr().err
+    bad = tmp_path / "bad.nc"
+    bad.write_text("not netcdf")
+    assert main(["plot", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: cannot read it" in err and "Traceback" not in err
+    assert main(["render", str(run_file), "-o", str(tmp_path / "a.avi")]) == 2
+    assert "must end in .mp4, .gif, .png" in capsys.readouterr().err
+    sweep = tmp_path / "sweep.nc"
+    _sweep().to_netcdf(sweep, engine="h5netcdf")
+    assert main(["render", str(sweep), "-o", str(tmp_path / "a.png")]) == 2
+    assert "not a wheel trajectory" in capsys.readouterr().err
+    assert main(["plot", str(sweep), "--select", "run=1"]) == 2
+    assert "cannot select run=1" in capsys.readouterr().err
+
+
+def test_a_sweep_member_renders_with_its_swept_radius(run):
+    # a sweep store holding trajectories along `case`, with the radius swept as a coordinate
+    members = xr.concat([run, run], dim="case").assign_coords({"joint.radius": ("case", [0.3, 0.25])})
+    members.attrs["base_parameters"] = members.attrs.pop("parameters")
+    one = viz.select_members(members, {"case": 1})
+    assert render.wheel_parameters(one)["radius"] == 0.25
+    assert viz.slip_parameters(one)["mu_A"] == 0.95
+    scene = render.wheel_scene(one)
+    np.testing.assert_allclose(np.hypot(*scene.bodies[0].meshes[0].vertices[:-2, :2].T), 0.25)
