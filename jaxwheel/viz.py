@@ -86,12 +86,13 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None):
         raise ValueError(f"{path}: no such file")
     try:
         if path.suffix == ".zarr" or (path.is_dir() and ((path / ".zgroup").exists() or (path / "zarr.json").exists())):
-            try:  # a sweep store: open_sweep drops the cases of unfinished chunks
+            ds = xr.open_zarr(path, consolidated=False)
+            if str(ds.attrs.get("format", "")).startswith("jaxwheel-sweep"):
+                # a jaxwheel sweep store: open_sweep drops the cases of unfinished chunks
                 from .sweep_store import open_sweep
-            except ImportError:
-                ds = xr.open_zarr(path, consolidated=False).load()
-            else:
-                ds = open_sweep(path).load()
+
+                ds = open_sweep(path)
+            ds = ds.load()
         elif path.is_dir():
             raise ValueError("a folder that is not a zarr store")
         else:
@@ -471,7 +472,8 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
     plt = _pyplot()
     if hasattr(data, "data_vars"):
         if var is None:
-            raise ValueError(f"plot_sweep: name the variable to plot (var=...); variables: {sorted(data.data_vars)}")
+            names = sorted(v for v in data.data_vars if v != "chunk_complete")
+            raise ValueError(f"plot_sweep: name the variable to plot (var=..., --var); variables: {names}")
         if var not in data.data_vars:
             raise ValueError(f"plot_sweep: no variable {var!r}; variables: {sorted(data.data_vars)}")
         da = data[var]
@@ -518,13 +520,14 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
             a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=_label(da[y], y) if y in da.coords else y)
             a.grid(False)
         elif kind == "line":
+            style = "o-" if len(xs) <= 30 else "-"  # markers only where they show the sampled values
             if y is None:
-                a.plot(xs, da.values, "o-", ms=3)
+                a.plot(xs, da.values, style, ms=3)
             else:
                 ys = da[y].values if y in da.coords else np.arange(da.sizes[y])
                 cmap = plt.get_cmap("viridis")
                 for i, yv in enumerate(ys):
-                    a.plot(xs, da.isel({y: i}).values, "o-", ms=3, color=cmap(i / max(len(ys) - 1, 1)),
+                    a.plot(xs, da.isel({y: i}).values, style, ms=3, color=cmap(i / max(len(ys) - 1, 1)),
                            label=f"{y} = {yv:.4g}" if np.issubdtype(np.asarray(yv).dtype, np.number) else f"{y} = {yv}")
                 a.legend(loc="best", ncols=1 + len(ys) // 8)
             a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=label)
@@ -645,7 +648,7 @@ def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x:
         raise ValueError(f"kind = {kind!r}: choose one of {PLOT_KINDS}")
     traj = is_trajectory(ds)
     if kind == "auto":
-        kind = "dashboard" if traj else "sweep"
+        kind = "dashboard" if traj and var is None else "sweep"
     if kind in ("dashboard", "slip-curve") and not traj:
         dims = [d for d in ds.dims if d != "time"] if "x" not in ds.variables else [d for d in ds["x"].dims if d != "time"]
         raise ValueError(f"kind {kind} needs one trajectory, this has dimensions {dims}: select one member "
@@ -654,7 +657,10 @@ def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x:
         return plot_trajectory(ds, path, title=title)
     if kind == "slip-curve":
         # curves at rest and at the fastest rolling speed of the run, which span its vAdhesion, vSlide
-        fastest = float(np.nanmax(wheel_parameters(ds)["radius"] * np.abs(ds["w_roll"].values)))
-        speeds = [0.0, round(fastest, 3)] if fastest > 0 else [0.0]
-        return plot_slip_curve(ds, path, rolling_speed=speeds, trajectory=ds, title=title)
+        speeds = [0.0]
+        if "w_roll" in ds.variables:
+            fastest = float(np.nanmax(wheel_parameters(ds)["radius"] * np.abs(ds["w_roll"].values)))
+            speeds += [round(fastest, 3)] if fastest > 0 else []
+        points = all(k in ds.variables for k in ("v_slip", "f", "f_n"))
+        return plot_slip_curve(ds, path, rolling_speed=speeds, trajectory=ds if points else None, title=title)
     return plot_sweep(ds, var, path, x=x, y=y, reduce=reduce, title=title)

@@ -401,3 +401,14 @@ def test_a_sweep_member_renders_with_its_swept_radius(run):
     assert viz.slip_parameters(one)["mu_A"] == 0.95
     scene = render.wheel_scene(one)
     np.testing.assert_allclose(np.hypot(*scene.bodies[0].meshes[0].vertices[:-2, :2].T), 0.25)
+
+
+def test_plot_reads_a_zarr_sweep(tmp_path):
+    pytest.importorskip("zarr")
+    store = tmp_path / "sweep.zarr"
+    _sweep().to_zarr(store, consolidated=False)
+    ds = viz.load_result(store)
+    assert ds.sizes["case"] == 12 and "joint.mu_A" in ds.coords
+    assert main(["plot", str(store), "--var", "distance", "-o", str(tmp_path / "z.png")]) == 0
+    with Image.open(tmp_path / "z.png") as im:
+        assert im.size[0] > 300
