@@ -9,6 +9,10 @@ from .simulate import simulate as simulate
 from .simulate import simulate_batch as simulate_batch
 from .state import WheelState as WheelState
 from .state import initial_state as initial_state
+from .torque import AbstractTorque as AbstractTorque
+from .torque import ConstantTorque as ConstantTorque
+from .torque import FunctionTorque as FunctionTorque
+from .torque import PiecewiseLinearTorque as PiecewiseLinearTorque
 from .wheel import SlippingWheel as SlippingWheel
 from .wheel import SlipWheelJoint as SlipWheelJoint
 from .wheel import WheelBody as WheelBody

@@ -31,7 +31,14 @@ def nonnegative(name: str) -> Bound:
     return Bound((name,), lambda xp, v: v >= 0, f"{name} >= 0")
 
 
-CORE_NDIM = {"color": 1, "n": 1}
+def as_real(value):
+    """Keep JAX arrays and tracers as they are; make everything else a float64 NumPy array."""
+    if isinstance(value, (jax.Array, jax.core.Tracer)):
+        return value
+    return np.asarray(value, dtype=np.float64)
+
+
+CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1}
 """Fields whose unbatched value is a vector; every other field is a scalar."""
 
 

@@ -5,6 +5,7 @@ Sections and keys (unknown ones are errors):
     [joint]    any SlipWheelJoint field (radius, mu_A, elastic_contact, sequence, ...)
     [body]     m, I_axis, I_long
     [world]    g, n
+    [tau]      value (constant axle torque, N*m)  or  times, values (a piecewise-linear table)
     [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`)
     [time]     t0, t1, n_save    (n_save output points from t0 to t1, inclusive)
     [solver]   rtol, atol, max_steps
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .state import initial_state
+from .torque import parse_torque
 from .wheel import SlippingWheel, SlipWheelJoint, WheelBody
 
 _BOOL = ("render", "surface", "elastic_contact", "angular_state", "iscut")
@@ -32,6 +34,7 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "joint": {k: None for k in _module_keys(SlipWheelJoint)},
     "body": {k: None for k in _module_keys(WheelBody)},
     "world": {"g": None, "n": None},
+    "tau": {"value": None, "times": None, "values": None},
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
     "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536},
@@ -75,6 +78,10 @@ def _type_check(where: str, key: str, value, section: str):
         if not isinstance(value, int) or isinstance(value, bool) or value < 2:
             raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be an integer >= 2")
         return
+    if section == "tau" and key in ("times", "values"):
+        if not (isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise ValueError(f"{where}: [tau] {key} = {value!r}: must be a list of numbers")
+        return
     vector = {"sequence": 3, "color": 4, "n": 3, "angles": 3, "der_angles": 3}.get(key)
     if vector:
         ok = isinstance(value, list) and len(value) == vector and all(
@@ -115,7 +122,7 @@ def parse_config(text: str, where: str = "<config>", overrides: dict | None = No
     try:
         joint = SlipWheelJoint(**sec["joint"])
         body = WheelBody(**sec["body"])
-        wheel = SlippingWheel(joint, body, **sec["world"])
+        wheel = SlippingWheel(joint, body, **sec["world"], tau=parse_torque(sec["tau"], where))
         if sec["time"]["t1"] <= sec["time"]["t0"]:
             raise ValueError(f"[time] t1 = {sec['time']['t1']} must be > t0 = {sec['time']['t0']}")
         cfg = SimulationConfig(

@@ -68,7 +68,7 @@ def _abs_middle_rate(sequence, columns, w_0: V3):
     return jnp.abs(jnp.where(locked, fallback, w_0.dot(n) * inv))
 
 
-def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], *, observe: bool = True) -> dict:
+def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bool = True) -> dict:
     """Every quantity of the spec at the flat state `s`, plus `deriv` = ds/dt.
 
     Vectors are `V3` triples of scalars so that the batched right-hand side
@@ -127,7 +127,9 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], *, observe: bool = Tr
     w_axis = w_0.dot(e_axis)
     gyro = w_0.cross(e_axis) * ((I_axis - I_long) * w_axis)  # w_0 x (I w_0)
     p = inv_inertia(delta.cross(u))  # angular acceleration per unit f_n
-    w_dot0 = -inv_inertia(gyro)
+    tau = wheel.tau(t)
+    # The axle torque acts about e_axis_0, an inertia eigenvector: I^-1 (tau e) = e tau / I_axis.
+    w_dot0 = e_axis * (tau / I_axis) - inv_inertia(gyro)
     if joint.elastic_contact:
         f_n = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot)
     else:
@@ -195,10 +197,11 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], *, observe: bool = Tr
         vAdhesion=vAdhesion,
         vSlide=vSlide,
         w_axis=w_axis,
+        tau=jnp.broadcast_to(jnp.asarray(tau, dtype=s.dtype), x.shape),
         energy=energy,
     )
 
 
 def vector_field(t, s, wheel: SlippingWheel):
     """diffrax vector field: d(state)/dt."""
-    return mechanics(wheel, s, observe=False)["deriv"]
+    return mechanics(wheel, s, t, observe=False)["deriv"]

@@ -46,6 +46,7 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "f": ("N", "total traction force"),
     "vAdhesion": ("m/s", "slip velocity of the adhesion peak"),
     "vSlide": ("m/s", "slip velocity where the sliding plateau starts"),
+    "tau": ("N*m", "applied axle torque on the wheel about e_axis_0"),
     "energy": ("J", "kinetic plus potential energy"),
 }
 PER_RUN = {
@@ -72,6 +73,12 @@ def parameters(wheel: SlippingWheel) -> dict:
         for f in dataclasses.fields(module):
             v = getattr(module, f.name)
             if f.name in ("joint", "body"):
+                continue
+            if f.name == "tau":
+                out["tau.type"] = type(v).__name__
+                for g in dataclasses.fields(v):
+                    value = getattr(v, g.name)
+                    out[f"tau.{g.name}"] = repr(value) if callable(value) else np.asarray(value).tolist()
                 continue
             out[f"{prefix}.{f.name}"] = np.asarray(v).tolist() if not isinstance(v, (bool, tuple)) else v
     return out

@@ -14,7 +14,7 @@ from ._types import Array, ArrayLike, Bool, Float, Int
 from .dynamics import mechanics, pack, vector_field
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
-from ._validation import is_concrete
+from ._validation import CORE_NDIM, is_concrete
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 
 
@@ -129,8 +129,10 @@ class Trajectory(eqx.Module):
     """Slip velocity of the adhesion peak [m/s]."""
     vSlide: Float[Array, "*b times"]
     """Slip velocity where the sliding plateau starts [m/s]."""
+    tau: Float[Array, "*b times"]
+    """Applied axle torque on the wheel about e_axis_0 [N*m]; its reaction -tau acts on the axle carrier."""
     energy: Float[Array, "*b times"]
-    """Kinetic plus potential energy of the wheel [J]."""
+    """Kinetic plus potential energy of the wheel [J] (the axle torque's work not included)."""
     status: Int[Array, "*b"]
     """A `Status` code per trajectory."""
     t_end: Float[Array, "*b"]
@@ -194,13 +196,28 @@ def _continue_angles(sequence, angles0, R_t, w_t):
 
 
 def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
-    valid = wheel_valid(wheel) & jnp.all(
-        jnp.stack([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(state0)])
-    ) & (ts[-1] > ts[0])
+    def finite(tree):
+        return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
+
+    tau_ok = finite(wheel.tau)
+    if wheel.tau.jump_times() is not None:
+        tau_ok = tau_ok & jnp.all(jnp.diff(wheel.tau.jump_times()) > 0)
+    valid = wheel_valid(wheel) & tau_ok & finite(state0) & (ts[-1] > ts[0])
     # An invalid element is integrated with a harmless default wheel for one
     # step (so no NaN can arise), stopped by the event, then masked.
-    leaves, treedef = jax.tree_util.tree_flatten(wheel)
-    safe = jax.tree_util.tree_unflatten(treedef, jax.tree_util.tree_leaves(SlippingWheel()))
+    default = SlippingWheel()
+    safe = eqx.tree_at(
+        lambda w: (w.joint, w.body, w.g, w.n, w.tau),
+        wheel,
+        (
+            jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(wheel.joint), jax.tree_util.tree_leaves(default.joint)),
+            default.body,
+            default.g,
+            default.n,
+            # a finite torque of the same structure (a table keeps increasing times)
+            jax.tree_util.tree_map(lambda l: jnp.arange(l.shape[-1], dtype=float) if jnp.ndim(l) else 0.0, wheel.tau),
+        ),
+    )
     wheel_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), wheel, safe)
     safe_state = WheelState(
         r_0=jnp.array([0.0, 0.3, 0.0]), v_0=jnp.zeros(3), q=jnp.array([1.0, 0, 0, 0]),
@@ -213,7 +230,7 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
     ts_used = jnp.where(valid, ts, jnp.linspace(0.0, 1.0, ts.shape[0]))
 
     def flat(t, y, args, **kwargs):
-        return mechanics(args, y, observe=False)["flatness"] >= 0.99
+        return mechanics(args, y, t, observe=False)["flatness"] >= 0.99
 
     def invalid(t, y, args, **kwargs):
         return ~valid
@@ -227,14 +244,14 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
         y0,
         args=wheel_used,
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts_used), diffrax.SubSaveAt(t1=True)]),
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=wheel_used.tau.jump_times()),
         event=diffrax.Event(cond_fn=[flat, invalid]),
         max_steps=max_steps,
         throw=False,
     )
     ys, y_end = sol.ys[0], sol.ys[1][0]
     t_end = sol.ts[1][0]
-    obs = jax.vmap(lambda s: mechanics(wheel_used, s))(jnp.where(jnp.isfinite(ys), ys, y0))
+    obs = jax.vmap(lambda t, s: mechanics(wheel_used, s, t))(ts_used, jnp.where(jnp.isfinite(ys), ys, y0))
     del obs["deriv"], obs["flatness"]
     angles, der_angles = _continue_angles(wheel.joint.sequence, state_used.angles, obs["R"], obs["w_0"])
     obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
@@ -281,7 +298,7 @@ def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size
     return Trajectory(ts=ts, **out)
 
 
-_CORE_NDIM = {"color": 1, "n": 1, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
+_CORE_NDIM = {**CORE_NDIM, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
 
 
 def _field_names(tree):

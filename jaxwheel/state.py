@@ -8,7 +8,8 @@ import numpy as np
 from ._types import Array, ArrayLike, Float
 from ._validation import is_concrete
 from .rotations import angles_rates_to_w, angles_to_quat, quat_to_matrix
-from .wheel import SlippingWheel, _real
+from ._validation import as_real as _real
+from .wheel import SlippingWheel
 
 
 class WheelState(eqx.Module):

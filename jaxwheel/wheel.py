@@ -11,15 +11,9 @@ import numpy as np
 import equinox as eqx
 
 from ._types import Array, Float
-from ._validation import Bound, check_concrete, nonnegative, positive, traced_valid
+from ._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from .torque import AbstractTorque, ConstantTorque
 from .rotations import check_sequence
-
-
-def _real(value):
-    """Keep JAX arrays and tracers as they are; make everything else float64."""
-    if isinstance(value, (jax.Array, jax.core.Tracer)):
-        return value
-    return np.asarray(value, dtype=np.float64)
 
 
 JOINT_BOUNDS = (
@@ -165,8 +159,12 @@ class SlippingWheel(eqx.Module):
     """Gravity acceleration magnitude [m/s^2]."""
     n: Float[Array, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
     """Direction of gravity, world frame [1] (normalised before use)."""
+    tau: AbstractTorque = eqx.field(default_factory=ConstantTorque)
+    """Applied axle torque tau(t) about e_axis_0 [N*m] (`jaxwheel.torque`); default none."""
 
     def __check_init__(self):
+        if not isinstance(self.tau, AbstractTorque):
+            raise ValueError(f"SlippingWheel.tau must be a jaxwheel torque (ConstantTorque, ...), got {type(self.tau).__name__}")
         if not isinstance(self.joint, SlipWheelJoint):
             raise ValueError(f"SlippingWheel.joint must be a SlipWheelJoint, got {type(self.joint).__name__}")
         if not isinstance(self.body, WheelBody):

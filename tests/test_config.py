@@ -77,3 +77,17 @@ def test_config_errors_name_the_problem(text, fragment):
 def test_overrides():
     cfg = load_config("configs/default.toml", {"joint.mu_A": 1.2, "time.t1": 1.0})
     assert float(cfg.wheel.joint.mu_A) == 1.2 and cfg.ts[-1] == 1.0
+
+
+def test_torque_section():
+    from jaxwheel.torque import ConstantTorque, PiecewiseLinearTorque
+
+    cfg = parse_config("[tau]\nvalue = -0.5\n")
+    assert isinstance(cfg.wheel.tau, ConstantTorque) and float(cfg.wheel.tau.value) == -0.5
+    cfg = parse_config("[tau]\ntimes = [0.0, 1.0]\nvalues = [0.0, 5.0]\n")
+    assert isinstance(cfg.wheel.tau, PiecewiseLinearTorque) and float(cfg.wheel.tau(0.5)) == 2.5
+    assert isinstance(parse_config("").wheel.tau, ConstantTorque)
+    with pytest.raises(ValueError, match="takes either 'value'"):
+        parse_config("[tau]\nvalue = 1.0\ntimes = [0.0, 1.0]\n")
+    with pytest.raises(ValueError, match="strictly increasing"):
+        parse_config("[tau]\ntimes = [1.0, 0.0]\nvalues = [0.0, 5.0]\n")
