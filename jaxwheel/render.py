@@ -474,7 +474,6 @@ def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: 
         if len(line) >= 2:
             draw.line(line, fill=TRACK_COLOR, width=lw, joint="curve")
     rgb = np.asarray(img, dtype=np.float64) / 255.0
-    rgb = np.array(rgb)
     r_cam, u_cam, f_cam = cam.basis()
     for body in scene.bodies:
         for mesh in body.meshes:

@@ -20,7 +20,7 @@ DATA_ID = "jaxwheel-data"
 
 def scene_json(scene: Scene) -> dict:
     """The scene as plain lists (what the page embeds)."""
-    def lst(a, nd=None):
+    def lst(a):
         return np.asarray(a, float).tolist()
 
     return {

@@ -606,7 +606,7 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
             r.sharex(a)
         if curve:
             a = ax[0, -1]
-            sets, labels, styles = [], [], []
+            sets, labels = [], []
             if true_params is not None:
                 sets.append(true_params)
                 labels.append("true")

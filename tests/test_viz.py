@@ -120,7 +120,8 @@ def test_sweep_heatmap_over_grid_axes(tmp_path):
     np.testing.assert_allclose(z, (10 * ds["joint.mu_A"] + ds["joint.sAdhesion"]).values.reshape(3, 4).T)
     assert a.get_xlabel() == "joint.mu_A [1]" and a.get_ylabel() == "joint.sAdhesion [1]"
     assert fig.axes[1].get_ylabel() == "distance [m]"  # the colour bar
-    assert viz.plot_sweep(ds, "distance", tmp_path / "h.png", dpi=50).stat().st_size > 3000
+    (w, h), img = _png_size(viz.plot_sweep(ds, "distance", tmp_path / "h.png", dpi=50))
+    assert (w, h) == (320, 230) and len(np.unique(img.reshape(-1, 3), axis=0)) > 50
 
 
 def test_sweep_lines_and_reductions():
@@ -166,7 +167,8 @@ def test_fit_figure(tmp_path):
     assert max(curves[1].get_ydata()) == pytest.approx(0.9, abs=1e-3)
     with pytest.raises(ValueError, match="missing"):
         viz.plot_fit(measured, signal, variables=["z"])
-    assert viz.plot_fit(measured, signal, tmp_path / "fit.png", dpi=40).stat().st_size > 3000
+    (w, h), _ = _png_size(viz.plot_fit(measured, signal, tmp_path / "fit.png", dpi=40))
+    assert (w, h) == (288, 208)  # two signal columns of 3.6 x 5.2 in at 40 dpi
 
 
 # ----------------------------------------------------------------------------- 3D scene
@@ -261,6 +263,23 @@ def test_color_and_radius_come_from_the_parameters(run):
     assert not _is_tire(frame[i, j], color=(0, 0.2, 1))
 
 
+def test_scene_of_several_bodies(run):
+    """Scenes are lists of bodies (a vehicle adds its wheels and a chassis): a blue box beside the wheel."""
+    wheel = render.wheel_scene(run)
+    t = wheel.times[:2]
+    box = render.RigidBody([render.box_mesh([-0.3, 0, 0], [1, 0, 0], 0.6, 0.3, 0.3, (0, 0, 1))], t,
+                           np.array([[1.0, 0.5, 0.2]] * 2), np.stack([np.eye(3)] * 2), name="chassis")
+    scene = render.Scene(t, [wheel.bodies[0], box], length_scale=0.3)
+    assert scene.centre(t[0]) == pytest.approx((wheel.bodies[0].r_0[0] + [1.0, 0.5, 0.2]) / 2)
+    cam = render.follow_camera(scene, t[0], size=(320, 240))
+    frame = render.render_frame(scene, t[0], cam)
+    col, row, _ = cam.project(np.array([1.0, 0.5 + 0.15, 0.2]))  # top face of the box
+    assert _is_tire(frame[int(row), int(col)], color=(0, 0, 1)), frame[int(row), int(col)]
+    r_0, R = wheel.bodies[0].pose(t[0])
+    col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, np.sign((cam.eye - r_0) @ R[2]) * 0.0175]))
+    assert _is_tire(frame[int(row), int(col)])
+
+
 def test_scene_drops_samples_after_an_early_stop(run):
     ds = run.copy()
     ds["t_end"] = xr.DataArray(0.5)
@@ -277,6 +296,7 @@ def test_frame_times_follow_playback_speed():
     assert len(render.frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
 
 
+@pytest.mark.filterwarnings("ignore:os.fork")  # imageio starts ffmpeg (fork + exec) beside JAX's threads
 def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     size = (160, 120)
     scene = render.wheel_scene(run)
@@ -355,6 +375,7 @@ console.log(JSON.stringify({max: EL("slider").max, first, label: EL("time").text
 # ----------------------------------------------------------------------------- CLI and loading
 
 
+@pytest.mark.filterwarnings("ignore:os.fork")
 def test_cli_render_and_plot(run_file, tmp_path, capsys):
     assert main(["render", str(run_file), "-o", str(tmp_path / "f.png"), "--size", "160x120", "--t0", "0.5"]) == 0
     (w, h), img = _png_size(tmp_path / "f.png")
