@@ -4,6 +4,7 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -433,3 +434,11 @@ def test_plot_reads_a_zarr_sweep(tmp_path):
     assert main(["plot", str(store), "--var", "distance", "-o", str(tmp_path / "z.png")]) == 0
     with Image.open(tmp_path / "z.png") as im:
         assert im.size[0] > 300
+
+
+def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
+    code = ("import sys, jaxwheel, jaxwheel.io, jaxwheel.render, jaxwheel.render_html; "
+            "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
