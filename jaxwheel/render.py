@@ -217,6 +217,8 @@ class Scene:
     title: str = ""
     length_scale: float = 0.3
     """Typical body size [m] (the wheel radius): sets the camera distance."""
+    ended_early: str = ""
+    """Status message when the integration stopped before the last output time (shown on the last frame)."""
 
     @property
     def t0(self) -> float:
@@ -295,9 +297,11 @@ def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
                      + np.asarray(ds["f_long"].values)[ok, None] * ds["e_long_0"].values[ok])
         arrows = [Arrow(origin, scale * normal, NORMAL_FORCE_COLOR, "f_n"),
                   Arrow(origin, scale * friction, FRICTION_FORCE_COLOR, "friction")]
+    status = int(ds["status"].values) if "status" in ds.variables else 0
     return Scene(t, [RigidBody(meshes, t, r_0, R, name="wheel")], tracks, arrows,
                  tile=tile if tile is not None else max(2 * p["radius"], 0.1), length_scale=p["radius"],
-                 title=ds.attrs.get("status_message", ""))
+                 title=ds.attrs.get("status_message", ""),
+                 ended_early=ds.attrs.get("status_message", f"status {status}") if status != 0 else "")
 
 
 # ----------------------------------------------------------------------------- camera
@@ -498,7 +502,7 @@ def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: 
             o, vec = _interp(scene.times, arrow.origin, t), _interp(scene.times, arrow.vector, t)
             _draw_arrow(draw, cam, o, o + vec, arrow.color, 2 * lw, near)
     font = _font(max(10, H // 26))
-    text = label if label is not None else f"t = {t:6.3f} s"
+    text = label if label is not None else frame_label(scene, t)
     draw.text((8, 6), text, fill=(0, 0, 0), font=font)
     if forces and scene.arrows:
         step = H // 26 + 4
@@ -538,6 +542,15 @@ def _draw_arrow(draw, cam: Camera, a: np.ndarray, b: np.ndarray, color, width: i
 # ----------------------------------------------------------------------------- animation
 
 
+def frame_label(scene: Scene, t: float, speed: float = 1.0) -> str:
+    """The time label: `t = ... s`, the playback speed unless real time, and on the
+    last frame of a trajectory that stopped early, why (its status)."""
+    text = f"t = {t:6.3f} s" + (f"   x{speed:g}" if speed != 1 else "")
+    if scene.ended_early and t >= scene.t1 - 1e-9:
+        text += f"   stopped: {scene.ended_early}"
+    return text
+
+
 def frame_times(t0: float, t1: float, fps: float = 30.0, speed: float = 1.0) -> np.ndarray:
     """Simulation times of the frames: playback at `speed` times real time,
     `fps` frames per second of video, from t0 through t1 (last frame <= t1)."""
@@ -553,7 +566,7 @@ def render_frames(scene: Scene, times: Sequence[float], *, size: tuple[int, int]
     """Frames at the given times (a generator of (height, width, 3) uint8 arrays)."""
     for t in times:
         cam = camera(scene, t) if camera is not None else follow_camera(scene, t, size=size)
-        label = f"t = {t:6.3f} s" + (f"   x{speed:g}" if speed is not None and speed != 1 else "")
+        label = frame_label(scene, t, 1.0 if speed is None else speed)
         yield render_frame(scene, t, cam, forces=forces, label=label, supersample=supersample)
 
 

@@ -287,8 +287,15 @@ def test_scene_drops_samples_after_an_early_stop(run):
     x = ds["x"].values.copy()
     x[ds.time.values > 0.5] = np.nan
     ds["x"] = ("time", x)
+    ds["status"] = xr.DataArray(np.int32(jw.Status.wheel_lying_flat))
+    ds.attrs["status_message"] = jw.Status.wheel_lying_flat.message
     scene = render.wheel_scene(ds)
     assert scene.t1 <= 0.5 and np.all(np.isfinite(scene.bodies[0].r_0))
+    # the last frame says why the animation ends there
+    assert render.frame_label(scene, scene.t1).endswith(f"stopped: {jw.Status.wheel_lying_flat.message}")
+    assert render.frame_label(scene, 0.2, speed=0.25) == "t =  0.200 s   x0.25"
+    frames = list(render.render_frames(scene, render.frame_times(0.4, scene.t1, 10), size=(64, 48)))
+    assert len(frames) == 2 and frames[-1].shape == (48, 64, 3)
 
 
 def test_frame_times_follow_playback_speed():
