@@ -135,6 +135,45 @@ def box_mesh(
     return Mesh(verts, np.array(faces), tuple(float(c) for c in color[:3]), float(specular), name)
 
 
+def subdivide(mesh: Mesh, max_edge: float) -> Mesh:
+    """The same surface in triangles no longer than `max_edge` (each pass halves the
+    longest edge of every longer triangle; windings kept).
+
+    A z-buffer does not need it; a painter's algorithm (the HTML viewer) does:
+    sorting long slivers of interpenetrating parts (spokes through the tire) by
+    their centroid depth draws them in the wrong order, small triangles do not.
+    """
+    verts = [tuple(float(x) for x in v) for v in np.asarray(mesh.vertices, float)]
+    faces = [tuple(int(i) for i in f) for f in mesh.faces]
+    mid: dict[tuple[int, int], int] = {}
+    limit = max_edge * max_edge
+    for _ in range(32):
+        out, split = [], False
+        for f in faces:
+            best, k = -1.0, 0
+            for e in range(3):  # plain floats: this runs once per triangle and pass
+                p, q = verts[f[e]], verts[f[(e + 1) % 3]]
+                d2 = (p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2 + (p[2] - q[2]) ** 2
+                if d2 > best:
+                    best, k = d2, e
+            if best <= limit:
+                out.append(f)
+                continue
+            split = True
+            a, b, c = f[k], f[(k + 1) % 3], f[(k + 2) % 3]
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                mid[key] = len(verts)
+                pa, pb = verts[a], verts[b]
+                verts.append((0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2])))
+            m = mid[key]
+            out += [(a, m, c), (m, b, c)]
+        faces = out
+        if not split:
+            break
+    return dataclasses.replace(mesh, vertices=np.array(verts), faces=np.array(faces))
+
+
 def wheel_meshes(radius: float, width: float, color: Sequence[float], specular_coefficient: float = 1.5,
                  *, segments: int = 48) -> list[Mesh]:
     """The spec's tire_shape, rim1_shape and rim2_shape in frame_a."""

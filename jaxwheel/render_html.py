@@ -13,13 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import Scene, wheel_scene
+from .render import Scene, subdivide, wheel_scene
 
 DATA_ID = "jaxwheel-data"
 
 
-def scene_json(scene: Scene) -> dict:
-    """The scene as plain lists (what the page embeds)."""
+def scene_json(scene: Scene, *, max_edge: float | None = None) -> dict:
+    """The scene as plain lists (what the page embeds); meshes subdivided to
+    triangles no longer than `max_edge` (default radius/4) for the page's painter's algorithm."""
+    max_edge = max_edge if max_edge is not None else 0.25 * scene.length_scale
     def lst(a):
         return np.asarray(a, float).tolist()
 
@@ -31,7 +33,8 @@ def scene_json(scene: Scene) -> dict:
                 "r_0": lst(b.r_0),
                 "R": lst(b.R.reshape(len(b.times), 9)),
                 "meshes": [{"name": m.name, "vertices": lst(m.vertices), "faces": np.asarray(m.faces).tolist(),
-                            "color": list(m.color), "specular": m.specular} for m in b.meshes],
+                            "color": list(m.color), "specular": m.specular}
+                           for m in (subdivide(m0, max_edge) for m0 in b.meshes)],
             }
             for b in scene.bodies
         ],

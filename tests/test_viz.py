@@ -343,7 +343,20 @@ def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path)
     np.testing.assert_allclose(np.array(body["R"]).reshape(-1, 3, 3), run.R.values)
     np.testing.assert_allclose(data["tracks"][0], run.r_road_0.values)
     assert body["meshes"][0]["color"] == [1.0, 0.0, 0.0] and len(body["meshes"]) == 3
-    np.testing.assert_allclose(np.hypot(*np.array(body["meshes"][0]["vertices"])[:-2, :2].T), 0.3)
+    # the tire mesh (subdivided for the page's painter's algorithm) spans exactly the radius and width
+    tire = np.array(body["meshes"][0]["vertices"])
+    assert np.hypot(tire[:, 0], tire[:, 1]).max() == pytest.approx(0.3) and np.ptp(tire[:, 2]) == pytest.approx(0.035)
+
+
+def test_subdivision_keeps_the_surface():
+    for m in render.wheel_meshes(0.3, 0.035, (1, 0, 0)):
+        f = render.subdivide(m, 0.05)
+        tri = f.vertices[f.faces]
+        assert np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=-1).max() <= 0.05 + 1e-12
+        def volume(mesh):
+            t = mesh.vertices[mesh.faces]
+            return np.sum(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2]))) / 6
+        assert volume(f) == pytest.approx(volume(m), rel=1e-12) and len(f.faces) > 4 * len(m.faces)
 
 
 @pytest.mark.skipif(shutil.which("node") is None, reason="node.js not installed")
