@@ -336,13 +336,14 @@ def _require_x64():
 
 
 def _check_common(ts, rtol, atol, max_steps):
-    ts = np.asarray(ts, dtype=np.float64)
-    if ts.ndim != 1 or ts.size < 2:
-        raise ValueError(f"ts: must be a 1-d array of at least 2 times, got shape {ts.shape}")
-    if not np.all(np.isfinite(ts)) or not np.all(np.diff(ts) > 0):
-        raise ValueError("ts: must be finite and strictly increasing")
+    if np.ndim(ts) != 1 or np.shape(ts)[0] < 2:
+        raise ValueError(f"ts: must be a 1-d array of at least 2 times, got shape {np.shape(ts)}")
+    if is_concrete(ts):  # traced times (inside the caller's jit) are the caller's responsibility
+        ts = np.asarray(ts, dtype=np.float64)
+        if not np.all(np.isfinite(ts)) or not np.all(np.diff(ts) > 0):
+            raise ValueError("ts: must be finite and strictly increasing")
     for name, value in (("rtol", rtol), ("atol", atol)):
-        if not (np.isfinite(value) and value > 0):
+        if is_concrete(value) and not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} = {value!r}: must be > 0")
     if not (isinstance(max_steps, int) and max_steps > 0):
         raise ValueError(f"max_steps = {max_steps!r}: must be a positive integer")
