@@ -58,7 +58,7 @@ def check_concrete(owner: str, module, bounds: tuple[Bound, ...], *, scalar_only
     field's own shape) or traced value are skipped: those are checked per
     element inside the solve.
     """
-    for name in {f for b in bounds for f in b.fields}:
+    for name in dict.fromkeys(f for b in bounds for f in b.fields):
         value = getattr(module, name)
         if is_concrete(value) and not np.all(np.isfinite(np.asarray(value))):
             raise ValueError(f"{owner}.{name} = {_fmt(value)}: must be finite")
@@ -80,7 +80,7 @@ def check_concrete(owner: str, module, bounds: tuple[Bound, ...], *, scalar_only
 def traced_valid(module, bounds: tuple[Bound, ...]) -> jax.Array:
     """True where every bound holds and every value is finite (works under jit/vmap)."""
     ok = jnp.array(True)
-    for name in {f for b in bounds for f in b.fields}:
+    for name in dict.fromkeys(f for b in bounds for f in b.fields):
         ok = ok & jnp.all(jnp.isfinite(jnp.asarray(getattr(module, name))))
     for bound in bounds:
         values = [jnp.asarray(getattr(module, f)) for f in bound.fields]

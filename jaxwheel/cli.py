@@ -37,6 +37,11 @@ def _setup_jax(cache_dir):
 
     jax.config.update("jax_enable_x64", True)
     cache_dir = cache_dir or os.environ.get("JAXWHEEL_COMPILATION_CACHE")
+    if cache_dir and os.environ.get("EQX_ON_ERROR") not in ("nan", "off"):
+        # equinox's runtime checks are host callbacks, and JAX never caches an
+        # executable that holds one; jaxwheel validates inputs before compiling.
+        print("jaxwheel: note: the compilation cache only takes effect with EQX_ON_ERROR=nan set "
+              "in the environment", file=sys.stderr)
     if cache_dir:
         jax.config.update("jax_compilation_cache_dir", str(cache_dir))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
@@ -240,7 +245,7 @@ def build_parser():
     s.add_argument("--no-plot", action="store_true", help="skip the PNG")
     s.add_argument("--compilation-cache", metavar="DIR",
                    help="JAX persistent compilation cache directory (or env JAXWHEEL_COMPILATION_CACHE): "
-                        "a second run reuses the compiled solver")
+                        "a second run reuses the compiled solver; needs EQX_ON_ERROR=nan in the environment")
     s.set_defaults(func=cmd_simulate)
     pl = sub.add_parser("plot", help="plot a stored trajectory or sweep to PNG (or PDF, SVG)",
                         description="Plot a stored result: the dashboard of a trajectory written by `jaxwheel "
