@@ -540,6 +540,14 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
 # ----------------------------------------------------------------------------- fits
 
 
+def _as_signals(obj):
+    """A Dataset stays; an object with `times` and `signals` (e.g. identify's
+    Measurements) becomes the mapping {'time': times, **signals}."""
+    if not hasattr(obj, "data_vars") and hasattr(obj, "times") and hasattr(obj, "signals"):
+        return {"time": np.asarray(obj.times, float), **{k: np.asarray(v, float) for k, v in obj.signals.items()}}
+    return obj
+
+
 def _signals(obj, names):
     """{name: (t, values)} from a Dataset (time coordinate) or mapping with a 'time' entry."""
     if hasattr(obj, "data_vars"):
@@ -556,9 +564,10 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
 
     **Arguments:**
 
-    - `measured`, `fitted`: Datasets with a time coordinate (trajectories) or
-      mappings {'time': t, name: values, ...}; the fitted signals are drawn as
-      lines over the measured points, with the residual below each.
+    - `measured`, `fitted`: Datasets with a time coordinate (trajectories),
+      mappings {'time': t, name: values, ...} or objects with `times` and a
+      `signals` mapping; the fitted signals are drawn as lines over the
+      measured points, with the residual below each.
     - `variables`: the signals to show (default: those in both, at most 4).
     - `true_params`, `fitted_params`: slip-law parameter sets (anything
       `slip_parameters` reads); when given, a last panel overlays the two curves.
@@ -566,6 +575,7 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
     - `units`: {name: unit} for mappings (Datasets carry their own).
     """
     plt = _pyplot()
+    measured, fitted = _as_signals(measured), _as_signals(fitted)
     m_names = set(measured.data_vars) if hasattr(measured, "data_vars") else set(measured) - {"time"}
     f_names = set(fitted.data_vars) if hasattr(fitted, "data_vars") else set(fitted) - {"time"}
     if variables is None:

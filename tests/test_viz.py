@@ -168,6 +168,12 @@ def test_fit_figure(tmp_path):
     assert max(curves[1].get_ydata()) == pytest.approx(0.9, abs=1e-3)
     with pytest.raises(ValueError, match="missing"):
         viz.plot_fit(measured, signal, variables=["z"])
+    # measured runs as objects with times and a signals mapping; parameters with the joint. prefix
+    class Run:
+        times = t
+        signals = {"x": measured["x"]}
+    fig = viz.plot_fit(Run(), signal, fitted_params={"joint.mu_A": 1.2})
+    assert len(fig.axes) == 4 and max(fig.axes[1].get_lines()[0].get_ydata()) == pytest.approx(1.2, abs=1e-3)
     (w, h), _ = _png_size(viz.plot_fit(measured, signal, tmp_path / "fit.png", dpi=40))
     assert (w, h) == (288, 208)  # two signal columns of 3.6 x 5.2 in at 40 dpi
 
