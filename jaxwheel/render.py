@@ -329,13 +329,14 @@ def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
     arrows = []
     if forces and all(k in ds.variables for k in ("f_n", "e_n_0", "f_lat", "e_lat_0", "f_long", "e_long_0", "r_road_0")):
         f_n = np.asarray(ds["f_n"].values, float)[ok]
-        scale = 1.5 * p["radius"] / max(float(np.max(np.abs(f_n))), 1e-12)
+        scale = 1.5 * p["radius"] / max(float(np.nanmax(np.abs(f_n), initial=0.0)), 1e-12)
         origin = tracks[0]
         normal = f_n[:, None] * ds["e_n_0"].values[ok]
         friction = -(np.asarray(ds["f_lat"].values)[ok, None] * ds["e_lat_0"].values[ok]
                      + np.asarray(ds["f_long"].values)[ok, None] * ds["e_long_0"].values[ok])
-        arrows = [Arrow(origin, scale * normal, NORMAL_FORCE_COLOR, "f_n"),
-                  Arrow(origin, scale * friction, FRICTION_FORCE_COLOR, "friction")]
+        # a sample with a finite pose but no force (not expected) draws no arrow rather than NaN
+        arrows = [Arrow(origin, np.nan_to_num(scale * normal), NORMAL_FORCE_COLOR, "f_n"),
+                  Arrow(origin, np.nan_to_num(scale * friction), FRICTION_FORCE_COLOR, "friction")]
     status = int(ds["status"].values) if "status" in ds.variables else 0
     return Scene(t, [RigidBody(meshes, t, r_0, R, name="wheel")], tracks, arrows,
                  tile=tile if tile is not None else max(2 * p["radius"], 0.1), length_scale=p["radius"],
