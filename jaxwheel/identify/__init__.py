@@ -1,0 +1,25 @@
+"""Gradient-based tire identification: fit slip-curve (and other) parameters to measured runs.
+
+Data flow: measurement files (`data`) -> runs and a base wheel (`config`) ->
+`Parametrisation` (constraints by reparametrisation) -> `Problem` (weighted
+residuals through the ODE solve, `solve`) -> `fit` (optax or optimistix,
+multi-start) -> `uncertainty` (Gauss-Newton covariance, identifiability).
+"""
+
+from .data import Measurements as Measurements
+from .data import Run as Run
+from .data import read_measurements as read_measurements
+from .data import write_csv as write_csv
+from .fit import OPTIMIZERS as OPTIMIZERS
+from .fit import FitResult as FitResult
+from .fit import Problem as Problem
+from .fit import Uncertainty as Uncertainty
+from .fit import fit as fit
+from .fit import optimiser_path as optimiser_path
+from .fit import uncertainty as uncertainty
+from .params import FITTABLE as FITTABLE
+from .params import Parametrisation as Parametrisation
+from .params import apply as apply
+from .params import base_values as base_values
+from .solve import SIGNALS as SIGNALS
+from .solve import observe as observe

@@ -1,0 +1,86 @@
+"""Synthetic identification data: manoeuvres simulated with known parameters, plus noise.
+
+The four manoeuvres of issue 4 (signs as in `jaxwheel.torque`: an upright wheel
+rolling toward +x spins about -z, a drive torque on it is negative, a brake
+torque positive):
+
+- `burnout`: spun up on the ground from rest, der_angles = (0, 25, 0);
+- `braking`: rolling at 3 m/s, a brake torque ramped up until the wheel locks;
+- `drive_ramp`: from rest, a drive torque ramped until the wheel spins;
+- `sideslip`: rolling at 3 m/s, launched 0.3 rad off its heading.
+"""
+
+import numpy as np
+
+from ..simulate import simulate
+from ..state import initial_state
+from ..torque import ConstantTorque, PiecewiseLinearTorque
+from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
+from .data import Measurements, Run
+
+TRUTH = dict(mu_A=0.9, mu_S=0.6, sAdhesion=0.05, sSlide=0.15, vAdhesion_min=0.05, vSlide_min=0.15)
+"""Slip-law parameters the synthetic data are generated with."""
+SIGNALS = ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")
+
+
+def reference_wheel(**joint) -> SlippingWheel:
+    """The reference body (radius 0.3, m 2, I_axis 0.06, I_long 0.12) with the given joint values."""
+    return SlippingWheel(SlipWheelJoint(**{**TRUTH, **joint}), WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
+
+
+def manoeuvres(duration: float = 1.0) -> dict:
+    """{name: (initial-state kwargs, torque, signals)} of the four manoeuvres, `duration` seconds each."""
+    T = duration
+    return {
+        "burnout": (dict(der_angles=(0.0, 25.0, 0.0)), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
+        "braking": (dict(vx=3.0, der_angles=(0.0, -10.0, 0.0)),
+                    PiecewiseLinearTorque((0.0, 0.6 * T), (0.0, 7.0)), ("w_roll", "v_0_x", "f_long")),
+        "drive_ramp": (dict(), PiecewiseLinearTorque((0.0, T), (0.0, -8.0)), ("w_roll", "v_0_x", "f_long")),
+        "sideslip": (dict(vx=3.0, angles=(0.3, 0.0, 0.0), der_angles=(0.0, -10.0 * np.cos(0.3), 0.0)),
+                     ConstantTorque(0.0), ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")),
+    }
+
+
+def slow_launches(duration: float = 1.0) -> dict:
+    """Sliding launches without spin at 0.5-0.8 m/s: the rolling speed radius*|w_roll| stays below
+    0.8 m/s, so vAdhesion = vAdhesion_min and vSlide = vSlide_min throughout, and the data
+    cannot tell sAdhesion or sSlide (they never enter the friction law)."""
+    return {
+        "launch_0.5": (dict(vx=0.5), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
+        "launch_0.6": (dict(vx=0.6), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
+        "launch_0.7": (dict(vx=0.7), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
+        "launch_0.8_sideways": (dict(vx=0.8, angles=(0.3, 0.0, 0.0)), ConstantTorque(0.0),
+                                ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")),
+    }
+
+
+def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 101, noise: float = 0.0,
+             seed: int = 0, wheel: SlippingWheel | None = None, table: dict | None = None) -> list[Run]:
+    """Simulate the named manoeuvres (of `table`, default `manoeuvres(duration)`) with `truth`
+    and return them as `Run`s.
+
+    Noise: Gaussian, standard deviation `noise` times the standard deviation of
+    each signal over its run (so 0.01 is "1 % noise"); the runs carry that sigma,
+    so the default weights are 1/sigma^2.
+    """
+    wheel = wheel if wheel is not None else reference_wheel(**(truth or {}))
+    table = table if table is not None else manoeuvres(duration)
+    rng = np.random.default_rng(seed)
+    ts = np.linspace(0.0, duration, n_samples)
+    runs = []
+    for name in names or table:
+        init, tau, signals = table[name]
+        w = SlippingWheel(wheel.joint, wheel.body, wheel.g, wheel.n, tau=tau)
+        tr = simulate(w, initial_state(w, **init), ts, rtol=1e-10, atol=1e-10)
+        if int(tr.status) != 0:
+            raise RuntimeError(f"manoeuvre {name}: {tr.messages()[0]}")
+        data, sigma = {}, {}
+        for s in signals:
+            base, _, comp = s.rpartition("_") if s.startswith(("v_0_", "w_0_")) else (s, "", "")
+            v = np.asarray(getattr(tr, base))[:, "xyz".index(comp)] if comp else np.asarray(getattr(tr, s))
+            sd = float(np.std(v))
+            sigma[s] = noise * sd
+            data[s] = v + rng.normal(0.0, 1.0, v.shape) * noise * sd
+        runs.append(Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau,
+                        signals=signals, sigma=sigma if noise > 0 else {}))
+    return runs

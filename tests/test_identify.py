@@ -1,0 +1,236 @@
+"""Tire identification: recovery, coverage, identifiability, constraints, derivatives, data files.
+
+One problem shape serves every fit here (4 runs x N_SAVE samples x 5 signals, the
+four slip-law parameters, LM with STEPS iterations from 2 starts), so the fit is
+compiled once per session; the data of the runs change, the compiled code does not.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import jaxwheel as jw
+from jaxwheel import identify as idf
+from jaxwheel.identify import synthetic as syn
+from jaxwheel.identify.fit import jacobian, residuals
+from conftest import N_SAVE
+
+NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
+TRUTH = {k: syn.TRUTH[k] for k in NAMES}
+STEPS = 30
+DURATION = 1.0
+BASE = syn.reference_wheel(mu_A=0.8, mu_S=0.6, sAdhesion=0.04, sSlide=0.12)
+PARAM = idf.Parametrisation(NAMES, idf.base_values(BASE))
+# two starts 30 % off the truth in every parameter, in both directions
+STARTS = np.stack([PARAM.unconstrained({k: v * f for k, v in TRUTH.items()}) for f in (1.3, 0.7)])
+
+
+def _problem(runs):
+    return idf.Problem.build(BASE, runs, PARAM)
+
+
+def _fit(problem, starts=STARTS):
+    return idf.fit(problem, starts, optimizer="lm", steps=STEPS)
+
+
+@pytest.fixture(scope="module")
+def rich_runs():
+    return syn.generate(noise=0.0, duration=DURATION, n_samples=N_SAVE)
+
+
+@pytest.fixture(scope="module")
+def rich_fit(rich_runs):
+    problem = _problem(rich_runs)
+    return problem, _fit(problem)
+
+
+@pytest.fixture(scope="module")
+def noisy_fit():
+    runs = syn.generate(noise=0.01, duration=DURATION, n_samples=N_SAVE, seed=3)
+    problem = _problem(runs)
+    return problem, _fit(problem)
+
+
+def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
+    problem, res = rich_fit
+    for k, n in enumerate(NAMES):
+        # every start recovers every parameter to better than 1 % (in fact far better)
+        np.testing.assert_array_less(np.abs(res.fitted_all[:, k] / TRUTH[n] - 1.0), 1e-2)
+        assert abs(res.fitted[n] / TRUTH[n] - 1.0) < 1e-3, (n, res.fitted[n])
+        assert abs(res.start[n] / TRUTH[n] - 1.0) >= 0.3 - 1e-9
+    assert res.agree == 2
+    assert res.history[-1] < 1e-6 * res.history[0]
+    assert all(res.uncertainty.identifiable)
+
+
+def test_observe_matches_simulate(rich_runs, rich_fit):
+    """The identification solve (its own adjoint) gives simulate's signals (data came from simulate)."""
+    problem, _ = rich_fit
+    pred, ok = idf.fit.predict(problem, jnp.asarray(PARAM.unconstrained(TRUTH)))
+    assert np.all(np.asarray(ok))
+    for i, run in enumerate(rich_runs):
+        for s in run.signals:
+            model = np.asarray(pred)[i, problem.signals.index(s)]
+            data = run.values(s)
+            scale = np.max(np.abs(data))
+            np.testing.assert_allclose(model, data, atol=1e-5 * scale, rtol=0)
+
+
+def test_noise_coverage_within_two_standard_errors(noisy_fit):
+    problem, res = noisy_fit
+    u = res.uncertainty
+    z = np.array([abs(res.fitted[n] - TRUTH[n]) / u.se[k] for k, n in enumerate(NAMES)])
+    rel_se = u.se / np.abs(u.values)
+    assert np.all(np.isfinite(z)) and all(u.identifiable)
+    assert np.all(rel_se < 0.05) and np.all(rel_se > 1e-5)  # informative, not absurdly confident
+    assert np.all(z < 3.0), z  # "about two standard errors"
+    assert np.sum(z < 2.0) >= 3, z
+    # sigma^2 from the residuals matches the 1 % noise the weights assume (1/sigma^2 of it)
+    assert 0.8 < u.sigma2 < 1.25
+    assert np.all(np.abs(np.diag(u.corr) - 1) < 1e-12) and np.all(np.abs(u.corr) <= 1 + 1e-12)
+
+
+def test_constraints_hold_at_every_iterate(rich_fit, noisy_fit):
+    lo, hi = PARAM.mu_S_ratio
+    for _, res in (rich_fit, noisy_fit):
+        thetas = np.concatenate([res.theta_history.reshape(-1, len(NAMES)), res.trial_history.reshape(-1, len(NAMES))])
+        assert thetas.shape[0] >= 2 * STEPS
+        phys = np.asarray(jax.vmap(PARAM.physical_vector)(jnp.asarray(thetas)))
+        p = dict(zip(NAMES, phys.T))
+        assert np.all(np.isfinite(phys))
+        assert np.all(phys > 0)
+        assert np.all(p["sSlide"] > p["sAdhesion"])
+        assert np.all(p["mu_S"] >= lo * p["mu_A"]) and np.all(p["mu_S"] <= hi * p["mu_A"])
+        assert PARAM.constraint_violation(p) == 0.0
+
+
+def test_unidentifiable_parameters_are_flagged(rich_fit):
+    """Slow launches keep the thresholds at vAdhesion_min, vSlide_min: sAdhesion, sSlide never act."""
+    runs = syn.generate(noise=0.01, duration=DURATION, n_samples=N_SAVE, table=syn.slow_launches(DURATION), seed=5)
+    problem = _problem(runs)
+    res = _fit(problem)
+    u = res.uncertainty
+    flags = dict(zip(NAMES, u.identifiable))
+    assert flags == {"mu_A": True, "mu_S": True, "sAdhesion": False, "sSlide": False}, u.reasons
+    for n in ("sAdhesion", "sSlide"):
+        k = NAMES.index(n)
+        assert "no sensitivity" in u.reasons[k]
+        assert np.isnan(u.se[k])  # no confident wrong value
+    for n in ("mu_A", "mu_S"):
+        assert abs(res.fitted[n] / TRUTH[n] - 1) < 0.02
+    from jaxwheel.identify.report import table
+
+    assert "NOT IDENTIFIABLE: no sensitivity" in table(res, TRUTH)
+
+
+def test_jacobian_matches_finite_differences(rich_fit):
+    """Forward-mode Jacobian of the residuals (what LM uses) against central differences."""
+    problem, res = rich_fit
+    theta = jnp.asarray(PARAM.unconstrained({k: v * 1.1 for k, v in TRUTH.items()}))
+    J = np.asarray(jacobian(problem, theta))
+    for k in range(len(NAMES)):
+        h = 1e-4
+        e = np.zeros(len(NAMES))
+        e[k] = h
+        fd = (np.asarray(residuals(problem, theta + e)) - np.asarray(residuals(problem, theta - e))) / (2 * h)
+        scale = np.max(np.abs(fd))
+        assert scale > 0
+        np.testing.assert_allclose(J[:, k], fd, atol=2e-3 * scale, rtol=0)
+    # the gradient of the loss J^T r against central differences of the loss
+    r = np.asarray(residuals(problem, theta))
+    g = J.T @ r
+    loss = lambda th: 0.5 * float(np.sum(np.asarray(residuals(problem, th)) ** 2))
+    fd = np.array([(loss(theta + h * np.eye(4)[k]) - loss(theta - h * np.eye(4)[k])) / (2 * h) for k in range(4)])
+    np.testing.assert_allclose(g, fd, rtol=2e-3, atol=1e-6 * np.max(np.abs(fd)))
+
+
+@pytest.mark.slow
+def test_reverse_mode_gradient_matches_forward_mode(rich_fit):
+    problem, _ = rich_fit
+    theta = jnp.asarray(PARAM.unconstrained({k: v * 1.1 for k, v in TRUTH.items()}))
+    _, g = idf.fit.loss_and_grad(problem, theta)
+    J = np.asarray(jacobian(problem, theta))
+    np.testing.assert_allclose(np.asarray(g), J.T @ np.asarray(residuals(problem, theta)), rtol=1e-6)
+
+
+# ----------------------------------------------------------------------------- parametrisation (no solves)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-8, 8), min_size=6, max_size=6), st.floats(0.0, 0.9), st.floats(0.05, 1.0))
+def test_reparametrisation_satisfies_constraints_and_round_trips(theta, lo, width):
+    names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
+    p = idf.Parametrisation(names, idf.base_values(BASE), (lo, lo + width))
+    th = np.asarray(theta)
+    v = {k: float(x) for k, x in zip(names, np.asarray(p.physical_vector(jnp.asarray(th))))}
+    assert p.constraint_violation(v) == 0.0
+    assert v["sSlide"] > v["sAdhesion"] > 0 and v["vSlide_min"] > v["vAdhesion_min"] > 0
+    if abs(th[1]) < 6 and v["sSlide"] - v["sAdhesion"] > 1e-3 * v["sSlide"] and v["vSlide_min"] - v["vAdhesion_min"] > 1e-3 * v["vSlide_min"]:
+        np.testing.assert_allclose(p.unconstrained(v), th, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("names", [("sAdhesion",), ("sSlide",), ("mu_S",), ("mu_A",), ("vSlide_min", "m")])
+def test_constraints_against_fixed_partners(names):
+    p = idf.Parametrisation(names, idf.base_values(BASE), (0.3, 0.9))
+    for th in np.linspace(-10, 10, 21):
+        v = {k: float(x) for k, x in zip(names, np.asarray(p.physical_vector(jnp.full(len(names), th))))}
+        assert p.constraint_violation(v) == 0.0, (names, th, v)
+
+
+def test_parametrisation_errors():
+    with pytest.raises(ValueError, match="cannot fit"):
+        idf.Parametrisation(("mu_X",), idf.base_values(BASE))
+    p = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE))
+    with pytest.raises(ValueError, match="sSlide"):
+        p.unconstrained({"sAdhesion": 0.2, "sSlide": 0.1})
+    starts = p.sample_starts({"sAdhesion": 0.04, "sSlide": 0.12}, {"sAdhesion": (0.01, 0.2)}, 20, 0)
+    v = np.asarray(jax.vmap(p.physical_vector)(jnp.asarray(starts)))
+    assert starts.shape == (20, 2) and np.all(v[:, 1] > v[:, 0])
+
+
+# ----------------------------------------------------------------------------- data files
+
+
+def test_csv_round_trip_and_missing_samples(tmp_path):
+    t = np.linspace(0, 1, 5)
+    w = np.array([1.0, np.nan, 3.0, 4.0, 5.0])
+    path = idf.write_csv(tmp_path / "run.csv", t, {"w_roll": w, "v_0_x": t * 2})
+    m = idf.read_measurements(path)
+    np.testing.assert_allclose(m.times, t)
+    assert np.isnan(m.signals["w_roll"][1]) and m.signals["w_roll"][2] == 3.0
+    run = idf.Run("r", m, {}, jw.ConstantTorque(0.0), ("w_roll",))
+    assert run.weight("w_roll") == pytest.approx(1 / np.nanvar(w))
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("time,w_roll\n0,1\n0.1,abc\n", r"row 3, column 'w_roll': 'abc' is not a number"),
+        ("time,w_rol\n0,1\n0.1,2\n", r"row 1, column 'w_rol': unknown signal"),
+        ("w_roll\n0\n1\n", r"row 1: need exactly one time column"),
+        ("time,w_roll\n0,1\n0,2\n", r"row 3, column 'time'.*does not increase"),
+        ("time,w_roll\n0,1\n0.1\n", r"row 3: 1 fields"),
+        ("time,w_roll\n0,1\n,2\n", r"row 3, column 'time': missing"),
+    ],
+)
+def test_bad_csv_names_file_column_and_row(tmp_path, text, match):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as e:
+        idf.read_measurements(path)
+    assert str(path) in str(e.value)
+
+
+def test_netcdf_trajectory_file_is_read(tmp_path, reference_wheel):
+    import xarray as xr
+
+    ds = xr.Dataset({"w_roll": ("time", np.arange(4.0)), "v_0": (("time", "component"), np.ones((4, 3)))},
+                    coords={"time": np.linspace(0, 0.3, 4)})
+    ds.to_netcdf(tmp_path / "run.nc", engine="h5netcdf")
+    m = idf.read_measurements(tmp_path / "run.nc")
+    assert set(m.signals) == {"w_roll", "v_0_x", "v_0_y", "v_0_z"}
+    with pytest.raises(ValueError, match="Parquet"):
+        idf.read_measurements(tmp_path / "run.parquet")
