@@ -344,6 +344,26 @@ def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
                  ended_early=ds.attrs.get("status_message", f"status {status}") if status != 0 else "")
 
 
+def combine_scenes(*scenes: Scene) -> Scene:
+    """One scene holding the bodies, tracks and arrows of several (several wheels,
+    e.g. the members of a sweep side by side, or a vehicle's wheels plus a chassis
+    body). They must share the sample times; the follow camera looks at their mean."""
+    if not scenes:
+        raise ValueError("combine_scenes: no scenes")
+    first = scenes[0]
+    for sc in scenes[1:]:
+        if sc.times.shape != first.times.shape or not np.allclose(sc.times, first.times):
+            raise ValueError("combine_scenes: the scenes have different sample times (resample them first)")
+    return dataclasses.replace(
+        first,
+        bodies=[b for sc in scenes for b in sc.bodies],
+        tracks=[t for sc in scenes for t in sc.tracks],
+        arrows=[a for sc in scenes for a in sc.arrows],
+        length_scale=max(sc.length_scale for sc in scenes),
+        ended_early="; ".join(sc.ended_early for sc in scenes if sc.ended_early),
+    )
+
+
 # ----------------------------------------------------------------------------- camera
 
 

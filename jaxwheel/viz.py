@@ -10,7 +10,7 @@ the path when `path` is given):
 - `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
 
 3D (`jaxwheel.render`, no matplotlib): `render_animation` (.mp4, .gif, .png),
-`render_frame`, `wheel_scene`, `Camera`, `follow_camera`; `write_html` writes a
+`render_frame`, `wheel_scene`, `combine_scenes`, `Camera`, `follow_camera`; `write_html` writes a
 self-contained interactive viewer (`jaxwheel.render_html`).
 
 `load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .render import Camera as Camera
+from .render import combine_scenes as combine_scenes
 from .render import follow_camera as follow_camera
 from .render import render_animation as render_animation
 from .render import render_frame as render_frame

@@ -287,6 +287,23 @@ def test_scene_of_several_bodies(run):
     assert _is_tire(frame[int(row), int(col)])
 
 
+def test_two_wheels_in_one_scene(run):
+    other = run.copy()
+    other["z"] = other["z"] + 1.0  # a second wheel 1 m beside the first
+    other["r_road_0"] = other["r_road_0"] + np.array([0.0, 0.0, 1.0])
+    scene = render.combine_scenes(render.wheel_scene(run), render.wheel_scene(other))
+    assert len(scene.bodies) == 2 and len(scene.tracks) == 2 and len(scene.arrows) == 4
+    cam = render.follow_camera(scene, 0.0, size=(320, 240), distance=4.0)
+    frame = render.render_frame(scene, 0.0, cam, forces=False)
+    for body in scene.bodies:
+        r_0, R = body.pose(0.0)
+        side = np.sign((cam.eye - r_0) @ R[2])
+        col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
+        assert _is_tire(frame[int(row), int(col)])
+    with pytest.raises(ValueError, match="different sample times"):
+        render.combine_scenes(scene, render.wheel_scene(run.isel(time=slice(0, 10))))
+
+
 def test_scene_drops_samples_after_an_early_stop(run):
     ds = run.copy()
     ds["t_end"] = xr.DataArray(0.5)
