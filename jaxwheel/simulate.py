@@ -172,25 +172,26 @@ OBSERVED = tuple(
 def _continue_angles(sequence, angles0, R_t, w_t):
     """Cardan angles along the trajectory, continuous from angles0.
 
-    Each sample takes whichever of the two angle sets of its orientation, shifted
-    by multiples of 2 pi, lies closest to the previous sample, so phi_roll keeps
-    accumulating through the gimbal-lock configurations of a spinning wheel.
-    Both candidate sets are computed for all samples at once; the sequential scan
-    only picks between them.
+    Every orientation has two angle sets (`alternative_angles`). Each sample takes
+    the set, shifted by multiples of 2 pi, nearest the previous sample, so phi_roll
+    keeps accumulating through the gimbal-lock orientations of a spinning wheel.
+    The distance between consecutive samples is the same whichever set both take,
+    so whether to switch sets is decided per pair, the choice is a running parity
+    of the switches, and the 2 pi shifts are a running sum: no sequential loop.
     """
     two_pi = 2.0 * math.pi
+    wrap = lambda a: a - two_pi * jnp.round(a / two_pi)
+    dist = lambda a, b: jnp.sum(wrap(a - b) ** 2, axis=-1)
     # R_t holds frame_a.R (world -> frame_a); the angles describe its transpose.
     principal = jax.vmap(lambda R: matrix_to_angles(sequence, R.T))(R_t)
     other = jax.vmap(lambda a: alternative_angles(sequence, a))(principal)
-
-    def step(prev, cands):
-        p, o = cands
-        p = p + two_pi * jnp.round((prev - p) / two_pi)
-        o = o + two_pi * jnp.round((prev - o) / two_pi)
-        best = jnp.where(jnp.sum((o - prev) ** 2) < jnp.sum((p - prev) ** 2), o, p)
-        return best, best
-
-    _, ang = jax.lax.scan(step, angles0, (principal, other), unroll=8)
+    first = dist(other[0], angles0) < dist(principal[0], angles0)
+    switch = dist(other[1:], principal[:-1]) < dist(principal[1:], principal[:-1])
+    parity = (first.astype(jnp.int32) + jnp.concatenate([jnp.zeros(1, jnp.int32), jnp.cumsum(switch.astype(jnp.int32))])) % 2
+    chosen = jnp.where(parity[:, None] == 1, other, principal)
+    start = angles0 + wrap(chosen[0] - angles0)
+    steps = jnp.concatenate([jnp.zeros((1, 3)), jnp.cumsum(wrap(jnp.diff(chosen, axis=0)), axis=0)])
+    ang = start + steps
     dang = jax.vmap(lambda a, w: w_to_angles_rates(sequence, a, w))(ang, w_t)
     return ang, dang
 
