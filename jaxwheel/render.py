@@ -651,8 +651,8 @@ def write_video(frames, path: str | Path, fps: float = 30.0) -> Path:
                                 pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
                                 output_params=["-preset", "veryfast"])
     else:
-        # GIF frame durations are whole hundredths of a second.
-        writer = iio.get_writer(tmp, format="GIF-PIL", mode="I", duration=round(100 / fps) * 10, loop=0)
+        # GIF frame durations are whole hundredths of a second; this writer takes seconds.
+        writer = iio.get_writer(tmp, format="GIF-PIL", mode="I", duration=round(100 / fps) / 100, loop=0)
     try:
         for frame in frames:
             if suffix == ".mp4" and (frame.shape[0] % 2 or frame.shape[1] % 2):

@@ -335,13 +335,16 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
     reader = iio.get_reader(out)
     frames = [f for f in reader]
+    assert reader.get_meta_data()["fps"] == 10  # 0.1 s of simulation per 0.1 s of video: real time
     reader.close()
     times = render.frame_times(0.2, 0.5, 10)
     assert len(frames) == len(times) == 4 and frames[0].shape == (120, 160, 3)
     gif = viz.render_animation(run, tmp_path / "wheel.gif", fps=10, t_range=(0.2, 0.5), size=size, speed=0.5,
                                forces=False)
     g = iio.mimread(gif)
-    assert len(g) == 7 and g[0].shape[:2] == (120, 160)
+    assert len(g) == 7 and g[0].shape[:2] == (120, 160)  # half speed: twice the frames
+    with Image.open(gif) as im:
+        assert im.info["duration"] == 100  # ms per frame at 10 fps
     # the (lossy) video frame k still shows the tire where the trajectory puts it
     for k in (0, 3):
         t = times[k]
