@@ -85,7 +85,7 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None):
     path = Path(path)
     if not path.exists():
         raise ValueError(f"{path}: no such file")
-    try:
+    try:  # opened lazily: a sweep member is selected before anything is read
         if path.suffix == ".zarr" or (path.is_dir() and ((path / ".zgroup").exists() or (path / "zarr.json").exists())):
             ds = xr.open_zarr(path, consolidated=False)
             if str(ds.attrs.get("format", "")).startswith("jaxwheel-sweep"):
@@ -93,17 +93,19 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None):
                 from .sweep_store import open_sweep
 
                 ds = open_sweep(path)
-            ds = ds.load()
         elif path.is_dir():
             raise ValueError("a folder that is not a zarr store")
         else:
-            with xr.open_dataset(path, engine="h5netcdf") as f:
-                ds = f.load()
+            ds = xr.open_dataset(path, engine="h5netcdf")
     except ImportError as e:
         raise ValueError(f"{path}: cannot read it: {e}") from None
     except (OSError, ValueError, TypeError) as e:
         raise ValueError(f"{path}: cannot read it as a NetCDF trajectory or sweep ({type(e).__name__}: {e})") from None
-    return select_members(ds, select, source=str(path)) if select else ds
+    try:
+        out = select_members(ds, select, source=str(path)) if select else ds
+        return out.load()
+    finally:
+        ds.close()
 
 
 def select_members(ds, select: Mapping[str, object], *, source: str = "the data"):
