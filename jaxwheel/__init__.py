@@ -3,6 +3,9 @@
 import importlib.metadata
 
 from .friction import limit_S_triple as limit_S_triple
+from .rolling import RollingTrajectory as RollingTrajectory
+from .rolling import RollingWheel as RollingWheel
+from .rolling import simulate_rolling as simulate_rolling
 from .simulate import Status as Status
 from .simulate import Trajectory as Trajectory
 from .simulate import simulate as simulate
