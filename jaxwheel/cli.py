@@ -128,7 +128,9 @@ def _viz():
 
 def cmd_plot(args):
     viz = _viz()
-    ds = viz.load_result(args.trajectory, _parse_select(args.select))
+    # a sweep figure of one variable reads only that variable (a sweep store may hold trajectories)
+    only = [args.var] if args.var and args.kind in ("auto", "sweep") else None
+    ds = viz.load_result(args.trajectory, _parse_select(args.select), variables=only)
     out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
     print(f"wrote {viz.plot(ds, out, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=args.reduce or None, title=args.title)}")
     return 0

@@ -72,13 +72,15 @@ def _finish(fig, path, dpi):
 # ----------------------------------------------------------------------------- loading
 
 
-def load_result(path: str | Path, select: Mapping[str, object] | None = None):
+def load_result(path: str | Path, select: Mapping[str, object] | None = None,
+                variables: Sequence[str] | None = None):
     """Open a stored trajectory or sweep as an xarray Dataset (loaded into memory).
 
     `.nc` (and other files) are read as NetCDF with h5netcdf, a `.zarr` folder with
     zarr (if installed). `select` picks members of a sweep: `{dim: value}` selects
     the nearest coordinate value, an integer for a dimension without coordinates
-    is a position. Errors are `ValueError`s naming the file.
+    is a position; `variables` reads only those (with the coordinates). Errors are
+    `ValueError`s naming the file.
     """
     import xarray as xr
 
@@ -103,6 +105,11 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None):
         raise ValueError(f"{path}: cannot read it as a NetCDF trajectory or sweep ({type(e).__name__}: {e})") from None
     try:
         out = select_members(ds, select, source=str(path)) if select else ds
+        if variables is not None:
+            missing = [v for v in variables if v not in out.data_vars]
+            if missing:
+                raise ValueError(f"{path}: no variable {missing[0]!r}; variables: {sorted(out.data_vars)}")
+            out = out[list(variables)]
         return out.load()
     finally:
         ds.close()
