@@ -43,6 +43,8 @@ def batched_inputs(names, wheel, initial, values):
             wheel = eqx.tree_at(lambda w, k=key: getattr(w.body, k), wheel, col)
         elif section == "world":
             wheel = eqx.tree_at(lambda w, k=key: getattr(w, k), wheel, col)
+        elif section == "tau":  # a constant axle torque (checked when the sweep is parsed)
+            wheel = eqx.tree_at(lambda w: w.tau.value, wheel, col)
         else:
             m = _INDEXED.match(name)
             if m:
@@ -179,6 +181,7 @@ def padded_cases(spec: SweepSpec, i: int) -> tuple[np.ndarray, int]:
 def solve_chunk(spec: SweepSpec, i: int, device=None) -> dict:
     """Solve chunk i (on `device`, default JAX's) and return NumPy arrays cut to its true size."""
     values, n = padded_cases(spec, i)
-    x = jnp.asarray(values) if device is None else jax.device_put(values, device)
+    # always committed to a device: committed and uncommitted inputs compile separately
+    x = jax.device_put(values, jax.devices()[0] if device is None else device)
     out = make_chunk_solver(spec)(x)
     return {k: np.asarray(v)[:n] for k, v in out.items()}

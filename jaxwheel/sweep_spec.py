@@ -1,7 +1,7 @@
 """Sweep definitions: a TOML file names a base wheel, the swept parameters and the outputs.
 
 A sweep TOML has the sections of a simulation config ([joint], [body], [world],
-[initial], [time], [solver]; see `jaxwheel.config`) for the base case, plus
+[tau], [initial], [time], [solver]; see `jaxwheel.config`) for the base case, plus
 
     [sweep]            chunk_size, batch_size, samples, seed, sort
     [sweep.parameters] one entry per swept parameter, named in config terms:
@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .config import SCHEMA as SIM_SCHEMA
 from .config import SimulationConfig, parse_config
 from .io import VARIABLES
 
@@ -60,6 +61,7 @@ PARAMETER_UNITS: dict[str, str] = {
     "initial.vy": "m/s",
     **{f"initial.angles[{i}]": "rad" for i in (1, 2, 3)},
     **{f"initial.der_angles[{i}]": "rad/s" for i in (1, 2, 3)},
+    "tau.value": "N*m",
 }
 """Every sweepable parameter and its unit. Vector initial values are swept per
 component with the spec's 1-based index (der_angles[2] is the rolling rate)."""
@@ -89,9 +91,9 @@ DEFAULT_METRICS = tuple(METRICS)
 
 _AXES = ("values", "linspace", "logspace", "geomspace", "arange")
 _RANDOM = ("uniform", "loguniform", "normal", "integers")
-SWEEP_KEYS = {"chunk_size": 1024, "batch_size": 32, "samples": None, "seed": 0, "sort": True}
+SWEEP_KEYS = {"chunk_size": 1024, "batch_size": 64, "samples": None, "seed": 0, "sort": True}
 OUTPUT_KEYS = {"directory": "out", "name": "sweep", "metrics": list(DEFAULT_METRICS), "trajectories": []}
-_BASE_SECTIONS = ("joint", "body", "world", "initial", "time", "solver")
+_BASE_SECTIONS = tuple(k for k in SIM_SCHEMA if k != "output")  # every section of a simulation config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -321,6 +323,8 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     if not blocks:
         raise _err(where, "[sweep] defines no cases: add [sweep.parameters] or [sweep.table]")
     names = tuple(itertools.chain.from_iterable(b[0] for b in blocks))
+    if "tau.value" in names and type(getattr(base.wheel, "tau", None)).__name__ != "ConstantTorque":
+        raise _err(where, "tau.value can be swept only with a constant axle torque ([tau] value = ..., the default)")
     for name in ("initial.y", "initial.vy"):
         if name in names and not base.wheel.joint.elastic_contact:
             raise _err(where, f"{name} can be swept only with [joint] elastic_contact = true "

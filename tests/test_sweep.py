@@ -333,3 +333,32 @@ def test_cli_sweep_resume_and_errors(tmp_path, capsys, full_run):
     assert err.startswith(f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown parameter 'joint.muS'; allowed:")
     assert main(["sweep", str(cfg), "--shard", "2/2"]) == 2
     assert "--shard '2/2'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_resume_after_sigkill_of_the_cli(grid_spec, full_run, tmp_path):
+    """A real kill: `jaxwheel sweep` in a subprocess, SIGKILLed once a chunk is on disk."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = tmp_path / "grid.toml"
+    cfg.write_text(GRID)
+    store = tmp_path / "t.zarr"
+    proc = subprocess.Popen([sys.executable, "-m", "jaxwheel.cli", "sweep", str(cfg), "--output-dir", str(tmp_path),
+                             "--no-progress", "--devices", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and proc.poll() is None:
+            if store.exists() and completed_chunks(store).any():
+                break
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait()
+    done = completed_chunks(store)
+    assert done.any()
+    result = run_sweep(grid_spec, store=store, resume=True, devices=jax.devices()[:1])
+    assert result.complete
+    xr.testing.assert_identical(open_sweep(store).load().drop_attrs(), full_run[1].drop_attrs())
