@@ -54,85 +54,12 @@ class Trajectory(eqx.Module):
     """The spec's variables at the output times, with the trajectory's status.
 
     Per-time arrays have shape (*batch, times, ...). Samples after an early stop
-    (see `t_end`, `status`) are NaN: they were not simulated.
+    (see `t_end`, `status`) are NaN: they were not simulated. Variables left out
+    by the `outputs` argument of `simulate`/`simulate_batch` are None.
     """
 
     ts: Float[Array, " times"]
     """Output times [s]."""
-    x: Float[Array, "*b times"]
-    """x-position of the wheel axis [m]."""
-    y: Float[Array, "*b times"]
-    """y-position of the wheel axis [m]."""
-    z: Float[Array, "*b times"]
-    """z-position of the wheel axis [m]."""
-    angles: Float[Array, "*b times 3"]
-    """Cardan angles in the joint's sequence that rotate the world frame into frame_a [rad];
-    continued from the initial angles (they accumulate rather than wrap)."""
-    der_angles: Float[Array, "*b times 3"]
-    """Time derivatives of angles [rad/s] (unbounded at gimbal lock, as in the spec)."""
-    phi_roll: Float[Array, "*b times"]
-    """Wheel rolling angle angles[2] [rad]."""
-    w_roll: Float[Array, "*b times"]
-    """Wheel rolling angular velocity der(angles[2]) [rad/s]. Equals the axial spin
-    w_axis for an upright wheel; differs (dips to 0) for a leaning one."""
-    w_axis: Float[Array, "*b times"]
-    """Spin about the wheel axis, w_0 . e_axis_0 [rad/s] (not a spec variable)."""
-    R: Float[Array, "*b times 3 3"]
-    """frame_a.R: maps world vectors to frame_a (the spec's Rleaf = Rroot)."""
-    r_road_0: Float[Array, "*b times 3"]
-    """Position of the contact point on the road [m]."""
-    f_wheel_0: Float[Array, "*b times 3"]
-    """Force on the wheel at the contact point [N]."""
-    f_n: Float[Array, "*b times"]
-    """Normal contact force on the wheel [N]."""
-    f_lat: Float[Array, "*b times"]
-    """Lateral contact force [N]."""
-    f_long: Float[Array, "*b times"]
-    """Longitudinal contact force [N]."""
-    e_axis_0: Float[Array, "*b times 3"]
-    """Unit vector along the wheel axis."""
-    delta_0: Float[Array, "*b times 3"]
-    """Vector from wheel centre to contact point [m]."""
-    pen: Float[Array, "*b times"]
-    """Tire penetration depth [m] (0 for rigid contact)."""
-    e_n_0: Float[Array, "*b times 3"]
-    """Road normal at the contact point."""
-    e_lat_0: Float[Array, "*b times 3"]
-    """Lateral unit vector of the contact frame."""
-    e_long_0: Float[Array, "*b times 3"]
-    """Longitudinal unit vector of the contact frame."""
-    e_s_0: Float[Array, "*b times 3"]
-    """Road heading."""
-    s: Float[Array, "*b times"]
-    """Road surface parameter 1 (contact point x) [m]."""
-    w: Float[Array, "*b times"]
-    """Road surface parameter 2 (contact point z) [m]."""
-    v_0: Float[Array, "*b times 3"]
-    """Velocity of the wheel centre [m/s]."""
-    w_0: Float[Array, "*b times 3"]
-    """Angular velocity of the wheel [rad/s]."""
-    vContact_0: Float[Array, "*b times 3"]
-    """Velocity of the wheel's material point at the contact [m/s]."""
-    aux: Float[Array, "*b times 3"]
-    """Auxiliary vector e_n_0 x e_axis_0."""
-    v_slip_long: Float[Array, "*b times"]
-    """Longitudinal slip velocity [m/s]."""
-    v_slip_lat: Float[Array, "*b times"]
-    """Lateral slip velocity [m/s]."""
-    v_slip: Float[Array, "*b times"]
-    """Slip velocity magnitude plus v_small [m/s]."""
-    slip_ratio: Float[Array, "*b times"]
-    """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
-    f: Float[Array, "*b times"]
-    """Total traction force f_n * mu(v_slip) [N]."""
-    vAdhesion: Float[Array, "*b times"]
-    """Slip velocity of the adhesion peak [m/s]."""
-    vSlide: Float[Array, "*b times"]
-    """Slip velocity where the sliding plateau starts [m/s]."""
-    tau: Float[Array, "*b times"]
-    """Applied axle torque on the wheel about e_axis_0 [N*m]; its reaction -tau acts on the axle carrier."""
-    energy: Float[Array, "*b times"]
-    """Kinetic plus potential energy of the wheel [J] (the axle torque's work not included)."""
     status: Int[Array, "*b"]
     """A `Status` code per trajectory."""
     t_end: Float[Array, "*b"]
@@ -143,6 +70,80 @@ class Trajectory(eqx.Module):
     """Accepted solver steps."""
     liftoff_impulse: Float[Array, "*b"]
     """Integral of max(0, -f_n) dt [N*s]; > 0 means status negative_normal_force."""
+    x: Float[Array, "*b times"] | None = None
+    """x-position of the wheel axis [m]."""
+    y: Float[Array, "*b times"] | None = None
+    """y-position of the wheel axis [m]."""
+    z: Float[Array, "*b times"] | None = None
+    """z-position of the wheel axis [m]."""
+    angles: Float[Array, "*b times 3"] | None = None
+    """Cardan angles in the joint's sequence that rotate the world frame into frame_a [rad];
+    continued from the initial angles (they accumulate rather than wrap)."""
+    der_angles: Float[Array, "*b times 3"] | None = None
+    """Time derivatives of angles [rad/s] (unbounded at gimbal lock, as in the spec)."""
+    phi_roll: Float[Array, "*b times"] | None = None
+    """Wheel rolling angle angles[2] [rad]."""
+    w_roll: Float[Array, "*b times"] | None = None
+    """Wheel rolling angular velocity der(angles[2]) [rad/s]. Equals the axial spin
+    w_axis for an upright wheel; differs (dips to 0) for a leaning one."""
+    w_axis: Float[Array, "*b times"] | None = None
+    """Spin about the wheel axis, w_0 . e_axis_0 [rad/s] (not a spec variable)."""
+    R: Float[Array, "*b times 3 3"] | None = None
+    """frame_a.R: maps world vectors to frame_a (the spec's Rleaf = Rroot)."""
+    r_road_0: Float[Array, "*b times 3"] | None = None
+    """Position of the contact point on the road [m]."""
+    f_wheel_0: Float[Array, "*b times 3"] | None = None
+    """Force on the wheel at the contact point [N]."""
+    f_n: Float[Array, "*b times"] | None = None
+    """Normal contact force on the wheel [N]."""
+    f_lat: Float[Array, "*b times"] | None = None
+    """Lateral contact force [N]."""
+    f_long: Float[Array, "*b times"] | None = None
+    """Longitudinal contact force [N]."""
+    e_axis_0: Float[Array, "*b times 3"] | None = None
+    """Unit vector along the wheel axis."""
+    delta_0: Float[Array, "*b times 3"] | None = None
+    """Vector from wheel centre to contact point [m]."""
+    pen: Float[Array, "*b times"] | None = None
+    """Tire penetration depth [m] (0 for rigid contact)."""
+    e_n_0: Float[Array, "*b times 3"] | None = None
+    """Road normal at the contact point."""
+    e_lat_0: Float[Array, "*b times 3"] | None = None
+    """Lateral unit vector of the contact frame."""
+    e_long_0: Float[Array, "*b times 3"] | None = None
+    """Longitudinal unit vector of the contact frame."""
+    e_s_0: Float[Array, "*b times 3"] | None = None
+    """Road heading."""
+    s: Float[Array, "*b times"] | None = None
+    """Road surface parameter 1 (contact point x) [m]."""
+    w: Float[Array, "*b times"] | None = None
+    """Road surface parameter 2 (contact point z) [m]."""
+    v_0: Float[Array, "*b times 3"] | None = None
+    """Velocity of the wheel centre [m/s]."""
+    w_0: Float[Array, "*b times 3"] | None = None
+    """Angular velocity of the wheel [rad/s]."""
+    vContact_0: Float[Array, "*b times 3"] | None = None
+    """Velocity of the wheel's material point at the contact [m/s]."""
+    aux: Float[Array, "*b times 3"] | None = None
+    """Auxiliary vector e_n_0 x e_axis_0."""
+    v_slip_long: Float[Array, "*b times"] | None = None
+    """Longitudinal slip velocity [m/s]."""
+    v_slip_lat: Float[Array, "*b times"] | None = None
+    """Lateral slip velocity [m/s]."""
+    v_slip: Float[Array, "*b times"] | None = None
+    """Slip velocity magnitude plus v_small [m/s]."""
+    slip_ratio: Float[Array, "*b times"] | None = None
+    """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
+    f: Float[Array, "*b times"] | None = None
+    """Total traction force f_n * mu(v_slip) [N]."""
+    vAdhesion: Float[Array, "*b times"] | None = None
+    """Slip velocity of the adhesion peak [m/s]."""
+    vSlide: Float[Array, "*b times"] | None = None
+    """Slip velocity where the sliding plateau starts [m/s]."""
+    tau: Float[Array, "*b times"] | None = None
+    """Applied axle torque on the wheel about e_axis_0 [N*m]; its reaction -tau acts on the axle carrier."""
+    energy: Float[Array, "*b times"] | None = None
+    """Kinetic plus potential energy of the wheel [J] (the axle torque's work not included)."""
 
     @property
     def Rleaf(self):
@@ -161,12 +162,12 @@ class Trajectory(eqx.Module):
         return [Status(int(c)).message for c in np.ravel(np.asarray(self.status))]
 
 
-OBSERVED = tuple(
+OUTPUTS = tuple(
     name
     for name in Trajectory.__dataclass_fields__
-    if name
-    not in {"ts", "angles", "der_angles", "phi_roll", "w_roll", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse"}
+    if name not in {"ts", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse"}
 )
+"""Names of the per-time variables a Trajectory can carry (the `outputs` choices)."""
 
 
 def _continue_angles(sequence, angles0, R_t, w_t):
@@ -196,7 +197,7 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     return ang, dang
 
 
-def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
+def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None):
     def finite(tree):
         return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
 
@@ -270,6 +271,8 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver):
     status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, Status.wheel_lying_flat, status)
     status = jnp.where((status == Status.success) & (liftoff > 0), Status.negative_normal_force, status)
     status = jnp.where(valid, status, Status.invalid_parameters)
+    if outputs is not None:  # XLA then never computes the others
+        obs = {k: obs[k] for k in outputs}
     return dict(
         obs,
         status=status.astype(jnp.int32),
@@ -285,10 +288,10 @@ TRACE_COUNT = {"n": 0}
 
 
 @eqx.filter_jit
-def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch):
+def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, outputs):
     """Solve a flat batch (or, with batch == (), one element) and reshape to `batch`."""
     TRACE_COUNT["n"] += 1
-    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver)
+    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs)
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn((wheel, state0))
     elif batch_size is None:
@@ -361,6 +364,7 @@ def simulate_batch(
     max_steps: int = 65536,
     batch_size: int | None = None,
     solver: diffrax.AbstractSolver | None = None,
+    outputs: tuple[str, ...] | None = None,
 ) -> Trajectory:
     """Simulate many wheels at once.
 
@@ -376,6 +380,8 @@ def simulate_batch(
     - `max_steps`: solver step budget per element.
     - `batch_size`: elements solved in lockstep (`jax.lax.map`); None vmaps all.
     - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
+    - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
+      all. The others are never computed, which saves time and memory in big batches.
 
     **Returns:**
 
@@ -385,6 +391,11 @@ def simulate_batch(
     ts = _check_common(ts, rtol, atol, max_steps)
     if batch_size is not None and not (isinstance(batch_size, int) and batch_size > 0):
         raise ValueError(f"batch_size = {batch_size!r}: must be a positive integer or None")
+    if outputs is not None:
+        outputs = tuple(outputs)
+        unknown = [name for name in outputs if name not in OUTPUTS]
+        if unknown:
+            raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
     batch = tuple(_batch_shape(wheel, state0))
     if batch == ():
         wheel_b, state_b = wheel, state0
@@ -400,6 +411,7 @@ def simulate_batch(
         solver=diffrax.Tsit5() if solver is None else solver,
         batch_size=batch_size,
         batch=batch,
+        outputs=outputs,
     )
 
 
@@ -412,6 +424,7 @@ def simulate(
     atol: float = 1e-8,
     max_steps: int = 65536,
     solver: diffrax.AbstractSolver | None = None,
+    outputs: tuple[str, ...] | None = None,
 ) -> Trajectory:
     """Simulate one wheel from `state0`, saving the spec's variables at `ts`.
 
@@ -425,4 +438,4 @@ def simulate(
             raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():
         raise ValueError("simulate: batched parameters or states; use simulate_batch")
-    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver)
+    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver, outputs=outputs)

@@ -231,3 +231,15 @@ def test_batch_equals_single_runs_and_isolates_failures(reference_wheel):
         # here) magnifies state round-off, so forces agree to 1e-6 of their range.
         ref = np.asarray(single.f_long)
         np.testing.assert_allclose(tb.f_long[i], ref, atol=1e-6 * np.max(np.abs(ref)))
+
+
+def test_selected_outputs_only(reference_wheel):
+    s0 = jw.initial_state(reference_wheel, vx=2.0, angles=(0.2, 0.0, 0.1))
+    full = jw.simulate(reference_wheel, s0, grid(1.0))
+    part = jw.simulate(reference_wheel, s0, grid(1.0), outputs=("x", "f_n", "w_roll"))
+    for name in ("x", "f_n", "w_roll"):  # same solve; post-processing fuses differently (last bits)
+        np.testing.assert_allclose(getattr(part, name), getattr(full, name), rtol=1e-13, atol=1e-13)
+    assert part.energy is None and part.R is None and part.v_0 is None
+    assert int(part.status) == int(full.status) and int(part.num_steps) == int(full.num_steps)
+    with pytest.raises(ValueError, match="unknown variable\\(s\\) \\['speed'\\]; choose from x, y, z"):
+        jw.simulate(reference_wheel, s0, grid(1.0), outputs=("x", "speed"))
