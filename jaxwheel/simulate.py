@@ -198,6 +198,7 @@ def _continue_angles(sequence, angles0, R_t, w_t):
 
 
 def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None):
+    """One unbatched solve: validity check, diffrax solve, the spec's variables, status."""
     def finite(tree):
         return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
 
@@ -261,7 +262,7 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None
     obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
     liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[-1]
 
-    event_flat, event_invalid = sol.event_mask if sol.event_mask is not None else (False, False)
+    event_flat, _ = sol.event_mask if sol.event_mask is not None else (False, False)
     result = sol.result
     status = jnp.where(
         result == diffrax.RESULTS.successful,
