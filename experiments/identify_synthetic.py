@@ -24,17 +24,18 @@ import numpy as np  # noqa: E402
 
 from jaxwheel import identify as idf  # noqa: E402
 from jaxwheel.identify import synthetic as syn  # noqa: E402
+from jaxwheel.identify import lsq as fitmod  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
+NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 
 
 def forward_vs_gradient_cost(problem, theta, repeats=5):
     """Wall time of one residual evaluation (all runs), one reverse-mode gradient and one forward-mode Jacobian."""
     out = {}
-    for name, fn in (("forward", lambda: idf.fit.residuals(problem, theta)),
-                     ("gradient (reverse)", lambda: idf.fit.loss_and_grad(problem, theta)),
-                     ("jacobian (forward)", lambda: idf.fit.jacobian(problem, theta))):
+    for name, fn in (("forward", lambda: fitmod.residuals(problem, theta)),
+                     ("gradient (reverse)", lambda: fitmod.loss_and_grad(problem, theta)),
+                     ("jacobian (forward)", lambda: fitmod.jacobian(problem, theta))):
         jax.block_until_ready(fn())
         t = time.perf_counter()
         for _ in range(repeats):
@@ -87,41 +88,47 @@ def main():
         problem, res, truth, converged = run_case(noise, names=names, optimizer=args.optimizer, starts=args.starts,
                                                   steps=args.steps, seed=0, duration=args.duration,
                                                   n_samples=args.samples, spread=args.spread)
-        # the second call reuses the compiled fit: its time is the fit itself
-        t = time.perf_counter()
-        idf.fit(problem, np.stack([np.asarray(res.theta)] * args.starts), optimizer=args.optimizer,
-                steps=args.steps, with_uncertainty=False)
-        warm = time.perf_counter() - t
+        # later noise levels reuse the compiled fit (same shapes): their time is the fit itself
         u = res.uncertainty
         for k, n in enumerate(names):
             err = 100 * (res.fitted[n] - truth[n]) / truth[n]
             flag = "" if u.identifiable[k] else " (not identifiable)"
             rows.append((f"{100 * noise:g} %", n, truth[n], res.fitted[n], err, u.se[k],
                          abs(res.fitted[n] - truth[n]) / u.se[k] if u.se[k] > 0 else np.nan, flag))
-        summary[noise] = dict(wall=res.wall_time, warm=warm, agree=res.agree, converged=converged,
+        summary[noise] = dict(wall=res.wall_time, agree=res.agree, converged=converged,
                               starts=args.starts, loss=res.loss)
         print(f"noise {100 * noise:g} %: best loss {res.loss:.4g}, {res.agree}/{args.starts} starts agree, "
-              f"{converged} within tolerance of the truth, {res.wall_time:.1f} s first call (compile), "
-              f"{warm:.1f} s warm", flush=True)
+              f"{converged} within tolerance of the truth, {res.wall_time:.1f} s", flush=True)
         last = (problem, res)
 
     lines = ["| noise | parameter | truth | fitted | error % | std err | abs(err)/SE |", "|---|---|---|---|---|---|---|"]
     for noise, n, tv, fv, err, se, z, flag in rows:
         lines.append(f"| {noise} | {n}{flag} | {tv:.4g} | {fv:.5g} | {err:+.3f} | {se:.2g} | {z:.2f} |")
-    lines += ["", "| noise | fit wall time, first call (s) | warm (s) | starts agreeing with best | starts within tolerance of truth |",
-              "|---|---|---|---|---|"]
+    lines += ["", "| noise | fit wall time (s; the first includes compilation) | starts agreeing with best | starts within tolerance of truth |",
+              "|---|---|---|---|"]
     for noise, s in summary.items():
-        lines.append(f"| {100 * noise:g} % | {s['wall']:.1f} | {s['warm']:.1f} | {s['agree']}/{s['starts']} | "
+        lines.append(f"| {100 * noise:g} % | {s['wall']:.1f} | {s['agree']}/{s['starts']} | "
                      f"{s['converged']}/{s['starts']} |")
     problem, res = last
     cost = forward_vs_gradient_cost(problem, jnp.asarray(res.theta))
     lines += ["", "| evaluation (4 runs) | wall time (ms) | relative to forward |", "|---|---|---|"]
     for k, v in cost.items():
         lines.append(f"| {k} | {1e3 * v:.1f} | {v / cost['forward']:.1f} |")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "fit_synthetic_table.md").write_text("\n".join(lines) + "\n")  # written again with the comparison
+    print("\n".join(lines), flush=True)
+    from jaxwheel import viz
+
+    true = {**syn.TRUTH}
+    fitted = {**syn.TRUTH, **res.fitted}
+    viz.plot_slip_curve([true, fitted], out / "fit_slip_curve.png", rolling_speed=[0.0, 3.0],
+                        labels=["true, r|w|=0", "true, r|w|=3 m/s", "fitted, r|w|=0", "fitted, r|w|=3 m/s"],
+                        title=f"slip curve: true vs fitted ({100 * args.noise[-1]:g} % noise)")
     if args.compare:
         lines += ["", "| optimiser (1 % noise) | iterations | final loss | max error % | fit wall time (s) | starts agreeing |",
                   "|---|---|---|---|---|---|"]
-        for opt, steps in (("lm", args.steps), ("gauss-newton", args.steps), ("lbfgs", 100), ("adam", 300)):
+        for opt, steps in (("lm", args.steps), ("lbfgs", 60), ("adam", 200), ("gauss-newton", args.steps)):
             problem, res, truth, converged = run_case(0.01, names=names, optimizer=opt, starts=args.starts,
                                                       steps=steps, seed=0, duration=args.duration,
                                                       n_samples=args.samples, spread=args.spread)
@@ -130,17 +137,7 @@ def main():
             print(lines[-1], flush=True)
     text = "\n".join(lines)
     print(text)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     (out / "fit_synthetic_table.md").write_text(text + "\n")
-    from jaxwheel import viz
-
-    problem, res = last
-    true = {**syn.TRUTH}
-    fitted = {**syn.TRUTH, **res.fitted}
-    viz.plot_slip_curve([true, fitted], out / "fit_slip_curve.png", rolling_speed=[0.0, 3.0],
-                        labels=["true, r|w|=0", "true, r|w|=3 m/s", "fitted, r|w|=0", "fitted, r|w|=3 m/s"],
-                        title=f"slip curve: true vs fitted ({100 * args.noise[-1]:g} % noise)")
     (out / "fit_synthetic.json").write_text(json.dumps({str(k): v for k, v in summary.items()}, indent=2))
     print("wrote", out / "fit_synthetic_table.md", out / "fit_slip_curve.png")
 

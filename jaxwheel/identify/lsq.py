@@ -384,6 +384,9 @@ class FitResult:
     """Seconds for the multi-start optimisation (compilation included on the first call of a shape)."""
     uncertainty: Uncertainty | None
     theta: np.ndarray
+    """Best unconstrained parameters."""
+    jacobian: np.ndarray | None = None
+    """d residuals / d theta at `theta` (forward mode), when the optimiser or the uncertainty computed it."""
 
 
 @eqx.filter_jit
@@ -428,9 +431,11 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
                        & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1)))
     theta = np.asarray(ths[best, -1])
     unc = None
+    J = None if J is None else np.asarray(J[best])
     if with_uncertainty:
-        unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max,
-                          jac=None if J is None else np.asarray(J[best]))
+        if J is None:
+            J = np.asarray(jacobian(problem, jnp.asarray(theta)))
+        unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J)
     names = problem.param.names
     return FitResult(
         names=names,
@@ -449,4 +454,5 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
         wall_time=wall,
         uncertainty=unc,
         theta=theta,
+        jacobian=J,
     )

@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from .config import FitConfig
-from .fit import FitResult, Problem, fit, predict
+from .lsq import FitResult, Problem, fit, predict
 
 
 class _Progress:

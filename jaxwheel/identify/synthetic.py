@@ -20,7 +20,9 @@ from .data import Measurements, Run
 
 TRUTH = dict(mu_A=0.9, mu_S=0.6, sAdhesion=0.05, sSlide=0.15, vAdhesion_min=0.05, vSlide_min=0.15)
 """Slip-law parameters the synthetic data are generated with."""
-SIGNALS = ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")
+SIGNALS = ("w_axis", "v_0_x", "v_0_z", "f_long", "f_lat")
+"""Measured signals: spin rate (w_axis = w_roll for these upright wheels, without the angle
+continuation), centre velocity and contact forces."""
 
 
 def reference_wheel(**joint) -> SlippingWheel:
@@ -32,12 +34,14 @@ def manoeuvres(duration: float = 1.0) -> dict:
     """{name: (initial-state kwargs, torque, signals)} of the four manoeuvres, `duration` seconds each."""
     T = duration
     return {
-        "burnout": (dict(der_angles=(0.0, 25.0, 0.0)), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
+        "burnout": (dict(der_angles=(0.0, 25.0, 0.0)), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long")),
+        # the brake torque passes the adhesion limit mu_A f_n radius (5.3 N m) near 0.75 T; locked near 0.9 T
         "braking": (dict(vx=3.0, der_angles=(0.0, -10.0, 0.0)),
-                    PiecewiseLinearTorque((0.0, 0.6 * T), (0.0, 7.0)), ("w_roll", "v_0_x", "f_long")),
-        "drive_ramp": (dict(), PiecewiseLinearTorque((0.0, T), (0.0, -8.0)), ("w_roll", "v_0_x", "f_long")),
+                    PiecewiseLinearTorque((0.0, T), (0.0, 7.0)), ("w_axis", "v_0_x", "f_long")),
+        "drive_ramp": (dict(), PiecewiseLinearTorque((0.0, T), (0.0, -8.0)), ("w_axis", "v_0_x", "f_long")),
+        # f_long is left out here: it is a small difference (|v_slip_long| << v_slip) dominated by solver error
         "sideslip": (dict(vx=3.0, angles=(0.3, 0.0, 0.0), der_angles=(0.0, -10.0 * np.cos(0.3), 0.0)),
-                     ConstantTorque(0.0), ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")),
+                     ConstantTorque(0.0), ("w_axis", "v_0_x", "v_0_z", "f_lat")),
     }
 
 
@@ -46,11 +50,11 @@ def slow_launches(duration: float = 1.0) -> dict:
     0.8 m/s, so vAdhesion = vAdhesion_min and vSlide = vSlide_min throughout, and the data
     cannot tell sAdhesion or sSlide (they never enter the friction law)."""
     return {
-        "launch_0.5": (dict(vx=0.5), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
-        "launch_0.6": (dict(vx=0.6), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
-        "launch_0.7": (dict(vx=0.7), ConstantTorque(0.0), ("w_roll", "v_0_x", "f_long")),
-        "launch_0.8_sideways": (dict(vx=0.8, angles=(0.3, 0.0, 0.0)), ConstantTorque(0.0),
-                                ("w_roll", "v_0_x", "v_0_z", "f_long", "f_lat")),
+        "launch_0.5": (dict(vx=0.5), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long")),
+        "launch_0.6": (dict(vx=0.6), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long")),
+        "launch_0.7": (dict(vx=0.7), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long")),
+        # (a slow sideways launch would topple: no spin to keep it upright; v_0_z, f_lat stay 0)
+        "launch_0.8": (dict(vx=0.8), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long", "v_0_z", "f_lat")),
     }
 
 
@@ -74,13 +78,18 @@ def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 
         tr = simulate(w, initial_state(w, **init), ts, rtol=1e-10, atol=1e-10)
         if int(tr.status) != 0:
             raise RuntimeError(f"manoeuvre {name}: {tr.messages()[0]}")
-        data, sigma = {}, {}
+        data, sigma, weights = {}, {}, {}
         for s in signals:
             base, _, comp = s.rpartition("_") if s.startswith(("v_0_", "w_0_")) else (s, "", "")
             v = np.asarray(getattr(tr, base))[:, "xyz".index(comp)] if comp else np.asarray(getattr(tr, s))
             sd = float(np.std(v))
-            sigma[s] = noise * sd
+            if sd > 1e-9 * (1.0 + float(np.max(np.abs(v)))):
+                if noise > 0:
+                    sigma[s] = noise * sd
+            else:  # a signal that stays constant (0): no variance to weight by, no noise to add
+                sd = 0.0
+                weights[s] = 1.0
             data[s] = v + rng.normal(0.0, 1.0, v.shape) * noise * sd
         runs.append(Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau,
-                        signals=signals, sigma=sigma if noise > 0 else {}))
+                        signals=signals, sigma=sigma, weights=weights))
     return runs
