@@ -19,12 +19,13 @@ Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
 """
 
 
-def _parse_set(items):
+def _parse_assignments(items, flag: str, form: str) -> dict:
+    """{key: value} from repeated `flag KEY=VALUE` options; values are read as TOML, else kept as text."""
     out = {}
     for item in items or ():
         key, sep, value = item.partition("=")
         if not sep:
-            raise ValueError(f"--set {item!r}: expected section.key=value")
+            raise ValueError(f"{flag} {item!r}: expected {form}")
         try:
             out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
         except tomllib.TOMLDecodeError:
@@ -68,7 +69,7 @@ def cmd_simulate(args):
     from .io import save_trajectory, to_dataset
     from .simulate import simulate
 
-    cfg = load_config(args.config, _parse_set(args.set))
+    cfg = load_config(args.config, _parse_assignments(args.set, "--set", "section.key=value"))
     state0 = cfg.state0()
     t = time.perf_counter()
     traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
@@ -105,19 +106,6 @@ def cmd_simulate(args):
     return 0 if int(traj.status) in (0,) else 3
 
 
-def _parse_select(items):
-    out = {}
-    for item in items or ():
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"--select {item!r}: expected DIM=VALUE")
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key.strip()] = value
-    return out
-
-
 def _viz():
     try:
         from . import viz
@@ -130,7 +118,7 @@ def cmd_plot(args):
     viz = _viz()
     # a sweep figure of one variable reads only that variable (a sweep store may hold trajectories)
     only = [args.var] if args.var and args.kind in ("auto", "sweep") else None
-    ds = viz.load_result(args.trajectory, _parse_select(args.select), variables=only)
+    ds = viz.load_result(args.trajectory, _parse_assignments(args.select, "--select", "DIM=VALUE"), variables=only)
     out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
     print(f"wrote {viz.plot(ds, out, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=args.reduce or None, title=args.title)}")
     return 0
@@ -149,7 +137,7 @@ def _size(text):
 
 def cmd_render(args):
     viz = _viz()
-    ds = viz.load_result(args.trajectory, _parse_select(args.select))
+    ds = viz.load_result(args.trajectory, _parse_assignments(args.select, "--select", "DIM=VALUE"))
     out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".mp4")
     suffix = out.suffix.lower()
     t = time.perf_counter()
