@@ -100,9 +100,8 @@ def main():
     out, acc, nfev = ref.numba_solve(y0, prm, TS, RTOL, ATOL)
     compile_numba = time.perf_counter() - t
     t_numba = median_time(lambda: ref.numba_solve(y0, prm, TS, RTOL, ATOL), args.repeat * 10)
-    t = time.perf_counter()
     ys_scipy, nfev_scipy = ref.scipy_solve(y0, prm, TS, RTOL, ATOL)
-    t_scipy = time.perf_counter() - t
+    t_scipy = median_time(lambda: ref.scipy_solve(y0, prm, TS, RTOL, ATOL), 3)
     jax_steps = int(tr.num_accepted_steps)
     rows.append(("single run", "jaxwheel", f"{t_jax * 1e6:.0f} us", f"{jax_steps} acc / {int(tr.num_steps)} tot", f"~{6 * int(tr.num_steps) + 2}"))
     rows.append(("single run", "numba Tsit5", f"{t_numba * 1e6:.0f} us", f"{acc} acc", f"{nfev}"))
@@ -122,7 +121,7 @@ def main():
     def grad(pv):
         def loss(pv):
             w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-            t = jw.simulate(w, STATE0, jnp.asarray(TS), rtol=RTOL, atol=ATOL)
+            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"))
             return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
 
         return jax.grad(loss)(pv)

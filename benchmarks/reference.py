@@ -226,11 +226,13 @@ def scipy_solve(y0, p, ts, rtol, atol):
     from scipy.integrate import solve_ivp
 
     py_rhs = rhs.py_func
-    buf = np.empty(y0.size)
+    p_list = [float(v) for v in p]
+    buf = [0.0] * y0.size
 
     def f(t, y):
-        py_rhs(y, p, buf)
-        return buf.copy()
+        # plain Python floats: NumPy scalars would make every operation several times slower
+        py_rhs(y.tolist(), p_list, buf)
+        return np.array(buf)
 
     sol = solve_ivp(f, (ts[0], ts[-1]), y0, method="RK45", t_eval=ts, rtol=rtol, atol=atol)
     return sol.y.T, sol.nfev
