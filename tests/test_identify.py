@@ -130,15 +130,21 @@ def test_jacobian_matches_finite_differences(rich_fit):
     theta = res.theta
     J = res.jacobian
     h = 1e-4
+    r = lambda th: np.asarray(residuals(problem, th))
     for k in range(len(NAMES)):
         e = h * np.eye(len(NAMES))[k]
-        fd = (np.asarray(residuals(problem, theta + e)) - np.asarray(residuals(problem, theta - e))) / (2 * h)
+        fd = (r(theta + e) - r(theta - e)) / (2 * h)
+        fd2 = (r(theta + 2 * e) - r(theta - 2 * e)) / (4 * h)
         scale = np.max(np.abs(fd))
         assert scale > 0
-        # pointwise, central differences err near the slip-to-rolling transitions (the friction
-        # law's second derivative jumps there) and in the stiff rolling phase (solver noise / h):
-        # compare columns in the 2-norm
-        assert np.linalg.norm(J[:, k] - fd) < 3e-2 * np.linalg.norm(fd), (k, np.linalg.norm(J[:, k] - fd) / np.linalg.norm(fd))
+        # central differences are unreliable at a few samples: near the slip-to-rolling transitions
+        # (the friction law's second derivative jumps there) and in the stiff rolling phase (solver
+        # noise / h). Where the steps h and 2h agree, the difference quotient is trustworthy and the
+        # Jacobian must match it closely; elsewhere only in the 2-norm of the whole column.
+        good = np.abs(fd - fd2) < 1e-4 * scale
+        assert good.mean() > 0.9, good.mean()
+        np.testing.assert_allclose(J[good, k], fd[good], atol=1e-3 * scale, rtol=0)
+        assert np.linalg.norm(J[:, k] - fd) < 0.1 * np.linalg.norm(fd)
 
 
 @pytest.mark.slow
