@@ -22,6 +22,7 @@ import numpy as np
 
 from ._types import Array, ArrayLike, Float, Int
 from .rotations import quat_derivative, quat_to_matrix
+from .simulate import Status, _check_common, _require_x64
 from .state import WheelState
 from .torque import AbstractTorque, ConstantTorque
 from ._validation import as_real as _real
@@ -122,8 +123,6 @@ class RollingTrajectory(eqx.Module):
 
 @eqx.filter_jit
 def _solve(wheel, y0, ts, rtol, atol, *, max_steps):
-    from .simulate import Status
-
     def flat(t, y, args, **kwargs):
         return _mechanics(args, t, y)["flatness"] >= 0.99
 
@@ -158,11 +157,8 @@ def simulate_rolling(
     """Simulate the no-slip wheel from `state0` (its v_0 and y are replaced by the
     rolling constraint's values; build it with `initial_state` of a SlippingWheel
     of the same radius)."""
-    if not jax.config.jax_enable_x64:
-        raise RuntimeError("jaxwheel needs float64: call jax.config.update('jax_enable_x64', True)")
-    ts = np.asarray(ts, dtype=np.float64)
-    if ts.ndim != 1 or ts.size < 2 or not np.all(np.diff(ts) > 0):
-        raise ValueError("ts: must be a strictly increasing 1-d array of at least 2 times")
+    _require_x64()
+    ts = _check_common(ts, rtol, atol, max_steps)
     q = jnp.asarray(state0.q)
     if float(jnp.abs(quat_to_matrix(q)[1, 2])) >= 0.99:
         raise ValueError("simulate_rolling: the wheel lies nearly flat (|e_n . e_axis| >= 0.99)")
