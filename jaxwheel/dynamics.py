@@ -26,7 +26,7 @@ import jax.numpy as jnp
 
 from ._types import Array, Float
 from ._vec import V3, quat_columns, quat_rate
-from .friction import limit_S_triple
+from .contact import ContactPoint, contact_axes, tire_force
 from .state import WheelState
 from .wheel import SlippingWheel
 
@@ -48,13 +48,6 @@ def pack(wheel: SlippingWheel, state: WheelState) -> Float[Array, " n"]:
     if wheel.joint.elastic_contact:
         return jnp.concatenate([r, v, q, w])
     return jnp.concatenate([r[::2], v[::2], q, w, jnp.zeros(1)])
-
-
-def _safe_norm2(a, b):
-    """sqrt(a^2 + b^2) with a zero (not NaN) gradient at the origin."""
-    sq = a * a + b * b
-    nz = sq > 0
-    return jnp.where(nz, jnp.sqrt(jnp.where(nz, sq, 1.0)), 0.0)
 
 
 def _abs_middle_rate(sequence, columns, w_0: V3):
@@ -86,11 +79,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     columns = quat_columns(q)
     e_axis = columns[2]
     # Contact frame (the spec's aux, e_long_0, e_lat_0); on y = 0, aux = (a_z, 0, -a_x).
-    aux = E_N.cross(e_axis)
-    cos_camber = jnp.sqrt(jnp.maximum(aux.dot(aux), 1e-12))
-    e_long = aux / cos_camber
-    e_lat = -e_long.cross(E_N)
-    d = e_long.cross(e_axis)
+    aux, e_long, e_lat, d, cos_camber = contact_axes(E_N, e_axis)
     a_dot = w_0.cross(e_axis)
     cos_camber_dot = -e_axis.y * a_dot.y / cos_camber
     if joint.elastic_contact:
@@ -102,19 +91,16 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         y, vy = radius * cos_camber, radius * cos_camber_dot
         pen = jnp.zeros_like(radius)
     v_0 = V3(vx, vy, vz)
+    r_0 = V3(x, y, z)
     delta = d * lam
-    v_contact = v_0 + w_0.cross(delta)
-    v_slip_long = v_contact.dot(e_long)
-    v_slip_lat = v_contact.dot(e_lat)
-    v_slip = _safe_norm2(v_slip_long, v_slip_lat) + joint.v_small
+    cp = ContactPoint(None, None, r_0 + delta, delta, E_N, aux, e_long, e_lat, d, lam, 0.0)
     # Only |w_roll| enters the slip law, and it is the same on both Cardan
     # branches, so it is well defined from the quaternion.
     w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
-    vAdhesion = jnp.maximum(joint.vAdhesion_min, joint.sAdhesion * jnp.abs(radius * w_roll_abs))
-    vSlide = jnp.maximum(joint.vSlide_min, joint.sSlide * jnp.abs(radius * w_roll_abs))
-    mu = limit_S_triple(vAdhesion, vSlide, joint.mu_A, joint.mu_S, v_slip)
-    # f_wheel_0 = f_n * u: friction opposes the contact-point slip velocity.
-    u = E_N - (e_lat * v_slip_lat + e_long * v_slip_long) * (mu / v_slip)
+    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs)
+    u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
+    v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
+    vAdhesion, vSlide = tire.vAdhesion, tire.vSlide
 
     m, I_axis, I_long = body.m, body.I_axis, body.I_long
     n_g = V3.of(wheel.n)
@@ -157,7 +143,6 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     if not observe:
         return out
 
-    r_0 = V3(x, y, z)
     r_road = r_0 + delta
     f = f_n * mu
     v_along = v_0.dot(e_long)
