@@ -94,7 +94,9 @@ class SlipWheelJoint(eqx.Module):
     """Compliant normal contact f_n = max(0, c_z*pen + d_z*der(pen)) instead of the
     rigid no-penetration constraint; the wheel height becomes a state."""
     angular_state: bool = eqx.field(default=True, static=True)
-    """The wheel carries its own orientation state (else taken from frame_a)."""
+    """The wheel carries its own orientation state (a free `SlippingWheel`); false: a wheel on an
+    axle, whose orientation and angular velocity come from frame_a's body (`Vehicle`, `QuarterCar`),
+    with w_roll the spin about frame_a z."""
     sequence: tuple[int, int, int] = eqx.field(default=(2, 3, 1), static=True, converter=check_sequence)
     """Rotation axis sequence of the Cardan angles that orient frame_a (1-based)."""
     iscut: bool = eqx.field(default=False, static=True)
@@ -113,12 +115,6 @@ class SlipWheelJoint(eqx.Module):
             raise ValueError(
                 "SlipWheelJoint.surface = true: road surfaces are not implemented yet "
                 "(planned: road surfaces and vehicles, issue 5); only the flat plane y = 0 is"
-            )
-        if not self.angular_state:
-            raise ValueError(
-                "SlipWheelJoint.angular_state = false: wheels mounted on an axle are not "
-                "implemented yet (planned with vehicles, issue 5); a free wheel needs "
-                "angular_state = true"
             )
         if self.iscut:
             raise ValueError(
@@ -169,6 +165,12 @@ class SlippingWheel(eqx.Module):
             raise ValueError(f"SlippingWheel.joint must be a SlipWheelJoint, got {type(self.joint).__name__}")
         if not isinstance(self.body, WheelBody):
             raise ValueError(f"SlippingWheel.body must be a WheelBody, got {type(self.body).__name__}")
+        if not self.joint.angular_state:
+            raise ValueError(
+                "SlippingWheel: joint.angular_state = false: a free wheel needs its own orientation "
+                "state (angular_state = true); a wheel on an axle (angular_state = false) takes its "
+                "orientation from the body it is mounted on: use it in a jaxwheel.Vehicle or QuarterCar"
+            )
         check_concrete("SlippingWheel", self, WORLD_BOUNDS, scalar_only=True)
 
 

@@ -74,11 +74,17 @@ def test_world_bounds():
         jw.SlippingWheel(n=(0.0, 0.0, 0.0))
 
 
-@pytest.mark.parametrize("option, message", [("surface", "road surfaces"), ("angular_state", "axle"), ("iscut", "loop")])
+@pytest.mark.parametrize("option, message", [("surface", "road surfaces"), ("iscut", "loop")])
 def test_out_of_scope_options_rejected(option, message):
-    value = option != "angular_state"
     with pytest.raises(ValueError, match=message):
-        jw.SlipWheelJoint(**{option: value})
+        jw.SlipWheelJoint(**{option: True})
+
+
+def test_axle_wheel_only_on_vehicles():
+    # angular_state = false is a wheel on an axle: fine as a joint, refused in a free SlippingWheel
+    joint = jw.SlipWheelJoint(angular_state=False)
+    with pytest.raises(ValueError, match="angular_state = false: a free wheel needs its own orientation"):
+        jw.SlippingWheel(joint, jw.WheelBody())
 
 
 def test_batched_values_checked_per_element():

@@ -1,0 +1,28 @@
+"""Vehicles: SlipWheelJoints on axles (angular_state = false) on suspended, free-floating bodies.
+
+Modules, one idea each:
+
+- `axle`: the spec's relations for a wheel on an axle with elastic contact.
+- `kane`: equations of motion in generalized speeds from velocity maps, by autodiff.
+- `model`: the interface a vehicle model implements (its kinematics).
+- `parts`: Chassis, Suspension, Corner parameter modules.
+- `car`: the four-wheel `Vehicle`; `quarter`: the `QuarterCar`.
+- `dynamics`: the reduced ODE and every wheel's spec variables.
+- `state`: static-equilibrium initial states.
+- `simulate`: `simulate_vehicle`, `VehicleTrajectory`, `VehicleStatus`.
+- `config`: TOML configs of vehicles.
+"""
+
+from .car import Vehicle as Vehicle
+from .car import VehicleState as VehicleState
+from .parts import Chassis as Chassis
+from .parts import Corner as Corner
+from .parts import Suspension as Suspension
+from .parts import vehicle_joint as vehicle_joint
+from .quarter import QuarterCar as QuarterCar
+from .quarter import QuarterCarState as QuarterCarState
+from .simulate import VehicleStatus as VehicleStatus
+from .simulate import VehicleTrajectory as VehicleTrajectory
+from .simulate import simulate_vehicle as simulate_vehicle
+from .simulate import simulate_vehicle_batch as simulate_vehicle_batch
+from .state import vehicle_initial_state as vehicle_initial_state

@@ -1,0 +1,363 @@
+"""A four-wheel vehicle: a free rigid chassis, four suspended, spinning wheels, steering.
+
+Generalized coordinates (n_q = 15) and speeds (n_u = 14):
+
+    q = [r (3), quat (4), travel (4), spin_angle (4)]
+    u = [v (3), omega_body (3), travel_rate (4), spin_rate (4)]
+
+r, v: position and velocity of the chassis mass centre (world frame); quat: the
+chassis orientation (unit quaternion w, x, y, z, chassis to world); omega_body: the
+chassis angular velocity in chassis axes; travel: each wheel centre's
+displacement along its suspension axis; spin_angle, spin_rate: each wheel's
+rotation about its axle relative to the carrier (what brakes and drive shafts act
+on). Wheels are ordered front-left, front-right, rear-left, rear-right.
+
+Kinematics of wheel i, mounted at p_i with suspension axis a_i (chassis frame),
+steered by delta_i(t) = steer_ratio_i * steering(t) about the chassis y axis
+through its centre:
+
+    r_i = r + R (p_i + travel_i a_i)
+    v_i = v + w x R (p_i + travel_i a_i) + R a_i travel_rate_i
+    e_axis_i = R Rot_y(delta_i) [0, 0, 1]           (frame_a z)
+    w_i = w + delta_i' R [0, 1, 0] + spin_rate_i e_axis_i
+
+with w = R omega_body. The spin angle does not enter the dynamics (the wheel is
+axisymmetric); it is integrated for animations.
+"""
+
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._types import Array, Float
+from .._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from .._vec import V3, quat_columns, quat_rate
+from ..road import AbstractRoad, FlatRoad
+from ..torque import AbstractTorque, ConstantTorque
+from ..wheel import SlipWheelJoint, WheelBody
+from .kane import Body
+from .model import AbstractVehicle
+from .parts import CHASSIS_BOUNDS, Chassis, Corner, Suspension, check, corner_valid, stack_modules, vehicle_joint
+
+VEHICLE_BOUNDS = (nonnegative("g"), positive("brake_w_eps"))
+
+
+def _rot(R, p: V3) -> V3:
+    return R[0] * p.x + R[1] * p.y + R[2] * p.z
+
+
+def _unit(a) -> V3:
+    a = V3.of(jnp.asarray(a))
+    return a / jnp.sqrt(a.dot(a))
+
+
+def _rate(fn, t):
+    """(fn(t), d fn/dt) by forward-mode autodiff."""
+    return jax.jvp(fn, (t,), (jnp.ones_like(t),))
+
+
+class VehicleState(eqx.Module):
+    """Mechanical state of a four-wheel `Vehicle` (wheels FL, FR, RL, RR)."""
+
+    r: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    """Chassis mass centre, world frame [m]."""
+    quat: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    """Chassis orientation, unit quaternion (w, x, y, z) rotating chassis vectors into the world frame."""
+    travel: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    """Suspension travel of each wheel along its axis [m] (positive: extension)."""
+    spin_angle: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    """Wheel rotation about its axle relative to the carrier [rad]."""
+    v: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    """Chassis mass-centre velocity, world frame [m/s]."""
+    omega_body: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    """Chassis angular velocity in chassis axes (roll x, yaw y, pitch z) [rad/s]."""
+    travel_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    """d(travel)/dt [m/s]."""
+    spin_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    """Wheel spin rate relative to the carrier, about e_axis_0 [rad/s] (negative when rolling forward)."""
+
+
+class Vehicle(AbstractVehicle):
+    """A four-wheel car: free-floating chassis, four suspended wheels on axles, steerable.
+
+    Gravity is g along world -y (Multibody.jl's World). Build one from the usual
+    geometry with `Vehicle.from_geometry`.
+    """
+
+    chassis: Chassis = eqx.field(default_factory=Chassis)
+    """The sprung mass."""
+    corners: tuple[Corner, Corner, Corner, Corner] = eqx.field(default=None)
+    """The four wheels: front-left, front-right, rear-left, rear-right (left is chassis -z)."""
+    steering: AbstractTorque = eqx.field(default_factory=ConstantTorque)
+    """Steering input delta(t) [rad] (any jaxwheel time function); wheel i steers by
+    steer_ratio_i * delta about the chassis y axis; positive turns left."""
+    road: AbstractRoad = eqx.field(default_factory=FlatRoad)
+    """The road surface every wheel rolls on (the joints' `surface` switch is not consulted)."""
+    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    """Gravity acceleration along -y [m/s^2]."""
+    brake_w_eps: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Brake regularisation [rad/s]: brake torque = -brake * tanh(spin_rate / brake_w_eps), so a
+    locked wheel creeps at a small fraction of brake_w_eps instead of chattering around zero spin
+    (a Coulomb sign(.) would make the ODE non-Lipschitz)."""
+
+    n_q: ClassVar[int] = 15
+    n_u: ClassVar[int] = 14
+    n_wheels: ClassVar[int] = 4
+    wheel_names: ClassVar[tuple[str, ...]] = ("front-left", "front-right", "rear-left", "rear-right")
+
+    def __check_init__(self):
+        if not isinstance(self.chassis, Chassis):
+            raise ValueError(f"Vehicle.chassis must be a Chassis, got {type(self.chassis).__name__}")
+        if not (isinstance(self.corners, tuple) and len(self.corners) == 4 and all(isinstance(c, Corner) for c in self.corners)):
+            raise ValueError("Vehicle.corners must be a tuple of 4 Corners (front-left, front-right, rear-left, rear-right)")
+        if not isinstance(self.steering, AbstractTorque):
+            raise ValueError(f"Vehicle.steering must be a jaxwheel time function (ConstantTorque, ...), got {type(self.steering).__name__}")
+        if not isinstance(self.road, AbstractRoad):
+            raise ValueError(f"Vehicle.road must be a road (jaxwheel.road), got {type(self.road).__name__}")
+        check("Vehicle", self, VEHICLE_BOUNDS)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_geometry(
+        cls,
+        *,
+        m: float = 1400.0,
+        inertia=(500.0, 2600.0, 2300.0),
+        wheelbase: float = 2.6,
+        cg_to_front: float = 1.1,
+        track_front: float = 1.56,
+        track_rear: float = 1.56,
+        cg_height: float = 0.55,
+        joint: SlipWheelJoint | None = None,
+        wheel: WheelBody | None = None,
+        stiffness=(32000.0, 28000.0),
+        damping=(3200.0, 3000.0),
+        steer_ratio=(1.0, 0.0),
+        drive=None,
+        brake=None,
+        steering: AbstractTorque | None = None,
+        road: AbstractRoad | None = None,
+        g: float = 9.80665,
+        brake_w_eps: float = 1.0,
+    ) -> "Vehicle":
+        """A car from its geometry, standing level at `cg_height` on flat ground when at rest.
+
+        **Arguments:**
+
+        - `m`, `inertia`: sprung mass [kg] and its principal moments (roll, yaw, pitch) [kg*m^2].
+        - `wheelbase` L [m], `cg_to_front` a [m] (the mass centre is b = L - a ahead of the rear axle).
+        - `track_front`, `track_rear` [m]; `cg_height`: mass-centre height above the ground at rest [m].
+        - `joint`: the tire (default `vehicle_joint()`: the spec's defaults, elastic contact, on an axle).
+        - `wheel`: unsprung mass and wheel inertia (default m 40 kg, I_axis 1.0, I_long 0.6 kg*m^2).
+        - `stiffness`, `damping`: (front, rear) suspension rates at the wheel [N/m], [N*s/m].
+        - `steer_ratio`: (front, rear) steering ratio; `steering`: the steering input delta(t) [rad].
+        - `drive`, `brake`: 4 torques (FL, FR, RL, RR) or None (none applied).
+        - `road`, `g`, `brake_w_eps`: as the fields.
+
+        The suspensions are vertical (chassis -y). Each spring's preload is its share of the
+        sprung weight (front m g b/(2L), rear m g a/(2L)) and each wheel mount sits at
+        radius - static tire deflection - cg_height below the mass centre, so the design pose
+        (level, zero travel) is the static equilibrium on flat ground.
+        """
+        joint = vehicle_joint() if joint is None else joint
+        wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
+        L, a = float(wheelbase), float(cg_to_front)
+        if not (L > 0 and 0 < a < L):
+            raise ValueError(f"Vehicle.from_geometry: wheelbase = {wheelbase}, cg_to_front = {cg_to_front} violates 0 < cg_to_front < wheelbase")
+        for name, v in (("track_front", track_front), ("track_rear", track_rear), ("cg_height", cg_height), ("m", m)):
+            if not float(v) > 0:
+                raise ValueError(f"Vehicle.from_geometry: {name} = {v} violates {name} > 0")
+        b = L - a
+        drive = (ConstantTorque(),) * 4 if drive is None else tuple(drive)
+        brake = (ConstantTorque(),) * 4 if brake is None else tuple(brake)
+        if len(drive) != 4 or len(brake) != 4:
+            raise ValueError("Vehicle.from_geometry: drive and brake take 4 torques each (FL, FR, RL, RR)")
+        corners = []
+        for i in range(4):
+            front, left = i < 2, i % 2 == 0
+            preload = m * g * (b if front else a) / (2 * L)
+            pen = (preload + float(wheel.m) * g) / float(joint.c_z)
+            x = a if front else -b
+            zc = (-0.5 if left else 0.5) * (track_front if front else track_rear)
+            axle = 0 if front else 1
+            corners.append(
+                Corner(
+                    joint=joint,
+                    wheel=wheel,
+                    suspension=Suspension(stiffness=stiffness[axle], damping=damping[axle], preload=preload),
+                    position=(x, float(joint.radius) - pen - cg_height, zc),
+                    axis=(0.0, -1.0, 0.0),
+                    steer_ratio=steer_ratio[axle],
+                    drive=drive[i],
+                    brake=brake[i],
+                )
+            )
+        return cls(
+            chassis=Chassis(m=m, inertia=inertia),
+            corners=tuple(corners),
+            steering=ConstantTorque() if steering is None else steering,
+            road=FlatRoad() if road is None else road,
+            g=g,
+            brake_w_eps=brake_w_eps,
+        )
+
+    # ------------------------------------------------------------------ interface
+    def wheel_joints(self) -> SlipWheelJoint:
+        """The four joints stacked into one SlipWheelJoint whose numeric fields have shape (4,)."""
+        return stack_modules(c.joint for c in self.corners)
+
+    def _corners(self):
+        """Per-corner parameters as arrays of shape (4,) (vectors as V3 of (4,))."""
+        c = stack_modules((c.suspension, c.wheel) for c in self.corners)
+        position = jnp.stack([jnp.asarray(x.position, dtype=float) for x in self.corners])
+        axis = jnp.stack([jnp.asarray(x.axis, dtype=float) for x in self.corners])
+        ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in self.corners])
+        return c[0], c[1], V3.of(position), _unit(axis), ratio
+
+    def _steer(self, t):
+        """(delta, delta') of each wheel, shape (4,)."""
+        delta, rate = _rate(self.steering, t)
+        ratio = self._corners()[4]
+        return ratio * delta, ratio * rate
+
+    def q_dot(self, q, u):
+        R = quat_columns(q[3:7])
+        w = _rot(R, V3(u[3], u[4], u[5]))
+        return jnp.concatenate([u[0:3], jnp.stack(quat_rate(q[3:7], w)), u[6:10], u[10:14]])
+
+    def _axis(self, R, t):
+        delta, _ = self._steer(t)
+        return _rot(R, V3(jnp.sin(delta), jnp.zeros_like(delta), jnp.cos(delta)))
+
+    def _arm(self, R, q):
+        _, _, position, axis, _ = self._corners()
+        return _rot(R, position + axis * q[7:11])
+
+    def velocities(self, q, u, t):
+        R = quat_columns(q[3:7])
+        v = V3(u[0], u[1], u[2])
+        w = _rot(R, V3(u[3], u[4], u[5]))
+        _, delta_dot = self._steer(t)
+        axis = self._corners()[3]
+        v_w = v + w.cross(self._arm(R, q)) + _rot(R, axis) * u[6:10]
+        w_w = w + R[1] * delta_dot + self._axis(R, t) * u[10:14]
+        return (v, w), (v_w, w_w)
+
+    def bodies(self, q, t):
+        R = quat_columns(q[3:7])
+        inertia = jnp.asarray(self.chassis.inertia)
+        _, wheel, _, _, _ = self._corners()
+        e = self._axis(R, t)
+
+        def chassis_inertia(vec):
+            return R[0] * (inertia[0] * R[0].dot(vec)) + R[1] * (inertia[1] * R[1].dot(vec)) + R[2] * (inertia[2] * R[2].dot(vec))
+
+        def wheel_inertia(vec):
+            # axisymmetric: I = I_long 1 + (I_axis - I_long) e e^T, whatever the spin angle
+            return vec * wheel.I_long + e * ((wheel.I_axis - wheel.I_long) * e.dot(vec))
+
+        return Body(self.chassis.m, chassis_inertia), Body(wheel.m, wheel_inertia)
+
+    def body_positions(self, q, t):
+        R = quat_columns(q[3:7])
+        r = V3(q[0], q[1], q[2])
+        return r, r + self._arm(R, q)
+
+    def wheel_frames(self, q, t):
+        R = quat_columns(q[3:7])
+        return V3(q[0], q[1], q[2]) + self._arm(R, q), self._axis(R, t)
+
+    def _spring(self, q, u):
+        susp = self._corners()[0]
+        return susp.preload - susp.stiffness * q[7:11] - susp.damping * u[6:10]
+
+    def _axle_torques(self, u, t):
+        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m]."""
+        drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
+        brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
+        return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
+
+    def generalized_forces(self, q, u, t):
+        zero = jnp.zeros((6,), dtype=u.dtype)
+        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(u, t)[2]])
+
+    def spring_energy(self, q):
+        susp = self._corners()[0]
+        return jnp.sum(0.5 * susp.stiffness * q[7:11] ** 2 - susp.preload * q[7:11])
+
+    def observe(self, q, u, t):
+        R = quat_columns(q[3:7])
+        w = _rot(R, V3(u[3], u[4], u[5]))
+        drive, brake, torque = self._axle_torques(u, t)
+        return dict(
+            r=q[0:3],
+            quat=q[3:7] / jnp.sqrt(jnp.sum(q[3:7] ** 2)),
+            v=u[0:3],
+            omega=w.array(),
+            omega_body=u[3:6],
+            R=jnp.stack([R[0].array(), R[1].array(), R[2].array()], axis=-1),
+            travel=q[7:11],
+            travel_rate=u[6:10],
+            spin_angle=q[11:15],
+            spin_rate=u[10:14],
+            steer=self._steer(t)[0],
+            drive=drive,
+            brake=brake,
+            axle_torque=torque,
+            spring_force=self._spring(q, u),
+        )
+
+    def chassis_acceleration(self, u_dot):
+        return u_dot[0:3]
+
+    def pack(self, state: VehicleState):
+        parts = (state.r, state.quat, state.travel, state.spin_angle, state.v, state.omega_body, state.travel_rate, state.spin_rate)
+        return jnp.concatenate([jnp.asarray(p, dtype=float).reshape(-1) for p in parts])
+
+    def unpack(self, y) -> VehicleState:
+        return VehicleState(r=y[0:3], quat=y[3:7], travel=y[7:11], spin_angle=y[11:15], v=y[15:18], omega_body=y[18:21], travel_rate=y[21:25], spin_rate=y[25:29])
+
+    def jump_times(self):
+        times = [f.jump_times() for f in (self.steering,) + tuple(x for c in self.corners for x in (c.drive, c.brake))]
+        times = [jnp.asarray(t, dtype=float) for t in times if t is not None]
+        return jnp.concatenate(times, axis=-1) if times else None
+
+    def valid(self):
+        ok = traced_valid(self.chassis, CHASSIS_BOUNDS) & traced_valid(self, VEHICLE_BOUNDS)
+        for c in self.corners:
+            ok = ok & corner_valid(c)
+        return ok
+
+    def check(self) -> None:
+        from ..wheel import BODY_BOUNDS, JOINT_BOUNDS
+        from .parts import CORNER_BOUNDS, SUSPENSION_BOUNDS
+
+        check_concrete("Chassis", self.chassis, CHASSIS_BOUNDS, scalar_only=False)
+        check_concrete("Vehicle", self, VEHICLE_BOUNDS, scalar_only=False)
+        for c in self.corners:
+            check_concrete("SlipWheelJoint", c.joint, JOINT_BOUNDS, scalar_only=False)
+            check_concrete("WheelBody", c.wheel, BODY_BOUNDS, scalar_only=False)
+            check_concrete("Suspension", c.suspension, SUSPENSION_BOUNDS, scalar_only=False)
+            check_concrete("Corner", c, CORNER_BOUNDS, scalar_only=False)
+
+    # ------------------------------------------------------------------ static equilibrium
+    def equilibrium_coordinates(self, p, x, z, heading):
+        """q of the pose with unknowns p = [height, roll, pitch, travel (4)] at (x, z, heading), spin angles 0."""
+        from ..rotations import angles_to_quat
+
+        quat = angles_to_quat((2, 3, 1), jnp.stack([heading, p[2], p[1]]))
+        return jnp.concatenate([jnp.stack([x, p[0], z]), quat, p[3:7], jnp.zeros(4, dtype=p.dtype)])
+
+    equilibrium_residual: ClassVar[tuple[int, ...]] = (1, 3, 5, 6, 7, 8, 9)
+    """Generalized speeds whose forces vanish at rest: v_y, roll and pitch rates, the travel rates."""
+
+    def equilibrium_guess(self, x, z, t):
+        """[height, roll, pitch, travel] with the springs at zero travel and each tire carrying its preload."""
+        susp, wheel, position, _, _ = self._corners()
+        joint = self.wheel_joints()
+        pen = (susp.preload + wheel.m * self.g) / joint.c_z
+        y = self.road.height(x, z, t) + jnp.mean(joint.radius - pen - position.y)
+        return jnp.concatenate([jnp.stack([y, jnp.zeros_like(y), jnp.zeros_like(y)]), jnp.zeros(4, dtype=y.dtype)])

@@ -1,0 +1,137 @@
+"""The reduced ODE of a vehicle model and every wheel's spec variables.
+
+Flat float64 state y = [q (n_q), u (n_u), liftoff (n_wheels)]: generalized
+coordinates, generalized speeds (see the model, e.g. `car`), and per wheel the
+integral of max(0, -(c_z pen + d_z der(pen))) dt [N*s], which is > 0 once that
+wheel has lost contact (f_n = 0), even between output times.
+
+One evaluation of the vector field:
+
+1. q' = N(q) u (the model's `q_dot`).
+2. Contact geometry of every wheel from its frame_a pose, and der(pen) from a
+   forward-mode derivative of that geometry along (q', 1): exact, and without
+   any contact state (the tire deflection is set by the chassis and the
+   suspension).
+3. Tire forces (`axle.axle_wheel`): elastic f_n = max(0, c_z pen + d_z der(pen))
+   and the slip law; explicit, so there is no algebraic loop between wheels.
+4. Kane's equations M(q, t) u' = rhs (`kane`), M and the velocity terms formed by
+   autodiff of the model's velocity maps, solved with a dense LU solve (n_u x n_u).
+"""
+
+import jax
+import jax.numpy as jnp
+
+from .._vec import V3
+from .axle import axle_wheel, contact_point
+from .kane import active_forces, kane, kinetic_energy
+
+
+def state_size(model) -> int:
+    return model.n_q + model.n_u + model.n_wheels
+
+
+def _gravity(model, body):
+    zero = jnp.zeros_like(body.m)
+    return V3(zero, -body.m * model.g, zero)
+
+
+def mechanics(model, y, t, *, observe: bool = True) -> dict:
+    """`deriv` = dy/dt and `flatness` = max |e_n_0 . e_axis_0|; with `observe`, every output too."""
+    n_q, n_u = model.n_q, model.n_u
+    q, u = y[:n_q], y[n_q : n_q + n_u]
+    t = jnp.asarray(t, dtype=y.dtype)
+    q_dot = model.q_dot(q, u)
+    road, joint = model.road, model.wheel_joints()
+
+    def geometry(q, t):
+        r_0, e_axis = model.wheel_frames(q, t)
+        return e_axis, contact_point(road, r_0, e_axis, t)
+
+    # der(pen) = -d(lam)/dt along the motion, exactly, from one forward-mode pass
+    (e_axis, cp), (_, d_cp) = jax.jvp(geometry, (q, t), (q_dot, jnp.ones_like(t)))
+    (v_c, w_c), (v_w, w_w) = model.velocities(q, u, t)
+    chassis, wheels = model.bodies(q, t)
+    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
+    zero = V3(*(jnp.zeros_like(t),) * 3)
+    forces = (_gravity(model, chassis), _gravity(model, wheels) + wheel.f_wheel_0)
+    torques = (zero, wheel.torque_0)
+    Q = model.generalized_forces(q, u, t)
+    M, rhs = kane(model.velocities, (chassis, wheels), q, q_dot, u, t, forces, torques, Q)
+    u_dot = jnp.linalg.solve(M, rhs)
+    liftoff = jnp.maximum(0.0, -wheel.tension)
+    deriv = jnp.concatenate([q_dot, u_dot, liftoff])
+    flatness = jnp.max(jnp.abs(wheel.cp.e_n_0.dot(e_axis)))
+    out = dict(deriv=deriv, flatness=flatness, rhs=rhs, M=M)
+    if not observe:
+        return out
+
+    n = model.n_wheels
+    per = lambda x: jnp.broadcast_to(jnp.asarray(x, dtype=y.dtype), (n,))
+    vec = lambda v: jnp.stack([per(v.x), per(v.y), per(v.z)], axis=-1)
+    r_c, r_w = model.body_positions(q, t)
+    gravity = model.g * (chassis.m * r_c.y + jnp.sum(wheels.m * r_w.y))
+    tire = jnp.sum(0.5 * joint.c_z * jnp.maximum(0.0, wheel.pen) ** 2)
+    energy = kinetic_energy(((v_c, w_c), (v_w, w_w)), (chassis, wheels)) + gravity + model.spring_energy(q) + tire
+    return dict(
+        out,
+        **model.observe(q, u, t),
+        liftoff_integral=y[n_q + n_u :],
+        u_dot=u_dot,
+        accel=model.chassis_acceleration(u_dot),
+        energy=energy,
+        r_0=vec(r_w),
+        e_axis_0=vec(e_axis),
+        v_0=vec(v_w),
+        w_0=vec(w_w),
+        w_roll=per(wheel.w_roll),
+        r_road_0=vec(cp.r_road_0),
+        delta_0=vec(cp.delta_0),
+        e_n_0=vec(cp.e_n_0),
+        e_long_0=vec(cp.e_long_0),
+        e_lat_0=vec(cp.e_lat_0),
+        e_s_0=vec(wheel.e_s_0),
+        aux=vec(cp.aux),
+        s=per(cp.s),
+        w=per(cp.w),
+        pen=per(wheel.pen),
+        der_pen=per(wheel.pen_dot),
+        f_n=per(wheel.f_n),
+        f=per(wheel.f),
+        f_long=per(wheel.f_long),
+        f_lat=per(wheel.f_lat),
+        f_wheel_0=vec(wheel.f_wheel_0),
+        vContact_0=vec(wheel.tire.vContact_0),
+        v_slip_long=per(wheel.tire.v_slip_long),
+        v_slip_lat=per(wheel.tire.v_slip_lat),
+        v_slip=per(wheel.tire.v_slip),
+        slip_ratio=per(wheel.slip_ratio),
+        vAdhesion=per(wheel.tire.vAdhesion),
+        vSlide=per(wheel.tire.vSlide),
+        mu_factor=per(wheel.mu_factor),
+    )
+
+
+def static_forces(model, q, t):
+    """Generalized active forces at rest (u = 0): gravity, springs and f_n = max(0, c_z pen) on e_n_0.
+
+    The tire damping and friction carry no load at rest (der(pen) = 0 and zero slip
+    velocity; a moving road is taken as standing still at time t).
+    """
+    t = jnp.asarray(t, dtype=q.dtype)
+    u = jnp.zeros((model.n_u,), dtype=q.dtype)
+    joint = model.wheel_joints()
+    r_0, e_axis = model.wheel_frames(q, t)
+    cp = contact_point(model.road, r_0, e_axis, t)
+    f_wheel = cp.e_n_0 * jnp.maximum(0.0, joint.c_z * (joint.radius - cp.lam))
+    chassis, wheels = model.bodies(q, t)
+    zero = V3(*(jnp.zeros_like(t),) * 3)
+    forces = (_gravity(model, chassis), _gravity(model, wheels) + f_wheel)
+    torques = (zero, cp.delta_0.cross(f_wheel))
+    return active_forces(model.velocities, q, u, t, forces, torques, model.generalized_forces(q, u, t))
+
+
+def vector_field(t, y, args):
+    """diffrax vector field; args = (model, valid): an invalid model's state is frozen (no NaNs)."""
+    model, valid = args
+    d = mechanics(model, y, t, observe=False)["deriv"]
+    return jnp.where(valid, d, 0.0)

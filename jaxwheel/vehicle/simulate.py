@@ -1,0 +1,370 @@
+"""Solving a vehicle's reduced ODE with diffrax and reporting every wheel's spec variables."""
+
+import enum
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._types import Array, ArrayLike, Bool, Float, Int
+from .._validation import is_concrete
+from ..rotations import matrix_to_angles
+from ..simulate import _check_common, _require_x64
+from .dynamics import mechanics, state_size, vector_field
+from .model import AbstractVehicle
+
+
+class VehicleStatus(enum.IntEnum):
+    """Outcome of one vehicle trajectory."""
+
+    success = 0
+    """Integrated to the last time, every wheel in contact throughout."""
+    max_steps_reached = 1
+    """The solver needed more than max_steps steps; the trajectory ends early."""
+    wheel_lifted_off = 2
+    """Integrated to the end, but some wheel lost contact (f_n = 0) at some time: see
+    `liftoff_time` and `liftoff_impulse` for which wheel and when. Elastic contact
+    handles this (the wheel flies and lands again); it is reported because the
+    spec's joint is meant for wheels that stay on the road."""
+    wheel_lying_flat = 3
+    """|e_n_0 . e_axis_0| reached 0.99 at some wheel (the car rolled over), the spec's assert;
+    integration stopped there."""
+    invalid_parameters = 4
+    """A parameter or initial value is out of range or not finite; nothing integrated."""
+    solver_failed = 5
+    """Any other failure of the ODE solver."""
+
+    @property
+    def message(self) -> str:
+        return _MESSAGES[self]
+
+
+_MESSAGES = {
+    VehicleStatus.success: "success",
+    VehicleStatus.max_steps_reached: "max_steps reached before the final time",
+    VehicleStatus.wheel_lifted_off: "a wheel lost contact with the road (f_n = 0)",
+    VehicleStatus.wheel_lying_flat: "a wheel lies nearly on the ground (|e_n . e_axis| >= 0.99); integration stopped",
+    VehicleStatus.invalid_parameters: "invalid parameters or initial state; not integrated",
+    VehicleStatus.solver_failed: "the ODE solver failed",
+}
+
+
+class VehicleTrajectory(eqx.Module):
+    """A vehicle's motion and every wheel's spec variables at the output times.
+
+    Shapes: (*batch, times, ...) for the chassis, (*batch, times, wheels[, 3]) for
+    per-wheel variables (wheels FL, FR, RL, RR for a `Vehicle`; one for a
+    `QuarterCar`). Vectors are world-frame. Samples after an early stop are NaN.
+    Variables left out by `outputs` are None.
+    """
+
+    ts: Float[Array, " times"]
+    """Output times [s]."""
+    status: Int[Array, "*b"]
+    """A `VehicleStatus` code per trajectory."""
+    t_end: Float[Array, "*b"]
+    """Time the integration reached [s]."""
+    num_steps: Int[Array, "*b"]
+    """Solver steps taken (accepted and rejected)."""
+    num_accepted_steps: Int[Array, "*b"]
+    """Accepted solver steps."""
+    liftoff_impulse: Float[Array, "*b wheels"]
+    """Per wheel, the integral of max(0, -(c_z pen + d_z der(pen))) dt [N*s]: > 0 iff the wheel
+    lost contact at some time (also between output times)."""
+    liftoff_time: Float[Array, "*b wheels"]
+    """Per wheel, the first output time at which it had lost contact (NaN: never) [s]; the
+    lift-off itself happened after the previous output time."""
+    # chassis (sprung body)
+    r: Float[Array, "*b times 3"] | None = None
+    """Chassis mass centre [m]."""
+    quat: Float[Array, "*b times 4"] | None = None
+    """Chassis orientation (w, x, y, z), chassis to world."""
+    R: Float[Array, "*b times 3 3"] | None = None
+    """Chassis to world rotation matrix (columns: chassis x forward, y up, z right)."""
+    angles: Float[Array, "*b times 3"] | None = None
+    """Chassis Cardan angles [heading, pitch, roll] in the sequence [2, 3, 1] [rad]; heading continuous."""
+    v: Float[Array, "*b times 3"] | None = None
+    """Chassis mass-centre velocity [m/s]."""
+    accel: Float[Array, "*b times 3"] | None = None
+    """Chassis mass-centre acceleration [m/s^2]."""
+    omega: Float[Array, "*b times 3"] | None = None
+    """Chassis angular velocity, world frame [rad/s]."""
+    omega_body: Float[Array, "*b times 3"] | None = None
+    """Chassis angular velocity in chassis axes (roll x, yaw y, pitch z) [rad/s]."""
+    energy: Float[Array, "*b times"] | None = None
+    """Kinetic + gravity + suspension spring + tire spring (0.5 c_z max(0, pen)^2) energy [J]."""
+    # joints and inputs, per wheel
+    travel: Float[Array, "*b times wheels"] | None = None
+    """Suspension travel [m] (positive: extension)."""
+    travel_rate: Float[Array, "*b times wheels"] | None = None
+    """d(travel)/dt [m/s]."""
+    spring_force: Float[Array, "*b times wheels"] | None = None
+    """Suspension force, compression positive [N]."""
+    spin_angle: Float[Array, "*b times wheels"] | None = None
+    """Wheel rotation relative to its carrier [rad]."""
+    spin_rate: Float[Array, "*b times wheels"] | None = None
+    """Wheel spin relative to its carrier about e_axis_0 [rad/s]."""
+    steer: Float[Array, "*b times wheels"] | None = None
+    """Steering angle of each wheel [rad]."""
+    drive: Float[Array, "*b times wheels"] | None = None
+    """Drive torque input [N*m] (positive forward)."""
+    brake: Float[Array, "*b times wheels"] | None = None
+    """Brake torque input (magnitude) [N*m]."""
+    axle_torque: Float[Array, "*b times wheels"] | None = None
+    """Net torque on the wheel about e_axis_0 from drive and (regularised) brake [N*m]."""
+    # the spec's variables, per wheel
+    r_0: Float[Array, "*b times wheels 3"] | None = None
+    """frame_a.r_0: the wheel centre [m]."""
+    e_axis_0: Float[Array, "*b times wheels 3"] | None = None
+    """Unit vector along the wheel axis (frame_a z)."""
+    v_0: Float[Array, "*b times wheels 3"] | None = None
+    """Velocity of the wheel centre [m/s]."""
+    w_0: Float[Array, "*b times wheels 3"] | None = None
+    """Angular velocity of the wheel [rad/s]."""
+    w_roll: Float[Array, "*b times wheels"] | None = None
+    """Wheel rolling angular velocity: the spin about frame_a z, w_0 . e_axis_0 [rad/s]."""
+    r_road_0: Float[Array, "*b times wheels 3"] | None = None
+    """Contact point on the road [m]."""
+    delta_0: Float[Array, "*b times wheels 3"] | None = None
+    """Wheel centre to contact point [m]."""
+    e_n_0: Float[Array, "*b times wheels 3"] | None = None
+    """Road normal at the contact point."""
+    e_long_0: Float[Array, "*b times wheels 3"] | None = None
+    """Longitudinal unit vector of the contact frame."""
+    e_lat_0: Float[Array, "*b times wheels 3"] | None = None
+    """Lateral unit vector of the contact frame."""
+    e_s_0: Float[Array, "*b times wheels 3"] | None = None
+    """Road heading at the contact point."""
+    aux: Float[Array, "*b times wheels 3"] | None = None
+    """e_n_0 x e_axis_0."""
+    s: Float[Array, "*b times wheels"] | None = None
+    """Road surface parameter 1 (contact point x) [m]."""
+    w: Float[Array, "*b times wheels"] | None = None
+    """Road surface parameter 2 (contact point z) [m]."""
+    pen: Float[Array, "*b times wheels"] | None = None
+    """Tire penetration [m] (> 0 when compressed)."""
+    der_pen: Float[Array, "*b times wheels"] | None = None
+    """der(pen) [m/s]."""
+    f_n: Float[Array, "*b times wheels"] | None = None
+    """Normal contact force on the wheel [N]."""
+    f: Float[Array, "*b times wheels"] | None = None
+    """Total traction force [N]."""
+    f_long: Float[Array, "*b times wheels"] | None = None
+    """Longitudinal contact force [N]."""
+    f_lat: Float[Array, "*b times wheels"] | None = None
+    """Lateral contact force [N]."""
+    f_wheel_0: Float[Array, "*b times wheels 3"] | None = None
+    """Force on the wheel at the contact point [N]."""
+    vContact_0: Float[Array, "*b times wheels 3"] | None = None
+    """Velocity of the wheel's material point at the contact [m/s]."""
+    v_slip_long: Float[Array, "*b times wheels"] | None = None
+    """Longitudinal slip velocity [m/s]."""
+    v_slip_lat: Float[Array, "*b times wheels"] | None = None
+    """Lateral slip velocity [m/s]."""
+    v_slip: Float[Array, "*b times wheels"] | None = None
+    """Slip velocity magnitude plus v_small [m/s]."""
+    slip_ratio: Float[Array, "*b times wheels"] | None = None
+    """v_slip_long / (v_0 . e_long_0) (denominator replaced by v_small below v_small)."""
+    vAdhesion: Float[Array, "*b times wheels"] | None = None
+    """Slip velocity of the adhesion peak [m/s]."""
+    vSlide: Float[Array, "*b times wheels"] | None = None
+    """Slip velocity where the sliding plateau starts [m/s]."""
+    mu_factor: Float[Array, "*b times wheels"] | None = None
+    """The road's friction factor at the contact point [1]."""
+
+    @property
+    def ok(self) -> Bool[Array, "*b"]:
+        return self.status == VehicleStatus.success
+
+    def messages(self, wheel_names=("front-left", "front-right", "rear-left", "rear-right")) -> list[str]:
+        """Readable status of every trajectory (flattened over batch axes), naming lifted wheels and times."""
+        status = np.ravel(np.asarray(self.status))
+        times = np.asarray(self.liftoff_time).reshape(status.shape[0], -1)
+        names = wheel_names if times.shape[1] == len(wheel_names) else tuple(f"wheel {i}" for i in range(times.shape[1]))
+        out = []
+        for code, row in zip(status, times):
+            msg = VehicleStatus(int(code)).message
+            lifted = [f"{names[i]} at t = {row[i]:.4g} s" for i in range(len(row)) if np.isfinite(row[i])]
+            if lifted:
+                msg += ": " + ", ".join(lifted)
+            out.append(msg)
+        return out
+
+
+_SUMMARY = ("ts", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse", "liftoff_time")
+OUTPUTS = tuple(name for name in VehicleTrajectory.__dataclass_fields__ if name not in _SUMMARY)
+"""Names of the per-time variables a VehicleTrajectory can carry (the `outputs` choices)."""
+
+
+def _finite(tree):
+    leaves = [jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in jax.tree_util.tree_leaves(tree)]
+    return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
+
+
+def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
+    n_w = model.n_wheels
+    valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
+    jump_ts = model.jump_times()
+    if jump_ts is not None:
+        valid = valid & jnp.all(jnp.isfinite(jump_ts))
+        jump_ts = jnp.where(jnp.isfinite(jump_ts), jump_ts, ts[0])
+
+    def flat(t, y, args, **kwargs):
+        return mechanics(args[0], y, t, observe=False)["flatness"] >= 0.99
+
+    def invalid(t, y, args, **kwargs):
+        return ~valid
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        solver,
+        ts[0],
+        ts[-1],
+        None,
+        y0,
+        args=(model, valid),
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts),
+        event=diffrax.Event(cond_fn=[flat, invalid]),
+        max_steps=max_steps,
+        throw=False,
+    )
+    ys, y_end, t_end = sol.ys[0], sol.ys[1][0], sol.ts[1][0]
+    simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
+    ys_safe = jnp.where(simulated[:, None], ys, y0)
+    obs = jax.vmap(lambda t, y: mechanics(model, y, t))(ts, ys_safe)
+    for k in ("deriv", "flatness", "rhs", "M", "u_dot"):
+        del obs[k]
+    impulse_ts = obs.pop("liftoff_integral")
+    obs["angles"] = _chassis_angles(obs["R"])
+    lifted = ((impulse_ts > 0) | (obs["f_n"] <= 0)) & simulated[:, None]
+    liftoff_time = jnp.where(jnp.any(lifted, axis=0), ts[jnp.argmax(lifted, axis=0)], jnp.nan)
+    impulse = jnp.where(valid, y_end[-n_w:], 0.0)
+    obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
+
+    event_flat = sol.event_mask[0] if sol.event_mask is not None else False
+    result = sol.result
+    status = jnp.where(
+        result == diffrax.RESULTS.successful,
+        VehicleStatus.success,
+        jnp.where(result == diffrax.RESULTS.max_steps_reached, VehicleStatus.max_steps_reached, VehicleStatus.solver_failed),
+    )
+    status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, VehicleStatus.wheel_lying_flat, status)
+    status = jnp.where((status == VehicleStatus.success) & (jnp.any(impulse > 0) | jnp.any(jnp.isfinite(liftoff_time))), VehicleStatus.wheel_lifted_off, status)
+    status = jnp.where(valid, status, VehicleStatus.invalid_parameters)
+    if outputs is not None:
+        obs = {k: obs[k] for k in outputs}
+    return dict(
+        obs,
+        status=status.astype(jnp.int32),
+        t_end=jnp.where(valid, t_end, ts[0]),
+        num_steps=sol.stats["num_steps"],
+        num_accepted_steps=sol.stats["num_accepted_steps"],
+        liftoff_impulse=impulse,
+        liftoff_time=liftoff_time,
+    )
+
+
+def _chassis_angles(R):
+    """[heading, pitch, roll] (sequence [2, 3, 1]) along the trajectory, heading unwrapped."""
+    ang = jax.vmap(lambda m: matrix_to_angles((2, 3, 1), m))(R)
+    return ang.at[:, 0].set(jnp.unwrap(ang[:, 0]))
+
+
+TRACE_COUNT = {"n": 0}
+"""Number of times the vehicle solver has been traced (compiled); for tests."""
+
+
+@eqx.filter_jit
+def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
+    TRACE_COUNT["n"] += 1
+    fn = lambda m, y: _solve_one(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs)
+    out = eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
+    return VehicleTrajectory(ts=ts, **out)
+
+
+def _prepare(model, ts, rtol, atol, max_steps, outputs):
+    _require_x64()
+    if not isinstance(model, AbstractVehicle):
+        raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
+    ts = _check_common(ts, rtol, atol, max_steps)
+    if outputs is not None:
+        outputs = tuple(outputs)
+        unknown = [name for name in outputs if name not in OUTPUTS]
+        if unknown:
+            raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
+    model.check()
+    return ts, outputs
+
+
+def _initial_array(model, state0, n):
+    y0 = jnp.concatenate([model.pack(state0), jnp.zeros(model.n_wheels)])
+    if y0.shape != (n,):
+        raise ValueError(f"simulate_vehicle: state0 does not fit the model (packed size {y0.shape[0]}, expected {n}); "
+                         "use vehicle_initial_state(model, ...)")
+    if is_concrete(y0) and not np.all(np.isfinite(np.asarray(y0))):
+        raise ValueError("simulate_vehicle: state0 must be finite")
+    return y0
+
+
+def simulate_vehicle(
+    model: AbstractVehicle,
+    state0,
+    ts: Float[ArrayLike, " times"],
+    *,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 262144,
+    solver: diffrax.AbstractSolver | None = None,
+    outputs: tuple[str, ...] | None = None,
+) -> VehicleTrajectory:
+    """Simulate a `Vehicle` or `QuarterCar` from `state0`, saving every wheel's spec variables at `ts`.
+
+    **Arguments:**
+
+    - `model`: the vehicle's parameters; `state0`: its initial state (`vehicle_initial_state`).
+    - `ts`: output times; the solve runs from ts[0] to ts[-1].
+    - `rtol`, `atol`: tolerances of the PID step-size controller (diffrax `Tsit5` by default);
+      the breakpoints of steering, drive and brake tables are its `jump_ts`.
+    - `max_steps`: solver step budget.
+    - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
+    - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps all.
+
+    **Returns:**
+
+    A `VehicleTrajectory`. Parameters out of range raise `ValueError` before anything
+    compiles; changing numeric values reuses the compiled solver. The function is
+    traceable: `jax.vmap`, `jax.grad` and `jax.jit` work through it (traced values are
+    checked inside, status `invalid_parameters`).
+    """
+    ts, outputs = _prepare(model, ts, rtol, atol, max_steps, outputs)
+    y0 = _initial_array(model, state0, state_size(model))
+    return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
+                  max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, outputs=outputs, batched=False)
+
+
+def simulate_vehicle_batch(
+    models: AbstractVehicle,
+    states0,
+    ts: Float[ArrayLike, " times"],
+    *,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 262144,
+    solver: diffrax.AbstractSolver | None = None,
+    outputs: tuple[str, ...] | None = None,
+) -> VehicleTrajectory:
+    """Simulate a batch of vehicles in one vmapped solve.
+
+    Every array leaf of `models` and `states0` carries one leading batch axis of the same
+    size (build them with `jax.vmap`, e.g. `jax.vmap(lambda mu: eqx.tree_at(f, car, mu))(mus)`,
+    or stack single models with `jax.tree.map(lambda *x: jnp.stack(x), *cars)`). Each element
+    gets its own status. See `simulate_vehicle` for the other arguments.
+    """
+    ts, outputs = _prepare(models, ts, rtol, atol, max_steps, outputs)
+    n = state_size(models)
+    y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
+    return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
+                  max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, outputs=outputs, batched=True)
