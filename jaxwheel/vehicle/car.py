@@ -103,6 +103,7 @@ class Vehicle(AbstractVehicle):
     locked wheel creeps at a small fraction of brake_w_eps instead of chattering around zero spin
     (a Coulomb sign(.) would make the ODE non-Lipschitz)."""
 
+    state_type: ClassVar[type] = VehicleState
     n_q: ClassVar[int] = 15
     n_u: ClassVar[int] = 14
     n_wheels: ClassVar[int] = 4

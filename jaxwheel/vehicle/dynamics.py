@@ -15,7 +15,8 @@ One evaluation of the vector field:
 3. Tire forces (`axle.axle_wheel`): elastic f_n = max(0, c_z pen + d_z der(pen))
    and the slip law; explicit, so there is no algebraic loop between wheels.
 4. Kane's equations M(q, t) u' = rhs (`kane`), M and the velocity terms formed by
-   autodiff of the model's velocity maps, solved with a dense LU solve (n_u x n_u).
+   autodiff of the model's velocity maps, solved by a dense Cholesky factorisation
+   (M is symmetric positive definite; n_u x n_u).
 """
 
 import jax
@@ -57,7 +58,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     torques = (zero, wheel.torque_0)
     Q = model.generalized_forces(q, u, t)
     M, rhs = kane(model.velocities, (chassis, wheels), q, q_dot, u, t, forces, torques, Q)
-    u_dot = jnp.linalg.solve(M, rhs)
+    u_dot = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(M), rhs)  # M is symmetric positive definite
     liftoff = jnp.maximum(0.0, -wheel.tension)
     deriv = jnp.concatenate([q_dot, u_dot, liftoff])
     flatness = jnp.max(jnp.abs(wheel.cp.e_n_0.dot(e_axis)))
@@ -128,6 +129,15 @@ def static_forces(model, q, t):
     forces = (_gravity(model, chassis), _gravity(model, wheels) + f_wheel)
     torques = (zero, cp.delta_0.cross(f_wheel))
     return active_forces(model.velocities, q, u, t, forces, torques, model.generalized_forces(q, u, t))
+
+
+def flatness(model, y, t):
+    """max |e_n_0 . e_axis_0| over the wheels (the spec's assert is < 0.99), from the geometry alone."""
+    q = y[: model.n_q]
+    t = jnp.asarray(t, dtype=y.dtype)
+    r_0, e_axis = model.wheel_frames(q, t)
+    cp = contact_point(model.road, r_0, e_axis, t)
+    return jnp.max(jnp.abs(cp.e_n_0.dot(e_axis)))
 
 
 def vector_field(t, y, args):

@@ -32,6 +32,8 @@ class AbstractVehicle(eqx.Module):
     road: eqx.AbstractVar[AbstractRoad]
     g: eqx.AbstractVar[object]
 
+    state_type: ClassVar[type]
+    """The state module this model packs (`VehicleState`, `QuarterCarState`)."""
     n_q: ClassVar[int]
     """Number of generalized coordinates."""
     n_u: ClassVar[int]

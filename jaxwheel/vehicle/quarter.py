@@ -75,6 +75,7 @@ class QuarterCar(AbstractVehicle):
     g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration along -y [m/s^2]."""
 
+    state_type: ClassVar[type] = QuarterCarState
     n_q: ClassVar[int] = 3
     n_u: ClassVar[int] = 3
     n_wheels: ClassVar[int] = 1

@@ -12,7 +12,7 @@ from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
 from ..simulate import _check_common, _require_x64
-from .dynamics import mechanics, state_size, vector_field
+from .dynamics import flatness, mechanics, state_size, vector_field
 from .model import AbstractVehicle
 
 
@@ -212,7 +212,7 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
         jump_ts = jnp.where(jnp.isfinite(jump_ts), jump_ts, ts[0])
 
     def flat(t, y, args, **kwargs):
-        return mechanics(args[0], y, t, observe=False)["flatness"] >= 0.99
+        return flatness(args[0], y, t) >= 0.99
 
     def invalid(t, y, args, **kwargs):
         return ~valid
@@ -300,6 +300,9 @@ def _prepare(model, ts, rtol, atol, max_steps, outputs):
 
 
 def _initial_array(model, state0, n):
+    if not isinstance(state0, model.state_type):
+        raise ValueError(f"simulate_vehicle: state0 does not fit the model: a {type(model).__name__} takes a "
+                         f"{model.state_type.__name__}, got {type(state0).__name__} (see vehicle_initial_state)")
     y0 = jnp.concatenate([model.pack(state0), jnp.zeros(model.n_wheels)])
     if y0.shape != (n,):
         raise ValueError(f"simulate_vehicle: state0 does not fit the model (packed size {y0.shape[0]}, expected {n}); "

@@ -1,0 +1,243 @@
+"""TOML configs of vehicles (a four-wheel car or a quarter car).
+
+A config is a vehicle config when it has a [vehicle] or a [quarter_car] section.
+Sections and keys (unknown ones are errors):
+
+    [vehicle]      the car's geometry (`Vehicle.from_geometry`): m, inertia, wheelbase, cg_to_front,
+                   track_front, track_rear, cg_height, stiffness, damping (front, rear), steer_ratio
+                   (front, rear), brake_w_eps, g
+    [quarter_car]  sprung_mass, stiffness, damping, preload (default: the sprung weight), speed, g
+    [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...);
+                   elastic_contact = true and angular_state = false are implied
+    [wheel]        m (unsprung mass), I_axis, I_long
+    [road]         type = "flat" | "inclined" | "bumps" | "oscillating" | "split_mu" and that road's
+                   fields (jaxwheel.road); a split-mu road's geometry is [road.base] (default flat)
+    [steering]     value = angle, or times = [...], values = [...] (a table) [rad]
+    [drive]        value or times/values [N*m] and share = [FL, FR, RL, RR] (factor per wheel)
+    [brake]        value or times/values [N*m] and share = [FL, FR, RL, RR]
+    [initial]      x, z, heading, speed (`vehicle_initial_state`; a quarter car takes none)
+    [time]         t0, t1, n_save
+    [solver]       rtol, atol, max_steps
+    [output]       directory, name, trajectory, plot
+    [experiment]   free-form settings for the scripts in experiments/ (not interpreted here)
+"""
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ..road import BumpRoad, FlatRoad, InclinedRoad, OscillatingRoad, SplitMuRoad
+from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
+from ..wheel import SlipWheelJoint, WheelBody
+from .car import Vehicle
+from .parts import Suspension, vehicle_joint
+from .quarter import QuarterCar
+from .state import vehicle_initial_state
+
+ROADS = {"flat": FlatRoad, "inclined": InclinedRoad, "bumps": BumpRoad, "oscillating": OscillatingRoad, "split_mu": SplitMuRoad}
+_TIRE_KEYS = tuple(
+    f.name for f in dataclasses.fields(SlipWheelJoint)
+    if f.name not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
+)
+SCHEMA = {
+    "vehicle": ("m", "inertia", "wheelbase", "cg_to_front", "track_front", "track_rear", "cg_height", "stiffness",
+                "damping", "steer_ratio", "brake_w_eps", "g"),
+    "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
+    "tire": _TIRE_KEYS,
+    "wheel": ("m", "I_axis", "I_long"),
+    "road": None,
+    "steering": ("value", "times", "values"),
+    "drive": ("value", "times", "values", "share"),
+    "brake": ("value", "times", "values", "share"),
+    "initial": ("x", "z", "heading", "speed"),
+    "time": ("t0", "t1", "n_save"),
+    "solver": ("rtol", "atol", "max_steps"),
+    "output": ("directory", "name", "trajectory", "plot"),
+    "experiment": None,
+}
+VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "share": 4}
+"""List-valued keys of [vehicle] (front, rear pairs; the inertia triple) and of [drive], [brake] (share)."""
+_VECTOR_SECTIONS = ("vehicle", "drive", "brake")
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleConfig:
+    """A parsed vehicle config."""
+
+    model: Vehicle | QuarterCar
+    initial: dict
+    ts: np.ndarray
+    rtol: float
+    atol: float
+    max_steps: int
+    output_directory: Path
+    output_name: str
+    write_trajectory: bool
+    write_plot: bool
+    experiment: dict
+    source: str
+    description: str = ""
+
+    def state0(self):
+        return vehicle_initial_state(self.model, **self.initial)
+
+
+def is_vehicle_config(path) -> bool:
+    try:
+        raw = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+    return "vehicle" in raw or "quarter_car" in raw
+
+
+def _number(where, key, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{where}: {key} = {v!r}: must be a number")
+    return np.float64(v)
+
+
+def _values(where, section, table):
+    out = {}
+    for key, v in table.items():
+        name = f"[{section}] {key}"
+        if (key in VECTORS and section in _VECTOR_SECTIONS) or key in ("times", "values"):
+            n = VECTORS.get(key) if key in VECTORS else None
+            if not (isinstance(v, list) and (n is None or len(v) == n)):
+                raise ValueError(f"{where}: {name} = {v!r}: must be a list of {n or 'some'} numbers")
+            out[key] = np.asarray([_number(where, name, x) for x in v], dtype=np.float64)
+        elif key in ("directory", "name"):
+            if not isinstance(v, str) or not v:
+                raise ValueError(f"{where}: {name} = {v!r}: must be a non-empty string")
+            out[key] = v
+        elif key in ("trajectory", "plot"):
+            if not isinstance(v, bool):
+                raise ValueError(f"{where}: {name} = {v!r}: must be true or false")
+            out[key] = v
+        elif key in ("n_save", "max_steps"):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
+                raise ValueError(f"{where}: {name} = {v!r}: must be an integer >= 2")
+            out[key] = v
+        else:
+            out[key] = _number(where, name, v)
+    return out
+
+
+def parse_road(table: dict, where: str):
+    """A road from a [road] table: `type` and the road's fields."""
+    table = dict(table)
+    kind = table.pop("type", "flat")
+    if kind not in ROADS:
+        raise ValueError(f"{where}: [road] type = {kind!r}: choose from {', '.join(ROADS)}")
+    cls = ROADS[kind]
+    fields = [f.name for f in dataclasses.fields(cls)]
+    kwargs = {}
+    for key, v in table.items():
+        if key not in fields:
+            raise ValueError(f"{where}: unknown key {key!r} in [road] (type {kind!r}); allowed: type, {', '.join(fields)}")
+        if key == "base":
+            if not isinstance(v, dict):
+                raise ValueError(f"{where}: [road.base] must be a table")
+            kwargs[key] = parse_road(v, where)
+        else:
+            kwargs[key] = _number(where, f"[road] {key}", v)
+    return cls(**kwargs)
+
+
+def _torques(table: dict, where: str, section: str, n: int, default_share):
+    table = dict(table)
+    share = np.asarray(table.pop("share", default_share), dtype=np.float64)
+    base = parse_torque(table, f"{where}: [{section}]") if table else ConstantTorque(np.float64(0.0))
+    if isinstance(base, PiecewiseLinearTorque):
+        return [PiecewiseLinearTorque(base.times, base.values * share[i]) for i in range(n)]
+    return [ConstantTorque(np.asarray(base.value) * share[i]) for i in range(n)]
+
+
+def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | None = None) -> VehicleConfig:
+    """Parse TOML text into a `VehicleConfig`; `overrides` maps 'section.key' to values."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{where}: not valid TOML: {e}") from None
+    for dotted, value in (overrides or {}).items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            raise ValueError(f"override {dotted!r}: must be section.key, e.g. tire.mu_A")
+        raw.setdefault(section, {})[key] = value
+    description = str(raw.pop("description", ""))
+    for name, value in raw.items():
+        if name not in SCHEMA:
+            raise ValueError(f"{where}: unknown section [{name}]; allowed: {', '.join('[' + s + ']' for s in SCHEMA)}")
+        if not isinstance(value, dict):
+            raise ValueError(f"{where}: {name} must be a [{name}] table")
+        if SCHEMA[name] is not None:
+            for key in value:
+                if key not in SCHEMA[name]:
+                    raise ValueError(f"{where}: unknown key {key!r} in [{name}]; allowed: {', '.join(SCHEMA[name])}")
+    if ("vehicle" in raw) == ("quarter_car" in raw):
+        raise ValueError(f"{where}: a vehicle config has exactly one of [vehicle] (a four-wheel car) and [quarter_car]")
+    sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment")}
+    time, solver, out = sec["time"], sec["solver"], sec["output"]
+    try:
+        joint = vehicle_joint(**sec["tire"])
+        wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
+        road = parse_road(raw.get("road", {}), where)
+        steering = parse_torque(sec["steering"], f"{where}: [steering]") if sec["steering"] else ConstantTorque(np.float64(0.0))
+        if "vehicle" in raw:
+            drive = _torques(sec["drive"], where, "drive", 4, (0.0, 0.0, 1.0, 1.0))
+            brake = _torques(sec["brake"], where, "brake", 4, (1.0, 1.0, 1.0, 1.0))
+            geometry = dict(sec["vehicle"])
+            model = Vehicle.from_geometry(joint=joint, wheel=wheel, drive=drive, brake=brake, steering=steering, road=road,
+                                          **{k: (tuple(v) if k in VECTORS else v) for k, v in geometry.items()})
+            initial = sec["initial"]
+        else:
+            for name in ("steering", "brake", "initial"):
+                if raw.get(name):
+                    raise ValueError(f"[{name}] does not apply to a quarter car")
+            qc = dict(sec["quarter_car"])
+            sprung = qc.pop("sprung_mass", np.float64(400.0))
+            g = qc.pop("g", np.float64(9.80665))
+            speed = qc.pop("speed", np.float64(0.0))
+            susp = Suspension(
+                stiffness=qc.pop("stiffness", np.float64(25000.0)),
+                damping=qc.pop("damping", np.float64(1800.0)),
+                preload=qc.pop("preload", sprung * g),
+            )
+            drive_table = dict(sec["drive"])
+            if "share" in drive_table:
+                raise ValueError("[drive] share does not apply to a quarter car (one wheel)")
+            drive = parse_torque(drive_table, f"{where}: [drive]") if drive_table else ConstantTorque(np.float64(0.0))
+            extra = {} if wheel is None else {"wheel": wheel}
+            model = QuarterCar(sprung_mass=sprung, suspension=susp, joint=joint, drive=drive, speed=speed, road=road, g=g, **extra)
+            initial = {}
+        t0, t1 = float(time.get("t0", 0.0)), float(time.get("t1", 3.0))
+        if t1 <= t0:
+            raise ValueError(f"[time] t1 = {t1} must be > t0 = {t0}")
+        cfg = VehicleConfig(
+            model=model,
+            initial={**initial, "t0": t0},
+            ts=np.linspace(t0, t1, int(time.get("n_save", 301))),
+            rtol=float(solver.get("rtol", 1e-6)),
+            atol=float(solver.get("atol", 1e-8)),
+            max_steps=int(solver.get("max_steps", 262144)),
+            output_directory=Path(out.get("directory", "out")),
+            output_name=out.get("name", "vehicle"),
+            write_trajectory=out.get("trajectory", True),
+            write_plot=out.get("plot", True),
+            experiment=dict(raw.get("experiment", {})),
+            source=text,
+            description=description,
+        )
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
+    return cfg
+
+
+def load_vehicle_config(path, overrides: dict | None = None) -> VehicleConfig:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read config: {e.strerror}") from None
+    return parse_vehicle_config(text, str(path), overrides)
