@@ -15,7 +15,10 @@ vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
 I_axis, I_long), [world] (g, n), [initial] (x, z, angles, der_angles, vx, vz,
 y, vy), [time] (t0, t1, n_save), [solver] (rtol, atol, max_steps) and [output]
 (directory, name, trajectory, plot). Unknown keys are errors.
+A config with a [vehicle] (four-wheel car) or [quarter_car] section simulates a
+vehicle instead (see jaxwheel/vehicle/config.py for its sections).
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
+         jaxwheel simulate configs/car_step_steer.toml --set initial.speed=25
 """
 
 
@@ -69,7 +72,14 @@ def cmd_simulate(args):
     from .io import save_trajectory, to_dataset
     from .simulate import simulate
 
-    cfg = load_config(args.config, _parse_assignments(args.set, "--set", "section.key=value"))
+    overrides = _parse_assignments(args.set, "--set", "section.key=value")
+    from .vehicle.config import is_vehicle_config
+
+    if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
+        from .vehicle.cli import simulate_command
+
+        return simulate_command(args, overrides)
+    cfg = load_config(args.config, overrides)
     state0 = cfg.state0()
     t = time.perf_counter()
     traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
@@ -246,7 +256,7 @@ def build_parser():
         description="Wheels with slip-dependent friction (Multibody.jl's SlipWheelJoint) in JAX.",
     )
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("simulate", help="simulate one wheel from a TOML config", description=SIMULATE_HELP,
+    s = sub.add_parser("simulate", help="simulate one wheel (or a vehicle) from a TOML config", description=SIMULATE_HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("config", help="TOML config, e.g. configs/default.toml")
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
