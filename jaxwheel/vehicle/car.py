@@ -30,10 +30,9 @@ from typing import ClassVar
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .._types import Array, Float
-from .._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from .._validation import as_real as _real, check_concrete, nonnegative, positive, traced_valid
 from .._vec import V3, quat_columns, quat_rate
 from ..road import AbstractRoad, FlatRoad
 from ..torque import AbstractTorque, ConstantTorque

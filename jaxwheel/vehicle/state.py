@@ -103,7 +103,8 @@ def vehicle_initial_state(
     f = lambda v: jnp.asarray(v, dtype=float)
     y, res, pen = _initial(model, f(x), f(z), f(heading), f(speed), f(t0))
     if is_concrete(res):
-        scale = float(model.g) * float(np.sum(np.asarray(jnp.asarray(getattr(model, "sprung_mass", None) or model.chassis.m)))) + 1.0
+        mass = model.sprung_mass if isinstance(model, QuarterCar) else model.chassis.m
+        scale = float(model.g) * float(np.max(np.asarray(mass))) + 1.0  # the sprung weight [N]
         if not np.isfinite(float(res)) or float(res) > 1e-6 * scale:
             raise ValueError(f"vehicle_initial_state: the static equilibrium did not converge (largest force residual {float(res):.3g} N)")
         if np.any(np.asarray(pen) <= 0):
