@@ -20,6 +20,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
+import diffrax  # noqa: E402
 import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
@@ -70,6 +71,50 @@ def numba_batch(n):
     ps[:, 5], ps[:, 6] = mu_A, mu_S
     y0s = np.tile(ref.state_of(STATE0), (n, 1))
     return lambda: ref.numba_solve_batch(y0s, ps, TS[[0, -1]], RTOL, ATOL)
+
+
+def where_the_time_goes(repeat):
+    """Per-step cost split: the right-hand side alone, and diffrax's loop around a trivial one."""
+    from jaxwheel.dynamics import pack, vector_field
+
+    y0 = pack(WHEEL, STATE0)
+    n = 2000
+
+    @jax.jit
+    def rhs_loop(y):
+        return jax.lax.fori_loop(0, n, lambda i, y: y + 1e-9 * vector_field(0.0, y, WHEEL), y)
+
+    def trivial(save):
+        @jax.jit
+        def solve(y):
+            sol = diffrax.diffeqsolve(
+                diffrax.ODETerm(lambda t, y, args: -100.0 * y), diffrax.Tsit5(), 0.0, 2.0, None, y,
+                saveat=diffrax.SaveAt(ts=jnp.asarray(TS)) if save else diffrax.SaveAt(t1=True),
+                stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL), max_steps=4096, throw=False,
+            )
+            return sol.ys, sol.stats["num_steps"]
+
+        steps = int(solve(y0)[1])
+        return median_time(lambda: jax.block_until_ready(solve(y0)), repeat) / steps
+
+    t_rhs = median_time(lambda: jax.block_until_ready(rhs_loop(y0)), repeat) / n
+    return t_rhs, trivial(False), trivial(True)
+
+
+def implicit_rows(repeat):
+    """Tsit5 against diffrax's Kvaerno5 (L-stable ESDIRK) on a long, slow, nearly rolling run and on the launch."""
+    slow = jw.initial_state(WHEEL, vx=0.2, der_angles=(0.0, -0.2 / 0.3 * 0.9, 0.0))
+    ts_slow = np.linspace(0.0, 20.0, 201)
+    out = []
+    for label, s0, ts in (("slow rolling 20 s", slow, ts_slow), ("sliding launch 2 s", STATE0, TS)):
+        for name, solver in (("Tsit5", diffrax.Tsit5()), ("Kvaerno5", diffrax.Kvaerno5())):
+            t = time.perf_counter()
+            tr = jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver)
+            jax.block_until_ready(tr.x)
+            comp = time.perf_counter() - t
+            run = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver).x), max(3, repeat // 3))
+            out.append((label, name, comp - run, run, int(tr.num_steps), float(tr.x[-1])))
+    return out
 
 
 def peak_memory_subprocess(n, batch_size):
@@ -126,11 +171,31 @@ def main():
 
         return jax.grad(loss)(pv)
 
+    @jax.jit
+    def grad_fwd(pv):
+        # 6 parameters, 201 x 2 outputs: forward mode carries 6 tangents through one solve
+        def loss(pv):
+            w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
+            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=diffrax.ForwardMode())
+            return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
+
+        return jax.jacfwd(loss)(pv)
+
     p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
     t = time.perf_counter()
-    jax.block_until_ready(grad(p0))
+    g_rev = jax.block_until_ready(grad(p0))
     compile_grad = time.perf_counter() - t
     t_grad = median_time(lambda: jax.block_until_ready(grad(p0)), args.repeat)
+    t = time.perf_counter()
+    g_fwd = jax.block_until_ready(grad_fwd(p0))
+    compile_grad_fwd = time.perf_counter() - t
+    t_grad_fwd = median_time(lambda: jax.block_until_ready(grad_fwd(p0)), args.repeat)
+    grad_dev = float(jnp.max(jnp.abs(g_rev - g_fwd) / jnp.maximum(jnp.abs(g_rev), 1e-12)))
+    t_loss_fwd = median_time(
+        lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll")).x), args.repeat
+    )
+    t_rhs, t_floor_t1, t_floor_ts = where_the_time_goes(args.repeat)
+    imp = implicit_rows(args.repeat)
 
     # --- batches -------------------------------------------------------------------
     sizes = [1, 100, 1000, 10000] + ([100000] if args.big else [])
@@ -150,7 +215,18 @@ def main():
     for r in rows:
         print(f"{r[0]:12s} {r[1]:12s} {r[2]:>10s} {r[3]:>22s} {r[4]:>10s}")
     print(f"ratios: jaxwheel / numba = {t_jax / t_numba:.1f}x, scipy / jaxwheel = {t_scipy / t_jax:.1f}x")
-    print(f"gradient w.r.t. 6 friction parameters: {t_grad * 1e3:.1f} ms = {t_grad / t_jax:.2f}x one forward run")
+    print(f"gradient w.r.t. 6 friction parameters, reverse mode: {t_grad * 1e3:.1f} ms = {t_grad / t_loss_fwd:.2f}x the loss's forward run ({t_loss_fwd * 1e3:.1f} ms); compile {compile_grad:.1f} s")
+    print(f"gradient w.r.t. 6 friction parameters, forward mode: {t_grad_fwd * 1e3:.1f} ms = {t_grad_fwd / t_loss_fwd:.2f}x; compile {compile_grad_fwd:.1f} s; max rel. difference to reverse {grad_dev:.1e}")
+    steps = int(tr.num_steps)
+    print()
+    print(f"where a jaxwheel step goes ({steps} steps, {t_jax / steps * 1e6:.1f} us per step in the single run above):")
+    print(f"  right-hand side inside a compiled loop: {t_rhs * 1e6:.2f} us per evaluation ({6 * t_rhs * 1e6:.1f} us per step at 6 evaluations)")
+    print(f"  diffrax Tsit5 + PID around a trivial right-hand side (13 states): {t_floor_t1 * 1e6:.1f} us per step saving t1 only, {t_floor_ts * 1e6:.1f} us saving 201 points")
+    print(f"  numba reference: {t_numba / acc * 1e6:.2f} us per accepted step, everything included")
+    print()
+    print(f"{'explicit vs implicit':22s} {'solver':9s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
+    for label, name, comp, run, nst, x1 in imp:
+        print(f"{label:22s} {name:9s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
     print()
     print(f"{'batch':>7s} {'jax vmap sims/s':>16s} {'jax lax.map(1000)':>18s} {'numba 2 thr sims/s':>19s} {'numba / jax best':>17s}")
     for n, a, b, c in brows:

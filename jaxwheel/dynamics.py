@@ -139,7 +139,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         deriv = (vx, vy, vz, acc.x, acc.y, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z)
     else:
         deriv = (vx, vz, acc.x, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z, jnp.maximum(0.0, -f_n))
-    out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=s.dtype) for c in deriv]), flatness=jnp.abs(e_axis.y))
+    out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=x.dtype) for c in deriv]), flatness=jnp.abs(e_axis.y))
     if not observe:
         return out
 
@@ -148,7 +148,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     v_along = v_0.dot(e_long)
     denom = jnp.where(jnp.abs(v_along) < joint.v_small, joint.v_small, v_along)
     energy = 0.5 * m * v_0.dot(v_0) + 0.5 * (I_long * w_0.dot(w_0) + (I_axis - I_long) * w_axis**2) - m * gvec.dot(r_0)
-    full = lambda c: jnp.broadcast_to(jnp.asarray(c, dtype=s.dtype), x.shape)
+    full = lambda c: jnp.broadcast_to(jnp.asarray(c, dtype=x.dtype), x.shape)
     vec = lambda v: jnp.stack([full(v.x), full(v.y), full(v.z)], axis=-1)
     return dict(
         out,
@@ -182,7 +182,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         vAdhesion=vAdhesion,
         vSlide=vSlide,
         w_axis=w_axis,
-        tau=jnp.broadcast_to(jnp.asarray(tau, dtype=s.dtype), x.shape),
+        tau=jnp.broadcast_to(jnp.asarray(tau, dtype=x.dtype), x.shape),
         energy=energy,
     )
 

@@ -243,3 +243,25 @@ def test_selected_outputs_only(reference_wheel):
     assert int(part.status) == int(full.status) and int(part.num_steps) == int(full.num_steps)
     with pytest.raises(ValueError, match="unknown variable\\(s\\) \\['speed'\\]; choose from x, y, z"):
         jw.simulate(reference_wheel, s0, grid(1.0), outputs=("x", "speed"))
+
+
+def test_implicit_solver_option_agrees_on_slow_rolling():
+    """Kvaerno5 (offered for long, slow runs, where the slip law is stiff) matches Tsit5.
+
+    Near rolling the slip decays at lambda = g (1.5 mu_A / vAdhesion)(1 + k) ~ 940/s,
+    which caps Tsit5's step; the L-stable ESDIRK steps over it (benchmarks/compare.py
+    measures the speed-up). Both must give the same motion to the solver tolerance.
+    """
+    import diffrax
+
+    wheel = wheel_with()
+    s0 = jw.initial_state(wheel, vx=0.2, der_angles=(0.0, -0.2 / R_ * 0.9, 0.0))
+    ts = jnp.linspace(0.0, 4.0, 41)
+    explicit = jw.simulate(wheel, s0, ts, rtol=1e-8, atol=1e-10)
+    implicit = jw.simulate(wheel, s0, ts, rtol=1e-8, atol=1e-10, solver=diffrax.Kvaerno5())
+    assert int(implicit.status) == 0 and int(implicit.num_steps) < int(explicit.num_steps) / 5
+    np.testing.assert_allclose(implicit.x, explicit.x, atol=1e-7)
+    np.testing.assert_allclose(implicit.w_roll, explicit.w_roll, atol=1e-6)
+    # the end state is the rolling limit of conservation of angular momentum about the contact
+    v_end = (M_ * R_ * 0.2 + IA_ * 0.2 / R_ * 0.9) / (M_ * R_ + IA_ / R_)
+    np.testing.assert_allclose(float(implicit.v_0[-1, 0]), v_end, rtol=1e-6)
