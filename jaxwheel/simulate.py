@@ -197,8 +197,13 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     return ang, dang
 
 
-def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None):
-    """One unbatched solve: validity check, diffrax solve, the spec's variables, status."""
+def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None):
+    """One unbatched solve: validity check, diffrax solve, the spec's variables, status.
+
+    The only place that calls `diffrax.diffeqsolve` for the wheel: `simulate`,
+    `simulate_batch` and the identification residuals (`jaxwheel.identify.solve`)
+    all come here. `adjoint` None is diffrax's `RecursiveCheckpointAdjoint()`.
+    """
     def finite(tree):
         return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
 
@@ -249,6 +254,7 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts_used), diffrax.SubSaveAt(t1=True)]),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=wheel_used.tau.jump_times()),
         event=diffrax.Event(cond_fn=[flat, invalid]),
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
         max_steps=max_steps,
         throw=False,
     )
@@ -289,10 +295,11 @@ TRACE_COUNT = {"n": 0}
 
 
 @eqx.filter_jit
-def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, outputs):
+def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, outputs, adjoint):
     """Solve a flat batch (or, with batch == (), one element) and reshape to `batch`."""
     TRACE_COUNT["n"] += 1
-    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs)
+    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs,
+                               adjoint=adjoint)
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn((wheel, state0))
     elif batch_size is None:
@@ -366,6 +373,7 @@ def simulate_batch(
     batch_size: int | None = None,
     solver: diffrax.AbstractSolver | None = None,
     outputs: tuple[str, ...] | None = None,
+    adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
 ) -> Trajectory:
     """Simulate many wheels at once.
 
@@ -383,6 +391,11 @@ def simulate_batch(
     - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
       all. The others are never computed, which saves time and memory in big batches.
+    - `adjoint`: how the solve is differentiated; default
+      `diffrax.RecursiveCheckpointAdjoint()` (reverse mode: `jax.grad`, `jax.vjp`).
+      `diffrax.ForwardMode()` makes forward mode work instead (`jax.jvp`, `jax.jacfwd`),
+      the cheaper choice for Jacobians with respect to a few parameters; reverse mode
+      then fails (JAX cannot transpose the solver's while loop).
 
     **Returns:**
 
@@ -392,6 +405,8 @@ def simulate_batch(
     ts = _check_common(ts, rtol, atol, max_steps)
     if batch_size is not None and not (isinstance(batch_size, int) and batch_size > 0):
         raise ValueError(f"batch_size = {batch_size!r}: must be a positive integer or None")
+    if adjoint is not None and not isinstance(adjoint, diffrax.AbstractAdjoint):
+        raise ValueError(f"adjoint = {adjoint!r}: must be a diffrax adjoint, e.g. diffrax.ForwardMode()")
     if outputs is not None:
         outputs = tuple(outputs)
         unknown = [name for name in outputs if name not in OUTPUTS]
@@ -413,6 +428,7 @@ def simulate_batch(
         batch_size=batch_size,
         batch=batch,
         outputs=outputs,
+        adjoint=adjoint,
     )
 
 
@@ -426,6 +442,7 @@ def simulate(
     max_steps: int = 65536,
     solver: diffrax.AbstractSolver | None = None,
     outputs: tuple[str, ...] | None = None,
+    adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
 ) -> Trajectory:
     """Simulate one wheel from `state0`, saving the spec's variables at `ts`.
 
@@ -439,4 +456,5 @@ def simulate(
             raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():
         raise ValueError("simulate: batched parameters or states; use simulate_batch")
-    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver, outputs=outputs)
+    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver, outputs=outputs,
+                          adjoint=adjoint)

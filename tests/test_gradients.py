@@ -1,5 +1,7 @@
-"""Reverse-mode gradients through the diffrax solve agree with finite differences."""
+"""Gradients through the diffrax solve: reverse mode (the default adjoint) and forward mode
+(`adjoint=diffrax.ForwardMode()`) agree with each other and with finite differences."""
 
+import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -12,22 +14,32 @@ NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
 P0 = np.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
 
 
-def make_loss():
+def make_loss(adjoint=diffrax.RecursiveCheckpointAdjoint()):
     ts = grid(0.6)
 
     def loss(p, state0):
         joint = jw.SlipWheelJoint(**dict(zip(NAMES, p)))
         wheel = jw.SlippingWheel(joint, jw.WheelBody(m=2.0))
-        tr = jw.simulate(wheel, state0, ts, rtol=1e-10, atol=1e-10)
+        tr = jw.simulate(wheel, state0, ts, rtol=1e-10, atol=1e-10, adjoint=adjoint)
         # a trajectory loss on what a test rig measures
         return jnp.mean(tr.x**2 + tr.z**2) + 0.01 * jnp.mean(tr.w_roll**2) + 1e-4 * jnp.mean(tr.f_long**2)
 
-    return jax.jit(loss), jax.jit(jax.grad(loss))
+    return jax.jit(loss), jax.jit(jax.jacrev(loss))
 
 
 @pytest.fixture(scope="module")
 def loss_and_grad():
     return make_loss()
+
+
+def central_differences(loss, p, state0):
+    fd = np.empty(p.size)
+    for i in range(p.size):
+        h = 1e-4 * p[i]  # small enough for O(h^2), large against the 1e-10 solver noise
+        e = np.zeros(p.size)
+        e[i] = h
+        fd[i] = (float(loss(jnp.asarray(p + e), state0)) - float(loss(jnp.asarray(p - e), state0))) / (2 * h)
+    return fd
 
 
 SCENARIOS = {
@@ -45,12 +57,7 @@ def test_gradient_matches_central_differences(loss_and_grad, scenario):
     s0 = jw.initial_state(wheel, **SCENARIOS[scenario])
     g = np.asarray(grad(jnp.asarray(P0), s0))
     assert np.all(np.isfinite(g))
-    fd = np.empty(6)
-    for i in range(6):
-        h = 1e-4 * P0[i]  # small enough for O(h^2), large against the 1e-10 solver noise
-        e = np.zeros(6)
-        e[i] = h
-        fd[i] = (float(loss(jnp.asarray(P0 + e), s0)) - float(loss(jnp.asarray(P0 - e), s0))) / (2 * h)
+    fd = central_differences(loss, P0, s0)
     scale = np.max(np.abs(fd))
     np.testing.assert_allclose(g, fd, rtol=1e-3, atol=1e-4 * scale)
     assert scale > 0
@@ -63,3 +70,34 @@ def test_gradients_finite_for_a_wheel_at_rest(loss_and_grad):
     g = np.asarray(grad(jnp.asarray(P0), jw.initial_state(wheel, x=0.2)))
     assert np.all(np.isfinite(g))
     np.testing.assert_allclose(g, 0.0, atol=1e-12)
+
+
+def test_forward_mode_jacobian_matches_reverse_mode_and_central_differences(loss_and_grad):
+    """jax.jacfwd through simulate(adjoint=ForwardMode()) equals jax.jacrev through the default
+    adjoint (the same discretisation, differentiated two ways: to rounding) and central differences."""
+    loss, grad = loss_and_grad
+    loss_fwd, _ = make_loss(diffrax.ForwardMode())
+    jac_fwd = jax.jit(jax.jacfwd(loss_fwd))
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    s0 = jw.initial_state(wheel, **SCENARIOS["spin_up_from_rest"])
+    p = jnp.asarray(P0)
+    jf, jr = np.asarray(jac_fwd(p, s0)), np.asarray(grad(p, s0))
+    assert float(loss_fwd(p, s0)) == pytest.approx(float(loss(p, s0)), rel=1e-14)
+    scale = np.max(np.abs(jr))
+    assert scale > 0 and np.all(np.isfinite(jf))
+    np.testing.assert_allclose(jf, jr, rtol=1e-8, atol=1e-10 * scale)
+    np.testing.assert_allclose(jf, central_differences(loss, P0, s0), rtol=1e-3, atol=1e-4 * scale)
+
+
+def test_reverse_mode_through_forward_adjoint_fails_clearly():
+    loss, _ = make_loss(diffrax.ForwardMode())
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    s0 = jw.initial_state(wheel, x=0.2)
+    with pytest.raises(Exception, match="[Rr]everse-mode"):
+        jax.grad(loss)(jnp.asarray(P0), s0)
+
+
+def test_adjoint_must_be_a_diffrax_adjoint():
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    with pytest.raises(ValueError, match="adjoint = 'forward'"):
+        jw.simulate(wheel, jw.initial_state(wheel, x=0.2), grid(0.1), adjoint="forward")

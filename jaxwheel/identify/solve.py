@@ -1,27 +1,18 @@
-"""The wheel's ODE solved for identification: the observed signals only, in either AD mode.
+"""The observed signals of one wheel for identification, differentiable in either AD mode.
 
-`jaxwheel.simulate` fixes diffrax's default adjoint (`RecursiveCheckpointAdjoint`),
-a custom VJP that only reverse mode can differentiate. Gauss-Newton and
-Levenberg-Marquardt want forward-mode Jacobians (few parameters, many residuals),
-so this module calls `diffrax.diffeqsolve` on the same vector field
-(`jaxwheel.dynamics.vector_field`), with the same solver, step-size controller and
-torque breakpoints, and the adjoint chosen per AD mode: `diffrax.ForwardMode()`
-for `jax.jacfwd`, `RecursiveCheckpointAdjoint()` for `jax.grad`. Observables come
-from `jaxwheel.dynamics.mechanics` and the angle continuation of
-`jaxwheel.simulate`, so the values equal `simulate`'s (tests/test_identify.py
-checks it to 1e-9).
-
-The validity masking and the events of `simulate` are left out: the fitted
-parameters are valid by construction (see `jaxwheel.identify.params`) and the
-identification manoeuvres stay upright.
+`observe` is a thin view of `jaxwheel.simulate`'s solve (`_solve_one`, the one
+place that calls `diffrax.diffeqsolve` for the wheel): the same vector field,
+solver, step-size controller, torque breakpoints, validity masking and events,
+with `outputs` restricted to the signals asked for (XLA never computes the
+others) and the adjoint chosen per AD mode: `diffrax.ForwardMode()` for
+`jax.jacfwd` (Gauss-Newton and Levenberg-Marquardt Jacobians, forward-mode
+gradients), `diffrax.RecursiveCheckpointAdjoint()` for `jax.grad`.
 """
 
 import diffrax
-import jax
 import jax.numpy as jnp
 
-from ..dynamics import mechanics, pack, vector_field
-from ..simulate import _continue_angles
+from ..simulate import Status, _solve_one
 from ..state import WheelState
 from ..wheel import SlippingWheel
 
@@ -76,35 +67,18 @@ def observe(
     **Returns:**
 
     `(values, ok)`: an array (len(signals), len(ts)) and a scalar bool, True when
-    the solver reached ts[-1].
+    the trajectory's status is `Status.success` (else the values are NaN from
+    where the solve stopped).
     """
     if mode not in ("forward", "reverse"):
         raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
     adjoint = diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
-    y0 = pack(wheel, state0)
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field),
-        diffrax.Tsit5(),
-        ts[0],
-        ts[-1],
-        None,
-        y0,
-        args=wheel,
-        saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=wheel.tau.jump_times()),
-        adjoint=adjoint,
-        max_steps=max_steps,
-        throw=False,
-    )
-    ok = sol.result == diffrax.RESULTS.successful
-    ys = jnp.where(ok, sol.ys, y0)  # a failed solve holds inf: keep the gradients finite, report ok
-    obs = jax.vmap(lambda t, s: mechanics(wheel, s, t))(ts, ys)
-    bases = {split_signal(n)[0] for n in signals}
-    if bases & {"angles", "der_angles", "phi_roll", "w_roll"}:
-        angles, der_angles = _continue_angles(wheel.joint.sequence, jnp.asarray(state0.angles), obs["R"], obs["w_0"])
-        obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
+    bases = tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
+    out = _solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
+                     outputs=bases, adjoint=adjoint)
+    ok = out["status"] == Status.success
     rows = []
     for n in signals:
         base, k = split_signal(n)
-        rows.append(obs[base] if k is None else obs[base][:, k])
+        rows.append(out[base] if k is None else out[base][:, k])
     return jnp.stack(rows), ok
