@@ -1,11 +1,14 @@
-"""Measured runs: time series of observable signals read from CSV or NetCDF.
+"""Measured runs: time series of observable signals read from CSV, Parquet or NetCDF.
 
 A file holds a time column (`time`, or `t`) and any subset of the signals in
 `jaxwheel.identify.solve.SIGNALS` (the spec's names; vector components as
 `v_0_x`, `v_0_y`, `v_0_z`, ...). Missing samples are NaN (an empty CSV cell,
-`nan`, `NA`): they are masked in the loss. A NetCDF file may be a trajectory
-written by `jaxwheel simulate` (vectors with a `component` dimension).
-Parquet is not supported: convert it to CSV or NetCDF.
+`nan`, `NA`, a Parquet null): they are masked in the loss. A NetCDF file may be
+a trajectory written by `jaxwheel simulate` (vectors with a `component` dimension).
+
+Errors name the file, the column and the row. CSV rows are counted from 1 = the
+header line, so they match a text editor's line numbers; Parquet and NetCDF have
+no header line and count from 1 = the first sample.
 """
 
 import csv
@@ -127,7 +130,7 @@ def _check_time(path, t, rows):
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise ValueError(f"{path}: row {rows[i]}, column 'time': {t[i]!r} does not increase (previous {t[i - 1]!r})")
+        raise ValueError(f"{path}: row {rows[i]}, column 'time': {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})")
 
 
 def read_csv(path: str | Path) -> Measurements:
@@ -143,14 +146,7 @@ def read_csv(path: str | Path) -> Measurements:
     if not rows:
         raise ValueError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
-    tcols = [h for h in header if h in TIME_COLUMNS]
-    if len(tcols) != 1:
-        raise ValueError(f"{path}: row 1: need exactly one time column ('time' or 't'), header is {header}")
-    for h in header:
-        if h not in TIME_COLUMNS and h not in SIGNALS:
-            raise ValueError(f"{path}: row 1, column {h!r}: unknown signal; known: {', '.join(SIGNALS)}")
-    if len(set(header)) != len(header):
-        raise ValueError(f"{path}: row 1: repeated column names in {header}")
+    _check_header(path, header, "row 1")
     body, numbers = [], []
     for i, r in enumerate(rows[1:], start=2):
         if not r or all(not c.strip() for c in r):
@@ -161,10 +157,76 @@ def read_csv(path: str | Path) -> Measurements:
         numbers.append([_to_float(c, path, i, header[j]) for j, c in enumerate(r)])
     if len(body) < 2:
         raise ValueError(f"{path}: need at least 2 data rows, found {len(body)}")
-    a = np.array(numbers, float)
-    ti = header.index(tcols[0])
-    _check_time(path, a[:, ti], body)
+    return _measurements(path, header, np.array(numbers, float), body)
+
+
+def _check_header(path, header, at=None):
+    """One time column, known signal names, no repeats; `at` names the header row (CSV)."""
+    row = f"{at}, " if at else ""
+    lead = f"{at}: " if at else ""
+    tcols = [h for h in header if h in TIME_COLUMNS]
+    if len(tcols) != 1:
+        raise ValueError(f"{path}: {lead}need exactly one time column ('time' or 't'), "
+                         f"{'header is' if at else 'columns are'} {header}")
+    for h in header:
+        if h not in TIME_COLUMNS and h not in SIGNALS:
+            raise ValueError(f"{path}: {row}column {h!r}: unknown signal; known: {', '.join(SIGNALS)}")
+    if len(set(header)) != len(header):
+        raise ValueError(f"{path}: {lead}repeated column names in {header}")
+
+
+def _measurements(path, header, a, rows) -> Measurements:
+    """Measurements from a (samples, columns) float array; `rows` numbers the samples for messages."""
+    ti = next(j for j, h in enumerate(header) if h in TIME_COLUMNS)
+    _check_time(path, a[:, ti], rows)
     return Measurements(a[:, ti], {h: a[:, j] for j, h in enumerate(header) if j != ti}, str(path))
+
+
+def read_parquet(path: str | Path) -> Measurements:
+    """Read a Parquet file: a time column and one column per signal (rows counted from 1 = the
+    first sample). Numeric columns of any width are taken as they are, nulls and NaN as missing;
+    text columns are parsed like CSV cells; a vector signal (`v_0`, ...) may be one list column of
+    3 components per row. Other types (bool, timestamps, ...) are errors naming the column."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as e:
+        raise ValueError(f"{path}: cannot read Parquet data file: {e}") from None
+    n = table.num_rows
+    numeric = lambda t: pa.types.is_integer(t) or pa.types.is_floating(t) or pa.types.is_decimal(t)
+    listed = lambda t: pa.types.is_list(t) or pa.types.is_large_list(t) or pa.types.is_fixed_size_list(t)
+    header, columns = [], []
+    for h, col in zip(map(str, table.column_names), table.columns):
+        kind = col.type
+        if numeric(kind):
+            values = [col.cast(pa.float64()).to_numpy(zero_copy_only=False)]
+        elif pa.types.is_duration(kind) and h in TIME_COLUMNS:
+            scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[kind.unit]
+            values = [col.cast(pa.int64()).cast(pa.float64()).to_numpy(zero_copy_only=False) * scale]
+        elif pa.types.is_string(kind) or pa.types.is_large_string(kind):
+            values = [np.array([np.nan if v is None else _to_float(v, path, i, h)
+                                for i, v in enumerate(col.to_pylist(), 1)], float)]
+        elif listed(kind) and h in VECTOR_SIGNALS and numeric(kind.value_type):
+            vec = np.full((n, 3), np.nan)
+            for i, v in enumerate(col.to_pylist(), 1):
+                if v is None:
+                    continue
+                if len(v) != 3:
+                    raise ValueError(f"{path}: row {i}, column {h!r}: {len(v)} components, a vector has 3")
+                vec[i - 1] = [np.nan if x is None else float(x) for x in v]
+            values = list(vec.T)
+            h = [f"{h}_{c}" for c in _components(h)]
+        else:
+            raise ValueError(f"{path}: column {h!r}: type {kind} is not numeric")
+        header += h if isinstance(h, list) else [h]
+        columns += values
+    _check_header(path, header)
+    if n < 2:
+        raise ValueError(f"{path}: need at least 2 data rows, found {n}")
+    return _measurements(path, header, np.stack(columns, axis=1), list(range(1, n + 1)))
 
 
 def read_netcdf(path: str | Path) -> Measurements:
@@ -179,7 +241,7 @@ def read_netcdf(path: str | Path) -> Measurements:
     if "time" not in ds.variables:
         raise ValueError(f"{path}: no 'time' coordinate")
     t = np.asarray(ds["time"].values, float)
-    _check_time(path, t, list(range(len(t))))
+    _check_time(path, t, list(range(1, len(t) + 1)))
     signals = {}
     for name, da in ds.data_vars.items():
         if da.dims == ("time",) and name in SIGNALS:
@@ -193,7 +255,7 @@ def read_netcdf(path: str | Path) -> Measurements:
 
 
 def read_measurements(path: str | Path) -> Measurements:
-    """CSV (.csv, .txt) or NetCDF (.nc, .h5, .netcdf) by suffix."""
+    """CSV (.csv, .txt), Parquet (.parquet, .pq) or NetCDF (.nc, .nc4, .h5, .netcdf) by suffix."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix in (".csv", ".txt"):
@@ -201,8 +263,8 @@ def read_measurements(path: str | Path) -> Measurements:
     if suffix in (".nc", ".h5", ".netcdf", ".nc4"):
         return read_netcdf(path)
     if suffix in (".parquet", ".pq"):
-        raise ValueError(f"{path}: Parquet is not supported; write the run as CSV or NetCDF")
-    raise ValueError(f"{path}: unknown data format {suffix!r}: use .csv or .nc")
+        return read_parquet(path)
+    raise ValueError(f"{path}: unknown data format {suffix!r}: use .csv, .parquet or .nc")
 
 
 def write_csv(path: str | Path, times, signals: dict, *, digits: int = 10) -> Path:
