@@ -226,7 +226,7 @@ Fit slip-curve (and other) parameters to measured runs by gradient-based
 optimisation through the ODE solve. The config names the fitted parameters,
 optimiser, starts and bounds ([fit], [fit.start], [fit.bounds]), the fixed wheel
 ([joint], [body], [world], [solver] as for `simulate`), optional true values
-([truth]) and the runs ([[runs]]: data file (CSV or NetCDF), signals, weights,
+([truth]) and the runs ([[runs]]: data file (CSV, Parquet or NetCDF), signals, weights,
 sigma, window, [runs.initial], [runs.tau]). Prints a progress bar and a table,
 writes a JSON result and figures (measured vs fitted, slip curves, loss history).
 Example: jaxwheel fit configs/fit_example.toml
