@@ -13,7 +13,7 @@ and a PNG of the key signals. The config sections are [joint] (every
 SlipWheelJoint parameter: radius, mu_A, mu_S, sAdhesion, sSlide, vAdhesion_min,
 vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
 I_axis, I_long), [world] (g, n), [initial] (x, z, angles, der_angles, vx, vz,
-y, vy), [time] (t0, t1, n_save), [solver] (rtol, atol, max_steps) and [output]
+y, vy), [time] (t0, t1, n_save), [solver] (rtol, atol, max_steps, method = "tsit5" | "kvaerno5") and [output]
 (directory, name, trajectory, plot). Unknown keys are errors.
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
 """
@@ -72,7 +72,7 @@ def cmd_simulate(args):
     cfg = load_config(args.config, _parse_assignments(args.set, "--set", "section.key=value"))
     state0 = cfg.state0()
     t = time.perf_counter()
-    traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
+    traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=cfg.solver())
     jax.block_until_ready(traj.x)
     wall = time.perf_counter() - t
     out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory

@@ -8,7 +8,7 @@ Sections and keys (unknown ones are errors):
     [tau]      value (constant axle torque, N*m)  or  times, values (a piecewise-linear table)
     [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`)
     [time]     t0, t1, n_save    (n_save output points from t0 to t1, inclusive)
-    [solver]   rtol, atol, max_steps
+    [solver]   rtol, atol, max_steps, method ("tsit5", default; "kvaerno5" for long, slow runs)
     [output]   directory, name, trajectory, plot
 """
 
@@ -17,6 +17,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import diffrax
 import numpy as np
 
 from .state import initial_state
@@ -37,10 +38,14 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "tau": {"value": None, "times": None, "values": None},
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
-    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536},
+    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
     "output": {"directory": "out", "name": "trajectory", "trajectory": True, "plot": True},
 }
 TOP_LEVEL = ("description",)
+SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
+"""[solver] method names. Tsit5 (explicit) is the default; Kvaerno5 (L-stable ESDIRK)
+steps over the slip law's stiffness near rolling and wins on long, slowly varying
+runs (8x on a 20 s slow roll), but loses on slip transients (benchmarks/compare.py)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,9 +65,15 @@ class SimulationConfig:
     source: str
     """The TOML text the config was read from (stored with the results)."""
     description: str = ""
+    method: str = "tsit5"
+    """The [solver] method: a key of `SOLVERS`."""
 
     def state0(self):
         return initial_state(self.wheel, **self.initial)
+
+    def solver(self):
+        """The diffrax solver the [solver] method names."""
+        return SOLVERS[self.method]()
 
 
 def _type_check(where: str, key: str, value, section: str):
@@ -73,6 +84,10 @@ def _type_check(where: str, key: str, value, section: str):
     if section == "output" and key in ("directory", "name"):
         if not isinstance(value, str) or not value:
             raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be a non-empty string")
+        return
+    if section == "solver" and key == "method":
+        if value not in SOLVERS:
+            raise ValueError(f"{where}: [solver] method = {value!r}: must be one of {', '.join(map(repr, SOLVERS))}")
         return
     if section == "solver" and key == "max_steps" or section == "time" and key == "n_save":
         if not isinstance(value, int) or isinstance(value, bool) or value < 2:
@@ -138,6 +153,7 @@ def parse_config(text: str, where: str = "<config>", overrides: dict | None = No
             write_plot=sec["output"]["plot"],
             source=text,
             description=str(raw.get("description", "")),
+            method=sec["solver"]["method"],
         )
         cfg.state0()  # validates the initial state (consistency, flat wheel) now
     except ValueError as e:

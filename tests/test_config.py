@@ -91,3 +91,15 @@ def test_torque_section():
         parse_config("[tau]\nvalue = 1.0\ntimes = [0.0, 1.0]\n")
     with pytest.raises(ValueError, match="strictly increasing"):
         parse_config("[tau]\ntimes = [1.0, 0.0]\nvalues = [0.0, 5.0]\n")
+
+
+def test_solver_method():
+    from jaxwheel.config import parse_config
+
+    import diffrax
+
+    cfg = parse_config('[solver]\nmethod = "kvaerno5"\n')
+    assert isinstance(cfg.solver(), diffrax.Kvaerno5)
+    assert isinstance(parse_config("").solver(), diffrax.Tsit5)
+    with pytest.raises(ValueError, match=r"\[solver\] method = 'rk4': must be one of 'tsit5', 'kvaerno5'"):
+        parse_config('[solver]\nmethod = "rk4"\n')
