@@ -3,6 +3,13 @@
 import importlib.metadata
 
 from .friction import limit_S_triple as limit_S_triple
+from .road import AbstractRoad as AbstractRoad
+from .road import BumpRoad as BumpRoad
+from .road import FlatRoad as FlatRoad
+from .road import HeightMapRoad as HeightMapRoad
+from .road import InclinedRoad as InclinedRoad
+from .road import OscillatingRoad as OscillatingRoad
+from .road import SplitMuRoad as SplitMuRoad
 from .rolling import RollingTrajectory as RollingTrajectory
 from .rolling import RollingWheel as RollingWheel
 from .rolling import simulate_rolling as simulate_rolling

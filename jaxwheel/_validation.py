@@ -38,7 +38,7 @@ def as_real(value):
     return np.asarray(value, dtype=np.float64)
 
 
-CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1}
+CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1, "heights": 2}
 """Fields whose unbatched value is a vector; every other field is a scalar."""
 
 

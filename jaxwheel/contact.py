@@ -11,11 +11,13 @@ pen = radius - lam. On a flat or inclined road e_n is constant and this is
 closed form; on a curved road e_n depends on the contact point, which depends on
 e_n, so (s, w) is the root of a 2-equation system, solved by Newton's method with
 its Jacobian from forward-mode autodiff. The iteration count is fixed (no
-data-dependent loop inside the vector field): `NEWTON_ITERATIONS` steps from
+data-dependent loop inside the vector field; on a plane, `road.planar`, the
+equations are affine and one step is exact): `NEWTON_ITERATIONS` steps from
 (s, w) = (x, z) reach machine precision on roads whose curvature radius is larger
-than the wheel's (the residual is returned so tests can check it). Derivatives
-(velocities, and accelerations for rigid contact) go through the unrolled
-iteration, which converges as fast as the iterates do.
+than the wheel's (the residual is returned so tests can check it). The iterations
+are never differentiated: derivatives of the contact point (any order, forward or
+reverse mode) come from the implicit function theorem at the root (`_root2`),
+and the rigid wheel's velocity and acceleration terms from `rigid_contact_motion`.
 
 - `elastic_contact`: given the wheel centre r_0, find where the ray r_0 + lam d
   meets the road (lam free; pen = radius - lam).
@@ -23,6 +25,7 @@ iteration, which converges as fast as the iterates do.
   the contact point and the centre height y it implies.
 """
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -72,15 +75,55 @@ def contact_axes(e_n: V3, e_axis: V3):
     return aux, e_long, e_lat, d, norm
 
 
-def _newton2(residual, s, w):
-    """Fixed-count Newton iteration on a 2-equation system of two scalars."""
-    for _ in range(NEWTON_ITERATIONS):
-        f, (j11, j21) = jax.jvp(residual, (s, w), (jnp.ones_like(s), jnp.zeros_like(w)))
-        _, (j12, j22) = jax.jvp(residual, (s, w), (jnp.zeros_like(s), jnp.ones_like(w)))
-        det = j11 * j22 - j12 * j21
-        s = s - (j22 * f[0] - j12 * f[1]) / det
-        w = w - (j11 * f[1] - j21 * f[0]) / det
-    return s, w
+def _iterations(road) -> int:
+    # On a plane (normal independent of the contact point) both contact problems
+    # are affine in (s, w): one Newton step from anywhere is exact.
+    return 1 if road.planar else NEWTON_ITERATIONS
+
+
+def _directional(f, primals, tangents):
+    """(f(primals), [the derivative of f along each tangent]) in one pass.
+
+    The tangents are batched (vmap over a stacked tangent): the primal is
+    computed once and every op works on short vectors, which on XLA:CPU costs
+    about what one tangent does (the ops of a scalar vector field are overhead-bound).
+    """
+    stacked = jax.tree_util.tree_map(lambda *c: jnp.stack([jnp.asarray(x, dtype=float) for x in c]), *tangents)
+    out = f(*primals)
+    d = jax.vmap(lambda tan: jax.jvp(f, primals, tan)[1])(stacked)
+    return out, [jax.tree_util.tree_map(lambda c, i=i: c[i], d) for i in range(len(tangents))]
+
+
+def _newton_step(residual, params, s, w):
+    one, zero = jnp.ones_like(s), jnp.zeros_like(s)
+    f, ((j11, j21), (j12, j22)) = _directional(lambda s, w: residual(s, w, params), (s, w), [(one, zero), (zero, one)])
+    det = j11 * j22 - j12 * j21
+    return s - (j22 * f[0] - j12 * f[1]) / det, w - (j11 * f[1] - j21 * f[0]) / det
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
+def _root2(residual, guess, iterations, params):
+    """(s, w) solving residual(s, w, params) = 0, by `iterations` Newton steps from guess(params).
+
+    The iterations run in a loop (one copy of the step in the compiled program)
+    and are never differentiated: the derivative is the implicit function
+    theorem's, J (s', w') = -d(residual)/d(params) params' at the root.
+    """
+    s, w = guess(params)
+    if iterations == 1:
+        return _newton_step(residual, params, s, w)
+    return jax.lax.fori_loop(0, iterations, lambda _, sw: _newton_step(residual, params, *sw), (s, w))
+
+
+@_root2.defjvp
+def _root2_jvp(residual, guess, iterations, primals, tangents):
+    (params,), (dparams,) = primals, tangents
+    s, w = _root2(residual, guess, iterations, params)
+    one, zero = jnp.ones_like(s), jnp.zeros_like(s)
+    _, ((j11, j21), (j12, j22)) = _directional(lambda s, w: residual(s, w, params), (s, w), [(one, zero), (zero, one)])
+    r1, r2 = jax.jvp(lambda p: residual(s, w, p), (params,), (dparams,))[1]
+    det = j11 * j22 - j12 * j21
+    return (s, w), (-(j22 * r1 - j12 * r2) / det, -(j11 * r2 - j21 * r1) / det)
 
 
 def _point(road, s, w, t, r_0: V3, e_axis: V3, residual) -> ContactPoint:
@@ -91,39 +134,135 @@ def _point(road, s, w, t, r_0: V3, e_axis: V3, residual) -> ContactPoint:
     return ContactPoint(s, w, p, delta, e_n, aux, e_long, e_lat, d, delta.dot(d), residual)
 
 
+def _ray(s, w, params):
+    # Where the ray r_0 + lam d(s, w) meets the tangent plane at (s, w); at the
+    # root the ray's point is the road point itself.
+    road, r_0, e_axis, t = params
+    p = V3(s, road.height(s, w, t), w)
+    e_n = road.normal(s, w, t)
+    _, _, _, d, _ = contact_axes(e_n, e_axis)
+    lam = (p - r_0).dot(e_n) / d.dot(e_n)
+    return r_0 + d * lam, p
+
+
+def _ray_residual(s, w, params):
+    q, p = _ray(s, w, params)
+    return (q.x - p.x, q.z - p.z)
+
+
 def elastic_contact(road, r_0: V3, e_axis: V3, t) -> ContactPoint:
     """Contact point of a wheel centred at r_0 (free height) with axis e_axis on `road` at time t."""
-
-    def ray(s, w):
-        # Where the ray r_0 + lam d(s, w) meets the tangent plane at (s, w); at the
-        # root the ray's point is the road point itself.
-        p = V3(s, road.height(s, w, t), w)
-        e_n = road.normal(s, w, t)
-        _, _, _, d, _ = contact_axes(e_n, e_axis)
-        lam = (p - r_0).dot(e_n) / d.dot(e_n)
-        return r_0 + d * lam, p
-
-    def residual(s, w):
-        q, p = ray(s, w)
-        return (q.x - p.x, q.z - p.z)
-
-    s, w = _newton2(residual, r_0.x, r_0.z)
-    q, p = ray(s, w)
+    params = (road, r_0, e_axis, t)
+    s, w = _root2(_ray_residual, lambda p: (p[1].x, p[1].z), _iterations(road), params)
+    q, p = _ray(s, w, params)
     return _point(road, s, w, t, r_0, e_axis, jnp.sqrt((q - p).dot(q - p)))
+
+
+def _rim_residual(s, w, params):
+    road, x, z, e_axis, t, radius = params
+    _, _, _, d, _ = contact_axes(road.normal(s, w, t), e_axis)
+    return (x + radius * d.x - s, z + radius * d.z - w)
 
 
 def rigid_contact(road, x, z, e_axis: V3, t, radius) -> tuple[object, ContactPoint]:
     """(y, contact point) of a wheel of `radius` touching `road` (pen = 0) with centre (x, ., z)."""
-
-    def residual(s, w):
-        _, _, _, d, _ = contact_axes(road.normal(s, w, t), e_axis)
-        return (x + radius * d.x - s, z + radius * d.z - w)
-
-    s, w = _newton2(residual, x, z)
+    params = (road, x, z, e_axis, t, radius)
+    s, w = _root2(_rim_residual, lambda p: (p[1], p[2]), _iterations(road), params)
     _, _, _, d, _ = contact_axes(road.normal(s, w, t), e_axis)
     y = road.height(s, w, t) - radius * d.y
-    f = residual(s, w)
+    f = _rim_residual(s, w, params)
     return y, _point(road, s, w, t, V3(x, y, z), e_axis, jnp.sqrt(f[0] ** 2 + f[1] ** 2))
+
+
+def _centre(road, radius):
+    """G(s, w, a, t): the centre of a wheel of `radius` and axis a touching `road` at (s, w), time t."""
+
+    def G(s, w, a, t):
+        _, _, _, d, _ = contact_axes(road.normal(s, w, t), a)
+        return V3(s, road.height(s, w, t), w) - d * radius
+
+    return G
+
+
+class RigidMotion(NamedTuple):
+    """Rigid contact (pen = 0) along the motion: the centre height, its rate and its acceleration.
+
+    The contact point (s, w) is defined implicitly by (x, z) = G_xz(s, w, a, t),
+    and y = G_y(s, w, a, t) (`_centre`). Differentiating along the motion
+    (the implicit function theorem, not autodiff through the Newton iterations,
+    which would nest derivatives of every iteration):
+
+        ddot(y) = curvature + M . (ddot x, ddot z) + L(G_a ddot(a)),
+
+    with J = dG_xz/d(s, w), M = dG_y/d(s, w) J^-1, L(v) = v_y - M . (v_x, v_z) and
+    curvature = L(D^2 G[q', q']), q' = (s', w', a', 1) the contact parameters' rates.
+    """
+
+    y: object
+    """Centre height [m]."""
+    vy: object
+    """Its rate der(y) [m/s]."""
+    cp: "ContactPoint"
+    """The contact point."""
+    curvature: object
+    """The part of ddot(y) quadratic in the velocities (road curvature, the axis turning, road motion) [m/s^2]."""
+    M: tuple
+    """(dy/dx, dy/dz) at fixed axis and time: the slope the centre moves on [-]."""
+    G_a: object
+    """a_ddot -> L(G_a a_ddot): ddot(y) per axis acceleration [m/s^2]."""
+
+    def ddot_y(self, acc_x, acc_z, a_ddot):
+        """der(vy) for centre accelerations (acc_x, acc_z) [m/s^2] and axis acceleration a_ddot [1/s^2]."""
+        return self.curvature + self.linear(acc_x, acc_z, a_ddot)
+
+    def linear(self, acc_x, acc_z, a_ddot):
+        """The part of ddot(y) linear in the accelerations."""
+        return self.M[0] * acc_x + self.M[1] * acc_z + self.G_a(a_ddot)
+
+
+def rigid_contact_motion(road, x, z, vx, vz, e_axis: V3, a_dot: V3, t, radius) -> RigidMotion:
+    """y, vy, and ddot(y) as an affine function of the accelerations, for rigid contact on `road`."""
+    y, cp = rigid_contact(road, x, z, e_axis, t, radius)
+    G = _centre(road, radius)
+    P = (cp.s, cp.w, e_axis, t)
+    one, zero = jnp.ones_like(cp.s), jnp.zeros_like(cp.s)
+    za = V3(zero, zero, zero)
+    # the whole Jacobian of G at once: columns d/ds, d/dw, d/da_x, d/da_y, d/da_z, d/dt
+    _, (Gs, Gw, Gax, Gay, Gaz, Gt) = _directional(G, P, [
+        (one, zero, za, zero), (zero, one, za, zero), (zero, zero, V3(one, zero, zero), zero),
+        (zero, zero, V3(zero, one, zero), zero), (zero, zero, V3(zero, zero, one), zero), (zero, zero, za, one)])
+    det = Gs.x * Gw.z - Gw.x * Gs.z
+    M = ((Gs.y * Gw.z - Gw.y * Gs.z) / det, (Gw.y * Gs.x - Gs.y * Gw.x) / det)
+    L = lambda v: v.y - M[0] * v.x - M[1] * v.z
+    Ga = lambda v: Gax * v.x + Gay * v.y + Gaz * v.z
+    G_at = Ga(a_dot) + Gt
+    bx, bz = vx - G_at.x, vz - G_at.z
+    s_dot, w_dot = (Gw.z * bx - Gw.x * bz) / det, (Gs.x * bz - Gs.z * bx) / det
+    vy = G_at.y + Gs.y * s_dot + Gw.y * w_dot
+    Q = (s_dot, w_dot, a_dot, jnp.ones_like(t))
+    D2 = jax.jvp(lambda *q: jax.jvp(G, q, Q)[1], P, Q)[1]  # D^2 G[q', q']
+    return RigidMotion(y, vy, cp, L(D2), M, lambda a_ddot: L(Ga(a_ddot)))
+
+
+def elastic_lam_rate(road, cp: "ContactPoint", r_0: V3, e_axis: V3, t, v_0: V3, a_dot: V3):
+    """der(lam) at an elastic contact cp (so der(pen) = -der(lam)), by the implicit function theorem.
+
+    The contact solves F = r_0 + lam d(s, w, a, t) - p(s, w, t) = 0 for (s, w, lam);
+    along the motion F_s s' + F_w w' + d lam' + F_(r, a, t) (v_0, a', 1) = 0, and
+    Cramer's rule gives lam' without the other two rates.
+    """
+
+    def F(s, w, r, a, tt):
+        _, _, _, d, _ = contact_axes(road.normal(s, w, tt), a)
+        return r + d * cp.lam - V3(s, road.height(s, w, tt), w)
+
+    P = (cp.s, cp.w, r_0, e_axis, t)
+    one, zero = jnp.ones_like(cp.s), jnp.zeros_like(cp.s)
+    zr = V3(zero, zero, zero)
+    _, (Fs, Fw, b) = _directional(F, P, [
+        (one, zero, zr, zr, zero), (zero, one, zr, zr, zero), (zero, zero, v_0, a_dot, jnp.ones_like(t))])
+    n = Fs.cross(Fw)
+    return -n.dot(b) / n.dot(cp.d)
 
 
 def safe_norm2(a, b):

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 
 from ._types import Array, Float
 from ._vec import V3, quat_columns, quat_rate
-from .contact import ContactPoint, contact_axes, tire_force
+from .contact import ContactPoint, contact_axes, elastic_contact, elastic_lam_rate, rigid_contact_motion, tire_force
 from .state import WheelState
 from .wheel import SlippingWheel
 
@@ -78,30 +78,6 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         q, w_0 = s[4:8], V3(s[8], s[9], s[10])
     columns = quat_columns(q)
     e_axis = columns[2]
-    # Contact frame (the spec's aux, e_long_0, e_lat_0); on y = 0, aux = (a_z, 0, -a_x).
-    aux, e_long, e_lat, d, cos_camber = contact_axes(E_N, e_axis)
-    a_dot = w_0.cross(e_axis)
-    cos_camber_dot = -e_axis.y * a_dot.y / cos_camber
-    if joint.elastic_contact:
-        lam = y / cos_camber
-        pen = radius - lam
-        pen_dot = -(vy * cos_camber - y * cos_camber_dot) / cos_camber**2
-    else:
-        lam = radius
-        y, vy = radius * cos_camber, radius * cos_camber_dot
-        pen = jnp.zeros_like(radius)
-    v_0 = V3(vx, vy, vz)
-    r_0 = V3(x, y, z)
-    delta = d * lam
-    cp = ContactPoint(None, None, r_0 + delta, delta, E_N, aux, e_long, e_lat, d, lam, 0.0)
-    # Only |w_roll| enters the slip law, and it is the same on both Cardan
-    # branches, so it is well defined from the quaternion.
-    w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs)
-    u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
-    v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
-    vAdhesion, vSlide = tire.vAdhesion, tire.vSlide
-
     m, I_axis, I_long = body.m, body.I_axis, body.I_long
     n_g = V3.of(wheel.n)
     gvec = n_g * (wheel.g / jnp.sqrt(n_g.dot(n_g)))
@@ -112,12 +88,69 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
 
     w_axis = w_0.dot(e_axis)
     gyro = w_0.cross(e_axis) * ((I_axis - I_long) * w_axis)  # w_0 x (I w_0)
-    p = inv_inertia(delta.cross(u))  # angular acceleration per unit f_n
     tau = wheel.tau(t)
     # The axle torque acts about e_axis_0, an inertia eigenvector: I^-1 (tau e) = e tau / I_axis.
     w_dot0 = e_axis * (tau / I_axis) - inv_inertia(gyro)
+    a_dot = w_0.cross(e_axis)
+    if joint.surface:
+        road = wheel.road
+        t = jnp.asarray(t, dtype=s.dtype)
+        if joint.elastic_contact:
+            r_0, v_0 = V3(x, y, z), V3(vx, vy, vz)
+            cp = elastic_contact(road, r_0, e_axis, t)
+            lam = cp.lam
+            pen = radius - lam
+            pen_dot = -elastic_lam_rate(road, cp, r_0, e_axis, t, v_0, a_dot)
+        else:
+            # pen = 0 makes the centre height a function of x, z, the axis and time:
+            # its rate and its acceleration, affine in the accelerations, by implicit
+            # differentiation of the contact conditions (`contact.RigidMotion`).
+            motion = rigid_contact_motion(road, x, z, vx, vz, e_axis, a_dot, t, radius)
+            y, vy, cp = motion.y, motion.vy, motion.cp
+            lam = radius
+            pen = jnp.zeros_like(radius)
+            v_0 = V3(vx, vy, vz)
+            r_0 = V3(x, y, z)
+        aux, e_long, e_lat, d, e_n = cp.aux, cp.e_long_0, cp.e_lat_0, cp.d, cp.e_n_0
+        delta = cp.delta_0
+        mu_factor = road.mu_factor(cp.s, cp.w)
+        flatness = jnp.abs(e_n.dot(e_axis))
+    else:
+        # Contact frame (the spec's aux, e_long_0, e_lat_0); on y = 0, aux = (a_z, 0, -a_x).
+        aux, e_long, e_lat, d, cos_camber = contact_axes(E_N, e_axis)
+        cos_camber_dot = -e_axis.y * a_dot.y / cos_camber
+        if joint.elastic_contact:
+            lam = y / cos_camber
+            pen = radius - lam
+            pen_dot = -(vy * cos_camber - y * cos_camber_dot) / cos_camber**2
+        else:
+            lam = radius
+            y, vy = radius * cos_camber, radius * cos_camber_dot
+            pen = jnp.zeros_like(radius)
+        v_0 = V3(vx, vy, vz)
+        r_0 = V3(x, y, z)
+        delta = d * lam
+        cp = ContactPoint(None, None, r_0 + delta, delta, E_N, aux, e_long, e_lat, d, lam, 0.0)
+        mu_factor = 1.0
+        flatness = jnp.abs(e_axis.y)
+    # Only |w_roll| enters the slip law, and it is the same on both Cardan
+    # branches, so it is well defined from the quaternion.
+    w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
+    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor)
+    u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
+    v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
+    vAdhesion, vSlide = tire.vAdhesion, tire.vSlide
+
+    p = inv_inertia(delta.cross(u))  # angular acceleration per unit f_n
     if joint.elastic_contact:
         f_n = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot)
+    elif joint.surface:
+        # ddot(y) = f_n u_y/m + g_y must equal the constraint's ddot(y) = Y0 + f_n Y1:
+        # Y0 with the f_n-free accelerations (gravity; w_dot0, so
+        # ddot(e_axis) = w_dot0 x a + w_0 x (w_0 x a)), Y1 per unit f_n (u/m; p x a).
+        Y0 = motion.ddot_y(gvec.x, gvec.z, w_dot0.cross(e_axis) + w_0.cross(a_dot))
+        Y1 = motion.linear(u.x / m, u.z / m, p.cross(e_axis))
+        f_n = (Y0 - gvec.y) / (u.y / m - Y1)
     else:
         # ddot(y) = f_n u_y/m + g_y must equal radius*ddot(cos_camber), with
         # ddot(cos_camber) = -a_dot_y^2/cos^3 - a_y*ddot(a_y)/cos and
@@ -139,7 +172,8 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         deriv = (vx, vy, vz, acc.x, acc.y, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z)
     else:
         deriv = (vx, vz, acc.x, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z, jnp.maximum(0.0, -f_n))
-    out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=s.dtype) for c in deriv]), flatness=jnp.abs(e_axis.y))
+    # the spec's assert |e_n_0 . e_axis_0| < 0.99
+    out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=s.dtype) for c in deriv]), flatness=flatness)
     if not observe:
         return out
 
@@ -164,10 +198,10 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         e_axis_0=vec(e_axis),
         delta_0=vec(delta),
         pen=pen,
-        e_n_0=vec(E_N),
+        e_n_0=vec(cp.e_n_0),
         e_lat_0=vec(e_lat),
         e_long_0=vec(e_long),
-        e_s_0=vec(E_S),
+        e_s_0=vec(wheel.road.heading(cp.s, cp.w, t) if joint.surface else E_S),
         s=r_road.x,
         w=r_road.z,
         v_0=vec(v_0),

@@ -12,23 +12,33 @@ that factor. Plain roads return 1.
 """
 
 import abc
+from pathlib import Path
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._types import Array, Float
+from ._validation import as_real as _real
+from ._validation import is_concrete
 from ._vec import V3
 
 
 def _scalar(value, name: str, *, positive: bool = False):
-    a = np.asarray(value, dtype=float) if not isinstance(value, jax.Array) else value
-    if not isinstance(a, jax.Array):
+    """Check a concrete field (batched values element-wise); traced values pass (see `valid`)."""
+    if is_concrete(value):
+        a = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} = {value!r}: must be finite")
+            raise ValueError(f"{name} = {np.asarray(value).tolist()!r}: must be finite")
         if positive and not np.all(a > 0):
-            raise ValueError(f"{name} = {value!r}: must be > 0")
-    return jnp.asarray(a, dtype=float)
+            raise ValueError(f"{name} = {np.asarray(value).tolist()!r}: must be > 0")
+    return value
+
+
+def _finite(tree):
+    leaves = jax.tree_util.tree_leaves(tree)
+    return jnp.all(jnp.array([jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in leaves] or [True]))
 
 
 class AbstractRoad(eqx.Module):
@@ -37,6 +47,32 @@ class AbstractRoad(eqx.Module):
     @abc.abstractmethod
     def height(self, x, z, t):
         """Road height y [m] at the world point (x, z) [m] at time t [s]."""
+
+    @property
+    def planar(self) -> bool:
+        """True if the road is a plane at every instant (its normal does not depend on x, z).
+
+        The contact solve is then exact in one Newton step (`jaxwheel.contact`),
+        which keeps the compiled vector field small. Curved roads return False.
+        """
+        return False
+
+    def valid(self):
+        """Scalar bool, traceable: every number is finite and in range (one unbatched road).
+
+        Concrete values are checked at construction; this is the same check for
+        traced ones (one element of a batch), which the solver turns into
+        `Status.invalid_parameters`.
+        """
+        return _finite(self)
+
+    def harmless(self):
+        """A road of the same pytree structure on which nothing can go wrong (flat, y = 0).
+
+        The solver integrates an invalid batch element with it for one step, so
+        that no NaN arises before the element is masked.
+        """
+        return jax.tree_util.tree_map(jnp.zeros_like, self)
 
     def mu_factor(self, x, z):
         """Factor on mu_A and mu_S at (x, z); 1 unless the road says otherwise."""
@@ -64,11 +100,15 @@ class AbstractRoad(eqx.Module):
 class FlatRoad(AbstractRoad):
     """The plane y = offset (offset = 0 is the spec's flat ground, as a surface road)."""
 
-    offset: object = 0.0
+    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height of the plane [m]."""
 
     def __check_init__(self):
         _scalar(self.offset, "FlatRoad.offset")
+
+    @property
+    def planar(self) -> bool:
+        return True
 
     def height(self, x, z, t):
         return jnp.zeros_like(x + z) + self.offset
@@ -81,19 +121,26 @@ class InclinedRoad(AbstractRoad):
     goes down towards +x.
     """
 
-    angle: object = 0.0
+    angle: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Slope angle [rad], |angle| < pi/2; positive: downhill along the azimuth direction."""
-    azimuth: object = 0.0
+    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Horizontal downhill direction, measured from +x towards +z [rad]."""
-    offset: object = 0.0
+    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height at the origin [m]."""
 
     def __check_init__(self):
         a = _scalar(self.angle, "InclinedRoad.angle")
-        if not isinstance(a, jax.core.Tracer) and not bool(jnp.all(jnp.abs(a) < np.pi / 2)):
-            raise ValueError(f"InclinedRoad.angle = {self.angle!r}: must satisfy |angle| < pi/2")
+        if is_concrete(a) and not np.all(np.abs(np.asarray(a)) < np.pi / 2):
+            raise ValueError(f"InclinedRoad.angle = {np.asarray(a).tolist()!r}: must satisfy |angle| < pi/2")
         _scalar(self.azimuth, "InclinedRoad.azimuth")
         _scalar(self.offset, "InclinedRoad.offset")
+
+    def valid(self):
+        return _finite(self) & jnp.all(jnp.abs(self.angle) < np.pi / 2)
+
+    @property
+    def planar(self) -> bool:
+        return True
 
     def height(self, x, z, t):
         return self.offset - jnp.tan(self.angle) * (x * jnp.cos(self.azimuth) + z * jnp.sin(self.azimuth))
@@ -102,13 +149,13 @@ class InclinedRoad(AbstractRoad):
 class BumpRoad(AbstractRoad):
     """Sinusoidal bumps h = amplitude sin(2 pi (x cos(azimuth) + z sin(azimuth)) / wavelength + phase)."""
 
-    amplitude: object = 0.01
+    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
     """Bump amplitude [m] (zero gives the flat road)."""
-    wavelength: object = 2.0
+    wavelength: Float[Array, "*b"] = eqx.field(default=2.0, converter=_real)
     """Distance between crests along the azimuth direction [m]."""
-    azimuth: object = 0.0
+    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Direction of travel across the crests, from +x towards +z [rad]."""
-    phase: object = 0.0
+    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase of the sine at the origin [rad]."""
 
     def __check_init__(self):
@@ -116,6 +163,12 @@ class BumpRoad(AbstractRoad):
         _scalar(self.wavelength, "BumpRoad.wavelength", positive=True)
         _scalar(self.azimuth, "BumpRoad.azimuth")
         _scalar(self.phase, "BumpRoad.phase")
+
+    def valid(self):
+        return _finite(self) & jnp.all(self.wavelength > 0)
+
+    def harmless(self):
+        return eqx.tree_at(lambda r: r.wavelength, super().harmless(), jnp.ones_like(self.wavelength))
 
     def height(self, x, z, t):
         u = x * jnp.cos(self.azimuth) + z * jnp.sin(self.azimuth)
@@ -125,13 +178,13 @@ class BumpRoad(AbstractRoad):
 class OscillatingRoad(AbstractRoad):
     """A flat road moving vertically, h = offset + amplitude sin(2 pi frequency t + phase) (a shaker rig)."""
 
-    amplitude: object = 0.01
+    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
     """Vertical amplitude [m]."""
-    frequency: object = 1.0
+    frequency: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
     """Oscillation frequency [Hz]."""
-    phase: object = 0.0
+    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase at t = 0 [rad]."""
-    offset: object = 0.0
+    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Mean height [m]."""
 
     def __check_init__(self):
@@ -139,6 +192,10 @@ class OscillatingRoad(AbstractRoad):
         _scalar(self.frequency, "OscillatingRoad.frequency")
         _scalar(self.phase, "OscillatingRoad.phase")
         _scalar(self.offset, "OscillatingRoad.offset")
+
+    @property
+    def planar(self) -> bool:
+        return True
 
     def height(self, x, z, t):
         return jnp.zeros_like(x + z) + self.offset + self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
@@ -150,13 +207,13 @@ class SplitMuRoad(AbstractRoad):
     mu_factor is `factor_low` where z < boundary and `factor_high` where z >= boundary.
     """
 
-    base: AbstractRoad = FlatRoad()
+    base: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road's geometry."""
-    factor_low: object = 1.0
+    factor_low: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
     """Factor on mu_A, mu_S where z < boundary [-], >= 0."""
-    factor_high: object = 0.3
+    factor_high: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
     """Factor on mu_A, mu_S where z >= boundary [-], >= 0."""
-    boundary: object = 0.0
+    boundary: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """z of the dividing line [m]."""
 
     def __check_init__(self):
@@ -164,12 +221,133 @@ class SplitMuRoad(AbstractRoad):
             raise ValueError(f"SplitMuRoad.base must be a road, got {type(self.base).__name__}")
         for name in ("factor_low", "factor_high"):
             v = _scalar(getattr(self, name), f"SplitMuRoad.{name}")
-            if not isinstance(v, jax.core.Tracer) and not bool(jnp.all(v >= 0)):
-                raise ValueError(f"SplitMuRoad.{name} = {getattr(self, name)!r}: must be >= 0")
+            if is_concrete(v) and not np.all(np.asarray(v) >= 0):
+                raise ValueError(f"SplitMuRoad.{name} = {np.asarray(v).tolist()!r}: must be >= 0")
         _scalar(self.boundary, "SplitMuRoad.boundary")
+
+    def valid(self):
+        return self.base.valid() & _finite(self) & jnp.all(self.factor_low >= 0) & jnp.all(self.factor_high >= 0)
+
+    def harmless(self):
+        return eqx.tree_at(lambda r: r.base, super().harmless(), self.base.harmless())
+
+    @property
+    def planar(self) -> bool:
+        return self.base.planar
 
     def height(self, x, z, t):
         return self.base.height(x, z, t)
 
     def mu_factor(self, x, z):
         return jnp.where(z < self.boundary, self.factor_low, self.factor_high) + jnp.zeros_like(x)
+
+
+def _catmull_rom(u, n):
+    """Node indices (..., 4) and Catmull-Rom weights (..., 4) at the fractional grid index u of n >= 2 nodes.
+
+    The cubic through p[i-1..i+2] with slopes (p[i+1] - p[i-1])/2 at the nodes:
+    it interpolates and is C1, so the road's normal is continuous (its curvature
+    jumps at grid lines). Beyond the ends the missing nodes are extrapolated
+    linearly, p[-1] = 2 p[0] - p[1] and p[n] = 2 p[n-1] - p[n-2], folded into the
+    weights. Outside the grid u is clamped: the road continues at its edge height.
+    """
+    # (where, not clip: clip's derivative is 1/2 at the bounds, i.e. at every node)
+    u = jnp.where(u < 0, 0.0, jnp.where(u > n - 1, n - 1.0, u))
+    i = jnp.clip(jnp.floor(u), 0, n - 2)
+    t = u - i
+    t2, t3 = t * t, t * t * t
+    wm, w0, w1, w2 = (-t + 2 * t2 - t3) / 2, (2 - 5 * t2 + 3 * t3) / 2, (t + 4 * t2 - 3 * t3) / 2, (t3 - t2) / 2
+    first, last = i == 0, i == n - 2
+    w0, w1, wm = jnp.where(first, w0 + 2 * wm, w0), jnp.where(first, w1 - wm, w1), jnp.where(first, 0.0, wm)
+    w1, w0, w2 = jnp.where(last, w1 + 2 * w2, w1), jnp.where(last, w0 - w2, w0), jnp.where(last, 0.0, w2)
+    idx = jnp.clip(i.astype(jnp.int32)[..., None] + jnp.arange(-1, 3), 0, n - 1)
+    return idx, jnp.stack([wm, w0, w1, w2], axis=-1)
+
+
+class HeightMapRoad(AbstractRoad):
+    """A sampled road: heights on a regular (x, z) grid, interpolated by Catmull-Rom splines.
+
+    heights[i, j] is the road height at (x0 + i dx, z0 + j dz). Between the nodes
+    the height is the tensor-product Catmull-Rom (cubic convolution) interpolant:
+    it passes through every node and is C1, so e_n_0 and e_s_0 are continuous;
+    the curvature (and with it a rigid wheel's f_n) jumps at grid lines. Outside
+    the grid the road keeps the height of the nearest edge point (flat beyond the
+    edge in the direction away from the grid; the normal may jump there if the
+    edge is sloped). Build one with `HeightMapRoad(heights, x0=..., dx=...)`,
+    `HeightMapRoad.from_file` (.npy or CSV) or `HeightMapRoad.from_road`.
+    """
+
+    heights: Float[Array, "*b nx nz"] = eqx.field(converter=_real)
+    """Road heights y at the grid nodes [m], shape (nx, nz), nx, nz >= 2."""
+    x0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    """x of the first grid column heights[0, :] [m]."""
+    z0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    """z of the first grid row heights[:, 0] [m]."""
+    dx: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    """Grid spacing along x [m], > 0."""
+    dz: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    """Grid spacing along z [m], > 0."""
+
+    def __check_init__(self):
+        if is_concrete(self.heights):
+            h = np.asarray(self.heights)
+            if h.ndim < 2 or h.shape[-1] < 2 or h.shape[-2] < 2:
+                raise ValueError(
+                    f"HeightMapRoad.heights: shape {h.shape}: must be (nx, nz) with nx >= 2 and nz >= 2 "
+                    "(heights[i, j] at x0 + i*dx, z0 + j*dz)"
+                )
+            if not np.all(np.isfinite(h)):
+                bad = np.argwhere(~np.isfinite(h))[0].tolist()
+                raise ValueError(f"HeightMapRoad.heights: must be finite; heights{bad} = {h[tuple(bad)]}")
+        _scalar(self.x0, "HeightMapRoad.x0")
+        _scalar(self.z0, "HeightMapRoad.z0")
+        _scalar(self.dx, "HeightMapRoad.dx", positive=True)
+        _scalar(self.dz, "HeightMapRoad.dz", positive=True)
+
+    @classmethod
+    def from_file(cls, path, *, x0=0.0, z0=0.0, dx=0.1, dz=0.1) -> "HeightMapRoad":
+        """Read heights[i, j] from a .npy file or a CSV file (row i: x0 + i dx, column j: z0 + j dz)."""
+        path = Path(path)
+        try:
+            if path.suffix.lower() == ".npy":
+                heights = np.load(path, allow_pickle=False)
+            elif path.suffix.lower() in (".csv", ".txt"):
+                heights = np.loadtxt(path, delimiter=",", ndmin=2)
+            else:
+                raise ValueError(f"unknown file type {path.suffix!r}: use .npy or .csv")
+        except OSError as e:
+            raise ValueError(f"HeightMapRoad.from_file({str(path)!r}): cannot read: {e}") from None
+        except ValueError as e:
+            raise ValueError(f"HeightMapRoad.from_file({str(path)!r}): {e}") from None
+        heights = np.asarray(heights)
+        if not np.issubdtype(heights.dtype, np.number):
+            raise ValueError(f"HeightMapRoad.from_file({str(path)!r}): not a numeric array ({heights.dtype})")
+        try:
+            return cls(heights, x0=x0, z0=z0, dx=dx, dz=dz)
+        except ValueError as e:
+            raise ValueError(f"HeightMapRoad.from_file({str(path)!r}): {e}") from None
+
+    @classmethod
+    def from_road(cls, road: AbstractRoad, *, x0, z0, dx, dz, nx: int, nz: int, t=0.0) -> "HeightMapRoad":
+        """Sample another road's heights at time t on the grid (nx x nz nodes from (x0, z0))."""
+        xs = x0 + dx * np.arange(nx)
+        zs = z0 + dz * np.arange(nz)
+        X, Z = np.meshgrid(xs, zs, indexing="ij")
+        heights = np.asarray(road.height(jnp.asarray(X), jnp.asarray(Z), t))
+        return cls(heights, x0=x0, z0=z0, dx=dx, dz=dz)
+
+    def height(self, x, z, t):
+        x, z = jnp.broadcast_arrays(jnp.asarray(x, dtype=float), jnp.asarray(z, dtype=float))
+        heights = jnp.asarray(self.heights)
+        nx, nz = heights.shape[-2:]
+        ix, wx = _catmull_rom((x - self.x0) / self.dx, nx)
+        jz, wz = _catmull_rom((z - self.z0) / self.dz, nz)
+        h = heights[ix[..., :, None], jz[..., None, :]]  # the 4 x 4 nodes around (x, z)
+        return jnp.einsum("...a,...ab,...b->...", wx, h, wz)
+
+    def valid(self):
+        return _finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)
+
+    def harmless(self):
+        zero = super().harmless()
+        return eqx.tree_at(lambda r: (r.dx, r.dz), zero, (jnp.ones_like(self.dx), jnp.ones_like(self.dz)))

@@ -6,7 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._types import Array, ArrayLike, Float
-from ._validation import is_concrete
+from ._validation import CORE_NDIM, is_concrete
+from ._vec import V3
+from .contact import elastic_contact, rigid_contact
 from .rotations import angles_rates_to_w, angles_to_quat, quat_to_matrix
 from ._validation import as_real as _real
 from .wheel import SlippingWheel
@@ -52,6 +54,69 @@ def _single(radius, x, z, angles, der_angles, vx, vz, *, sequence):
     return q, w_0, y_c, vy_c, jnp.abs(a[1])
 
 
+def _static_pen(c_z, m, g, n, e_n):
+    """Tire compression of a wheel at rest on a road with normal e_n: c_z pen = m g (e_n . -n/|n|)."""
+    return m * g * jnp.maximum(0.0, -jnp.dot(e_n, n) / jnp.linalg.norm(n)) / c_z
+
+
+def _road_single(road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y, vy, t0, *, sequence, elastic, y_mode, vy_given):
+    """One wheel on a road: (q, w_0, y, vy, |e_n . e_axis|), y and vy consistent with the contact."""
+    q = angles_to_quat(sequence, angles)
+    R = quat_to_matrix(q)
+    w_0 = angles_rates_to_w(sequence, angles, der_angles)
+    a, a_dot = V3.of(R[:, 2]), V3.of(jnp.cross(w_0, R[:, 2]))
+    one = jnp.ones_like(t0)
+    # the rim (of radius lam) touching the road: the centre height and its rate
+    touch = lambda lam: lambda x_, z_, a_, t_: rigid_contact(road, x_, z_, a_, t_, lam)[0]
+    y_c, vy_c = jax.jvp(touch(radius), (x, z, a, t0), (vx, vz, a_dot, one))
+    _, cp = rigid_contact(road, x, z, a, t0, radius)
+    tilt = jnp.abs(cp.e_n_0.dot(a))
+    if not elastic:
+        return q, w_0, y_c, vy_c, tilt
+    if y_mode == "static":
+        pen = _static_pen(c_z, m, g, n, cp.e_n_0.array())
+        y = touch(radius - pen)(x, z, a, t0)
+    elif y_mode == "touch":
+        y = y_c
+    if vy_given:
+        return q, w_0, y, vy, tilt
+    # der(pen) = -d(lam)/dt is affine in vy: pick the vy that keeps pen constant (moves with the road)
+    lam_rate = lambda vy_: jax.jvp(
+        lambda r, a_, t_: elastic_contact(road, r, a_, t_).lam, (V3(x, y, z), a, t0), (V3(vx, vy_, vz), a_dot, one)
+    )[1]
+    l0 = lam_rate(jnp.zeros_like(y))
+    return q, w_0, y, -l0 / (lam_rate(jnp.ones_like(y)) - l0), tilt
+
+
+def _leaf_names(tree):
+    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return [getattr(path[-1], "name", str(path[-1])) for path, _ in flat]
+
+
+def _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode):
+    """`_road_single` over the broadcast batch of the state values and the road's and wheel's numbers."""
+    params = (wheel.road, wheel.joint.radius, wheel.joint.c_z, wheel.body.m, wheel.g, wheel.n)
+    args = (x, z, angles, der_angles, vx, vz, 0.0 if y is None or isinstance(y, str) else y, 0.0 if vy is None else vy, t0)
+    arg_core = (0, 0, 1, 1, 0, 0, 0, 0, 0)
+    leaves, treedef = jax.tree_util.tree_flatten(params)
+    # core (unbatched) ndim of each value: the road's fields by name; radius, c_z, m, g: 0; n: 1
+    cores = [CORE_NDIM.get(name, 0) for name in _leaf_names(wheel.road)] + [0, 0, 0, 0, 1] + list(arg_core)
+    values = [jnp.asarray(v, dtype=float) for v in leaves + list(args)]
+    batch = np.broadcast_shapes(*(v.shape[: v.ndim - c] for v, c in zip(values, cores)))
+    flat = [jnp.broadcast_to(v, batch + v.shape[v.ndim - c:]).reshape((-1,) + v.shape[v.ndim - c:]) for v, c in zip(values, cores)]
+    n_leaves = len(leaves)
+
+    def one(*vals):
+        road, radius, c_z, m, g, n = jax.tree_util.tree_unflatten(treedef, vals[:n_leaves])
+        return _road_single(
+            road, radius, c_z, m, g, n, *vals[n_leaves:], sequence=wheel.joint.sequence,
+            elastic=wheel.joint.elastic_contact, y_mode=y_mode, vy_given=vy is not None,
+        )
+
+    out = jax.vmap(one)(*flat)
+    return tuple(o.reshape(batch + o.shape[1:]) for o in out)
+
+
 def initial_state(
     wheel: SlippingWheel,
     *,
@@ -61,8 +126,9 @@ def initial_state(
     der_angles: Float[ArrayLike, "*b 3"] = (0.0, 0.0, 0.0),
     vx: Float[ArrayLike, "*b"] = 0.0,
     vz: Float[ArrayLike, "*b"] = 0.0,
-    y: Float[ArrayLike, "*b"] | None = None,
+    y: Float[ArrayLike, "*b"] | str | None = None,
     vy: Float[ArrayLike, "*b"] | None = None,
+    t0: Float[ArrayLike, ""] = 0.0,
 ) -> WheelState:
     """A consistent initial state from the spec's variables.
 
@@ -75,8 +141,13 @@ def initial_state(
       spins the wheel at +25 rad/s about world +z).
     - `vx`, `vz`: centre velocity in the ground plane [m/s].
     - `y`, `vy`: centre height [m] and vertical velocity [m/s]. Rigid contact
-      fixes both in closed form (y = radius*cos(camber)); giving them is an
-      error unless they agree. Elastic contact: default touching, vy = 0.
+      fixes both (on y = 0 in closed form, y = radius*cos(camber); on a road from
+      the contact solve); giving them is an error unless they agree. Elastic
+      contact: default touching (pen = 0); `y = "static"` compresses the tire by
+      its static load, c_z pen = m g (e_n_0 . -n). vy defaults to 0 on the flat
+      plane and, on a road, to the rate that keeps pen constant (the wheel moves
+      with the road surface under it: along a slope, up and down a shaker).
+    - `t0`: the start time [s]; a time-varying road is evaluated there.
 
     Inputs may carry leading batch axes; they broadcast like NumPy.
 
@@ -84,26 +155,40 @@ def initial_state(
 
     A `WheelState`.
     """
-    given = dict(x=x, z=z, angles=angles, der_angles=der_angles, vx=vx, vz=vz, y=y, vy=vy)
+    if isinstance(y, str) and y != "static":
+        raise ValueError(f"initial_state: y = {y!r}: must be a number, None (touching) or 'static'")
+    if isinstance(y, str) and not wheel.joint.elastic_contact:
+        raise ValueError("initial_state: y = 'static' needs elastic_contact = true (rigid contact fixes y)")
+    given = dict(x=x, z=z, angles=angles, der_angles=der_angles, vx=vx, vz=vz, y=y, vy=vy, t0=t0)
     for name, value in given.items():
-        if value is not None and is_concrete(value) and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+        if value is not None and not isinstance(value, str) and is_concrete(value) and not np.all(np.isfinite(np.asarray(value, dtype=float))):
             raise ValueError(f"initial_state: {name} = {np.asarray(value).tolist()}: must be finite")
     radius = wheel.joint.radius
-    fn = jnp.vectorize(
-        lambda *a: _single(*a, sequence=wheel.joint.sequence),
-        signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()",
-    )
-    args = [jnp.asarray(v, dtype=float) for v in (radius, x, z, angles, der_angles, vx, vz)]
-    q, w_0, y_c, vy_c, tilt = fn(*args)
+    if wheel.joint.surface:
+        y_mode = "static" if isinstance(y, str) else "touch" if y is None else "given"
+        q, w_0, y_c, vy_c, tilt = _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode)
+    else:
+        fn = jnp.vectorize(
+            lambda *a: _single(*a, sequence=wheel.joint.sequence),
+            signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()",
+        )
+        args = [jnp.asarray(v, dtype=float) for v in (radius, x, z, angles, der_angles, vx, vz)]
+        q, w_0, y_c, vy_c, tilt = fn(*args)
+        if isinstance(y, str):  # static sag on y = 0: lam = radius - pen along d, y = lam cos(camber)
+            n = jnp.asarray(wheel.n, dtype=float)
+            pen = wheel.body.m * wheel.g * jnp.maximum(0.0, -n[..., 1] / jnp.linalg.norm(n, axis=-1)) / wheel.joint.c_z
+            y_c = y_c * (radius - pen) / radius
     concrete = all(is_concrete(v) for v in (q, tilt))
     if concrete and np.any(np.asarray(tilt) >= 0.99):
         raise ValueError(
             f"initial_state: angles = {np.asarray(angles).tolist()} put the wheel nearly flat "
-            f"on the ground (|e_n . e_axis| = {np.max(np.asarray(tilt)):.4g} >= 0.99, the spec's "
+            f"on the road (|e_n . e_axis| = {np.max(np.asarray(tilt)):.4g} >= 0.99, the spec's "
             "singularity)"
         )
-    if wheel.joint.elastic_contact:
-        y_out = y_c if y is None else jnp.broadcast_to(jnp.asarray(y, dtype=float), y_c.shape)
+    if wheel.joint.elastic_contact and wheel.joint.surface:
+        y_out, vy_out = y_c, vy_c  # the road path already applied the given y, vy
+    elif wheel.joint.elastic_contact:
+        y_out = y_c if y is None or isinstance(y, str) else jnp.broadcast_to(jnp.asarray(y, dtype=float), y_c.shape)
         vy_out = jnp.zeros_like(vy_c) if vy is None else jnp.broadcast_to(jnp.asarray(vy, dtype=float), vy_c.shape)
     else:
         for name, given, closed in (("y", y, y_c), ("vy", vy, vy_c)):

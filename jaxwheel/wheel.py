@@ -12,6 +12,7 @@ import equinox as eqx
 
 from ._types import Array, Float
 from ._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from .road import AbstractRoad
 from .torque import AbstractTorque, ConstantTorque
 from .rotations import check_sequence
 
@@ -89,7 +90,7 @@ class SlipWheelJoint(eqx.Module):
     render: bool = eqx.field(default=True, static=True)
     """Draw the wheel in animations."""
     surface: bool = eqx.field(default=False, static=True)
-    """Use an external road surface (else flat ground y = 0)."""
+    """Use an external road surface, the SlippingWheel's `road` (else flat ground y = 0)."""
     elastic_contact: bool = eqx.field(default=False, static=True)
     """Compliant normal contact f_n = max(0, c_z*pen + d_z*der(pen)) instead of the
     rigid no-penetration constraint; the wheel height becomes a state."""
@@ -109,11 +110,6 @@ class SlipWheelJoint(eqx.Module):
                 raise ValueError(
                     f"SlipWheelJoint.{name} = {getattr(self, name)!r}: must be true or false"
                 )
-        if self.surface:
-            raise ValueError(
-                "SlipWheelJoint.surface = true: road surfaces are not implemented yet "
-                "(planned: road surfaces and vehicles, issue 5); only the flat plane y = 0 is"
-            )
         if not self.angular_state:
             raise ValueError(
                 "SlipWheelJoint.angular_state = false: wheels mounted on an axle are not "
@@ -161,8 +157,23 @@ class SlippingWheel(eqx.Module):
     """Direction of gravity, world frame [1] (normalised before use)."""
     tau: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Applied axle torque tau(t) about e_axis_0 [N*m] (`jaxwheel.torque`); default none."""
+    road: AbstractRoad | None = None
+    """The road surface y = h(x, z, t) (`jaxwheel.road`), used when joint.surface = true (then
+    required); None: the flat plane y = 0 of surface = false, with its closed-form contact."""
 
     def __check_init__(self):
+        if self.road is not None and not isinstance(self.road, AbstractRoad):
+            raise ValueError(f"SlippingWheel.road must be a jaxwheel road (FlatRoad, BumpRoad, ...), got {type(self.road).__name__}")
+        if isinstance(self.joint, SlipWheelJoint) and self.joint.surface and self.road is None:
+            raise ValueError(
+                "SlippingWheel: joint.surface = true needs a road (SlippingWheel(..., road=jaxwheel.BumpRoad(...))); "
+                "without one use surface = false (the flat plane y = 0)"
+            )
+        if isinstance(self.joint, SlipWheelJoint) and not self.joint.surface and self.road is not None:
+            raise ValueError(
+                f"SlippingWheel: road = {type(self.road).__name__}(...) is given but joint.surface = false "
+                "(the flat plane y = 0); set SlipWheelJoint(surface=True) to roll on the road, or drop the road"
+            )
         if not isinstance(self.tau, AbstractTorque):
             raise ValueError(f"SlippingWheel.tau must be a jaxwheel torque (ConstantTorque, ...), got {type(self.tau).__name__}")
         if not isinstance(self.joint, SlipWheelJoint):
@@ -181,8 +192,9 @@ def check_wheel(wheel: SlippingWheel) -> None:
 
 def wheel_valid(wheel: SlippingWheel) -> jax.Array:
     """Scalar bool: every bound holds (for one unbatched wheel, traceable)."""
-    return (
+    ok = (
         traced_valid(wheel.joint, JOINT_BOUNDS)
         & traced_valid(wheel.body, BODY_BOUNDS)
         & traced_valid(wheel, WORLD_BOUNDS)
     )
+    return ok if wheel.road is None else ok & wheel.road.valid()

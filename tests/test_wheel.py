@@ -74,7 +74,7 @@ def test_world_bounds():
         jw.SlippingWheel(n=(0.0, 0.0, 0.0))
 
 
-@pytest.mark.parametrize("option, message", [("surface", "road surfaces"), ("angular_state", "axle"), ("iscut", "loop")])
+@pytest.mark.parametrize("option, message", [("angular_state", "axle"), ("iscut", "loop")])
 def test_out_of_scope_options_rejected(option, message):
     value = option != "angular_state"
     with pytest.raises(ValueError, match=message):

@@ -1,0 +1,189 @@
+"""The free wheel on road surfaces (SlipWheelJoint(surface=True)): analytic results and the flat model."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxwheel as jw
+from conftest import grid
+
+G = 9.80665
+R_, M_, IA_, IL_ = 0.3, 2.0, 0.06, 0.12
+BODY = jw.WheelBody(m=M_, I_axis=IA_, I_long=IL_)
+TIGHT = dict(rtol=1e-10, atol=1e-10)
+
+
+def on_road(road, **joint):
+    return jw.SlippingWheel(jw.SlipWheelJoint(surface=True, **joint), BODY, road=road)
+
+
+# --- construction ---------------------------------------------------------------------------
+
+
+def test_surface_and_road_must_agree():
+    with pytest.raises(ValueError, match="surface = true needs a road"):
+        jw.SlippingWheel(jw.SlipWheelJoint(surface=True), BODY)
+    with pytest.raises(ValueError, match="road = BumpRoad.*joint.surface = false"):
+        jw.SlippingWheel(jw.SlipWheelJoint(), BODY, road=jw.BumpRoad())
+    with pytest.raises(ValueError, match="must be a jaxwheel road"):
+        jw.SlippingWheel(jw.SlipWheelJoint(surface=True), BODY, road=lambda x, z, t: 0.0)
+
+
+def test_height_map_construction_errors(tmp_path):
+    with pytest.raises(ValueError, match=r"shape \(5,\).*nx >= 2 and nz >= 2"):
+        jw.HeightMapRoad(np.zeros(5))
+    with pytest.raises(ValueError, match=r"shape \(1, 4\)"):
+        jw.HeightMapRoad(np.zeros((1, 4)))
+    bad = np.zeros((3, 3))
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"must be finite; heights\[1, 2\] = nan"):
+        jw.HeightMapRoad(bad)
+    with pytest.raises(ValueError, match="HeightMapRoad.dx = 0.0: must be > 0"):
+        jw.HeightMapRoad(np.zeros((3, 3)), dx=0.0)
+    with pytest.raises(ValueError, match="HeightMapRoad.dz = -0.1: must be > 0"):
+        jw.HeightMapRoad(np.zeros((3, 3)), dz=-0.1)
+    with pytest.raises(ValueError, match="cannot read"):
+        jw.HeightMapRoad.from_file(tmp_path / "missing.npy")
+    (tmp_path / "road.dat").write_text("1, 2\n")
+    with pytest.raises(ValueError, match="use .npy or .csv"):
+        jw.HeightMapRoad.from_file(tmp_path / "road.dat")
+    (tmp_path / "text.csv").write_text("0, 1\n0, x\n")
+    with pytest.raises(ValueError, match="text.csv"):
+        jw.HeightMapRoad.from_file(tmp_path / "text.csv")
+    with pytest.raises(ValueError, match="wavelength"):
+        jw.BumpRoad(wavelength=0.0)
+
+
+def test_height_map_interpolates_and_reads_files(tmp_path):
+    rng = np.random.default_rng(1)
+    h = rng.normal(0.0, 0.01, (7, 5))
+    road = jw.HeightMapRoad(h, x0=-1.0, z0=2.0, dx=0.2, dz=0.3)
+    X, Z = np.meshgrid(-1.0 + 0.2 * np.arange(7), 2.0 + 0.3 * np.arange(5), indexing="ij")
+    np.testing.assert_allclose(np.asarray(road.height(X, Z, 0.0)), h, atol=1e-15)  # passes through the nodes
+    # C1: the slope is continuous across a grid line (and exact for a linear road)
+    hx = lambda x: float(road.slope(jnp.asarray(x), jnp.asarray(2.45), 0.0)[0])
+    x_line = -1.0 + 0.2 * 3
+    assert abs(hx(x_line - 1e-9) - hx(x_line + 1e-9)) < 1e-6
+    lin = jw.HeightMapRoad(0.1 * X - 0.2 * Z, x0=-1.0, z0=2.0, dx=0.2, dz=0.3)
+    pts = (jnp.asarray(-0.47), jnp.asarray(2.61))
+    assert float(lin.height(*pts, 0.0)) == pytest.approx(0.1 * -0.47 - 0.2 * 2.61, abs=1e-14)
+    np.testing.assert_allclose(lin.slope(*pts, 0.0), (0.1, -0.2), atol=1e-13)
+    # outside the grid: the height of the nearest edge point, level
+    assert float(road.height(jnp.asarray(5.0), jnp.asarray(2.3), 0.0)) == pytest.approx(float(road.height(jnp.asarray(0.2), jnp.asarray(2.3), 0.0)))
+    assert road.slope(jnp.asarray(5.0), jnp.asarray(2.3), 0.0)[0] == 0.0
+    np.save(tmp_path / "h.npy", h)
+    np.savetxt(tmp_path / "h.csv", h, delimiter=",")
+    for name in ("h.npy", "h.csv"):
+        again = jw.HeightMapRoad.from_file(tmp_path / name, x0=-1.0, z0=2.0, dx=0.2, dz=0.3)
+        np.testing.assert_allclose(np.asarray(again.heights), h, rtol=1e-15)
+
+
+# --- dynamics -------------------------------------------------------------------------------
+
+
+def incline_prediction(theta, lam, t_phase):
+    """Rolling acceleration down the slope with the steady slip the friction law needs.
+
+    While |radius w| < vAdhesion_min / sAdhesion the adhesion threshold is constant,
+    the steady slip velocity v_s is constant and the acceleration is the rolling
+    wheel's g sin(theta) / (1 + I_axis / (m lam^2)) exactly (lam: the rolling radius,
+    radius - pen). Later vAdhesion = sAdhesion radius |w| grows with the spin, so the
+    slip is v_s = eps radius w with eps = sAdhesion xi fixed by the friction curve,
+    v = (lam + eps radius) w, and a = g sin / (1 + I / (m lam (lam + eps radius))).
+    """
+    j = jw.SlipWheelJoint()
+    mu_A, sA = float(j.mu_A), float(j.sAdhesion)
+    gs, gc = G * np.sin(theta), G * np.cos(theta)
+    if t_phase == "early":
+        return gs / (1 + IA_ / (M_ * lam**2))
+    eps = 0.0
+    for _ in range(50):  # fixed point: eps -> a -> needed mu -> xi -> eps
+        a = gs / (1 + IA_ / (M_ * lam * (lam + eps * R_)))
+        mu_needed = (gs - a) / gc
+        # mu_A (1.5 xi - 0.5 xi^3) = mu_needed, xi = v_slip / vAdhesion (v_small: 1e-5 m/s, negligible)
+        xi = mu_needed / (1.5 * mu_A)
+        for _ in range(50):
+            xi = (mu_needed / mu_A + 0.5 * xi**3) / 1.5
+        eps = sA * xi
+    return gs / (1 + IA_ / (M_ * lam * (lam + eps * R_)))
+
+
+@pytest.mark.parametrize("elastic", [False, True])
+def test_incline_gives_the_rolling_acceleration(elastic):
+    theta = np.pi / 6  # mu needed tan(30 deg) / (1 + m r^2 / I_axis) = 0.144 < mu_A
+    wheel = on_road(jw.InclinedRoad(angle=theta), elastic_contact=elastic)
+    s0 = jw.initial_state(wheel, **({"y": "static"} if elastic else {}))
+    ts = grid(1.0)
+    tr = jw.simulate(wheel, s0, ts, **TIGHT)
+    assert tr.status == jw.Status.success
+    downhill = np.array([np.cos(theta), -np.sin(theta), 0.0])
+    speed = np.asarray(tr.v_0) @ downhill
+    t = np.asarray(ts)
+    lam = R_ - float(np.mean(tr.pen))
+    # the centre stays at lam above the plane, f_n = m g cos(theta), nothing moves sideways
+    height = (np.asarray(tr.y) + np.tan(theta) * np.asarray(tr.x)) * np.cos(theta)
+    np.testing.assert_allclose(height, lam, atol=1e-9)
+    # (elastic: f_n = c_z pen turns the solver's 1e-12 m position error into 1e-7 N)
+    np.testing.assert_allclose(tr.f_n, M_ * G * np.cos(theta), rtol=1e-6 if elastic else 1e-9)
+    np.testing.assert_allclose(tr.z, 0.0, atol=1e-12)
+    w_rolling = np.abs(np.asarray(tr.w_axis)) * R_
+    early = (t > 0.05) & (w_rolling < 0.95 * 1.25)
+    late = (t > 0.6)
+    for phase, mask in (("early", early), ("late", late)):
+        acc = np.polyfit(t[mask], speed[mask], 1)[0]
+        expected = incline_prediction(theta, lam, phase)
+        print(f"incline elastic={elastic} {phase}: a = {acc:.9f}, predicted {expected:.9f}, rel. error {acc / expected - 1:.2e}")
+        assert acc == pytest.approx(expected, rel=1e-9), phase
+    # the pure-rolling value, for the record: the steady slip costs 0.1 % later on
+    assert incline_prediction(theta, R_, "early") == pytest.approx(G * np.sin(theta) / (1 + IA_ / (M_ * R_**2)))
+
+
+DEFAULT = dict(x=0.2, z=0.2, der_angles=(0.0, 25.0, 0.1))
+"""The default config's scenario: a spinning, slightly tipped wheel that precesses, slips, then rolls."""
+FLAT_KEYS = ("x", "y", "z", "v_0", "w_0", "e_axis_0", "r_road_0", "f_n", "f_long", "f_lat", "e_n_0", "e_s_0")
+
+
+@pytest.fixture(scope="module")
+def flat_reference():
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(mu_A=0.95, mu_S=0.5), BODY)
+    return jw.simulate(wheel, jw.initial_state(wheel, **DEFAULT), grid(3.0), **TIGHT)
+
+
+@pytest.mark.parametrize("road", [jw.FlatRoad(), jw.BumpRoad(amplitude=0.0, wavelength=0.7, azimuth=0.4)], ids=["flat", "zero_bumps"])
+def test_flat_roads_reproduce_the_core_model(flat_reference, road):
+    wheel = on_road(road, mu_A=0.95, mu_S=0.5)
+    s0 = jw.initial_state(wheel, **DEFAULT)
+    ref = flat_reference
+    tr = jw.simulate(wheel, s0, grid(3.0), **TIGHT)
+    assert tr.status == ref.status == jw.Status.success
+    dev = {k: float(np.max(np.abs(np.asarray(getattr(tr, k)) - np.asarray(getattr(ref, k))))) for k in FLAT_KEYS}
+    print(type(road).__name__, {k: f"{v:.1e}" for k, v in dev.items()})
+    # two integrations of the same equations at rtol = atol = 1e-10 (their steps differ by rounding)
+    assert max(dev[k] for k in ("x", "y", "z", "r_road_0")) < 5e-9
+    assert max(dev[k] for k in ("v_0", "e_axis_0")) < 5e-8 and dev["w_0"] < 5e-7
+    assert max(dev[k] for k in ("f_n", "f_long", "f_lat")) < 2e-5  # f ~ 20 N, slip law slope 24 N per m/s
+    assert dev["e_n_0"] == 0.0 and dev["e_s_0"] == 0.0
+
+
+def test_frictionless_wheel_on_bumps_conserves_energy():
+    # mu_A = mu_S = 0: only the normal force acts, and on a static road it does no work
+    road = jw.BumpRoad(amplitude=0.02, wavelength=1.0, azimuth=0.3)
+    wheel = on_road(road, mu_A=0.0, mu_S=0.0)
+    s0 = jw.initial_state(wheel, vx=2.0, angles=(0.0, 0.0, 0.05), der_angles=(0.0, -20.0, 0.0))
+    tr = jw.simulate(wheel, s0, grid(1.5), **TIGHT)
+    assert tr.status == jw.Status.success
+    e = np.asarray(tr.energy)
+    kinetic = e + M_ * G * np.asarray(tr.y)
+    print(f"frictionless bumps: energy drift {np.max(np.abs(e - e[0])):.2e} J of {e[0]:.3f} J; "
+          f"kinetic energy varies by {np.ptp(kinetic):.3f} J; f_n in [{np.min(tr.f_n):.2f}, {np.max(tr.f_n):.2f}] N")
+    assert np.max(np.abs(e - e[0])) < 1e-8 * e[0]
+    assert np.ptp(kinetic) > 0.5  # the wheel really climbs and falls (gravity does work)
+    assert np.min(tr.f_n) > 0 and np.ptp(tr.f_n) > 10
+    # the contact point is on the road and the rim is tangent to it there
+    r = np.asarray(tr.r_road_0)
+    np.testing.assert_allclose(r[:, 1], np.asarray(road.height(r[:, 0], r[:, 2], 0.0)), atol=1e-15)
+    np.testing.assert_allclose(np.sum(np.asarray(tr.delta_0) * np.asarray(tr.e_axis_0), axis=-1), 0.0, atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(np.asarray(tr.delta_0), axis=-1), R_, atol=1e-14)
+    np.testing.assert_allclose(np.sum(np.asarray(tr.e_s_0) * np.asarray(tr.e_n_0), axis=-1), 0.0, atol=1e-15)
