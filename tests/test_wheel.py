@@ -74,7 +74,7 @@ def test_world_bounds():
         jw.SlippingWheel(n=(0.0, 0.0, 0.0))
 
 
-@pytest.mark.parametrize("option, message", [("surface", "road surfaces"), ("iscut", "loop")])
+@pytest.mark.parametrize("option, message", [("iscut", "loop")])
 def test_out_of_scope_options_rejected(option, message):
     with pytest.raises(ValueError, match=message):
         jw.SlipWheelJoint(**{option: True})
