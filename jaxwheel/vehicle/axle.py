@@ -22,25 +22,17 @@ import jax.numpy as jnp
 
 from .._vec import V3
 from ..contact import ContactPoint, TireForce, contact_axes, elastic_contact, tire_force
-from ..road import FlatRoad, InclinedRoad, OscillatingRoad, SplitMuRoad
-
-
-def _planar(road) -> bool:
-    """Roads whose normal is the same everywhere (possibly moving in time): the contact is closed form."""
-    if type(road) is SplitMuRoad:
-        return _planar(road.base)
-    return type(road) in (FlatRoad, InclinedRoad, OscillatingRoad)
 
 
 def contact_point(road, r_0: V3, e_axis: V3, t) -> ContactPoint:
     """The spec's contact point of a wheel centred at r_0 with axis e_axis on `road` at time t.
 
-    On a plane (`FlatRoad`, `InclinedRoad`, `OscillatingRoad`, a split-mu plane)
+    On a plane (`road.planar`: flat, inclined, oscillating, a split-mu plane)
     delta_0 = lam d with lam = (p - r_0).e_n / (d.e_n) for any road point p: closed
     form. Other roads go through `contact.elastic_contact` (Newton on the spec's
-    tangency conditions).
+    tangency conditions, derivatives by the implicit function theorem).
     """
-    if not _planar(road):
+    if not road.planar:
         return elastic_contact(road, r_0, e_axis, t)
     p = V3(r_0.x, road.height(r_0.x, r_0.z, t), r_0.z)
     e_n = road.normal(r_0.x, r_0.z, t)

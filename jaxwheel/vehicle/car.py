@@ -326,7 +326,7 @@ class Vehicle(AbstractVehicle):
         return jnp.concatenate(times, axis=-1) if times else None
 
     def valid(self):
-        ok = traced_valid(self.chassis, CHASSIS_BOUNDS) & traced_valid(self, VEHICLE_BOUNDS)
+        ok = traced_valid(self.chassis, CHASSIS_BOUNDS) & traced_valid(self, VEHICLE_BOUNDS) & self.road.valid()
         for c in self.corners:
             ok = ok & corner_valid(c)
         return ok

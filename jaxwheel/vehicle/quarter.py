@@ -181,6 +181,7 @@ class QuarterCar(AbstractVehicle):
             & traced_valid(self.suspension, SUSPENSION_BOUNDS)
             & traced_valid(self.joint, JOINT_BOUNDS)
             & traced_valid(self.wheel, BODY_BOUNDS)
+            & self.road.valid()
         )
 
     def check(self) -> None:
