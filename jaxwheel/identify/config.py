@@ -2,7 +2,8 @@
 
     description = "..."
     [fit]      parameters (list), optimizer ('lm', 'gauss-newton', 'adam', 'lbfgs'), steps,
-               starts, seed, mu_S_ratio = [lo, hi], learning_rate, known_noise, rel_se_max
+               starts, seed, mu_S_ratio = [lo, hi], learning_rate, gradient ('forward',
+               'reverse': how adam and lbfgs differentiate), known_noise, rel_se_max
     [fit.start]   {name = value}: centre of the random starts (default: the fixed sections)
     [fit.bounds]  {name = [lo, hi]}: range the starts are drawn from (log-uniform)
     [truth]    {name = value}: true values, when known (shown in the report)
@@ -26,11 +27,11 @@ from .. import config as simconfig
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .data import Run, read_measurements
-from .lsq import OPTIMIZERS
+from .lsq import GRADIENTS, OPTIMIZERS
 from .params import FITTABLE, Parametrisation, base_values
 
 FIT_KEYS = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": 8, "seed": 0, "mu_S_ratio": [0.2, 1.0],
-            "learning_rate": 0.05, "known_noise": False, "rel_se_max": 0.5, "start": {}, "bounds": {}}
+            "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {}, "bounds": {}}
 RUN_KEYS = ("name", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
 SECTIONS = ("description", "fit", "truth", "joint", "body", "world", "solver", "output", "runs")
@@ -46,6 +47,7 @@ class FitConfig:
     starts: int
     seed: int
     learning_rate: float
+    gradient: str
     known_noise: bool
     rel_se_max: float
     start: dict
@@ -109,6 +111,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(FITTABLE)}")
     if fit["optimizer"] not in OPTIMIZERS:
         raise ValueError(f"{where}: [fit] optimizer = {fit['optimizer']!r}: choose one of {', '.join(OPTIMIZERS)}")
+    if fit["gradient"] not in GRADIENTS:
+        raise ValueError(f"{where}: [fit] gradient = {fit['gradient']!r}: choose one of {', '.join(GRADIENTS)}")
     for k in ("steps", "starts", "seed"):
         v = fit[k]
         if not isinstance(v, int) or isinstance(v, bool) or v < (0 if k == "seed" else 1):
@@ -174,6 +178,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     centre = {**{k: v for k, v in base_values(wheel).items() if k in params}, **start}
     return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
                      starts=fit["starts"], seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
+                     gradient=fit["gradient"],
                      known_noise=fit["known_noise"], rel_se_max=float(fit["rel_se_max"]), start=centre,
                      bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
                      max_steps=int(solver["max_steps"]), output_directory=Path(out["directory"]),

@@ -13,19 +13,15 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
-import optimistix as optx
 
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
 from ..wheel import SlippingWheel
 from .data import Run
+from . import optimisers as opt
+from .optimisers import OPTIMIZERS
 from .params import Parametrisation, apply
 from .solve import observe
-
-OPTIMIZERS = ("lm", "gauss-newton", "adam", "lbfgs")
-"""'lm' (optimistix Levenberg-Marquardt) and 'gauss-newton' use forward-mode Jacobians of
-the residuals; 'adam' and 'lbfgs' (optax) reverse-mode gradients of the loss."""
 
 _FAILED = 1e6
 """Residual scale of a run whose solve failed (the step is then rejected)."""
@@ -166,112 +162,84 @@ def loss_and_grad(problem: Problem, theta):
     return jax.value_and_grad(lambda th: problem.loss(th, "reverse"))(theta)
 
 
-# ---------------------------------------------------------------------- optimisers
+# ---------------------------------------------------------------------- batched evaluations
+# Every start in lockstep, vmapped: the optimisers call these from Python. The data enter
+# with one copy per start (`per_start`), so one compiled function serves many starts on
+# one data set (`fit`) and one start on each of many data sets (`fit_datasets`) alike:
+# each is compiled once per problem shape and number of starts, whatever the optimiser.
 
 
-def _report(progress, k, loss):
-    if progress is not None:
-        jax.debug.callback(lambda k, l: progress(int(k), float(np.min(l))), k, loss)
+def stack_data(problems: list[Problem]) -> Problem:
+    """One problem whose data (measurements and weights) carry a leading axis, one entry per
+    problem: the problems must differ in their data only (same runs, signals, grids, wheel)."""
+    first = problems[0]
+    # everything but the data: array leaves and structure (static fields: signals, parameters, solver)
+    rest = lambda p: jax.tree_util.tree_flatten(eqx.tree_at(lambda q: (q.meas, q.sqrtw), p, (0.0, 0.0)))
+    leaves0, tree0 = rest(first)
+    for k, p in enumerate(problems[1:], 1):
+        leaves, tree = rest(p)
+        if tree != tree0 or p.meas.shape != first.meas.shape or not all(
+                np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, leaves0)):
+            raise ValueError(f"stack_data: problem {k} differs from problem 0 in more than its data "
+                             "(measurements and weights)")
+    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), first,
+                       (jnp.stack([p.meas for p in problems]), jnp.stack([p.sqrtw for p in problems])))
 
 
-def _least_squares_path(problem: Problem, solver, steps: int, progress=None):
-    """theta0 -> (history of accepted theta (steps+1, P), losses (steps+1,), trial thetas (steps, P), n_steps)."""
-    fn = lambda y, args: (problem.residuals(y, "forward"), None)  # (residuals, aux) as optimistix expects
-    options, tags = {"jac": "fwd"}, frozenset()
-
-    def run(theta0):
-        f_struct, aux_struct = jax.eval_shape(lambda y: fn(y, None), theta0)
-        state = solver.init(fn, theta0, None, options, f_struct, aux_struct, tags)
-        loss0 = 0.5 * jnp.sum(fn(theta0, None)[0] ** 2)
-
-        # the solver state holds a jaxpr (static): carry only its arrays through the loop
-        dyn0, static = eqx.partition(state, eqx.is_array)
-
-        def body(carry, _):
-            y, dyn, done, n = carry
-            state = eqx.combine(dyn, static)
-
-            def go(operand):
-                y, dyn = operand
-                y_new, state_new, _ = solver.step(fn, y, None, options, eqx.combine(dyn, static), tags)
-                return y_new, eqx.filter(state_new, eqx.is_array)
-
-            trial = state.y_eval
-            y_new, dyn_new = jax.lax.cond(done, lambda o: o, go, (y, dyn))
-            state_new = eqx.combine(dyn_new, static)
-            term, _ = solver.terminate(fn, y_new, None, options, state_new, tags)
-            loss = jnp.where(state_new.first_step, loss0, 0.5 * jnp.sum(state_new.f_info.residual ** 2))
-            _report(progress, n, loss)
-            return (y_new, dyn_new, done | term, n + (~done).astype(int)), (y_new, loss, trial)
-
-        (y, dyn, done, n), (ys, losses, trials) = jax.lax.scan(
-            body, (theta0, dyn0, jnp.array(False), jnp.array(0)), None, length=steps)
-        # step 1 only evaluates theta0; losses[k] is the loss at the accepted theta after k+1 steps
-        losses = jnp.where(jnp.arange(steps) == 0, loss0, losses)
-        # the Jacobian at the last accepted point, already linearised by the solver: reused for
-        # the covariance, so no second forward-mode compilation
-        J = eqx.combine(dyn, static).f_info.jac.as_matrix()
-        return (jnp.concatenate([theta0[None], ys]), jnp.concatenate([loss0[None], losses]), trials, n, J)
-
-    return run
+def per_start(problem: Problem, starts: int) -> Problem:
+    """The problem with one copy of its data per start (unchanged when it has them already)."""
+    if problem.meas.ndim == 4:
+        if problem.meas.shape[0] != starts:
+            raise ValueError(f"the problem holds {problem.meas.shape[0]} data sets, but {starts} starts were given")
+        return problem
+    tile = lambda a: jnp.broadcast_to(a, (starts,) + a.shape)
+    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (tile(problem.meas), tile(problem.sqrtw)))
 
 
-def _optax_path(problem: Problem, name: str, steps: int, learning_rate: float, progress=None):
-    loss = lambda th: problem.loss(th, "reverse")
-    if name == "adam":
-        opt = optax.adam(learning_rate)
-        vg = jax.value_and_grad(loss)
+def _each(problem, fn, thetas):
+    def one(th, meas, sqrtw):
+        return fn(eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (meas, sqrtw)), th)
 
-        def run(theta0):
-            def body(carry, k):
-                th, st = carry
-                value, g = vg(th)
-                _report(progress, k, value)
-                upd, st = opt.update(g, st, th)
-                th_new = optax.apply_updates(th, upd)
-                return (th_new, st), (th_new, value)
-
-            (th, _), (ths, values) = jax.lax.scan(body, (theta0, opt.init(theta0)), jnp.arange(steps))
-            final = loss(th)
-            losses = jnp.concatenate([values, final[None]])
-            return jnp.concatenate([theta0[None], ths]), losses, ths, jnp.array(steps), None
-
-        return run
-    opt = optax.lbfgs()
-    vg = optax.value_and_grad_from_state(loss)
-
-    def run(theta0):
-        def body(carry, k):
-            th, st = carry
-            value, g = vg(th, state=st)
-            _report(progress, k, value)
-            g = jnp.where(jnp.isfinite(g), g, 0.0)
-            upd, st = opt.update(g, st, th, value=value, grad=g, value_fn=loss)
-            th_new = optax.apply_updates(th, upd)
-            return (th_new, st), (th_new, value)
-
-        (th, _), (ths, values) = jax.lax.scan(body, (theta0, opt.init(theta0)), jnp.arange(steps))
-        final = loss(th)
-        return jnp.concatenate([theta0[None], ths]), jnp.concatenate([values, final[None]]), ths, jnp.array(steps), None
-
-    return run
+    return jax.vmap(one)(thetas, problem.meas, problem.sqrtw)
 
 
-def optimiser_path(problem: Problem, optimizer: str = "lm", *, steps: int = 40, learning_rate: float = 0.05,
-                   rtol: float = 1e-10, atol: float = 1e-12, progress=None):
-    """A function theta0 (P,) -> (thetas (steps+1, P), losses (steps+1,), trial thetas, steps taken, J).
+@eqx.filter_jit
+def _batch_linearise(problem, thetas):
+    def fn(pb, th):
+        both = lambda t: (lambda r: (r, r))(pb.residuals(t, "forward"))
+        J, r = jax.jacfwd(both, has_aux=True)(th)
+        return r, J
 
-    thetas[0] is the start, losses[k] the loss at thetas[k]. The trial points are
-    every parameter vector the optimiser evaluated (for constraint checks). J is the
-    residual Jacobian at the last accepted point for 'lm' and 'gauss-newton', else None.
-    """
-    if optimizer == "lm":
-        return _least_squares_path(problem, optx.LevenbergMarquardt(rtol=rtol, atol=atol), steps, progress)
-    if optimizer == "gauss-newton":
-        return _least_squares_path(problem, optx.GaussNewton(rtol=rtol, atol=atol), steps, progress)
-    if optimizer in ("adam", "lbfgs"):
-        return _optax_path(problem, optimizer, steps, learning_rate, progress)
-    raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
+    return _each(problem, fn, thetas)
+
+
+@eqx.filter_jit
+def _batch_value_and_grad_reverse(problem, thetas):
+    return _each(problem, lambda pb, th: jax.value_and_grad(lambda t: pb.loss(t, "reverse"))(th), thetas)
+
+
+def batch_linearise(problem: Problem, thetas):
+    """Residuals (S, N) and their forward-mode Jacobian (S, N, P) at thetas (S, P), in one pass
+    (`problem` with one data set, or `stack_data` of S)."""
+    thetas = jnp.asarray(thetas, dtype=float)
+    return _batch_linearise(per_start(problem, thetas.shape[0]), thetas)
+
+
+GRADIENTS = ("forward", "reverse")
+"""How 'adam' and 'lbfgs' get the loss gradient: 'forward' as J^T r from the forward-mode
+Jacobian (`batch_linearise`: cheap for a few parameters), 'reverse' by reverse mode through
+the solve (`RecursiveCheckpointAdjoint`)."""
+
+
+def batch_value_and_grad(problem: Problem, thetas, gradient: str = "forward"):
+    """Loss (S,) and gradient (S, P) at thetas (S, P)."""
+    thetas = jnp.asarray(thetas, dtype=float)
+    if gradient == "forward":
+        r, J = batch_linearise(problem, thetas)
+        return 0.5 * jnp.sum(r * r, axis=1), jnp.einsum("snp,sn->sp", J, r)
+    if gradient == "reverse":
+        return _batch_value_and_grad_reverse(per_start(problem, thetas.shape[0]), thetas)
+    raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
 
 
 # ---------------------------------------------------------------------- uncertainty
@@ -295,7 +263,7 @@ class Uncertainty:
 
 
 def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_max: float = 0.5,
-                rel_sv_min: float = 1e-7, corr_max: float = 0.9999, jac=None) -> Uncertainty:
+                rel_sv_min: float = 1e-7, corr_max: float = 0.9999, jac=None, res=None) -> Uncertainty:
     """Standard errors, correlation and identifiability at theta.
 
     cov(theta) = sigma2 (J^T J)^+ with J = d residuals / d theta (forward mode), mapped
@@ -304,10 +272,11 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
     values (columns scaled by |p|) have a direction below `rel_sv_min` that involves
     it (no sensitivity: the data cannot move the loss), when its relative standard
     error exceeds `rel_se_max`, or when it is correlated beyond `corr_max` with another.
+    `jac`, `res`: the Jacobian and residuals at theta, when the caller has them already.
     """
     theta = jnp.asarray(theta)
     J = np.asarray(jacobian(problem, theta) if jac is None else jac)
-    r = np.asarray(residuals(problem, theta))
+    r = np.asarray(residuals(problem, theta) if res is None else res)
     G = np.asarray(jax.jacfwd(problem.param.physical_vector)(theta))
     p = np.asarray(problem.param.physical_vector(theta))
     names = problem.param.names
@@ -374,68 +343,72 @@ class FitResult:
     theta_history: np.ndarray
     """Accepted theta of every start and iteration (starts, steps+1, P)."""
     trial_history: np.ndarray
-    """Every theta the optimiser evaluated (starts, steps, P)."""
+    """Every theta the model was evaluated at (starts, evaluations, P)."""
     fitted_all: np.ndarray
     """Final physical parameters of every start (starts, P)."""
     starts_all: np.ndarray
     """Physical start values (starts, P)."""
     optimizer: str
     wall_time: float
-    """Seconds for the multi-start optimisation (compilation included on the first call of a shape)."""
+    """Seconds for the multi-start optimisation (compilation included on the first call of a shape;
+    the uncertainty analysis not included)."""
     uncertainty: Uncertainty | None
     theta: np.ndarray
     """Best unconstrained parameters."""
     jacobian: np.ndarray | None = None
     """d residuals / d theta at `theta` (forward mode), when the optimiser or the uncertainty computed it."""
+    iterations: np.ndarray | None = None
+    """Iterations every start took before it met the termination test (or the step limit)."""
+    evaluations: int = 0
+    """Batched model evaluations (each one evaluates all starts; line-search trials included)."""
+    gradient: str = "forward"
+    """How derivatives were taken (forward or reverse mode)."""
 
 
-@eqx.filter_jit
-def _multistart(problem, theta0s, *, optimizer, steps, learning_rate, progress):
-    path = optimiser_path(problem, optimizer, steps=steps, learning_rate=learning_rate, progress=progress)
-    return jax.vmap(path)(theta0s)
-
-
-def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
-        known_noise: bool = False, rel_se_max: float = 0.5, with_uncertainty: bool = True,
-        progress=None) -> FitResult:
-    """Fit from many starts at once (vmapped), keep the best by final loss.
-
-    **Arguments:**
-
-    - `problem`: the `Problem`.
-    - `theta0s`: unconstrained starts, shape (starts, P) (see `Parametrisation.sample_starts`).
-    - `optimizer`: one of `OPTIMIZERS`; `steps`: its iterations; `learning_rate`: for adam.
-    - `known_noise`: the weights are 1/sigma^2 of known noise (covariance not rescaled).
-    - `progress`: None, or a callable(iteration, loss) called from inside the loop at every
-      iteration of every start (a static argument: give the same object to reuse the compilation).
-
-    **Returns:**
-
-    A `FitResult`.
-    """
-    theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
+def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress):
+    if optimizer not in OPTIMIZERS:
+        raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
+    if gradient not in GRADIENTS:
+        raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
+    if not (isinstance(steps, int) and steps >= 1):
+        raise ValueError(f"steps = {steps!r}: must be an integer >= 1")
+    if theta0s.shape[1] != problem.param.size:
+        raise ValueError(f"theta0s has {theta0s.shape[1]} columns, the problem fits {problem.param.size} "
+                         f"parameters {list(problem.param.names)}")
+    problem = per_start(problem, theta0s.shape[0])
     t0 = time.perf_counter()
-    ths, losses, trials, n, J = jax.block_until_ready(
-        _multistart(problem, theta0s, optimizer=optimizer, steps=steps, learning_rate=float(learning_rate),
-                    progress=progress))
+    if optimizer in ("lm", "gauss-newton"):
+        path = opt.least_squares(lambda th: _batch_linearise(problem, th), theta0s, method=optimizer, steps=steps,
+                                 rtol=rtol, atol=atol, progress=progress)
+    else:
+        vg = lambda th: batch_value_and_grad(problem, th, gradient)
+        if optimizer == "adam":
+            path = opt.adam(vg, theta0s, steps=steps, learning_rate=learning_rate, progress=progress)
+        else:
+            path = opt.lbfgs(vg, theta0s, steps=steps, rtol=rtol, atol=atol, progress=progress)
     wall = time.perf_counter() - t0
-    losses = np.asarray(losses)
+    if path.jacobian is None:  # gradient optimisers: one linearisation at every end point (same compiled shape)
+        r, J = _batch_linearise(problem, jnp.asarray(path.thetas[:, -1]))
+        path.residuals, path.jacobian = np.asarray(r), np.asarray(J)
+    return path, wall
+
+
+def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise, rel_se_max, with_uncertainty):
+    """The FitResult of the starts `keep` (indices into the path), the best of them by final loss."""
+    ths, losses = path.thetas[keep], path.losses[keep]
     final = losses[:, -1]
     final = np.where(np.isfinite(final), final, np.inf)
     best = int(np.argmin(final))
     phys = jax.vmap(problem.param.physical_vector)
-    fitted_all = np.asarray(phys(ths[:, -1]))
-    starts_all = np.asarray(phys(theta0s))
+    fitted_all = np.asarray(phys(jnp.asarray(ths[:, -1])))
+    starts_all = np.asarray(phys(jnp.asarray(theta0s)[keep]))
     tol_loss = final[best] * 1e-3 + 1e-12 * problem.n_residuals
     agree = int(np.sum((final <= final[best] + tol_loss)
                        & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1)))
     theta = np.asarray(ths[best, -1])
-    unc = None
-    J = None if J is None else np.asarray(J[best])
-    if with_uncertainty:
-        if J is None:
-            J = np.asarray(jacobian(problem, jnp.asarray(theta)))
-        unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J)
+    J, r = path.jacobian[keep][best], path.residuals[keep][best]
+    unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J, res=r) \
+        if with_uncertainty else None
     names = problem.param.names
     return FitResult(
         names=names,
@@ -446,13 +419,66 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
         agree=agree,
         best=best,
         history=losses[best],
-        theta_history=np.asarray(ths),
-        trial_history=np.asarray(trials),
+        theta_history=ths,
+        trial_history=path.trials[keep],
         fitted_all=fitted_all,
         starts_all=starts_all,
         optimizer=optimizer,
         wall_time=wall,
         uncertainty=unc,
         theta=theta,
-        jacobian=J,
+        jacobian=np.asarray(J),
+        iterations=path.iterations[keep],
+        evaluations=path.evaluations,
+        gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",
     )
+
+
+def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
+        gradient: str = "forward", rtol: float = 1e-6, atol: float = 1e-6, known_noise: bool = False,
+        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None) -> FitResult:
+    """Fit from many starts at once (vmapped, in lockstep), keep the best by final loss.
+
+    **Arguments:**
+
+    - `problem`: the `Problem`.
+    - `theta0s`: unconstrained starts, shape (starts, P) (see `Parametrisation.sample_starts`).
+    - `optimizer`: one of `OPTIMIZERS`; `steps`: at most this many iterations (adam runs all
+      of them; the others stop once every start meets the termination test of
+      `jaxwheel.identify.optimisers` with `rtol`, `atol`: theta (log-parameters, so about
+      relative changes) and every residual (in units of its weight) moved by less than
+      atol + rtol |value|).
+    - `learning_rate`: for adam; `gradient`: for adam and lbfgs, one of `GRADIENTS`.
+    - `known_noise`: the weights are 1/sigma^2 of known noise (covariance not rescaled).
+    - `progress`: None, or a callable(iteration, best loss) called after every iteration.
+
+    **Returns:**
+
+    A `FitResult`.
+    """
+    theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
+    if problem.meas.ndim != 3:
+        raise ValueError("fit: the problem holds several data sets (stack_data); use fit_datasets")
+    path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress)
+    return _result(problem, path, np.arange(theta0s.shape[0]), wall, theta0s, optimizer, gradient, known_noise,
+                   rel_se_max, with_uncertainty)
+
+
+def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", steps: int = 40,
+                 learning_rate: float = 0.05, gradient: str = "forward", rtol: float = 1e-6, atol: float = 1e-6,
+                 known_noise: bool = False, rel_se_max: float = 0.5, progress=None) -> list[FitResult]:
+    """Fit each of many data sets of the same runs (noise realisations, bootstrap resamples)
+    from one start each, all in lockstep: `fit`'s compiled code serves when len(problems)
+    equals its number of starts.
+
+    **Arguments:** `problems` that differ only in their data (see `stack_data`); `theta0s`
+    (P,) or (len(problems), P); the rest as for `fit`.
+
+    **Returns:** one single-start `FitResult` per problem, each with its own uncertainty.
+    """
+    K = len(problems)
+    theta0s = jnp.broadcast_to(jnp.asarray(theta0s, dtype=float), (K, problems[0].param.size))
+    path, wall = _optimise(stack_data(problems), theta0s, optimizer, steps, learning_rate, gradient, rtol, atol,
+                           progress)
+    return [_result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
+            for k, p in enumerate(problems)]

@@ -12,7 +12,9 @@ from .lsq import FitResult, Problem, fit, predict
 
 
 class _Progress:
-    """tqdm bar over the optimiser iterations, showing the best loss so far (called from inside jit)."""
+    """tqdm bar over the optimiser iterations, showing the best loss so far (called by the
+    optimiser's Python loop after every iteration; it stops short of `steps` when the fit
+    terminates early)."""
 
     def __init__(self, steps: int, enabled: bool = True):
         self.steps, self.enabled, self.bar, self.best, self.last = steps, enabled, None, np.inf, -1
@@ -32,11 +34,8 @@ class _Progress:
 
     def close(self):
         if self.bar is not None:
-            self.bar.update(self.steps - 1 - self.last)
+            self.bar.refresh()
             self.bar.close()
-
-    def __hash__(self):  # static argument of the jitted fit: identity is enough
-        return id(self)
 
 
 def run_fit(cfg: FitConfig, *, progress: bool = True) -> tuple[Problem, FitResult]:
@@ -45,7 +44,7 @@ def run_fit(cfg: FitConfig, *, progress: bool = True) -> tuple[Problem, FitResul
     bar = _Progress(cfg.steps, progress)
     try:
         result = fit(problem, theta0s, optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
-                     known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max, progress=bar if progress else None)
+                     gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max, progress=bar if progress else None)
     finally:
         bar.close()
     return problem, result

@@ -10,13 +10,18 @@ torque positive):
 - `sideslip`: rolling at 3 m/s, launched 0.3 rad off its heading.
 """
 
+import dataclasses
+
+import jax
 import numpy as np
 
-from ..simulate import simulate
+from ..simulate import simulate_batch
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .data import Measurements, Run
+from .lsq import _torque_table
+from .solve import split_signal
 
 TRUTH = dict(mu_A=0.9, mu_S=0.6, sAdhesion=0.05, sSlide=0.15, vAdhesion_min=0.05, vSlide_min=0.15)
 """Slip-law parameters the synthetic data are generated with."""
@@ -65,31 +70,56 @@ def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 
 
     Noise: Gaussian, standard deviation `noise` times the standard deviation of
     each signal over its run (so 0.01 is "1 % noise"); the runs carry that sigma,
-    so the default weights are 1/sigma^2.
+    so the default weights are 1/sigma^2 (see `add_noise`).
     """
     wheel = wheel if wheel is not None else reference_wheel(**(truth or {}))
     table = table if table is not None else manoeuvres(duration)
-    rng = np.random.default_rng(seed)
+    names = list(names or table)
     ts = np.linspace(0.0, duration, n_samples)
+    # all manoeuvres in one batched solve: their torques as piecewise-linear tables of one
+    # length (a constant becomes a flat table whose points lie after the run), and only the
+    # measured variables kept
+    n = max(2, *(np.size(getattr(table[k][1], "times", ())) for k in names))
+    tabs = [_torque_table(table[k][1], duration, n) for k in names]
+    tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
+    w = SlippingWheel(wheel.joint, wheel.body, wheel.g, wheel.n, tau=tau)
+    states = [initial_state(wheel, **table[k][0]) for k in names]
+    state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
+    outputs = tuple(dict.fromkeys(split_signal(sig)[0] for k in names for sig in table[k][2]))
+    tr = simulate_batch(w, state0, ts, rtol=1e-10, atol=1e-10, outputs=outputs)
     runs = []
-    for name in names or table:
-        init, tau, signals = table[name]
-        w = SlippingWheel(wheel.joint, wheel.body, wheel.g, wheel.n, tau=tau)
-        tr = simulate(w, initial_state(w, **init), ts, rtol=1e-10, atol=1e-10)
-        if int(tr.status) != 0:
-            raise RuntimeError(f"manoeuvre {name}: {tr.messages()[0]}")
+    for i, name in enumerate(names):
+        if int(tr.status[i]) != 0:
+            raise RuntimeError(f"manoeuvre {name}: {tr.messages()[i]}")
+        init, tau_i, signals = table[name]
+        data = {}
+        for sig in signals:
+            base, comp = split_signal(sig)
+            v = np.asarray(getattr(tr, base))[i]
+            data[sig] = v if comp is None else v[:, comp]
+        runs.append(Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau_i,
+                        signals=signals))
+    return add_noise(runs, noise, seed)
+
+
+def add_noise(runs: list[Run], noise: float, seed: int = 0) -> list[Run]:
+    """The runs with Gaussian noise of `noise` times each signal's standard deviation over its
+    run added (a new realisation per seed, without simulating again), and that sigma set as
+    the known noise; a signal that stays constant (0) gets no noise and weight 1."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for r in runs:
         data, sigma, weights = {}, {}, {}
-        for s in signals:
-            base, _, comp = s.rpartition("_") if s.startswith(("v_0_", "w_0_")) else (s, "", "")
-            v = np.asarray(getattr(tr, base))[:, "xyz".index(comp)] if comp else np.asarray(getattr(tr, s))
+        for sig in r.signals:
+            v = np.asarray(r.data.signals[sig])
             sd = float(np.std(v))
             if sd > 1e-9 * (1.0 + float(np.max(np.abs(v)))):
                 if noise > 0:
-                    sigma[s] = noise * sd
-            else:  # a signal that stays constant (0): no variance to weight by, no noise to add
+                    sigma[sig] = noise * sd
+            else:  # no variance to weight by, no noise to add
                 sd = 0.0
-                weights[s] = 1.0
-            data[s] = v + rng.normal(0.0, 1.0, v.shape) * noise * sd
-        runs.append(Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau,
-                        signals=signals, sigma=sigma, weights=weights))
-    return runs
+                weights[sig] = 1.0
+            data[sig] = v + rng.normal(0.0, 1.0, v.shape) * noise * sd
+        out.append(dataclasses.replace(r, data=Measurements(r.data.times, data, r.data.source), sigma=sigma,
+                                       weights=weights))
+    return out
