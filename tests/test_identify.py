@@ -1,9 +1,14 @@
 """Tire identification: recovery, coverage, identifiability, constraints, derivatives, data files.
 
-One problem shape serves every fit here (4 runs x 51 samples x 5 signals, the
-four slip-law parameters, LM with STEPS iterations from 2 starts), so the fit is
-compiled once per session; the data of the runs change, the compiled code does not.
+Cost: every fit here has one shape (4 runs x 51 samples x 5 signals, the four slip-law
+parameters, S = 4 starts or data sets in lockstep), so the model evaluation the optimisers
+call (`batch_linearise`: residuals and forward-mode Jacobian) is compiled once per session
+and serves the multi-start fits, the coverage study (`fit_datasets`: one data set per
+lockstep slot), the finite-difference checks and every optimiser. The fits stop early
+(`fit`'s termination test) instead of running a fixed number of steps.
 """
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -24,91 +29,150 @@ N_SAMPLES = 51
 DURATION = 1.0
 BASE = syn.reference_wheel(mu_A=0.8, mu_S=0.6, sAdhesion=0.04, sSlide=0.12)
 PARAM = idf.Parametrisation(NAMES, idf.base_values(BASE))
-# two starts 30 % off the truth in every parameter, in both directions
-STARTS = np.stack([PARAM.unconstrained({k: v * f for k, v in TRUTH.items()}) for f in (1.3, 0.7)])
+THETA_TRUE = PARAM.unconstrained(TRUTH)
+# four starts, every parameter 30 % off the truth, in several directions (mu_S / mu_A stays <= 1)
+FACTORS = np.array([[1.3, 1.3, 1.3, 1.3], [0.7, 0.7, 0.7, 0.7], [1.3, 0.7, 1.3, 0.7], [1.3, 1.3, 0.7, 1.3]])
+STARTS = np.stack([PARAM.unconstrained({k: TRUTH[k] * f for k, f in zip(NAMES, fs)}) for fs in FACTORS])
+S = len(STARTS)
+COVERAGE_SEEDS = range(100, 116)
+"""Noise realisations of the coverage study: 16 consecutive seeds, fixed before the study was
+first run and not chosen by its outcome (4 lockstep batches of S data sets)."""
 
 
 def _problem(runs):
     return idf.Problem.build(BASE, runs, PARAM)
 
 
-def _fit(problem, starts=STARTS):
-    return idf.fit(problem, starts, optimizer="lm", steps=STEPS)
+def _fd_residuals(problem, thetas):
+    """Residuals at many points, S at a time, through the session's one compiled evaluation."""
+    thetas = np.asarray(thetas)
+    pad = (-len(thetas)) % S
+    padded = np.concatenate([thetas, np.repeat(thetas[-1:], pad, axis=0)])
+    rs = [np.asarray(idf.batch_linearise(problem, padded[i:i + S])[0]) for i in range(0, len(padded), S)]
+    return np.concatenate(rs)[: len(thetas)]
 
 
 @pytest.fixture(scope="module")
-def rich_runs():
+def clean_runs():
     return syn.generate(noise=0.0, duration=DURATION, n_samples=N_SAMPLES)
 
 
 @pytest.fixture(scope="module")
-def rich_fit(rich_runs):
-    problem = _problem(rich_runs)
-    return problem, _fit(problem)
+def rich_problem(clean_runs):
+    return _problem(clean_runs)
 
 
 @pytest.fixture(scope="module")
-def noisy_fit():
-    runs = syn.generate(noise=0.01, duration=DURATION, n_samples=N_SAMPLES, seed=3)
-    problem = _problem(runs)
-    return problem, _fit(problem)
+def rich_fit(rich_problem):
+    return idf.fit(rich_problem, STARTS, optimizer="lm", steps=STEPS)
+
+
+@pytest.fixture(scope="module")
+def coverage_fits(clean_runs):
+    """One 1 %-noise fit per seed, warm-started at the truth: the coverage of the standard errors
+    is a property of the optimum the estimator finds, and recovery from far starts is tested
+    separately (test_noise_free_recovery_from_starts_30_percent_off)."""
+    problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in COVERAGE_SEEDS]
+    fits = []
+    for i in range(0, len(problems), S):
+        fits += idf.fit_datasets(problems[i:i + S], THETA_TRUE, optimizer="lm", steps=STEPS)
+    return fits
 
 
 def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
-    problem, res = rich_fit
-    for k, n in enumerate(NAMES):
-        # every start recovers every parameter to better than 1 % (in fact far better)
-        np.testing.assert_array_less(np.abs(res.fitted_all[:, k] / TRUTH[n] - 1.0), 1e-2)
-        assert abs(res.fitted[n] / TRUTH[n] - 1.0) < 1e-3, (n, res.fitted[n])
-        assert abs(res.start[n] / TRUTH[n] - 1.0) >= 0.3 - 1e-9
-    assert res.agree == 2
+    res = rich_fit
+    rel = res.fitted_all / np.array([TRUTH[n] for n in NAMES]) - 1.0
+    assert np.all(np.abs(res.starts_all / np.array([TRUTH[n] for n in NAMES]) - 1.0) >= 0.3 - 1e-9)
+    for n in NAMES:  # the multi-start result: far better than the required 1 %
+        assert abs(res.fitted[n] / TRUTH[n] - 1.0) < 1e-4, (n, res.fitted[n])
+    # Every start that agrees with the best is within 1 % of the truth, and most starts do; the
+    # others sit in real local minima (burnout: the slip-to-rolling transition time is strongly
+    # non-convex in mu_S and sSlide) whose loss is at least 1e6 times the best.
+    agreeing = np.all(np.abs(res.fitted_all / res.fitted_all[res.best] - 1) <= 0.01, axis=1)
+    assert res.agree == agreeing.sum() >= S // 2, (res.agree, res.losses)
+    assert np.all(np.abs(rel[agreeing]) < 1e-2)
+    assert np.all(res.losses[~agreeing] > 1e6 * res.loss)
     assert res.history[-1] < 1e-6 * res.history[0]
     assert all(res.uncertainty.identifiable)
+    assert np.all(res.iterations < STEPS)  # stopped by the termination test, not the step limit
 
 
-def test_observe_matches_simulate(rich_fit):
-    """The identification solve (its own adjoint) reproduces simulate's signals, which made the data:
-    at the truth every residual (model - data) / std(data) is below 1e-4 (the fit solves at
-    rtol = atol = 1e-8, the data at 1e-10)."""
-    problem, _ = rich_fit
-    r = np.asarray(residuals(problem, jnp.asarray(PARAM.unconstrained(TRUTH))))
-    assert r.size == 4 * 5 * N_SAMPLES and np.count_nonzero(r) > 0.5 * problem.n_residuals
+def test_observe_matches_simulate(rich_problem):
+    """The identification residuals (simulate's solve with ForwardMode, fit tolerances rtol =
+    atol = 1e-8) reproduce the data simulate made at 1e-10: at the truth every residual
+    (model - data) / std(data) is below 1e-4."""
+    r = _fd_residuals(rich_problem, [THETA_TRUE])[0]
+    assert r.size == 4 * 5 * N_SAMPLES and np.count_nonzero(r) > 0.5 * rich_problem.n_residuals
     assert np.max(np.abs(r)) < 1e-4
 
 
-def test_noise_coverage_within_two_standard_errors(noisy_fit):
-    problem, res = noisy_fit
-    u = res.uncertainty
-    z = np.array([abs(res.fitted[n] - TRUTH[n]) / u.se[k] for k, n in enumerate(NAMES)])
-    rel_se = u.se / np.abs(u.values)
-    assert np.all(np.isfinite(z)) and all(u.identifiable)
-    assert np.all(rel_se < 0.05) and np.all(rel_se > 1e-5)  # informative, not absurdly confident
-    # "about two standard errors": with this seed z = (1.8, 2.5, 1.6, 2.2)
-    assert np.all(z < 3.0), z
-    # sigma^2 from the residuals matches the 1 % noise the weights assume (1/sigma^2 of it)
-    assert 0.8 < u.sigma2 < 1.25
-    assert np.all(np.abs(np.diag(u.corr) - 1) < 1e-12) and np.all(np.abs(u.corr) <= 1 + 1e-12)
+def test_noise_coverage_within_two_standard_errors(coverage_fits):
+    """With 1 % noise the truth lies within two reported standard errors about 95 % of the time.
+
+    16 realisations x 4 parameters = 64 standardised errors z = (fitted - truth) / SE. If the
+    SEs are right, z ~ N(0, 1): P(|z| < 2) = 0.954 and P(|z| < 1) = 0.683, and with 64 draws
+    the observed fractions lie within 3 binomial standard deviations of those (0.026, 0.058):
+    >= 0.87 within 2 SE and 0.51 .. 0.86 within 1 SE (SEs neither too small nor inflated).
+    The mean of z per parameter (16 draws) is within 3 / sqrt(16) of 0: no bias.
+    """
+    z = np.array([[(f.fitted[n] - TRUTH[n]) / f.uncertainty.se[k] for k, n in enumerate(NAMES)]
+                  for f in coverage_fits])
+    assert z.shape == (16, 4) and np.all(np.isfinite(z))
+    for f in coverage_fits:
+        u = f.uncertainty
+        assert all(u.identifiable)
+        rel_se = u.se / np.abs(u.values)
+        assert np.all(rel_se < 0.05) and np.all(rel_se > 1e-5)  # informative, not absurdly confident
+        # sigma^2 from the residuals matches the 1 % noise the weights assume (1/sigma^2 of it)
+        assert 0.8 < u.sigma2 < 1.25
+        assert np.all(np.abs(np.diag(u.corr) - 1) < 1e-12) and np.all(np.abs(u.corr) <= 1 + 1e-12)
+        assert f.iterations[0] < STEPS
+    within2, within1 = np.mean(np.abs(z) < 2), np.mean(np.abs(z) < 1)
+    assert within2 >= 0.87, (within2, z)
+    assert 0.51 <= within1 <= 0.86, (within1, z)
+    assert np.all(np.abs(z.mean(axis=0)) < 0.75), z.mean(axis=0)
 
 
-def test_constraints_hold_at_every_iterate(rich_fit, noisy_fit):
+def _check_constraints(thetas):
     lo, hi = PARAM.mu_S_ratio
-    for _, res in (rich_fit, noisy_fit):
+    phys = np.asarray(jax.vmap(PARAM.physical_vector)(jnp.asarray(thetas)))
+    p = dict(zip(NAMES, phys.T))
+    assert np.all(np.isfinite(phys))
+    assert np.all(phys > 0)
+    assert np.all(p["sSlide"] > p["sAdhesion"])
+    assert np.all(p["mu_S"] >= lo * p["mu_A"]) and np.all(p["mu_S"] <= hi * p["mu_A"])
+    assert PARAM.constraint_violation(p) == 0.0
+
+
+def test_constraints_hold_at_every_iterate(rich_fit, coverage_fits):
+    """Every accepted iterate and every point the model was evaluated at is a valid wheel."""
+    for res in [rich_fit] + coverage_fits[:S]:
         thetas = np.concatenate([res.theta_history.reshape(-1, len(NAMES)), res.trial_history.reshape(-1, len(NAMES))])
-        assert thetas.shape[0] >= 2 * STEPS
-        phys = np.asarray(jax.vmap(PARAM.physical_vector)(jnp.asarray(thetas)))
-        p = dict(zip(NAMES, phys.T))
-        assert np.all(np.isfinite(phys))
-        assert np.all(phys > 0)
-        assert np.all(p["sSlide"] > p["sAdhesion"])
-        assert np.all(p["mu_S"] >= lo * p["mu_A"]) and np.all(p["mu_S"] <= hi * p["mu_A"])
-        assert PARAM.constraint_violation(p) == 0.0
+        assert thetas.shape[0] >= res.iterations.max()
+        _check_constraints(thetas)
 
 
-def test_unidentifiable_parameters_are_flagged(rich_fit):
+@pytest.mark.parametrize("optimizer, steps, factor", [("gauss-newton", 4, 0.1), ("adam", 4, 0.3), ("lbfgs", 2, 0.3)])
+def test_other_optimisers_keep_constraints_and_descend(rich_problem, optimizer, steps, factor):
+    """Gauss-Newton, Adam and L-BFGS (forward-mode gradients: the same compiled evaluation) on the
+    same problem: a few iterations lower the loss of the best start, and every trial point
+    (line-search trials included) satisfies the constraints. The starts are `factor` off the
+    truth in the directions of STARTS: 30 % for the gradient methods; 10 % for Gauss-Newton, which
+    without damping diverges from 30 % off (benchmarks/identify.py)."""
+    starts = np.stack([PARAM.unconstrained({k: TRUTH[k] * (1 + (f - 1) * factor / 0.3) for k, f in zip(NAMES, fs)})
+                       for fs in FACTORS])
+    res = idf.fit(rich_problem, starts, optimizer=optimizer, steps=steps, learning_rate=0.05)
+    assert res.theta_history.shape == (S, steps + 1, len(NAMES))
+    assert res.trial_history.shape[1] == res.evaluations >= steps
+    assert res.loss < res.history[0]
+    _check_constraints(res.trial_history.reshape(-1, len(NAMES)))
+    _check_constraints(res.theta_history.reshape(-1, len(NAMES)))
+
+
+def test_unidentifiable_parameters_are_flagged():
     """Slow launches keep the thresholds at vAdhesion_min, vSlide_min: sAdhesion, sSlide never act."""
     runs = syn.generate(noise=0.01, duration=DURATION, n_samples=N_SAMPLES, table=syn.slow_launches(DURATION), seed=5)
-    problem = _problem(runs)
-    res = _fit(problem)
+    res = idf.fit(_problem(runs), STARTS, optimizer="lm", steps=STEPS)
     u = res.uncertainty
     flags = dict(zip(NAMES, u.identifiable))
     assert flags == {"mu_A": True, "mu_S": True, "sAdhesion": False, "sSlide": False}, u.reasons
@@ -123,25 +187,25 @@ def test_unidentifiable_parameters_are_flagged(rich_fit):
     assert "NOT IDENTIFIABLE: no sensitivity" in table(res, TRUTH)
 
 
-def test_jacobian_matches_finite_differences(rich_fit):
+def test_jacobian_matches_finite_differences(rich_problem, rich_fit):
     """The forward-mode Jacobian of the residuals through the solve (what LM uses; here the one
     LM returned at its optimum) against central differences, and so the gradient J^T r."""
-    problem, res = rich_fit
-    theta = res.theta
-    J = res.jacobian
+    theta, J = rich_fit.theta, rich_fit.jacobian
+    P = len(NAMES)
     h = 1e-4
-    r = lambda th: np.asarray(residuals(problem, th))
-    for k in range(len(NAMES)):
-        e = h * np.eye(len(NAMES))[k]
-        fd = (r(theta + e) - r(theta - e)) / (2 * h)
-        fd2 = (r(theta + 2 * e) - r(theta - 2 * e)) / (4 * h)
+    E = h * np.eye(P)
+    points = np.concatenate([theta + E, theta - E, theta + 2 * E, theta - 2 * E])
+    r = _fd_residuals(rich_problem, points).reshape(4, P, -1)
+    measured = np.asarray(rich_problem.sqrtw).reshape(-1) > 0
+    for k in range(P):
+        fd = (r[0, k] - r[1, k]) / (2 * h)
+        fd2 = (r[2, k] - r[3, k]) / (4 * h)
         scale = np.max(np.abs(fd))
         assert scale > 0
         # central differences are unreliable at a few samples: near the slip-to-rolling transitions
         # (the friction law's second derivative jumps there) and in the stiff rolling phase (solver
         # noise / h). Where the steps h and 2h agree, the difference quotient is trustworthy and the
         # Jacobian must match it closely (the unreliable samples are left out).
-        measured = np.asarray(problem.sqrtw).reshape(-1) > 0
         good = measured & (np.abs(fd - fd2) < 1e-3 * scale)
         assert good.sum() > 0.75 * measured.sum(), good.sum() / measured.sum()
         err = np.abs(J[good, k] - fd[good])
@@ -149,12 +213,33 @@ def test_jacobian_matches_finite_differences(rich_fit):
 
 
 @pytest.mark.slow
-def test_reverse_mode_gradient_matches_forward_mode(rich_fit):
-    problem, _ = rich_fit
+def test_reverse_mode_gradient_matches_forward_mode(rich_problem):
     theta = jnp.asarray(PARAM.unconstrained({k: v * 1.1 for k, v in TRUTH.items()}))
-    _, g = loss_and_grad(problem, theta)
-    J = np.asarray(jacobian(problem, theta))
-    np.testing.assert_allclose(np.asarray(g), J.T @ np.asarray(residuals(problem, theta)), rtol=1e-6)
+    _, g = loss_and_grad(rich_problem, theta)
+    J = np.asarray(jacobian(rich_problem, theta))
+    np.testing.assert_allclose(np.asarray(g), J.T @ np.asarray(residuals(rich_problem, theta)), rtol=1e-6)
+    thetas = jnp.stack([theta] * S)
+    v_f, g_f = idf.batch_value_and_grad(rich_problem, thetas, "forward")
+    v_r, g_r = idf.batch_value_and_grad(rich_problem, thetas, "reverse")
+    np.testing.assert_allclose(np.asarray(g_r), np.asarray(g_f), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(v_r), np.asarray(v_f), rtol=1e-12)
+
+
+def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs):
+    a = _problem(clean_runs)
+    b = idf.Problem.build(BASE, clean_runs, PARAM, rtol=1e-6)
+    c = _problem(clean_runs[:3] + [dataclasses.replace(clean_runs[3], initial={**clean_runs[3].initial, "vx": 2.0})])
+    for other in (b, c):
+        with pytest.raises(ValueError, match="problem 1 differs from problem 0 in more than its data"):
+            idf.stack_data([a, other])
+    with pytest.raises(ValueError, match="holds 2 data sets, but 4 starts"):
+        idf.lsq.per_start(idf.stack_data([a, a]), 4)
+    with pytest.raises(ValueError, match="optimizer = 'sgd'"):
+        idf.fit(a, STARTS, optimizer="sgd")
+    with pytest.raises(ValueError, match="gradient = 'central'"):
+        idf.fit(a, STARTS, optimizer="adam", gradient="central")
+    with pytest.raises(ValueError, match="theta0s has 3 columns"):
+        idf.fit(a, STARTS[:, :3])
 
 
 # ----------------------------------------------------------------------------- parametrisation (no solves)

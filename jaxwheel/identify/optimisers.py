@@ -59,6 +59,13 @@ class Path:
     """Jacobian at the last accepted iterate (starts, N, P), when the optimiser had it."""
 
 
+def _host(tree):
+    """The arrays of a pytree as NumPy arrays: the compiled updates then always see the same
+    argument types (no weak types from an optimiser's init, no committed device arrays), so
+    they are compiled once."""
+    return jax.tree_util.tree_map(np.asarray, tree)
+
+
 def _tree_where(c, new, old):
     return jax.tree_util.tree_map(lambda a, b: jnp.where(c.reshape(c.shape + (1,) * (a.ndim - c.ndim)), a, b),
                                   new, old)
@@ -193,16 +200,16 @@ def adam(value_and_grad: Callable, theta0s, *, steps: int = 200, learning_rate: 
     """
     opt, update = _adam_update(float(learning_rate))
     th = jnp.asarray(theta0s, dtype=float)
-    st = jax.vmap(opt.init)(th)
+    st = _host(jax.vmap(opt.init)(th))
     thetas, losses = [np.asarray(th)], []
     for k in range(steps):
         v, g = value_and_grad(th)
         losses.append(np.asarray(v))
         if progress is not None:
             progress(k, float(np.min(losses[-1])))
-        g = jnp.where(jnp.isfinite(g), g, 0.0)
-        th, st = update(g, st, th)
-        thetas.append(np.asarray(th))
+        g = np.where(np.isfinite(g), g, 0.0)
+        th, st = _host(update(g, st, th))
+        thetas.append(th)
     losses.append(np.asarray(value_and_grad(th)[0]))
     return _stack_path(thetas, losses, thetas, np.full(th.shape[0], steps), steps + 1)
 
@@ -216,8 +223,12 @@ class _HostLoss:
         self.value_and_grad, self.log, self.shape = None, [], None
 
     def __call__(self, thetas):
-        thetas = np.asarray(thetas).reshape(self.shape)
-        v, g = self.value_and_grad(jnp.asarray(thetas))
+        thetas = np.asarray(thetas, float).reshape(self.shape)
+        # JAX runs callbacks with the default device set and makes the arrays created there
+        # committed to it; either would miss the compiled value_and_grad's cache and compile it
+        # again. So: no default device, and a NumPy array (uncommitted) as the argument.
+        with jax.default_device(None):
+            v, g = self.value_and_grad(thetas)
         v, g = np.asarray(v, float), np.asarray(g, float)
         self.log.append((thetas, v))
         return v, g
@@ -277,13 +288,12 @@ def lbfgs(value_and_grad: Callable, theta0s, *, steps: int = 60, rtol: float = 1
     S, P = th.shape
     opt, step, host = _lbfgs_step(S, P, float(rtol), float(atol))
     host.value_and_grad, host.log = value_and_grad, []
-    st = jax.vmap(opt.init)(th)
-    done = jnp.zeros(S, bool)
+    th, st, done = _host((th, jax.vmap(opt.init)(th), np.zeros(S, bool)))
     n = np.zeros(S, int)
     thetas, losses = [np.asarray(th)], []
     for k in range(steps):
-        active = ~np.asarray(done)
-        th, st, v, done = step(th, st, done)
+        active = ~done
+        th, st, v, done = _host(step(th, st, done))
         n += active
         thetas.append(np.asarray(th))
         losses.append(np.asarray(v))
