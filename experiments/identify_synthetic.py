@@ -6,42 +6,26 @@ brake torque until the wheel locks, a drive-torque ramp from rest, a sideslip ru
 fits the slip-curve parameters from random starts and tabulates the results.
 
     python experiments/identify_synthetic.py                 # table + docs/fit_slip_curve.png
-    python experiments/identify_synthetic.py --compare       # also compare the optimisers (1 % noise)
     python experiments/identify_synthetic.py --write-example # regenerate configs/fit_example_data/*.csv
+
+The optimiser comparison and the cost of the derivatives are benchmarks/identify.py.
 """
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxwheel import identify as idf  # noqa: E402
 from jaxwheel.identify import synthetic as syn  # noqa: E402
-from jaxwheel.identify import lsq as fitmod  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
-
-
-def forward_vs_gradient_cost(problem, theta, repeats=5):
-    """Wall time of one residual evaluation (all runs), one reverse-mode gradient and one forward-mode Jacobian."""
-    out = {}
-    for name, fn in (("forward", lambda: fitmod.residuals(problem, theta)),
-                     ("gradient (reverse)", lambda: fitmod.loss_and_grad(problem, theta)),
-                     ("jacobian (forward)", lambda: fitmod.jacobian(problem, theta))):
-        jax.block_until_ready(fn())
-        t = time.perf_counter()
-        for _ in range(repeats):
-            jax.block_until_ready(fn())
-        out[name] = (time.perf_counter() - t) / repeats
-    return out
 
 
 def run_case(noise, *, names, optimizer, starts, steps, seed, duration, n_samples, spread):
@@ -69,7 +53,6 @@ def main():
     ap.add_argument("--duration", type=float, default=1.0)
     ap.add_argument("--samples", type=int, default=101)
     ap.add_argument("--spread", type=float, default=1.6, help="starts log-uniform in truth/spread .. truth*spread")
-    ap.add_argument("--compare", action="store_true", help="compare lm, gauss-newton, adam, lbfgs at 1 %% noise")
     ap.add_argument("--write-example", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "docs"))
     args = ap.parse_args()
@@ -109,15 +92,9 @@ def main():
     for noise, s in summary.items():
         lines.append(f"| {100 * noise:g} % | {s['wall']:.1f} | {s['agree']}/{s['starts']} | "
                      f"{s['converged']}/{s['starts']} |")
-    problem, res = last
-    cost = forward_vs_gradient_cost(problem, jnp.asarray(res.theta))
-    lines += ["", "| evaluation (4 runs) | wall time (ms) | relative to forward |", "|---|---|---|"]
-    for k, v in cost.items():
-        lines.append(f"| {k} | {1e3 * v:.1f} | {v / cost['forward']:.1f} |")
+    _, res = last
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "fit_synthetic_table.md").write_text("\n".join(lines) + "\n")  # written again with the comparison
-    print("\n".join(lines), flush=True)
     from jaxwheel import viz
 
     true = {**syn.TRUTH}
@@ -125,16 +102,6 @@ def main():
     viz.plot_slip_curve([true, fitted], out / "fit_slip_curve.png", rolling_speed=[0.0, 3.0],
                         labels=["true, r|w|=0", "true, r|w|=3 m/s", "fitted, r|w|=0", "fitted, r|w|=3 m/s"],
                         title=f"slip curve: true vs fitted ({100 * args.noise[-1]:g} % noise)")
-    if args.compare:
-        lines += ["", "| optimiser (1 % noise) | iterations | final loss | max error % | fit wall time (s) | starts agreeing |",
-                  "|---|---|---|---|---|---|"]
-        for opt, steps in (("lm", args.steps), ("lbfgs", 60), ("adam", 200), ("gauss-newton", args.steps)):
-            problem, res, truth, converged = run_case(0.01, names=names, optimizer=opt, starts=args.starts,
-                                                      steps=steps, seed=0, duration=args.duration,
-                                                      n_samples=args.samples, spread=args.spread)
-            err = max(abs(res.fitted[n] / truth[n] - 1) for n in names) * 100
-            lines.append(f"| {opt} | {steps} | {res.loss:.5g} | {err:.3f} | {res.wall_time:.1f} | {res.agree}/{args.starts} |")
-            print(lines[-1], flush=True)
     text = "\n".join(lines)
     print(text)
     (out / "fit_synthetic_table.md").write_text(text + "\n")

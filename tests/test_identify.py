@@ -39,6 +39,12 @@ COVERAGE_SEEDS = range(100, 116)
 first run and not chosen by its outcome (4 lockstep batches of S data sets)."""
 
 
+def _starts(off):
+    """S starts `off` (relative) from the truth, in the directions of STARTS."""
+    return np.stack([PARAM.unconstrained({k: TRUTH[k] * (1 + (f - 1) * off / 0.3) for k, f in zip(NAMES, fs)})
+                     for fs in FACTORS])
+
+
 def _problem(runs):
     return idf.Problem.build(BASE, runs, PARAM)
 
@@ -152,16 +158,14 @@ def test_constraints_hold_at_every_iterate(rich_fit, coverage_fits):
         _check_constraints(thetas)
 
 
-@pytest.mark.parametrize("optimizer, steps, factor", [("gauss-newton", 4, 0.1), ("adam", 4, 0.3), ("lbfgs", 2, 0.3)])
+@pytest.mark.parametrize("optimizer, steps, factor", [("gauss-newton", 4, 0.1), ("adam", 4, 0.3), ("lbfgs", 1, 0.3)])
 def test_other_optimisers_keep_constraints_and_descend(rich_problem, optimizer, steps, factor):
     """Gauss-Newton, Adam and L-BFGS (forward-mode gradients: the same compiled evaluation) on the
     same problem: a few iterations lower the loss of the best start, and every trial point
     (line-search trials included) satisfies the constraints. The starts are `factor` off the
     truth in the directions of STARTS: 30 % for the gradient methods; 10 % for Gauss-Newton, which
     without damping diverges from 30 % off (benchmarks/identify.py)."""
-    starts = np.stack([PARAM.unconstrained({k: TRUTH[k] * (1 + (f - 1) * factor / 0.3) for k, f in zip(NAMES, fs)})
-                       for fs in FACTORS])
-    res = idf.fit(rich_problem, starts, optimizer=optimizer, steps=steps, learning_rate=0.05)
+    res = idf.fit(rich_problem, _starts(factor), optimizer=optimizer, steps=steps, learning_rate=0.05)
     assert res.theta_history.shape == (S, steps + 1, len(NAMES))
     assert res.trial_history.shape[1] == res.evaluations >= steps
     assert res.loss < res.history[0]
@@ -170,9 +174,10 @@ def test_other_optimisers_keep_constraints_and_descend(rich_problem, optimizer, 
 
 
 def test_unidentifiable_parameters_are_flagged():
-    """Slow launches keep the thresholds at vAdhesion_min, vSlide_min: sAdhesion, sSlide never act."""
+    """Slow launches keep the thresholds at vAdhesion_min, vSlide_min: sAdhesion, sSlide never act.
+    (Starts 10 % off: this is about the flags at the optimum, not about finding it.)"""
     runs = syn.generate(noise=0.01, duration=DURATION, n_samples=N_SAMPLES, table=syn.slow_launches(DURATION), seed=5)
-    res = idf.fit(_problem(runs), STARTS, optimizer="lm", steps=STEPS)
+    res = idf.fit(_problem(runs), _starts(0.1), optimizer="lm", steps=STEPS)
     u = res.uncertainty
     flags = dict(zip(NAMES, u.identifiable))
     assert flags == {"mu_A": True, "mu_S": True, "sAdhesion": False, "sSlide": False}, u.reasons

@@ -77,6 +77,9 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
         "loss": result.loss,
         "final_losses": result.losses.tolist(),
         "loss_history": result.history.tolist(),
+        "iterations": None if result.iterations is None else [int(i) for i in result.iterations],
+        "evaluations": result.evaluations,
+        "gradient": result.gradient,
         "wall_time_s": result.wall_time,
         "n_residuals": problem.n_residuals,
         "sigma2": None if u is None else u.sigma2,
@@ -149,7 +152,7 @@ def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True) -> i
     if cfg.description:
         print(f"  {cfg.description}")
     print(f"  fitting {', '.join(cfg.param.names)} to {len(cfg.runs)} run(s), {n_data} samples; "
-          f"{cfg.optimizer}, {cfg.steps} iterations, {cfg.starts} starts", flush=True)
+          f"{cfg.optimizer}, at most {cfg.steps} iterations, {cfg.starts} starts", flush=True)
     t = time.perf_counter()
     problem, result = run_fit(cfg, progress=progress)
     print(f"  best loss {result.loss:.6g}; {result.agree} of {len(result.losses)} starts agree; "

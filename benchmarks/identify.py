@@ -1,0 +1,165 @@
+"""Tire identification benchmark: cost of the derivatives, and the optimisers compared.
+
+Run on demand (not a test):
+
+    python benchmarks/identify.py [--starts 4] [--samples 51] [--reverse] [--out FILE]
+
+The problem: the four synthetic manoeuvres of `jaxwheel.identify.synthetic` (1 s each,
+`--samples` samples, 1 % noise, seed 0), fitting mu_A, mu_S, sAdhesion, sSlide from
+`--starts` random starts (log-uniform within a factor 1.6 of the truth, the first one 30 %
+off in every parameter: the setup of experiments/identify_synthetic.py).
+
+Table 1, one parameter vector, all four runs: wall time of one forward solve (residuals),
+one reverse-mode gradient of the loss (RecursiveCheckpointAdjoint), one forward-mode
+gradient (jax.jacfwd of the loss, ForwardMode) and one forward-mode Jacobian of the
+residuals, each relative to the forward solve, plus each one's compile time.
+
+Table 2, the optimisers from the same starts (gradient methods with forward-mode
+gradients; `--reverse` adds Adam and L-BFGS with reverse-mode gradients): iterations,
+model evaluations (line-search trials included), final loss, largest error of the best
+start against the truth, starts that agree with the best, and the wall time of the fit
+after `jax.clear_caches()`, split into compilation (tracing, lowering and XLA compilation,
+from jax.monitoring's events) and the rest. One process, so the rows are comparable; the
+machine's load is printed with them.
+"""
+
+import argparse
+import os
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxwheel import identify as idf  # noqa: E402
+from jaxwheel.identify import lsq  # noqa: E402
+from jaxwheel.identify import synthetic as syn  # noqa: E402
+
+NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
+
+
+def problem_and_starts(samples, starts, seed=0):
+    runs = syn.generate(noise=0.01, duration=1.0, n_samples=samples, seed=seed)
+    base = syn.reference_wheel()
+    param = idf.Parametrisation(NAMES, idf.base_values(base))
+    truth = {k: syn.TRUTH[k] for k in NAMES}
+    bounds = {k: (v / 1.6, v * 1.6) for k, v in truth.items()}
+    theta0s = param.sample_starts({k: v * 1.3 for k, v in truth.items()}, bounds, starts, seed + 1)
+    return idf.Problem.build(base, runs, param), theta0s, truth
+
+
+def timed(fn, repeat):
+    t = time.perf_counter()
+    jax.block_until_ready(fn())
+    first = time.perf_counter() - t
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        jax.block_until_ready(fn())
+        times.append(time.perf_counter() - t)
+    run = float(np.median(times))
+    return first - run, run
+
+
+def derivative_costs(problem, theta, repeat, clock):
+    forward_gradient = jax.jit(lambda pb, th: jax.jacfwd(lambda t: pb.loss(t, "forward"))(th))
+    rows = [("forward solve (residuals)", lambda: lsq.residuals(problem, theta)),
+            ("gradient, reverse mode", lambda: lsq.loss_and_grad(problem, theta)),
+            ("gradient, forward mode", lambda: forward_gradient(problem, theta)),
+            ("Jacobian, forward mode (4 columns)", lambda: lsq.jacobian(problem, theta))]
+    out = []
+    for name, fn in rows:
+        t = time.perf_counter()
+        _, run = timed(fn, repeat)
+        out.append((name, clock.since(t), run))
+    return out
+
+
+class CompileClock:
+    """Wall time JAX spends tracing, lowering and compiling (jax.monitoring events; nested
+    traces overlap, so the union of the intervals is taken)."""
+
+    def __init__(self):
+        self.intervals = []
+        jax.monitoring.register_event_duration_secs_listener(self._event)
+
+    def _event(self, name, duration, **kwargs):
+        if name.startswith("/jax/core/compile/"):
+            now = time.perf_counter()
+            self.intervals.append((now - duration, now))
+
+    def since(self, t0):
+        total, end = 0.0, t0
+        for a, b in sorted(iv for iv in self.intervals if iv[1] > t0):
+            a = max(a, end)
+            if b > a:
+                total, end = total + b - a, b
+        return total
+
+
+def compare(problem, theta0s, truth, runs, clock):
+    out = []
+    for label, optimizer, steps, gradient in runs:
+        kw = dict(optimizer=optimizer, steps=steps, gradient=gradient, learning_rate=0.05, with_uncertainty=False)
+        jax.clear_caches()  # every row pays its own compilation
+        t = time.perf_counter()
+        res = idf.fit(problem, theta0s, **kw)
+        wall = time.perf_counter() - t
+        comp = clock.since(t)
+        err = max(abs(res.fitted[n] / truth[n] - 1) for n in NAMES) * 100
+        out.append(dict(label=label, steps=steps, it_median=int(np.median(res.iterations)),
+                        it_max=int(np.max(res.iterations)), evals=res.evaluations, loss=res.loss, err=err,
+                        agree=res.agree, starts=len(res.losses), fit=wall - comp, compile=comp))
+        print(f"  {label}: {wall - comp:.1f} s fit, {comp:.1f} s compile", flush=True)
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--starts", type=int, default=4)
+    p.add_argument("--samples", type=int, default=51)
+    p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--reverse", action="store_true", help="also Adam and L-BFGS with reverse-mode gradients")
+    p.add_argument("--out", default=None, help="also write the tables (Markdown) to this file")
+    args = p.parse_args()
+    load0 = os.getloadavg()[0]
+    clock = CompileClock()
+    problem, theta0s, truth = problem_and_starts(args.samples, args.starts)
+    theta = jnp.asarray(theta0s[0])
+
+    costs = derivative_costs(problem, theta, args.repeat, clock)
+    fwd = costs[0][2]
+    lines = [f"jax {jax.__version__}, {jax.devices()[0].platform}, {os.cpu_count()} cores, "
+             f"load average {load0:.1f} at the start", "",
+             f"| evaluation (4 runs x {args.samples} samples, one parameter vector) | wall time [ms] "
+             "| relative to forward | compile [s] |", "|---|---|---|---|"]
+    for name, comp, run in costs:
+        lines.append(f"| {name} | {1e3 * run:.1f} | {run / fwd:.1f} | {comp:.1f} |")
+
+    runs = [("Levenberg-Marquardt (optimistix)", "lm", 40, "forward"),
+            ("Gauss-Newton (optimistix)", "gauss-newton", 40, "forward"),
+            ("Adam (optax, lr 0.05), forward-mode gradient", "adam", 200, "forward"),
+            ("L-BFGS (optax, zoom line search), forward-mode gradient", "lbfgs", 40, "forward")]
+    if args.reverse:
+        runs += [("Adam (optax, lr 0.05), reverse-mode gradient", "adam", 200, "reverse"),
+                 ("L-BFGS (optax, zoom line search), reverse-mode gradient", "lbfgs", 40, "reverse")]
+    rows = compare(problem, theta0s, truth, runs, clock)
+    lines += ["", f"| optimiser ({args.starts} starts, 1 % noise) | max iterations | iterations (median / max) "
+              "| evaluations | best final loss | max error of best [%] | starts agreeing | fit [s] | compile [s] |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['label']} | {r['steps']} | {r['it_median']} / {r['it_max']} | {r['evals']} | {r['loss']:.6g} "
+                     f"| {r['err']:.3f} | {r['agree']}/{r['starts']} | {r['fit']:.1f} | {r['compile']:.1f} |")
+    lines.append(f"\nload average {os.getloadavg()[0]:.1f} at the end")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
