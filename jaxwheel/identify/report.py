@@ -12,7 +12,9 @@ from .lsq import FitResult, Problem, fit, predict
 
 
 class _Progress:
-    """tqdm bar over the optimiser iterations, showing the best loss so far (called from inside jit)."""
+    """tqdm bar over the optimiser iterations, showing the best loss so far (called by the
+    optimiser's Python loop after every iteration; it stops short of `steps` when the fit
+    terminates early)."""
 
     def __init__(self, steps: int, enabled: bool = True):
         self.steps, self.enabled, self.bar, self.best, self.last = steps, enabled, None, np.inf, -1
@@ -32,11 +34,8 @@ class _Progress:
 
     def close(self):
         if self.bar is not None:
-            self.bar.update(self.steps - 1 - self.last)
+            self.bar.refresh()
             self.bar.close()
-
-    def __hash__(self):  # static argument of the jitted fit: identity is enough
-        return id(self)
 
 
 def run_fit(cfg: FitConfig, *, progress: bool = True) -> tuple[Problem, FitResult]:
@@ -45,7 +44,7 @@ def run_fit(cfg: FitConfig, *, progress: bool = True) -> tuple[Problem, FitResul
     bar = _Progress(cfg.steps, progress)
     try:
         result = fit(problem, theta0s, optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
-                     known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max, progress=bar if progress else None)
+                     gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max, progress=bar if progress else None)
     finally:
         bar.close()
     return problem, result
@@ -78,6 +77,9 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
         "loss": result.loss,
         "final_losses": result.losses.tolist(),
         "loss_history": result.history.tolist(),
+        "iterations": None if result.iterations is None else [int(i) for i in result.iterations],
+        "evaluations": result.evaluations,
+        "gradient": result.gradient,
         "wall_time_s": result.wall_time,
         "n_residuals": problem.n_residuals,
         "sigma2": None if u is None else u.sigma2,
@@ -150,7 +152,7 @@ def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True) -> i
     if cfg.description:
         print(f"  {cfg.description}")
     print(f"  fitting {', '.join(cfg.param.names)} to {len(cfg.runs)} run(s), {n_data} samples; "
-          f"{cfg.optimizer}, {cfg.steps} iterations, {cfg.starts} starts", flush=True)
+          f"{cfg.optimizer}, at most {cfg.steps} iterations, {cfg.starts} starts", flush=True)
     t = time.perf_counter()
     problem, result = run_fit(cfg, progress=progress)
     print(f"  best loss {result.loss:.6g}; {result.agree} of {len(result.losses)} starts agree; "
