@@ -243,25 +243,32 @@ class SplitMuRoad(AbstractRoad):
 
 
 def _catmull_rom(u, n):
-    """Node indices (..., 4) and Catmull-Rom weights (..., 4) at the fractional grid index u of n >= 2 nodes.
+    """Cell index i (..., int) of the fractional grid index u of n >= 2 nodes, and the Catmull-Rom
+    weights (..., 4) of nodes i-1 .. i+2 and their derivatives d/du.
 
     The cubic through p[i-1..i+2] with slopes (p[i+1] - p[i-1])/2 at the nodes:
     it interpolates and is C1, so the road's normal is continuous (its curvature
-    jumps at grid lines). Beyond the ends the missing nodes are extrapolated
-    linearly, p[-1] = 2 p[0] - p[1] and p[n] = 2 p[n-1] - p[n-2], folded into the
-    weights. Outside the grid u is clamped: the road continues at its edge height.
+    jumps at grid lines). Outside the grid u is clamped: the road continues at its
+    edge height. The weights are plain polynomials of the cell coordinate, so
+    derivatives of every order stay small programs.
     """
     # (where, not clip: clip's derivative is 1/2 at the bounds, i.e. at every node)
+    inside = (u >= 0) & (u <= n - 1)
     u = jnp.where(u < 0, 0.0, jnp.where(u > n - 1, n - 1.0, u))
     i = jnp.clip(jnp.floor(u), 0, n - 2)
     t = u - i
     t2, t3 = t * t, t * t * t
-    wm, w0, w1, w2 = (-t + 2 * t2 - t3) / 2, (2 - 5 * t2 + 3 * t3) / 2, (t + 4 * t2 - 3 * t3) / 2, (t3 - t2) / 2
-    first, last = i == 0, i == n - 2
-    w0, w1, wm = jnp.where(first, w0 + 2 * wm, w0), jnp.where(first, w1 - wm, w1), jnp.where(first, 0.0, wm)
-    w1, w0, w2 = jnp.where(last, w1 + 2 * w2, w1), jnp.where(last, w0 - w2, w0), jnp.where(last, 0.0, w2)
-    idx = jnp.clip(i.astype(jnp.int32)[..., None] + jnp.arange(-1, 3), 0, n - 1)
-    return idx, jnp.stack([wm, w0, w1, w2], axis=-1)
+    w = jnp.stack([(-t + 2 * t2 - t3) / 2, (2 - 5 * t2 + 3 * t3) / 2, (t + 4 * t2 - 3 * t3) / 2, (t3 - t2) / 2], axis=-1)
+    dw = jnp.stack([(-1 + 4 * t - 3 * t2) / 2, (-10 * t + 9 * t2) / 2, (1 + 8 * t - 9 * t2) / 2, (3 * t2 - 2 * t) / 2], axis=-1)
+    return i.astype(jnp.int32), w, jnp.where(inside[..., None], dw, 0.0)
+
+
+def _fold_ghosts(block, i, n):
+    """Rows of a (..., 4, k) node block at cell i: the clipped ghost rows beyond the grid's ends
+    become linear extrapolations, p[-1] = 2 p[0] - p[1] and p[n] = 2 p[n-1] - p[n-2]."""
+    lo = jnp.where((i == 0)[..., None], 2 * block[..., 1, :] - block[..., 2, :], block[..., 0, :])
+    hi = jnp.where((i == n - 2)[..., None], 2 * block[..., 2, :] - block[..., 1, :], block[..., 3, :])
+    return jnp.stack([lo, block[..., 1, :], block[..., 2, :], hi], axis=-2)
 
 
 class HeightMapRoad(AbstractRoad):
@@ -336,14 +343,30 @@ class HeightMapRoad(AbstractRoad):
         heights = np.asarray(road.height(jnp.asarray(X), jnp.asarray(Z), t))
         return cls(heights, x0=x0, z0=z0, dx=dx, dz=dz)
 
-    def height(self, x, z, t):
+    def _local(self, x, z):
         x, z = jnp.broadcast_arrays(jnp.asarray(x, dtype=float), jnp.asarray(z, dtype=float))
         heights = jnp.asarray(self.heights)
         nx, nz = heights.shape[-2:]
-        ix, wx = _catmull_rom((x - self.x0) / self.dx, nx)
-        jz, wz = _catmull_rom((z - self.z0) / self.dz, nz)
+        i, wx, dwx = _catmull_rom((x - self.x0) / self.dx, nx)
+        j, wz, dwz = _catmull_rom((z - self.z0) / self.dz, nz)
+        ix = jnp.clip(i[..., None] + jnp.arange(-1, 3), 0, nx - 1)
+        jz = jnp.clip(j[..., None] + jnp.arange(-1, 3), 0, nz - 1)
         h = heights[ix[..., :, None], jz[..., None, :]]  # the 4 x 4 nodes around (x, z)
-        return jnp.einsum("...a,...ab,...b->...", wx, h, wz)
+        # the ghost nodes are folded into the node values (which carry no x, z derivative),
+        # not into the weights, so that derivatives never pass through the selects
+        h = jnp.swapaxes(_fold_ghosts(jnp.swapaxes(_fold_ghosts(h, i, nx), -1, -2), j, nz), -1, -2)
+        # elementwise products and a sum (fused), not a dot (a separate kernel per call on CPU)
+        form = lambda a, b: jnp.sum(a[..., :, None] * h * b[..., None, :], axis=(-2, -1))
+        return form, (wx, dwx / self.dx), (wz, dwz / self.dz)
+
+    def height(self, x, z, t):
+        form, (wx, _), (wz, _) = self._local(x, z)
+        return form(wx, wz)
+
+    def slope(self, x, z, t):
+        # both derivatives from one gather (the generic slope would differentiate height twice)
+        form, (wx, dwx), (wz, dwz) = self._local(x, z)
+        return form(dwx, wz), form(wx, dwz)
 
     def valid(self):
         return _finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)

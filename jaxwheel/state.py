@@ -208,6 +208,6 @@ def initial_state(
     v_0 = jnp.stack([b(vx), vy_out, b(vz)], axis=-1)
     angles_b = jnp.broadcast_to(jnp.asarray(angles, dtype=float), shape + (3,))
     state = WheelState(r_0=r_0, v_0=v_0, q=q, w_0=w_0, angles=angles_b)
-    if concrete:
+    if all(is_concrete(leaf) for leaf in jax.tree_util.tree_leaves(state)):  # (a traced road traces y, vy)
         state = jax.tree_util.tree_map(np.asarray, state)
     return state

@@ -187,3 +187,100 @@ def test_frictionless_wheel_on_bumps_conserves_energy():
     np.testing.assert_allclose(np.sum(np.asarray(tr.delta_0) * np.asarray(tr.e_axis_0), axis=-1), 0.0, atol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(np.asarray(tr.delta_0), axis=-1), R_, atol=1e-14)
     np.testing.assert_allclose(np.sum(np.asarray(tr.e_s_0) * np.asarray(tr.e_n_0), axis=-1), 0.0, atol=1e-15)
+
+
+BUMPS = jw.BumpRoad(amplitude=0.02, wavelength=1.0, azimuth=0.3)
+ROLLING_OVER = dict(vx=2.0, angles=(0.0, 0.0, 0.05), der_angles=(0.0, -2.0 / R_, 0.0))
+"""Rolling at 2 m/s over 2 cm bumps, slightly leaning, across the crests at 0.3 rad."""
+
+
+@pytest.fixture(scope="module")
+def rigid_on_bumps():
+    wheel = on_road(BUMPS)
+    return jw.simulate(wheel, jw.initial_state(wheel, **ROLLING_OVER), grid(1.5), **TIGHT)
+
+
+def test_rigid_and_stiff_elastic_agree_on_bumps(rigid_on_bumps):
+    rigid = rigid_on_bumps
+    c_z = 1e7  # 40 x the default: static compression m g / c_z = 2 um
+    wheel = on_road(BUMPS, elastic_contact=True, c_z=c_z, d_z=1.4 * np.sqrt(c_z * M_))
+    elastic = jw.simulate(wheel, jw.initial_state(wheel, y="static", **ROLLING_OVER), grid(1.5), rtol=1e-9, atol=1e-9)
+    assert rigid.status == elastic.status == jw.Status.success
+    dev = lambda k: float(np.max(np.abs(np.asarray(getattr(rigid, k)) - np.asarray(getattr(elastic, k)))))
+    settled = np.asarray(rigid.ts) > 0.05  # the elastic start (static sag, f_n = m g) settles in ~10 ms
+    df_n = np.max(np.abs(np.asarray(rigid.f_n) - np.asarray(elastic.f_n))[settled])
+    print(f"rigid vs elastic (c_z = 1e7): pen <= {np.max(elastic.pen):.2e} m; |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, "
+          f"|dz| {dev('z'):.1e} m, |dw_0| {dev('w_0'):.1e} rad/s, |df_n| {df_n:.2e} N of {np.ptp(rigid.f_n):.1f} N range")
+    # the elastic wheel sits pen ~ 3 um deeper and so rolls on a slightly smaller radius
+    assert np.max(elastic.pen) < 5e-6
+    assert dev("x") < 5e-5 and dev("z") < 3e-5 and dev("y") < 1e-5
+    assert dev("w_0") < 1e-3
+    assert df_n < 0.05
+    np.testing.assert_allclose(elastic.r_road_0, rigid.r_road_0, atol=5e-5)
+
+
+def test_oscillating_road_shakes_the_wheel():
+    # a rigid wheel resting on a shaker: f_n = m (g + the road's acceleration), and it keeps touching
+    A, f = 0.01, 3.0  # peak road acceleration A (2 pi f)^2 = 3.6 m/s^2 < g
+    road = jw.OscillatingRoad(amplitude=A, frequency=f, phase=0.4)
+    wheel = on_road(road)
+    s0 = jw.initial_state(wheel, x=0.5, t0=0.0)
+    np.testing.assert_allclose(s0.r_0[1], R_ + A * np.sin(0.4), atol=1e-15)  # starts touching
+    np.testing.assert_allclose(s0.v_0[1], A * 2 * np.pi * f * np.cos(0.4), rtol=1e-14)  # and moving with the road
+    ts = grid(1.0)
+    tr = jw.simulate(wheel, s0, ts, **TIGHT)
+    assert tr.status == jw.Status.success
+    phase = 2 * np.pi * f * np.asarray(ts) + 0.4
+    road_acc = -A * (2 * np.pi * f) ** 2 * np.sin(phase)
+    np.testing.assert_allclose(tr.f_n, M_ * (G + road_acc), rtol=1e-9)
+    np.testing.assert_allclose(tr.y, R_ + A * np.sin(phase), atol=1e-12)
+    np.testing.assert_allclose(tr.x, 0.5, atol=1e-12)
+    # the elastic initial state moves with the road too (der(pen) = 0)
+    elastic = on_road(road, elastic_contact=True)
+    e0 = jw.initial_state(elastic, x=0.5, y="static", t0=0.25)
+    assert float(e0.v_0[1]) == pytest.approx(A * 2 * np.pi * f * np.cos(2 * np.pi * f * 0.25 + 0.4), rel=1e-12)
+    assert float(e0.r_0[1]) == pytest.approx(R_ + A * np.sin(2 * np.pi * f * 0.25 + 0.4) - M_ * G / 250000, rel=1e-12)
+
+
+def test_height_map_reproduces_the_bump_road(rigid_on_bumps):
+    # the same bumps sampled every 5 mm along x and 2 cm along z (Catmull-Rom: heights to O(h^3),
+    # slopes to O(h^2), curvature, and with it a rigid wheel's f_n, to O(h))
+    sampled = jw.HeightMapRoad.from_road(BUMPS, x0=-1.0, z0=-1.0, dx=0.005, dz=0.02, nx=1001, nz=101)
+    wheel = on_road(sampled)
+    tr = jw.simulate(wheel, jw.initial_state(wheel, **ROLLING_OVER), grid(1.5), **TIGHT)
+    ref = rigid_on_bumps
+    assert tr.status == jw.Status.success
+    assert -1.0 < np.min(tr.s) and np.max(tr.s) < 4.0 and np.max(np.abs(tr.w)) < 1.0  # stayed on the map
+    dev = lambda k: float(np.max(np.abs(np.asarray(getattr(tr, k)) - np.asarray(getattr(ref, k)))))
+    df_n = dev("f_n")
+    print(f"height map vs bumps: |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, |dz| {dev('z'):.1e} m, "
+          f"|de_n| {dev('e_n_0'):.1e}, |df_n| {df_n:.3f} N of {np.ptp(ref.f_n):.1f} N range")
+    # (the positions differ mostly through the dynamics: f_n, hence friction, differ by 1 %)
+    assert dev("y") < 5e-6 and dev("x") < 1e-5 and dev("z") < 3e-5
+    assert dev("e_n_0") < 5e-5
+    assert df_n < 0.02 * np.ptp(ref.f_n)
+
+
+SHAKER = jw.OscillatingRoad(amplitude=0.01, frequency=3.0, phase=0.4)
+
+
+@pytest.mark.parametrize(
+    "road",
+    # reverse mode through a curved road's third derivatives compiles for minutes: a slow study
+    [SHAKER, pytest.param(BUMPS, marks=pytest.mark.slow)],
+    ids=["shaker", "bumps"],
+)
+def test_gradient_wrt_road_amplitude_matches_central_differences(road):
+    ts = grid(0.4)  # (the forward solves reuse the compiled solver of the tests above)
+
+    def loss(amplitude):
+        wheel = on_road(eqx.tree_at(lambda r: r.amplitude, road, amplitude))
+        tr = jw.simulate(wheel, jw.initial_state(wheel, **ROLLING_OVER), ts, **TIGHT)
+        return jnp.mean(tr.y**2) + 1e-3 * jnp.mean(tr.f_n**2) + jnp.mean(tr.x * tr.z)
+
+    a0, h = float(road.amplitude), 2e-4
+    g = float(jax.grad(loss)(jnp.asarray(a0)))
+    central = lambda h: (float(loss(jnp.asarray(a0 + h))) - float(loss(jnp.asarray(a0 - h)))) / (2 * h)
+    fd = (4 * central(h / 2) - central(h)) / 3  # Richardson: a plain central difference is off by O(h^2) = 1e-5 here
+    print(f"{type(road).__name__}: d loss / d amplitude: autodiff {g:.9f}, central difference {fd:.9f}, rel. diff {g / fd - 1:.1e}")
+    assert g == pytest.approx(fd, rel=1e-6)
