@@ -74,6 +74,9 @@ def parameters(wheel: SlippingWheel) -> dict:
             v = getattr(module, f.name)
             if f.name in ("joint", "body"):
                 continue
+            if f.name == "road":
+                out.update(road_parameters(v))
+                continue
             if f.name == "tau":
                 out["tau.type"] = type(v).__name__
                 for g in dataclasses.fields(v):
@@ -81,6 +84,28 @@ def parameters(wheel: SlippingWheel) -> dict:
                     out[f"tau.{g.name}"] = repr(value) if callable(value) else np.asarray(value).tolist()
                 continue
             out[f"{prefix}.{f.name}"] = np.asarray(v).tolist() if not isinstance(v, (bool, tuple)) else v
+    return out
+
+
+def road_parameters(road, prefix: str = "road") -> dict:
+    """{'road.type': 'BumpRoad', 'road.amplitude': ..., ...} (nothing for the flat plane y = 0).
+
+    Large height maps are summarised (shape, min, max); the config text kept with
+    the results names their file.
+    """
+    if road is None:
+        return {}
+    out = {f"{prefix}.type": type(road).__name__}
+    for f in dataclasses.fields(road):
+        v = getattr(road, f.name)
+        if dataclasses.is_dataclass(v):
+            out.update(road_parameters(v, f"{prefix}.{f.name}"))
+            continue
+        a = np.asarray(v)
+        if a.size > 64:
+            out[f"{prefix}.{f.name}"] = f"array of shape {list(a.shape)}, min {a.min():.6g}, max {a.max():.6g}"
+        else:
+            out[f"{prefix}.{f.name}"] = a.tolist()
     return out
 
 

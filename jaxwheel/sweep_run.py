@@ -27,10 +27,11 @@ _SOLVERS_LOCK = threading.Lock()
 _INDEXED = re.compile(r"^initial\.(angles|der_angles)\[([123])\]$")
 
 
-def batched_inputs(names, wheel, initial, values):
+def batched_inputs(names, wheel, initial, values, t0=0.0):
     """The batched (wheel, state0) of cases `values` (n, len(names)); traceable.
 
-    `wheel`, `initial`: the base case (a `SlippingWheel`, `initial_state` keywords).
+    `wheel`, `initial`: the base case (a `SlippingWheel`, `initial_state` keywords);
+    `t0`: the start time (where a moving road is evaluated).
     """
     n = values.shape[0]
     initial = dict(initial)
@@ -45,6 +46,8 @@ def batched_inputs(names, wheel, initial, values):
             wheel = eqx.tree_at(lambda w, k=key: getattr(w, k), wheel, col)
         elif section == "tau":  # a constant axle torque (checked when the sweep is parsed)
             wheel = eqx.tree_at(lambda w: w.tau.value, wheel, col)
+        elif section == "road":  # a field of the base road (checked when the sweep is parsed)
+            wheel = eqx.tree_at(lambda w, k=key: getattr(w.road, k), wheel, col)
         else:
             m = _INDEXED.match(name)
             if m:
@@ -53,7 +56,7 @@ def batched_inputs(names, wheel, initial, values):
                 initial[vec] = cur.at[:, i].set(col)
             else:
                 initial[key] = col
-    return wheel, initial_state(wheel, **initial)
+    return wheel, initial_state(wheel, **initial, t0=t0)
 
 
 def expected_cost(wheel, state0, t_span):
@@ -123,11 +126,11 @@ def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, bat
                 trajectories):
     perm = None
     if sort:
-        w, s0 = batched_inputs(names, wheel, initial, values)
+        w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
         cost = jnp.broadcast_to(expected_cost(w, s0, ts[-1] - ts[0]), values.shape[:1])
         perm = jnp.argsort(cost)
         values = values[perm]
-    w, s0 = batched_inputs(names, wheel, initial, values)
+    w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
     tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size)
     m = metrics(tr, jnp.asarray(ts))
     out = {k: m[k] for k in metric_names}

@@ -62,9 +62,25 @@ PARAMETER_UNITS: dict[str, str] = {
     **{f"initial.angles[{i}]": "rad" for i in (1, 2, 3)},
     **{f"initial.der_angles[{i}]": "rad/s" for i in (1, 2, 3)},
     "tau.value": "N*m",
+    # fields of the base config's [road] (whichever of them its type has)
+    "road.offset": "m",
+    "road.angle": "rad",
+    "road.azimuth": "rad",
+    "road.amplitude": "m",
+    "road.wavelength": "m",
+    "road.phase": "rad",
+    "road.frequency": "Hz",
+    "road.factor_low": "1",
+    "road.factor_high": "1",
+    "road.boundary": "m",
+    "road.x0": "m",
+    "road.z0": "m",
+    "road.dx": "m",
+    "road.dz": "m",
 }
 """Every sweepable parameter and its unit. Vector initial values are swept per
-component with the spec's 1-based index (der_angles[2] is the rolling rate)."""
+component with the spec's 1-based index (der_angles[2] is the rolling rate).
+`road.*` names a field of the base config's [road]."""
 
 METRICS: dict[str, tuple[str, str]] = {
     "status": ("1", "jaxwheel Status code (0 success, 1 max_steps_reached, 2 negative_normal_force, "
@@ -265,7 +281,7 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
         if not isinstance(value, dict):
             raise _err(where, f"{section} must be a [{section}] table")
         overrides.update({f"{section}.{k}": v for k, v in value.items()})
-    base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides)
+    base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides, base_dir=base_dir)
 
     sweep = raw.get("sweep")
     if not isinstance(sweep, dict):
@@ -325,6 +341,13 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     names = tuple(itertools.chain.from_iterable(b[0] for b in blocks))
     if "tau.value" in names and type(getattr(base.wheel, "tau", None)).__name__ != "ConstantTorque":
         raise _err(where, "tau.value can be swept only with a constant axle torque ([tau] value = ..., the default)")
+    for name in names:
+        if name.startswith("road."):
+            road = base.wheel.road
+            field = name.partition(".")[2]
+            if road is None or field not in {f.name for f in dataclasses.fields(road)}:
+                have = "no [road]" if road is None else f"a {type(road).__name__} road without {field!r}"
+                raise _err(where, f"{name} can be swept only when the base config's [road] has it (it has {have})")
     for name in ("initial.y", "initial.vy"):
         if name in names and not base.wheel.joint.elastic_contact:
             raise _err(where, f"{name} can be swept only with [joint] elastic_contact = true "
