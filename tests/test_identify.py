@@ -141,7 +141,7 @@ def test_noise_coverage_within_two_standard_errors(coverage_fits):
 
 def _check_constraints(thetas):
     lo, hi = PARAM.mu_S_ratio
-    phys = np.asarray(jax.vmap(PARAM.physical_vector)(jnp.asarray(thetas)))
+    phys = PARAM.physical_many(thetas)
     p = dict(zip(NAMES, phys.T))
     assert np.all(np.isfinite(phys))
     assert np.all(phys > 0)
@@ -278,7 +278,7 @@ def test_parametrisation_errors():
     with pytest.raises(ValueError, match="sSlide"):
         p.unconstrained({"sAdhesion": 0.2, "sSlide": 0.1})
     starts = p.sample_starts({"sAdhesion": 0.04, "sSlide": 0.12}, {"sAdhesion": (0.01, 0.2)}, 20, 0)
-    v = np.asarray(jax.vmap(p.physical_vector)(jnp.asarray(starts)))
+    v = p.physical_many(starts)
     assert starts.shape == (20, 2) and np.all(v[:, 1] > v[:, 0])
 
 

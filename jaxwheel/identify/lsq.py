@@ -282,8 +282,8 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
     theta = jnp.asarray(theta)
     J = np.asarray(jacobian(problem, theta) if jac is None else jac)
     r = np.asarray(residuals(problem, theta) if res is None else res)
-    G = np.asarray(jax.jacfwd(problem.param.physical_vector)(theta))
-    p = np.asarray(problem.param.physical_vector(theta))
+    G = problem.param.physical_jacobian(theta)
+    p = problem.param.physical_many(theta[None])[0]
     names = problem.param.names
     P, N = len(names), problem.n_residuals
     sigma2 = 1.0 if known_noise else float(np.sum(r * r) / max(N - P, 1))
@@ -404,9 +404,8 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
     final = losses[:, -1]
     final = np.where(np.isfinite(final), final, np.inf)
     best = int(np.argmin(final))
-    phys = jax.vmap(problem.param.physical_vector)
-    fitted_all = np.asarray(phys(jnp.asarray(ths[:, -1])))
-    starts_all = np.asarray(phys(jnp.asarray(theta0s)[keep]))
+    fitted_all = problem.param.physical_many(ths[:, -1])
+    starts_all = problem.param.physical_many(np.asarray(theta0s)[keep])
     tol_loss = final[best] * 1e-3 + 1e-12 * problem.n_residuals
     with np.errstate(invalid="ignore"):
         agree = int(np.sum((final <= final[best] + tol_loss)

@@ -17,6 +17,7 @@ relative to it.
 """
 
 import dataclasses
+import functools
 
 import equinox as eqx
 import jax
@@ -107,6 +108,15 @@ class Parametrisation:
         p = self.physical(theta)
         return jnp.stack([p[n] for n in self.names])
 
+    def physical_many(self, thetas) -> np.ndarray:
+        """Physical values (n, size) of many theta (n, size), compiled (one small program per
+        parametrisation and shape, instead of dozens of eager operations)."""
+        return np.asarray(_physical_many(self, jnp.asarray(thetas, dtype=float)))
+
+    def physical_jacobian(self, theta) -> np.ndarray:
+        """d physical / d theta (size, size) at theta, compiled."""
+        return np.asarray(_physical_jacobian(self, jnp.asarray(theta, dtype=float)))
+
     def unconstrained(self, values: dict) -> np.ndarray:
         """theta from physical values of the fitted parameters (ValueError when they break a constraint)."""
         lo, hi = self.mu_S_ratio
@@ -178,6 +188,16 @@ class Parametrisation:
             if self.feasible(draw):
                 out.append(self.unconstrained(draw))
         return np.stack(out[:n])
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _physical_many(param, thetas):
+    return jax.vmap(param.physical_vector)(thetas)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _physical_jacobian(param, theta):
+    return jax.jacfwd(param.physical_vector)(theta)
 
 
 def apply(wheel: SlippingWheel, values: dict) -> SlippingWheel:
