@@ -341,7 +341,8 @@ class FitResult:
     losses: np.ndarray
     """Final loss of every start."""
     agree: int
-    """Starts whose final loss and parameters match the best (within 1e-3 relative loss, 1 % parameters)."""
+    """Starts whose final loss and parameters match the best (loss within 1e-3 relative plus 1e-8 per
+    residual, parameters within 1 %)."""
     best: int
     history: np.ndarray
     """Loss history (steps+1,) of the best start."""
@@ -406,7 +407,9 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
     best = int(np.argmin(final))
     fitted_all = problem.param.physical_many(ths[:, -1])
     starts_all = problem.param.physical_many(np.asarray(theta0s)[keep])
-    tol_loss = final[best] * 1e-3 + 1e-12 * problem.n_residuals
+    # within 1e-3 of the best loss, plus 1e-8 per residual for noise-free data (whose losses sit
+    # at the solver-noise floor, 1e-10 .. 1e-9 here, where relative differences mean nothing)
+    tol_loss = final[best] * 1e-3 + 1e-8 * problem.n_residuals
     with np.errstate(invalid="ignore"):
         agree = int(np.sum((final <= final[best] + tol_loss)
                            & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1)))
