@@ -386,3 +386,14 @@ def test_unreadable_parquet_file(tmp_path):
     with pytest.raises(ValueError, match="cannot read Parquet data file") as e:
         idf.read_measurements(path)
     assert str(e.value).startswith(f"{path}: ")
+
+
+def test_fit_config_refuses_other_solver_methods():
+    from pathlib import Path
+
+    from jaxwheel.identify.config import parse_fit_config
+
+    text = Path("configs/fit_example.toml").read_text()
+    text = text.replace("[solver]", '[solver]\nmethod = "kvaerno5"') if "[solver]" in text else text + '\n[solver]\nmethod = "kvaerno5"\n'
+    with pytest.raises(ValueError, match=r"\[solver\] method = 'kvaerno5': fits support only 'tsit5'"):
+        parse_fit_config(text, "x.toml", Path("configs"))
