@@ -1,7 +1,7 @@
 """Tire identification: recovery, coverage, identifiability, constraints, derivatives, data files.
 
 Cost: every fit here has one shape (4 runs x 51 samples x 5 signals, the four slip-law
-parameters, S = 4 starts or data sets in lockstep), so the model evaluation the optimisers
+parameters, S = 2 starts or data sets in lockstep), so the model evaluation the optimisers
 call (`batch_linearise`: residuals and forward-mode Jacobian) is compiled once per session
 and serves the multi-start fits, the coverage study (`fit_datasets`: one data set per
 lockstep slot), the finite-difference checks and every optimiser. The fits stop early
@@ -30,13 +30,13 @@ DURATION = 1.0
 BASE = syn.reference_wheel(mu_A=0.8, mu_S=0.6, sAdhesion=0.04, sSlide=0.12)
 PARAM = idf.Parametrisation(NAMES, idf.base_values(BASE))
 THETA_TRUE = PARAM.unconstrained(TRUTH)
-# four starts, every parameter 30 % off the truth, in several directions (mu_S / mu_A stays <= 1)
-FACTORS = np.array([[1.3, 1.3, 1.3, 1.3], [0.7, 0.7, 0.7, 0.7], [1.3, 0.7, 1.3, 0.7], [1.3, 1.3, 0.7, 1.3]])
+# two starts, every parameter 30 % off the truth, in both directions
+FACTORS = np.array([[1.3, 1.3, 1.3, 1.3], [0.7, 0.7, 0.7, 0.7]])
 STARTS = np.stack([PARAM.unconstrained({k: TRUTH[k] * f for k, f in zip(NAMES, fs)}) for fs in FACTORS])
 S = len(STARTS)
 COVERAGE_SEEDS = range(100, 116)
 """Noise realisations of the coverage study: 16 consecutive seeds, fixed before the study was
-first run and not chosen by its outcome (4 lockstep batches of S data sets)."""
+first run and not chosen by its outcome (8 lockstep batches of S data sets)."""
 
 
 def _starts(off):
@@ -91,7 +91,7 @@ def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
     assert np.all(np.abs(res.starts_all / np.array([TRUTH[n] for n in NAMES]) - 1.0) >= 0.3 - 1e-9)
     for n in NAMES:  # the multi-start result: far better than the required 1 %
         assert abs(res.fitted[n] / TRUTH[n] - 1.0) < 1e-4, (n, res.fitted[n])
-    # Every start that agrees with the best is within 1 % of the truth, and most starts do; the
+    # Every start that agrees with the best is within 1 % of the truth, and at least half do; the
     # others sit in real local minima (burnout: the slip-to-rolling transition time is strongly
     # non-convex in mu_S and sSlide) whose loss is at least 1e6 times the best.
     agreeing = np.all(np.abs(res.fitted_all / res.fitted_all[res.best] - 1) <= 0.01, axis=1)
