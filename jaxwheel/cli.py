@@ -12,9 +12,11 @@ Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
 and a PNG of the key signals. The config sections are [joint] (every
 SlipWheelJoint parameter: radius, mu_A, mu_S, sAdhesion, sSlide, vAdhesion_min,
 vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
-I_axis, I_long), [world] (g, n), [initial] (x, z, angles, der_angles, vx, vz,
-y, vy), [time] (t0, t1, n_save), [solver] (rtol, atol, max_steps) and [output]
-(directory, name, trajectory, plot). Unknown keys are errors.
+I_axis, I_long), [world] (g, n), [road] (type = flat, incline, bumps,
+height_map, oscillating or split_mu, and that road's fields; sets surface =
+true), [initial] (x, z, angles, der_angles, vx, vz, y, vy), [time] (t0, t1,
+n_save), [solver] (rtol, atol, max_steps) and [output] (directory, name,
+trajectory, plot). Unknown keys are errors.
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
 """
 

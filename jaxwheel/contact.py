@@ -10,9 +10,9 @@ road. The spec's conditions delta.a = 0, delta.e_long = 0 say delta_0 = lam d, a
 pen = radius - lam. On a flat or inclined road e_n is constant and this is
 closed form; on a curved road e_n depends on the contact point, which depends on
 e_n, so (s, w) is the root of a 2-equation system, solved by Newton's method with
-its Jacobian from forward-mode autodiff. The iteration count is fixed (no
-data-dependent loop inside the vector field; on a plane, `road.planar`, the
-equations are affine and one step is exact): `NEWTON_ITERATIONS` steps from
+its Jacobian from forward-mode autodiff (on a plane, `road.planar`, e_n does not
+depend on the contact point and both problems are closed form). The iteration
+count is fixed (no data-dependent loop inside the vector field): `NEWTON_ITERATIONS` steps from
 (s, w) = (x, z) reach machine precision on roads whose curvature radius is larger
 than the wheel's (the residual is returned so tests can check it). The iterations
 are never differentiated: derivatives of the contact point (any order, forward or
@@ -73,12 +73,6 @@ def contact_axes(e_n: V3, e_axis: V3):
     e_lat = -e_long.cross(e_n)
     d = e_long.cross(e_axis)
     return aux, e_long, e_lat, d, norm
-
-
-def _iterations(road) -> int:
-    # On a plane (normal independent of the contact point) both contact problems
-    # are affine in (s, w): one Newton step from anywhere is exact.
-    return 1 if road.planar else NEWTON_ITERATIONS
 
 
 def _directional(f, primals, tangents):
@@ -152,8 +146,15 @@ def _ray_residual(s, w, params):
 
 def elastic_contact(road, r_0: V3, e_axis: V3, t) -> ContactPoint:
     """Contact point of a wheel centred at r_0 (free height) with axis e_axis on `road` at time t."""
+    if road.planar:
+        # the ray r_0 + lam d meets the plane through the road point below the centre
+        p = V3(r_0.x, road.height(r_0.x, r_0.z, t), r_0.z)
+        e_n = road.normal(r_0.x, r_0.z, t)
+        _, _, _, d, _ = contact_axes(e_n, e_axis)
+        q = r_0 + d * ((p - r_0).dot(e_n) / d.dot(e_n))
+        return _point(road, q.x, q.z, t, r_0, e_axis, jnp.zeros_like(q.x))
     params = (road, r_0, e_axis, t)
-    s, w = _root2(_ray_residual, lambda p: (p[1].x, p[1].z), _iterations(road), params)
+    s, w = _root2(_ray_residual, lambda p: (p[1].x, p[1].z), NEWTON_ITERATIONS, params)
     q, p = _ray(s, w, params)
     return _point(road, s, w, t, r_0, e_axis, jnp.sqrt((q - p).dot(q - p)))
 
@@ -166,8 +167,13 @@ def _rim_residual(s, w, params):
 
 def rigid_contact(road, x, z, e_axis: V3, t, radius) -> tuple[object, ContactPoint]:
     """(y, contact point) of a wheel of `radius` touching `road` (pen = 0) with centre (x, ., z)."""
+    if road.planar:  # e_n does not depend on the contact point: closed form
+        _, _, _, d, _ = contact_axes(road.normal(x, z, t), e_axis)
+        s, w = x + radius * d.x, z + radius * d.z
+        y = road.height(s, w, t) - radius * d.y
+        return y, _point(road, s, w, t, V3(x, y, z), e_axis, jnp.zeros_like(s))
     params = (road, x, z, e_axis, t, radius)
-    s, w = _root2(_rim_residual, lambda p: (p[1], p[2]), _iterations(road), params)
+    s, w = _root2(_rim_residual, lambda p: (p[1], p[2]), NEWTON_ITERATIONS, params)
     _, _, _, d, _ = contact_axes(road.normal(s, w, t), e_axis)
     y = road.height(s, w, t) - radius * d.y
     f = _rim_residual(s, w, params)
@@ -223,9 +229,19 @@ class RigidMotion(NamedTuple):
 def rigid_contact_motion(road, x, z, vx, vz, e_axis: V3, a_dot: V3, t, radius) -> RigidMotion:
     """y, vy, and ddot(y) as an affine function of the accelerations, for rigid contact on `road`."""
     y, cp = rigid_contact(road, x, z, e_axis, t, radius)
+    one, zero = jnp.ones_like(x), jnp.zeros_like(x)
+    if road.planar:
+        # y = Y(x, z, e_axis, t) in closed form: differentiate it directly (a smaller program)
+        Y = lambda x_, z_, a, t_: rigid_contact(road, x_, z_, a, t_, radius)[0]
+        P, V = (x, z, e_axis, t), (vx, vz, a_dot, jnp.ones_like(t))
+        za = V3(zero, zero, zero)
+        _, (Yx, Yz, Yax, Yay, Yaz) = _directional(Y, P, [
+            (one, zero, za, zero), (zero, one, za, zero), (zero, zero, V3(one, zero, zero), zero),
+            (zero, zero, V3(zero, one, zero), zero), (zero, zero, V3(zero, zero, one), zero)])
+        vy, curvature = jax.jvp(lambda *p: jax.jvp(Y, p, V)[1], P, V)  # Y', D^2 Y[V, V]
+        return RigidMotion(y, vy, cp, curvature, (Yx, Yz), lambda v: Yax * v.x + Yay * v.y + Yaz * v.z)
     G = _centre(road, radius)
     P = (cp.s, cp.w, e_axis, t)
-    one, zero = jnp.ones_like(cp.s), jnp.zeros_like(cp.s)
     za = V3(zero, zero, zero)
     # the whole Jacobian of G at once: columns d/ds, d/dw, d/da_x, d/da_y, d/da_z, d/dt
     _, (Gs, Gw, Gax, Gay, Gaz, Gt) = _directional(G, P, [

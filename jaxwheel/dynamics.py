@@ -1,4 +1,4 @@
-"""The reduced ODE of a free SlippingWheel on the plane y = 0.
+"""The reduced ODE of a free SlippingWheel, on the plane y = 0 or on a road surface.
 
 The spec's relations form a DAE: the contact point is defined implicitly by
 dot(delta_0, e_axis_0) = 0 and dot(delta_0, e_long_0) = 0, and rigid contact adds
@@ -15,6 +15,14 @@ forms, so the solver integrates an ODE:
   acceleration-level constraint ddot(y) = radius * ddot(cos(camber)) is one
   linear equation for f_n: no Newton iteration in the vector field.
 - elastic contact: y, vy are states and f_n = max(0, c_z*pen + d_z*der(pen)).
+
+On a road (joint.surface, `wheel.road`) the same structure holds with the contact
+point (s, w) from the spec's tangency conditions (`contact`): rigid contact makes y
+a function Y(x, z, e_axis, t) whose rate vy and acceleration (affine in the
+accelerations, hence in f_n) come from implicit differentiation of the contact
+conditions (`contact.rigid_contact_motion`), so f_n is again one linear equation;
+elastic contact takes der(pen) the same way (`contact.elastic_lam_rate`). The
+flat path (surface = false) is the closed form above, untouched.
 
 States (one flat float64 array; small-op pytrees are slow on XLA:CPU):
 rigid   [x, z, vx, vz, q(4), w_0(3), liftoff]   (liftoff = integral of max(0, -f_n) dt)

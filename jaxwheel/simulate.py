@@ -221,6 +221,8 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None
             jax.tree_util.tree_map(lambda l: jnp.arange(l.shape[-1], dtype=float) if jnp.ndim(l) else 0.0, wheel.tau),
         ),
     )
+    if wheel.road is not None:  # and a flat road of the same structure
+        safe = eqx.tree_at(lambda w: w.road, safe, wheel.road.harmless())
     wheel_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), wheel, safe)
     safe_state = WheelState(
         r_0=jnp.array([0.0, 0.3, 0.0]), v_0=jnp.zeros(3), q=jnp.array([1.0, 0, 0, 0]),

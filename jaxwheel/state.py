@@ -1,5 +1,7 @@
 """The wheel's state and its consistent initialisation in the spec's terms."""
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -104,17 +106,25 @@ def _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode):
     values = [jnp.asarray(v, dtype=float) for v in leaves + list(args)]
     batch = np.broadcast_shapes(*(v.shape[: v.ndim - c] for v, c in zip(values, cores)))
     flat = [jnp.broadcast_to(v, batch + v.shape[v.ndim - c:]).reshape((-1,) + v.shape[v.ndim - c:]) for v, c in zip(values, cores)]
-    n_leaves = len(leaves)
+    out = _road_batch(
+        tuple(flat), treedef=treedef, sequence=wheel.joint.sequence, elastic=wheel.joint.elastic_contact,
+        y_mode=y_mode, vy_given=vy is not None,
+    )
+    return tuple(o.reshape(batch + o.shape[1:]) for o in out)
+
+
+@functools.partial(jax.jit, static_argnames=("treedef", "sequence", "elastic", "y_mode", "vy_given"))
+def _road_batch(flat, *, treedef, sequence, elastic, y_mode, vy_given):
+    # jitted (compiled once per road type and options): op by op, the contact solve's
+    # loops and derivatives take seconds
+    n_leaves = treedef.num_leaves
 
     def one(*vals):
         road, radius, c_z, m, g, n = jax.tree_util.tree_unflatten(treedef, vals[:n_leaves])
-        return _road_single(
-            road, radius, c_z, m, g, n, *vals[n_leaves:], sequence=wheel.joint.sequence,
-            elastic=wheel.joint.elastic_contact, y_mode=y_mode, vy_given=vy is not None,
-        )
+        return _road_single(road, radius, c_z, m, g, n, *vals[n_leaves:], sequence=sequence, elastic=elastic,
+                            y_mode=y_mode, vy_given=vy_given)
 
-    out = jax.vmap(one)(*flat)
-    return tuple(o.reshape(batch + o.shape[1:]) for o in out)
+    return jax.vmap(one)(*flat)
 
 
 def initial_state(

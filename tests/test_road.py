@@ -284,3 +284,63 @@ def test_gradient_wrt_road_amplitude_matches_central_differences(road):
     fd = (4 * central(h / 2) - central(h)) / 3  # Richardson: a plain central difference is off by O(h^2) = 1e-5 here
     print(f"{type(road).__name__}: d loss / d amplitude: autodiff {g:.9f}, central difference {fd:.9f}, rel. diff {g / fd - 1:.1e}")
     assert g == pytest.approx(fd, rel=1e-6)
+
+
+# --- configs and sweeps ---------------------------------------------------------------------
+
+
+def test_road_configs(tmp_path):
+    from jaxwheel.config import load_config, parse_config
+
+    cfg = load_config("configs/incline_45.toml")
+    assert cfg.wheel.joint.surface and isinstance(cfg.wheel.road, jw.InclinedRoad)
+    assert float(cfg.wheel.road.angle) == pytest.approx(np.pi / 4)
+    np.testing.assert_allclose(cfg.state0().r_0, [0.0, R_ * np.sqrt(2), 0.0], atol=1e-15)  # y = r / cos(45 deg)
+    bumps = load_config("configs/bumps.toml", {"road.amplitude": 0.03})
+    assert float(bumps.wheel.road.amplitude) == 0.03 and float(bumps.wheel.road.azimuth) == 0.3
+    np.save(tmp_path / "map.npy", np.zeros((4, 3)))
+    (tmp_path / "map.toml").write_text('[road]\ntype = "height_map"\nfile = "map.npy"\ndx = 0.5\n')
+    road = load_config(tmp_path / "map.toml").wheel.road  # the file is found beside the config
+    assert isinstance(road, jw.HeightMapRoad) and np.shape(road.heights) == (4, 3) and float(road.dx) == 0.5
+    split = parse_config('[road]\ntype = "split_mu"\nfactor_high = 0.2\n[road.base]\ntype = "bumps"\namplitude = 0.01\n'
+                         '[joint]\nelastic_contact = true\n[initial]\ny = "static"')
+    assert isinstance(split.wheel.road.base, jw.BumpRoad) and float(split.wheel.road.factor_high) == 0.2
+    # y = "static": the tire starts compressed by its static load, c_z pen = m g e_n_y (default body m = 1)
+    from jaxwheel._vec import V3
+    from jaxwheel.contact import elastic_contact
+
+    cp = elastic_contact(split.wheel.road, V3(*map(jnp.asarray, split.state0().r_0)), V3(*map(jnp.asarray, (0.0, 0.0, 1.0))), 0.0)
+    assert R_ - float(cp.lam) == pytest.approx(1.0 * G * float(cp.e_n_0.y) / 250000.0, rel=1e-12)
+    inline = parse_config('[road]\ntype = "height_map"\nheights = [[0.0, 0.1], [0.2, 0.3]]\ndx = 1.0\ndz = 1.0')
+    np.testing.assert_allclose(inline.wheel.road.heights, [[0.0, 0.1], [0.2, 0.3]])
+    for text, match in [
+        ('[road]\ntype = "bumps"\nangle = 0.1', r"x.toml: unknown key 'angle' in \[road\] \(type = 'bumps'\); allowed: type, amplitude"),
+        ('[road]\ntype = "gravel"', r"x.toml: \[road\] type = 'gravel': must be one of 'flat', 'incline'"),
+        ('[road]\namplitude = 0.1', r"\[road\] type = None"),
+        ('[road]\ntype = "bumps"\nwavelength = -1.0', r"x.toml: \[road\] BumpRoad.wavelength = -1.0: must be > 0"),
+        ('[road]\ntype = "bumps"\namplitude = "high"', r"\[road\] amplitude = 'high': must be a number"),
+        ('[road]\ntype = "height_map"\ndx = 1.0', r"needs exactly one of file"),
+        ('[road]\ntype = "height_map"\nfile = "nowhere.npy"', r"nowhere.npy'\): cannot read"),
+        ('[road]\ntype = "flat"\n[joint]\nsurface = false', r"x.toml: SlippingWheel: road = FlatRoad\(...\) is given but joint.surface = false"),
+        ('[joint]\nsurface = true', r"x.toml: SlippingWheel: joint.surface = true needs a road"),
+        ('[road]\ntype = "incline"\nangle = 0.5\n[initial]\ny = 0.3', r"y = 0.3 contradicts the rigid contact constraint"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            parse_config(text, "x.toml")
+
+
+def test_road_sweep_parameters():
+    from jaxwheel.sweep_run import batched_inputs
+    from jaxwheel.sweep_spec import parse_sweep
+
+    base = open("configs/bumps.toml").read().replace("[output]", "[outputs]").replace("\nname = \"bumps\"", "")
+    spec = parse_sweep(base + '\n[sweep.parameters]\n"road.amplitude" = {values = [0.0, 0.01, 0.02]}\n')
+    assert spec.names == ("road.amplitude",) and spec.n_cases == 3
+    wheel, s0 = batched_inputs(spec.names, spec.base.wheel, spec.base.initial, jnp.asarray(spec.cases))
+    np.testing.assert_allclose(wheel.road.amplitude, [0.0, 0.01, 0.02])
+    # each case starts touching its own road
+    expected = [float(jw.initial_state(eqx.tree_at(lambda w: w.road.amplitude, spec.base.wheel, a), **spec.base.initial).r_0[1])
+                for a in (0.0, 0.01, 0.02)]
+    np.testing.assert_allclose(np.asarray(s0.r_0)[:, 1], expected, rtol=1e-14)
+    with pytest.raises(ValueError, match="road.frequency can be swept only when the base config's"):
+        parse_sweep(base + '\n[sweep.parameters]\n"road.frequency" = {values = [1.0]}\n')
