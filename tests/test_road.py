@@ -264,14 +264,34 @@ def test_height_map_reproduces_the_bump_road(rigid_on_bumps):
 SHAKER = jw.OscillatingRoad(amplitude=0.01, frequency=3.0, phase=0.4)
 
 
-@pytest.mark.parametrize(
-    "road",
-    # reverse mode through a curved road's third derivatives compiles for minutes: a slow study
-    [SHAKER, pytest.param(BUMPS, marks=pytest.mark.slow)],
-    ids=["shaker", "bumps"],
-)
+def test_vector_field_gradient_wrt_road_amplitude():
+    # Reverse mode through one evaluation on the bumps: the contact point's implicit derivative
+    # (custom_jvp), the rigid constraint's velocity and curvature terms, f_n, the road frame.
+    from jaxwheel.dynamics import mechanics, pack
+
+    wheel = on_road(BUMPS)
+    s = jnp.asarray(pack(wheel, jw.initial_state(wheel, x=0.37, z=0.11, angles=(0.2, 0.0, 0.15),
+                                                 der_angles=(0.5, -6.0, 1.0), vx=1.8, vz=-0.4)))
+
+    def out(amplitude):
+        m = mechanics(eqx.tree_at(lambda w: w.road.amplitude, wheel, amplitude), s, 0.3)
+        return jnp.concatenate([m["deriv"], jnp.stack([m["f_n"], m["y"], m["v_0"][1], m["s"], m["w"]]), m["e_n_0"], m["e_s_0"]])
+
+    a0, h = 0.02, 1e-4
+    J = np.asarray(jax.jit(jax.jacrev(out))(jnp.asarray(a0)))
+    out = jax.jit(out)
+    central = lambda h: (np.asarray(out(jnp.asarray(a0 + h))) - np.asarray(out(jnp.asarray(a0 - h)))) / (2 * h)
+    fd = (4 * central(h / 2) - central(h)) / 3  # Richardson extrapolation
+    print(f"vector field d/d amplitude: max |autodiff - central difference| {np.max(np.abs(J - fd)):.1e} "
+          f"of max |d/da| {np.max(np.abs(fd)):.1f}")
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-7 * np.max(np.abs(fd)))
+    assert abs(J[12]) > 10  # d f_n / d amplitude: the bump's curvature matters
+
+
+@pytest.mark.slow  # reverse mode through a road solver compiles for 1-3 minutes
+@pytest.mark.parametrize("road", [SHAKER, BUMPS], ids=["shaker", "bumps"])
 def test_gradient_wrt_road_amplitude_matches_central_differences(road):
-    ts = grid(0.4)  # (the forward solves reuse the compiled solver of the tests above)
+    ts = grid(0.4)
 
     def loss(amplitude):
         wheel = on_road(eqx.tree_at(lambda r: r.amplitude, road, amplitude))
@@ -290,7 +310,7 @@ def test_gradient_wrt_road_amplitude_matches_central_differences(road):
 
 
 def test_road_configs(tmp_path):
-    from jaxwheel.config import load_config, parse_config
+    from jaxwheel.config import load_config, parse_config, parse_road
 
     cfg = load_config("configs/incline_45.toml")
     assert cfg.wheel.joint.surface and isinstance(cfg.wheel.road, jw.InclinedRoad)
@@ -298,10 +318,11 @@ def test_road_configs(tmp_path):
     np.testing.assert_allclose(cfg.state0().r_0, [0.0, R_ * np.sqrt(2), 0.0], atol=1e-15)  # y = r / cos(45 deg)
     bumps = load_config("configs/bumps.toml", {"road.amplitude": 0.03})
     assert float(bumps.wheel.road.amplitude) == 0.03 and float(bumps.wheel.road.azimuth) == 0.3
-    np.save(tmp_path / "map.npy", np.zeros((4, 3)))
+    # (the shape of the height map test's grid: the initial-state solver compiled there is reused)
+    np.save(tmp_path / "map.npy", np.zeros((1001, 101)))
     (tmp_path / "map.toml").write_text('[road]\ntype = "height_map"\nfile = "map.npy"\ndx = 0.5\n')
     road = load_config(tmp_path / "map.toml").wheel.road  # the file is found beside the config
-    assert isinstance(road, jw.HeightMapRoad) and np.shape(road.heights) == (4, 3) and float(road.dx) == 0.5
+    assert isinstance(road, jw.HeightMapRoad) and np.shape(road.heights) == (1001, 101) and float(road.dx) == 0.5
     split = parse_config('[road]\ntype = "split_mu"\nfactor_high = 0.2\n[road.base]\ntype = "bumps"\namplitude = 0.01\n'
                          '[joint]\nelastic_contact = true\n[initial]\ny = "static"')
     assert isinstance(split.wheel.road.base, jw.BumpRoad) and float(split.wheel.road.factor_high) == 0.2
@@ -311,8 +332,8 @@ def test_road_configs(tmp_path):
 
     cp = elastic_contact(split.wheel.road, V3(*map(jnp.asarray, split.state0().r_0)), V3(*map(jnp.asarray, (0.0, 0.0, 1.0))), 0.0)
     assert R_ - float(cp.lam) == pytest.approx(1.0 * G * float(cp.e_n_0.y) / 250000.0, rel=1e-12)
-    inline = parse_config('[road]\ntype = "height_map"\nheights = [[0.0, 0.1], [0.2, 0.3]]\ndx = 1.0\ndz = 1.0')
-    np.testing.assert_allclose(inline.wheel.road.heights, [[0.0, 0.1], [0.2, 0.3]])
+    inline = parse_road({"type": "height_map", "heights": [[0.0, 0.1], [0.2, 0.3]], "dx": 1.0}, "x.toml", tmp_path)
+    np.testing.assert_allclose(inline.heights, [[0.0, 0.1], [0.2, 0.3]])
     for text, match in [
         ('[road]\ntype = "bumps"\nangle = 0.1', r"x.toml: unknown key 'angle' in \[road\] \(type = 'bumps'\); allowed: type, amplitude"),
         ('[road]\ntype = "gravel"', r"x.toml: \[road\] type = 'gravel': must be one of 'flat', 'incline'"),
