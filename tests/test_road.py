@@ -63,7 +63,8 @@ def test_height_map_interpolates_and_reads_files(tmp_path):
     X, Z = np.meshgrid(-1.0 + 0.2 * np.arange(7), 2.0 + 0.3 * np.arange(5), indexing="ij")
     np.testing.assert_allclose(np.asarray(road.height(X, Z, 0.0)), h, atol=1e-15)  # passes through the nodes
     # C1: the slope is continuous across a grid line (and exact for a linear road)
-    hx = lambda x: float(road.slope(jnp.asarray(x), jnp.asarray(2.45), 0.0)[0])
+    slope = jax.jit(lambda x, z: road.slope(x, z, 0.0))
+    hx = lambda x: float(slope(jnp.asarray(x), jnp.asarray(2.45))[0])
     x_line = -1.0 + 0.2 * 3
     assert abs(hx(x_line - 1e-9) - hx(x_line + 1e-9)) < 1e-6
     lin = jw.HeightMapRoad(0.1 * X - 0.2 * Z, x0=-1.0, z0=2.0, dx=0.2, dz=0.3)

@@ -141,7 +141,8 @@ def test_bad_definitions_name_file_key_and_allowed_values(edit, message):
 def test_every_sweepable_parameter_applies(grid_spec):
     from jaxwheel.sweep_run import batched_inputs
 
-    names = tuple(n for n in PARAMETER_UNITS if n not in ("initial.y", "initial.vy"))  # elastic contact only
+    # initial.y, vy: elastic contact only; road.*: a config with a [road] (tests/test_road.py)
+    names = tuple(n for n in PARAMETER_UNITS if n not in ("initial.y", "initial.vy") and not n.startswith("road."))
     values = np.full((2, len(names)), 0.25)
     values[:, names.index("joint.vSlide_min")] = 0.5
     wheel, s0 = batched_inputs(names, grid_spec.base.wheel, {}, jax.numpy.asarray(values))
