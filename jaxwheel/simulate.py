@@ -1,5 +1,6 @@
 """Solving the reduced ODE with diffrax and reporting the spec's variables."""
 
+import dataclasses
 import enum
 import math
 from collections.abc import Callable
@@ -15,6 +16,7 @@ from .dynamics import mechanics, pack, vector_field
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, is_concrete
+from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_groups
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 
 
@@ -304,7 +306,7 @@ def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size
                                adjoint=adjoint)
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn((wheel, state0))
-    elif batch_size is None:
+    elif batch_size is None or math.prod(batch) <= batch_size:
         out = jax.vmap(fn)((wheel, state0))
     else:
         out = jax.lax.map(fn, (wheel, state0), batch_size=batch_size)
@@ -372,10 +374,12 @@ def simulate_batch(
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int = 65536,
-    batch_size: int | None = None,
+    batch_size: int | None = DEFAULT_GROUP_SIZE,
     solver: diffrax.AbstractSolver | None = None,
     outputs: tuple[str, ...] | None = None,
     adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
+    workers: int | None = None,
+    sort: bool = True,
 ) -> Trajectory:
     """Simulate many wheels at once.
 
@@ -389,7 +393,11 @@ def simulate_batch(
     - `ts`: output times; the solve runs from ts[0] to ts[-1].
     - `rtol`, `atol`: tolerances of the PID step-size controller.
     - `max_steps`: solver step budget per element.
-    - `batch_size`: elements solved in lockstep (`jax.lax.map`); None vmaps all.
+    - `batch_size`: elements solved in lockstep (one vmapped solve). A batch larger
+      than this, given as concrete arrays, is ordered by expected cost, cut into
+      groups of `batch_size` and the groups run in parallel on `workers` threads
+      (`jaxwheel.batching`); under the caller's jit/grad trace the groups are a
+      `jax.lax.map` instead. None: one vmap over the whole batch.
     - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
       all. The others are never computed, which saves time and memory in big batches.
@@ -398,6 +406,10 @@ def simulate_batch(
       `diffrax.ForwardMode()` makes forward mode work instead (`jax.jvp`, `jax.jacfwd`),
       the cheaper choice for Jacobians with respect to a few parameters; reverse mode
       then fails (JAX cannot transpose the solver's while loop).
+    - `workers`: threads for the groups of a concrete batch; default: the XLA CPU
+      devices if there are several, else the usable cores.
+    - `sort`: order a concrete batch's groups by `batching.expected_cost` (elements
+      of similar cost finish together); the results come back in input order.
 
     **Returns:**
 
@@ -414,24 +426,31 @@ def simulate_batch(
         unknown = [name for name in outputs if name not in OUTPUTS]
         if unknown:
             raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
+    if workers is not None and not (isinstance(workers, int) and workers > 0):
+        raise ValueError(f"workers = {workers!r}: must be a positive integer or None")
     batch = tuple(_batch_shape(wheel, state0))
     if batch == ():
         wheel_b, state_b = wheel, state0
     else:
         wheel_b, state_b = _broadcast(wheel, batch), _broadcast(state0, batch)
-    return _solve_batch(
-        wheel_b,
-        state_b,
-        jnp.asarray(ts),
-        jnp.asarray(rtol, dtype=float),
-        jnp.asarray(atol, dtype=float),
-        max_steps=max_steps,
-        solver=diffrax.Tsit5() if solver is None else solver,
-        batch_size=batch_size,
-        batch=batch,
-        outputs=outputs,
-        adjoint=adjoint,
+    solve = lambda w, s, group: _solve_batch(
+        w, s, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
+        max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, batch_size=batch_size,
+        batch=group, outputs=outputs, adjoint=adjoint,
     )
+    n = math.prod(batch)
+    concrete = all(is_concrete(leaf) for leaf in jax.tree_util.tree_leaves((wheel_b, state_b, ts, rtol, atol)))
+    if batch == () or batch_size is None or n <= batch_size or not concrete:
+        return solve(wheel_b, state_b, batch)
+    cost = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) if sort else None
+
+    def solve_group(w, s):
+        tr = solve(w, s, (batch_size,))
+        return {f.name: getattr(tr, f.name) for f in dataclasses.fields(tr) if f.name != "ts" and getattr(tr, f.name) is not None}
+
+    out = run_groups(solve_group, (wheel_b, state_b), n, cost, group_size=batch_size,
+                     workers=default_workers() if workers is None else workers)
+    return Trajectory(ts=jnp.asarray(ts), **{k: jnp.asarray(v.reshape(batch + v.shape[1:])) for k, v in out.items()})
 
 
 def simulate(

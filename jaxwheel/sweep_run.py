@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .batching import expected_cost
 from .simulate import simulate_batch
 from .state import initial_state
 from .sweep_spec import SweepSpec
@@ -57,29 +58,6 @@ def batched_inputs(names, wheel, initial, values, t0=0.0):
             else:
                 initial[key] = col
     return wheel, initial_state(wheel, **initial, t0=t0)
-
-
-def expected_cost(wheel, state0, t_span):
-    """A rough, cheap estimate of solver steps per case (for ordering only).
-
-    After the contact reaches adhesion an explicit solver's step is capped by the
-    slip law's stiffness lambda = g (1.5 mu_A / vAdhesion)(1 + k), k = m r^2 / I_axis
-    (REFERENCE.md); while sliding, steps are few. The sliding phase lasts about
-    |v_slip(0)| / (mu_S g (1 + k)).
-    """
-    j, b = wheel.joint, wheel.body
-    r = j.radius
-    k = b.m * r**2 / b.I_axis
-    delta = jnp.stack([jnp.zeros_like(r), -r, jnp.zeros_like(r)], axis=-1)
-    v_c = state0.v_0 + jnp.cross(state0.w_0, jnp.broadcast_to(delta, state0.w_0.shape))
-    slip = jnp.hypot(v_c[..., 0], v_c[..., 2])
-    g = jnp.maximum(wheel.g, 1e-3)
-    t_slide = jnp.clip(slip / (jnp.maximum(j.mu_S, 1e-3) * g * (1 + k)), 0.0, t_span)
-    speed = jnp.linalg.norm(state0.v_0, axis=-1) + r * jnp.linalg.norm(state0.w_0, axis=-1)
-    v_adh = jnp.maximum(j.vAdhesion_min, j.sAdhesion * speed / (1 + k))
-    lam = g * 1.5 * jnp.maximum(j.mu_A, 1e-3) / v_adh * (1 + k)
-    cost = lam * (t_span - t_slide) / 3.0 + 50.0 * t_slide
-    return jnp.where(jnp.isfinite(cost), cost, 0.0)
 
 
 def _path_length(x, z, upto=None):

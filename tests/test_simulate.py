@@ -233,6 +233,30 @@ def test_batch_equals_single_runs_and_isolates_failures(reference_wheel):
         np.testing.assert_allclose(tb.f_long[i], ref, atol=1e-6 * np.max(np.abs(ref)))
 
 
+def test_grouped_parallel_batch_equals_single_runs(reference_wheel):
+    # a (3, 2) batch in lockstep groups of 4 on 2 threads: cost-sorted, the last group
+    # padded, results put back in input order; element (1, 0) is invalid
+    mu_A = np.array([[0.8], [-1.0], [1.2]])
+    vx = np.array([[1.0, 4.0]])
+    wheel = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu_A)
+    s0 = jw.initial_state(reference_wheel, der_angles=(0, 25, 0.1), x=0.2, z=0.2)
+    s0 = eqx.tree_at(lambda s: s.v_0, s0, np.stack(np.broadcast_arrays(vx, 0.0 * vx, 0.0 * vx), -1))
+    tol = dict(rtol=1e-10, atol=1e-10)
+    tb = jw.simulate_batch(wheel, s0, grid(1.0), batch_size=4, workers=2, outputs=("x", "z", "w_roll", "v_0"), **tol)
+    assert tb.x.shape == (3, 2, 201) and tb.v_0.shape == (3, 2, 201, 3)
+    np.testing.assert_array_equal(tb.status, [[0, 0], [jw.Status.invalid_parameters] * 2, [0, 0]])
+    assert np.all(np.isnan(np.asarray(tb.x[1])))
+    for i, j in ((0, 0), (0, 1), (2, 0), (2, 1)):
+        s0_ij = jw.initial_state(reference_wheel, der_angles=(0, 25, 0.1), x=0.2, z=0.2, vx=float(vx[0, j]))
+        single = jw.simulate(wheel_with(mu_A=float(mu_A[i, 0])), s0_ij, grid(1.0), **tol)
+        assert int(tb.num_steps[i, j]) == pytest.approx(int(single.num_steps), abs=2)
+        for name in ("x", "z", "w_roll", "v_0"):
+            ref = np.asarray(getattr(single, name))
+            np.testing.assert_allclose(getattr(tb, name)[i, j], ref, rtol=1e-7, atol=1e-8 * np.max(np.abs(ref)))
+    with pytest.raises(ValueError, match="workers = 0: must be a positive integer"):
+        jw.simulate_batch(wheel, s0, grid(1.0), workers=0)
+
+
 def test_selected_outputs_only(reference_wheel):
     s0 = jw.initial_state(reference_wheel, vx=2.0, angles=(0.2, 0.0, 0.1))
     full = jw.simulate(reference_wheel, s0, grid(1.0))
