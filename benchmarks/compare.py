@@ -11,7 +11,6 @@ peer. All rows come from this one process, so their ratios are comparable.
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxwheel as jw  # noqa: E402
+from jaxwheel.batching import DEFAULT_GROUP_SIZE, default_workers  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 import reference as ref  # noqa: E402
@@ -52,7 +52,7 @@ def batch_params(n, seed=0):
     return mu_A, mu_A * rng.uniform(0.6, 0.9, n)
 
 
-def jax_batch(n, batch_size):
+def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE):
     mu_A, mu_S = batch_params(n)
     wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S), WHEEL, (mu_A, mu_S))
     ts = TS[[0, -1]]
@@ -118,10 +118,16 @@ def implicit_rows(repeat):
 
 
 def peak_memory_subprocess(n, batch_size):
+    """Peak resident memory [MiB] of a fresh process (jaxwheel only, no numba) solving the n-element batch."""
     code = (
-        "import sys; sys.path.insert(0, 'benchmarks'); import compare, resource; "
-        f"compare.jax_batch({n}, {batch_size})(); "
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "import jax; jax.config.update('jax_enable_x64', True)\n"
+        "import numpy as np, equinox as eqx, jaxwheel as jw\n"
+        "w = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0)); s0 = jw.initial_state(w, vx=5.0)\n"
+        f"rng = np.random.default_rng(0); mu_A = rng.uniform(0.7, 1.1, {n}); mu_S = mu_A * rng.uniform(0.6, 0.9, {n})\n"
+        "w = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S), w, (mu_A, mu_S))\n"
+        f"tr = jw.simulate_batch(w, s0, np.array([0.0, 2.0]), rtol={RTOL}, atol={ATOL}, batch_size={batch_size})\n"
+        "jax.block_until_ready(tr.x)\n"
+        "print(dict(l.split(':', 1) for l in open('/proc/self/status'))['VmHWM'].split()[0])\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return int(out.stdout.split()[-1]) / 1024  # MiB
@@ -203,7 +209,7 @@ def main():
     for n in sizes:
         reps = max(1, min(args.repeat, 2000 // max(n, 1)))
         vm = median_time(jax_batch(n, None), reps)
-        ch = median_time(jax_batch(n, 1000), reps) if n >= 1000 else float("nan")
+        ch = median_time(jax_batch(n), reps) if n > 256 else float("nan")
         nb = median_time(numba_batch(n), reps)
         brows.append((n, n / vm, n / ch if ch == ch else float("nan"), n / nb))
 
@@ -228,14 +234,16 @@ def main():
     for label, name, comp, run, nst, x1 in imp:
         print(f"{label:22s} {name:9s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
     print()
-    print(f"{'batch':>7s} {'jax vmap sims/s':>16s} {'jax lax.map(1000)':>18s} {'numba 2 thr sims/s':>19s} {'numba / jax best':>17s}")
+    print(f"{'batch':>7s} {'one vmap sims/s':>16s} {'groups of 256':>18s} {'numba 2 thr sims/s':>19s} {'numba / jax best':>17s}")
+    print(f"{'':7s} {'':16s} {f'({default_workers()} threads)':>18s}")
     for n, a, b, c in brows:
         best = np.nanmax([a, b])
         print(f"{n:7d} {a:16.0f} {b:18.0f} {c:19.0f} {c / best:17.1f}")
     if args.big:
         print()
-        for bs in (None, 1000):
-            print(f"peak RSS, 100 000-element batch, batch_size={bs}: {peak_memory_subprocess(100000, bs):.0f} MiB")
+        print("peak RSS of a fresh process (all outputs at 2 times; the outputs alone are ~130 MB per 100 000):")
+        for n, bs in ((10000, 256), (100000, 256), (100000, None)):
+            print(f"  {n:6d} elements, batch_size={bs}: {peak_memory_subprocess(n, bs):.0f} MiB")
 
 
 if __name__ == "__main__":
