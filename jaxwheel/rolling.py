@@ -22,7 +22,7 @@ import numpy as np
 
 from ._types import Array, ArrayLike, Float, Int
 from .rotations import quat_derivative, quat_to_matrix
-from .simulate import Status, _check_common, _require_x64
+from .simulate import _check_common, _require_x64, solve_status
 from .state import WheelState
 from .torque import AbstractTorque, ConstantTorque
 from ._validation import as_real as _real
@@ -137,11 +137,8 @@ def _solve(wheel, y0, ts, rtol, atol, *, max_steps):
     obs = jax.vmap(lambda t, s: _mechanics(wheel, t, s))(ts, jnp.where(jnp.isfinite(ys), ys, y0))
     done = (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
     obs = {k: jnp.where(done.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items() if k not in ("deriv", "flatness")}
-    status = jnp.where(
-        sol.result == diffrax.RESULTS.successful, Status.success,
-        jnp.where(sol.result == diffrax.RESULTS.max_steps_reached, Status.max_steps_reached,
-                  jnp.where(sol.result == diffrax.RESULTS.event_occurred, Status.wheel_lying_flat, Status.solver_failed)),
-    )
+    # the flatness event is the rolling solve's only event; the constraint never lets go
+    status = solve_status(sol.result, lying_flat=True, contact_lost=False, valid=True)
     return RollingTrajectory(ts=ts, status=status, t_end=t_end, num_steps=sol.stats["num_steps"], **obs)
 
 

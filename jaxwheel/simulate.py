@@ -172,6 +172,22 @@ OUTPUTS = tuple(
 """Names of the per-time variables a Trajectory can carry (the `outputs` choices)."""
 
 
+def solve_status(result, *, lying_flat, contact_lost, valid) -> Int[Array, ""]:
+    """The status code of one solve from diffrax's `result`, in `Status` numbering
+    (which `VehicleStatus` shares: code 2 is its wheel_lifted_off).
+
+    `lying_flat`: the flatness event stopped the solve; `contact_lost`: f_n went
+    negative (rigid contact) or a wheel left the road; `valid`: the inputs passed
+    the parameter checks.
+    """
+    ok, out_of_steps = diffrax.RESULTS.successful, diffrax.RESULTS.max_steps_reached
+    status = jnp.where(result == ok, Status.success,
+                       jnp.where(result == out_of_steps, Status.max_steps_reached, Status.solver_failed))
+    status = jnp.where((result == diffrax.RESULTS.event_occurred) & lying_flat, Status.wheel_lying_flat, status)
+    status = jnp.where((status == Status.success) & contact_lost, Status.negative_normal_force, status)
+    return jnp.where(valid, status, Status.invalid_parameters).astype(jnp.int32)
+
+
 def _continue_angles(sequence, angles0, R_t, w_t):
     """Cardan angles along the trajectory, continuous from angles0.
 
@@ -273,20 +289,12 @@ def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None
     liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[-1]
 
     event_flat, _ = sol.event_mask if sol.event_mask is not None else (False, False)
-    result = sol.result
-    status = jnp.where(
-        result == diffrax.RESULTS.successful,
-        Status.success,
-        jnp.where(result == diffrax.RESULTS.max_steps_reached, Status.max_steps_reached, Status.solver_failed),
-    )
-    status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, Status.wheel_lying_flat, status)
-    status = jnp.where((status == Status.success) & (liftoff > 0), Status.negative_normal_force, status)
-    status = jnp.where(valid, status, Status.invalid_parameters)
+    status = solve_status(sol.result, lying_flat=event_flat, contact_lost=liftoff > 0, valid=valid)
     if outputs is not None:  # XLA then never computes the others
         obs = {k: obs[k] for k in outputs}
     return dict(
         obs,
-        status=status.astype(jnp.int32),
+        status=status,
         t_end=jnp.where(valid, t_end, ts[0]),
         num_steps=sol.stats["num_steps"],
         num_accepted_steps=sol.stats["num_accepted_steps"],

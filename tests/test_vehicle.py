@@ -400,3 +400,10 @@ def test_shipped_configs_load(name):
     cfg = load_vehicle_config(CONFIGS / f"{name}.toml")
     assert isinstance(cfg.model, jw.QuarterCar if name.startswith("quarter") else jw.Vehicle)
     assert cfg.ts[0] == 0.0 and cfg.ts[-1] > 1.0
+
+
+def test_vehicle_status_shares_the_wheel_status_numbering():
+    # simulate.solve_status maps diffrax results for both; only code 2's meaning differs
+    shared = {s.name: s.value for s in jw.Status if s is not jw.Status.negative_normal_force}
+    assert {s.name: s.value for s in jw.VehicleStatus if s is not jw.VehicleStatus.wheel_lifted_off} == shared
+    assert jw.VehicleStatus.wheel_lifted_off == jw.Status.negative_normal_force == 2

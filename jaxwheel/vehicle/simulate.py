@@ -11,7 +11,7 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
-from ..simulate import _check_common, _require_x64
+from ..simulate import _check_common, _require_x64, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
 from .model import AbstractVehicle
 
@@ -245,15 +245,8 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
     obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
 
     event_flat = sol.event_mask[0] if sol.event_mask is not None else False
-    result = sol.result
-    status = jnp.where(
-        result == diffrax.RESULTS.successful,
-        VehicleStatus.success,
-        jnp.where(result == diffrax.RESULTS.max_steps_reached, VehicleStatus.max_steps_reached, VehicleStatus.solver_failed),
-    )
-    status = jnp.where((result == diffrax.RESULTS.event_occurred) & event_flat, VehicleStatus.wheel_lying_flat, status)
-    status = jnp.where((status == VehicleStatus.success) & (jnp.any(impulse > 0) | jnp.any(jnp.isfinite(liftoff_time))), VehicleStatus.wheel_lifted_off, status)
-    status = jnp.where(valid, status, VehicleStatus.invalid_parameters)
+    lifted_off = jnp.any(impulse > 0) | jnp.any(jnp.isfinite(liftoff_time))
+    status = solve_status(sol.result, lying_flat=event_flat, contact_lost=lifted_off, valid=valid)
     if outputs is not None:
         obs = {k: obs[k] for k in outputs}
     return dict(
