@@ -101,3 +101,31 @@ def test_adjoint_must_be_a_diffrax_adjoint():
     wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
     with pytest.raises(ValueError, match="adjoint = 'forward'"):
         jw.simulate(wheel, jw.initial_state(wheel, x=0.2), grid(0.1), adjoint="forward")
+
+
+def test_reverse_and_forward_mode_agree_on_a_fixed_step_grid():
+    # The vector field's derivatives are the same in both AD modes: on a frozen step
+    # sequence (diffrax.StepTo, steps landing on the torque table's kinks) the two
+    # gradients of a loss through 500 Tsit5 steps agree to round-off. (With the adaptive
+    # controller diffrax's two adjoints differ at ~1e-6 relative, below the gradient's
+    # discretisation error: tests/test_identify.py.)
+    from jaxwheel.dynamics import pack, vector_field
+
+    tau = jw.PiecewiseLinearTorque(np.array([0.0, 0.25, 0.2502, 0.6, 1.0]), np.array([0.0, 2.0, -1.0, -1.0, 0.5]))
+    steps = np.unique(np.concatenate([np.linspace(0.0, 1.0, 500), tau.times]))
+
+    def loss(p, adjoint):
+        wheel = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(NAMES[:4], p))), jw.WheelBody(m=2.0), tau=tau)
+        y0 = pack(wheel, jw.initial_state(wheel, vx=3.0, der_angles=(0.0, 3.0, 0.0)))
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(vector_field), diffrax.Tsit5(), 0.0, 1.0, None, y0, args=wheel,
+            saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, 1.0, 51)), stepsize_controller=diffrax.StepTo(ts=jnp.asarray(steps)),
+            max_steps=len(steps), adjoint=adjoint,
+        )
+        return jnp.sum(sol.ys[:, 0] ** 2) + jnp.sum(sol.ys[:, 8:11] ** 2)
+
+    p = jnp.asarray(P0[:4])
+    g_rev = jax.jit(jax.grad(lambda p: loss(p, diffrax.RecursiveCheckpointAdjoint())))(p)
+    g_fwd = jax.jit(jax.jacfwd(lambda p: loss(p, diffrax.ForwardMode())))(p)
+    assert np.all(np.abs(np.asarray(g_fwd)) > 1e-3)  # every parameter matters here
+    np.testing.assert_allclose(np.asarray(g_rev), np.asarray(g_fwd), rtol=1e-12)

@@ -218,16 +218,34 @@ def test_jacobian_matches_finite_differences(rich_problem, rich_fit):
 
 
 @pytest.mark.slow
-def test_reverse_mode_gradient_matches_forward_mode(rich_problem):
+def test_reverse_mode_gradient_matches_forward_mode(clean_runs, rich_problem):
+    # Both modes differentiate an adaptive solve. On a frozen step sequence they agree to
+    # round-off (test_gradients.py::test_reverse_and_forward_mode_agree_on_a_fixed_step_grid).
+    # With the PID controller they are two approximations of the converged gradient whose
+    # difference is of the order of the gradient's own discretisation error (measured here:
+    # 8.0e-4 against 7.4e-3). So the test asks each mode to be as accurate as the other:
+    # both within twice forward mode's error of the gradient at rtol 1e-11. Different compiled
+    # programs round differently, and an adaptive controller turns round-off into slightly
+    # different steps: the loss values of the two programs differ too (below).
     theta = jnp.asarray(PARAM.unconstrained({k: v * 1.1 for k, v in TRUTH.items()}))
-    _, g = loss_and_grad(rich_problem, theta)
-    J = np.asarray(jacobian(rich_problem, theta))
-    np.testing.assert_allclose(np.asarray(g), J.T @ np.asarray(residuals(rich_problem, theta)), rtol=1e-6)
+    _, g_rev = loss_and_grad(rich_problem, theta)
+    g_fwd = np.asarray(jacobian(rich_problem, theta)).T @ np.asarray(residuals(rich_problem, theta))
+    tight = idf.Problem.build(BASE, clean_runs, PARAM, rtol=1e-11, atol=1e-11)
+    g_tight = np.asarray(jacobian(tight, theta)).T @ np.asarray(residuals(tight, theta))
+    disc = np.linalg.norm(g_fwd - g_tight)
+    assert 0 < disc < 1e-3 * np.linalg.norm(g_tight)  # the gradient converges with the tolerance
+    assert np.linalg.norm(np.asarray(g_rev) - g_tight) < 2 * disc
+    assert np.linalg.norm(np.asarray(g_rev) - g_fwd) < disc
     thetas = jnp.stack([theta] * S)
     v_f, g_f = idf.batch_value_and_grad(rich_problem, thetas, "forward")
     v_r, g_r = idf.batch_value_and_grad(rich_problem, thetas, "reverse")
-    np.testing.assert_allclose(np.asarray(g_r), np.asarray(g_f), rtol=1e-6)
-    np.testing.assert_allclose(np.asarray(v_r), np.asarray(v_f), rtol=1e-12)
+    # the vmapped lockstep program rounds differently from the unbatched one, so its steps can
+    # differ: measured 4e-6 relative in one component, again within the discretisation error
+    assert np.linalg.norm(np.asarray(g_f) - g_fwd, axis=1).max() < disc
+    assert np.linalg.norm(np.asarray(g_r) - g_tight, axis=1).max() < 2 * disc
+    # the loss itself differs between the two programs (measured 2.4e-7 relative at rtol 1e-8):
+    # they integrate with slightly different steps, which is the spread's cause
+    np.testing.assert_allclose(np.asarray(v_r), np.asarray(v_f), rtol=1e-6)
 
 
 def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs):
