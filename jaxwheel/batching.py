@@ -99,8 +99,15 @@ def run_groups(solve: Callable, trees: tuple, n: int, cost: np.ndarray | None, *
         return {key: np.asarray(v) for key, v in out.items()}
 
     first = one(0)  # compiles once, before the pool shares the executable
-    with ThreadPoolExecutor(max(1, min(workers, len(groups) - 1))) as pool:
+    pool = ThreadPoolExecutor(max(1, min(workers, len(groups) - 1)), thread_name_prefix="jaxwheel-batch")
+    try:
         rest = list(pool.map(one, range(1, len(groups))))
+    except BaseException:
+        # Ctrl-C or a failing group: drop the queued groups instead of waiting for them
+        # (the groups already running finish; XLA cannot be interrupted)
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     result = {}
     flat = groups.ravel()
     for key, v0 in first.items():
