@@ -29,6 +29,7 @@ from jaxwheel.batching import DEFAULT_GROUP_SIZE, default_workers  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 import reference as ref  # noqa: E402
+from timing import timed  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-8
 TS = np.linspace(0.0, 2.0, 201)
@@ -37,13 +38,7 @@ STATE0 = jw.initial_state(WHEEL, vx=5.0)
 
 
 def median_time(fn, repeat):
-    fn()
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
+    return timed(fn, repeat)[1]
 
 
 def batch_params(n, seed=0):

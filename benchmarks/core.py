@@ -5,17 +5,16 @@ Prints one table; each row is measured in this process, so ratios are comparable
 """
 
 import argparse
-import time
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 
 import jaxwheel as jw  # noqa: E402
 from jaxwheel.config import load_config  # noqa: E402
+from timing import timed  # noqa: E402
 
 
 def scenarios():
@@ -26,19 +25,6 @@ def scenarios():
     elastic = jw.SlippingWheel(jw.SlipWheelJoint(elastic_contact=True), jw.WheelBody(m=2.0))
     s0 = jw.initial_state(elastic, vx=5.0, y=0.3 - 2 * 9.80665 / 250000)
     yield "sliding launch, elastic contact", elastic, s0, jnp.linspace(0, 2, 201), 1e-6, 1e-8
-
-
-def timed(fn, repeat):
-    t = time.perf_counter()
-    out = fn()
-    jax.block_until_ready(out)
-    first = time.perf_counter() - t
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        jax.block_until_ready(fn())
-        times.append(time.perf_counter() - t)
-    return first, float(np.median(times)), out
 
 
 def main():

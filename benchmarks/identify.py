@@ -37,6 +37,7 @@ import numpy as np  # noqa: E402
 from jaxwheel import identify as idf  # noqa: E402
 from jaxwheel.identify import lsq  # noqa: E402
 from jaxwheel.identify import synthetic as syn  # noqa: E402
+from timing import timed  # noqa: E402
 
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 
@@ -51,19 +52,6 @@ def problem_and_starts(samples, starts, seed=0):
     return idf.Problem.build(base, runs, param), theta0s, truth
 
 
-def timed(fn, repeat):
-    t = time.perf_counter()
-    jax.block_until_ready(fn())
-    first = time.perf_counter() - t
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        jax.block_until_ready(fn())
-        times.append(time.perf_counter() - t)
-    run = float(np.median(times))
-    return first - run, run
-
-
 def derivative_costs(problem, theta, repeat, clock):
     forward_gradient = jax.jit(lambda pb, th: jax.jacfwd(lambda t: pb.loss(t, "forward"))(th))
     rows = [("forward solve (residuals)", lambda: lsq.residuals(problem, theta)),
@@ -73,7 +61,7 @@ def derivative_costs(problem, theta, repeat, clock):
     out = []
     for name, fn in rows:
         t = time.perf_counter()
-        _, run = timed(fn, repeat)
+        _, run, _ = timed(fn, repeat)
         out.append((name, clock.since(t), run))
     return out
 
