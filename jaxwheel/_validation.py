@@ -42,6 +42,12 @@ CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1, "heights": 2}
 """Fields whose unbatched value is a vector; every other field is a scalar."""
 
 
+def field_names(tree) -> list[tuple[str, object]]:
+    """(field name, leaf) pairs of a module pytree's array leaves (the name is the leaf's own field)."""
+    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return [(getattr(path[-1], "name", str(path[-1])), leaf) for path, leaf in flat]
+
+
 def is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 

@@ -15,7 +15,7 @@ from ._types import Array, ArrayLike, Bool, Float, Int
 from .dynamics import mechanics, pack, vector_field
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
-from ._validation import CORE_NDIM, is_concrete
+from ._validation import CORE_NDIM, field_names, is_concrete
 from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_groups
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 
@@ -325,23 +325,17 @@ def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size
 _CORE_NDIM = {**CORE_NDIM, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
 
 
-def _field_names(tree):
-    """(path name, leaf) pairs of a module pytree's array leaves."""
-    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
-    return [(getattr(path[-1], "name", str(path[-1])), leaf) for path, leaf in flat]
-
-
 def _batch_shape(*trees) -> tuple[int, ...]:
     shapes = []
     for tree in trees:
-        for name, leaf in _field_names(tree):
+        for name, leaf in field_names(tree):
             arr = np.shape(leaf)
             shapes.append(arr[: len(arr) - _CORE_NDIM.get(name, 0)])
     return np.broadcast_shapes(*shapes) if shapes else ()
 
 
 def _broadcast(tree, batch):
-    names = iter(_field_names(tree))
+    names = iter(field_names(tree))
 
     def b(leaf):
         name, _ = next(names)
@@ -480,7 +474,7 @@ def simulate(
     See `simulate_batch` for the arguments.
     """
     check_wheel(wheel)
-    for name, leaf in _field_names(state0):
+    for name, leaf in field_names(state0):
         if is_concrete(leaf) and not np.all(np.isfinite(np.asarray(leaf))):
             raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():

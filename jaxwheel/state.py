@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._types import Array, ArrayLike, Float
-from ._validation import CORE_NDIM, is_concrete
+from ._validation import CORE_NDIM, field_names, is_concrete
 from ._vec import V3
 from .contact import elastic_contact, rigid_contact
 from .rotations import angles_rates_to_w, angles_to_quat, quat_to_matrix
@@ -58,7 +58,7 @@ def _single(radius, x, z, angles, der_angles, vx, vz, *, sequence):
 
 def _static_pen(c_z, m, g, n, e_n):
     """Tire compression of a wheel at rest on a road with normal e_n: c_z pen = m g (e_n . -n/|n|)."""
-    return m * g * jnp.maximum(0.0, -jnp.dot(e_n, n) / jnp.linalg.norm(n)) / c_z
+    return m * g * jnp.maximum(0.0, -jnp.sum(e_n * n, axis=-1) / jnp.linalg.norm(n, axis=-1)) / c_z
 
 
 def _road_single(road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y, vy, t0, *, sequence, elastic, y_mode, vy_given):
@@ -90,11 +90,6 @@ def _road_single(road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y
     return q, w_0, y, -l0 / (lam_rate(jnp.ones_like(y)) - l0), tilt
 
 
-def _leaf_names(tree):
-    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
-    return [getattr(path[-1], "name", str(path[-1])) for path, _ in flat]
-
-
 def _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode):
     """`_road_single` over the broadcast batch of the state values and the road's and wheel's numbers."""
     params = (wheel.road, wheel.joint.radius, wheel.joint.c_z, wheel.body.m, wheel.g, wheel.n)
@@ -102,7 +97,7 @@ def _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode):
     arg_core = (0, 0, 1, 1, 0, 0, 0, 0, 0)
     leaves, treedef = jax.tree_util.tree_flatten(params)
     # core (unbatched) ndim of each value: the road's fields by name; radius, c_z, m, g: 0; n: 1
-    cores = [CORE_NDIM.get(name, 0) for name in _leaf_names(wheel.road)] + [0, 0, 0, 0, 1] + list(arg_core)
+    cores = [CORE_NDIM.get(name, 0) for name, _ in field_names(wheel.road)] + [0, 0, 0, 0, 1] + list(arg_core)
     values = [jnp.asarray(v, dtype=float) for v in leaves + list(args)]
     batch = np.broadcast_shapes(*(v.shape[: v.ndim - c] for v, c in zip(values, cores)))
     flat = [jnp.broadcast_to(v, batch + v.shape[v.ndim - c:]).reshape((-1,) + v.shape[v.ndim - c:]) for v, c in zip(values, cores)]
@@ -186,7 +181,7 @@ def initial_state(
         q, w_0, y_c, vy_c, tilt = fn(*args)
         if isinstance(y, str):  # static sag on y = 0: lam = radius - pen along d, y = lam cos(camber)
             n = jnp.asarray(wheel.n, dtype=float)
-            pen = wheel.body.m * wheel.g * jnp.maximum(0.0, -n[..., 1] / jnp.linalg.norm(n, axis=-1)) / wheel.joint.c_z
+            pen = _static_pen(wheel.joint.c_z, wheel.body.m, wheel.g, n, jnp.array([0.0, 1.0, 0.0]))
             y_c = y_c * (radius - pen) / radius
     concrete = all(is_concrete(v) for v in (q, tilt))
     if concrete and np.any(np.asarray(tilt) >= 0.99):
