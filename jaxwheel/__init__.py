@@ -13,8 +13,8 @@ from .road import SplitMuRoad as SplitMuRoad
 from .rolling import RollingTrajectory as RollingTrajectory
 from .rolling import RollingWheel as RollingWheel
 from .rolling import simulate_rolling as simulate_rolling
-from .simulate import Status as Status
-from .simulate import Trajectory as Trajectory
+from .status import Status as Status
+from .trajectory import Trajectory as Trajectory
 from .simulate import simulate as simulate
 from .simulate import simulate_batch as simulate_batch
 from .state import WheelState as WheelState

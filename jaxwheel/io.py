@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .simulate import Status, Trajectory
+from .status import Status
+from .trajectory import Trajectory
 from .wheel import SlippingWheel
 
 VARIABLES: dict[str, tuple[str, str]] = {

@@ -22,7 +22,7 @@ import numpy as np
 
 from ._types import Array, ArrayLike, Float, Int
 from .rotations import quat_derivative, quat_to_matrix
-from .simulate import _check_common, _require_x64, solve_status
+from .simulate import check_solve_args, require_x64, solve_status
 from .state import WheelState
 from .torque import AbstractTorque, ConstantTorque
 from ._validation import as_real as _real
@@ -154,8 +154,8 @@ def simulate_rolling(
     """Simulate the no-slip wheel from `state0` (its v_0 and y are replaced by the
     rolling constraint's values; build it with `initial_state` of a SlippingWheel
     of the same radius)."""
-    _require_x64()
-    ts = _check_common(ts, rtol, atol, max_steps)
+    require_x64()
+    ts = check_solve_args(ts, rtol, atol, max_steps)
     q = jnp.asarray(state0.q)
     if float(jnp.abs(quat_to_matrix(q)[1, 2])) >= 0.99:
         raise ValueError("simulate_rolling: the wheel lies nearly flat (|e_n . e_axis| >= 0.99)")

@@ -1,9 +1,7 @@
 """Solving the reduced ODE with diffrax and reporting the spec's variables."""
 
 import dataclasses
-import enum
 import math
-from collections.abc import Callable
 
 import diffrax
 import equinox as eqx
@@ -11,181 +9,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._types import Array, ArrayLike, Bool, Float, Int
+from ._types import ArrayLike, Float
 from .dynamics import mechanics, pack, vector_field
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
 from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_groups
 from .wheel import SlippingWheel, check_wheel, wheel_valid
-
-
-class Status(enum.IntEnum):
-    """Outcome of one trajectory."""
-
-    success = 0
-    """Integrated to the last time."""
-    max_steps_reached = 1
-    """The solver needed more than max_steps steps; the trajectory ends early."""
-    negative_normal_force = 2
-    """Rigid contact: f_n < 0 at some time, so the wheel would lift off and the
-    model is invalid from then on (the spec's warning). Integrated to the end."""
-    wheel_lying_flat = 3
-    """|e_n_0 . e_axis_0| reached 0.99, the spec's assert; integration stopped there."""
-    invalid_parameters = 4
-    """A parameter or initial value is out of range or not finite; nothing integrated."""
-    solver_failed = 5
-    """Any other failure of the ODE solver."""
-
-    @property
-    def message(self) -> str:
-        return _MESSAGES[self]
-
-
-_MESSAGES = {
-    Status.success: "success",
-    Status.max_steps_reached: "max_steps reached before the final time",
-    Status.negative_normal_force: "normal force f_n became negative: the wheel would lift off (model invalid)",
-    Status.wheel_lying_flat: "wheel lies nearly on the ground (|e_n . e_axis| >= 0.99); integration stopped",
-    Status.invalid_parameters: "invalid parameters or initial state; not integrated",
-    Status.solver_failed: "the ODE solver failed",
-}
-
-
-class Trajectory(eqx.Module):
-    """The spec's variables at the output times, with the trajectory's status.
-
-    Per-time arrays have shape (*batch, times, ...). Samples after an early stop
-    (see `t_end`, `status`) are NaN: they were not simulated. Variables left out
-    by the `outputs` argument of `simulate`/`simulate_batch` are None.
-    """
-
-    ts: Float[Array, " times"]
-    """Output times [s]."""
-    status: Int[Array, "*b"]
-    """A `Status` code per trajectory."""
-    t_end: Float[Array, "*b"]
-    """Time the integration reached [s]."""
-    num_steps: Int[Array, "*b"]
-    """Solver steps taken (accepted and rejected)."""
-    num_accepted_steps: Int[Array, "*b"]
-    """Accepted solver steps."""
-    liftoff_impulse: Float[Array, "*b"]
-    """Integral of max(0, -f_n) dt [N*s]; > 0 means status negative_normal_force."""
-    x: Float[Array, "*b times"] | None = None
-    """x-position of the wheel axis [m]."""
-    y: Float[Array, "*b times"] | None = None
-    """y-position of the wheel axis [m]."""
-    z: Float[Array, "*b times"] | None = None
-    """z-position of the wheel axis [m]."""
-    angles: Float[Array, "*b times 3"] | None = None
-    """Cardan angles in the joint's sequence that rotate the world frame into frame_a [rad];
-    continued from the initial angles (they accumulate rather than wrap)."""
-    der_angles: Float[Array, "*b times 3"] | None = None
-    """Time derivatives of angles [rad/s] (unbounded at gimbal lock, as in the spec)."""
-    phi_roll: Float[Array, "*b times"] | None = None
-    """Wheel rolling angle angles[2] [rad]."""
-    w_roll: Float[Array, "*b times"] | None = None
-    """Wheel rolling angular velocity der(angles[2]) [rad/s]. Equals the axial spin
-    w_axis for an upright wheel; differs (dips to 0) for a leaning one."""
-    w_axis: Float[Array, "*b times"] | None = None
-    """Spin about the wheel axis, w_0 . e_axis_0 [rad/s] (not a spec variable)."""
-    R: Float[Array, "*b times 3 3"] | None = None
-    """frame_a.R: maps world vectors to frame_a (the spec's Rleaf = Rroot)."""
-    r_road_0: Float[Array, "*b times 3"] | None = None
-    """Position of the contact point on the road [m]."""
-    f_wheel_0: Float[Array, "*b times 3"] | None = None
-    """Force on the wheel at the contact point [N]."""
-    f_n: Float[Array, "*b times"] | None = None
-    """Normal contact force on the wheel [N]."""
-    f_lat: Float[Array, "*b times"] | None = None
-    """Lateral contact force [N]."""
-    f_long: Float[Array, "*b times"] | None = None
-    """Longitudinal contact force [N]."""
-    e_axis_0: Float[Array, "*b times 3"] | None = None
-    """Unit vector along the wheel axis."""
-    delta_0: Float[Array, "*b times 3"] | None = None
-    """Vector from wheel centre to contact point [m]."""
-    pen: Float[Array, "*b times"] | None = None
-    """Tire penetration depth [m] (0 for rigid contact)."""
-    e_n_0: Float[Array, "*b times 3"] | None = None
-    """Road normal at the contact point."""
-    e_lat_0: Float[Array, "*b times 3"] | None = None
-    """Lateral unit vector of the contact frame."""
-    e_long_0: Float[Array, "*b times 3"] | None = None
-    """Longitudinal unit vector of the contact frame."""
-    e_s_0: Float[Array, "*b times 3"] | None = None
-    """Road heading."""
-    s: Float[Array, "*b times"] | None = None
-    """Road surface parameter 1 (contact point x) [m]."""
-    w: Float[Array, "*b times"] | None = None
-    """Road surface parameter 2 (contact point z) [m]."""
-    v_0: Float[Array, "*b times 3"] | None = None
-    """Velocity of the wheel centre [m/s]."""
-    w_0: Float[Array, "*b times 3"] | None = None
-    """Angular velocity of the wheel [rad/s]."""
-    vContact_0: Float[Array, "*b times 3"] | None = None
-    """Velocity of the wheel's material point at the contact [m/s]."""
-    aux: Float[Array, "*b times 3"] | None = None
-    """Auxiliary vector e_n_0 x e_axis_0."""
-    v_slip_long: Float[Array, "*b times"] | None = None
-    """Longitudinal slip velocity [m/s]."""
-    v_slip_lat: Float[Array, "*b times"] | None = None
-    """Lateral slip velocity [m/s]."""
-    v_slip: Float[Array, "*b times"] | None = None
-    """Slip velocity magnitude plus v_small [m/s]."""
-    slip_ratio: Float[Array, "*b times"] | None = None
-    """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
-    f: Float[Array, "*b times"] | None = None
-    """Total traction force f_n * mu(v_slip) [N]."""
-    vAdhesion: Float[Array, "*b times"] | None = None
-    """Slip velocity of the adhesion peak [m/s]."""
-    vSlide: Float[Array, "*b times"] | None = None
-    """Slip velocity where the sliding plateau starts [m/s]."""
-    tau: Float[Array, "*b times"] | None = None
-    """Applied axle torque on the wheel about e_axis_0 [N*m]; its reaction -tau acts on the axle carrier."""
-    energy: Float[Array, "*b times"] | None = None
-    """Kinetic plus potential energy of the wheel [J] (the axle torque's work not included)."""
-
-    @property
-    def Rleaf(self):
-        return self.R
-
-    @property
-    def Rroot(self):
-        return self.R
-
-    @property
-    def ok(self) -> Bool[Array, "*b"]:
-        return self.status == Status.success
-
-    def messages(self) -> list[str]:
-        """Readable status of every trajectory (flattened over batch axes)."""
-        return [Status(int(c)).message for c in np.ravel(np.asarray(self.status))]
-
-
-OUTPUTS = tuple(
-    name
-    for name in Trajectory.__dataclass_fields__
-    if name not in {"ts", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse"}
-)
-"""Names of the per-time variables a Trajectory can carry (the `outputs` choices)."""
-
-
-def solve_status(result, *, lying_flat, contact_lost, valid) -> Int[Array, ""]:
-    """The status code of one solve from diffrax's `result`, in `Status` numbering
-    (which `VehicleStatus` shares: code 2 is its wheel_lifted_off).
-
-    `lying_flat`: the flatness event stopped the solve; `contact_lost`: f_n went
-    negative (rigid contact) or a wheel left the road; `valid`: the inputs passed
-    the parameter checks.
-    """
-    ok, out_of_steps = diffrax.RESULTS.successful, diffrax.RESULTS.max_steps_reached
-    status = jnp.where(result == ok, Status.success,
-                       jnp.where(result == out_of_steps, Status.max_steps_reached, Status.solver_failed))
-    status = jnp.where((result == diffrax.RESULTS.event_occurred) & lying_flat, Status.wheel_lying_flat, status)
-    status = jnp.where((status == Status.success) & contact_lost, Status.negative_normal_force, status)
-    return jnp.where(valid, status, Status.invalid_parameters).astype(jnp.int32)
+from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
+from .trajectory import OUTPUTS, Trajectory
 
 
 def _continue_angles(sequence, angles0, R_t, w_t):
@@ -215,7 +47,7 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     return ang, dang
 
 
-def _solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None):
+def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None):
     """One unbatched solve: validity check, diffrax solve, the spec's variables, status.
 
     The only place that calls `diffrax.diffeqsolve` for the wheel: `simulate`,
@@ -310,7 +142,7 @@ TRACE_COUNT = {"n": 0}
 def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, outputs, adjoint):
     """Solve a flat batch (or, with batch == (), one element) and reshape to `batch`."""
     TRACE_COUNT["n"] += 1
-    fn = lambda ws: _solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs,
+    fn = lambda ws: solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs,
                                adjoint=adjoint)
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn((wheel, state0))
@@ -345,7 +177,7 @@ def _broadcast(tree, batch):
     return jax.tree_util.tree_map(b, tree)
 
 
-def _require_x64():
+def require_x64():
     if not jax.config.jax_enable_x64:
         raise RuntimeError(
             "jaxwheel needs float64: call jax.config.update('jax_enable_x64', True) "
@@ -353,7 +185,7 @@ def _require_x64():
         )
 
 
-def _check_common(ts, rtol, atol, max_steps):
+def check_solve_args(ts, rtol, atol, max_steps):
     if np.ndim(ts) != 1 or np.shape(ts)[0] < 2:
         raise ValueError(f"ts: must be a 1-d array of at least 2 times, got shape {np.shape(ts)}")
     if is_concrete(ts):  # traced times (inside the caller's jit) are the caller's responsibility
@@ -417,8 +249,8 @@ def simulate_batch(
 
     A `Trajectory` with arrays of shape (*batch, times, ...).
     """
-    _require_x64()
-    ts = _check_common(ts, rtol, atol, max_steps)
+    require_x64()
+    ts = check_solve_args(ts, rtol, atol, max_steps)
     if batch_size is not None and not (isinstance(batch_size, int) and batch_size > 0):
         raise ValueError(f"batch_size = {batch_size!r}: must be a positive integer or None")
     if adjoint is not None and not isinstance(adjoint, diffrax.AbstractAdjoint):

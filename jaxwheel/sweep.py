@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulate import Status
+from .status import Status
 from .sweep_run import solve_chunk
 from .sweep_spec import SweepSpec, load_sweep, parse_sweep
 from .sweep_store import completed_chunks, copy_chunk, create_store, open_sweep, to_grid, write_chunk

@@ -1,6 +1,6 @@
 """The observed signals of one wheel for identification, differentiable in either AD mode.
 
-`observe` is a thin view of `jaxwheel.simulate`'s solve (`_solve_one`, the one
+`observe` is a thin view of `jaxwheel.simulate`'s solve (`solve_one`, the one
 place that calls `diffrax.diffeqsolve` for the wheel): the same vector field,
 solver, step-size controller, torque breakpoints, validity masking and events,
 with `outputs` restricted to the signals asked for (XLA never computes the
@@ -12,7 +12,8 @@ gradients), `diffrax.RecursiveCheckpointAdjoint()` for `jax.grad`.
 import diffrax
 import jax.numpy as jnp
 
-from ..simulate import Status, _solve_one
+from ..simulate import solve_one
+from ..status import Status
 from ..state import WheelState
 from ..wheel import SlippingWheel
 
@@ -74,7 +75,7 @@ def observe(
         raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
     adjoint = diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
     bases = tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
-    out = _solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
+    out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
                      outputs=bases, adjoint=adjoint)
     ok = out["status"] == Status.success
     rows = []

@@ -11,7 +11,7 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
-from ..simulate import _check_common, _require_x64, solve_status
+from ..simulate import check_solve_args, require_x64, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
 from .model import AbstractVehicle
 
@@ -279,10 +279,10 @@ def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
 
 
 def _prepare(model, ts, rtol, atol, max_steps, outputs):
-    _require_x64()
+    require_x64()
     if not isinstance(model, AbstractVehicle):
         raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
-    ts = _check_common(ts, rtol, atol, max_steps)
+    ts = check_solve_args(ts, rtol, atol, max_steps)
     if outputs is not None:
         outputs = tuple(outputs)
         unknown = [name for name in outputs if name not in OUTPUTS]

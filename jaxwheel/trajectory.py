@@ -1,0 +1,127 @@
+"""The trajectory a solve returns: the spec's variables at the output times."""
+
+import equinox as eqx
+import numpy as np
+
+from ._types import Array, Bool, Float, Int
+from .status import Status
+
+
+class Trajectory(eqx.Module):
+    """The spec's variables at the output times, with the trajectory's status.
+
+    Per-time arrays have shape (*batch, times, ...). Samples after an early stop
+    (see `t_end`, `status`) are NaN: they were not simulated. Variables left out
+    by the `outputs` argument of `simulate`/`simulate_batch` are None.
+    """
+
+    ts: Float[Array, " times"]
+    """Output times [s]."""
+    status: Int[Array, "*b"]
+    """A `Status` code per trajectory."""
+    t_end: Float[Array, "*b"]
+    """Time the integration reached [s]."""
+    num_steps: Int[Array, "*b"]
+    """Solver steps taken (accepted and rejected)."""
+    num_accepted_steps: Int[Array, "*b"]
+    """Accepted solver steps."""
+    liftoff_impulse: Float[Array, "*b"]
+    """Integral of max(0, -f_n) dt [N*s]; > 0 means status negative_normal_force."""
+    x: Float[Array, "*b times"] | None = None
+    """x-position of the wheel axis [m]."""
+    y: Float[Array, "*b times"] | None = None
+    """y-position of the wheel axis [m]."""
+    z: Float[Array, "*b times"] | None = None
+    """z-position of the wheel axis [m]."""
+    angles: Float[Array, "*b times 3"] | None = None
+    """Cardan angles in the joint's sequence that rotate the world frame into frame_a [rad];
+    continued from the initial angles (they accumulate rather than wrap)."""
+    der_angles: Float[Array, "*b times 3"] | None = None
+    """Time derivatives of angles [rad/s] (unbounded at gimbal lock, as in the spec)."""
+    phi_roll: Float[Array, "*b times"] | None = None
+    """Wheel rolling angle angles[2] [rad]."""
+    w_roll: Float[Array, "*b times"] | None = None
+    """Wheel rolling angular velocity der(angles[2]) [rad/s]. Equals the axial spin
+    w_axis for an upright wheel; differs (dips to 0) for a leaning one."""
+    w_axis: Float[Array, "*b times"] | None = None
+    """Spin about the wheel axis, w_0 . e_axis_0 [rad/s] (not a spec variable)."""
+    R: Float[Array, "*b times 3 3"] | None = None
+    """frame_a.R: maps world vectors to frame_a (the spec's Rleaf = Rroot)."""
+    r_road_0: Float[Array, "*b times 3"] | None = None
+    """Position of the contact point on the road [m]."""
+    f_wheel_0: Float[Array, "*b times 3"] | None = None
+    """Force on the wheel at the contact point [N]."""
+    f_n: Float[Array, "*b times"] | None = None
+    """Normal contact force on the wheel [N]."""
+    f_lat: Float[Array, "*b times"] | None = None
+    """Lateral contact force [N]."""
+    f_long: Float[Array, "*b times"] | None = None
+    """Longitudinal contact force [N]."""
+    e_axis_0: Float[Array, "*b times 3"] | None = None
+    """Unit vector along the wheel axis."""
+    delta_0: Float[Array, "*b times 3"] | None = None
+    """Vector from wheel centre to contact point [m]."""
+    pen: Float[Array, "*b times"] | None = None
+    """Tire penetration depth [m] (0 for rigid contact)."""
+    e_n_0: Float[Array, "*b times 3"] | None = None
+    """Road normal at the contact point."""
+    e_lat_0: Float[Array, "*b times 3"] | None = None
+    """Lateral unit vector of the contact frame."""
+    e_long_0: Float[Array, "*b times 3"] | None = None
+    """Longitudinal unit vector of the contact frame."""
+    e_s_0: Float[Array, "*b times 3"] | None = None
+    """Road heading."""
+    s: Float[Array, "*b times"] | None = None
+    """Road surface parameter 1 (contact point x) [m]."""
+    w: Float[Array, "*b times"] | None = None
+    """Road surface parameter 2 (contact point z) [m]."""
+    v_0: Float[Array, "*b times 3"] | None = None
+    """Velocity of the wheel centre [m/s]."""
+    w_0: Float[Array, "*b times 3"] | None = None
+    """Angular velocity of the wheel [rad/s]."""
+    vContact_0: Float[Array, "*b times 3"] | None = None
+    """Velocity of the wheel's material point at the contact [m/s]."""
+    aux: Float[Array, "*b times 3"] | None = None
+    """Auxiliary vector e_n_0 x e_axis_0."""
+    v_slip_long: Float[Array, "*b times"] | None = None
+    """Longitudinal slip velocity [m/s]."""
+    v_slip_lat: Float[Array, "*b times"] | None = None
+    """Lateral slip velocity [m/s]."""
+    v_slip: Float[Array, "*b times"] | None = None
+    """Slip velocity magnitude plus v_small [m/s]."""
+    slip_ratio: Float[Array, "*b times"] | None = None
+    """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
+    f: Float[Array, "*b times"] | None = None
+    """Total traction force f_n * mu(v_slip) [N]."""
+    vAdhesion: Float[Array, "*b times"] | None = None
+    """Slip velocity of the adhesion peak [m/s]."""
+    vSlide: Float[Array, "*b times"] | None = None
+    """Slip velocity where the sliding plateau starts [m/s]."""
+    tau: Float[Array, "*b times"] | None = None
+    """Applied axle torque on the wheel about e_axis_0 [N*m]; its reaction -tau acts on the axle carrier."""
+    energy: Float[Array, "*b times"] | None = None
+    """Kinetic plus potential energy of the wheel [J] (the axle torque's work not included)."""
+
+    @property
+    def Rleaf(self):
+        return self.R
+
+    @property
+    def Rroot(self):
+        return self.R
+
+    @property
+    def ok(self) -> Bool[Array, "*b"]:
+        return self.status == Status.success
+
+    def messages(self) -> list[str]:
+        """Readable status of every trajectory (flattened over batch axes)."""
+        return [Status(int(c)).message for c in np.ravel(np.asarray(self.status))]
+
+
+OUTPUTS = tuple(
+    name
+    for name in Trajectory.__dataclass_fields__
+    if name not in {"ts", "status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse"}
+)
+"""Names of the per-time variables a Trajectory can carry (the `outputs` choices)."""
