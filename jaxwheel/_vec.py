@@ -52,12 +52,16 @@ class V3(NamedTuple):
 
 
 def quat_columns(q) -> tuple[V3, V3, V3]:
-    """Columns of the body-to-world matrix of the quaternion q = (w, x, y, z), normalised."""
-    n = jnp.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    c1 = V3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y))
-    c2 = V3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x))
-    c3 = V3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    """Columns of the body-to-world matrix of the quaternion q = (w, x, y, z), normalised.
+
+    The rotation of q/|q| is the quadratic form of q scaled by 2/|q|^2, so the
+    normalisation costs one division and no square root.
+    """
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    c1 = V3(1 - s * (y * y + z * z), s * (x * y + w * z), s * (x * z - w * y))
+    c2 = V3(s * (x * y - w * z), 1 - s * (x * x + z * z), s * (y * z + w * x))
+    c3 = V3(s * (x * z + w * y), s * (y * z - w * x), 1 - s * (x * x + y * y))
     return c1, c2, c3
 
 

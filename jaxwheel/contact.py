@@ -68,8 +68,10 @@ class ContactPoint(NamedTuple):
 def contact_axes(e_n: V3, e_axis: V3):
     """(aux, e_long_0, e_lat_0, d, |aux|) from the road normal and the wheel axis."""
     aux = e_n.cross(e_axis)
-    norm = jnp.sqrt(jnp.maximum(aux.dot(aux), 1e-12))
-    e_long = aux / norm
+    norm2 = jnp.maximum(aux.dot(aux), 1e-12)
+    inv = jax.lax.rsqrt(norm2)
+    norm = norm2 * inv
+    e_long = aux * inv
     e_lat = -e_long.cross(e_n)
     d = e_long.cross(e_axis)
     return aux, e_long, e_lat, d, norm
@@ -319,5 +321,6 @@ def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0)
     vAdhesion = jnp.maximum(joint.vAdhesion_min, joint.sAdhesion * rolling)
     vSlide = jnp.maximum(joint.vSlide_min, joint.sSlide * rolling)
     mu = limit_S_triple(vAdhesion, vSlide, joint.mu_A * mu_factor, joint.mu_S * mu_factor, v_slip)
-    u = cp.e_n_0 - (cp.e_lat_0 * v_slip_lat + cp.e_long_0 * v_slip_long) * (mu / v_slip)
+    mu_per_v = mu / v_slip
+    u = cp.e_n_0 - (cp.e_lat_0 * v_slip_lat + cp.e_long_0 * v_slip_long) * mu_per_v
     return TireForce(u, v_contact, v_slip_long, v_slip_lat, v_slip, vAdhesion, vSlide, mu)

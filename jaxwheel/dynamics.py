@@ -30,11 +30,12 @@ elastic [x, y, z, vx, vy, vz, q(4), w_0(3)]
 The orientation is a quaternion (see `rotations`), w_0 the world angular velocity.
 """
 
+import jax
 import jax.numpy as jnp
 
 from ._types import Array, Float
 from ._vec import V3, quat_columns, quat_rate
-from .contact import ContactPoint, contact_axes, elastic_contact, elastic_lam_rate, rigid_contact_motion, tire_force
+from .contact import ContactPoint, elastic_contact, elastic_lam_rate, rigid_contact_motion, tire_force
 from .state import WheelState
 from .wheel import SlippingWheel
 
@@ -64,9 +65,27 @@ def _abs_middle_rate(sequence, columns, w_0: V3):
     n = _UNIT[i].cross(columns[k - 1])
     n2 = n.dot(n)
     locked = n2 < 1e-24
-    inv = 1.0 / jnp.sqrt(jnp.where(locked, 1.0, n2))
+    inv = jax.lax.rsqrt(jnp.where(locked, 1.0, n2))
     fallback = w_0.dot(columns[j - 1])
     return jnp.abs(jnp.where(locked, fallback, w_0.dot(n) * inv))
+
+
+def _flat_contact_axes(a: V3):
+    """contact_axes(E_N, a) written out for the plane y = 0, plus 1/cos(camber).
+
+    With e_n = (0, 1, 0): aux = (a_z, 0, -a_x), |aux| = cos(camber),
+    e_lat = -(e_long x e_n) and d = e_long x a = (a_x a_y, -cos^2, a_z a_y)/cos.
+    """
+    cos2 = jnp.maximum(a.x * a.x + a.z * a.z, 1e-12)
+    inv_cos = jax.lax.rsqrt(cos2)
+    cos_camber = cos2 * inv_cos
+    ex, ez = a.z * inv_cos, -a.x * inv_cos
+    zero = jnp.zeros_like(ex)
+    aux = V3(a.z, zero, -a.x)
+    e_long = V3(ex, zero, ez)
+    e_lat = V3(ez, zero, -ex)
+    d = V3(-ez * a.y, -cos_camber, ex * a.y)
+    return aux, e_long, e_lat, d, cos_camber, inv_cos
 
 
 def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bool = True) -> dict:
@@ -90,15 +109,19 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     n_g = V3.of(wheel.n)
     gvec = n_g * (wheel.g / jnp.sqrt(n_g.dot(n_g)))
 
+    inv_I_long, inv_I_axis = 1.0 / I_long, 1.0 / I_axis
+    inv_m = 1.0 / m
+
     def inv_inertia(vec):
         # World inertia I_long*1 + (I_axis - I_long) e_axis e_axis^T, inverted.
-        return vec / I_long + e_axis * ((1.0 / I_axis - 1.0 / I_long) * e_axis.dot(vec))
+        return vec * inv_I_long + e_axis * ((inv_I_axis - inv_I_long) * e_axis.dot(vec))
 
     w_axis = w_0.dot(e_axis)
     gyro = w_0.cross(e_axis) * ((I_axis - I_long) * w_axis)  # w_0 x (I w_0)
     tau = wheel.tau(t)
-    # The axle torque acts about e_axis_0, an inertia eigenvector: I^-1 (tau e) = e tau / I_axis.
-    w_dot0 = e_axis * (tau / I_axis) - inv_inertia(gyro)
+    # The axle torque acts about e_axis_0, an inertia eigenvector: I^-1 (tau e) = e tau / I_axis;
+    # the gyroscopic torque is perpendicular to e_axis_0, where I^-1 is 1/I_long.
+    w_dot0 = e_axis * (tau * inv_I_axis) - gyro * inv_I_long
     a_dot = w_0.cross(e_axis)
     if joint.surface:
         road = wheel.road
@@ -125,12 +148,12 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         flatness = jnp.abs(e_n.dot(e_axis))
     else:
         # Contact frame (the spec's aux, e_long_0, e_lat_0); on y = 0, aux = (a_z, 0, -a_x).
-        aux, e_long, e_lat, d, cos_camber = contact_axes(E_N, e_axis)
-        cos_camber_dot = -e_axis.y * a_dot.y / cos_camber
+        aux, e_long, e_lat, d, cos_camber, inv_cos = _flat_contact_axes(e_axis)
+        cos_camber_dot = -e_axis.y * a_dot.y * inv_cos
         if joint.elastic_contact:
-            lam = y / cos_camber
+            lam = y * inv_cos
             pen = radius - lam
-            pen_dot = -(vy * cos_camber - y * cos_camber_dot) / cos_camber**2
+            pen_dot = -(vy - lam * cos_camber_dot) * inv_cos
         else:
             lam = radius
             y, vy = radius * cos_camber, radius * cos_camber_dot
@@ -157,23 +180,24 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         # Y0 with the f_n-free accelerations (gravity; w_dot0, so
         # ddot(e_axis) = w_dot0 x a + w_0 x (w_0 x a)), Y1 per unit f_n (u/m; p x a).
         Y0 = motion.ddot_y(gvec.x, gvec.z, w_dot0.cross(e_axis) + w_0.cross(a_dot))
-        Y1 = motion.linear(u.x / m, u.z / m, p.cross(e_axis))
-        f_n = (Y0 - gvec.y) / (u.y / m - Y1)
+        Y1 = motion.linear(u.x * inv_m, u.z * inv_m, p.cross(e_axis))
+        f_n = (Y0 - gvec.y) / (u.y * inv_m - Y1)
     else:
         # ddot(y) = f_n u_y/m + g_y must equal radius*ddot(cos_camber), with
         # ddot(cos_camber) = -a_dot_y^2/cos^3 - a_y*ddot(a_y)/cos and
         # ddot(a_y) = w_dot . (e_axis x e_y) + (w_0 x a_dot)_y, w_dot = f_n p + w_dot0.
-        k = e_axis.cross(E_N)
-        ratio = radius * e_axis.y / cos_camber
-        alpha = u.y / m + ratio * p.dot(k)
+        # k = e_axis x e_n = (-a_z, 0, a_x) on y = 0
+        k_dot = lambda v: e_axis.x * v.z - e_axis.z * v.x
+        ratio = radius * e_axis.y * inv_cos
+        alpha = u.y * inv_m + ratio * k_dot(p)
         beta = (
             -gvec.y
-            - radius * a_dot.y**2 / cos_camber**3
-            - ratio * (w_dot0.dot(k) + w_0.cross(a_dot).y)
+            - radius * a_dot.y**2 * inv_cos**3
+            - ratio * (k_dot(w_dot0) + w_0.cross(a_dot).y)
         )
         f_n = beta / alpha
     f_wheel = u * f_n
-    acc = f_wheel / m + gvec
+    acc = f_wheel * inv_m + gvec
     w_dot = p * f_n + w_dot0
     q_dot = quat_rate(q, w_0)
     if joint.elastic_contact:
@@ -227,6 +251,12 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         tau=jnp.broadcast_to(jnp.asarray(tau, dtype=x.dtype), x.shape),
         energy=energy,
     )
+
+
+def flat_road_flatness(wheel: SlippingWheel, s: Float[Array, " n"]):
+    """|e_n_0 . e_axis_0| on the plane y = 0, which is |e_axis_0 y|: from the quaternion alone."""
+    w, x, y, z = s[6:10] if wheel.joint.elastic_contact else s[4:8]
+    return jnp.abs(2.0 * (y * z - w * x) / (w * w + x * x + y * y + z * z))
 
 
 def vector_field(t, s, wheel: SlippingWheel):

@@ -28,7 +28,7 @@ from .torque import AbstractTorque, ConstantTorque
 from ._validation import as_real as _real
 from .wheel import SlippingWheel, WheelBody
 
-E_N = jnp.array([0.0, 1.0, 0.0])
+E_N = np.array([0.0, 1.0, 0.0])  # NumPy: importing jaxwheel must not initialise a JAX backend
 
 
 class RollingWheel(eqx.Module):

@@ -10,7 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._types import ArrayLike, Float
-from .dynamics import mechanics, pack, vector_field
+from .dynamics import flat_road_flatness, mechanics, pack, vector_field
+from .solver import UnrolledTsit5
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -18,6 +19,9 @@ from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_gr
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
 from .trajectory import OUTPUTS, Trajectory
+
+DEFAULT_SOLVER = UnrolledTsit5()
+"""The solver used when none is given: diffrax's Tsit5 step with unrolled stages (`jaxwheel.solver`)."""
 
 
 def _continue_angles(sequence, angles0, R_t, w_t):
@@ -47,12 +51,11 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     return ang, dang
 
 
-def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None):
-    """One unbatched solve: validity check, diffrax solve, the spec's variables, status.
+def _safe_inputs(wheel, state0, ts):
+    """(valid, wheel, state0, ts) with an invalid element replaced by a harmless default.
 
-    The only place that calls `diffrax.diffeqsolve` for the wheel: `simulate`,
-    `simulate_batch` and the identification residuals (`jaxwheel.identify.solve`)
-    all come here. `adjoint` None is diffrax's `RecursiveCheckpointAdjoint()`.
+    An invalid element is integrated with a default wheel for one step (so no NaN
+    can arise), stopped by the `invalid` event, then masked.
     """
     def finite(tree):
         return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
@@ -61,8 +64,6 @@ def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None,
     if wheel.tau.jump_times() is not None:
         tau_ok = tau_ok & jnp.all(jnp.diff(wheel.tau.jump_times()) > 0)
     valid = wheel_valid(wheel) & tau_ok & finite(state0) & (ts[-1] > ts[0])
-    # An invalid element is integrated with a harmless default wheel for one
-    # step (so no NaN can arise), stopped by the event, then masked.
     default = SlippingWheel()
     safe = eqx.tree_at(
         lambda w: (w.joint, w.body, w.g, w.n, w.tau),
@@ -84,22 +85,40 @@ def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None,
         w_0=jnp.zeros(3), angles=jnp.zeros(3),
     )
     state_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), state0, safe_state)
-    y0 = pack(wheel_used, state_used)
-    t0 = jnp.where(valid, ts[0], 0.0)
-    t1 = jnp.where(valid, ts[-1], 1.0)
     ts_used = jnp.where(valid, ts, jnp.linspace(0.0, 1.0, ts.shape[0]))
+    return valid, wheel_used, state_used, ts_used
 
-    def flat(t, y, args, **kwargs):
-        return mechanics(args, y, t, observe=False)["flatness"] >= 0.99
+
+def solve_states(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, adjoint=None) -> dict:
+    """One unbatched solve of the reduced ODE: the flat states at `ts` and the solve's status.
+
+    The only place that calls `diffrax.diffeqsolve` for the free wheel. The spec's
+    variables are not computed here but by `observe_states` from the saved states,
+    which keeps them out of the solver's compiled loop (and its compile time).
+
+    **Returns:** a dict with `ys` (times, n) (NaN where not simulated), the inputs
+    actually integrated (`wheel`, `state0`, `ts`: a harmless default where the
+    inputs are invalid), `valid`, `status`, `t_end`, `num_steps`,
+    `num_accepted_steps` and `liftoff_impulse`.
+    """
+    valid, wheel_used, state_used, ts_used = _safe_inputs(wheel, state0, ts)
+    y0 = pack(wheel_used, state_used)
+
+    if wheel.joint.surface:
+        def flat(t, y, args, **kwargs):
+            return mechanics(args, y, t, observe=False)["flatness"] >= 0.99
+    else:
+        def flat(t, y, args, **kwargs):  # on y = 0, |e_n . e_axis| is |e_axis_y|: the state alone
+            return flat_road_flatness(args, y) >= 0.99
 
     def invalid(t, y, args, **kwargs):
         return ~valid
 
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
-        solver,
-        t0,
-        t1,
+        DEFAULT_SOLVER if solver is None else solver,
+        ts_used[0],
+        ts_used[-1],
         None,
         y0,
         args=wheel_used,
@@ -112,20 +131,15 @@ def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None,
     )
     ys, y_end = sol.ys[0], sol.ys[1][0]
     t_end = sol.ts[1][0]
-    obs = jax.vmap(lambda t, s: mechanics(wheel_used, s, t))(ts_used, jnp.where(jnp.isfinite(ys), ys, y0))
-    del obs["deriv"], obs["flatness"]
-    angles, der_angles = _continue_angles(wheel.joint.sequence, state_used.angles, obs["R"], obs["w_0"])
-    obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
-    simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
-    obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
     liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[-1]
-
     event_flat, _ = sol.event_mask if sol.event_mask is not None else (False, False)
     status = solve_status(sol.result, lying_flat=event_flat, contact_lost=liftoff > 0, valid=valid)
-    if outputs is not None:  # XLA then never computes the others
-        obs = {k: obs[k] for k in outputs}
     return dict(
-        obs,
+        ys=ys,
+        wheel=wheel_used,
+        state0=state_used,
+        ts=ts_used,
+        valid=valid,
         status=status,
         t_end=jnp.where(valid, t_end, ts[0]),
         num_steps=sol.stats["num_steps"],
@@ -134,24 +148,60 @@ def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver, outputs=None,
     )
 
 
-TRACE_COUNT = {"n": 0}
-"""Number of times the solver has been traced (compiled); for tests."""
+def observe_states(solved: dict, ts, outputs=None) -> dict:
+    """The spec's variables at the output times from `solve_states`' result (one element).
+
+    Samples that were not simulated (after an early stop, or an invalid element)
+    are NaN. `outputs` restricts the variables (XLA then computes only those).
+    """
+    wheel, state0, ys, ts_used = solved["wheel"], solved["state0"], solved["ys"], solved["ts"]
+    y0 = pack(wheel, state0)
+    finite = jnp.all(jnp.isfinite(ys), axis=-1)
+    obs = jax.vmap(lambda t, s: mechanics(wheel, s, t))(ts_used, jnp.where(finite[:, None], ys, y0))
+    del obs["deriv"], obs["flatness"]
+    if outputs is None or {"angles", "der_angles", "phi_roll", "w_roll"} & set(outputs):
+        angles, der_angles = _continue_angles(wheel.joint.sequence, state0.angles, obs["R"], obs["w_0"])
+        obs.update(angles=angles, der_angles=der_angles, phi_roll=angles[:, 1], w_roll=der_angles[:, 1])
+    if outputs is not None:  # XLA then never computes the others
+        obs = {k: obs[k] for k in outputs}
+    simulated = solved["valid"] & (ts <= solved["t_end"]) & finite
+    return {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
+
+
+_STATS = ("status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse")
+
+
+def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, outputs=None, adjoint=None) -> dict:
+    """`solve_states` then `observe_states` in one trace: the spec's variables and the
+    solve's statistics of one element (used by the identification residuals)."""
+    solved = solve_states(wheel, state0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
+    return dict(observe_states(solved, ts, outputs), **{k: solved[k] for k in _STATS})
+
+
+def _map_batch(fn, args, batch, batch_size):
+    if batch == ():  # one element: no vmap, whose batched while loop costs time
+        out = fn(args)
+    elif batch_size is None or math.prod(batch) <= batch_size:
+        out = jax.vmap(fn)(args)
+    else:
+        out = jax.lax.map(fn, args, batch_size=batch_size)
+    return jax.tree_util.tree_map(lambda v: v.reshape(batch + v.shape[1:]) if batch else v, out)
 
 
 @eqx.filter_jit
-def _solve_batch(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, outputs, adjoint):
-    """Solve a flat batch (or, with batch == (), one element) and reshape to `batch`."""
-    TRACE_COUNT["n"] += 1
-    fn = lambda ws: solve_one(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs,
-                               adjoint=adjoint)
-    if batch == ():  # one element: no vmap, whose batched while loop costs time
-        out = fn((wheel, state0))
-    elif batch_size is None or math.prod(batch) <= batch_size:
-        out = jax.vmap(fn)((wheel, state0))
-    else:
-        out = jax.lax.map(fn, (wheel, state0), batch_size=batch_size)
-    out = {k: v.reshape(batch + v.shape[1:]) if batch else v for k, v in out.items()}
-    return Trajectory(ts=ts, **out)
+@eqx.debug.assert_max_traces(max_traces=None)  # counts traces (eqx.debug.get_num_traces): tests check reuse
+def batched_solve(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, adjoint):
+    """`solve_states` over a flat batch (or, with batch == (), one element), reshaped to `batch`."""
+    fn = lambda ws: solve_states(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
+    return _map_batch(fn, (wheel, state0), batch, batch_size)
+
+
+@eqx.filter_jit
+def batched_observe(solved, ts, *, batch_size, batch, outputs):
+    """`observe_states` over the (reshaped) result of `batched_solve`, as a Trajectory."""
+    flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch):]) if batch else v, solved)
+    obs = _map_batch(lambda s: observe_states(s, ts, outputs), flat, batch, batch_size)
+    return Trajectory(ts=ts, **obs, **{k: solved[k] for k in _STATS})
 
 
 _CORE_NDIM = {**CORE_NDIM, "r_0": 1, "v_0": 1, "q": 1, "w_0": 1, "angles": 1}
@@ -232,7 +282,8 @@ def simulate_batch(
       groups of `batch_size` and the groups run in parallel on `workers` threads
       (`jaxwheel.batching`); under the caller's jit/grad trace the groups are a
       `jax.lax.map` instead. None: one vmap over the whole batch.
-    - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
+    - `solver`: a diffrax solver; default `UnrolledTsit5()` (`jaxwheel.solver`: diffrax's
+      Tsit5 with its stages unrolled). `diffrax.Tsit5()` is the reference it is tested against.
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
       all. The others are never computed, which saves time and memory in big batches.
     - `adjoint`: how the solve is differentiated; default
@@ -267,11 +318,14 @@ def simulate_batch(
         wheel_b, state_b = wheel, state0
     else:
         wheel_b, state_b = _broadcast(wheel, batch), _broadcast(state0, batch)
-    solve = lambda w, s, group: _solve_batch(
-        w, s, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-        max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, batch_size=batch_size,
-        batch=group, outputs=outputs, adjoint=adjoint,
-    )
+    ts_j = jnp.asarray(ts)
+
+    def solve(w, s, group):
+        solved = batched_solve(
+            w, s, ts_j, jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
+            max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint,
+        )
+        return batched_observe(solved, ts_j, batch_size=batch_size, batch=group, outputs=outputs)
     n = math.prod(batch)
     concrete = all(is_concrete(leaf) for leaf in jax.tree_util.tree_leaves((wheel_b, state_b, ts, rtol, atol)))
     if batch == () or batch_size is None or n <= batch_size or not concrete:

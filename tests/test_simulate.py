@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import jaxwheel as jw
-from jaxwheel.simulate import TRACE_COUNT
+
+from jaxwheel.simulate import batched_solve
 from conftest import grid
 
 G = 9.80665
@@ -204,11 +205,12 @@ def test_convergence_under_tighter_tolerances(reference_wheel):
 def test_no_recompilation_for_new_numbers(reference_wheel):
     ts = grid(0.5)
     jw.simulate(reference_wheel, jw.initial_state(reference_wheel, vx=1.0), ts)
-    before = TRACE_COUNT["n"]
+    traces = lambda: eqx.debug.get_num_traces(batched_solve)
+    before = traces()
     for mu_A, vx in ((0.9, 2.0), (1.1, -1.0)):
         wheel = wheel_with(mu_A=mu_A, sAdhesion=0.05)
         jw.simulate(wheel, jw.initial_state(wheel, vx=vx, angles=(0.1, 0.2, 0.3)), grid(0.7), rtol=1e-7)
-    assert TRACE_COUNT["n"] == before
+    assert traces() == before
 
 
 def test_batch_equals_single_runs_and_isolates_failures(reference_wheel):

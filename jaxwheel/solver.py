@@ -1,0 +1,98 @@
+"""The default ODE solver: diffrax's Tsit5 with its Runge-Kutta stages unrolled.
+
+`diffrax.Tsit5` runs its seven stages in a while loop over a (7, n) stage buffer
+that it contracts with the Butcher tableau at every stage. For the wheel's
+12-13 scalar states that loop, not arithmetic, dominates a step: under `vmap` it
+cost about 1 000 of 1 170 ns per element and step (see the README's performance
+section). `UnrolledTsit5` takes the same step with the stages written out, so
+each stage's combination of earlier stages is a handful of fused multiply-adds.
+
+Everything else is diffrax's: the tableau (`diffrax.Tsit5.tableau`), the dense
+interpolation (`diffrax.Tsit5.interpolation_cls`), and `diffrax.diffeqsolve`
+with its step-size controller, SaveAt, events and adjoints, which only see an
+`AbstractAdaptiveSolver`. The step is algebraically identical to diffrax's; the
+results differ by round-off in the order of the sums (tests/test_solver.py
+checks the accepted steps and the solutions against `diffrax.Tsit5`).
+"""
+
+from collections.abc import Callable
+from typing import ClassVar
+
+import diffrax
+import equinox.internal as eqxi
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+_TABLEAU = diffrax.Tsit5.tableau
+# Rows of the tableau as Python floats: each stage is then a sum of scalar-times-array
+# terms that XLA fuses into one elementwise loop. Zero coefficients are skipped.
+_A = tuple(tuple(float(a) for a in row) for row in _TABLEAU.a_lower)
+_C = tuple(float(c) for c in _TABLEAU.c)
+_B_ERROR = tuple(float(b) for b in _TABLEAU.b_error)
+# Tsit5 is FSAL and "solution as last stage": the seventh stage is evaluated at y1,
+# which is b_sol's combination of the first six, and becomes the next step's first.
+assert np.all(np.asarray(_TABLEAU.b_sol[:-1]) == np.asarray(_TABLEAU.a_lower[-1]))
+assert _TABLEAU.b_sol[-1] == 0 and _TABLEAU.fsal
+
+
+def _combine(y0, coefficients, ks):
+    """y0 + sum_j coefficients[j] * ks[j], leaf by leaf (y0 None: without it)."""
+    terms = [(a, k) for a, k in zip(coefficients, ks) if a != 0.0]
+
+    def leaf(y, *k):
+        out = y
+        for (a, _), kj in zip(terms, k):
+            out = a * kj if out is None else out + a * kj
+        return out
+
+    if y0 is None:
+        return jax.tree_util.tree_map(lambda *k: leaf(None, *k), *[k for _, k in terms])
+    return jax.tree_util.tree_map(leaf, y0, *[k for _, k in terms])
+
+
+class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
+    """Tsitouras' 5(4) method, as `diffrax.Tsit5`, with its stages unrolled.
+
+    A drop-in replacement for `diffrax.Tsit5()` in `diffrax.diffeqsolve` for ODE
+    terms whose state is a single array (jaxwheel's flat state vector). It is
+    jaxwheel's default solver; pass `solver=diffrax.Tsit5()` for the reference.
+    """
+
+    term_structure: ClassVar = diffrax.AbstractTerm
+    interpolation_cls: ClassVar[Callable[..., diffrax.AbstractLocalInterpolation]] = diffrax.Tsit5.interpolation_cls
+
+    def order(self, terms):
+        return 5
+
+    def init(self, terms, t0, t1, y0, args):
+        # (first step, f0): as diffrax's FSAL solvers, the first stage is evaluated in the first step.
+        return jnp.array(True), jax.tree_util.tree_map(jnp.zeros_like, y0)
+
+    def func(self, terms, t0, y0, args):
+        return terms.vf(t0, y0, args)
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        first_step, f0 = solver_state
+        control = terms.contr(t0, t1)
+        dt = t1 - t0
+        # Re-evaluate the first stage only where it is not carried over (first step,
+        # or a jump in the vector field at t0). Under vmap the branch is taken when
+        # any element needs it, as in diffrax, so a batch does not pay it every step.
+        needs_f0 = first_step | made_jump
+        f0 = jax.lax.cond(
+            eqxi.unvmap_any(needs_f0),
+            lambda: jax.tree_util.tree_map(lambda a, b: jnp.where(needs_f0, a, b), terms.vf(t0, y0, args), f0),
+            lambda: f0,
+        )
+        ks = [terms.prod(f0, control)]
+        f = f0
+        for c, a_row in zip(_C, _A):
+            y_i = _combine(y0, a_row, ks)
+            t_i = t1 if c == 1.0 else t0 + c * dt
+            f = terms.vf(t_i, y_i, args)
+            ks.append(terms.prod(f, control))
+        y1 = y_i  # the last stage is evaluated at the solution (b_sol == last tableau row)
+        y_error = _combine(None, _B_ERROR, ks)
+        dense_info = dict(y0=y0, y1=y1, k=jax.tree_util.tree_map(lambda *k: jnp.stack(k), *ks))
+        return y1, y_error, dense_info, (jnp.array(False), f), diffrax.RESULTS.successful
