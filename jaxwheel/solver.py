@@ -4,15 +4,15 @@
 that it contracts with the Butcher tableau at every stage. For the wheel's
 12-13 scalar states that loop, not arithmetic, dominates a step: under `vmap` it
 cost about 1 000 of 1 170 ns per element and step (see the README's performance
-section). `UnrolledTsit5` takes the same step with the stages written out, so
-each stage's combination of earlier stages is a handful of fused multiply-adds.
+section). `UnrolledTsit5` takes the same step with the stages written out: no
+stage loop, no stage buffer, one small contraction per stage.
 
 Everything else is diffrax's: the tableau (`diffrax.Tsit5.tableau`), the dense
 interpolation (`diffrax.Tsit5.interpolation_cls`), and `diffrax.diffeqsolve`
 with its step-size controller, SaveAt, events and adjoints, which only see an
-`AbstractAdaptiveSolver`. The step is algebraically identical to diffrax's; the
-results differ by round-off in the order of the sums (tests/test_solver.py
-checks the accepted steps and the solutions against `diffrax.Tsit5`).
+`AbstractAdaptiveSolver`. Each stage's combination is the same contraction as
+diffrax's, so a step rounds exactly as diffrax.Tsit5's does (tests/test_solver.py
+checks the accepted steps, solutions and gradients against `diffrax.Tsit5`).
 """
 
 from collections.abc import Callable
@@ -25,30 +25,26 @@ import jax.numpy as jnp
 import numpy as np
 
 _TABLEAU = diffrax.Tsit5.tableau
-# Rows of the tableau as Python floats: each stage is then a sum of scalar-times-array
-# terms that XLA fuses into one elementwise loop. Zero coefficients are skipped.
-_A = tuple(tuple(float(a) for a in row) for row in _TABLEAU.a_lower)
+_A = tuple(np.asarray(row) for row in _TABLEAU.a_lower)
 _C = tuple(float(c) for c in _TABLEAU.c)
-_B_ERROR = tuple(float(b) for b in _TABLEAU.b_error)
+_B_ERROR = np.asarray(_TABLEAU.b_error)
 # Tsit5 is FSAL and "solution as last stage": the seventh stage is evaluated at y1,
 # which is b_sol's combination of the first six, and becomes the next step's first.
 assert np.all(np.asarray(_TABLEAU.b_sol[:-1]) == np.asarray(_TABLEAU.a_lower[-1]))
 assert _TABLEAU.b_sol[-1] == 0 and _TABLEAU.fsal
 
 
-def _combine(y0, coefficients, ks):
-    """y0 + sum_j coefficients[j] * ks[j], leaf by leaf (y0 None: without it)."""
-    terms = [(a, k) for a, k in zip(coefficients, ks) if a != 0.0]
+def _dot(coefficients, ks):
+    """sum_j coefficients[j] * ks[j] for each leaf, as diffrax's tableau contraction computes it.
 
-    def leaf(y, *k):
-        out = y
-        for (a, _), kj in zip(terms, k):
-            out = a * kj if out is None else out + a * kj
-        return out
-
-    if y0 is None:
-        return jax.tree_util.tree_map(lambda *k: leaf(None, *k), *[k for _, k in terms])
-    return jax.tree_util.tree_map(leaf, y0, *[k for _, k in terms])
+    The same `tensordot` (at HIGHEST precision) as diffrax's `vector_tree_dot`, so the
+    stages, the solution and the error estimate round exactly as diffrax.Tsit5's do and
+    the step-size controller takes the same decisions.
+    """
+    a = np.asarray(coefficients)
+    return jax.tree_util.tree_map(
+        lambda *k: jnp.tensordot(a, jnp.stack(k), axes=1, precision=jax.lax.Precision.HIGHEST), *ks[: len(a)]
+    )
 
 
 class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
@@ -88,11 +84,11 @@ class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
         ks = [terms.prod(f0, control)]
         f = f0
         for c, a_row in zip(_C, _A):
-            y_i = _combine(y0, a_row, ks)
+            y_i = jax.tree_util.tree_map(jnp.add, y0, _dot(a_row, ks))
             t_i = t1 if c == 1.0 else t0 + c * dt
             f = terms.vf(t_i, y_i, args)
             ks.append(terms.prod(f, control))
         y1 = y_i  # the last stage is evaluated at the solution (b_sol == last tableau row)
-        y_error = _combine(None, _B_ERROR, ks)
+        y_error = _dot(_B_ERROR, ks)
         dense_info = dict(y0=y0, y1=y1, k=jax.tree_util.tree_map(lambda *k: jnp.stack(k), *ks))
         return y1, y_error, dense_info, (jnp.array(False), f), diffrax.RESULTS.successful

@@ -1,0 +1,154 @@
+"""UnrolledTsit5 (the default) against diffrax.Tsit5 (the reference) on the core scenarios.
+
+The two take the same step algebraically; only the order of floating-point sums
+differs. So at rtol 1e-10 they must accept the same steps (within one) and agree
+to 1e-12 relative, in forward runs and in forward- and reverse-mode gradients.
+"""
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxwheel as jw
+from jaxwheel.dynamics import pack, vector_field
+from jaxwheel.solver import UnrolledTsit5
+
+from conftest import grid
+from test_simulate import tilted_spinning_state
+
+TOL = 1e-10
+SOLVERS = {"unrolled": UnrolledTsit5(), "diffrax": diffrax.Tsit5()}
+
+
+def rel(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def scenarios(wheel):
+    return {
+        # Multibody.jl's slip wheel in world: set down spinning, slips, then rolls
+        "spin_down": jw.initial_state(wheel, x=0.2, z=0.2, der_angles=(0, 25, 0.1)),
+        # sliding launch: thrown forward without spin, friction spins it up
+        "launch": jw.initial_state(wheel, vx=5.0),
+        # leaning, spinning and turning: every term of the contact frame is active
+        "tilted": tilted_spinning_state(wheel),
+    }
+
+
+def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
+    """From the same state, one step gives exactly diffrax.Tsit5's solution and error estimate."""
+    term = diffrax.ODETerm(vector_field)
+    states = [pack(reference_wheel, s0) for s0 in scenarios(reference_wheel).values()]
+
+    def step(solver, y0, dt):
+        state = solver.init(term, 0.0, dt, y0, reference_wheel)
+        return solver.step(term, 0.0, dt, y0, reference_wheel, state, False)[:2]
+
+    for y0 in states:
+        for dt in (1e-4, 3e-3):
+            a = jax.jit(lambda y: step(SOLVERS["unrolled"], y, dt))(y0)
+            b = jax.jit(lambda y: step(SOLVERS["diffrax"], y, dt))(y0)
+            for u, v in zip(a, b):
+                np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+
+
+SLIDING = 0.2
+"""[s]: the launch's sliding phase (rolling starts at about 0.25 s)."""
+
+
+def test_sliding_launch_same_steps_and_solution_as_diffrax_tsit5(reference_wheel):
+    """While the wheel slides, the step sizes follow the error estimate, not the stability limit
+    of rolling, and the two solvers take the same steps to 1e-12."""
+    s0 = scenarios(reference_wheel)["launch"]
+    out = {k: jw.simulate(reference_wheel, s0, grid(SLIDING), rtol=TOL, atol=TOL, solver=s) for k, s in SOLVERS.items()}
+    a, b = out["unrolled"], out["diffrax"]
+    assert a.status == b.status == jw.Status.success
+    assert abs(int(a.num_accepted_steps) - int(b.num_accepted_steps)) <= 1
+    assert int(a.num_accepted_steps) > 20  # a real adaptive run, not a handful of steps
+    assert float(jnp.min(a.v_slip)) > 0.2  # still sliding at the end
+    for var in ("x", "w_roll", "f_n", "v_slip_long", "f_long", "energy"):
+        assert rel(getattr(a, var), getattr(b, var)) < 1e-12, var
+
+
+def _nudged(s0, eps=1e-14):
+    """The initial state with its velocities changed by a relative eps (a few ulps)."""
+    return eqx.tree_at(lambda s: (s.v_0, s.w_0), s0, (np.asarray(s0.v_0) * (1 + eps), np.asarray(s0.w_0) * (1 + eps)))
+
+
+@pytest.mark.parametrize("name", ["spin_down", "launch", "tilted"])
+def test_roundoff_sensitive_scenarios_agree_as_closely_as_tsit5_with_itself(reference_wheel, name):
+    """Rolling wheels sit at Tsit5's stability limit (the slip law is a stiff damper there), where
+    accepting or rejecting a step turns on the last bits of the error estimate. There even
+    diffrax.Tsit5 answers a few-ulp change of the initial state with a different step sequence, so
+    the two solvers agree as closely as the reference agrees with itself, not to 1e-12."""
+    s0 = scenarios(reference_wheel)[name]
+    run = lambda s, solver: jw.simulate(reference_wheel, s, grid(2.0), rtol=TOL, atol=TOL, solver=solver)
+    a, b, b_nudged = run(s0, SOLVERS["unrolled"]), run(s0, SOLVERS["diffrax"]), run(_nudged(s0), SOLVERS["diffrax"])
+    assert a.status == b.status == jw.Status.success
+    n_b = int(b.num_accepted_steps)
+    assert abs(int(a.num_accepted_steps) - n_b) <= max(1, 2 * abs(int(b_nudged.num_accepted_steps) - n_b), n_b // 100)
+    for var in ("x", "w_roll", "f_n", "e_axis_0"):
+        own = rel(getattr(b_nudged, var), getattr(b, var))
+        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12) + 1e-8, var
+        assert rel(getattr(a, var), getattr(b, var)) < 1e-6, var  # far below the physics' scales
+
+
+def test_elastic_contact_same_as_diffrax_tsit5():
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(elastic_contact=True, c_z=1e5, d_z=300.0), jw.WheelBody(m=2.0))
+    s0 = jw.initial_state(wheel, y="static", vx=5.0)
+    run = lambda s, solver: jw.simulate(wheel, s, grid(SLIDING), rtol=TOL, atol=TOL, solver=solver)
+    a, b, b_nudged = run(s0, SOLVERS["unrolled"]), run(s0, SOLVERS["diffrax"]), run(_nudged(s0), SOLVERS["diffrax"])
+    assert a.status == b.status == jw.Status.success
+    assert abs(int(a.num_accepted_steps) - int(b.num_accepted_steps)) <= 1
+    for var in ("x", "y", "pen", "f_n", "w_roll"):
+        own = rel(getattr(b_nudged, var), getattr(b, var))
+        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12), var
+
+
+NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
+P0 = np.array([0.95, 0.6, 0.04, 0.12])
+
+
+def _loss(solver, adjoint, eps=0.0):
+    def loss(p):
+        wheel = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(NAMES, p))), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
+        s0 = jw.initial_state(wheel, vx=5.0 * (1 + eps))  # the sliding launch
+        tr = jw.simulate(wheel, s0, grid(SLIDING), rtol=TOL, atol=TOL, solver=solver, adjoint=adjoint,
+                         outputs=("x", "w_roll"))
+        return jnp.mean(tr.x**2) + 0.01 * jnp.mean(tr.w_roll**2)
+
+    return loss
+
+
+@pytest.mark.parametrize("mode", ["forward", "reverse"])
+def test_gradients_same_as_diffrax_tsit5(mode):
+    """Gradients through the adaptive solve also differentiate the step sizes, which come from
+    the error estimate, a difference of nearly equal stages: its derivative carries the
+    round-off of the step. So the two solvers' gradients agree as closely as diffrax.Tsit5's
+    own gradient agrees with itself after a few-ulp change of the initial state."""
+    if mode == "forward":
+        g = lambda s, eps=0.0: jax.jit(jax.jacfwd(_loss(s, diffrax.ForwardMode(), eps)))(P0)
+    else:
+        g = lambda s, eps=0.0: jax.jit(jax.grad(_loss(s, diffrax.RecursiveCheckpointAdjoint(), eps)))(P0)
+    a, b, b_nudged = (np.asarray(x) for x in (g(SOLVERS["unrolled"]), g(SOLVERS["diffrax"]), g(SOLVERS["diffrax"], 1e-14)))
+    assert np.all(np.isfinite(a)) and np.all(np.abs(a) > 0)  # every parameter acts on this loss
+    own = np.max(np.abs(b_nudged - b) / np.abs(b))
+    assert 0 < own < 1e-6  # the reference's own spread: small, but far above 1e-12
+    assert np.max(np.abs(a - b) / np.abs(b)) < 10 * own
+
+
+def test_batched_default_solver_equals_single_runs(reference_wheel):
+    """vmapped lockstep solves with the default solver give each element's own trajectory."""
+    mu_A = np.array([0.7, 0.9, 1.2])
+    batch = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu_A)
+    s0 = scenarios(reference_wheel)["tilted"]
+    trs = jw.simulate_batch(batch, s0, grid(2.0), rtol=TOL, atol=TOL)
+    for i, mu in enumerate(mu_A):
+        one = jw.simulate(eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu), s0, grid(2.0), rtol=TOL, atol=TOL)
+        assert int(trs.num_accepted_steps[i]) == int(one.num_accepted_steps)
+        for var in ("x", "z", "w_roll", "f_n"):
+            assert rel(getattr(trs, var)[i], getattr(one, var)) < 1e-12, var
