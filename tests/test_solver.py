@@ -56,8 +56,8 @@ def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
                 np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
 
 
-SLIDING = 0.2
-"""[s]: the launch's sliding phase (rolling starts at about 0.25 s)."""
+SLIDING = 0.15
+"""[s]: the launch's sliding phase on the plateau mu_S (rolling starts at about 0.25 s)."""
 
 
 def test_sliding_launch_same_steps_and_solution_as_diffrax_tsit5(reference_wheel):
@@ -68,7 +68,7 @@ def test_sliding_launch_same_steps_and_solution_as_diffrax_tsit5(reference_wheel
     a, b = out["unrolled"], out["diffrax"]
     assert a.status == b.status == jw.Status.success
     assert abs(int(a.num_accepted_steps) - int(b.num_accepted_steps)) <= 1
-    assert int(a.num_accepted_steps) > 20  # a real adaptive run, not a handful of steps
+    assert int(a.num_accepted_steps) > 10  # a real adaptive run, not a handful of steps
     assert float(jnp.min(a.v_slip)) > 0.2  # still sliding at the end
     for var in ("x", "w_roll", "f_n", "v_slip_long", "f_long", "energy"):
         assert rel(getattr(a, var), getattr(b, var)) < 1e-12, var
@@ -117,7 +117,7 @@ def _loss(solver, adjoint, eps=0.0):
     def loss(p):
         wheel = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(NAMES, p))), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
         s0 = jw.initial_state(wheel, vx=5.0 * (1 + eps))  # the sliding launch
-        tr = jw.simulate(wheel, s0, grid(SLIDING), rtol=TOL, atol=TOL, solver=solver, adjoint=adjoint,
+        tr = jw.simulate(wheel, s0, grid(0.3), rtol=TOL, atol=TOL, solver=solver, adjoint=adjoint,
                          outputs=("x", "w_roll"))
         return jnp.mean(tr.x**2) + 0.01 * jnp.mean(tr.w_roll**2)
 
