@@ -18,7 +18,7 @@ from pathlib import Path  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import jaxwheel as jw  # noqa: E402
-from jaxwheel.vehicle.config import load_vehicle_config  # noqa: E402
+from jaxwheel.config.vehicle import load_vehicle_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

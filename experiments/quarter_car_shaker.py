@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxwheel as jw  # noqa: E402
-from jaxwheel.vehicle.config import load_vehicle_config  # noqa: E402
+from jaxwheel.config.vehicle import load_vehicle_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

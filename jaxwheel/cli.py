@@ -75,7 +75,7 @@ def cmd_simulate(args):
     from .simulate import simulate
 
     overrides = _parse_assignments(args.set, "--set", "section.key=value")
-    from .vehicle.config import is_vehicle_config
+    from .config import is_vehicle_config
 
     if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
         from .vehicle.cli import simulate_command

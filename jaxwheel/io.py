@@ -9,55 +9,8 @@ import numpy as np
 import xarray as xr
 
 from .status import Status
-from .trajectory import Trajectory
+from .trajectory import PER_RUN, VARIABLES, Trajectory
 from .wheel import SlippingWheel
-
-VARIABLES: dict[str, tuple[str, str]] = {
-    "x": ("m", "x-position of the wheel axis"),
-    "y": ("m", "y-position of the wheel axis"),
-    "z": ("m", "z-position of the wheel axis"),
-    "angles": ("rad", "Cardan angles that rotate the world frame into frame_a"),
-    "der_angles": ("rad/s", "time derivatives of angles"),
-    "phi_roll": ("rad", "wheel rolling angle angles[2]"),
-    "w_roll": ("rad/s", "wheel rolling angular velocity der(angles[2])"),
-    "w_axis": ("rad/s", "spin about the wheel axis, w_0 . e_axis_0"),
-    "R": ("1", "frame_a.R: world to frame_a rotation (Rleaf = Rroot)"),
-    "r_road_0": ("m", "contact point on the road"),
-    "f_wheel_0": ("N", "force on the wheel at the contact point"),
-    "f_n": ("N", "normal contact force"),
-    "f_lat": ("N", "lateral contact force"),
-    "f_long": ("N", "longitudinal contact force"),
-    "e_axis_0": ("1", "unit vector along the wheel axis"),
-    "delta_0": ("m", "wheel centre to contact point"),
-    "pen": ("m", "tire penetration depth"),
-    "e_n_0": ("1", "road normal at the contact point"),
-    "e_lat_0": ("1", "lateral unit vector of the contact frame"),
-    "e_long_0": ("1", "longitudinal unit vector of the contact frame"),
-    "e_s_0": ("1", "road heading"),
-    "s": ("m", "road surface parameter 1"),
-    "w": ("m", "road surface parameter 2"),
-    "v_0": ("m/s", "velocity of the wheel centre"),
-    "w_0": ("rad/s", "angular velocity of the wheel"),
-    "vContact_0": ("m/s", "velocity of the contact point"),
-    "aux": ("1", "auxiliary vector e_n_0 x e_axis_0"),
-    "v_slip_long": ("m/s", "longitudinal slip velocity"),
-    "v_slip_lat": ("m/s", "lateral slip velocity"),
-    "v_slip": ("m/s", "slip velocity magnitude plus v_small"),
-    "slip_ratio": ("1", "v_slip_long / (v_0 . e_long_0)"),
-    "f": ("N", "total traction force"),
-    "vAdhesion": ("m/s", "slip velocity of the adhesion peak"),
-    "vSlide": ("m/s", "slip velocity where the sliding plateau starts"),
-    "tau": ("N*m", "applied axle torque on the wheel about e_axis_0"),
-    "energy": ("J", "kinetic plus potential energy"),
-}
-PER_RUN = {
-    "status": ("1", "jaxwheel Status code"),
-    "t_end": ("s", "time the integration reached"),
-    "num_steps": ("1", "solver steps"),
-    "num_accepted_steps": ("1", "accepted solver steps"),
-    "liftoff_impulse": ("N*s", "integral of max(0, -f_n) dt"),
-}
-
 
 def _dims(name: str, ndim_extra: int) -> tuple[str, ...]:
     if name == "R":

@@ -374,3 +374,17 @@ class HeightMapRoad(AbstractRoad):
     def harmless(self):
         zero = super().harmless()
         return eqx.tree_at(lambda r: (r.dx, r.dz), zero, (jnp.ones_like(self.dx), jnp.ones_like(self.dz)))
+
+
+ROAD_TYPES = {
+    "flat": FlatRoad,
+    "incline": InclinedRoad,
+    "bumps": BumpRoad,
+    "height_map": HeightMapRoad,
+    "oscillating": OscillatingRoad,
+    "split_mu": SplitMuRoad,
+}
+"""The road types by the name a config's [road] `type` gives them (one spelling each)."""
+
+ROAD_ALIASES = {"inclined": "incline"}
+"""Older spellings still accepted (vehicle configs used to say "inclined")."""

@@ -1,4 +1,9 @@
-"""Outcome codes of a solve: one table with readable messages, and the mapping from diffrax's results."""
+"""Outcome codes of a solve: one table with readable messages, and the mapping from diffrax's results.
+
+`Status` is the table of the free wheel. `VehicleStatus` extends it (as optimistix's
+RESULTS extends lineax's): the same codes, read for a vehicle where they differ, and
+every other message taken from `Status`.
+"""
 
 import enum
 
@@ -38,6 +43,43 @@ _MESSAGES = {
     Status.invalid_parameters: "invalid parameters or initial state; not integrated",
     Status.solver_failed: "the ODE solver failed",
 }
+
+
+class VehicleStatus(enum.IntEnum):
+    """Outcome of one vehicle trajectory: the codes of `Status`, code 2 read as a wheel lifting off."""
+
+    success = Status.success
+    """Integrated to the last time, every wheel in contact throughout."""
+    max_steps_reached = Status.max_steps_reached
+    """The solver needed more than max_steps steps; the trajectory ends early."""
+    wheel_lifted_off = Status.negative_normal_force
+    """Integrated to the end, but some wheel lost contact (f_n = 0) at some time: see
+    `liftoff_time` and `liftoff_impulse` for which wheel and when. Elastic contact
+    handles this (the wheel flies and lands again); it is reported because the
+    spec's joint is meant for wheels that stay on the road."""
+    wheel_lying_flat = Status.wheel_lying_flat
+    """|e_n_0 . e_axis_0| reached 0.99 at some wheel (the car rolled over), the spec's assert;
+    integration stopped there."""
+    invalid_parameters = Status.invalid_parameters
+    """A parameter or initial value is out of range or not finite; nothing integrated."""
+    solver_failed = Status.solver_failed
+    """Any other failure of the ODE solver."""
+
+    @property
+    def message(self) -> str:
+        return _VEHICLE_MESSAGES.get(self, Status(self).message)
+
+
+_VEHICLE_MESSAGES = {
+    VehicleStatus.wheel_lifted_off: "a wheel lost contact with the road (f_n = 0)",
+    VehicleStatus.wheel_lying_flat: "a wheel lies nearly on the ground (|e_n . e_axis| >= 0.99); integration stopped",
+}
+"""Where a vehicle's reading of a code differs from the wheel's; the rest is `Status`'s table."""
+
+
+def status_codes(table=Status) -> dict[str, int]:
+    """{name: code} of a status table (stored with results)."""
+    return {s.name: int(s) for s in table}
 
 
 def solve_status(result, *, lying_flat, contact_lost, valid) -> Int[Array, ""]:

@@ -103,3 +103,25 @@ def test_solver_method():
     assert isinstance(parse_config("").solver(), diffrax.Tsit5)
     with pytest.raises(ValueError, match=r"\[solver\] method = 'rk4': must be one of 'tsit5', 'kvaerno5'"):
         parse_config('[solver]\nmethod = "rk4"\n')
+
+
+def test_one_road_parser_for_wheel_and_vehicle(tmp_path):
+    from jaxwheel.config import parse_road, parse_vehicle_config
+    from jaxwheel.road import HeightMapRoad, InclinedRoad
+
+    # one spelling ("incline"); the vehicle configs' old "inclined" is an alias with the same road
+    a = parse_road({"type": "incline", "angle": 0.1}, "x.toml")
+    b = parse_road({"type": "inclined", "angle": 0.1}, "x.toml")
+    assert isinstance(a, InclinedRoad) and isinstance(b, InclinedRoad) and float(a.angle) == float(b.angle) == 0.1
+    # vehicle configs read the same [road], height maps included
+    cfg = parse_vehicle_config('[quarter_car]\n[road]\ntype = "height_map"\nheights = [[0.0, 0.0], [0.01, 0.01]]\ndx = 1.0\n')
+    assert isinstance(cfg.model.road, HeightMapRoad) and float(cfg.model.road.dx) == 1.0
+    with pytest.raises(ValueError, match=r"\[road\] type = None: must be one of 'flat', 'incline'"):
+        parse_vehicle_config("[quarter_car]\n[road]\namplitude = 0.1\n")
+    with pytest.raises(ValueError, match=r"unknown key 'amplitud' in \[road\] \(type = 'bumps'\)"):
+        parse_road({"type": "bumps", "amplitud": 0.1}, "x.toml")
+
+
+def test_unknown_keys_suggest_the_nearest():
+    with pytest.raises(ValueError, match=r"unknown key 'muA' in \[joint\]; allowed: .*\(did you mean 'mu_A'"):
+        parse_config("[joint]\nmuA = 0.9", "test.toml")

@@ -15,7 +15,7 @@ import pytest
 import jaxwheel as jw
 from jaxwheel.road import OscillatingRoad
 from jaxwheel.vehicle.dynamics import mechanics, static_forces
-from jaxwheel.vehicle.config import load_vehicle_config, parse_vehicle_config
+from jaxwheel.config.vehicle import load_vehicle_config, parse_vehicle_config
 
 def A(x):
     """A strongly typed float64 JAX array (weakly typed values would retrace the solver)."""
@@ -407,3 +407,20 @@ def test_vehicle_status_shares_the_wheel_status_numbering():
     shared = {s.name: s.value for s in jw.Status if s is not jw.Status.negative_normal_force}
     assert {s.name: s.value for s in jw.VehicleStatus if s is not jw.VehicleStatus.wheel_lifted_off} == shared
     assert jw.VehicleStatus.wheel_lifted_off == jw.Status.negative_normal_force == 2
+
+
+def test_new_values_reuse_the_compiled_vehicle_solver(monkeypatch):
+    """Changing numeric values never retraces (equinox's trace counter, no global in the library)."""
+    import equinox as eqx
+
+    from jaxwheel.vehicle import simulate as vsim
+
+    counted = eqx.debug.assert_max_traces(vsim._solve_one, max_traces=1)
+    monkeypatch.setattr(vsim, "_solve_one", counted)
+    qc = jw.QuarterCar()
+    ts = jnp.linspace(0.0, 0.05, 3)
+    outputs = ("travel", "f_n", "r")  # an outputs tuple no other test uses: a fresh compile
+    for m in (400.0, 350.0):
+        model = eqx.tree_at(lambda q: q.sprung_mass, qc, jnp.asarray(m))
+        jw.simulate_vehicle(model, jw.vehicle_initial_state(model), ts, outputs=outputs)
+    assert eqx.debug.get_num_traces(counted) == 1

@@ -100,7 +100,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         table = raw.get(sec, {})
         _check_keys(where, sec, table, simconfig.SCHEMA[sec])
         for k, v in table.items():
-            simconfig._type_check(where, k, v, sec)
+            simconfig.check_value(where, k, v, sec)
     fit = raw.get("fit")
     if fit is None:
         raise ValueError(f"{where}: missing [fit] section (parameters = [...] at least)")
@@ -158,11 +158,11 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         init = r.get("initial", {})
         _check_keys(where, f"runs.initial ({name})", init, simconfig.SCHEMA["initial"])
         for k, v in init.items():
-            simconfig._type_check(rw, k, v, "initial")
+            simconfig.check_value(rw, k, v, "initial")
         tau_t = r.get("tau", {})
         _check_keys(where, f"runs.tau ({name})", tau_t, simconfig.SCHEMA["tau"])
         for k, v in tau_t.items():
-            simconfig._type_check(rw, k, v, "tau")
+            simconfig.check_value(rw, k, v, "tau")
         window = r.get("window")
         if window is not None and not (isinstance(window, list) and len(window) == 2 and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
             raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")

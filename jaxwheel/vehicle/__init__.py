@@ -10,7 +10,7 @@ Modules, one idea each:
 - `dynamics`: the reduced ODE and every wheel's spec variables.
 - `state`: static-equilibrium initial states.
 - `simulate`: `simulate_vehicle`, `VehicleTrajectory`, `VehicleStatus`.
-- `config`: TOML configs of vehicles.
+- (TOML configs of vehicles: `jaxwheel.config.vehicle`; files and plots: `jaxwheel.storage`, `jaxwheel.viz`.)
 """
 
 from .car import Vehicle as Vehicle
@@ -21,7 +21,7 @@ from .parts import Suspension as Suspension
 from .parts import vehicle_joint as vehicle_joint
 from .quarter import QuarterCar as QuarterCar
 from .quarter import QuarterCarState as QuarterCarState
-from .simulate import VehicleStatus as VehicleStatus
+from ..status import VehicleStatus as VehicleStatus
 from .simulate import VehicleTrajectory as VehicleTrajectory
 from .simulate import simulate_vehicle as simulate_vehicle
 from .simulate import simulate_vehicle_batch as simulate_vehicle_batch

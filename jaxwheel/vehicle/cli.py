@@ -7,7 +7,7 @@ from pathlib import Path
 def simulate_command(args, overrides: dict) -> int:
     import jax
 
-    from .config import load_vehicle_config
+    from ..config.vehicle import load_vehicle_config
     from .report import plot_dashboard, save_trajectory, summary
     from .simulate import VehicleStatus, simulate_vehicle
 

@@ -1,7 +1,5 @@
 """Solving a vehicle's reduced ODE with diffrax and reporting every wheel's spec variables."""
 
-import enum
-
 import diffrax
 import equinox as eqx
 import jax
@@ -11,44 +9,10 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
-from ..simulate import check_solve_args, require_x64, solve_status
+from ..simulate import check_solve_args, require_x64
+from ..status import VehicleStatus, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
 from .model import AbstractVehicle
-
-
-class VehicleStatus(enum.IntEnum):
-    """Outcome of one vehicle trajectory."""
-
-    success = 0
-    """Integrated to the last time, every wheel in contact throughout."""
-    max_steps_reached = 1
-    """The solver needed more than max_steps steps; the trajectory ends early."""
-    wheel_lifted_off = 2
-    """Integrated to the end, but some wheel lost contact (f_n = 0) at some time: see
-    `liftoff_time` and `liftoff_impulse` for which wheel and when. Elastic contact
-    handles this (the wheel flies and lands again); it is reported because the
-    spec's joint is meant for wheels that stay on the road."""
-    wheel_lying_flat = 3
-    """|e_n_0 . e_axis_0| reached 0.99 at some wheel (the car rolled over), the spec's assert;
-    integration stopped there."""
-    invalid_parameters = 4
-    """A parameter or initial value is out of range or not finite; nothing integrated."""
-    solver_failed = 5
-    """Any other failure of the ODE solver."""
-
-    @property
-    def message(self) -> str:
-        return _MESSAGES[self]
-
-
-_MESSAGES = {
-    VehicleStatus.success: "success",
-    VehicleStatus.max_steps_reached: "max_steps reached before the final time",
-    VehicleStatus.wheel_lifted_off: "a wheel lost contact with the road (f_n = 0)",
-    VehicleStatus.wheel_lying_flat: "a wheel lies nearly on the ground (|e_n . e_axis| >= 0.99); integration stopped",
-    VehicleStatus.invalid_parameters: "invalid parameters or initial state; not integrated",
-    VehicleStatus.solver_failed: "the ODE solver failed",
-}
 
 
 class VehicleTrajectory(eqx.Module):
@@ -266,13 +230,8 @@ def _chassis_angles(R):
     return ang.at[:, 0].set(jnp.unwrap(ang[:, 0]))
 
 
-TRACE_COUNT = {"n": 0}
-"""Number of times the vehicle solver has been traced (compiled); for tests."""
-
-
 @eqx.filter_jit
 def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
-    TRACE_COUNT["n"] += 1
     fn = lambda m, y: _solve_one(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs)
     out = eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
     return VehicleTrajectory(ts=ts, **out)

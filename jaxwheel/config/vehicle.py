@@ -10,8 +10,8 @@ Sections and keys (unknown ones are errors):
     [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...);
                    elastic_contact = true and angular_state = false are implied
     [wheel]        m (unsprung mass), I_axis, I_long
-    [road]         type = "flat" | "inclined" | "bumps" | "oscillating" | "split_mu" and that road's
-                   fields (jaxwheel.road); a split-mu road's geometry is [road.base] (default flat)
+    [road]         the one [road] parser of `jaxwheel.config.road` (every road type, height_map
+                   included); no [road]: the flat road
     [steering]     value = angle, or times = [...], values = [...] (a table) [rad]
     [drive]        value or times/values [N*m] and share = [FL, FR, RL, RR] (factor per wheel)
     [brake]        value or times/values [N*m] and share = [FL, FR, RL, RR]
@@ -23,20 +23,19 @@ Sections and keys (unknown ones are errors):
 """
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ..road import BumpRoad, FlatRoad, InclinedRoad, OscillatingRoad, SplitMuRoad
+from ..road import FlatRoad
 from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
+from ..vehicle.car import Vehicle
+from ..vehicle.parts import Suspension, vehicle_joint
+from ..vehicle.quarter import QuarterCar
+from ..vehicle.state import vehicle_initial_state
 from ..wheel import SlipWheelJoint, WheelBody
-from .car import Vehicle
-from .parts import Suspension, vehicle_joint
-from .quarter import QuarterCar
-from .state import vehicle_initial_state
-
-ROADS = {"flat": FlatRoad, "inclined": InclinedRoad, "bumps": BumpRoad, "oscillating": OscillatingRoad, "split_mu": SplitMuRoad}
+from . import toml
+from .road import parse_road
 _TIRE_KEYS = tuple(
     f.name for f in dataclasses.fields(SlipWheelJoint)
     if f.name not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
@@ -85,17 +84,12 @@ class VehicleConfig:
 
 
 def is_vehicle_config(path) -> bool:
+    """True for a config with a [vehicle] or [quarter_car] section (False if it cannot be read)."""
     try:
-        raw = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+        raw = toml.loads(Path(path).read_text(), str(path))
+    except (OSError, ValueError):
         return False
     return "vehicle" in raw or "quarter_car" in raw
-
-
-def _number(where, key, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f"{where}: {key} = {v!r}: must be a number")
-    return np.float64(v)
 
 
 def _values(where, section, table):
@@ -106,43 +100,16 @@ def _values(where, section, table):
             n = VECTORS.get(key) if key in VECTORS else None
             if not (isinstance(v, list) and (n is None or len(v) == n)):
                 raise ValueError(f"{where}: {name} = {v!r}: must be a list of {n or 'some'} numbers")
-            out[key] = np.asarray([_number(where, name, x) for x in v], dtype=np.float64)
+            out[key] = np.asarray([toml.number(where, name, x) for x in v], dtype=np.float64)
         elif key in ("directory", "name"):
-            if not isinstance(v, str) or not v:
-                raise ValueError(f"{where}: {name} = {v!r}: must be a non-empty string")
-            out[key] = v
+            out[key] = toml.string(where, name, v)
         elif key in ("trajectory", "plot"):
-            if not isinstance(v, bool):
-                raise ValueError(f"{where}: {name} = {v!r}: must be true or false")
-            out[key] = v
+            out[key] = toml.boolean(where, name, v)
         elif key in ("n_save", "max_steps"):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
-                raise ValueError(f"{where}: {name} = {v!r}: must be an integer >= 2")
-            out[key] = v
+            out[key] = toml.integer(where, name, v, 2)
         else:
-            out[key] = _number(where, name, v)
+            out[key] = np.float64(toml.number(where, name, v))
     return out
-
-
-def parse_road(table: dict, where: str):
-    """A road from a [road] table: `type` and the road's fields."""
-    table = dict(table)
-    kind = table.pop("type", "flat")
-    if kind not in ROADS:
-        raise ValueError(f"{where}: [road] type = {kind!r}: choose from {', '.join(ROADS)}")
-    cls = ROADS[kind]
-    fields = [f.name for f in dataclasses.fields(cls)]
-    kwargs = {}
-    for key, v in table.items():
-        if key not in fields:
-            raise ValueError(f"{where}: unknown key {key!r} in [road] (type {kind!r}); allowed: type, {', '.join(fields)}")
-        if key == "base":
-            if not isinstance(v, dict):
-                raise ValueError(f"{where}: [road.base] must be a table")
-            kwargs[key] = parse_road(v, where)
-        else:
-            kwargs[key] = _number(where, f"[road] {key}", v)
-    return cls(**kwargs)
 
 
 def _torques(table: dict, where: str, section: str, n: int, default_share):
@@ -154,27 +121,19 @@ def _torques(table: dict, where: str, section: str, n: int, default_share):
     return [ConstantTorque(np.asarray(base.value) * share[i]) for i in range(n)]
 
 
-def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | None = None) -> VehicleConfig:
-    """Parse TOML text into a `VehicleConfig`; `overrides` maps 'section.key' to values."""
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{where}: not valid TOML: {e}") from None
-    for dotted, value in (overrides or {}).items():
-        section, _, key = dotted.partition(".")
-        if not key:
-            raise ValueError(f"override {dotted!r}: must be section.key, e.g. tire.mu_A")
-        raw.setdefault(section, {})[key] = value
+def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | None = None,
+                         base_dir: str | Path | None = None) -> VehicleConfig:
+    """Parse TOML text into a `VehicleConfig`; `overrides` maps 'section.key' to values.
+
+    Files the config names (a height map) are read relative to `base_dir` (default: the
+    current directory).
+    """
+    raw = toml.apply_overrides(toml.loads(text, where), overrides, "tire.mu_A")
     description = str(raw.pop("description", ""))
+    toml.check_sections(where, raw, SCHEMA)
     for name, value in raw.items():
-        if name not in SCHEMA:
-            raise ValueError(f"{where}: unknown section [{name}]; allowed: {', '.join('[' + s + ']' for s in SCHEMA)}")
-        if not isinstance(value, dict):
-            raise ValueError(f"{where}: {name} must be a [{name}] table")
         if SCHEMA[name] is not None:
-            for key in value:
-                if key not in SCHEMA[name]:
-                    raise ValueError(f"{where}: unknown key {key!r} in [{name}]; allowed: {', '.join(SCHEMA[name])}")
+            toml.check_keys(where, name, value, SCHEMA[name])
     if ("vehicle" in raw) == ("quarter_car" in raw):
         raise ValueError(f"{where}: a vehicle config has exactly one of [vehicle] (a four-wheel car) and [quarter_car]")
     sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment")}
@@ -182,7 +141,7 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
     try:
         joint = vehicle_joint(**sec["tire"])
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
-        road = parse_road(raw.get("road", {}), where)
+        road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else FlatRoad()
         steering = parse_torque(sec["steering"], f"{where}: [steering]") if sec["steering"] else ConstantTorque(np.float64(0.0))
         if "vehicle" in raw:
             drive = _torques(sec["drive"], where, "drive", 4, (0.0, 0.0, 1.0, 1.0))
@@ -235,9 +194,6 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
 
 
 def load_vehicle_config(path, overrides: dict | None = None) -> VehicleConfig:
+    """Read and parse a vehicle config file (files it names resolve beside it)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read config: {e.strerror}") from None
-    return parse_vehicle_config(text, str(path), overrides)
+    return parse_vehicle_config(toml.read(path), str(path), overrides, base_dir=path.parent)

@@ -1,0 +1,102 @@
+"""The TOML layer every config shares: reading, --set overrides, unknown-key errors and value checks.
+
+Every message starts with where the value came from (the file) and names the
+section and key, so `jaxwheel: error: configs/x.toml: [joint] mu_A = 'high': must be
+a number` points at the line to fix.
+"""
+
+import math
+import tomllib
+from pathlib import Path
+
+from ..parameters import suggest
+
+
+def read(path: str | Path, what: str = "config") -> str:
+    """The text of a config file (ValueError naming the file when it cannot be read)."""
+    path = Path(path)
+    try:
+        return path.read_text()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read {what}: {e.strerror}") from None
+
+
+def loads(text: str, where: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{where}: not valid TOML: {e}") from None
+
+
+def apply_overrides(raw: dict, overrides: dict | None, example: str = "joint.mu_A") -> dict:
+    """`raw` with {'section.key': value} overrides (the --set options) applied in place."""
+    for dotted, value in (overrides or {}).items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            raise ValueError(f"override {dotted!r}: must be section.key, e.g. {example}")
+        raw.setdefault(section, {})[key] = value
+    return raw
+
+
+def _near(name, allowed) -> str:
+    near = suggest(name, allowed)
+    return f" (did you mean {' or '.join(map(repr, near))}?)" if near else ""
+
+
+def check_sections(where: str, raw: dict, allowed, top_level=("description",)) -> None:
+    """Every top-level entry is a known section (a table), or a known top-level key."""
+    for name, value in raw.items():
+        if name in top_level:
+            continue
+        if name not in allowed:
+            raise ValueError(f"{where}: unknown section [{name}]; allowed: "
+                             f"{', '.join('[' + s + ']' for s in allowed)}{_near(name, allowed)}")
+        if not isinstance(value, dict):
+            raise ValueError(f"{where}: {name} must be a [{name}] table")
+
+
+def check_keys(where: str, section: str, table: dict, allowed, note: str = "") -> None:
+    """Every key of [section] is allowed; otherwise the error lists them and suggests the nearest."""
+    for key in table:
+        if key not in allowed:
+            raise ValueError(f"{where}: unknown key {key!r} in [{section}]{note}; allowed: "
+                             f"{', '.join(allowed)}{_near(key, allowed)}")
+
+
+def is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def number(where: str, name: str, v) -> float:
+    """A real number (not a bool); `name` is how the message shows it, e.g. '[joint] mu_A'."""
+    if not is_number(v):
+        raise ValueError(f"{where}: {name} = {v!r}: must be a number")
+    return float(v)
+
+
+def numbers(where: str, name: str, v, n: int | None = None, *, finite: bool = False) -> list[float]:
+    """A list of n numbers (any non-empty length when n is None)."""
+    ok = isinstance(v, list) and all(is_number(x) for x in v) and (len(v) == n if n is not None else bool(v))
+    if not ok:
+        raise ValueError(f"{where}: {name} = {v!r}: must be {f'a list of {n} numbers' if n else 'a non-empty list of numbers'}")
+    if finite and not all(math.isfinite(x) for x in v):
+        raise ValueError(f"{where}: {name} = {v!r}: values must be finite")
+    return [float(x) for x in v]
+
+
+def boolean(where: str, name: str, v) -> bool:
+    if not isinstance(v, bool):
+        raise ValueError(f"{where}: {name} = {v!r}: must be true or false")
+    return v
+
+
+def string(where: str, name: str, v) -> str:
+    if not isinstance(v, str) or not v:
+        raise ValueError(f"{where}: {name} = {v!r}: must be a non-empty string")
+    return v
+
+
+def integer(where: str, name: str, v, minimum: int) -> int:
+    if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
+        raise ValueError(f"{where}: {name} = {v!r}: must be an integer >= {minimum}")
+    return v
