@@ -68,8 +68,8 @@ def one(method, n):
     import jax.numpy as jnp
 
     from jaxwheel.sweep import run_sweep
-    from jaxwheel.sweep_run import make_chunk_solver, padded_cases, solve_chunk
-    from jaxwheel.sweep_spec import parse_sweep
+    from jaxwheel.sweep.chunk import make_chunk_solver, padded_cases, solve_chunk
+    from jaxwheel.sweep.spec import parse_sweep
 
     devices = jax.devices("cpu")
     if opts.get("plain"):
@@ -126,7 +126,7 @@ def memory(n):
     jax.config.update("jax_enable_x64", True)
     jax.config.update("jax_num_cpu_devices", 2)
     from jaxwheel.sweep import run_sweep
-    from jaxwheel.sweep_spec import parse_sweep
+    from jaxwheel.sweep.spec import parse_sweep
 
     text = sweep_text(n, 512, True).replace('metrics = "all"', 'metrics = "all"\ntrajectories = '
                                             '["x", "z", "v_0", "w_0", "f_long", "f_n", "slip_ratio"]')

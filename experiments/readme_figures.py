@@ -20,8 +20,8 @@ from PIL import Image  # noqa: E402
 
 from jaxwheel import SlipWheelJoint  # noqa: E402
 from jaxwheel.config import load_config  # noqa: E402
-from jaxwheel.io import to_dataset  # noqa: E402
-from jaxwheel.render import frame_times, render_frame, wheel_scene  # noqa: E402
+from jaxwheel.storage.netcdf import to_dataset  # noqa: E402
+from jaxwheel.viz.render import frame_times, render_frame, wheel_scene  # noqa: E402
 from jaxwheel.simulate import simulate  # noqa: E402
 from jaxwheel.viz import plot_slip_curve, plot_trajectory, render_animation  # noqa: E402
 

@@ -4,7 +4,7 @@
 
 The sweep is configs/sweep_braking.toml: a wheel launched at vx with no spin
 skids until friction has spun it up to rolling. While it slides faster than
-vSlide the friction force is mu_S m g, so (REFERENCE.md, k = m r^2 / I_axis)
+vSlide the friction force is mu_S m g, so (docs/model.md, k = m r^2 / I_axis)
 the skid lasts t = v0 / (mu_S g (1 + k)) and covers
 d = v0 t - mu_S g t^2 / 2 = v0^2 (1 + 2k) / (2 mu_S g (1 + k)^2).
 The figure compares the sweep with that formula and shows where the adhesion

@@ -3,7 +3,7 @@ import pytest
 
 import jaxwheel as jw
 from jaxwheel.cli import main
-from jaxwheel.io import load_trajectory
+from jaxwheel.storage.netcdf import load_trajectory
 
 
 def test_simulate_writes_selfdescribing_trajectory_and_plot(tmp_path, capsys):

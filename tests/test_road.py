@@ -352,8 +352,8 @@ def test_road_configs(tmp_path):
 
 
 def test_road_sweep_parameters():
-    from jaxwheel.sweep_run import batched_inputs
-    from jaxwheel.sweep_spec import parse_sweep
+    from jaxwheel.sweep.chunk import batched_inputs
+    from jaxwheel.sweep.spec import parse_sweep
 
     base = open("configs/bumps.toml").read().replace("[output]", "[outputs]").replace("\nname = \"bumps\"", "")
     spec = parse_sweep(base + '\n[sweep.parameters]\n"road.amplitude" = {values = [0.0, 0.01, 0.02]}\n')

@@ -16,9 +16,13 @@ import xarray as xr
 import jaxwheel as jw
 from jaxwheel.cli import main
 from jaxwheel.sweep import merge_shards, open_sweep, run_sweep, shard_store_path, to_grid
-from jaxwheel.sweep_run import solve_chunk
-from jaxwheel.sweep_spec import METRICS, PARAMETER_UNITS, parse_sweep
-from jaxwheel.sweep_store import completed_chunks, write_chunk
+from jaxwheel.sweep.chunk import solve_chunk
+from jaxwheel.sweep.spec import parse_sweep
+from jaxwheel.parameters import names as names_all
+from jaxwheel.parameters import unit
+from jaxwheel.sweep.metrics import METRICS
+from jaxwheel.storage.zarr import completed_chunks
+from jaxwheel.sweep.store import write_chunk
 
 from conftest import N_SAVE
 
@@ -118,7 +122,7 @@ seed = 7
     "edit, message",
     [
         (("[sweep]", "[sweep]\nchunks = 4"), "unknown key 'chunks' in [sweep]; allowed: chunk_size"),
-        (('"joint.mu_S" = {values', '"joint.mu_Q" = {values'), "unknown parameter 'joint.mu_Q'; allowed: joint.radius"),
+        (('"joint.mu_S" = {values', '"joint.mu_Q" = {values'), "unknown parameter 'joint.mu_Q'; did you mean 'joint.mu_S' or 'joint.mu_A'"),
         (('"joint.mu_S" = {values', '"joint.sequence" = {values'), "unknown parameter 'joint.sequence'"),
         (("[0.5, 1.1, 3]", "[0.5, 1.1, 0]"), "number of points 0 must be an integer >= 1"),
         (("geomspace = [1.0, 4.0, 3]", "geomspace = [0.0, 4.0, 3]"), "geomspace needs start > 0"),
@@ -139,10 +143,10 @@ def test_bad_definitions_name_file_key_and_allowed_values(edit, message):
 
 
 def test_every_sweepable_parameter_applies(grid_spec):
-    from jaxwheel.sweep_run import batched_inputs
+    from jaxwheel.sweep.chunk import batched_inputs
 
     # initial.y, initial.vy: elastic contact only; road.*: fields of a base road, which this base wheel lacks
-    names = tuple(n for n in PARAMETER_UNITS if n not in ("initial.y", "initial.vy") and not n.startswith("road."))
+    names = tuple(n for n in names_all() if n not in ("initial.y", "initial.vy") and not n.startswith("road."))
     values = np.full((2, len(names)), 0.25)
     values[:, names.index("joint.vSlide_min")] = 0.5
     wheel, s0 = batched_inputs(names, grid_spec.base.wheel, {}, jax.numpy.asarray(values))
@@ -184,7 +188,7 @@ def test_each_case_equals_an_unbatched_simulation(grid_spec, full_run):
 
 
 def test_launched_disc_physics(full_run):
-    # A disc launched sliding without spin ends rolling at 0.75 v0 (REFERENCE.md), here k = 3.
+    # A disc launched sliding without spin ends rolling at 0.75 v0 (docs/model.md), here k = 3.
     _, ds = full_run
     rolled = ds.where(ds.time_to_rolling < 0.5, drop=True)
     assert rolled.sizes["case"] >= 8
@@ -222,11 +226,11 @@ def test_store_coordinates_and_metadata_are_complete(grid_spec, full_run):
     assert result.complete and result.status_counts == {"success": 18}
     assert ds.sizes["case"] == 18 and ds.x.dims == ("case", "time") and ds.v_0.dims == ("case", "time", "component")
     for name in NAMES:
-        assert ds[name].dims == ("case",) and ds[name].attrs["units"] == PARAMETER_UNITS[name]
+        assert ds[name].dims == ("case",) and ds[name].attrs["units"] == unit(name)
     np.testing.assert_array_equal(np.stack([ds[n].values for n in NAMES], 1), grid_spec.cases)
     np.testing.assert_array_equal(ds.time, grid_spec.base.ts)
-    for name, (unit, _) in METRICS.items():
-        assert ds[name].attrs["units"] == unit
+    for name, (metric_unit, _) in METRICS.items():
+        assert ds[name].attrs["units"] == metric_unit
     assert ds.f_long.attrs["units"] == "N" and ds.time.attrs["units"] == "s"
     assert ds.attrs["jaxwheel_version"] == jw.__version__
     assert ds.attrs["config"] == GRID and ds.attrs["fingerprint"] == grid_spec.fingerprint
@@ -267,8 +271,10 @@ def test_two_shards_merged_equal_one_run(grid_spec, full_run, tmp_path):
         merge_shards(grid_spec, 2, store=store)
     run_sweep(grid_spec, store=store, shard=(1, 2), devices=jax.devices()[:1])
     assert completed_chunks(shard_store_path(store, 0, 2)).tolist() == [True, False, True]
-    merged = merge_shards(grid_spec, 2, store=store)
+    merged = merge_shards(grid_spec, 2, store=store, clean_shards=True)
     assert merged.complete
+    assert "merged          3 chunks from 2 shard stores" in merged.summary() and "removed         2 shard" in merged.summary()
+    assert not shard_store_path(store, 0, 2).exists() and not shard_store_path(store, 1, 2).exists()
     xr.testing.assert_identical(open_sweep(store).load(), full_run[1])
 
 
@@ -302,7 +308,7 @@ def test_unwritable_or_full_output_fails_before_any_work(grid_spec, tmp_path, mo
     (tmp_path / "file").write_text("")
     with pytest.raises(ValueError, match="not writable"):
         run_sweep(grid_spec, store=tmp_path / "file" / "s.zarr")
-    import jaxwheel.sweep_store as st
+    import jaxwheel.sweep.store as st
 
     monkeypatch.setattr(st.shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10**6, 10**6 - 100, 100))
     with pytest.raises(ValueError, match=r"needs about .* GB \(uncompressed\) but only"):
@@ -331,7 +337,8 @@ def test_cli_sweep_resume_and_errors(tmp_path, capsys, full_run):
     cfg.write_text(GRID.replace('"joint.mu_S"', '"joint.muS"'))
     assert main(["sweep", str(cfg)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown parameter 'joint.muS'; allowed:")
+    assert err.startswith(f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown parameter 'joint.muS'; did you mean 'joint.mu_S'")
+    assert "joint.radius" not in err and "--list-parameters" in err
     assert main(["sweep", str(cfg), "--shard", "2/2"]) == 2
     assert "--shard '2/2'" in capsys.readouterr().err
 
@@ -363,3 +370,37 @@ def test_resume_after_sigkill_of_the_cli(grid_spec, full_run, tmp_path):
     result = run_sweep(grid_spec, store=store, resume=True, devices=jax.devices()[:1])
     assert result.complete
     xr.testing.assert_identical(open_sweep(store).load().drop_attrs(), full_run[1].drop_attrs())
+
+
+def test_a_failing_chunk_is_a_jaxwheel_error_naming_it_and_the_store_resumes(grid_spec, full_run, tmp_path, monkeypatch,
+                                                                              capsys):
+    import jaxwheel.sweep.runner as runner
+
+    real = runner.solve_chunk
+
+    def flaky(spec, i, device=None):
+        if i == 1:
+            raise FileNotFoundError("worker cannot see the store")
+        return real(spec, i, device)
+
+    monkeypatch.setattr(runner, "solve_chunk", flaky)
+    with pytest.raises(ValueError, match=r"chunk 1 failed: FileNotFoundError: worker cannot see the store.*--resume"):
+        run_sweep(grid_spec, store=tmp_path / "f.zarr", devices=jax.devices()[:1])
+    monkeypatch.setattr(runner, "solve_chunk", real)
+    result = run_sweep(grid_spec, store=tmp_path / "f.zarr", resume=True, devices=jax.devices()[:1])
+    assert result.complete
+    xr.testing.assert_identical(open_sweep(result.store).load().drop_attrs(), full_run[1].drop_attrs())
+    again = run_sweep(grid_spec, store=tmp_path / "f.zarr", resume=True, devices=jax.devices()[:1])
+    assert "nothing: the store was already complete" in again.summary()
+
+
+def test_relative_store_paths_are_resolved_before_work_is_sent(grid_spec, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run_sweep(grid_spec, store="rel/s.zarr", devices=jax.devices()[:1])
+    assert result.store.is_absolute() and result.store == tmp_path / "rel" / "s.zarr"
+
+
+def test_list_parameters(capsys):
+    assert main(["sweep", "--list-parameters"]) == 0
+    out = capsys.readouterr().out
+    assert "joint.mu_A" in out and "[kg*m^2]" in out and "0 <= sAdhesion < sSlide" in out

@@ -12,11 +12,13 @@ import xarray as xr
 from conftest import grid
 
 import jaxwheel as jw
-from jaxwheel import render, viz
+from jaxwheel import viz
 from jaxwheel.config import load_config
-from jaxwheel.cli import _time_to_rolling, main
-from jaxwheel.io import to_dataset
-from jaxwheel.render_html import read_html_data
+from jaxwheel.cli import main
+from jaxwheel.storage.netcdf import to_dataset
+from jaxwheel.sweep import metrics
+from jaxwheel.viz import render
+from jaxwheel.viz.html import read_html_data
 
 PIL = pytest.importorskip("PIL")
 from PIL import Image  # noqa: E402
@@ -25,11 +27,15 @@ iio = pytest.importorskip("imageio.v2")
 
 
 @pytest.fixture(scope="module")
-def run():
+def traj_and_wheel():
     """The default scenario (slip wheel in world) for 1 s: it slides, then rolls."""
     cfg = load_config("configs/default.toml")
-    traj = jw.simulate(cfg.wheel, cfg.state0(), grid(1.0))
-    return to_dataset(traj, cfg.wheel)
+    return jw.simulate(cfg.wheel, cfg.state0(), grid(1.0)), cfg.wheel
+
+
+@pytest.fixture(scope="module")
+def run(traj_and_wheel):
+    return to_dataset(*traj_and_wheel)
 
 
 @pytest.fixture(scope="module")
@@ -47,15 +53,15 @@ def _png_size(path):
 # ----------------------------------------------------------------------------- figures
 
 
-def test_dashboard_axes_units_events_and_size(run, tmp_path):
+def test_dashboard_axes_units_events_and_size(run, traj_and_wheel, tmp_path):
     fig = viz.plot_trajectory(run)
     axes = [a for a in fig.axes if a.get_title()]
     assert len(axes) == 6
     for a in axes:  # every panel labelled, with units
         assert re.search(r"\[.+\]", a.get_xlabel()) and re.search(r"\[.+\]", a.get_ylabel()), a.get_title()
     ev = viz.contact_events(run)
-    # the time rolling is reached agrees with the CLI summary's definition
-    assert ev["rolling_from"] == pytest.approx(_time_to_rolling(run.time.values, run.v_slip.values, run.vAdhesion.values))
+    # the time rolling is reached agrees with the sweep metric the CLI summary prints
+    assert ev["rolling_from"] == pytest.approx(metrics.of_trajectory(traj_and_wheel[0])["time_to_rolling"])
     assert 0.2 < ev["rolling_from"] < 0.6
     assert ev["regime"][0] == "sliding" and ev["regime"][-1] == "adhesion"
     out = viz.plot_trajectory(run, tmp_path / "dash.png", dpi=50)
@@ -483,7 +489,7 @@ def test_plot_reads_a_zarr_sweep(tmp_path):
 
 
 def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
-    code = ("import sys, jaxwheel, jaxwheel.io, jaxwheel.render, jaxwheel.render_html; "
+    code = ("import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.render, jaxwheel.viz.html; "
             "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

@@ -4,7 +4,8 @@
 - `road`: the one [road] parser (every road type, one spelling each).
 - `simulation`: a single wheel's config (`load_config`, `SimulationConfig`).
 - `vehicle`: a car's or a quarter car's config (`load_vehicle_config`, `VehicleConfig`).
-- `sweep`: a sweep's config (`load_sweep`, into a `jaxwheel.sweep.SweepSpec`).
+The sweep sections ([sweep], [outputs]) are read by `jaxwheel.sweep.spec` on these helpers (the sweep
+depends on config, never the reverse).
 
 Fit configs are read by `jaxwheel.identify.config`, on the same helpers.
 """

@@ -51,11 +51,10 @@ SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
 steps over the slip law's stiffness near rolling and wins on long, slowly varying
 runs (8x on a 20 s slow roll), but loses on slip transients (benchmarks/compare.py)."""
 
-@dataclasses.dataclass(frozen=True)
-class SimulationConfig:
-    """A parsed, validated simulation config."""
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RunConfig:
+    """What every run config holds: the initial values, time grid, tolerances and outputs."""
 
-    wheel: SlippingWheel
     initial: dict
     ts: np.ndarray
     rtol: float
@@ -68,6 +67,13 @@ class SimulationConfig:
     source: str
     """The TOML text the config was read from (stored with the results)."""
     description: str = ""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SimulationConfig(RunConfig):
+    """A parsed, validated simulation config."""
+
+    wheel: SlippingWheel
     method: str = "tsit5"
     """The [solver] method: a key of `SOLVERS`."""
 

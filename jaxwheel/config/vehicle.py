@@ -36,6 +36,7 @@ from ..vehicle.state import vehicle_initial_state
 from ..wheel import SlipWheelJoint, WheelBody
 from . import toml
 from .road import parse_road
+from .simulation import RunConfig
 _TIRE_KEYS = tuple(
     f.name for f in dataclasses.fields(SlipWheelJoint)
     if f.name not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
@@ -61,23 +62,12 @@ VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "share"
 _VECTOR_SECTIONS = ("vehicle", "drive", "brake")
 
 
-@dataclasses.dataclass(frozen=True)
-class VehicleConfig:
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class VehicleConfig(RunConfig):
     """A parsed vehicle config."""
 
     model: Vehicle | QuarterCar
-    initial: dict
-    ts: np.ndarray
-    rtol: float
-    atol: float
-    max_steps: int
-    output_directory: Path
-    output_name: str
-    write_trajectory: bool
-    write_plot: bool
     experiment: dict
-    source: str
-    description: str = ""
 
     def state0(self):
         return vehicle_initial_state(self.model, **self.initial)

@@ -131,7 +131,7 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
         files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
                                   true_params=true, fitted_params=fitted,
                                   title=f"{run.name}: measured vs fitted ({result.optimizer})"))
-    plt = viz._pyplot()
+    plt = viz.pyplot()
     fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
     h = result.history
     a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)

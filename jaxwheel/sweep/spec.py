@@ -1,5 +1,8 @@
 """Sweep definitions: a TOML file names a base wheel, the swept parameters and the outputs.
 
+`SweepSpec` is the parsed, validated sweep; `parse_sweep` / `load_sweep` read it with the
+shared config layer (`jaxwheel.config.toml`, the simulation sections of `jaxwheel.config`).
+
 A sweep TOML has the sections of a simulation config ([joint], [body], [world],
 [tau], [initial], [time], [solver]; see `jaxwheel.config`) for the base case, plus
 
@@ -23,87 +26,19 @@ axis varies fastest); the store keeps them along one flat `case` dimension.
 import csv
 import dataclasses
 import hashlib
-import io as _io
+import io
 import itertools
 import json
-import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from .config import SCHEMA as SIM_SCHEMA
-from .config import SimulationConfig, parse_config
-from .io import VARIABLES
-
-PARAMETER_UNITS: dict[str, str] = {
-    "joint.radius": "m",
-    "joint.width": "m",
-    "joint.c_z": "N/m",
-    "joint.d_z": "N*s/m",
-    "joint.vAdhesion_min": "m/s",
-    "joint.vSlide_min": "m/s",
-    "joint.sAdhesion": "1",
-    "joint.sSlide": "1",
-    "joint.mu_A": "1",
-    "joint.mu_S": "1",
-    "joint.v_small": "m/s",
-    "joint.specular_coefficient": "1",
-    "body.m": "kg",
-    "body.I_axis": "kg*m^2",
-    "body.I_long": "kg*m^2",
-    "world.g": "m/s^2",
-    "initial.x": "m",
-    "initial.z": "m",
-    "initial.vx": "m/s",
-    "initial.vz": "m/s",
-    "initial.y": "m",
-    "initial.vy": "m/s",
-    **{f"initial.angles[{i}]": "rad" for i in (1, 2, 3)},
-    **{f"initial.der_angles[{i}]": "rad/s" for i in (1, 2, 3)},
-    "tau.value": "N*m",
-    # fields of the base config's [road] (whichever of them its type has)
-    "road.offset": "m",
-    "road.angle": "rad",
-    "road.azimuth": "rad",
-    "road.amplitude": "m",
-    "road.wavelength": "m",
-    "road.phase": "rad",
-    "road.frequency": "Hz",
-    "road.factor_low": "1",
-    "road.factor_high": "1",
-    "road.boundary": "m",
-    "road.x0": "m",
-    "road.z0": "m",
-    "road.dx": "m",
-    "road.dz": "m",
-}
-"""Every sweepable parameter and its unit. Vector initial values are swept per
-component with the spec's 1-based index (der_angles[2] is the rolling rate).
-`road.*` names a field of the base config's [road]."""
-
-METRICS: dict[str, tuple[str, str]] = {
-    "status": ("1", "jaxwheel Status code (0 success, 1 max_steps_reached, 2 negative_normal_force, "
-                    "3 wheel_lying_flat, 4 invalid_parameters, 5 solver_failed)"),
-    "t_end": ("s", "time the integration reached"),
-    "num_steps": ("1", "solver steps (accepted and rejected)"),
-    "final_speed": ("m/s", "|v_0| at the last simulated output time"),
-    "final_w_axis": ("rad/s", "spin about the wheel axis at the last simulated output time"),
-    "distance": ("m", "path length of the wheel centre in the ground plane (x, z) over the simulated "
-                      "output times"),
-    "time_to_rolling": ("s", "first output time from which v_slip < vAdhesion holds to the end "
-                             "(NaN: not rolling at the end)"),
-    "braking_distance": ("m", "path length of the wheel centre in the ground plane until time_to_rolling: "
-                              "the skid (NaN: not rolling at the end)"),
-    "peak_f_long": ("N", "max |f_long| over the output times"),
-    "max_slip_ratio": ("1", "max |slip_ratio| over the output times"),
-    "min_f_n": ("N", "min f_n over the output times"),
-    "energy_dissipated": ("J", "energy at the first minus at the last simulated output time"),
-}
-"""Scalar metrics per case, computed from the saved samples (NaN samples after an
-early stop are ignored)."""
-
-DEFAULT_METRICS = tuple(METRICS)
+from .. import parameters
+from ..config import toml
+from ..config.simulation import SCHEMA as SIM_SCHEMA
+from ..config.simulation import SimulationConfig, parse_config
+from ..trajectory import VARIABLES
+from .metrics import DEFAULT_METRICS, METRICS
 
 _AXES = ("values", "linspace", "logspace", "geomspace", "arange")
 _RANDOM = ("uniform", "loguniform", "normal", "integers")
@@ -165,14 +100,9 @@ def _err(where, msg):
     return ValueError(f"{where}: {msg}")
 
 
-def _numbers(where, key, value, n=None):
-    ok = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    if not ok or (n is not None and len(value) != n) or not value:
-        want = f"a list of {n} numbers" if n else "a non-empty list of numbers"
-        raise _err(where, f"[sweep.parameters] {key} = {value!r}: must be {want}")
-    if not all(math.isfinite(v) for v in value):
-        raise _err(where, f"[sweep.parameters] {key} = {value!r}: values must be finite")
-    return [float(v) for v in value]
+def _numbers(where, name, value, n=None):
+    """A list of finite numbers; `name` shows where, e.g. '[sweep.parameters] "joint.mu_A": linspace'."""
+    return toml.numbers(where, name, value, n, finite=True)
 
 
 def _count(where, key, n):
@@ -183,14 +113,15 @@ def _count(where, key, n):
 
 def _axis(where, name, kind, arg) -> np.ndarray:
     key = f'"{name}" = {{{kind} = {arg!r}}}'
+    given = f'[sweep.parameters] "{name}": {kind}'  # the value follows: " = [...]: must be ..."
     if kind == "values":
-        return np.asarray(_numbers(where, key, arg), dtype=float)
+        return np.asarray(_numbers(where, given, arg), dtype=float)
     if kind == "arange":
-        a, b, step = _numbers(where, key, arg, 3)
+        a, b, step = _numbers(where, given, arg, 3)
         if step <= 0 or b <= a:
             raise _err(where, f"[sweep.parameters] {key}: needs start < stop and step > 0")
         return np.arange(a, b, step)
-    a, b, n = _numbers(where, key, arg, 3)
+    a, b, n = _numbers(where, given, arg, 3)
     n = _count(where, key, n)
     if kind == "linspace":
         return np.linspace(a, b, n)
@@ -203,7 +134,7 @@ def _axis(where, name, kind, arg) -> np.ndarray:
 
 def _random(where, name, kind, arg, rng, n) -> np.ndarray:
     key = f'"{name}" = {{{kind} = {arg!r}}}'
-    a, b = _numbers(where, key, arg, 2)
+    a, b = _numbers(where, f'[sweep.parameters] "{name}": {kind}', arg, 2)
     if kind == "normal":
         if b <= 0:
             raise _err(where, f"[sweep.parameters] {key}: normal = [mean, std] needs std > 0")
@@ -220,8 +151,9 @@ def _random(where, name, kind, arg, rng, n) -> np.ndarray:
 
 
 def _check_name(where, name, section="[sweep.parameters]"):
-    if name not in PARAMETER_UNITS:
-        raise _err(where, f"{section}: unknown parameter {name!r}; allowed: {', '.join(PARAMETER_UNITS)}")
+    if name not in parameters.registry():
+        raise _err(where, f"{section}: " + parameters.unknown(name, parameters.registry(),
+                                                            listing="jaxwheel sweep --list-parameters"))
 
 
 def _read_table(where, table, base_dir):
@@ -235,7 +167,7 @@ def _read_table(where, table, base_dir):
             text = path.read_text()
         except OSError as e:
             raise _err(where, f"[sweep.table] file = {fname!r}: cannot read: {e.strerror}") from None
-        rows = list(csv.reader(_io.StringIO(text)))
+        rows = list(csv.reader(io.StringIO(text)))
         if len(rows) < 2:
             raise _err(where, f"[sweep.table] file = {fname!r}: needs a header row and at least one case")
         header = [h.strip() for h in rows[0]]
@@ -251,7 +183,7 @@ def _read_table(where, table, base_dir):
     lengths = set()
     for name, col in table.items():
         _check_name(where, name, "[sweep.table]")
-        _numbers(where, name, col)
+        _numbers(where, f'[sweep.table] "{name}"', col)
         lengths.add(len(col))
     if len(lengths) != 1:
         raise _err(where, f"[sweep.table]: columns must have equal lengths, got {sorted(lengths)}")
@@ -259,17 +191,12 @@ def _read_table(where, table, base_dir):
 
 
 def _positive_int(where, section, key, value):
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise _err(where, f"[{section}] {key} = {value!r}: must be an integer >= 1")
-    return value
+    return toml.integer(where, f"[{section}] {key}", value, 1)
 
 
 def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -> SweepSpec:
     """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here)."""
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise _err(where, f"not valid TOML: {e}") from None
+    raw = toml.loads(text, where)
     allowed = ("description",) + _BASE_SECTIONS + ("sweep", "outputs")
     for key in raw:
         if key not in allowed:
@@ -400,8 +327,4 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file (relative table files resolve beside it)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read sweep config: {e.strerror}") from None
-    return parse_sweep(text, str(path), path.parent)
+    return parse_sweep(toml.read(path, "sweep config"), str(path), path.parent)

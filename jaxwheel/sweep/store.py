@@ -13,7 +13,7 @@ Visibility. The store is created up front with all coordinates and metadata and
 no data. A chunk is written as a region, then its flag in `chunk_complete`
 (one zarr chunk per flag) is set last: a chunk whose flag is unset counts as
 not written (a killed writer leaves at most such a chunk) and is redone on
-resume. Readers should use `open_sweep`, which masks incomplete chunks.
+resume. Readers should use `jaxwheel.storage.zarr.open_sweep`, which masks incomplete chunks.
 """
 
 import json
@@ -25,10 +25,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .io import VARIABLES, _dims
-from .sweep_spec import METRICS, PARAMETER_UNITS, SweepSpec
+from .. import parameters
+from ..status import status_codes
+from ..storage.netcdf import variable_dims
+from ..storage.zarr import FORMAT, read_attrs
+from ..trajectory import VARIABLES
+from .metrics import METRICS
+from .spec import SweepSpec
 
-FORMAT = "jaxwheel-sweep-1"
 _INT_METRICS = ("status", "num_steps")
 
 
@@ -39,31 +43,6 @@ def _extra(name: str) -> tuple[int, ...]:
     return (3, 3) if name == "R" else (3,) if name in vectors else ()
 
 
-def flat_parameters(module, prefix: str = "") -> dict:
-    """{'joint.mu_A': value, ...} of every field of the base wheel, nested modules included."""
-    import dataclasses
-
-    out = {}
-    for f in dataclasses.fields(module):
-        v = getattr(module, f.name)
-        if prefix == "" and f.name in ("joint", "body"):
-            key = f.name + "."
-        elif prefix == "":
-            key = f"world.{f.name}"
-        else:
-            key = prefix + f.name
-        if dataclasses.is_dataclass(v):
-            if not key.endswith("."):
-                out[key] = type(v).__name__
-                key += "."
-            out.update(flat_parameters(v, key))
-        elif isinstance(v, (bool, str, tuple)):
-            out[key] = list(v) if isinstance(v, tuple) else v
-        else:
-            out[key] = np.asarray(v).tolist()
-    return out
-
-
 def bytes_per_case(spec: SweepSpec) -> int:
     """Uncompressed bytes one case takes in the store."""
     n_t = spec.base.ts.size
@@ -72,7 +51,7 @@ def bytes_per_case(spec: SweepSpec) -> int:
 
 
 def _attrs(spec: SweepSpec) -> dict:
-    from . import __version__
+    from .. import __version__
 
     cfg = spec.base
     return dict(
@@ -85,7 +64,7 @@ def _attrs(spec: SweepSpec) -> dict:
         fingerprint=spec.fingerprint,
         swept_parameters=json.dumps(list(spec.names)),
         grid_axes=json.dumps([list(a) for a in spec.grid_axes]),
-        base_parameters=json.dumps(flat_parameters(cfg.wheel)),
+        base_parameters=json.dumps(parameters.flat_parameters(cfg.wheel)),
         base_initial=json.dumps({k: np.asarray(v).tolist() for k, v in cfg.initial.items()}),
         rtol=cfg.rtol,
         atol=cfg.atol,
@@ -95,7 +74,7 @@ def _attrs(spec: SweepSpec) -> dict:
         n_chunks=spec.n_chunks,
         batch_size=spec.batch_size,
         sorted_by_expected_cost=int(spec.sort),
-        status_codes=json.dumps({s.name: int(s) for s in __import__("jaxwheel").Status}),
+        status_codes=json.dumps(status_codes()),
     )
 
 
@@ -109,7 +88,7 @@ def template(spec: SweepSpec) -> xr.Dataset:
         "time": ("time", np.asarray(spec.base.ts), {"units": "s", "long_name": "output time"}),
     }
     for j, name in enumerate(spec.names):
-        coords[name] = ("case", spec.cases[:, j], {"units": PARAMETER_UNITS[name], "long_name": f"swept parameter {name}"})
+        coords[name] = ("case", spec.cases[:, j], {"units": parameters.unit(name), "long_name": f"swept parameter {name}"})
     data = {}
     for name in spec.metrics:
         dtype = np.int32 if name in _INT_METRICS else np.float64
@@ -117,7 +96,7 @@ def template(spec: SweepSpec) -> xr.Dataset:
         data[name] = xr.Variable(("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name})
     for name in spec.trajectories:
         extra = _extra(name)
-        dims = ("case", "time") + _dims(name, len(extra))
+        dims = ("case", "time") + variable_dims(name, len(extra))
         shape = (n, spec.base.ts.size) + extra
         unit, long_name = VARIABLES[name]
         data[name] = xr.Variable(dims, da.zeros(shape, chunks=(c,) + shape[1:]), {"units": unit, "long_name": long_name})
@@ -165,7 +144,7 @@ def create_store(spec: SweepSpec, path: Path, *, resume: bool = False, overwrite
     path = Path(path)
     if path.exists():
         if resume:
-            attrs = _read_attrs(path)
+            attrs = read_attrs(path)
             if attrs.get("fingerprint") != spec.fingerprint:
                 raise ValueError(
                     f"{path}: --resume: the store was written for a different sweep definition "
@@ -182,22 +161,6 @@ def create_store(spec: SweepSpec, path: Path, *, resume: bool = False, overwrite
     ds.to_zarr(tmp, mode="w-", compute=False, encoding=_encoding(ds), consolidated=False, zarr_format=3)
     os.replace(tmp, path)  # the store appears complete (layout + coordinates) or not at all
     return path
-
-
-def _read_attrs(path: Path) -> dict:
-    try:
-        import zarr
-
-        return dict(zarr.open_group(str(path), mode="r").attrs)
-    except Exception as e:  # noqa: BLE001 - any failure means: not one of our stores
-        raise ValueError(f"{path}: not a jaxwheel sweep store ({e})") from None
-
-
-def completed_chunks(path: Path) -> np.ndarray:
-    """Boolean per chunk: written completely."""
-    import zarr
-
-    return np.asarray(zarr.open_array(str(path), path="chunk_complete", mode="r")[:]) == 1
 
 
 def write_chunk(spec: SweepSpec, path: Path, i: int, out: dict) -> None:
@@ -222,23 +185,3 @@ def copy_chunk(spec: SweepSpec, src: Path, dst: Path, i: int) -> None:
     write_chunk(spec, dst, i, out)
 
 
-def open_sweep(path: str | Path, *, complete_only: bool = True) -> xr.Dataset:
-    """Open a sweep store lazily. With complete_only, cases of unfinished chunks are dropped."""
-    path = Path(path)
-    _read_attrs(path)
-    ds = xr.open_zarr(path, consolidated=False)
-    if complete_only:
-        done = completed_chunks(path)
-        if not done.all():
-            c = int(ds.attrs["chunk_size"])
-            keep = np.repeat(done, c)[: ds.sizes["case"]]
-            ds = ds.isel(case=np.flatnonzero(keep))
-    return ds
-
-
-def to_grid(ds: xr.Dataset) -> xr.Dataset:
-    """A grid sweep with one dimension per swept parameter instead of `case`."""
-    axes = [a[0] for a in json.loads(ds.attrs.get("grid_axes", "[]"))]
-    if not axes:
-        raise ValueError("to_grid: not a pure grid sweep (random or table cases); use the case dimension")
-    return ds.drop_vars("case").set_index(case=axes).unstack("case")

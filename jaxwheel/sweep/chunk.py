@@ -9,23 +9,22 @@ outputs leave the function: XLA drops every observable nobody asked for.
 """
 
 import functools
-import re
 import threading
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .batching import expected_cost
-from .simulate import simulate_batch
-from .state import initial_state
-from .sweep_spec import SweepSpec
+from .. import parameters
+from ..batching import expected_cost
+from ..simulate import simulate_batch
+from ..state import initial_state
+from . import metrics
+from .spec import SweepSpec
 
 _SOLVERS: dict = {}
 """Jitted chunk solvers by sweep structure (one compiled program per structure and device)."""
 _SOLVERS_LOCK = threading.Lock()
-_INDEXED = re.compile(r"^initial\.(angles|der_angles)\[([123])\]$")
 
 
 def batched_inputs(names, wheel, initial, values, t0=0.0):
@@ -34,70 +33,11 @@ def batched_inputs(names, wheel, initial, values, t0=0.0):
     `wheel`, `initial`: the base case (a `SlippingWheel`, `initial_state` keywords);
     `t0`: the start time (where a moving road is evaluated).
     """
-    n = values.shape[0]
-    initial = dict(initial)
-    for j, name in enumerate(names):
-        col = values[:, j]
-        section, _, key = name.partition(".")
-        if section == "joint":
-            wheel = eqx.tree_at(lambda w, k=key: getattr(w.joint, k), wheel, col)
-        elif section == "body":
-            wheel = eqx.tree_at(lambda w, k=key: getattr(w.body, k), wheel, col)
-        elif section == "world":
-            wheel = eqx.tree_at(lambda w, k=key: getattr(w, k), wheel, col)
-        elif section == "tau":  # a constant axle torque (checked when the sweep is parsed)
-            wheel = eqx.tree_at(lambda w: w.tau.value, wheel, col)
-        elif section == "road":  # a field of the base road (checked when the sweep is parsed)
-            wheel = eqx.tree_at(lambda w, k=key: getattr(w.road, k), wheel, col)
-        else:
-            m = _INDEXED.match(name)
-            if m:
-                vec, i = m.group(1), int(m.group(2)) - 1
-                cur = jnp.broadcast_to(jnp.asarray(initial.get(vec, (0.0, 0.0, 0.0)), dtype=float), (n, 3))
-                initial[vec] = cur.at[:, i].set(col)
-            else:
-                initial[key] = col
+    cols = {name: values[:, j] for j, name in enumerate(names)}
+    wheel = parameters.with_values(wheel, {k: v for k, v in cols.items() if not k.startswith("initial.")})
+    initial = parameters.initial_values(initial, {k: v for k, v in cols.items() if k.startswith("initial.")},
+                                        n=values.shape[0])
     return wheel, initial_state(wheel, **initial, t0=t0)
-
-
-def _path_length(x, z, upto=None):
-    d = jnp.hypot(jnp.diff(x, axis=-1), jnp.diff(z, axis=-1))
-    if upto is not None:  # segments that end at or before index `upto`
-        idx = jnp.arange(1, x.shape[-1])
-        d = jnp.where(idx[None, :] <= upto[:, None], d, 0.0)
-    return jnp.nansum(d, axis=-1)
-
-
-def metrics(tr, ts) -> dict:
-    """The scalar metrics of `sweep_spec.METRICS` for a batched trajectory (batch, times)."""
-    valid = jnp.isfinite(tr.x)
-    n_valid = jnp.sum(valid, axis=-1)
-    last = jnp.maximum(n_valid - 1, 0)  # samples stop early, never start late
-    at_last = lambda a: jnp.take_along_axis(a, last[:, None], axis=1)[:, 0]
-    none = n_valid == 0
-    nan_if_none = lambda a: jnp.where(none, jnp.nan, a)
-    speed = jnp.linalg.norm(tr.v_0, axis=-1)
-    rolling = valid & (tr.v_slip < tr.vAdhesion)
-    idx = jnp.arange(ts.shape[0])
-    # first index from which every simulated sample is rolling
-    last_not = jnp.max(jnp.where(valid & ~rolling, idx[None, :], -1), axis=-1)
-    rolls = at_last(rolling) & ~none
-    i_roll = jnp.where(rolls, last_not + 1, 0)
-    ignore_nan_max = lambda a: jnp.where(none, jnp.nan, jnp.max(jnp.where(valid, a, -jnp.inf), axis=-1))
-    return dict(
-        status=tr.status,
-        t_end=tr.t_end,
-        num_steps=tr.num_steps,
-        final_speed=nan_if_none(at_last(speed)),
-        final_w_axis=nan_if_none(at_last(tr.w_axis)),
-        distance=nan_if_none(_path_length(tr.x, tr.z)),
-        time_to_rolling=jnp.where(rolls, ts[i_roll], jnp.nan),
-        braking_distance=jnp.where(rolls, _path_length(tr.x, tr.z, i_roll), jnp.nan),
-        peak_f_long=ignore_nan_max(jnp.abs(tr.f_long)),
-        max_slip_ratio=ignore_nan_max(jnp.abs(tr.slip_ratio)),
-        min_f_n=-ignore_nan_max(-tr.f_n),
-        energy_dissipated=nan_if_none(tr.energy[:, 0] - at_last(tr.energy)),
-    )
 
 
 def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, batch_size, sort, metric_names,
@@ -110,7 +50,7 @@ def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, bat
         values = values[perm]
     w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
     tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size)
-    m = metrics(tr, jnp.asarray(ts))
+    m = metrics.compute(tr, jnp.asarray(ts))
     out = {k: m[k] for k in metric_names}
     out.update({f"traj/{k}": getattr(tr, k) for k in trajectories})
     if perm is not None:

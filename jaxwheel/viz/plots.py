@@ -1,20 +1,4 @@
-"""Figures and animations of results (install with `pip install jaxwheel[viz]`).
-
-Plots (matplotlib, Agg backend; each returns the Figure, or saves it and returns
-the path when `path` is given):
-
-- `plot_trajectory`: the dashboard of one trajectory.
-- `plot_slip_curve`: the friction curve mu(v_slip), several curves overlaid.
-- `plot_sweep`: heatmaps and line plots over the swept coordinates of a sweep.
-- `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
-- `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
-
-3D (`jaxwheel.render`, no matplotlib): `render_animation` (.mp4, .gif, .png),
-`render_frame`, `wheel_scene`, `combine_scenes`, `Camera`, `follow_camera`; `write_html` writes a
-self-contained interactive viewer (`jaxwheel.render_html`).
-
-`load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
-"""
+"""Figures of results (matplotlib, Agg backend): trajectories, slip curves, sweeps, fits."""
 
 import json
 from collections.abc import Mapping, Sequence
@@ -22,17 +6,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import Camera as Camera
-from .render import combine_scenes as combine_scenes
-from .render import follow_camera as follow_camera
-from .render import render_animation as render_animation
-from .render import render_frame as render_frame
-from .render import wheel_parameters as wheel_parameters
-from .render import wheel_scene as wheel_scene
-from .render_html import write_html as write_html
+from .render import wheel_parameters
+
 
 SLIP_PARAMETERS = ("vAdhesion_min", "vSlide_min", "sAdhesion", "sSlide", "mu_A", "mu_S")
-_SPEC_DEFAULTS = {"vAdhesion_min": 0.05, "vSlide_min": 0.15, "sAdhesion": 0.04, "sSlide": 0.12, "mu_A": 0.8, "mu_S": 0.6}
+"""The SlipWheelJoint fields of the slip law (`jaxwheel.limit_S_triple`)."""
+
+
+def _spec_defaults() -> dict:
+    from ..wheel import SlipWheelJoint
+
+    return {k: SlipWheelJoint.__dataclass_fields__[k].default for k in SLIP_PARAMETERS}
+
 _STYLE = {
     "font.size": 9,
     "axes.titlesize": 10,
@@ -47,7 +32,7 @@ _STYLE = {
 _REGIME_COLORS = {"sliding": "tab:red", "transition": "gold"}
 
 
-def _pyplot():
+def pyplot():
     try:
         import matplotlib
     except ImportError:
@@ -59,7 +44,7 @@ def _pyplot():
 
 
 def _finish(fig, path, dpi):
-    plt = _pyplot()
+    plt = pyplot()
     if path is None:
         return fig
     path = Path(path)
@@ -92,7 +77,7 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None,
             ds = xr.open_zarr(path, consolidated=False)
             if str(ds.attrs.get("format", "")).startswith("jaxwheel-sweep"):
                 # a jaxwheel sweep store: open_sweep drops the cases of unfinished chunks
-                from .sweep_store import open_sweep
+                from ..storage.zarr import open_sweep
 
                 ds = open_sweep(path)
         elif path.is_dir():
@@ -204,11 +189,11 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
 
     **Arguments:**
 
-    - `ds`: an xarray Dataset from `jaxwheel.io.to_dataset` / `load_trajectory`.
+    - `ds`: an xarray Dataset from `jaxwheel.storage.netcdf.to_dataset` / `load_trajectory`.
     - `path`: where to save (PNG, PDF, SVG by suffix); None returns the figure.
     - `title`: figure title (default: the status message).
     """
-    plt = _pyplot()
+    plt = pyplot()
     if not is_trajectory(ds):
         raise ValueError("plot_trajectory needs one trajectory (x over time only); select a sweep member first")
     missing = [v for v in DASHBOARD_VARIABLES if v not in ds.variables]
@@ -314,7 +299,7 @@ def _limit_S_triple():
     if not _JIT_CURVE:
         import jax
 
-        from .friction import limit_S_triple
+        from ..friction import limit_S_triple
 
         _JIT_CURVE.append(jax.jit(limit_S_triple))
     return _JIT_CURVE[0]
@@ -324,7 +309,7 @@ def slip_parameters(p=None) -> dict:
     """The six slip-law parameters of a SlipWheelJoint, SlippingWheel, mapping
     (keys with or without the `joint.` prefix; missing ones take the spec's
     defaults) or trajectory Dataset (its `parameters` attribute)."""
-    out = dict(_SPEC_DEFAULTS)
+    out = _spec_defaults()
     if p is None:
         return out
     if hasattr(p, "attrs") and hasattr(p, "variables"):
@@ -395,7 +380,7 @@ def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_spee
     - `trajectory`: a trajectory Dataset whose samples (v_slip, f/f_n) are drawn
       as operating points, coloured by time.
     """
-    plt = _pyplot()
+    plt = pyplot()
     with plt.rc_context(_STYLE):
         fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
         if trajectory is not None and v_slip_max is None:
@@ -479,7 +464,7 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
     - `kind`: 'heatmap' (two dimensions), 'line' (x on the axis, one curve per
       value of the other dimension), or 'auto' (heatmap for two, line for one).
     """
-    plt = _pyplot()
+    plt = pyplot()
     if hasattr(data, "data_vars"):
         if var is None:
             names = sorted(v for v in data.data_vars if v != "chunk_complete")
@@ -584,7 +569,7 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
     - `rolling_speed`: radius*|w_roll| [m/s] for the slip-curve panel.
     - `units`: {name: unit} for mappings (Datasets carry their own).
     """
-    plt = _pyplot()
+    plt = pyplot()
     measured, fitted = _as_signals(measured), _as_signals(fitted)
     m_names = set(measured.data_vars) if hasattr(measured, "data_vars") else set(measured) - {"time"}
     f_names = set(fitted.data_vars) if hasattr(fitted, "data_vars") else set(fitted) - {"time"}

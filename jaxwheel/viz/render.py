@@ -275,7 +275,7 @@ class Scene:
 def wheel_parameters(ds) -> dict:
     """radius, width, color, specular_coefficient, render of the wheel in a Dataset.
 
-    Read from the `parameters` attribute (JSON) that `jaxwheel.io.to_dataset`
+    Read from the `parameters` attribute (JSON) that `jaxwheel.storage.netcdf.to_dataset`
     writes (a sweep store's `base_parameters`); a scalar coordinate or variable named like the parameter
     (`joint.radius` or `radius`, e.g. a swept coordinate of a sweep store) wins.
     """
@@ -299,7 +299,7 @@ _REQUIRED = ("x", "y", "z", "R")
 
 
 def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
-    """A Scene of one wheel from a trajectory Dataset (`jaxwheel.io.to_dataset` /
+    """A Scene of one wheel from a trajectory Dataset (`jaxwheel.storage.netcdf.to_dataset` /
     `load_trajectory`, or one member selected from a sweep store).
 
     Only samples up to t_end with finite values are used (after an early stop the

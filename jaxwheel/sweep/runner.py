@@ -1,11 +1,11 @@
-"""Parameter sweeps: chunked, resumable, on every CPU core, on a Dask cluster or as shards.
+"""Running sweeps: chunked, resumable, on every CPU core, on a Dask cluster or as shards.
 
     spec = load_sweep("configs/sweep_braking.toml")   # validated, nothing compiled
     result = run_sweep(spec)                          # local: one thread per XLA device
     ds = open_sweep(result.store)                     # xarray view of the store
 
-Work is split into chunks of `chunk_size` consecutive cases (see `sweep_store`
-for the layout and `sweep_run` for how one chunk is solved). Chunks are
+Work is split into chunks of `chunk_size` consecutive cases (see `store`
+for the layout and `chunk` for how one chunk is solved). Chunks are
 independent tasks:
 
 - locally, one Python thread per XLA CPU device pulls chunks from a queue,
@@ -33,13 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .status import Status
-from .sweep_run import solve_chunk
-from .sweep_spec import SweepSpec, load_sweep, parse_sweep
-from .sweep_store import completed_chunks, copy_chunk, create_store, open_sweep, to_grid, write_chunk
-
-__all__ = ["SweepResult", "load_sweep", "parse_sweep", "run_sweep", "merge_shards", "open_sweep", "to_grid",
-           "shard_store_path"]
+from ..status import Status
+from ..storage.zarr import completed_chunks, open_sweep
+from .chunk import solve_chunk
+from .spec import SweepSpec
+from .store import copy_chunk, create_store, write_chunk
 
 
 @dataclasses.dataclass
@@ -57,6 +55,10 @@ class SweepResult:
     status_counts: dict
     """{status name: count} over every complete chunk of the store."""
     interrupted: bool = False
+    merged: tuple[int, int] | None = None
+    """(chunks, shards) for a `merge_shards` result."""
+    cleaned: tuple[Path, ...] = ()
+    """Shard stores removed after merging."""
 
     @property
     def complete(self) -> bool:
@@ -69,12 +71,20 @@ class SweepResult:
     def summary(self) -> str:
         counts = ", ".join(f"{k} {v}" for k, v in self.status_counts.items()) or "none"
         state = "complete" if self.complete else ("INTERRUPTED" if self.interrupted else "incomplete")
-        lines = [
-            f"  store           {self.store} ({state}: {self.n_chunks_done}/{self.n_chunks} chunks)",
-            f"  computed        {self.computed_cases} cases in {self.wall_s:.1f} s "
-            f"({self.sims_per_s:.0f} sims/s, compilation included)",
-            f"  status          {counts}",
-        ]
+        lines = [f"  store           {self.store} ({state}: {self.n_chunks_done}/{self.n_chunks} chunks)"]
+        if self.merged is not None:
+            lines.append(f"  merged          {self.merged[0]} chunks from {self.merged[1]} shard stores "
+                         f"in {self.wall_s:.1f} s")
+            if self.cleaned:
+                lines.append(f"  removed         {len(self.cleaned)} shard stores")
+            else:
+                lines.append("  shard stores    kept; remove them with --merge N --clean-shards")
+        elif self.computed_cases == 0 and self.complete:
+            lines.append("  computed        nothing: the store was already complete")
+        else:
+            lines.append(f"  computed        {self.computed_cases} cases in {self.wall_s:.1f} s "
+                         f"({self.sims_per_s:.0f} sims/s, compilation included)")
+        lines.append(f"  status          {counts}")
         if not self.complete:
             lines.append("  resume with     --resume (completed chunks are kept)")
         return "\n".join(lines)
@@ -171,6 +181,8 @@ def _run_threads(spec, store, todo, devices, progress, interrupt_after):
                 if not any(t.is_alive() for t in threads) and results.empty():
                     break
                 continue
+            if isinstance(err, Exception):
+                raise ChunkFailed(i, err) from err
             if err is not None:
                 raise err
             done += 1
@@ -182,6 +194,15 @@ def _run_threads(spec, store, todo, devices, progress, interrupt_after):
     for t in threads:
         t.join()
     return done
+
+
+class ChunkFailed(ValueError):
+    """A chunk's solve or write failed (on a thread or a Dask worker); the store stays resumable."""
+
+    def __init__(self, i, err):
+        super().__init__(f"chunk {i} failed: {type(err).__name__}: {err} (the chunks already written are kept; "
+                         "fix the cause and rerun with --resume)")
+        self.chunk = i
 
 
 def _dask_task(spec, store, i):
@@ -200,12 +221,18 @@ def _run_dask(spec, store, todo, scheduler, progress, interrupt_after):
     client = Client(scheduler) if own else scheduler
     futures = []
     try:
+        n_workers = len(client.scheduler_info().get("workers", {}))
+        print(f"  workers         {n_workers} Dask worker(s); the first chunk on each compiles the solver",
+              file=sys.stderr, flush=True)
         spec_f = client.scatter(spec, broadcast=True)
-        futures = [client.submit(_dask_task, spec_f, str(store), i, pure=False, key=f"jaxwheel-chunk-{spec.fingerprint}-{i}")
-                   for i in todo]
+        futures = {client.submit(_dask_task, spec_f, str(store), i, pure=False,
+                                 key=f"jaxwheel-chunk-{spec.fingerprint}-{i}"): i for i in todo}
         done = 0
-        for fut in as_completed(futures):
-            _, n = fut.result()  # a failed task raises here, with its traceback
+        for fut in as_completed(list(futures)):
+            try:
+                _, n = fut.result()
+            except Exception as e:  # noqa: BLE001 - reported as a jaxwheel error naming the chunk
+                raise ChunkFailed(futures[fut], e) from e
             done += 1
             progress.update(n)
             if interrupt_after is not None and done >= interrupt_after:
@@ -251,7 +278,8 @@ def run_sweep(
     A `SweepResult`. Ctrl-C stops after reporting (`interrupted = True`); the
     chunks already written stay valid for `resume`.
     """
-    store = Path(store) if store is not None else spec.store_path
+    # absolute before any work is sent: Dask workers may run in another directory
+    store = (Path(store) if store is not None else spec.store_path).resolve()
     chunks = _chunks_of(spec, shard)
     if shard is not None:
         store = shard_store_path(store, *shard)
@@ -285,11 +313,12 @@ def run_sweep(
 
 
 def merge_shards(spec: SweepSpec, n_shards: int, *, store: str | Path | None = None, resume: bool = False,
-                 overwrite: bool = False, progress: bool = False) -> SweepResult:
+                 overwrite: bool = False, progress: bool = False, clean_shards: bool = False) -> SweepResult:
     """Assemble the shard stores 0..n_shards-1 of `spec` into one store, chunk by chunk.
 
     The result is the store a single-process run writes. Every chunk must be
     complete in its shard; otherwise a ValueError names the shards to rerun.
+    With `clean_shards`, the shard stores are removed once the merged store is complete.
     """
     store = Path(store) if store is not None else spec.store_path
     if not (isinstance(n_shards, int) and n_shards >= 1):
@@ -323,8 +352,17 @@ def merge_shards(spec: SweepSpec, n_shards: int, *, store: str | Path | None = N
         copy_chunk(spec, owners[i], store, i)
         bar.update(0)
     bar.close()
+    cleaned = []
+    if clean_shards and completed_chunks(store).all():
+        import shutil
+
+        for s in range(n_shards):
+            path = shard_store_path(store, s, n_shards)
+            shutil.rmtree(path)
+            cleaned.append(path)
     return SweepResult(store, spec.n_cases, spec.n_chunks, spec.n_chunks, 0, time.perf_counter() - t0,
-                       _status_counts(store, range(spec.n_chunks)))
+                       _status_counts(store, range(spec.n_chunks)), merged=(len(todo), n_shards),
+                       cleaned=tuple(cleaned))
 
 
 def default_num_devices() -> int:

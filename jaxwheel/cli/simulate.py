@@ -1,0 +1,143 @@
+"""`jaxwheel simulate`: one wheel, or a vehicle (a config with [vehicle] or [quarter_car])."""
+
+import argparse
+import time
+from pathlib import Path
+
+from .common import parse_assignments, setup_jax
+
+HELP = """\
+Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
+and a PNG of the key signals. The config sections are [joint] (every
+SlipWheelJoint parameter: radius, mu_A, mu_S, sAdhesion, sSlide, vAdhesion_min,
+vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
+I_axis, I_long), [world] (g, n), [road] (type = flat, incline, bumps,
+height_map, oscillating or split_mu, and that road's fields; sets surface =
+true), [initial] (x, z, angles, der_angles, vx, vz, y, vy), [time] (t0, t1,
+n_save), [solver] (rtol, atol, max_steps, method = "tsit5" | "kvaerno5") and [output] (directory, name,
+trajectory, plot). Unknown keys are errors.
+A config with a [vehicle] (four-wheel car) or [quarter_car] section simulates a
+vehicle instead (see jaxwheel/config/vehicle.py for its sections).
+Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
+         jaxwheel simulate configs/car_step_steer.toml --set initial.speed=25
+"""
+
+
+def add_parser(sub):
+    s = sub.add_parser("simulate", help="simulate one wheel (or a vehicle) from a TOML config", description=HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("config", help="TOML config, e.g. configs/default.toml")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
+    s.add_argument("--output-dir", help="write results here instead of [output] directory")
+    s.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    s.add_argument("--compilation-cache", metavar="DIR",
+                   help="JAX persistent compilation cache directory (or env JAXWHEEL_COMPILATION_CACHE): "
+                        "a second run reuses the compiled solver; needs EQX_ON_ERROR=nan in the environment")
+    s.set_defaults(func=run)
+
+
+def run(args):
+    setup_jax(args.compilation_cache)
+    import jax
+    import numpy as np
+
+    from ..config import is_vehicle_config, load_config
+    from ..simulate import simulate
+    from ..storage.netcdf import save_trajectory, to_dataset
+    from ..sweep import metrics
+
+    overrides = parse_assignments(args.set, "--set", "section.key=value")
+    if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
+        return run_vehicle(args, overrides)
+    cfg = load_config(args.config, overrides)
+    state0 = cfg.state0()
+    t = time.perf_counter()
+    traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=cfg.solver())
+    jax.block_until_ready(traj.x)
+    wall = time.perf_counter() - t
+    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    files = []
+    if cfg.write_trajectory:
+        files.append(save_trajectory(out_dir / f"{cfg.output_name}.nc", traj, cfg.wheel, config_text=cfg.source))
+    if cfg.write_plot and not args.no_plot:
+        from ..viz import plot_trajectory
+
+        files.append(plot_trajectory(to_dataset(traj, cfg.wheel), out_dir / f"{cfg.output_name}.png", title=f"{args.config}: {traj.messages()[0]}"))
+
+    ok = np.asarray(traj.ts) <= float(traj.t_end)
+    last = int(np.flatnonzero(ok)[-1])
+    e = np.asarray(traj.energy)
+    t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
+    speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
+    print(f"jaxwheel simulate {args.config}")
+    if cfg.description:
+        print(f"  {cfg.description}")
+    print(f"  status          {traj.messages()[0]}")
+    print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
+          f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
+    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
+          f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")
+    print(f"  normal force    f_n in [{float(np.min(np.asarray(traj.f_n)[ok])):.4g}, {float(np.max(np.asarray(traj.f_n)[ok])):.4g}] N")
+    print(f"  energy          {e[0]:.4g} J -> {e[last]:.4g} J (dissipated {e[0] - e[last]:.4g} J)")
+    print(f"  rolling from    {'t = %.3f s' % t_roll if np.isfinite(t_roll) else 'not reached'} (v_slip < vAdhesion)")
+    for f in files:
+        print(f"  wrote           {f}")
+    return 0 if int(traj.status) in (0,) else 3
+
+
+def run_vehicle(args, overrides: dict) -> int:
+    """`jaxwheel simulate` of a vehicle config."""
+    import jax
+
+    from ..config.vehicle import load_vehicle_config
+    from ..status import VehicleStatus
+    from ..storage.netcdf import save_vehicle_trajectory
+    from ..vehicle import simulate_vehicle
+    from ..viz.vehicle import plot_dashboard
+
+    cfg = load_vehicle_config(args.config, overrides)
+    state0 = cfg.state0()
+    tic = time.perf_counter()
+    traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
+    jax.block_until_ready(traj.f_n)
+    wall = time.perf_counter() - tic
+    names = cfg.model.wheel_names
+    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    files = []
+    if cfg.write_trajectory:
+        files.append(save_vehicle_trajectory(out_dir / f"{cfg.output_name}.nc", traj, names, config_text=cfg.source))
+    if cfg.write_plot and not args.no_plot:
+        files.append(plot_dashboard(traj, names, out_dir / f"{cfg.output_name}.png", title=f"{args.config}: {traj.messages(names)[0]}"))
+    print(f"jaxwheel simulate {args.config} ({type(cfg.model).__name__})")
+    if cfg.description:
+        print(f"  {cfg.description}")
+    for line in vehicle_summary(traj, names, wall):
+        print(line)
+    for f in files:
+        print(f"  wrote           {f}")
+    return 0 if int(traj.status) in (VehicleStatus.success, VehicleStatus.wheel_lifted_off) else 3
+
+
+def vehicle_summary(traj, wheel_names, wall: float) -> list[str]:
+    """The lines `jaxwheel simulate` prints for a vehicle trajectory."""
+    import numpy as np
+
+
+    ok = np.asarray(traj.ts) <= float(traj.t_end)
+    last = int(np.flatnonzero(ok)[-1])
+    f_n = np.asarray(traj.f_n)[ok]
+    e = np.asarray(traj.energy)
+    lines = [
+        f"  status          {traj.messages(tuple(wheel_names))[0]}",
+        f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
+        f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)",
+        f"  final position  r = [{', '.join(f'{x:+.4f}' for x in np.asarray(traj.r[last]))}] m, "
+        f"heading {np.degrees(float(traj.angles[last, 0])):+.3f} deg",
+        f"  final speed     |v| = {float(np.linalg.norm(np.asarray(traj.v[last]))):.4f} m/s, "
+        f"yaw rate {float(traj.omega[last, 1]):+.4f} rad/s",
+    ]
+    for i, nm in enumerate(wheel_names):
+        lines.append(f"  f_n {nm:<12s} in [{f_n[:, i].min():.5g}, {f_n[:, i].max():.5g}] N")
+    lines.append(f"  energy          {e[0]:.6g} J -> {e[last]:.6g} J")
+    return lines

@@ -1,0 +1,108 @@
+"""`jaxwheel sweep`: a parameter sweep into a zarr store (local, Dask, shards, merge)."""
+
+import argparse
+import os
+from pathlib import Path
+
+from .common import setup_jax
+
+HELP = """\
+Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
+[initial], [time], [solver] as for `simulate`), the swept parameters
+([sweep.parameters]: values, linspace, logspace, geomspace, arange grids;
+uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
+[sweep.table] explicit cases) and the outputs ([outputs] directory, name,
+metrics, trajectories). Results go to a zarr store written chunk by chunk;
+an interrupted sweep continues with --resume.
+Example: jaxwheel sweep configs/sweep_braking.toml
+"""
+
+
+def add_parser(sub):
+    sw = sub.add_parser("sweep", help="run a parameter sweep from a TOML file into a zarr store",
+                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sw.add_argument("config", nargs="?", help="sweep TOML, e.g. configs/sweep_braking.toml")
+    sw.add_argument("--list-parameters", action="store_true",
+                    help="list every sweepable parameter with its unit and range, and exit")
+    sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep (keeps completed chunks)")
+    sw.add_argument("--overwrite", action="store_true", help="replace an existing store")
+    sw.add_argument("--output-dir", help="write the store here instead of [outputs] directory")
+    sw.add_argument("--devices", type=int, metavar="N", help="XLA CPU devices, one thread each (default: all cores)")
+    sw.add_argument("--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786: chunks become tasks "
+                    "on its workers, which write to the same store (a shared file system)")
+    sw.add_argument("--shard", metavar="I/N", help="do only shard I of N (chunks I, I+N, ...) into its own store, "
+                    "e.g. a SLURM array task; then --merge N")
+    sw.add_argument("--merge", type=int, metavar="N", help="combine the N finished shard stores into the final store")
+    sw.add_argument("--clean-shards", action="store_true", help="with --merge: remove the shard stores once merged")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--compilation-cache", metavar="DIR", help="JAX persistent compilation cache directory")
+    sw.set_defaults(func=run)
+
+
+def _parse_shard(text):
+    i, sep, n = (text or "").partition("/")
+    try:
+        i, n = int(i), int(n)
+    except ValueError:
+        raise ValueError(f"--shard {text!r}: expected i/N, e.g. 0/4") from None
+    if not (sep and 0 <= i < n):
+        raise ValueError(f"--shard {text!r}: expected i/N with 0 <= i < N")
+    return i, n
+
+
+def list_parameters() -> int:
+    from .. import parameters
+
+    for p in parameters.registry().values():
+        bounds = f"  ({'; '.join(p.bounds)})" if p.bounds else ""
+        print(f"  {p.path:<26s} [{p.unit}]{bounds}")
+    return 0
+
+
+def run(args):
+    if args.list_parameters:
+        return list_parameters()
+    if args.config is None:
+        raise ValueError("sweep: give a sweep TOML (or --list-parameters)")
+    if args.clean_shards and args.merge is None:
+        raise ValueError("--clean-shards removes merged shard stores; give it with --merge N")
+    shard = _parse_shard(args.shard) if args.shard else None
+    if args.merge is not None and (shard or args.scheduler):
+        raise ValueError("--merge N combines finished shard stores; give it without --shard and --scheduler")
+    import jax
+
+    # One XLA CPU device per core: must be set before JAX initialises its backend, which
+    # parsing the config already does (when main() is called from a process whose JAX is
+    # running, keep its devices).
+    try:
+        jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
+    except RuntimeError:
+        print(f"  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)")
+    setup_jax(args.compilation_cache)
+    from ..sweep.spec import load_sweep
+
+    spec = load_sweep(args.config)  # every config error is raised here, before any compilation
+    if args.chunk_size:
+        import dataclasses
+
+        if args.chunk_size % spec.batch_size:
+            raise ValueError(f"--chunk-size {args.chunk_size}: must be a multiple of [sweep] batch_size = {spec.batch_size}")
+        spec = dataclasses.replace(spec, chunk_size=args.chunk_size)
+    store = Path(args.output_dir) / f"{spec.output_name}.zarr" if args.output_dir else spec.store_path
+    from .. import sweep
+
+    print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
+          f"swept {', '.join(spec.names)}", flush=True)
+    if args.merge is not None:
+        result = sweep.merge_shards(spec, args.merge, store=store, resume=args.resume, overwrite=args.overwrite,
+                                    progress=not args.no_progress, clean_shards=args.clean_shards)
+    else:
+        where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{len(jax.devices('cpu'))} CPU device(s)"
+        print(f"  running on      {where}" + (f", shard {shard[0]}/{shard[1]}" if shard else ""), flush=True)
+        result = sweep.run_sweep(spec, store=store, resume=args.resume, overwrite=args.overwrite,
+                                 scheduler=args.scheduler, shard=shard, progress=not args.no_progress)
+    print(result.summary())
+    if result.interrupted:
+        return 130
+    return 0 if result.complete else 1

@@ -1,0 +1,44 @@
+"""Figures and animations of results (install with `pip install jaxwheel[viz]`).
+
+Plots (matplotlib, Agg backend; each returns the Figure, or saves it and returns
+the path when `path` is given):
+
+- `plot_trajectory`: the dashboard of one trajectory.
+- `plot_slip_curve`: the friction curve mu(v_slip), several curves overlaid.
+- `plot_sweep`: heatmaps and line plots over the swept coordinates of a sweep.
+- `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
+- `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
+
+3D (`jaxwheel.viz.render`, no matplotlib): `render_animation` (.mp4, .gif, .png),
+`render_frame`, `wheel_scene`, `combine_scenes`, `Camera`, `follow_camera`; `write_html` writes a
+self-contained interactive viewer (`jaxwheel.viz.html`).
+
+`load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
+- `plot_dashboard` (`jaxwheel.viz.vehicle`): the dashboard of a vehicle trajectory.
+"""
+
+from .html import read_html_data as read_html_data
+from .html import write_html as write_html
+from .plots import DASHBOARD_VARIABLES as DASHBOARD_VARIABLES
+from .plots import PLOT_KINDS as PLOT_KINDS
+from .plots import SLIP_PARAMETERS as SLIP_PARAMETERS
+from .plots import contact_events as contact_events
+from .plots import is_trajectory as is_trajectory
+from .plots import load_result as load_result
+from .plots import plot as plot
+from .plots import plot_fit as plot_fit
+from .plots import plot_slip_curve as plot_slip_curve
+from .plots import plot_sweep as plot_sweep
+from .plots import plot_trajectory as plot_trajectory
+from .plots import pyplot as pyplot
+from .plots import select_members as select_members
+from .plots import slip_curve as slip_curve
+from .plots import slip_parameters as slip_parameters
+from .render import Camera as Camera
+from .render import combine_scenes as combine_scenes
+from .render import follow_camera as follow_camera
+from .render import render_animation as render_animation
+from .render import render_frame as render_frame
+from .render import wheel_parameters as wheel_parameters
+from .render import wheel_scene as wheel_scene
+from .vehicle import plot_dashboard as plot_dashboard

@@ -1,0 +1,58 @@
+"""The dashboard figure of a vehicle trajectory (for `jaxwheel simulate` of a vehicle config)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from .plots import pyplot
+
+
+def plot_dashboard(traj, wheel_names, path, *, title: str = ""):
+    """Path, speed and yaw rate, wheel loads, suspension travel, wheel surface speeds, slip velocities."""
+    plt = pyplot()
+    t = np.asarray(traj.ts)
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), dpi=80)
+    ax = axes[0, 0]
+    r = np.asarray(traj.r)
+    if len(wheel_names) == 1:  # quarter car: heights
+        ax.plot(t, r[:, 1], label="sprung mount height y [m]")
+        ax.plot(t, np.asarray(traj.r_0[:, 0, 1]), label="wheel centre height [m]")
+        ax.plot(t, np.asarray(traj.r_road_0[:, 0, 1]), label="road under the wheel [m]")
+        ax.set_xlabel("t [s]")
+        ax.legend(fontsize=8)
+        ax.set_title("heights")
+    else:
+        ax.plot(r[:, 0], -r[:, 2], "k")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("-z (left) [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title("path of the mass centre")
+    ax = axes[0, 1]
+    ax.plot(t, np.linalg.norm(np.asarray(traj.v), axis=1), label="speed [m/s]")
+    ax.plot(t, np.asarray(traj.omega[:, 1]), label="yaw rate [rad/s]")
+    ax.plot(t, np.degrees(np.asarray(traj.angles[:, 2])), label="roll [deg]")
+    ax.plot(t, np.degrees(np.asarray(traj.angles[:, 1])), label="pitch [deg]")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=8)
+    ax.set_title("chassis")
+    panels = [
+        (axes[0, 2], np.asarray(traj.f_n), "f_n [N]", "normal forces"),
+        (axes[1, 0], np.asarray(traj.travel) * 1e3, "travel [mm]", "suspension travel (+: extension)"),
+        (axes[1, 1], np.abs(np.asarray(traj.w_roll)), "|w_roll| [rad/s]", "wheel spin about frame_a z"),
+        (axes[1, 2], np.hypot(np.asarray(traj.v_slip_long), np.asarray(traj.v_slip_lat)), "|slip velocity| [m/s]", "contact-point slip"),
+    ]
+    for ax, v, ylabel, name in panels:
+        for i, nm in enumerate(wheel_names):
+            ax.plot(t, v[:, i], f"C{i}", label=nm)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(name)
+        ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
