@@ -68,14 +68,14 @@ def one(method, n):
     import jax.numpy as jnp
 
     from jaxwheel.sweep import run_sweep
-    from jaxwheel.sweep.chunk import make_chunk_solver, padded_cases, solve_chunk
+    from jaxwheel.sweep.chunk import make_chunk_solver, solve_chunk
     from jaxwheel.sweep.spec import parse_sweep
 
     devices = jax.devices("cpu")
     if opts.get("plain"):
         spec = parse_sweep(sweep_text(n, n, False, batch=n))
         solve = make_chunk_solver(spec, batch_size=None, sort=False)
-        values = jnp.asarray(padded_cases(spec, 0)[0])
+        values = jnp.asarray(spec.cases[spec.chunk_slice(0)])  # one full chunk (n cases, chunk_size n)
         t = time.perf_counter()
         jax.block_until_ready(solve(values))  # compile + run
         first = time.perf_counter() - t

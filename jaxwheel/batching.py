@@ -13,7 +13,7 @@ the grouping never changes where (or what) a result is.
 
 import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import jax
 import jax.numpy as jnp
@@ -79,16 +79,24 @@ def group_order(cost: np.ndarray | None, n: int, group_size: int) -> np.ndarray:
 
 
 def run_groups(solve: Callable, trees: tuple, n: int, cost: np.ndarray | None, *, group_size: int,
-               workers: int) -> dict[str, np.ndarray]:
+               workers: int, devices=None, on_group: Callable | None = None) -> dict[str, np.ndarray] | None:
     """solve(*trees) over n elements (leading axis of every leaf) in groups; NumPy outputs in input order.
 
     `solve` maps trees with leading axis `group_size` to a dict of arrays with
-    that leading axis. `cost` None keeps the input order.
+    that leading axis. `cost` None keeps the input order (group k is then
+    elements k * group_size, ...). `devices`: where group k runs is
+    devices[k mod len(devices)]; default every XLA CPU device.
+
+    `on_group(k, idx, out)`: hand each group's outputs over as soon as it is
+    solved, in the thread that solved it, instead of assembling them: `idx` are
+    its element indices (the last group padded by repeating its last element) and
+    `out` its NumPy outputs, row for row. A sweep writes a chunk to its store this
+    way, so a run of any size holds one group per thread. run_groups then returns None.
     """
     groups = group_order(cost, n, group_size)
     leaves, treedef = jax.tree_util.tree_flatten(trees)
     leaves = [np.asarray(leaf) for leaf in leaves]
-    devices = jax.devices("cpu")
+    devices = jax.devices("cpu") if devices is None else list(devices)
 
     def one(k):
         idx = groups[k]
@@ -96,18 +104,27 @@ def run_groups(solve: Callable, trees: tuple, n: int, cost: np.ndarray | None, *
         # always committed: committed and uncommitted inputs would compile separately
         part = jax.device_put(part, devices[k % len(devices)])
         out = solve(*jax.tree_util.tree_unflatten(treedef, part))
-        return {key: np.asarray(v) for key, v in out.items()}
+        out = {key: np.asarray(v) for key, v in out.items()}
+        if on_group is None:
+            return out
+        on_group(k, idx, out)
+        return None
 
     first = one(0)  # compiles once, before the pool shares the executable
     pool = ThreadPoolExecutor(max(1, min(workers, len(groups) - 1)), thread_name_prefix="jaxwheel-batch")
+    futures = [pool.submit(one, k) for k in range(1, len(groups))]
     try:
-        rest = list(pool.map(one, range(1, len(groups))))
+        for fut in as_completed(futures):
+            fut.result()  # the first failure stops the run at once, whichever group it is
     except BaseException:
         # Ctrl-C or a failing group: drop the queued groups instead of waiting for them
         # (the groups already running finish; XLA cannot be interrupted)
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()
+    if on_group is not None:
+        return None
+    rest = [fut.result() for fut in futures]
     result = {}
     flat = groups.ravel()
     for key, v0 in first.items():

@@ -51,3 +51,24 @@ def test_a_failing_group_raises_and_cancels_the_queued_groups():
     with pytest.raises(RuntimeError, match="group failed"):
         run_groups(solve, (np.zeros((n, 1)),), n, None, group_size=2, workers=1)
     assert len(calls) < 20  # of 20 groups, the ones queued behind the failure never ran
+
+
+def test_on_group_hands_each_group_over_and_keeps_nothing():
+    import jax
+
+    n, got = 10, {}
+    x = np.arange(n, dtype=float)[:, None]
+    devices = jax.devices("cpu")[:1]
+
+    def solve(tree):
+        assert tree.devices() == set(devices)
+        return {"x": tree}
+
+    def on_group(k, idx, out):
+        got[k] = (idx, out)
+
+    assert run_groups(solve, (x,), n, None, group_size=4, workers=2, devices=devices, on_group=on_group) is None
+    assert sorted(got) == [0, 1, 2]
+    for k, (idx, out) in got.items():
+        np.testing.assert_array_equal(idx, [min(4 * k + j, n - 1) for j in range(4)])  # the last group padded
+        np.testing.assert_array_equal(out["x"][:, 0], x[idx, 0])

@@ -376,22 +376,43 @@ def test_a_failing_chunk_is_a_jaxwheel_error_naming_it_and_the_store_resumes(gri
                                                                               capsys):
     import jaxwheel.sweep.runner as runner
 
-    real = runner.solve_chunk
+    real = runner.write_chunk
 
-    def flaky(spec, i, device=None):
+    def flaky(spec, store, i, out):
         if i == 1:
             raise FileNotFoundError("worker cannot see the store")
-        return real(spec, i, device)
+        return real(spec, store, i, out)
 
-    monkeypatch.setattr(runner, "solve_chunk", flaky)
+    monkeypatch.setattr(runner, "write_chunk", flaky)
     with pytest.raises(ValueError, match=r"chunk 1 failed: FileNotFoundError: worker cannot see the store.*--resume"):
         run_sweep(grid_spec, store=tmp_path / "f.zarr", devices=jax.devices()[:1])
-    monkeypatch.setattr(runner, "solve_chunk", real)
+    monkeypatch.setattr(runner, "write_chunk", real)
     result = run_sweep(grid_spec, store=tmp_path / "f.zarr", resume=True, devices=jax.devices()[:1])
     assert result.complete
     xr.testing.assert_identical(open_sweep(result.store).load().drop_attrs(), full_run[1].drop_attrs())
     again = run_sweep(grid_spec, store=tmp_path / "f.zarr", resume=True, devices=jax.devices()[:1])
     assert "nothing: the store was already complete" in again.summary()
+
+
+def test_a_failing_solve_names_its_chunk(grid_spec, tmp_path, monkeypatch):
+    import jaxwheel.sweep.runner as runner
+
+    real = runner.make_chunk_solver
+
+    def make(spec):
+        solve, calls = real(spec), []
+
+        def flaky(values):
+            calls.append(1)
+            if len(calls) == 2:  # one device: chunk 0, then chunk 1
+                raise RuntimeError("solver broke")
+            return solve(values)
+        return flaky
+
+    monkeypatch.setattr(runner, "make_chunk_solver", make)
+    with pytest.raises(ValueError, match=r"chunk 1 failed: RuntimeError: solver broke"):
+        run_sweep(grid_spec, store=tmp_path / "g.zarr", devices=jax.devices()[:1])
+    assert completed_chunks(tmp_path / "g.zarr").tolist() == [True, False, False]
 
 
 def test_relative_store_paths_are_resolved_before_work_is_sent(grid_spec, tmp_path, monkeypatch):

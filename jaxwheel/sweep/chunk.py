@@ -1,5 +1,8 @@
 """Solving one chunk of a sweep: cases -> batched wheels -> ordered lockstep solve -> outputs.
 
+Chunks are the groups of `batching.run_groups`, the one host batching engine
+(it pads the last chunk, puts each on a device and runs them on a thread pool).
+
 A chunk's cases are solved by one jitted function: it builds the batched
 parameter modules and initial states from the case table, orders the cases by
 an expected cost so that each lockstep group of `batch_size` elements
@@ -16,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import parameters
-from ..batching import expected_cost
+from ..batching import expected_cost, run_groups
 from ..simulate import simulate_batch
 from ..state import initial_state
 from . import metrics
@@ -90,19 +93,12 @@ def make_chunk_solver(spec: SweepSpec, *, batch_size: int | None | str = "spec",
     return lambda values: fn(values, wheel, initial)
 
 
-def padded_cases(spec: SweepSpec, i: int) -> tuple[np.ndarray, int]:
-    """Chunk i's cases padded to chunk_size by repeating its last case; and the true count."""
-    block = spec.cases[spec.chunk_slice(i)]
-    n = block.shape[0]
-    if n < spec.chunk_size:
-        block = np.concatenate([block, np.repeat(block[-1:], spec.chunk_size - n, axis=0)])
-    return block, n
-
-
 def solve_chunk(spec: SweepSpec, i: int, device=None) -> dict:
-    """Solve chunk i (on `device`, default JAX's) and return NumPy arrays cut to its true size."""
-    values, n = padded_cases(spec, i)
-    # always committed to a device: committed and uncommitted inputs compile separately
-    x = jax.device_put(values, jax.devices()[0] if device is None else device)
-    out = make_chunk_solver(spec)(x)
-    return {k: np.asarray(v)[:n] for k, v in out.items()}
+    """Solve chunk i (on `device`, default JAX's first) and return NumPy arrays of its true size.
+
+    One lockstep group of `batching.run_groups` (which pads a short last chunk to
+    chunk_size by repeating its last case, so every chunk shares one compiled solver).
+    """
+    values = spec.cases[spec.chunk_slice(i)]
+    return run_groups(make_chunk_solver(spec), (values,), values.shape[0], None, group_size=spec.chunk_size,
+                      workers=1, devices=[jax.devices()[0] if device is None else device])

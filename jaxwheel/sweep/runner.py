@@ -8,11 +8,12 @@ Work is split into chunks of `chunk_size` consecutive cases (see `store`
 for the layout and `chunk` for how one chunk is solved). Chunks are
 independent tasks:
 
-- locally, one Python thread per XLA CPU device pulls chunks from a queue,
-  puts the chunk's cases on its device and calls the one jitted solver (JAX
-  releases the GIL while XLA runs). Split the host into devices before JAX
-  starts: `jax.config.update("jax_num_cpu_devices", os.cpu_count())` (the CLI
-  does this; see `--devices`).
+- locally, the chunks are the lockstep groups of `batching.run_groups`: one
+  Python thread per XLA CPU device takes the next chunk, puts its cases on a
+  device and calls the one jitted solver (JAX releases the GIL while XLA
+  runs). Split the host into devices before JAX starts:
+  `jax.config.update("jax_num_cpu_devices", os.cpu_count())` (the CLI does
+  this; see `--devices`).
 - with a Dask scheduler, each chunk is a task; workers compute and write their
   own chunks of the same store (it must be on a file system they all see).
 - with `shard=(i, n)`, this process does chunks i, i + n, ... into its own
@@ -24,7 +25,6 @@ resumes where it stopped and ends with the same store as an uninterrupted one.
 
 import dataclasses
 import os
-import queue
 import sys
 import threading
 import time
@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..batching import run_groups
 from ..status import Status
 from ..storage.zarr import completed_chunks, open_sweep
-from .chunk import solve_chunk
+from .chunk import make_chunk_solver, solve_chunk
 from .spec import SweepSpec
 from .store import copy_chunk, create_store, write_chunk
 
@@ -143,57 +144,49 @@ class _Progress:
             self.bar.close()
 
 
-def _run_threads(spec, store, todo, devices, progress, interrupt_after):
-    """One worker thread per device; the main thread reports progress and handles Ctrl-C."""
-    work = queue.Queue()
-    for i in todo:
-        work.put(i)
-    results = queue.Queue()
+def _run_local(spec, store, todo, devices, progress, interrupt_after):
+    """The chunks `todo` as the lockstep groups of `batching.run_groups`, one thread per device.
+
+    Each chunk is written (then flagged complete) by the thread that solved it, as
+    soon as it is solved. Ctrl-C in the main thread stops the queue; a chunk still
+    running when it stops is not written.
+    """
+    sizes = [spec.chunk_slice(i).stop - spec.chunk_slice(i).start for i in todo]
+    # todo is ascending and only the sweep's last chunk is short, so group k is chunk todo[k]
+    cases = np.concatenate([spec.cases[spec.chunk_slice(i)] for i in todo])
+    chunk_of = np.repeat(np.asarray(todo), sizes)  # travels with the cases: a failing solve names its chunk
+    solver = make_chunk_solver(spec)
     stop = threading.Event()
+    lock = threading.Lock()
+    done = [0]
 
-    def worker(device):
-        while not stop.is_set():
-            try:
-                i = work.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                out = solve_chunk(spec, i, device)
-                if stop.is_set():
-                    return
-                write_chunk(spec, store, i, out)
-                results.put((i, len(out["status"]), None))
-            except BaseException as e:  # noqa: BLE001 - handed to the main thread
-                stop.set()
-                results.put((i, 0, e))
-                return
+    def solve(values, chunk):
+        try:
+            return solver(values)
+        except Exception as e:
+            raise ChunkFailed(int(chunk[0]), e) from e
 
-    threads = [threading.Thread(target=worker, args=(d,), daemon=True, name=f"jaxwheel-sweep-{k}")
-               for k, d in enumerate(devices[: max(1, len(todo))])]
-    for t in threads:
-        t.start()
-    done = 0
-    try:
-        while done < len(todo):
-            try:
-                i, n, err = results.get(timeout=0.2)
-            except queue.Empty:
-                if not any(t.is_alive() for t in threads) and results.empty():
-                    break
-                continue
-            if isinstance(err, Exception):
-                raise ChunkFailed(i, err) from err
-            if err is not None:
-                raise err
-            done += 1
+    def write(k, idx, out):
+        i, n = todo[k], sizes[k]
+        if stop.is_set():
+            return
+        try:
+            write_chunk(spec, store, i, {key: v[:n] for key, v in out.items()})
+        except Exception as e:
+            raise ChunkFailed(i, e) from e
+        with lock:
+            done[0] += 1
+            count = done[0]
             progress.update(n)
-            if interrupt_after is not None and done >= interrupt_after:
-                raise KeyboardInterrupt  # a simulated Ctrl-C, for tests
+        if interrupt_after is not None and count >= interrupt_after:
+            raise KeyboardInterrupt  # a simulated Ctrl-C, for tests
+
+    try:
+        run_groups(solve, (cases, chunk_of), len(cases), None, group_size=spec.chunk_size, workers=len(devices),
+                   devices=devices, on_group=write)
     finally:
         stop.set()
-    for t in threads:
-        t.join()
-    return done
+    return done[0]
 
 
 class ChunkFailed(ValueError):
@@ -299,7 +292,7 @@ def run_sweep(
                     import jax
 
                     devices = jax.devices("cpu")
-                _run_threads(spec, store, todo, list(devices), bar, _interrupt_after)
+                _run_local(spec, store, todo, list(devices), bar, _interrupt_after)
     except KeyboardInterrupt:
         interrupted = True
     finally:
