@@ -45,3 +45,27 @@ def test_help_explains_the_config(capsys):
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])
     assert "[initial]" in capsys.readouterr().out
+
+
+HELP = """
+import runpy, sys
+sys.argv = ["jaxwheel", *sys.argv[1:]]
+try:
+    runpy.run_module("jaxwheel.cli", run_name="__main__")  # what `python -m jaxwheel.cli ...` runs
+except SystemExit as e:
+    code = e.code
+heavy = sorted({m.split(".")[0] for m in sys.modules} & {"jax", "jaxlib", "diffrax", "equinox", "xarray"})
+assert code == 0 and not heavy, (code, heavy)
+"""
+
+
+@pytest.mark.parametrize("command", [[], ["simulate"], ["plot"], ["render"], ["sweep"], ["fit"]])
+def test_help_imports_no_jax(command):
+    # `jaxwheel --help` answers at once: building the parser imports none of the simulator
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "jaxwheel.cli", *command, "--help"], capture_output=True, text=True)
+    assert done.returncode == 0 and "usage: jaxwheel" in done.stdout, done.stderr
+    done = subprocess.run([sys.executable, "-c", HELP, *command, "--help"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
