@@ -5,10 +5,12 @@
 - `zarr`: `open_sweep`, `to_grid`, `completed_chunks` (readers; `jaxwheel.sweep.store` writes).
 """
 
-from .netcdf import load_trajectory as load_trajectory
-from .netcdf import save_trajectory as save_trajectory
-from .netcdf import save_vehicle_trajectory as save_vehicle_trajectory
-from .netcdf import to_dataset as to_dataset
-from .netcdf import vehicle_dataset as vehicle_dataset
-from .zarr import open_sweep as open_sweep
-from .zarr import to_grid as to_grid
+from .._lazy import attach
+
+_API = {
+    "netcdf": ("load_trajectory", "save_trajectory", "save_vehicle_trajectory", "to_dataset", "vehicle_dataset"),
+    "zarr": ("open_sweep", "to_grid"),
+}
+"""module -> its public names, imported on first use: opening a sweep store imports no simulator."""
+
+__getattr__, __dir__, __all__ = attach(__name__, _API)
