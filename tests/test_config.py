@@ -1,8 +1,13 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import jaxwheel as jw
 from jaxwheel.config import load_config, parse_config
+from jaxwheel.config.vehicle import load_vehicle_config, parse_vehicle_config
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def test_default_config_is_the_reference_scenario():
@@ -125,3 +130,21 @@ def test_one_road_parser_for_wheel_and_vehicle(tmp_path):
 def test_unknown_keys_suggest_the_nearest():
     with pytest.raises(ValueError, match=r"unknown key 'muA' in \[joint\]; allowed: .*\(did you mean 'mu_A'"):
         parse_config("[joint]\nmuA = 0.9", "test.toml")
+
+
+def test_vehicle_config_errors_name_file_and_key(tmp_path):
+    with pytest.raises(ValueError, match=r"<config>: unknown key 'stiff' in \[vehicle\]"):
+        parse_vehicle_config("[vehicle]\nstiff = 1.0\n")
+    with pytest.raises(ValueError, match=r"exactly one of \[vehicle\]"):
+        parse_vehicle_config("[tire]\nmu_A = 1.0\n")
+    with pytest.raises(ValueError, match=r"\[road\] type = 'ice'"):
+        parse_vehicle_config('[vehicle]\n[road]\ntype = "ice"\n')
+    with pytest.raises(ValueError, match=r"\[vehicle\] stiffness = 1.0: must be a list of 2 numbers"):
+        parse_vehicle_config("[vehicle]\nstiffness = 1.0\n")
+
+
+@pytest.mark.parametrize("name", ["quarter_car_shaker", "car_step_steer", "car_split_mu_braking"])
+def test_shipped_vehicle_configs_load(name):
+    cfg = load_vehicle_config(CONFIGS / f"{name}.toml")
+    assert isinstance(cfg.model, jw.QuarterCar if name.startswith("quarter") else jw.Vehicle)
+    assert cfg.ts[0] == 0.0 and cfg.ts[-1] > 1.0

@@ -1,0 +1,59 @@
+"""The vehicle's vector field (jaxwheel.vehicle.dynamics): energy and the power of the elastic contact law."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxwheel as jw
+from jaxwheel.vehicle.dynamics import mechanics
+
+from cars import M_S, M_U, N, A, make_car
+
+
+def test_energy_is_conserved_with_frictionless_undamped_tires():
+    joint = jw.vehicle_joint(mu_A=A(0.0), mu_S=A(0.0), d_z=A(0.0))
+    car = make_car(joint=joint, damping=(A(0.0), A(0.0)))
+    s0 = jw.vehicle_initial_state(car, speed=10.0)
+    # dropped 1 cm while heaving, pitching, travelling and with wheels spinning at odd rates
+    s1 = eqx.tree_at(
+        lambda s: (s.r, s.v, s.omega_body, s.spin_rate, s.travel_rate),
+        s0,
+        (s0.r + A([0, 0.01, 0]), s0.v + A([0, 0.3, 0]), A([0.0, 0.0, 0.4]), s0.spin_rate * A([1.0, 0.9, 1.1, 1.2]), A([0.1, 0.1, -0.1, -0.1])),
+    )
+    tr = jw.simulate_vehicle(car, s1, jnp.linspace(0, 2, N), rtol=1e-10, atol=1e-12)
+    assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
+    e = np.asarray(tr.energy)
+    assert np.ptp(np.asarray(tr.travel)) > 0.02 and np.ptp(np.asarray(tr.angles[:, 1])) > 0.01  # it really moves
+    assert np.abs(e - e[0]).max() < 1e-10 * e[0]  # kinetic + gravity + springs + tires [J]
+    # no horizontal force at all: the horizontal momentum is conserved too
+    p_x = M_S * np.asarray(tr.v[:, 0]) + M_U * np.asarray(tr.v_0[:, :, 0]).sum(axis=1)
+    assert np.abs(p_x - p_x[0]).max() < 1e-8 * abs(p_x[0])
+
+
+def test_power_balance_of_the_elastic_contact_law():
+    # dE/dt along the vector field equals the power the tire law does beyond its potential
+    # 0.5 c_z pen^2: sum f_n (e_n_0 . vContact_0 + der(pen)). It vanishes for upright wheels;
+    # on a cambered wheel the spec's pen (measured in the wheel plane) and f_n (along e_n_0)
+    # are not work-conjugate, so the frictionless car is not exactly conservative when it rolls.
+    joint = jw.vehicle_joint(mu_A=A(0.0), mu_S=A(0.0), d_z=A(0.0))
+    car = make_car(joint=joint, damping=(A(0.0), A(0.0)))
+    s0 = jw.vehicle_initial_state(car, speed=10.0)
+
+    def energy_rate(s):
+        y = jnp.concatenate([car.pack(s), jnp.zeros(4)])
+        deriv = mechanics(car, y, 0.0, observe=False)["deriv"]
+        _, de = jax.jvp(lambda y: mechanics(car, y, 0.0)["energy"], (y,), (deriv,))
+        o = mechanics(car, y, 0.0)
+        power = jnp.sum(o["f_n"] * (jnp.sum(o["e_n_0"] * o["vContact_0"], axis=-1) + o["der_pen"]))
+        return de, power, o["e_axis_0"][:, 1]
+
+    f = jax.jit(energy_rate)
+    upright = eqx.tree_at(lambda s: (s.omega_body, s.travel_rate), s0, (A([0.0, 0.3, 0.4]), A([0.1, 0.1, -0.1, -0.1])))
+    de, power, camber = f(upright)
+    assert abs(float(power)) < 1e-9 and abs(float(de)) < 1e-8
+    tilted = eqx.tree_at(lambda s: (s.quat, s.omega_body), upright, (A([np.cos(0.05), np.sin(0.05), 0, 0]), A([0.5, 0.3, 0.4])))
+    de, power, camber = f(tilted)
+    assert np.all(np.abs(np.asarray(camber)) > 0.09)  # the wheels lean by 0.1 rad
+    assert abs(float(power)) > 1.0  # [W]
+    np.testing.assert_allclose(float(de), float(power), rtol=1e-9)
