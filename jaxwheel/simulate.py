@@ -11,7 +11,7 @@ import numpy as np
 
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
-from .solver import UnrolledTsit5
+from .solver import AUTO_STIFF_STEPS, SOLVER_NAMES, STIFF_SOLVER, UnrolledTsit5, named_solver
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -250,6 +250,22 @@ def check_solve_args(ts, rtol, atol, max_steps):
     return ts
 
 
+def _interleave(parts: dict, batch, ts) -> Trajectory:
+    """One Trajectory of shape `batch` from solves of index subsets {key: (flat indices, Trajectory)}."""
+    n = math.prod(batch)
+    fields = {}
+    for idx, tr in parts.values():
+        for f in dataclasses.fields(tr):
+            v = getattr(tr, f.name)
+            if f.name == "ts" or v is None:
+                continue
+            v = np.asarray(v)
+            if f.name not in fields:
+                fields[f.name] = np.empty((n,) + v.shape[1:], dtype=v.dtype)
+            fields[f.name][idx] = v
+    return Trajectory(ts=jnp.asarray(ts), **{k: jnp.asarray(v.reshape(batch + v.shape[1:])) for k, v in fields.items()})
+
+
 def simulate_batch(
     wheel: SlippingWheel,
     state0: WheelState,
@@ -259,7 +275,7 @@ def simulate_batch(
     atol: float = 1e-8,
     max_steps: int = 65536,
     batch_size: int | None = DEFAULT_GROUP_SIZE,
-    solver: diffrax.AbstractSolver | None = None,
+    solver: diffrax.AbstractSolver | str | None = None,
     outputs: tuple[str, ...] | None = None,
     adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
     workers: int | None = None,
@@ -282,8 +298,13 @@ def simulate_batch(
       groups of `batch_size` and the groups run in parallel on `workers` threads
       (`jaxwheel.batching`); under the caller's jit/grad trace the groups are a
       `jax.lax.map` instead. None: one vmap over the whole batch.
-    - `solver`: a diffrax solver; default `UnrolledTsit5()` (`jaxwheel.solver`: diffrax's
-      Tsit5 with its stages unrolled). `diffrax.Tsit5()` is the reference it is tested against.
+    - `solver`: a diffrax solver, or a name: "unrolled_tsit5" (the default, None:
+      `jaxwheel.solver.UnrolledTsit5`, diffrax's Tsit5 with its stages unrolled),
+      "tsit5" (`diffrax.Tsit5()`, the reference it is tested against), "stiff"
+      (`diffrax.Kvaerno5()`, for wheels whose slip law is stiff: light wheels, small
+      vAdhesion_min, long nearly-rolling runs), or "auto": the stiff solver where
+      `batching.expected_cost` estimates more than `solver.AUTO_STIFF_STEPS` explicit
+      steps, chosen per element of a concrete batch (traced inputs: the default).
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
       all. The others are never computed, which saves time and memory in big batches.
     - `adjoint`: how the solve is differentiated; default
@@ -313,11 +334,35 @@ def simulate_batch(
             raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
     if workers is not None and not (isinstance(workers, int) and workers > 0):
         raise ValueError(f"workers = {workers!r}: must be a positive integer or None")
+    if isinstance(solver, str):
+        if solver not in SOLVER_NAMES:
+            raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
+    elif solver is not None and not isinstance(solver, diffrax.AbstractSolver):
+        raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
     batch = tuple(_batch_shape(wheel, state0))
     if batch == ():
         wheel_b, state_b = wheel, state0
     else:
         wheel_b, state_b = _broadcast(wheel, batch), _broadcast(state0, batch)
+    concrete = all(is_concrete(leaf) for leaf in jax.tree_util.tree_leaves((wheel_b, state_b, ts, rtol, atol)))
+    if solver == "auto":
+        if not concrete:  # traced inputs: the choice cannot depend on their values
+            solver = None
+        else:
+            stiff = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) > AUTO_STIFF_STEPS
+            if batch == () or not stiff.any() or stiff.all():
+                solver = STIFF_SOLVER if np.all(stiff) else None
+            else:
+                kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size, outputs=outputs,
+                              adjoint=adjoint, workers=workers, sort=sort)
+                take = lambda tree, idx: jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[idx], tree)
+                parts = {}
+                for flag, sv in ((True, STIFF_SOLVER), (False, None)):
+                    idx = np.flatnonzero(stiff == flag)
+                    parts[flag] = (idx, simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=sv, **kwargs))
+                return _interleave(parts, batch, ts)
+    elif isinstance(solver, str):
+        solver = named_solver(solver)
     ts_j = jnp.asarray(ts)
 
     def solve(w, s, group):
@@ -327,7 +372,6 @@ def simulate_batch(
         )
         return batched_observe(solved, ts_j, batch_size=batch_size, batch=group, outputs=outputs)
     n = math.prod(batch)
-    concrete = all(is_concrete(leaf) for leaf in jax.tree_util.tree_leaves((wheel_b, state_b, ts, rtol, atol)))
     if batch == () or batch_size is None or n <= batch_size or not concrete:
         return solve(wheel_b, state_b, batch)
     cost = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) if sort else None
@@ -349,7 +393,7 @@ def simulate(
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int = 65536,
-    solver: diffrax.AbstractSolver | None = None,
+    solver: diffrax.AbstractSolver | str | None = None,
     outputs: tuple[str, ...] | None = None,
     adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
 ) -> Trajectory:

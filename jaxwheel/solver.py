@@ -92,3 +92,30 @@ class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
         y_error = _dot(_B_ERROR, ks)
         dense_info = dict(y0=y0, y1=y1, k=jax.tree_util.tree_map(lambda *k: jnp.stack(k), *ks))
         return y1, y_error, dense_info, (jnp.array(False), f), diffrax.RESULTS.successful
+
+
+STIFF_SOLVER = diffrax.Kvaerno5()
+"""`solver="stiff"`: diffrax's L-stable ESDIRK method. Near rolling the slip law acts as
+a stiff damper (slip decays at g (1.5 mu_A / vAdhesion)(1 + m r^2 / I_axis) per second),
+which caps an explicit step at a few times the inverse of that rate; an implicit
+method steps over it."""
+
+AUTO_STIFF_STEPS = 4096.0
+"""`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates
+more explicit steps than this."""
+
+SOLVER_NAMES = ("unrolled_tsit5", "tsit5", "stiff", "kvaerno5", "auto")
+"""Names accepted for `solver=` and the config's [solver] method: the default
+(`UnrolledTsit5`), diffrax's reference `Tsit5`, the stiff solver (`kvaerno5` is
+the same), and `auto`, which chooses per element between the first and the stiff one."""
+
+
+def named_solver(name: str) -> diffrax.AbstractSolver:
+    """The solver a name of `SOLVER_NAMES` stands for (not "auto", which is decided per element)."""
+    if name == "unrolled_tsit5":
+        return UnrolledTsit5()
+    if name == "tsit5":
+        return diffrax.Tsit5()
+    if name in ("stiff", "kvaerno5"):
+        return STIFF_SOLVER
+    raise ValueError(f"solver = {name!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")

@@ -122,6 +122,12 @@ def _road_batch(flat, *, treedef, sequence, elastic, y_mode, vy_given):
     return jax.vmap(one)(*flat)
 
 
+@functools.partial(jax.jit, static_argnames="sequence")
+def _flat_states(*args, sequence):
+    # One compiled program (cacheable, reused across calls) instead of dozens of eager ops.
+    return jnp.vectorize(lambda *a: _single(*a, sequence=sequence), signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()")(*args)
+
+
 def initial_state(
     wheel: SlippingWheel,
     *,
@@ -173,12 +179,8 @@ def initial_state(
         y_mode = "static" if isinstance(y, str) else "touch" if y is None else "given"
         q, w_0, y_c, vy_c, tilt = _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode)
     else:
-        fn = jnp.vectorize(
-            lambda *a: _single(*a, sequence=wheel.joint.sequence),
-            signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()",
-        )
         args = [jnp.asarray(v, dtype=float) for v in (radius, x, z, angles, der_angles, vx, vz)]
-        q, w_0, y_c, vy_c, tilt = fn(*args)
+        q, w_0, y_c, vy_c, tilt = _flat_states(*args, sequence=wheel.joint.sequence)
         if isinstance(y, str):  # static sag on y = 0: lam = radius - pen along d, y = lam cos(camber)
             n = jnp.asarray(wheel.n, dtype=float)
             pen = _static_pen(wheel.joint.c_z, wheel.body.m, wheel.g, n, jnp.array([0.0, 1.0, 0.0]))

@@ -2,7 +2,7 @@
 
 import argparse
 
-from .common import setup_jax
+from .common import add_cache_options, setup_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -23,12 +23,12 @@ def add_parser(sub):
     ft.add_argument("--output-dir", help="write results here instead of [output] directory")
     ft.add_argument("--no-plot", action="store_true", help="skip the figures")
     ft.add_argument("--no-progress", action="store_true", help="no progress bar")
-    ft.add_argument("--compilation-cache", metavar="DIR", help="JAX persistent compilation cache directory")
+    add_cache_options(ft)
     ft.set_defaults(func=run)
 
 
 def run(args):
-    setup_jax(args.compilation_cache)
+    setup_jax(args.compilation_cache, not args.no_compilation_cache)
     from ..identify.report import main_fit
 
     return main_fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress)

@@ -4,9 +4,10 @@ Building the parser imports no JAX: a subcommand imports what it needs when it r
 """
 
 import argparse
+import os
 import sys
 
-from . import fit, plot, render, simulate, sweep
+from . import common, fit, plot, render, simulate, sweep
 
 COMMANDS = (simulate, plot, render, sweep, fit)
 
@@ -23,6 +24,14 @@ def build_parser():
 
 
 def main(argv=None) -> int:
+    # Before equinox is imported (the subcommands import it when they run): its runtime
+    # checks become NaNs rather than host callbacks, which JAX's persistent compilation
+    # cache cannot store. Inputs are validated before anything compiles, so no check fires.
+    if "equinox" in sys.modules:
+        common.EQX_CHECKS_CACHEABLE = os.environ.get("EQX_ON_ERROR") in ("nan", "off")
+    else:
+        os.environ.setdefault("EQX_ON_ERROR", "nan")
+        common.EQX_CHECKS_CACHEABLE = os.environ["EQX_ON_ERROR"] in ("nan", "off")
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -4,7 +4,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import parse_assignments, setup_jax
+from .common import add_cache_options, cache_line, parse_assignments, setup_jax
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -14,7 +14,7 @@ vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
 I_axis, I_long), [world] (g, n), [road] (type = flat, incline, bumps,
 height_map, oscillating or split_mu, and that road's fields; sets surface =
 true), [initial] (x, z, angles, der_angles, vx, vz, y, vy), [time] (t0, t1,
-n_save), [solver] (rtol, atol, max_steps, method = "tsit5" | "kvaerno5") and [output] (directory, name,
+n_save), [solver] (rtol, atol, max_steps, method = "unrolled_tsit5" | "tsit5" | "stiff" | "auto") and [output] (directory, name,
 trajectory, plot). Unknown keys are errors.
 A config with a [vehicle] (four-wheel car) or [quarter_car] section simulates a
 vehicle instead (see jaxwheel/config/vehicle.py for its sections).
@@ -30,14 +30,12 @@ def add_parser(sub):
     s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
     s.add_argument("--output-dir", help="write results here instead of [output] directory")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG")
-    s.add_argument("--compilation-cache", metavar="DIR",
-                   help="JAX persistent compilation cache directory (or env JAXWHEEL_COMPILATION_CACHE): "
-                        "a second run reuses the compiled solver; needs EQX_ON_ERROR=nan in the environment")
+    add_cache_options(s)
     s.set_defaults(func=run)
 
 
 def run(args):
-    setup_jax(args.compilation_cache)
+    setup_jax(args.compilation_cache, not args.no_compilation_cache)
     import jax
     import numpy as np
 
@@ -75,6 +73,8 @@ def run(args):
     print(f"  status          {traj.messages()[0]}")
     print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
           f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    if cache_line():
+        print(cache_line())
     print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
     print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
           f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")

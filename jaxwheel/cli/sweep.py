@@ -4,7 +4,7 @@ import argparse
 import os
 from pathlib import Path
 
-from .common import setup_jax
+from .common import add_cache_options, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -36,7 +36,7 @@ def add_parser(sub):
     sw.add_argument("--merge", type=int, metavar="N", help="combine the N finished shard stores into the final store")
     sw.add_argument("--clean-shards", action="store_true", help="with --merge: remove the shard stores once merged")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sw.add_argument("--compilation-cache", metavar="DIR", help="JAX persistent compilation cache directory")
+    add_cache_options(sw)
     sw.set_defaults(func=run)
 
 
@@ -79,7 +79,7 @@ def run(args):
         jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
     except RuntimeError:
         print(f"  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)")
-    setup_jax(args.compilation_cache)
+    setup_jax(args.compilation_cache, not args.no_compilation_cache)
     from ..sweep.spec import load_sweep
 
     spec = load_sweep(args.config)  # every config error is raised here, before any compilation

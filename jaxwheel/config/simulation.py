@@ -10,7 +10,8 @@ Sections and keys (unknown ones are errors):
                and that road's fields (`jaxwheel.config.road`); makes the joint's surface = true
     [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`; y may be "static")
     [time]     t0, t1, n_save    (n_save output points from t0 to t1, inclusive)
-    [solver]   rtol, atol, max_steps, method ("tsit5", default; "kvaerno5" for long, slow runs)
+    [solver]   rtol, atol, max_steps, method ("unrolled_tsit5", default; "tsit5" the diffrax
+               reference; "stiff"/"kvaerno5" for stiff or long, slow runs; "auto")
     [output]   directory, name, trajectory, plot
 """
 
@@ -18,9 +19,9 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-import diffrax
 import numpy as np
 
+from ..solver import SOLVER_NAMES
 from ..state import initial_state
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
@@ -42,14 +43,16 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "road": {},  # keys depend on the road type: checked by `parse_road`
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
-    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
+    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "unrolled_tsit5"},
     "output": {"directory": "out", "name": "trajectory", "trajectory": True, "plot": True},
 }
 TOP_LEVEL = ("description",)
-SOLVERS = {"tsit5": diffrax.Tsit5, "kvaerno5": diffrax.Kvaerno5}
-"""[solver] method names. Tsit5 (explicit) is the default; Kvaerno5 (L-stable ESDIRK)
-steps over the slip law's stiffness near rolling and wins on long, slowly varying
-runs (8x on a 20 s slow roll), but loses on slip transients (benchmarks/compare.py)."""
+SOLVERS = SOLVER_NAMES
+"""[solver] method names (`jaxwheel.solver.SOLVER_NAMES`): "unrolled_tsit5" (default, diffrax's
+Tsit5 step with its stages unrolled), "tsit5" (diffrax.Tsit5, the reference), "stiff" or
+"kvaerno5" (L-stable ESDIRK: steps over the slip law's stiffness near rolling, wins on long,
+slowly varying runs and light wheels, loses on slip transients; benchmarks/compare.py) and
+"auto" (the stiff solver where the stiffness estimate asks for it)."""
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RunConfig:
@@ -74,15 +77,15 @@ class SimulationConfig(RunConfig):
     """A parsed, validated simulation config."""
 
     wheel: SlippingWheel
-    method: str = "tsit5"
-    """The [solver] method: a key of `SOLVERS`."""
+    method: str = "unrolled_tsit5"
+    """The [solver] method: one of `SOLVERS`."""
 
     def state0(self):
         return initial_state(self.wheel, **self.initial, t0=float(self.ts[0]))
 
     def solver(self):
-        """The diffrax solver the [solver] method names."""
-        return SOLVERS[self.method]()
+        """The `solver=` argument of `simulate` for the [solver] method (a name)."""
+        return self.method
 
 
 def check_value(where: str, key: str, value, section: str) -> None:

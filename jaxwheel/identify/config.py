@@ -136,9 +136,9 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     _check_keys(where, "output", out, OUTPUT_KEYS)
     out = {**OUTPUT_KEYS, **out}
     solver = {**{k: v for k, v in simconfig.SCHEMA["solver"].items()}, "rtol": 1e-8, "atol": 1e-8, **raw.get("solver", {})}
-    if solver["method"] != "tsit5":
+    if solver["method"] not in ("unrolled_tsit5", "tsit5"):
         # the fits' forward-mode Jacobians go through the explicit solver only
-        raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'tsit5'")
+        raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
     try:
         wheel = SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
         param = Parametrisation(tuple(params), base_values(wheel), tuple(float(x) for x in ratio))

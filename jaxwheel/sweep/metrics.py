@@ -77,5 +77,5 @@ def of_trajectory(traj) -> dict:
     import jax
 
     batched = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], traj)
-    out = compute(batched, jnp.asarray(traj.ts))
+    out = jax.jit(compute)(batched, jnp.asarray(traj.ts))  # one program, not dozens of eager ops
     return {k: np.asarray(v)[0].item() for k, v in out.items()}
