@@ -57,6 +57,17 @@ def _entries(vecs, shapes):
     return jnp.concatenate([jnp.reshape(jnp.broadcast_to(c, s), (-1,)) for v, s in zip(vecs, shapes) for c in v])
 
 
+def _partial_velocities(velocities, q, u, t):
+    """(t as an array, the velocities, their per-body shapes, the partial velocities d(v, w)/du)."""
+    t = jnp.asarray(t, dtype=u.dtype)
+    vw = velocities(q, u, t)
+    shapes = [jnp.shape(v.x + v.y + v.z + w.x + w.y + w.z) for v, w in vw]
+    # partial velocities, u axis first so that they broadcast against per-body parameters
+    jac = jax.jacfwd(lambda uu: velocities(q, uu, t))(u)
+    jac = jax.tree_util.tree_map(lambda a: jnp.moveaxis(jnp.broadcast_to(a, a.shape), -1, 0), jac)
+    return t, vw, shapes, jac
+
+
 def kane(velocities, bodies, q, q_dot, u, t, forces, torques, Q):
     """Mass matrix M and right-hand side rhs of M u' = rhs.
 
@@ -75,12 +86,7 @@ def kane(velocities, bodies, q, q_dot, u, t, forces, torques, Q):
     `(M, rhs)`: shapes (n_u, n_u) and (n_u,).
     """
     n_u = u.shape[0]
-    t = jnp.asarray(t, dtype=u.dtype)
-    vw = velocities(q, u, t)
-    shapes = [jnp.shape(v.x + v.y + v.z + w.x + w.y + w.z) for v, w in vw]
-    # partial velocities, u axis first so that they broadcast against per-body parameters
-    jac = jax.jacfwd(lambda uu: velocities(q, uu, t))(u)
-    jac = jax.tree_util.tree_map(lambda a: jnp.moveaxis(jnp.broadcast_to(a, a.shape), -1, 0), jac)
+    t, vw, shapes, jac = _partial_velocities(velocities, q, u, t)
     _, bias = jax.jvp(lambda qq, tt: velocities(qq, u, tt), (q, t), (q_dot, jnp.ones_like(t)))
     Jv = _columns([J for J, _ in jac], n_u)
     Jw = _columns([J for _, J in jac], n_u)
@@ -99,11 +105,7 @@ def active_forces(velocities, q, u, t, forces, torques, Q):
     At rest (u = 0, no prescribed motion) they are what must vanish for equilibrium.
     """
     n_u = u.shape[0]
-    t = jnp.asarray(t, dtype=u.dtype)
-    vw = velocities(q, u, t)
-    shapes = [jnp.shape(v.x + v.y + v.z + w.x + w.y + w.z) for v, w in vw]
-    jac = jax.jacfwd(lambda uu: velocities(q, uu, t))(u)
-    jac = jax.tree_util.tree_map(lambda a: jnp.moveaxis(jnp.broadcast_to(a, a.shape), -1, 0), jac)
+    _, _, shapes, jac = _partial_velocities(velocities, q, u, t)
     Jv = _columns([J for J, _ in jac], n_u)
     Jw = _columns([J for _, J in jac], n_u)
     return Q + Jv @ _entries(list(forces), shapes) + Jw @ _entries(list(torques), shapes)
