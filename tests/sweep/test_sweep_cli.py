@@ -24,7 +24,8 @@ def test_cli_sweep_resume_and_errors(tmp_path, capsys, full_run):
     assert main(["sweep", str(cfg), "--output-dir", str(tmp_path), "--no-progress", "--resume"]) == 0
     assert "complete: 3/3" in capsys.readouterr().out
     cfg.write_text(GRID.replace('"joint.mu_S"', '"joint.muS"'))
-    assert main(["sweep", str(cfg)]) == 2
+    # (no cache: in-process, equinox is already imported and setup_jax notes that the cache cannot store)
+    assert main(["sweep", str(cfg), "--no-compilation-cache"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown parameter 'joint.muS'; did you mean 'joint.mu_S'")
     assert "joint.radius" not in err and "--list-parameters" in err
