@@ -3,10 +3,16 @@
     pip install -e ".[bench]"
     python benchmarks/compare.py            # add --big for the 100 000-element batch
 
-Scenario (issue 7): upright wheel launched at 5 m/s without spin, 2 s, rtol 1e-6,
-atol 1e-8, 201 saved points for single runs; batches vary mu_A in [0.7, 1.1] and
-mu_S/mu_A in [0.6, 0.9] and keep only the final state (2 output times) in every
-peer. All rows come from this one process, so their ratios are comparable.
+Scenario: upright wheel launched at 5 m/s without spin (the sliding launch), 2 s,
+rtol 1e-6, atol 1e-8, 201 saved points for single runs; batches draw mu_A, mu_S,
+sAdhesion and sSlide at random and keep only the final state (2 output times) in
+every peer. The in-process rows come from this one process, so their ratios are
+comparable; the command-line rows run `jaxwheel` in fresh subprocesses.
+
+Prints one table with every target of the performance issue: this machine's
+figures, the references, the target and a verdict.
+
+    python benchmarks/compare.py [--repeat N] [--skip-cli] [--skip-stiff]
 """
 
 import argparse
@@ -42,14 +48,17 @@ def median_time(fn, repeat):
 
 
 def batch_params(n, seed=0):
+    """Random mu_A, mu_S, sAdhesion, sSlide (valid: mu_S < mu_A, sAdhesion < sSlide)."""
     rng = np.random.default_rng(seed)
     mu_A = rng.uniform(0.7, 1.1, n)
-    return mu_A, mu_A * rng.uniform(0.6, 0.9, n)
+    s_adh = rng.uniform(0.02, 0.08, n)
+    return mu_A, mu_A * rng.uniform(0.6, 0.9, n), s_adh, s_adh * rng.uniform(1.5, 4.0, n)
 
 
 def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE):
-    mu_A, mu_S = batch_params(n)
-    wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S), WHEEL, (mu_A, mu_S))
+    mu_A, mu_S, s_adh, s_sl = batch_params(n)
+    wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S, w.joint.sAdhesion, w.joint.sSlide), WHEEL,
+                        (mu_A, mu_S, s_adh, s_sl))
     ts = TS[[0, -1]]
 
     def run():
@@ -61,39 +70,60 @@ def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE):
 
 
 def numba_batch(n):
-    mu_A, mu_S = batch_params(n)
+    mu_A, mu_S, s_adh, s_sl = batch_params(n)
     ps = np.tile(ref.params_of(WHEEL), (n, 1))
-    ps[:, 5], ps[:, 6] = mu_A, mu_S
+    ps[:, 5], ps[:, 6], ps[:, 3], ps[:, 4] = mu_A, mu_S, s_adh, s_sl
     y0s = np.tile(ref.state_of(STATE0), (n, 1))
     return lambda: ref.numba_solve_batch(y0s, ps, TS[[0, -1]], RTOL, ATOL)
 
 
-def where_the_time_goes(repeat):
-    """Per-step cost split: the right-hand side alone, and diffrax's loop around a trivial one."""
+def vector_field_cost(repeat, batch=256, n_eval=200):
+    """ns per element and evaluation of the vmapped vector field (every parameter batched, as
+    simulate_batch passes them), and the fusions / arithmetic ops / divisions / square roots
+    of its optimised HLO."""
+    import collections
+    import re
+
+    from jaxwheel.dynamics import pack, vector_field
+
+    rng = np.random.default_rng(1)
+    s0 = jw.initial_state(WHEEL, vx=5.0, der_angles=(0, 3.0, 0))
+    y0 = pack(WHEEL, s0)
+    ys = jnp.asarray(y0 + 1e-3 * rng.standard_normal((batch, y0.shape[0])))
+    wb = jax.tree_util.tree_map(lambda l: jnp.broadcast_to(jnp.asarray(l, float), (batch,) + jnp.shape(l)), WHEEL)
+    wb = eqx.tree_at(lambda w: w.joint.mu_A, wb, jnp.asarray(rng.uniform(0.7, 1.1, batch)))
+    vf = jax.vmap(lambda y, w: vector_field(0.0, y, w))
+
+    @eqx.filter_jit
+    def loop(ys, wb):
+        return jax.lax.fori_loop(0, n_eval, lambda i, ys: ys + 1e-9 * vf(ys, wb), ys)
+
+    hlo = jax.jit(vf).lower(ys, wb).compile().as_text()
+    ops = collections.Counter(re.findall(r"= f64\[[^\]]*\][^ ]* (\w+)\(", hlo))
+    arith = sum(v for k, v in ops.items() if k in ("add", "subtract", "multiply", "divide", "sqrt", "rsqrt", "maximum",
+                                                   "minimum", "select", "compare", "negate", "abs", "clamp", "power"))
+    fusions = len(re.findall(r"^\s*\S+ = \S+ fusion\(", hlo, re.M))
+    t = median_time(lambda: jax.block_until_ready(loop(ys, wb)), repeat)
+    return t / n_eval / batch, fusions, arith, ops["divide"], ops["sqrt"] + ops["rsqrt"]
+
+
+def bare_solve(repeat):
+    """A bare diffrax.diffeqsolve of the same vector field, solver, controller and SaveAt as `simulate`."""
     from jaxwheel.dynamics import pack, vector_field
 
     y0 = pack(WHEEL, STATE0)
-    n = 2000
+    ts = jnp.asarray(TS)
 
     @jax.jit
-    def rhs_loop(y):
-        return jax.lax.fori_loop(0, n, lambda i, y: y + 1e-9 * vector_field(0.0, y, WHEEL), y)
+    def solve(y0, wheel):
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(vector_field), jw.UnrolledTsit5(), ts[0], ts[-1], None, y0, args=wheel,
+            saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
+            stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL), max_steps=65536, throw=False)
+        return sol.ys
 
-    def trivial(save):
-        @jax.jit
-        def solve(y):
-            sol = diffrax.diffeqsolve(
-                diffrax.ODETerm(lambda t, y, args: -100.0 * y), diffrax.Tsit5(), 0.0, 2.0, None, y,
-                saveat=diffrax.SaveAt(ts=jnp.asarray(TS)) if save else diffrax.SaveAt(t1=True),
-                stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL), max_steps=4096, throw=False,
-            )
-            return sol.ys, sol.stats["num_steps"]
-
-        steps = int(solve(y0)[1])
-        return median_time(lambda: jax.block_until_ready(solve(y0)), repeat) / steps
-
-    t_rhs = median_time(lambda: jax.block_until_ready(rhs_loop(y0)), repeat) / n
-    return t_rhs, trivial(False), trivial(True)
+    solve(y0, WHEEL)
+    return median_time(lambda: jax.block_until_ready(solve(y0, WHEEL)), repeat)
 
 
 def implicit_rows(repeat):
@@ -102,7 +132,7 @@ def implicit_rows(repeat):
     ts_slow = np.linspace(0.0, 20.0, 201)
     out = []
     for label, s0, ts in (("slow rolling 20 s", slow, ts_slow), ("sliding launch 2 s", STATE0, TS)):
-        for name, solver in (("Tsit5", diffrax.Tsit5()), ("Kvaerno5", diffrax.Kvaerno5())):
+        for name, solver in (("UnrolledTsit5", None), ("Kvaerno5", "stiff")):
             t = time.perf_counter()
             tr = jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver)
             jax.block_until_ready(tr.x)
@@ -128,117 +158,201 @@ def peak_memory_subprocess(n, batch_size):
     return int(out.stdout.split()[-1]) / 1024  # MiB
 
 
+def random_wheels(n, seed=0):
+    """The stiff-case population: vAdhesion_min down to 1e-3 m/s, masses 0.1-100 kg on the
+    default wheel inertia (heavy wheels with little inertia are the stiff ones), 1 s runs."""
+    rng = np.random.default_rng(seed)
+    lu = lambda lo, hi: np.exp(rng.uniform(np.log(lo), np.log(hi), n))
+    m, r = lu(0.1, 100.0), rng.uniform(0.2, 0.4, n)
+    v_adh = lu(1e-3, 0.1)
+    mu_A = rng.uniform(0.4, 1.2, n)
+    s_adh = rng.uniform(0.01, 0.1, n)
+    joint = jw.SlipWheelJoint(radius=r, mu_A=mu_A, mu_S=mu_A * rng.uniform(0.5, 0.95, n), sAdhesion=s_adh,
+                              sSlide=s_adh * rng.uniform(1.5, 4.0, n), vAdhesion_min=v_adh,
+                              vSlide_min=v_adh * rng.uniform(1.5, 4.0, n))
+    wheel = jw.SlippingWheel(joint, jw.WheelBody(m=m))
+    vx = rng.uniform(0.5, 10.0, n)
+    spin = rng.uniform(-1.0, 1.0, n) * vx / r
+    return wheel, jw.initial_state(wheel, vx=vx, der_angles=np.stack([np.zeros(n), spin, np.zeros(n)], -1))
+
+
+def stiff_rows(n):
+    wheel, s0 = random_wheels(n)
+    out = {}
+    for name in ("unrolled_tsit5", "auto"):
+        t = time.perf_counter()
+        tr = jw.simulate_batch(wheel, s0, np.array([0.0, 1.0]), max_steps=20000, solver=name, outputs=("x",))
+        st = np.asarray(tr.status)
+        physical = (st == jw.Status.success) | (st == jw.Status.negative_normal_force) | (st == jw.Status.wheel_lying_flat)
+        out[name] = (float(np.mean(physical)), time.perf_counter() - t)
+    return out
+
+
+def car_standstill_rows():
+    """Cost of the split-mu braking car to a standstill over 6 s against its first 3 s."""
+    from jaxwheel.config.vehicle import load_vehicle_config
+
+    cfg = load_vehicle_config(os.path.join(os.path.dirname(__file__), "..", "configs", "car_split_mu_braking.toml"))
+    y0 = cfg.state0()
+    out = {}
+    for solver in ("unrolled_tsit5", "stiff"):
+        costs = []
+        for t1 in (3.0, 6.0):
+            ts = np.linspace(0.0, t1, 301)
+            run = lambda: jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
+                                              solver=solver).status
+            _, t_run, _ = timed(run, 3)
+            tr = jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=solver)
+            costs.append((t_run, int(tr.num_steps), int(tr.status)))
+        out[solver] = costs
+    return out
+
+
+def cli_rows(tmp):
+    """Wall time of `jaxwheel simulate configs/default.toml` in fresh processes: cold (empty
+    compilation cache), then again with the cache; and `jaxwheel sweep` on 1 and 2 devices."""
+    root = os.path.join(os.path.dirname(__file__), "..")
+    exe = [sys.executable, "-m", "jaxwheel.cli"]
+    env = dict(os.environ, XDG_CACHE_HOME=os.path.join(tmp, "xdg"))
+
+    def wall(args):
+        t = time.perf_counter()
+        subprocess.run(exe + args, cwd=root, env=env, check=True, capture_output=True, text=True)
+        return time.perf_counter() - t
+
+    out_dir = ["--output-dir", os.path.join(tmp, "out")]
+    cold = wall(["simulate", "configs/default.toml", *out_dir])
+    cached = wall(["simulate", "configs/default.toml", *out_dir])
+    sweep = lambda d: wall(["sweep", "configs/sweep_braking.toml", *out_dir, "--overwrite", "--no-progress", "--devices", str(d)])
+    sweep(2)  # fills the compilation cache, so both timed runs below compare solving, not compiling
+    return cold, cached, sweep(1), sweep(2)
+
+
+def verdict(value, target, higher_is_better=False):
+    ok = value >= target if higher_is_better else value <= target
+    return "met" if ok else "missed"
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--repeat", type=int, default=10)
-    p.add_argument("--big", action="store_true", help="also run the 100 000-element batch")
+    p.add_argument("--skip-cli", action="store_true", help="skip the command-line rows (fresh processes, ~3 min)")
+    p.add_argument("--skip-stiff", action="store_true", help="skip the stiff-case rows (~2 min)")
+    p.add_argument("--stiff-n", type=int, default=2000, help="random wheels in the stiff-case row")
     args = p.parse_args()
-    rows = []
+    rows = []  # (what, jaxwheel, reference, ratio, target, verdict)
 
-    # --- single run ------------------------------------------------------------
+    # --- single run and compile -----------------------------------------------------
     t = time.perf_counter()
     tr = jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL)
     jax.block_until_ready(tr.x)
     compile_fwd = time.perf_counter() - t
     t_jax = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL).x), args.repeat)
+    t_bare = bare_solve(args.repeat)
     y0, prm = ref.state_of(STATE0), ref.params_of(WHEEL)
-    t = time.perf_counter()
     out, acc, nfev = ref.numba_solve(y0, prm, TS, RTOL, ATOL)
-    compile_numba = time.perf_counter() - t
     t_numba = median_time(lambda: ref.numba_solve(y0, prm, TS, RTOL, ATOL), args.repeat * 10)
-    ys_scipy, nfev_scipy = ref.scipy_solve(y0, prm, TS, RTOL, ATOL)
     t_scipy = median_time(lambda: ref.scipy_solve(y0, prm, TS, RTOL, ATOL), 3)
-    jax_steps = int(tr.num_accepted_steps)
-    rows.append(("single run", "jaxwheel", f"{t_jax * 1e6:.0f} us", f"{jax_steps} acc / {int(tr.num_steps)} tot", f"~{6 * int(tr.num_steps) + 2}"))
-    rows.append(("single run", "numba Tsit5", f"{t_numba * 1e6:.0f} us", f"{acc} acc", f"{nfev}"))
-    rows.append(("single run", "scipy RK45", f"{t_scipy * 1e3:.1f} ms", "", f"{nfev_scipy}"))
     dev = np.max(np.abs(out[:, 0] - np.asarray(tr.x)))
 
-    # the compiled reference solves the same equations: at tight tolerance it matches
-    tight = jw.initial_state(WHEEL, angles=(0, 0, 0.3), der_angles=(-12 * np.sin(0.3) + 0.8, 12 * np.cos(0.3), 0.4), vx=-3.24)
-    tr_t = jw.simulate(WHEEL, tight, TS, rtol=1e-10, atol=1e-10)
-    out_t, _, _ = ref.numba_solve(ref.state_of(tight), prm, TS, 1e-10, 1e-10)
-    dev_tight = np.max(np.abs(out_t[:, [0, 1]] - np.stack([tr_t.x, tr_t.z], -1)))
-
-    # --- gradient ----------------------------------------------------------------
+    # --- gradients ----------------------------------------------------------------------
     names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
 
-    @jax.jit
-    def grad(pv):
+    def loss_of(adjoint):
         def loss(pv):
             w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"))
+            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=adjoint)
             return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
 
-        return jax.grad(loss)(pv)
-
-    @jax.jit
-    def grad_fwd(pv):
-        # 6 parameters, 201 x 2 outputs: forward mode carries 6 tangents through one solve
-        def loss(pv):
-            w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=diffrax.ForwardMode())
-            return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
-
-        return jax.jacfwd(loss)(pv)
+        return loss
 
     p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
-    t = time.perf_counter()
-    g_rev = jax.block_until_ready(grad(p0))
-    compile_grad = time.perf_counter() - t
-    t_grad = median_time(lambda: jax.block_until_ready(grad(p0)), args.repeat)
-    t = time.perf_counter()
-    g_fwd = jax.block_until_ready(grad_fwd(p0))
-    compile_grad_fwd = time.perf_counter() - t
-    t_grad_fwd = median_time(lambda: jax.block_until_ready(grad_fwd(p0)), args.repeat)
-    grad_dev = float(jnp.max(jnp.abs(g_rev - g_fwd) / jnp.maximum(jnp.abs(g_rev), 1e-12)))
-    t_loss_fwd = median_time(
-        lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll")).x), args.repeat
-    )
-    t_rhs, t_floor_t1, t_floor_ts = where_the_time_goes(args.repeat)
-    imp = implicit_rows(args.repeat)
+    grads = {
+        "reverse (jax.grad, RecursiveCheckpointAdjoint)": jax.jit(jax.grad(loss_of(diffrax.RecursiveCheckpointAdjoint()))),
+        "forward (jax.jacfwd, ForwardMode)": jax.jit(jax.jacfwd(loss_of(diffrax.ForwardMode()))),
+    }
+    loss_fwd = jax.jit(loss_of(diffrax.RecursiveCheckpointAdjoint()))
+    _, t_loss, _ = timed(lambda: loss_fwd(p0), args.repeat)
+    grad_res = {}
+    for label, g in grads.items():
+        c, tg, val = timed(lambda: g(p0), args.repeat)
+        grad_res[label] = (c, tg, np.asarray(val))
+    best_grad = min(grad_res, key=lambda k: grad_res[k][1])
+    g_vals = [v[2] for v in grad_res.values()]
+    grad_dev = float(np.max(np.abs(g_vals[0] - g_vals[1]) / np.maximum(np.abs(g_vals[0]), 1e-12)))
 
-    # --- batches -------------------------------------------------------------------
-    sizes = [1, 100, 1000, 10000] + ([100000] if args.big else [])
+    # --- vector field, batches ------------------------------------------------------------
+    ns_vf, fusions, arith, divides, sqrts = vector_field_cost(args.repeat)
     brows = []
-    for n in sizes:
-        reps = max(1, min(args.repeat, 2000 // max(n, 1)))
+    for n in (1000, 10000):
+        reps = max(1, min(args.repeat, 20000 // n))
+        ch = median_time(jax_batch(n), reps)
         vm = median_time(jax_batch(n, None), reps)
-        ch = median_time(jax_batch(n), reps) if n > 256 else float("nan")
         nb = median_time(numba_batch(n), reps)
-        brows.append((n, n / vm, n / ch if ch == ch else float("nan"), n / nb))
+        brows.append((n, n / ch, n / vm, n / nb))
+    imp = implicit_rows(args.repeat)
+    stiff = None if args.skip_stiff else stiff_rows(args.stiff_n)
+    car = None if args.skip_stiff else car_standstill_rows()
+    if not args.skip_cli:
+        import tempfile
 
-    print(f"jax {jax.__version__} on {os.cpu_count()} cores; numba threads: {ref.numba_threads()}")
-    print(f"compile: jaxwheel forward {compile_fwd:.1f} s, gradient {compile_grad:.1f} s; numba {compile_numba:.1f} s (cached after the first run)")
-    print(f"numba vs jaxwheel trajectory: max |x| difference {dev:.1e} m at rtol 1e-6, {dev_tight:.1e} m at rtol 1e-10")
+        with tempfile.TemporaryDirectory() as tmp:
+            cli = cli_rows(tmp)
+
+    # --- the table --------------------------------------------------------------------------
+    n10k = brows[-1]
+    rows.append(("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), sims/s, 2 threads",
+                 f"{n10k[1]:.0f}", f"numba {n10k[3]:.0f}", f"{n10k[1] / n10k[3]:.2f}x", ">= 1.0x (stretch 2x)",
+                 verdict(n10k[1] / n10k[3], 1.0, True)))
+    rows.append(("vmapped vector field, ns per element and evaluation", f"{ns_vf * 1e9:.0f} ns",
+                 f"{fusions} fusions, {arith} ops, {divides} div, {sqrts} sqrt", "", "<= 60 ns", verdict(ns_vf * 1e9, 60)))
+    rows.append(("one simulate vs a bare diffeqsolve (same vector field, solver, SaveAt)", f"{t_jax * 1e3:.2f} ms",
+                 f"bare {t_bare * 1e3:.2f} ms", f"{t_jax / t_bare:.2f}x", "<= 1.2x", verdict(t_jax / t_bare, 1.2)))
+    rows.append(("one simulate vs numba (201 points)", f"{t_jax * 1e3:.2f} ms", f"numba {t_numba * 1e3:.3f} ms",
+                 f"{t_jax / t_numba:.1f}x", "<= 15x", verdict(t_jax / t_numba, 15)))
+    rows.append(("one simulate vs scipy RK45", f"{t_jax * 1e3:.2f} ms", f"scipy {t_scipy * 1e3:.1f} ms",
+                 f"{t_scipy / t_jax:.1f}x faster", "", ""))
+    for label, (c, tg, _) in grad_res.items():
+        rows.append((f"gradient, 6 friction parameters, {label}", f"{tg * 1e3:.1f} ms", f"loss {t_loss * 1e3:.1f} ms",
+                     f"{tg / t_loss:.2f}x", "<= 3x" if label == best_grad else "", verdict(tg / t_loss, 3) if label == best_grad else ""))
+    rows.append(("forward compile (first simulate in this process)", f"{compile_fwd:.1f} s", "", "", "<= 4 s", verdict(compile_fwd, 4)))
+    c_best = grad_res[best_grad][0]
+    rows.append((f"gradient compile ({best_grad.split(' ')[0]} mode)", f"{c_best:.1f} s", "", "", "<= 10 s", verdict(c_best, 10)))
+    if not args.skip_cli:
+        cold, cached, s1, s2 = cli
+        rows.append(("first `jaxwheel simulate configs/default.toml`, fresh process, cold", f"{cold:.1f} s", "", "",
+                     "<= 10 s", verdict(cold, 10)))
+        rows.append(("second `jaxwheel simulate configs/default.toml`, compilation cache", f"{cached:.1f} s", "", "",
+                     "<= 3 s", verdict(cached, 3)))
+        rows.append(("`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)", f"{s2:.1f} s",
+                     f"1 device {s1:.1f} s", f"{s1 / s2:.2f}x", ">= 1.7x", verdict(s1 / s2, 1.7, True)))
+    if stiff is not None:
+        frac_d, t_d = stiff["unrolled_tsit5"]
+        frac_a, t_a = stiff["auto"]
+        rows.append((f"{args.stiff_n} random stiff wheels, 1 s, max_steps 20 000: success or physical status",
+                     f"auto {100 * frac_a:.2f} % ({t_a:.0f} s)", f"default {100 * frac_d:.2f} % ({t_d:.0f} s)", "",
+                     ">= 99.5 %", verdict(frac_a, 0.995, True)))
+        for solver, ((t3, n3, _), (t6, n6, st6)) in car.items():
+            rows.append((f"car split-mu braking to standstill, 6 s vs 3 s, solver {solver}", f"{t6 * 1e3:.0f} ms ({n6} steps)",
+                         f"3 s: {t3 * 1e3:.0f} ms ({n3} steps)", f"{t6 / t3:.2f}x", "<= 2x" if solver == "stiff" else "",
+                         verdict(t6 / t3, 2) if solver == "stiff" else ""))
+
+    print(f"jax {jax.__version__}, {os.cpu_count()} cores, numba threads {ref.numba_threads()}; "
+          f"numba vs jaxwheel max |x| difference {dev:.1e} m at rtol 1e-6; gradients' modes agree to {grad_dev:.1e}")
     print()
-    print(f"{'case':12s} {'peer':12s} {'time':>10s} {'steps':>22s} {'RHS evals':>10s}")
+    print("| what | jaxwheel | reference | ratio | target | verdict |")
+    print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"{r[0]:12s} {r[1]:12s} {r[2]:>10s} {r[3]:>22s} {r[4]:>10s}")
-    print(f"ratios: jaxwheel / numba = {t_jax / t_numba:.1f}x, scipy / jaxwheel = {t_scipy / t_jax:.1f}x")
-    print(f"gradient w.r.t. 6 friction parameters, reverse mode: {t_grad * 1e3:.1f} ms = {t_grad / t_loss_fwd:.2f}x the loss's forward run ({t_loss_fwd * 1e3:.1f} ms); compile {compile_grad:.1f} s")
-    print(f"gradient w.r.t. 6 friction parameters, forward mode: {t_grad_fwd * 1e3:.1f} ms = {t_grad_fwd / t_loss_fwd:.2f}x; compile {compile_grad_fwd:.1f} s; max rel. difference to reverse {grad_dev:.1e}")
-    steps = int(tr.num_steps)
+        print("| " + " | ".join(r) + " |")
     print()
-    print(f"where a jaxwheel step goes ({steps} steps, {t_jax / steps * 1e6:.1f} us per step in the single run above):")
-    print(f"  right-hand side inside a compiled loop: {t_rhs * 1e6:.2f} us per evaluation ({6 * t_rhs * 1e6:.1f} us per step at 6 evaluations)")
-    print(f"  diffrax Tsit5 + PID around a trivial right-hand side (13 states): {t_floor_t1 * 1e6:.1f} us per step saving t1 only, {t_floor_ts * 1e6:.1f} us saving 201 points")
-    print(f"  numba reference: {t_numba / acc * 1e6:.2f} us per accepted step, everything included")
-    print()
-    print(f"{'explicit vs implicit':22s} {'solver':9s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
-    for label, name, comp, run, nst, x1 in imp:
-        print(f"{label:22s} {name:9s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
-    print()
-    print(f"{'batch':>7s} {'one vmap sims/s':>16s} {'groups of 256':>18s} {'numba 2 thr sims/s':>19s} {'numba / jax best':>17s}")
-    print(f"{'':7s} {'':16s} {f'({default_workers()} threads)':>18s}")
+    print("batches [sims/s]: n, default groups of 256 on threads, one vmap, numba (2 threads)")
     for n, a, b, c in brows:
-        best = np.nanmax([a, b])
-        print(f"{n:7d} {a:16.0f} {b:18.0f} {c:19.0f} {c / best:17.1f}")
-    if args.big:
-        print()
-        print("peak RSS of a fresh process (all outputs at 2 times; the outputs alone are ~130 MB per 100 000):")
-        for n, bs in ((10000, 256), (100000, 256), (100000, None)):
-            print(f"  {n:6d} elements, batch_size={bs}: {peak_memory_subprocess(n, bs):.0f} MiB")
+        print(f"  {n:6d} {a:9.0f} {b:9.0f} {c:9.0f}")
+    print(f"single run: {int(tr.num_accepted_steps)} accepted / {int(tr.num_steps)} steps; numba {acc} accepted, {nfev} evaluations")
+    print()
+    print(f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
+    for label, name, comp, run, nst, x1 in imp:
+        print(f"{label:22s} {name:14s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from .status import Status as Status
 from .trajectory import Trajectory as Trajectory
 from .simulate import simulate as simulate
 from .simulate import simulate_batch as simulate_batch
+from .solver import UnrolledTsit5 as UnrolledTsit5
 from .state import WheelState as WheelState
 from .state import initial_state as initial_state
 from .torque import AbstractTorque as AbstractTorque

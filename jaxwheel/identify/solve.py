@@ -75,7 +75,7 @@ def observe(
         raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
     adjoint = diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
     bases = tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
-    out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
+    out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=None,
                      outputs=bases, adjoint=adjoint)
     ok = out["status"] == Status.success
     rows = []

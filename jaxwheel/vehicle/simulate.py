@@ -9,6 +9,7 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
+from ..solver import UnrolledTsit5, named_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
@@ -167,6 +168,12 @@ def _finite(tree):
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
+def _solver(solver):
+    if solver is None:
+        return UnrolledTsit5()
+    return named_solver(solver) if isinstance(solver, str) else solver
+
+
 def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
     n_w = model.n_wheels
     valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
@@ -284,7 +291,8 @@ def simulate_vehicle(
     - `rtol`, `atol`: tolerances of the PID step-size controller (diffrax `Tsit5` by default);
       the breakpoints of steering, drive and brake tables are its `jump_ts`.
     - `max_steps`: solver step budget.
-    - `solver`: a diffrax solver; default `diffrax.Tsit5()`.
+    - `solver`: a diffrax solver or a name (`jaxwheel.solver.named_solver`): default
+      "unrolled_tsit5"; "stiff" (Kvaerno5) for cars that come to a standstill.
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps all.
 
     **Returns:**
@@ -297,7 +305,7 @@ def simulate_vehicle(
     ts, outputs = _prepare(model, ts, rtol, atol, max_steps, outputs)
     y0 = _initial_array(model, state0, state_size(model))
     return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, outputs=outputs, batched=False)
+                  max_steps=max_steps, solver=_solver(solver), outputs=outputs, batched=False)
 
 
 def simulate_vehicle_batch(
@@ -322,4 +330,4 @@ def simulate_vehicle_batch(
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
     return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=diffrax.Tsit5() if solver is None else solver, outputs=outputs, batched=True)
+                  max_steps=max_steps, solver=_solver(solver), outputs=outputs, batched=True)
