@@ -35,7 +35,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxwheel import identify as idf  # noqa: E402
-from jaxwheel.identify import lsq  # noqa: E402
+from jaxwheel.identify import problem as lsq  # noqa: E402
 from jaxwheel.identify import synthetic as syn  # noqa: E402
 from timing import timed  # noqa: E402
 

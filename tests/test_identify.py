@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 import jaxwheel as jw
 from jaxwheel import identify as idf
 from jaxwheel.identify import synthetic as syn
-from jaxwheel.identify.lsq import jacobian, loss_and_grad, residuals
+from jaxwheel.identify.problem import jacobian, loss_and_grad, residuals
 
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 TRUTH = {k: syn.TRUTH[k] for k in NAMES}
@@ -256,7 +256,7 @@ def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs)
         with pytest.raises(ValueError, match="problem 1 differs from problem 0 in more than its data"):
             idf.stack_data([a, other])
     with pytest.raises(ValueError, match="holds 2 data sets, but 4 starts"):
-        idf.lsq.per_start(idf.stack_data([a, a]), 4)
+        idf.problem.per_start(idf.stack_data([a, a]), 4)
     with pytest.raises(ValueError, match="optimizer = 'sgd'"):
         idf.fit(a, STARTS, optimizer="sgd")
     with pytest.raises(ValueError, match="gradient = 'central'"):

@@ -2,7 +2,7 @@
 
 Data flow: measurement files (`data`) -> runs and a base wheel (`config`) ->
 `Parametrisation` (constraints by reparametrisation) -> `Problem` (weighted
-residuals through the ODE solve, `solve`) -> `fit` (optax or optimistix,
+residuals through the ODE solve, `observe`) -> `fit` (optax or optimistix,
 multi-start, driven from Python: `optimisers`) -> `uncertainty` (Gauss-Newton covariance, identifiability).
 """
 
@@ -10,20 +10,20 @@ from .data import Measurements as Measurements
 from .data import Run as Run
 from .data import read_measurements as read_measurements
 from .data import write_csv as write_csv
-from .lsq import GRADIENTS as GRADIENTS
-from .lsq import OPTIMIZERS as OPTIMIZERS
-from .lsq import FitResult as FitResult
-from .lsq import Problem as Problem
-from .lsq import Uncertainty as Uncertainty
-from .lsq import batch_linearise as batch_linearise
-from .lsq import batch_value_and_grad as batch_value_and_grad
-from .lsq import fit as fit
-from .lsq import fit_datasets as fit_datasets
-from .lsq import stack_data as stack_data
-from .lsq import uncertainty as uncertainty
+from .problem import GRADIENTS as GRADIENTS
+from .optimisers import OPTIMIZERS as OPTIMIZERS
+from .fit import FitResult as FitResult
+from .problem import Problem as Problem
+from .uncertainty import Uncertainty as Uncertainty
+from .problem import batch_linearise as batch_linearise
+from .problem import batch_value_and_grad as batch_value_and_grad
+from .fit import fit as fit
+from .fit import fit_datasets as fit_datasets
+from .problem import stack_data as stack_data
+from .uncertainty import uncertainty as uncertainty
 from .params import FITTABLE as FITTABLE
 from .params import Parametrisation as Parametrisation
 from .params import apply as apply
 from .params import base_values as base_values
-from .solve import SIGNALS as SIGNALS
-from .solve import observe as observe
+from .observe import SIGNALS as SIGNALS
+from .observe import observe as observe

@@ -27,7 +27,8 @@ from .. import config as simconfig
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .data import Run, read_measurements
-from .lsq import GRADIENTS, OPTIMIZERS
+from .optimisers import OPTIMIZERS
+from .problem import GRADIENTS
 from .params import FITTABLE, Parametrisation, base_values
 
 FIT_KEYS = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": 8, "seed": 0, "mu_S_ratio": [0.2, 1.0],

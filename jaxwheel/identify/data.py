@@ -1,7 +1,7 @@
 """Measured runs: time series of observable signals read from CSV, Parquet or NetCDF.
 
 A file holds a time column (`time`, or `t`) and any subset of the signals in
-`jaxwheel.identify.solve.SIGNALS` (the spec's names; vector components as
+`jaxwheel.identify.observe.SIGNALS` (the spec's names; vector components as
 `v_0_x`, `v_0_y`, `v_0_z`, ...). Missing samples are NaN (an empty CSV cell,
 `nan`, `NA`, a Parquet null): they are masked in the loss. A NetCDF file may be
 a trajectory written by `jaxwheel simulate` (vectors with a `component` dimension).
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..torque import AbstractTorque
-from .solve import SIGNALS, VECTOR_SIGNALS, _components
+from .observe import SIGNALS, VECTOR_SIGNALS, _components
 
 TIME_COLUMNS = ("time", "t")
 _MISSING = {"", "nan", "NaN", "NAN", "NA", "na", "null", "None"}

@@ -8,7 +8,8 @@ import jax
 import numpy as np
 
 from .config import FitConfig
-from .lsq import FitResult, Problem, fit, predict
+from .fit import FitResult, fit
+from .problem import Problem, predict
 
 
 class _Progress:

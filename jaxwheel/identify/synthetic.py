@@ -20,8 +20,8 @@ from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .data import Measurements, Run
-from .lsq import _torque_table
-from .solve import split_signal
+from .problem import torque_table
+from .observe import split_signal
 
 TRUTH = dict(mu_A=0.9, mu_S=0.6, sAdhesion=0.05, sSlide=0.15, vAdhesion_min=0.05, vSlide_min=0.15)
 """Slip-law parameters the synthetic data are generated with."""
@@ -80,7 +80,7 @@ def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 
     # length (a constant becomes a flat table whose points lie after the run), and only the
     # measured variables kept
     n = max(2, *(np.size(getattr(table[k][1], "times", ())) for k in names))
-    tabs = [_torque_table(table[k][1], duration, n) for k in names]
+    tabs = [torque_table(table[k][1], duration, n) for k in names]
     tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
     w = SlippingWheel(wheel.joint, wheel.body, wheel.g, wheel.n, tau=tau)
     states = [initial_state(wheel, **table[k][0]) for k in names]

@@ -1,0 +1,178 @@
+"""Multi-start fits: optimisers from many starts in lockstep, the best kept, its uncertainty."""
+
+import dataclasses
+import time
+
+import jax.numpy as jnp
+import numpy as np
+
+from . import optimisers as opt
+from .optimisers import OPTIMIZERS
+from .problem import GRADIENTS, Problem, linearise_starts, batch_value_and_grad, per_start, stack_data
+from .uncertainty import Uncertainty, uncertainty
+
+@dataclasses.dataclass
+class FitResult:
+    """Outcome of a multi-start fit."""
+
+    names: tuple
+    start: dict
+    """The start of the best run (physical units)."""
+    fitted: dict
+    """Best fitted parameters (physical units)."""
+    loss: float
+    losses: np.ndarray
+    """Final loss of every start."""
+    agree: int
+    """Starts whose final loss and parameters match the best (loss within 1e-3 relative plus 1e-8 per
+    residual, parameters within 1 %)."""
+    best: int
+    history: np.ndarray
+    """Loss history (steps+1,) of the best start."""
+    theta_history: np.ndarray
+    """Accepted theta of every start and iteration (starts, steps+1, P)."""
+    trial_history: np.ndarray
+    """Every theta the model was evaluated at (starts, evaluations, P)."""
+    fitted_all: np.ndarray
+    """Final physical parameters of every start (starts, P)."""
+    starts_all: np.ndarray
+    """Physical start values (starts, P)."""
+    optimizer: str
+    wall_time: float
+    """Seconds for the multi-start optimisation (compilation included on the first call of a shape;
+    the uncertainty analysis not included)."""
+    uncertainty: Uncertainty | None
+    theta: np.ndarray
+    """Best unconstrained parameters."""
+    jacobian: np.ndarray | None = None
+    """d residuals / d theta at `theta` (forward mode), when the optimiser or the uncertainty computed it."""
+    iterations: np.ndarray | None = None
+    """Iterations every start took before it met the termination test (or the step limit)."""
+    evaluations: int = 0
+    """Batched model evaluations (each one evaluates all starts; line-search trials included)."""
+    gradient: str = "forward"
+    """How derivatives were taken (forward or reverse mode)."""
+
+
+def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress):
+    if optimizer not in OPTIMIZERS:
+        raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
+    if gradient not in GRADIENTS:
+        raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
+    if not (isinstance(steps, int) and steps >= 1):
+        raise ValueError(f"steps = {steps!r}: must be an integer >= 1")
+    if theta0s.shape[1] != problem.param.size:
+        raise ValueError(f"theta0s has {theta0s.shape[1]} columns, the problem fits {problem.param.size} "
+                         f"parameters {list(problem.param.names)}")
+    problem = per_start(problem, theta0s.shape[0])
+    t0 = time.perf_counter()
+    if optimizer in ("lm", "gauss-newton"):
+        path = opt.least_squares(lambda th: linearise_starts(problem, th), theta0s, method=optimizer, steps=steps,
+                                 rtol=rtol, atol=atol, progress=progress)
+    else:
+        vg = lambda th: batch_value_and_grad(problem, th, gradient)
+        if optimizer == "adam":
+            path = opt.adam(vg, theta0s, steps=steps, learning_rate=learning_rate, progress=progress)
+        else:
+            path = opt.lbfgs(vg, theta0s, steps=steps, rtol=rtol, atol=atol, progress=progress)
+    wall = time.perf_counter() - t0
+    if path.jacobian is None:  # gradient optimisers: one linearisation at every end point (same compiled shape)
+        r, J = linearise_starts(problem, jnp.asarray(path.thetas[:, -1]))
+        path.residuals, path.jacobian = np.asarray(r), np.asarray(J)
+    return path, wall
+
+
+def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise, rel_se_max, with_uncertainty):
+    """The FitResult of the starts `keep` (indices into the path), the best of them by final loss."""
+    ths, losses = path.thetas[keep], path.losses[keep]
+    final = losses[:, -1]
+    final = np.where(np.isfinite(final), final, np.inf)
+    best = int(np.argmin(final))
+    fitted_all = problem.param.physical_many(ths[:, -1])
+    starts_all = problem.param.physical_many(np.asarray(theta0s)[keep])
+    # within 1e-3 of the best loss, plus 1e-8 per residual for noise-free data (whose losses sit
+    # at the solver-noise floor, 1e-10 .. 1e-9 here, where relative differences mean nothing)
+    tol_loss = final[best] * 1e-3 + 1e-8 * problem.n_residuals
+    with np.errstate(invalid="ignore"):
+        agree = int(np.sum((final <= final[best] + tol_loss)
+                           & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1)))
+    theta = np.asarray(ths[best, -1])
+    J, r = path.jacobian[keep][best], path.residuals[keep][best]
+    # a start that diverged (Gauss-Newton can) has no covariance to report
+    finite = np.isfinite(final[best]) and np.all(np.isfinite(theta)) and np.all(np.isfinite(J))
+    unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J, res=r) \
+        if with_uncertainty and finite else None
+    names = problem.param.names
+    return FitResult(
+        names=names,
+        start=dict(zip(names, starts_all[best].tolist())),
+        fitted=dict(zip(names, fitted_all[best].tolist())),
+        loss=float(final[best]),
+        losses=final,
+        agree=agree,
+        best=best,
+        history=losses[best],
+        theta_history=ths,
+        trial_history=path.trials[keep],
+        fitted_all=fitted_all,
+        starts_all=starts_all,
+        optimizer=optimizer,
+        wall_time=wall,
+        uncertainty=unc,
+        theta=theta,
+        jacobian=np.asarray(J),
+        iterations=path.iterations[keep],
+        evaluations=path.evaluations,
+        gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",
+    )
+
+
+def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
+        gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5, known_noise: bool = False,
+        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None) -> FitResult:
+    """Fit from many starts at once (vmapped, in lockstep), keep the best by final loss.
+
+    **Arguments:**
+
+    - `problem`: the `Problem`.
+    - `theta0s`: unconstrained starts, shape (starts, P) (see `Parametrisation.sample_starts`).
+    - `optimizer`: one of `OPTIMIZERS`; `steps`: at most this many iterations (adam runs all
+      of them; the others stop once every start meets the termination test of
+      `jaxwheel.identify.optimisers` with `rtol`, `atol`: theta (log-parameters, so about
+      relative changes) and every residual (in units of its weight) moved by less than
+      atol + rtol |value|; the default 1e-5 is far below any standard error: tightening it
+      to 1e-6 moved the 1 %-noise estimates by less than 1e-3 standard errors).
+    - `learning_rate`: for adam; `gradient`: for adam and lbfgs, one of `GRADIENTS`.
+    - `known_noise`: the weights are 1/sigma^2 of known noise (covariance not rescaled).
+    - `progress`: None, or a callable(iteration, best loss) called after every iteration.
+
+    **Returns:**
+
+    A `FitResult`.
+    """
+    theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
+    if problem.meas.ndim != 3:
+        raise ValueError("fit: the problem holds several data sets (stack_data); use fit_datasets")
+    path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress)
+    return _result(problem, path, np.arange(theta0s.shape[0]), wall, theta0s, optimizer, gradient, known_noise,
+                   rel_se_max, with_uncertainty)
+
+
+def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", steps: int = 40,
+                 learning_rate: float = 0.05, gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5,
+                 known_noise: bool = False, rel_se_max: float = 0.5, progress=None) -> list[FitResult]:
+    """Fit each of many data sets of the same runs (noise realisations, bootstrap resamples)
+    from one start each, all in lockstep: `fit`'s compiled code serves when len(problems)
+    equals its number of starts.
+
+    **Arguments:** `problems` that differ only in their data (see `stack_data`); `theta0s`
+    (P,) or (len(problems), P); the rest as for `fit`.
+
+    **Returns:** one single-start `FitResult` per problem, each with its own uncertainty.
+    """
+    K = len(problems)
+    theta0s = jnp.broadcast_to(jnp.asarray(theta0s, dtype=float), (K, problems[0].param.size))
+    path, wall = _optimise(stack_data(problems), theta0s, optimizer, steps, learning_rate, gradient, rtol, atol,
+                           progress)
+    return [_result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
+            for k, p in enumerate(problems)]

@@ -1,0 +1,244 @@
+"""Weighted least squares through the ODE solve: the residuals of one parameter set on every run.
+
+All runs are solved together: their time grids are padded to one length (padded
+samples sit a microsecond apart after the run's end and carry zero weight) and
+their torques become piecewise-linear tables of one length, so one compiled,
+vmapped solve serves every run, every start and every optimiser iteration.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..state import initial_state
+from ..torque import ConstantTorque, PiecewiseLinearTorque
+from ..wheel import SlippingWheel
+from .data import Run
+from .observe import observe
+from .params import Parametrisation, apply
+
+_FAILED = 1e6
+"""Residual scale of a run whose solve failed (the step is then rejected)."""
+
+
+def torque_table(tau, t_end: float, n: int):
+    """A torque as a piecewise-linear table of exactly n points; extra points after t_end hold the last value."""
+    if isinstance(tau, ConstantTorque):
+        times, values = np.array([t_end + 1.0, t_end + 2.0]), np.full(2, float(np.asarray(tau.value)))
+    elif isinstance(tau, PiecewiseLinearTorque):
+        times, values = np.asarray(tau.times, float), np.asarray(tau.values, float)
+    else:
+        raise ValueError(f"fits take constant or piecewise-linear torques, got {type(tau).__name__}")
+    extra = n - times.size
+    start = max(t_end, times[-1]) + 1.0
+    times = np.concatenate([times, start + np.arange(extra)])
+    values = np.concatenate([values, np.full(extra, values[-1])])
+    return times, values
+
+
+class Problem(eqx.Module):
+    """The weighted least-squares problem of fitting `param` to `runs`.
+
+    Build it with `Problem.build`. Its arrays (data, weights, initial states,
+    torques, base wheel) are pytree leaves, its structure (signals, parameter
+    names, solver settings) static fields, so problems of the same shapes share
+    compiled code: refitting other data or other noise does not recompile.
+
+    Residual vector: sqrt(w_s) * (model - data) for every run, signal and sample,
+    zero where the data are missing (NaN) or padded. Loss: 0.5 * sum of squares.
+    """
+
+    wheel: SlippingWheel
+    """Base wheel: fixed parameters (and the values of the unfitted ones)."""
+    ts: jax.Array
+    """(runs, samples) simulation times (initial time first, padding after the end)."""
+    meas: jax.Array
+    """(runs, signals, samples) measured values (0 where missing)."""
+    sqrtw: jax.Array
+    """(runs, signals, samples) square-root weights (0 where missing or padded)."""
+    state0: object
+    """Initial `WheelState` per run (leading run axis)."""
+    tau: PiecewiseLinearTorque
+    """Torque table per run (leading run axis)."""
+    param: Parametrisation = eqx.field(static=True)
+    signals: tuple = eqx.field(static=True)
+    rtol: float = eqx.field(static=True)
+    atol: float = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+
+    @classmethod
+    def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *,
+              rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 65536) -> "Problem":
+        """**Arguments:** the base `wheel`, the `runs` fitted jointly with one parameter set,
+        the `Parametrisation` of the fitted parameters, and ODE solver settings."""
+        if not runs:
+            raise ValueError("no runs to fit")
+        signals = tuple(dict.fromkeys(s for r in runs for s in r.signals))
+        grids = []
+        for r in runs:
+            t = r.sample_times()
+            grids.append(np.concatenate([[r.t_initial], t[t > r.t_initial]]))
+        L = max(g.size for g in grids)
+        nR, nS = len(runs), len(signals)
+        ts = np.empty((nR, L))
+        meas = np.zeros((nR, nS, L))
+        sqrtw = np.zeros((nR, nS, L))
+        count = 0
+        for i, (r, g) in enumerate(zip(runs, grids)):
+            ts[i, : g.size] = g
+            ts[i, g.size:] = g[-1] + 1e-6 * np.arange(1, L - g.size + 1)
+            idx = np.searchsorted(g, r.sample_times())
+            for j, s in enumerate(signals):
+                if s not in r.signals:
+                    continue
+                v = r.values(s)
+                ok = np.isfinite(v)
+                meas[i, j, idx[ok]] = v[ok]
+                sqrtw[i, j, idx[ok]] = np.sqrt(r.weight(s))
+                count += int(ok.sum())
+        if count <= param.size:
+            raise ValueError(f"{count} measured samples for {param.size} parameters: not enough data")
+        M = max(np.size(getattr(r.tau, "times", np.zeros(2))) for r in runs)
+        tabs = [torque_table(r.tau, float(g[-1]), max(M, 2)) for r, g in zip(runs, grids)]
+        tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
+        states = [initial_state(wheel, **r.initial) for r in runs]
+        state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
+        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, param, signals,
+                   float(rtol), float(atol), int(max_steps))
+
+    @property
+    def n_residuals(self) -> int:
+        """Measured samples in the loss (nonzero weights) of one data set. Not a field: problems
+        that differ only in their data, or in which samples are missing, share compiled code."""
+        w = np.asarray(self.sqrtw)
+        return int(np.count_nonzero(w[0] if w.ndim == 4 else w))
+
+    def wheel_at(self, theta) -> SlippingWheel:
+        return apply(self.wheel, self.param.physical(theta))
+
+    def predict(self, theta, mode: str = "reverse"):
+        """(model signals (runs, signals, samples), ok (runs,))."""
+        wheel = self.wheel_at(theta)
+
+        def one(state0, ts, times, values):
+            w = eqx.tree_at(lambda w: w.tau, wheel, PiecewiseLinearTorque(times, values))
+            return observe(w, state0, ts, self.signals, rtol=self.rtol, atol=self.atol,
+                           max_steps=self.max_steps, mode=mode)
+
+        return jax.vmap(one)(self.state0, self.ts, self.tau.times, self.tau.values)
+
+    def residuals(self, theta, mode: str = "reverse"):
+        pred, ok = self.predict(theta, mode)
+        r = self.sqrtw * (pred - self.meas)
+        r = jnp.where(ok[:, None, None], r, _FAILED * self.sqrtw)
+        return r.reshape(-1)
+
+    def loss(self, theta, mode: str = "reverse"):
+        r = self.residuals(theta, mode)
+        return 0.5 * jnp.sum(r * r)
+
+
+@eqx.filter_jit
+def residuals(problem: Problem, theta):
+    """Jitted residual vector (reverse-mode differentiable solve)."""
+    return problem.residuals(theta, "reverse")
+
+
+@eqx.filter_jit
+def predict(problem: Problem, theta):
+    return problem.predict(theta, "reverse")
+
+
+@eqx.filter_jit
+def jacobian(problem: Problem, theta):
+    """Jitted forward-mode Jacobian d residuals / d theta, (N, P)."""
+    return jax.jacfwd(lambda th: problem.residuals(th, "forward"))(theta)
+
+
+@eqx.filter_jit
+def loss_and_grad(problem: Problem, theta):
+    """Jitted loss and its reverse-mode gradient."""
+    return jax.value_and_grad(lambda th: problem.loss(th, "reverse"))(theta)
+
+
+# ---------------------------------------------------------------------- batched evaluations
+# Every start in lockstep, vmapped: the optimisers call these from Python. The data enter
+# with one copy per start (`per_start`), so one compiled function serves many starts on
+# one data set (`fit`) and one start on each of many data sets (`fit_datasets`) alike:
+# each is compiled once per problem shape and number of starts, whatever the optimiser.
+
+
+def stack_data(problems: list[Problem]) -> Problem:
+    """One problem whose data (measurements and weights) carry a leading axis, one entry per
+    problem: the problems must differ in their data only (same runs, signals, grids, wheel)."""
+    first = problems[0]
+    # everything but the data: array leaves and structure (static fields: signals, parameters, solver)
+    rest = lambda p: jax.tree_util.tree_flatten(eqx.tree_at(lambda q: (q.meas, q.sqrtw), p, (0.0, 0.0)))
+    leaves0, tree0 = rest(first)
+    for k, p in enumerate(problems[1:], 1):
+        leaves, tree = rest(p)
+        if tree != tree0 or p.meas.shape != first.meas.shape or not all(
+                np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, leaves0)):
+            raise ValueError(f"stack_data: problem {k} differs from problem 0 in more than its data "
+                             "(measurements and weights)")
+    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), first,
+                       (jnp.stack([p.meas for p in problems]), jnp.stack([p.sqrtw for p in problems])))
+
+
+def per_start(problem: Problem, starts: int) -> Problem:
+    """The problem with one copy of its data per start (unchanged when it has them already)."""
+    if problem.meas.ndim == 4:
+        if problem.meas.shape[0] != starts:
+            raise ValueError(f"the problem holds {problem.meas.shape[0]} data sets, but {starts} starts were given")
+        return problem
+    tile = lambda a: jnp.broadcast_to(a, (starts,) + a.shape)
+    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (tile(problem.meas), tile(problem.sqrtw)))
+
+
+def _each(problem, fn, thetas):
+    def one(th, meas, sqrtw):
+        return fn(eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (meas, sqrtw)), th)
+
+    return jax.vmap(one)(thetas, problem.meas, problem.sqrtw)
+
+
+@eqx.filter_jit
+def linearise_starts(problem, thetas):
+    def fn(pb, th):
+        both = lambda t: (lambda r: (r, r))(pb.residuals(t, "forward"))
+        J, r = jax.jacfwd(both, has_aux=True)(th)
+        return r, J
+
+    return _each(problem, fn, thetas)
+
+
+@eqx.filter_jit
+def value_and_grad_reverse_starts(problem, thetas):
+    return _each(problem, lambda pb, th: jax.value_and_grad(lambda t: pb.loss(t, "reverse"))(th), thetas)
+
+
+def batch_linearise(problem: Problem, thetas):
+    """Residuals (S, N) and their forward-mode Jacobian (S, N, P) at thetas (S, P), in one pass
+    (`problem` with one data set, or `stack_data` of S)."""
+    thetas = np.asarray(thetas, dtype=float)  # NumPy: see optimisers._HostLoss
+    return linearise_starts(per_start(problem, thetas.shape[0]), thetas)
+
+
+GRADIENTS = ("forward", "reverse")
+"""How 'adam' and 'lbfgs' get the loss gradient: 'forward' as J^T r from the forward-mode
+Jacobian (`batch_linearise`: cheap for a few parameters), 'reverse' by reverse mode through
+the solve (`RecursiveCheckpointAdjoint`)."""
+
+
+def batch_value_and_grad(problem: Problem, thetas, gradient: str = "forward"):
+    """Loss (S,) and gradient (S, P) at thetas (S, P)."""
+    thetas = np.asarray(thetas, dtype=float)
+    if gradient == "forward":
+        r, J = (np.asarray(a) for a in batch_linearise(problem, thetas))
+        return 0.5 * np.sum(r * r, axis=1), np.einsum("snp,sn->sp", J, r)
+    if gradient == "reverse":
+        return value_and_grad_reverse_starts(per_start(problem, thetas.shape[0]), thetas)
+    raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
+
+

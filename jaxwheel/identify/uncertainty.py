@@ -1,0 +1,84 @@
+"""Gauss-Newton covariance of fitted parameters, and identifiability."""
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from .problem import Problem, jacobian, residuals
+
+@dataclasses.dataclass
+class Uncertainty:
+    """Gauss-Newton covariance of the fitted physical parameters, and identifiability."""
+
+    names: tuple
+    values: np.ndarray
+    se: np.ndarray
+    """Standard errors (NaN for a parameter the data do not determine)."""
+    corr: np.ndarray
+    sigma2: float
+    """Residual variance factor: sum(r^2) / (N - P), or 1 with known noise."""
+    singular_values: np.ndarray
+    """Singular values of the Jacobian in relative units d r / d log p."""
+    identifiable: np.ndarray
+    reasons: list
+
+
+def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_max: float = 0.5,
+                rel_sv_min: float = 1e-7, corr_max: float = 0.9999, jac=None, res=None) -> Uncertainty:
+    """Standard errors, correlation and identifiability at theta.
+
+    cov(theta) = sigma2 (J^T J)^+ with J = d residuals / d theta (forward mode), mapped
+    to physical units by the delta method, cov(p) = G cov(theta) G^T, G = dp/dtheta.
+    A parameter is flagged 'not identifiable' when the Jacobian's relative singular
+    values (columns scaled by |p|) have a direction below `rel_sv_min` that involves
+    it (no sensitivity: the data cannot move the loss), when its relative standard
+    error exceeds `rel_se_max`, or when it is correlated beyond `corr_max` with another.
+    `jac`, `res`: the Jacobian and residuals at theta, when the caller has them already.
+    """
+    theta = jnp.asarray(theta)
+    J = np.asarray(jacobian(problem, theta) if jac is None else jac)
+    r = np.asarray(residuals(problem, theta) if res is None else res)
+    G = problem.param.physical_jacobian(theta)
+    p = problem.param.physical_many(theta[None])[0]
+    names = problem.param.names
+    P, N = len(names), problem.n_residuals
+    sigma2 = 1.0 if known_noise else float(np.sum(r * r) / max(N - P, 1))
+    # sensitivities per relative change of each physical parameter: J_p = J G^-1, scaled by p
+    Jp = J @ np.linalg.inv(G)
+    Js = Jp * p[None, :]
+    u, s, vt = np.linalg.svd(Js, full_matrices=False)
+    smax = s[0] if s.size and s[0] > 0 else 1.0
+    weak = s < rel_sv_min * smax
+    reasons = [[] for _ in names]
+    if not np.any(s > 0):
+        for k in range(P):
+            reasons[k].append("the data do not depend on any fitted parameter")
+    for i in np.flatnonzero(weak):
+        for k in np.flatnonzero(np.abs(vt[i]) > 0.3):
+            reasons[k].append(f"no sensitivity (relative singular value {s[i] / smax:.1e}"
+                              + (", only a combination with " + ", ".join(names[j] for j in np.flatnonzero(np.abs(vt[i]) > 0.3) if j != k) if np.sum(np.abs(vt[i]) > 0.3) > 1 else "")
+                              + ")")
+    # covariance in the relative coordinates, pseudo-inverse over the determined directions
+    keep = ~weak
+    inv = (vt[keep].T / s[keep] ** 2) @ vt[keep]
+    cov_rel = sigma2 * inv
+    cov = cov_rel * np.outer(p, p)
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    d = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    corr = cov / np.outer(d, d)
+    for k in range(P):
+        if reasons[k]:
+            continue
+        rel = se[k] / abs(p[k])
+        if rel > rel_se_max:
+            reasons[k].append(f"relative standard error {rel:.2g} > {rel_se_max:g}")
+        others = [j for j in range(P) if j != k and abs(corr[k, j]) > corr_max]
+        if others:
+            reasons[k].append("correlated with " + ", ".join(f"{names[j]} (r = {corr[k, j]:+.5f})" for j in others))
+    identifiable = np.array([not rs for rs in reasons])
+    se = np.where([any(x.startswith("no sensitivity") or x.startswith("the data do not") for x in rs) for rs in reasons],
+                  np.nan, se)
+    return Uncertainty(names, p, se, corr, sigma2, s / smax, identifiable, ["; ".join(rs) for rs in reasons])
+
+
