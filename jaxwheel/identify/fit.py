@@ -1,14 +1,17 @@
 """Multi-start fits: optimisers from many starts in lockstep, the best kept, its uncertainty."""
 
 import dataclasses
+import threading
 import time
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from . import optimisers as opt
 from .optimisers import OPTIMIZERS
-from .problem import GRADIENTS, Problem, linearise_starts, batch_value_and_grad, per_start, stack_data
+from .problem import (GRADIENTS, Problem, batch_value_and_grad, linearise_starts, n_data_sets, per_start,
+                      sample_losses, stack_data)
 from .uncertainty import Uncertainty, uncertainty
 
 @dataclasses.dataclass
@@ -52,6 +55,48 @@ class FitResult:
     """Batched model evaluations (each one evaluates all starts; line-search trials included)."""
     gradient: str = "forward"
     """How derivatives were taken (forward or reverse mode)."""
+    origins: tuple = ()
+    """Where each start came from ('guess', 'start 1', ..., 'sample 17'), when `fit_global` made them."""
+    global_phase: "GlobalPhase | None" = None
+    """The global phase's sample and losses (`fit_global`)."""
+    agreeing: np.ndarray | None = None
+    """Which starts `agree` counts (bool per start)."""
+    compile_time: float = 0.0
+    """Seconds of `wall_time` spent tracing and compiling (0 when the compiled code was reused)."""
+
+
+class CompileClock:
+    """Seconds JAX spends tracing, lowering and compiling while the clock runs (from
+    jax.monitoring's compile events; a persistent-cache hit counts its tracing and loading).
+
+    Use as a context manager; `seconds` holds the total afterwards."""
+
+    _active: list = []
+    _lock = threading.Lock()
+    _registered = False
+
+    def __init__(self):
+        self.seconds = 0.0
+
+    @classmethod
+    def _event(cls, name, duration, **kwargs):
+        # tracing, lowering and backend compilation are reported separately and do not nest
+        if name in ("/jax/core/compile/tracing_duration", "/jax/core/compile/jaxpr_to_mlir_module_duration",
+                    "/jax/core/compile/backend_compile_duration"):
+            for c in cls._active:
+                c.seconds += duration
+
+    def __enter__(self):
+        with self._lock:
+            if not CompileClock._registered:
+                jax.monitoring.register_event_duration_secs_listener(CompileClock._event)
+                CompileClock._registered = True
+            self._active.append(self)
+        return self
+
+    def __exit__(self, *exc):
+        with self._lock:
+            self._active.remove(self)
 
 
 def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress):
@@ -66,6 +111,7 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
                          f"parameters {list(problem.param.names)}")
     problem = per_start(problem, theta0s.shape[0])
     t0 = time.perf_counter()
+    clock = CompileClock().__enter__()
     if optimizer in ("lm", "gauss-newton"):
         path = opt.least_squares(lambda th: linearise_starts(problem, th), theta0s, method=optimizer, steps=steps,
                                  rtol=rtol, atol=atol, progress=progress)
@@ -76,6 +122,8 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
         else:
             path = opt.lbfgs(vg, theta0s, steps=steps, rtol=rtol, atol=atol, progress=progress)
     wall = time.perf_counter() - t0
+    clock.__exit__()
+    path.compile_time = clock.seconds
     if path.jacobian is None:  # gradient optimisers: one linearisation at every end point (same compiled shape)
         r, J = linearise_starts(problem, jnp.asarray(path.thetas[:, -1]))
         path.residuals, path.jacobian = np.asarray(r), np.asarray(J)
@@ -94,8 +142,9 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
     # at the solver-noise floor, 1e-10 .. 1e-9 here, where relative differences mean nothing)
     tol_loss = final[best] * 1e-3 + 1e-8 * problem.n_residuals
     with np.errstate(invalid="ignore"):
-        agree = int(np.sum((final <= final[best] + tol_loss)
-                           & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1)))
+        agreeing = ((final <= final[best] + tol_loss)
+                    & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1))
+    agree = int(np.sum(agreeing))
     theta = np.asarray(ths[best, -1])
     J, r = path.jacobian[keep][best], path.residuals[keep][best]
     # a start that diverged (Gauss-Newton can) has no covariance to report
@@ -110,6 +159,7 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
         loss=float(final[best]),
         losses=final,
         agree=agree,
+        agreeing=agreeing,
         best=best,
         history=losses[best],
         theta_history=ths,
@@ -124,6 +174,7 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
         iterations=path.iterations[keep],
         evaluations=path.evaluations,
         gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",
+        compile_time=getattr(path, "compile_time", 0.0),
     )
 
 
@@ -151,7 +202,7 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
     A `FitResult`.
     """
     theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
-    if problem.meas.ndim != 3:
+    if n_data_sets(problem) is not None:
         raise ValueError("fit: the problem holds several data sets (stack_data); use fit_datasets")
     path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress)
     return _result(problem, path, np.arange(theta0s.shape[0]), wall, theta0s, optimizer, gradient, known_noise,
@@ -176,3 +227,74 @@ def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", ste
                            progress)
     return [_result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
             for k, p in enumerate(problems)]
+
+
+# ---------------------------------------------------------------------- global phase + local fits
+
+
+@dataclasses.dataclass
+class GlobalPhase:
+    """The space-filling sample of the feasible set that `fit_global` evaluates before LM."""
+
+    thetas: np.ndarray
+    """Sample points (samples, P), unconstrained."""
+    losses: np.ndarray
+    """Loss at every point (inf where a solve failed)."""
+    chosen: np.ndarray
+    """Indices of the points the local fits started from, best first."""
+    wall_time: float
+    compile_time: float
+
+
+def fit_global(problem: Problem, guesses=(), *, samples: int = 256, best: int = 3, seed: int = 0,
+               origins=None, optimizer: str = "lm", steps: int = 40, progress=None, on_phase=None,
+               **kwargs) -> FitResult:
+    """A global phase, then local fits: the default way to fit from one poor guess.
+
+    1. The loss at `samples` points of a space-filling sample (`Parametrisation.sample`: a shifted
+       Halton sample of the feasible set, `seed` sets the shift), all in one vmapped solve
+       (`sample_losses`).
+    2. `fit` from every guess (unconstrained, (G, P)) and from the `best` points of the sample,
+       in lockstep; the lowest final loss wins.
+
+    **Arguments:** `problem`; `guesses` (G, P) unconstrained starts (the user's guess and explicit
+    starts, may be empty); `samples` (0: no global phase) and `best`; `origins`: names of the
+    guesses (default 'start 1', ...); `on_phase(name)`: called with 'global' and 'local' as each
+    phase begins (progress lines); the rest as for `fit`.
+
+    **Returns:** the `FitResult`, with `origins` and `global_phase` set.
+    """
+    guesses = np.asarray(guesses, dtype=float).reshape(-1, problem.param.size)
+    names = list(origins) if origins is not None else [f"start {i + 1}" for i in range(len(guesses))]
+    if len(names) != len(guesses):
+        raise ValueError(f"{len(names)} origins for {len(guesses)} guesses")
+    if not (isinstance(samples, int) and samples >= 0 and isinstance(best, int) and best >= 0):
+        raise ValueError(f"samples = {samples!r}, best = {best!r}: must be integers >= 0")
+    if samples and best > samples:
+        raise ValueError(f"best = {best}: more than the {samples} samples")
+    phase = None
+    starts = [guesses]
+    if samples and best:
+        if on_phase is not None:
+            on_phase("global")
+        t0 = time.perf_counter()
+        with CompileClock() as clock:
+            thetas = problem.param.sample(samples, seed)
+            losses = np.asarray(sample_losses(problem, jnp.asarray(thetas)))
+        losses = np.where(np.isfinite(losses), losses, np.inf)
+        chosen = np.argsort(losses, kind="stable")[:best]
+        phase = GlobalPhase(thetas, losses, chosen, time.perf_counter() - t0, clock.seconds)
+        starts.append(thetas[chosen])
+        names += [f"sample {int(i)}" for i in chosen]
+    theta0s = np.concatenate(starts)
+    if not len(theta0s):
+        raise ValueError("no starts: give a guess or explicit starts, or samples >= 1 and best >= 1")
+    if on_phase is not None:
+        on_phase("local")
+    res = fit(problem, theta0s, optimizer=optimizer, steps=steps, progress=progress, **kwargs)
+    res.origins = tuple(names)
+    res.global_phase = phase
+    if phase is not None:
+        res.wall_time += phase.wall_time
+        res.compile_time += phase.compile_time
+    return res

@@ -56,6 +56,8 @@ class Path:
     residuals: np.ndarray | None = None
     """Residuals at the last accepted iterate (starts, N), when the optimiser had them."""
     jacobian: np.ndarray | None = None
+    compile_time: float = 0.0
+    """Seconds spent tracing and compiling during the run (set by the caller's clock)."""
     """Jacobian at the last accepted iterate (starts, N, P), when the optimiser had it."""
 
 

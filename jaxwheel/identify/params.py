@@ -1,19 +1,29 @@
-"""Fitted parameters: the constraints hold by reparametrisation, never by clipping.
+"""Fitted parameters: every iterate stays in the feasible set by reparametrisation.
 
-The optimiser works on an unconstrained vector theta; `Parametrisation.physical`
-maps it to the parameters in physical units:
+The feasible set is a box [lo, hi] per fitted parameter (`[fit.bounds]`, or
+`DEFAULT_BOUNDS`) intersected with the constraints between parameters:
 
-    mu_A          = exp(a)                                (or mu_S / ratio when mu_S is fixed)
-    mu_S          = mu_A * (lo + (hi - lo) * sigmoid(b))  (mu_S / mu_A in the user range [lo, hi])
-    sAdhesion     = exp(c)                                (or sSlide * sigmoid(c) when sSlide is fixed)
-    sSlide        = sAdhesion + exp(d)                    (sAdhesion < sSlide)
-    vAdhesion_min = exp(e)                                (or vSlide_min * sigmoid(e) when vSlide_min is fixed)
-    vSlide_min    = vAdhesion_min + exp(f)                (vAdhesion_min < vSlide_min)
-    radius, c_z, d_z, m, I_axis, I_long = exp(.)          (positivity)
+    mu_S_ratio[0] * mu_A <= mu_S <= mu_S_ratio[1] * mu_A
+    sAdhesion * (1 + GAP) <= sSlide,   vAdhesion_min * (1 + GAP) <= vSlide_min
 
-so every iterate of every optimiser is a valid wheel. A parameter that is not
-fitted keeps the value of the base wheel, and the constraints are taken
-relative to it.
+The optimiser works on an unconstrained vector theta. Parameter k lies in an
+interval [L_k, U_k]: its box, narrowed by the constraint against its partner
+(a fixed partner's value, or the partner fitted before it: mu_A before mu_S,
+sAdhesion before sSlide, vAdhesion_min before vSlide_min; the partner fitted
+first has its box narrowed to the values for which the second one has room).
+In log space it is
+
+    log p_k = log L_k + (log U_k - log L_k) * u_k,   u_k = (1 + sin theta_k) / 2
+
+(MINUIT's transformation for bounded parameters). Why not exp, logit and
+log-differences, as before: those saturate inside the feasible set (a flat slip
+curve, mu_S -> mu_A and sSlide -> sAdhesion, sent the logit to 14 and
+log(sSlide - sAdhesion) to -7, where their Jacobian columns vanish and
+Levenberg-Marquardt cannot leave). The sine is periodic: its derivative vanishes
+only on the box's faces, and a step of order one crosses any face back into the
+box instead of creeping toward it. The unit coordinates u cover the feasible
+set once, so a space-filling sample of the unit cube (`halton`) is a
+space-filling sample of the feasible set (`Parametrisation.sample`).
 """
 
 import dataclasses
@@ -26,12 +36,29 @@ import numpy as np
 
 from ..wheel import SlippingWheel
 
+# The single place where the fittable parameter paths are listed: when
+# jaxwheel/parameters.py's registry lands, JOINT_PARAMETERS, BODY_PARAMETERS and
+# DEFAULT_BOUNDS come from it here.
 JOINT_PARAMETERS = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min", "radius", "c_z", "d_z")
 BODY_PARAMETERS = ("m", "I_axis", "I_long")
 FITTABLE = JOINT_PARAMETERS + BODY_PARAMETERS
 """Parameters that can be fitted, in the order they are reported."""
 
-_PAIRS = (("sAdhesion", "sSlide"), ("vAdhesion_min", "vSlide_min"))
+DEFAULT_BOUNDS = {"mu_A": (0.1, 2.0), "mu_S": (0.05, 2.0), "sAdhesion": (0.005, 0.5), "sSlide": (0.01, 1.0),
+                  "vAdhesion_min": (0.005, 0.5), "vSlide_min": (0.01, 1.0)}
+"""Feasible box of the slip-law parameters when `[fit.bounds]` does not give one: friction
+coefficients of tires on roads (0.1 .. 2), slip thresholds as fractions of the rolling speed
+and minimum threshold speeds in m/s. Other parameters: a factor `DEFAULT_FACTOR` around the
+base wheel's value."""
+DEFAULT_FACTOR = 2.0
+GAP = 1e-3
+"""sSlide >= (1 + GAP) sAdhesion (and likewise the minimum speeds): the wheel requires
+sSlide > sAdhesion strictly."""
+START_MARGIN = 1e-3
+"""Starts are kept this far (in unit coordinates) inside the box's faces, where the
+transformation's derivative vanishes."""
+
+_PAIRS = (("mu_A", "mu_S"), ("sAdhesion", "sSlide"), ("vAdhesion_min", "vSlide_min"))
 
 
 def base_values(wheel: SlippingWheel) -> dict[str, float]:
@@ -39,6 +66,30 @@ def base_values(wheel: SlippingWheel) -> dict[str, float]:
     out = {k: float(np.asarray(getattr(wheel.joint, k))) for k in JOINT_PARAMETERS}
     out.update({k: float(np.asarray(getattr(wheel.body, k))) for k in BODY_PARAMETERS})
     return out
+
+
+def halton(n: int, d: int, seed: int = 0) -> np.ndarray:
+    """n points of the d-dimensional Halton sequence in [0, 1)^d (radical inverses in the first
+    d primes), randomly shifted modulo 1 by `seed` (a Cranley-Patterson rotation: every seed gives
+    an equally space-filling sample)."""
+    primes, k = [], 2
+    while len(primes) < d:
+        if all(k % p for p in primes):
+            primes.append(k)
+        k += 1
+    out = np.zeros((n, d))
+    for j, b in enumerate(primes):
+        i = np.arange(1, n + 1)
+        f = 1.0 / b
+        while np.any(i > 0):
+            out[:, j] += f * (i % b)
+            i //= b
+            f /= b
+    return (out + np.random.default_rng(seed).random(d)) % 1.0
+
+
+def _fmt(x):
+    return f"{x:.6g}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,14 +102,17 @@ class Parametrisation:
     - `fixed`: values of every fittable parameter (the base wheel's); used for
       the ones not fitted, and for the constraints that involve them.
     - `mu_S_ratio`: (lo, hi), the allowed range of mu_S / mu_A, 0 <= lo < hi.
+    - `bounds`: {name: (lo, hi)}, 0 < lo < hi, the feasible box of fitted parameters
+      (`DEFAULT_BOUNDS` or a factor `DEFAULT_FACTOR` around `fixed` for the others).
     """
 
     names: tuple[str, ...]
     fixed: dict
     mu_S_ratio: tuple[float, float] = (0.2, 1.0)
+    bounds: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
-        # hashable (a static field of jitted problems): the fixed values become sorted pairs
+        # hashable (a static field of jitted problems): dicts become sorted pairs
         object.__setattr__(self, "names", tuple(self.names))
         object.__setattr__(self, "mu_S_ratio", tuple(float(x) for x in self.mu_S_ratio))
         items = self.fixed.items() if isinstance(self.fixed, dict) else self.fixed
@@ -71,38 +125,96 @@ class Parametrisation:
         lo, hi = self.mu_S_ratio
         if not (0.0 <= lo < hi):
             raise ValueError(f"mu_S_ratio = {list(self.mu_S_ratio)}: need 0 <= lo < hi")
+        given = dict(self.bounds.items() if isinstance(self.bounds, dict) else self.bounds)
+        for k, v in given.items():
+            if k not in self.names:
+                raise ValueError(f"bounds for {k!r}, which is not fitted (fitted: {', '.join(self.names)})")
+            if not (len(v) == 2 and 0 < float(v[0]) < float(v[1]) and np.isfinite(float(v[1]))):
+                raise ValueError(f"bounds {k} = {list(v)}: must be [lo, hi] with 0 < lo < hi")
+        fixed = dict(self.fixed)
+        box = {}
+        for n in self.names:
+            if n in given:
+                box[n] = (float(given[n][0]), float(given[n][1]))
+            elif n in DEFAULT_BOUNDS:
+                box[n] = DEFAULT_BOUNDS[n]
+            else:
+                box[n] = (fixed[n] / DEFAULT_FACTOR, fixed[n] * DEFAULT_FACTOR)
+        object.__setattr__(self, "bounds", tuple((n, box[n]) for n in self.names))
+        self._check_room()
 
+    # ------------------------------------------------------------------ the feasible set
     @property
     def fixed_values(self) -> dict:
         return dict(self.fixed)
 
     @property
+    def box(self) -> dict:
+        """{name: (lo, hi)} of the fitted parameters, as given or defaulted."""
+        return dict(self.bounds)
+
+    @property
     def size(self) -> int:
         return len(self.names)
 
+    def _limits(self, n, values, xp):
+        """(L, U) of parameter n given the values of the parameters before it (fitted or fixed)."""
+        lo, hi = self.box[n]
+        r_lo, r_hi = self.mu_S_ratio
+        fit = set(self.names)
+        f = self.fixed_values
+        mx, mn = (xp.maximum, xp.minimum) if xp is jnp else (max, min)
+        if n == "mu_A":
+            # the first of its pair: room for mu_S (fitted: its box, else its value) above r_lo mu_A, below r_hi mu_A
+            s_lo, s_hi = self.box["mu_S"] if "mu_S" in fit else (f["mu_S"], f["mu_S"])
+            lo = max(lo, s_lo / r_hi)
+            hi = min(hi, s_hi / r_lo) if r_lo > 0 else hi
+        elif n == "mu_S":
+            a = values["mu_A"] if "mu_A" in fit else f["mu_A"]
+            lo, hi = mx(lo, r_lo * a), mn(hi, r_hi * a)
+        for small, large in _PAIRS[1:]:
+            if n == small:
+                l_hi = self.box[large][1] if large in fit else f[large]
+                hi = min(hi, l_hi / (1 + GAP))
+            elif n == large:
+                a = values[small] if small in fit else f[small]
+                lo = mx(lo, a * (1 + GAP))
+        return lo, hi
+
+    def _check_room(self):
+        """The feasible set is not empty: every parameter has room whatever its partner's value."""
+        fit = set(self.names)
+        r_lo, r_hi = self.mu_S_ratio
+        f = self.fixed_values
+        for n in self.names:
+            lo, hi = self.box[n]
+            if n in ("mu_A", "sAdhesion", "vAdhesion_min"):
+                L, U = self._limits(n, {}, np)
+                if not L < U:
+                    partner = dict(_PAIRS)[n]
+                    what = (f"[fit.bounds] {partner} = {list(self.box[partner])}" if partner in fit
+                            else f"{partner} = {_fmt(f[partner])}")
+                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if n == "mu_A"
+                            else f"{n} < {partner}")
+                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies {rule}")
+            elif n in ("mu_S", "sSlide", "vSlide_min") and dict((b, a) for a, b in _PAIRS)[n] not in fit:
+                partner = dict((b, a) for a, b in _PAIRS)[n]
+                L, U = self._limits(n, {}, np)
+                if not L < U:
+                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if n == "mu_S"
+                            else f"{partner} < {n}")
+                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {partner} = {_fmt(f[partner])}: "
+                                     f"no value satisfies {rule}")
+
+    # ------------------------------------------------------------------ maps
     def physical(self, theta) -> dict:
         """{name: value} of the fitted parameters (traceable; theta has shape (size,))."""
-        u = {n: theta[i] for i, n in enumerate(self.names)}
-        lo, hi = self.mu_S_ratio
         p = {}
-        fit = lambda n: n in u
-        val = lambda n: p[n] if n in p else self.fixed_values[n]
-        if fit("mu_A"):
-            if fit("mu_S"):
-                p["mu_A"] = jnp.exp(u["mu_A"])
-            else:
-                p["mu_A"] = self.fixed_values["mu_S"] / (lo + (hi - lo) * jax.nn.sigmoid(u["mu_A"]))
-        if fit("mu_S"):
-            p["mu_S"] = val("mu_A") * (lo + (hi - lo) * jax.nn.sigmoid(u["mu_S"]))
-        for small, large in _PAIRS:
-            if fit(small):
-                p[small] = jnp.exp(u[small]) if fit(large) else self.fixed_values[large] * jax.nn.sigmoid(u[small])
-            if fit(large):
-                p[large] = val(small) + jnp.exp(u[large])
-        for n in ("radius", "c_z", "d_z") + BODY_PARAMETERS:
-            if fit(n):
-                p[n] = jnp.exp(u[n])
-        return {n: p[n] for n in self.names}
+        for i, n in enumerate(self.names):
+            L, U = self._limits(n, p, jnp)
+            u = 0.5 * (1.0 + jnp.sin(theta[i]))
+            p[n] = jnp.exp(jnp.log(L) + (jnp.log(U) - jnp.log(L)) * u)
+        return p
 
     def physical_vector(self, theta):
         p = self.physical(theta)
@@ -117,77 +229,72 @@ class Parametrisation:
         """d physical / d theta (size, size) at theta, compiled."""
         return np.asarray(_physical_jacobian(self, jnp.asarray(theta, dtype=float)))
 
-    def unconstrained(self, values: dict) -> np.ndarray:
-        """theta from physical values of the fitted parameters (ValueError when they break a constraint)."""
-        lo, hi = self.mu_S_ratio
+    def unit(self, thetas) -> np.ndarray:
+        """Unit coordinates u = (1 + sin theta) / 2 in [0, 1]: 0 and 1 are the faces of the feasible set."""
+        return 0.5 * (1.0 + np.sin(np.asarray(thetas, float)))
+
+    def violation(self, values: dict) -> str | None:
+        """None when the physical values of the fitted parameters are feasible, else the first
+        broken constraint in words (naming the parameter and its bound)."""
         v = {n: float(values[n]) for n in self.names}
-        full = {**self.fixed_values, **v}
-        where = lambda n: n in v
+        r_lo, r_hi = self.mu_S_ratio
+        f = {**self.fixed_values, **v}
+        for n in self.names:
+            if not np.isfinite(v[n]) or v[n] <= 0:
+                return f"{n} = {_fmt(v[n])} must be > 0"
+            lo, hi = self.box[n]
+            if not lo <= v[n] <= hi:
+                return f"{n} = {_fmt(v[n])} is outside its bounds [{_fmt(lo)}, {_fmt(hi)}]"
+        if "mu_A" in v or "mu_S" in v:
+            if not r_lo * f["mu_A"] <= f["mu_S"] <= r_hi * f["mu_A"]:
+                return (f"mu_S = {_fmt(f['mu_S'])}, mu_A = {_fmt(f['mu_A'])} break {r_lo:g} mu_A <= mu_S <= "
+                        f"{r_hi:g} mu_A (mu_S_ratio)")
+        for small, large in _PAIRS[1:]:
+            if (small in v or large in v) and not f[large] >= f[small] * (1 + GAP) * (1 - 1e-12):
+                return f"{small} = {_fmt(f[small])}, {large} = {_fmt(f[large])} break {small} < {large}"
+        for n in self.names:  # the narrowed box of the first of a pair (room for the second)
+            L, U = self._limits(n, v, np)
+            if not L * (1 - 1e-12) <= v[n] <= U * (1 + 1e-12):
+                return (f"{n} = {_fmt(v[n])} is outside [{_fmt(L)}, {_fmt(U)}], the values of its bounds that "
+                        f"leave its partner room within the partner's bounds")
+        return None
 
-        def logit(x, n):
-            if not 0.0 < x < 1.0:
-                raise ValueError(f"{n} = {v[n]:.6g} breaks a constraint (see jaxwheel.identify.params)")
-            return float(np.log(x) - np.log1p(-x))
-
-        def log(x, n):
-            if not x > 0:
-                raise ValueError(f"{n} = {v[n]:.6g} breaks a constraint: must be > 0"
-                                 + (" (and above its lower partner)" if n in ("sSlide", "vSlide_min") else ""))
-            return float(np.log(x))
-
-        t = {}
-        if where("mu_A"):
-            t["mu_A"] = log(v["mu_A"], "mu_A") if where("mu_S") else logit(
-                (full["mu_S"] / v["mu_A"] - lo) / (hi - lo), "mu_A")
-        if where("mu_S"):
-            t["mu_S"] = logit((v["mu_S"] / full["mu_A"] - lo) / (hi - lo), "mu_S")
-        for small, large in _PAIRS:
-            if where(small):
-                t[small] = log(v[small], small) if where(large) else logit(v[small] / full[large], small)
-            if where(large):
-                t[large] = log(v[large] - full[small], large)
-        for n in ("radius", "c_z", "d_z") + BODY_PARAMETERS:
-            if where(n):
-                t[n] = log(v[n], n)
-        return np.array([t[n] for n in self.names])
+    def unconstrained(self, values: dict, margin: float = 0.0) -> np.ndarray:
+        """theta from physical values of the fitted parameters (ValueError naming the constraint when
+        they break one). `margin`: unit coordinates are moved at least this far inside the faces."""
+        why = self.violation(values)
+        if why is not None:
+            raise ValueError(f"breaks a constraint: {why}")
+        v = {n: float(values[n]) for n in self.names}
+        th = []
+        for n in self.names:
+            L, U = self._limits(n, v, np)
+            u = float(np.clip((np.log(v[n]) - np.log(L)) / (np.log(U) - np.log(L)), margin, 1.0 - margin))
+            th.append(float(np.arcsin(2.0 * u - 1.0)))
+        return np.array(th)
 
     def feasible(self, values: dict) -> bool:
-        try:
-            self.unconstrained(values)
-        except ValueError:
-            return False
-        return True
+        return self.violation(values) is None
 
     def constraint_violation(self, values: dict) -> float:
-        """max(0, worst violation) of every constraint for physical values (for tests and checks)."""
+        """max(0, worst violation) of the constraints between parameters and of positivity, for
+        physical values (arrays allowed; for tests and checks)."""
         lo, hi = self.mu_S_ratio
         f = {**self.fixed_values, **{k: np.asarray(v, float) for k, v in values.items()}}
         checks = [-f[n] for n in FITTABLE if n in values]
         checks += [f["sAdhesion"] - f["sSlide"], f["vAdhesion_min"] - f["vSlide_min"]]
         if "mu_S" in values or "mu_A" in values:
             checks += [lo * f["mu_A"] - f["mu_S"], f["mu_S"] - hi * f["mu_A"]]
+        for n in values:
+            if n in self.box:
+                checks += [self.box[n][0] - f[n], f[n] - self.box[n][1]]
         return float(max(0.0, max(np.max(c) for c in checks)))
 
-    def sample_starts(self, centre: dict, bounds: dict, n: int, seed: int) -> np.ndarray:
-        """n feasible starts (n, size): log-uniform in `bounds` {name: (lo, hi)}, or within
-        a factor 1.5 of `centre` for parameters without bounds; the first start is `centre`
-        when it is feasible. Infeasible draws (e.g. sSlide below sAdhesion) are redrawn."""
-        rng = np.random.default_rng(seed)
-        out = []
-        if self.feasible(centre):
-            out.append(self.unconstrained(centre))
-        tries = 0
-        while len(out) < n:
-            tries += 1
-            if tries > 1000 * n:
-                raise ValueError(f"could not draw {n} feasible starts within the bounds {bounds}")
-            draw = {}
-            for k in self.names:
-                lo, hi = bounds.get(k, (centre[k] / 1.5, centre[k] * 1.5))
-                draw[k] = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
-            if self.feasible(draw):
-                out.append(self.unconstrained(draw))
-        return np.stack(out[:n])
+    def sample(self, n: int, seed: int = 0) -> np.ndarray:
+        """theta (n, size) of a space-filling sample of the feasible set: a shifted Halton sample
+        of the unit coordinates (kept `START_MARGIN` inside the faces)."""
+        u = np.clip(halton(n, self.size, seed), START_MARGIN, 1.0 - START_MARGIN)
+        return np.arcsin(2.0 * u - 1.0)
 
 
 @functools.partial(jax.jit, static_argnums=0)

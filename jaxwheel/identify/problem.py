@@ -16,6 +16,7 @@ from ..torque import ConstantTorque, PiecewiseLinearTorque
 from ..wheel import SlippingWheel
 from .data import Run
 from .observe import observe
+from .curves import steady_f_long
 from .params import Parametrisation, apply
 
 _FAILED = 1e6
@@ -38,15 +39,17 @@ def torque_table(tau, t_end: float, n: int):
 
 
 class Problem(eqx.Module):
-    """The weighted least-squares problem of fitting `param` to `runs`.
+    """The weighted least-squares problem of fitting `param` to time-series `runs` and
+    steady-state slip-curve tables (`curves`), jointly.
 
     Build it with `Problem.build`. Its arrays (data, weights, initial states,
-    torques, base wheel) are pytree leaves, its structure (signals, parameter
-    names, solver settings) static fields, so problems of the same shapes share
+    torques, operating points, base wheel) are pytree leaves, its structure (signals,
+    parameter names, solver settings) static fields, so problems of the same shapes share
     compiled code: refitting other data or other noise does not recompile.
 
-    Residual vector: sqrt(w_s) * (model - data) for every run, signal and sample,
-    zero where the data are missing (NaN) or padded. Loss: 0.5 * sum of squares.
+    Residual vector: sqrt(w_s) * (model - data) for every run, signal and sample, then for
+    every slip-curve row and measured column; zero where the data are missing (NaN) or
+    padded. Loss: 0.5 * sum of squares.
     """
 
     wheel: SlippingWheel
@@ -58,9 +61,21 @@ class Problem(eqx.Module):
     sqrtw: jax.Array
     """(runs, signals, samples) square-root weights (0 where missing or padded)."""
     state0: object
-    """Initial `WheelState` per run (leading run axis)."""
-    tau: PiecewiseLinearTorque
-    """Torque table per run (leading run axis)."""
+    """Initial `WheelState` per run (leading run axis); None without runs."""
+    tau: PiecewiseLinearTorque | None
+    """Torque table per run (leading run axis); None without runs."""
+    curve_v: jax.Array
+    """(K,) slip velocity v_slip_long of every slip-curve entry (row x measured column) [m/s]."""
+    curve_w: jax.Array
+    """(K,) rolling rate of every entry [rad/s]."""
+    curve_fn: jax.Array
+    """(K,) normal force of every entry [N]."""
+    curve_mu: jax.Array
+    """(K,) 1 where the entry measures mu = f_long / f_n, 0 where it measures f_long."""
+    curve_meas: jax.Array
+    """(K,) measured values (0 where missing)."""
+    curve_sqrtw: jax.Array
+    """(K,) square-root weights (0 where missing)."""
     param: Parametrisation = eqx.field(static=True)
     signals: tuple = eqx.field(static=True)
     rtol: float = eqx.field(static=True)
@@ -68,18 +83,20 @@ class Problem(eqx.Module):
     max_steps: int = eqx.field(static=True)
 
     @classmethod
-    def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *,
+    def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),
               rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 65536) -> "Problem":
-        """**Arguments:** the base `wheel`, the `runs` fitted jointly with one parameter set,
+        """**Arguments:** the base `wheel`, the time-series `runs` and the slip-curve tables
+        `curves` (`jaxwheel.identify.curves.SlipCurve`) fitted jointly with one parameter set,
         the `Parametrisation` of the fitted parameters, and ODE solver settings."""
-        if not runs:
+        runs, curves = list(runs), list(curves)
+        if not runs and not curves:
             raise ValueError("no runs to fit")
         signals = tuple(dict.fromkeys(s for r in runs for s in r.signals))
         grids = []
         for r in runs:
             t = r.sample_times()
             grids.append(np.concatenate([[r.t_initial], t[t > r.t_initial]]))
-        L = max(g.size for g in grids)
+        L = max([g.size for g in grids] or [2])
         nR, nS = len(runs), len(signals)
         ts = np.empty((nR, L))
         meas = np.zeros((nR, nS, L))
@@ -97,29 +114,49 @@ class Problem(eqx.Module):
                 meas[i, j, idx[ok]] = v[ok]
                 sqrtw[i, j, idx[ok]] = np.sqrt(r.weight(s))
                 count += int(ok.sum())
+        cv, cw, cfn, cmu, cmeas, csqrtw = ([] for _ in range(6))
+        for c in curves:
+            for s in c.signals:
+                v = np.asarray(c.values[s], float)
+                ok = np.isfinite(v)
+                cv.append(c.v_slip_long), cw.append(c.w_roll), cfn.append(c.f_n)
+                cmu.append(np.full(v.size, 1.0 if s == "mu" else 0.0))
+                cmeas.append(np.where(ok, v, 0.0)), csqrtw.append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
+                count += int(ok.sum())
         if count <= param.size:
             raise ValueError(f"{count} measured samples for {param.size} parameters: not enough data")
-        M = max(np.size(getattr(r.tau, "times", np.zeros(2))) for r in runs)
-        tabs = [torque_table(r.tau, float(g[-1]), max(M, 2)) for r, g in zip(runs, grids)]
-        tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
-        states = [initial_state(wheel, **r.initial) for r in runs]
-        state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
-        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, param, signals,
-                   float(rtol), float(atol), int(max_steps))
+        flat = lambda parts: jnp.asarray(np.concatenate(parts) if parts else np.zeros(0))
+        if runs:
+            M = max(np.size(getattr(r.tau, "times", np.zeros(2))) for r in runs)
+            tabs = [torque_table(r.tau, float(g[-1]), max(M, 2)) for r, g in zip(runs, grids)]
+            tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
+            states = [initial_state(wheel, **r.initial) for r in runs]
+            state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
+        else:
+            tau = state0 = None
+        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, flat(cv), flat(cw),
+                   flat(cfn), flat(cmu), flat(cmeas), flat(csqrtw), param, signals, float(rtol), float(atol),
+                   int(max_steps))
 
     @property
     def n_residuals(self) -> int:
         """Measured samples in the loss (nonzero weights) of one data set. Not a field: problems
         that differ only in their data, or in which samples are missing, share compiled code."""
-        w = np.asarray(self.sqrtw)
-        return int(np.count_nonzero(w[0] if w.ndim == 4 else w))
+        w, c = np.asarray(self.sqrtw), np.asarray(self.curve_sqrtw)
+        return int(np.count_nonzero(w[0] if w.ndim == 4 else w) + np.count_nonzero(c[0] if c.ndim == 2 else c))
+
+    @property
+    def n_runs(self) -> int:
+        return int(self.ts.shape[0])
 
     def wheel_at(self, theta) -> SlippingWheel:
         return apply(self.wheel, self.param.physical(theta))
 
     def predict(self, theta, mode: str = "reverse"):
-        """(model signals (runs, signals, samples), ok (runs,))."""
+        """(model signals (runs, signals, samples), ok (runs,)) of the time-series runs."""
         wheel = self.wheel_at(theta)
+        if self.n_runs == 0:
+            return jnp.zeros(self.meas.shape), jnp.ones(0, bool)
 
         def one(state0, ts, times, values):
             w = eqx.tree_at(lambda w: w.tau, wheel, PiecewiseLinearTorque(times, values))
@@ -128,11 +165,24 @@ class Problem(eqx.Module):
 
         return jax.vmap(one)(self.state0, self.ts, self.tau.times, self.tau.values)
 
+    def predict_curves(self, theta):
+        """(K,) model values of the slip-curve entries (f_long, or mu where `curve_mu`)."""
+        j = self.wheel_at(theta).joint
+        joint = {k: getattr(j, k) for k in ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min",
+                                             "radius", "v_small")}
+        f = steady_f_long(joint, self.curve_v, self.curve_w, self.curve_fn)
+        return jnp.where(self.curve_mu > 0, f / self.curve_fn, f)
+
     def residuals(self, theta, mode: str = "reverse"):
-        pred, ok = self.predict(theta, mode)
-        r = self.sqrtw * (pred - self.meas)
-        r = jnp.where(ok[:, None, None], r, _FAILED * self.sqrtw)
-        return r.reshape(-1)
+        parts = []
+        if self.n_runs:
+            pred, ok = self.predict(theta, mode)
+            r = self.sqrtw * (pred - self.meas)
+            r = jnp.where(ok[:, None, None], r, _FAILED * self.sqrtw)
+            parts.append(r.reshape(-1))
+        if self.curve_v.size:
+            parts.append(self.curve_sqrtw * (self.predict_curves(theta) - self.curve_meas))
+        return jnp.concatenate(parts)
 
     def loss(self, theta, mode: str = "reverse"):
         r = self.residuals(theta, mode)
@@ -169,48 +219,68 @@ def loss_and_grad(problem: Problem, theta):
 # each is compiled once per problem shape and number of starts, whatever the optimiser.
 
 
+_DATA = lambda q: (q.meas, q.sqrtw, q.curve_meas, q.curve_sqrtw)
+"""The data leaves of a problem: what `stack_data` stacks and `per_start` tiles."""
+
+
 def stack_data(problems: list[Problem]) -> Problem:
     """One problem whose data (measurements and weights) carry a leading axis, one entry per
     problem: the problems must differ in their data only (same runs, signals, grids, wheel)."""
     first = problems[0]
     # everything but the data: array leaves and structure (static fields: signals, parameters, solver)
-    rest = lambda p: jax.tree_util.tree_flatten(eqx.tree_at(lambda q: (q.meas, q.sqrtw), p, (0.0, 0.0)))
+    rest = lambda p: jax.tree_util.tree_flatten(eqx.tree_at(_DATA, p, (0.0,) * 4))
     leaves0, tree0 = rest(first)
     for k, p in enumerate(problems[1:], 1):
         leaves, tree = rest(p)
-        if tree != tree0 or p.meas.shape != first.meas.shape or not all(
+        if tree != tree0 or any(a.shape != b.shape for a, b in zip(_DATA(p), _DATA(first))) or not all(
                 np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, leaves0)):
             raise ValueError(f"stack_data: problem {k} differs from problem 0 in more than its data "
                              "(measurements and weights)")
-    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), first,
-                       (jnp.stack([p.meas for p in problems]), jnp.stack([p.sqrtw for p in problems])))
+    return eqx.tree_at(_DATA, first, tuple(jnp.stack(d) for d in zip(*(_DATA(p) for p in problems))))
+
+
+def n_data_sets(problem: Problem) -> int | None:
+    """The number of stacked data sets (`stack_data`, `per_start`), None for a single one."""
+    return None if problem.curve_meas.ndim == 1 else int(problem.curve_meas.shape[0])
 
 
 def per_start(problem: Problem, starts: int) -> Problem:
     """The problem with one copy of its data per start (unchanged when it has them already)."""
-    if problem.meas.ndim == 4:
-        if problem.meas.shape[0] != starts:
-            raise ValueError(f"the problem holds {problem.meas.shape[0]} data sets, but {starts} starts were given")
+    n = n_data_sets(problem)
+    if n is not None:
+        if n != starts:
+            raise ValueError(f"the problem holds {n} data sets, but {starts} starts were given")
         return problem
     tile = lambda a: jnp.broadcast_to(a, (starts,) + a.shape)
-    return eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (tile(problem.meas), tile(problem.sqrtw)))
+    return eqx.tree_at(_DATA, problem, tuple(tile(d) for d in _DATA(problem)))
 
 
 def _each(problem, fn, thetas):
-    def one(th, meas, sqrtw):
-        return fn(eqx.tree_at(lambda q: (q.meas, q.sqrtw), problem, (meas, sqrtw)), th)
+    def one(th, data):
+        return fn(eqx.tree_at(_DATA, problem, data), th)
 
-    return jax.vmap(one)(thetas, problem.meas, problem.sqrtw)
+    return jax.vmap(one)(thetas, _DATA(problem))
 
 
 @eqx.filter_jit
+@eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/test_identify.py)
 def linearise_starts(problem, thetas):
+    """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start: all runs of all
+    starts in one vmapped solve (`problem` with one data set per start, `per_start`)."""
     def fn(pb, th):
         both = lambda t: (lambda r: (r, r))(pb.residuals(t, "forward"))
         J, r = jax.jacfwd(both, has_aux=True)(th)
         return r, J
 
     return _each(problem, fn, thetas)
+
+
+@eqx.filter_jit
+@eqx.debug.assert_max_traces(max_traces=None)
+def sample_losses(problem, thetas):
+    """Loss (N,) at many parameter vectors (N, P) on one data set: the global phase's batch, every
+    run of every point in one vmapped forward solve (no derivatives)."""
+    return jax.vmap(lambda th: problem.loss(th, "forward"))(thetas)
 
 
 @eqx.filter_jit

@@ -8,7 +8,8 @@ import jax
 import numpy as np
 
 from .config import FitConfig
-from .fit import FitResult, fit
+from .fit import FitResult, fit_global
+from .params import START_MARGIN
 from .problem import Problem, predict
 
 
@@ -39,13 +40,46 @@ class _Progress:
             self.bar.close()
 
 
-def run_fit(cfg: FitConfig, *, progress: bool = True) -> tuple[Problem, FitResult]:
-    problem = Problem.build(cfg.wheel, cfg.runs, cfg.param, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
-    theta0s = cfg.param.sample_starts(cfg.start, cfg.bounds, cfg.starts, cfg.seed)
+def start_thetas(cfg: FitConfig) -> tuple[np.ndarray, list[str]]:
+    """The unconstrained starts of a config (the guess, then the explicit starts) and their names."""
+    values, names = [], []
+    if cfg.start is not None:
+        values.append(cfg.start), names.append("guess")
+    for i, st in enumerate(cfg.starts, 1):
+        values.append(st), names.append(f"start {i}")
+    th = [cfg.param.unconstrained(v, margin=START_MARGIN) for v in values]
+    return np.array(th).reshape(-1, cfg.param.size), names
+
+
+def build_problem(cfg: FitConfig) -> Problem:
+    return Problem.build(cfg.wheel, cfg.runs, cfg.param, curves=cfg.curves, rtol=cfg.rtol, atol=cfg.atol,
+                         max_steps=cfg.max_steps)
+
+
+def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem, FitResult]:
+    """The fit of a config: the global phase (when `global_samples` and `global_best`), then the
+    optimiser from the guess, the explicit starts and the best sample points. `say(text)`:
+    progress lines (None: silent)."""
+    problem = build_problem(cfg)
+    theta0s, names = start_thetas(cfg)
     bar = _Progress(cfg.steps, progress)
+    samples = cfg.global_samples if cfg.global_best else 0
+
+    def on_phase(name):
+        if say is None:
+            return
+        if name == "global":
+            say(f"  global phase: the loss at {samples} points of the feasible set (compiling the batched "
+                "solve on first use) ...")
+        else:
+            n = len(theta0s) + (cfg.global_best if samples else 0)
+            say(f"  local fits: {cfg.optimizer} from {n} start(s) (compiling residuals and Jacobian on first use) ...")
+
     try:
-        result = fit(problem, theta0s, optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
-                     gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max, progress=bar if progress else None)
+        result = fit_global(problem, theta0s, origins=names, samples=samples, best=cfg.global_best, seed=cfg.seed,
+                            optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
+                            gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
+                            progress=bar if progress else None, on_phase=on_phase)
     finally:
         bar.close()
     return problem, result
@@ -70,6 +104,8 @@ def table(result: FitResult, truth: dict | None = None) -> str:
 
 def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
     u = result.uncertainty
+    names = result.names
+    gp = result.global_phase
     return {
         "optimizer": result.optimizer,
         "starts": int(len(result.losses)),
@@ -82,8 +118,26 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
         "evaluations": result.evaluations,
         "gradient": result.gradient,
         "wall_time_s": result.wall_time,
+        "compile_time_s": result.compile_time,
+        "run_time_s": result.wall_time - result.compile_time,
         "n_residuals": problem.n_residuals,
         "sigma2": None if u is None else u.sigma2,
+        "every_start": [
+            {"origin": result.origins[k] if result.origins else f"start {k + 1}",
+             "initial": dict(zip(names, result.starts_all[k].tolist())),
+             "fitted": dict(zip(names, result.fitted_all[k].tolist())),
+             "loss": float(result.losses[k]),
+             "iterations": None if result.iterations is None else int(result.iterations[k]),
+             "agrees_with_best": bool(k in _agreeing(result))}
+            for k in range(len(result.losses))
+        ],
+        "global_phase": None if gp is None else {
+            "samples": int(len(gp.losses)), "seed": cfg.seed, "wall_time_s": gp.wall_time,
+            "compile_time_s": gp.compile_time,
+            "best_losses": gp.losses[gp.chosen].tolist(),
+            "best_points": [dict(zip(names, v)) for v in cfg.param.physical_many(gp.thetas[gp.chosen]).tolist()],
+        },
+        "bounds": {n: list(cfg.param.box[n]) for n in names},
         "parameters": {
             n: {
                 "start": result.start[n],
@@ -93,11 +147,16 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
                 "identifiable": None if u is None else bool(u.identifiable[k]),
                 "reason": None if u is None else u.reasons[k],
             }
-            for k, n in enumerate(result.names)
+            for k, n in enumerate(names)
         },
         "correlation": None if u is None else u.corr.tolist(),
         "relative_singular_values": None if u is None else u.singular_values.tolist(),
     }
+
+
+def _agreeing(result: FitResult) -> set:
+    """Indices of the starts that reached the best loss (as `FitResult.agree` counts them)."""
+    return set(np.flatnonzero(result.agreeing).tolist()) if result.agreeing is not None else {result.best}
 
 
 def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, *, plots: bool = True) -> list:
@@ -144,22 +203,50 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
     return files
 
 
+def summary(result: FitResult) -> list[str]:
+    """The summary lines: best loss, how many starts reached it (a warning when only one did), times."""
+    n = len(result.losses)
+    lines = [f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
+             f"{result.agree} of {n} starts reached it"]
+    if result.agree == 1 and n > 1:
+        lines.append("  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
+                     "([fit] global_best, global_samples or starts) and check that more of them agree")
+    gp = result.global_phase
+    run = result.wall_time - result.compile_time
+    lines.append(f"  time: {result.wall_time:.1f} s = compile {result.compile_time:.1f} s + run {run:.1f} s"
+                 + (f" (global phase {gp.wall_time - gp.compile_time:.1f} s of it, {len(gp.losses)} points; "
+                    f"local fits {run - gp.wall_time + gp.compile_time:.1f} s, {int(np.max(result.iterations))} iterations)"
+                    if gp is not None else ""))
+    return lines
+
+
 def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True) -> int:
     from .config import load_fit_config
 
     cfg = load_fit_config(config_path)
     n_data = sum(int(np.isfinite(r.values(s)).sum()) for r in cfg.runs for s in r.signals)
-    print(f"jaxwheel fit {config_path}")
+    n_data += sum(int(np.isfinite(np.asarray(c.values[s], float)).sum()) for c in cfg.curves for s in c.signals)
+    say = lambda text: print(text, flush=True)
+    say(f"jaxwheel fit {config_path}")
     if cfg.description:
-        print(f"  {cfg.description}")
-    print(f"  fitting {', '.join(cfg.param.names)} to {len(cfg.runs)} run(s), {n_data} samples; "
-          f"{cfg.optimizer}, at most {cfg.steps} iterations, {cfg.starts} starts", flush=True)
-    t = time.perf_counter()
-    problem, result = run_fit(cfg, progress=progress)
-    print(f"  best loss {result.loss:.6g}; {result.agree} of {len(result.losses)} starts agree; "
-          f"{time.perf_counter() - t:.1f} s (compilation included)")
-    print(table(result, cfg.truth))
+        say(f"  {cfg.description}")
+    what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} slip-curve table(s)"] if cfg.curves else [])
+    n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
+    say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
+        f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
+        + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
+    problem, result = run_fit(cfg, progress=progress, say=say)
+    for line in summary(result):
+        say(line)
+    say(table(result, cfg.truth))
     out_dir = Path(output_dir) if output_dir else cfg.output_directory
-    for f in write_outputs(cfg, problem, result, out_dir, plots=cfg.plots and not no_plot):
-        print(f"  wrote {f}")
+    plots = cfg.plots and not no_plot
+    t = time.perf_counter()
+    if plots:
+        say(f"  writing the JSON result and {len(cfg.runs) + len(cfg.curves) + 1} figure(s) to {out_dir} ...")
+    files = write_outputs(cfg, problem, result, out_dir, plots=plots)
+    for f in files:
+        say(f"  wrote {f}")
+    if plots:
+        say(f"  outputs written in {time.perf_counter() - t:.1f} s")
     return 0

@@ -44,13 +44,20 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
     names = problem.param.names
     P, N = len(names), problem.n_residuals
     sigma2 = 1.0 if known_noise else float(np.sum(r * r) / max(N - P, 1))
+    # A parameter on a face of the feasible box (unit coordinate 0 or 1) has d p / d theta = 0 there:
+    # the data may well determine it, but the fit was stopped by the bound, so no standard error.
+    unit = problem.param.unit(np.asarray(theta))
+    at_bound = np.minimum(unit, 1 - unit) < 1e-9
+    reasons = [[] for _ in names]
+    for k in np.flatnonzero(at_bound):
+        lo, hi = problem.param.box[names[k]]
+        reasons[k].append(f"at a bound of the feasible set ({names[k]} = {p[k]:.6g}; box [{lo:.6g}, {hi:.6g}])")
     # sensitivities per relative change of each physical parameter: J_p = J G^-1, scaled by p
-    Jp = J @ np.linalg.inv(G)
+    Jp = J @ np.linalg.pinv(G)
     Js = Jp * p[None, :]
     u, s, vt = np.linalg.svd(Js, full_matrices=False)
     smax = s[0] if s.size and s[0] > 0 else 1.0
     weak = s < rel_sv_min * smax
-    reasons = [[] for _ in names]
     if not np.any(s > 0):
         for k in range(P):
             reasons[k].append("the data do not depend on any fitted parameter")
@@ -77,7 +84,7 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
         if others:
             reasons[k].append("correlated with " + ", ".join(f"{names[j]} (r = {corr[k, j]:+.5f})" for j in others))
     identifiable = np.array([not rs for rs in reasons])
-    se = np.where([any(x.startswith("no sensitivity") or x.startswith("the data do not") for x in rs) for rs in reasons],
+    se = np.where([any(x.startswith(("no sensitivity", "the data do not", "at a bound")) for x in rs) for rs in reasons],
                   np.nan, se)
     return Uncertainty(names, p, se, corr, sigma2, s / smax, identifiable, ["; ".join(rs) for rs in reasons])
 
