@@ -49,6 +49,8 @@ class FitResult:
     """Best unconstrained parameters."""
     jacobian: np.ndarray | None = None
     """d residuals / d theta at `theta` (forward mode), when the optimiser or the uncertainty computed it."""
+    residuals: np.ndarray | None = None
+    """The residual vector at `theta` (the problem's order: runs, then slip-curve entries)."""
     iterations: np.ndarray | None = None
     """Iterations every start took before it met the termination test (or the step limit)."""
     evaluations: int = 0
@@ -171,6 +173,7 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
         uncertainty=unc,
         theta=theta,
         jacobian=np.asarray(J),
+        residuals=np.asarray(r),
         iterations=path.iterations[keep],
         evaluations=path.evaluations,
         gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",

@@ -4,13 +4,12 @@ import json
 import time
 from pathlib import Path
 
-import jax
 import numpy as np
 
 from .config import FitConfig
 from .fit import FitResult, fit_global
 from .params import START_MARGIN
-from .problem import Problem, predict
+from .problem import Problem
 
 
 class _Progress:
@@ -170,13 +169,26 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     return files
 
 
+def model_values(problem: Problem, result: FitResult):
+    """(time-series model (runs, signals, samples), slip-curve model (K,)) at the best fit, from the
+    residuals the optimiser returned (model = data + r / sqrt(w) where a sample is measured, NaN
+    elsewhere): no further solve, so writing the figures compiles nothing."""
+    r = np.asarray(result.residuals)
+    n = int(np.prod(problem.meas.shape)) if problem.n_runs else 0
+    w, wc = np.asarray(problem.sqrtw), np.asarray(problem.curve_sqrtw)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        series = np.where(w > 0, np.asarray(problem.meas) + r[:n].reshape(w.shape) / w, np.nan)
+        curve = np.where(wc > 0, np.asarray(problem.curve_meas) + r[n:] / wc, np.nan)
+    return series, curve
+
+
 def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path) -> list:
-    """Per run: measured vs fitted signals with the slip curves (`jaxwheel.viz.plot_fit`); the loss history."""
+    """Per run: measured vs fitted signals with the slip curves (`jaxwheel.viz.plot_fit`); per slip-curve
+    table: measured and fitted friction against slip velocity at each wheel speed; the loss history."""
     from .. import viz
     from .params import base_values
 
-    pred, _ = predict(problem, jax.numpy.asarray(result.theta))
-    pred = np.asarray(pred)
+    pred, _ = model_values(problem, result)
     base = base_values(cfg.wheel)
     fitted = {**base, **result.fitted}
     true = {**base, **cfg.truth} if cfg.truth else None
@@ -186,12 +198,14 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
         t = run.sample_times()
         measured = {"time": t, **{s: run.values(s) for s in run.signals}}
         g = ts[i]
-        n = int(np.searchsorted(g, t[-1]) + 1)
-        model = {"time": g[:n], **{s: pred[i, problem.signals.index(s), :n] for s in run.signals}}
+        idx = np.searchsorted(g, t)
+        model = {"time": t, **{s: pred[i, problem.signals.index(s), idx] for s in run.signals}}
         files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
                                   true_params=true, fitted_params=fitted,
                                   title=f"{run.name}: measured vs fitted ({result.optimizer})"))
     plt = viz._pyplot()
+    for c in cfg.curves:
+        files.append(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"), plt))
     fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
     h = result.history
     a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)
@@ -201,6 +215,37 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
     plt.close(fig)
     files.append(path)
     return files
+
+
+def plot_curve_fit(curve, fitted: dict, true: dict | None, path: Path, plt=None) -> Path:
+    """Measured friction mu = f_long / f_n of a slip-curve table against v_slip_long, one colour per
+    wheel speed, with the fitted (and true) steady-state curves."""
+    from .curves import steady_f_long
+
+    if plt is None:
+        from .. import viz
+
+        plt = viz._pyplot()
+    fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    sig = "mu" if "mu" in curve.signals else curve.signals[0]
+    mu = np.asarray(curve.values[sig], float) / (1.0 if sig == "mu" else np.asarray(curve.f_n))
+    speeds = np.round(np.abs(curve.w_roll) * fitted["radius"], 6)
+    grid = np.linspace(min(0.0, curve.v_slip_long.min()), curve.v_slip_long.max(), 400)
+    for k, V in enumerate(np.unique(speeds)):
+        rows = speeds == V
+        color = f"C{k % 10}"
+        a.plot(curve.v_slip_long[rows], mu[rows], "o", ms=3, color=color, label=f"measured, r|w| = {V:g} m/s")
+        w = np.full_like(grid, V / fitted["radius"])
+        for params, style, label in ((fitted, "-", "fitted"), (true, ":", "true")):
+            if params is None:
+                continue
+            f = np.asarray(steady_f_long(params, grid, w, np.ones_like(grid)))
+            a.plot(grid, f, style, color=color, lw=1.2, label=label if k == 0 else None)
+    a.set(xlabel="v_slip_long [m/s]", ylabel="mu = f_long / f_n [1]", title=f"{curve.name}: slip curve, measured vs fitted")
+    a.legend(fontsize=7)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def summary(result: FitResult) -> list[str]:

@@ -19,6 +19,7 @@ from ..simulate import simulate_batch
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
+from .curves import SlipCurve
 from .data import Measurements, Run
 from .problem import torque_table
 from .observe import split_signal
@@ -123,3 +124,31 @@ def add_noise(runs: list[Run], noise: float, seed: int = 0) -> list[Run]:
         out.append(dataclasses.replace(r, data=Measurements(r.data.times, data, r.data.source), sigma=sigma,
                                        weights=weights))
     return out
+
+
+def slip_curve_table(speeds=(0.5, 1.5, 3.0, 6.0), *, truth=None, wheel: SlippingWheel | None = None,
+                     slips=None, f_n: float = 19.62, noise: float = 0.0, seed: int = 0, signal: str = "f_long",
+                     name: str = "rig") -> SlipCurve:
+    """A steady-state slip-curve table as a tire rig measures it: at each rolling speed radius*|w_roll|
+    in `speeds` [m/s], the friction at the slip velocities `slips` (default 24 from 2 mm/s to 2 m/s,
+    log-spaced, both signs) and load `f_n`, from the steady-state law of `jaxwheel.identify.curves`
+    with `truth`. Noise: Gaussian, `noise` times the signal's standard deviation over the table."""
+    from .curves import steady_f_long
+
+    wheel = wheel if wheel is not None else reference_wheel(**(truth or {}))
+    j = wheel.joint
+    joint = {k: float(np.asarray(getattr(j, k))) for k in ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min",
+                                                           "vSlide_min", "radius", "v_small")}
+    s = np.geomspace(2e-3, 2.0, 12) if slips is None else np.asarray(slips, float)
+    s = np.concatenate([-s[::-1], s]) if slips is None else s
+    V = np.repeat(np.asarray(speeds, float), s.size)
+    v = np.tile(s, len(speeds))
+    w = -V / joint["radius"]  # rolling toward +x spins about -z (sign does not enter: |w_roll|)
+    fn = np.full(v.size, float(f_n))
+    f = np.asarray(steady_f_long(joint, v, w, fn))
+    value = f / fn if signal == "mu" else f
+    rng = np.random.default_rng(seed)
+    sd = float(np.std(value))
+    value = value + rng.normal(0.0, 1.0, value.shape) * noise * sd
+    return SlipCurve(name=name, v_slip_long=v, w_roll=w, f_n=fn, values={signal: value}, signals=(signal,),
+                     sigma={signal: noise * sd} if noise > 0 else {}, source=f"synthetic:{name}")
