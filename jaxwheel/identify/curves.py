@@ -84,7 +84,7 @@ class SlipCurve:
             raise ValueError(f"{where}: the operating point (slip, w_roll, f_n) must be given in every row")
         if np.any(np.asarray(self.f_n) <= 0):
             row = int(np.flatnonzero(np.asarray(self.f_n) <= 0)[0])
-            raise ValueError(f"{where}: f_n = {self.f_n[row]!r} in data row {row + 1}: must be > 0")
+            raise ValueError(f"{where}: f_n = {float(self.f_n[row])!r} in data row {row + 1}: must be > 0")
 
     def weight(self, signal: str) -> float:
         if signal in self.weights:
@@ -144,9 +144,12 @@ def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, 
                 line.append(np.nan)
                 continue
             try:
-                line.append(float(c))
+                x = float(c)
             except ValueError:
                 raise ValueError(f"{path}: row {i}, column {h!r}: {c!r} is not a number") from None
+            if h == "f_n" and not x > 0:
+                raise ValueError(f"{path}: row {i}, column 'f_n': {x!r} must be > 0")
+            line.append(x)
         numbers.append(line)
     if len(numbers) < 2:
         raise ValueError(f"{path}: need at least 2 data rows, found {len(numbers)}")

@@ -111,12 +111,16 @@ def _lsq_update(solver, state, r_eval, J_eval):
         info = _tree_where(accept, eval_info, s["info"])
         descent = _tree_where(accept, query, s["descent"])
         y_diff, _ = solver.descent.step(step_size, descent)
+        # An undamped Gauss-Newton step on a (nearly) singular Jacobian can be infinite: the start
+        # ends there instead of evaluating the model at a non-finite point.
+        broken = ~jnp.all(jnp.isfinite(y_diff))
+        y_diff = jnp.where(broken, 0.0, y_diff)
         # Also stop when the trust region has shrunk until the next step is below the parameter
         # tolerance: at the solver-noise floor of the loss every trial is rejected, so the Cauchy
         # test (which needs an accepted step) would never pass (MINPACK's "xtol" stop).
         stalled = jnp.max(jnp.abs(y_diff) / (solver.atol + solver.rtol * jnp.abs(y))) < 1
         new = dict(y=y, y_eval=y + y_diff, info=info, search=search, descent=descent, first=jnp.array(False),
-                   done=(accept & converged) | stalled, n=s["n"] + 1)
+                   done=(accept & converged) | stalled | broken, n=s["n"] + 1)
         new = _tree_where(s["done"], s, new)  # a start that has terminated stays where it is
         return new, 0.5 * jnp.sum(new["info"].residual ** 2)
 

@@ -189,7 +189,7 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
     from .params import base_values
 
     pred, _ = model_values(problem, result)
-    base = base_values(cfg.wheel)
+    base = {**base_values(cfg.wheel), "v_small": float(np.asarray(cfg.wheel.joint.v_small))}
     fitted = {**base, **result.fitted}
     true = {**base, **cfg.truth} if cfg.truth else None
     files = []
