@@ -14,6 +14,14 @@ one reverse-mode gradient of the loss (RecursiveCheckpointAdjoint), one forward-
 gradient (jax.jacfwd of the loss, ForwardMode) and one forward-mode Jacobian of the
 residuals, each relative to the forward solve, plus each one's compile time.
 
+Table 3 (`--numba`, also in the default run): the optimisation itself, compilation excluded,
+against a plain numba + scipy script on the same data, weights and starts: the numba-compiled
+Tsit5 of `benchmarks/reference.py` (no torque input, so the torque-free manoeuvres burnout and
+sideslip, and the state-derived signals w_axis, v_0_x, v_0_z) inside
+`scipy.optimize.least_squares` (trust-region reflective, box bounds, 2-point finite
+differences), one start after another; jaxwheel fits the same problem by LM from the same
+starts in lockstep (`fit`, no global phase).
+
 Table 2, the optimisers from the same starts (gradient methods with forward-mode
 gradients; `--reverse` adds Adam and L-BFGS with reverse-mode gradients): iterations,
 model evaluations (line-search trials included), final loss, largest error of the best
@@ -45,10 +53,12 @@ NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 def problem_and_starts(samples, starts, seed=0):
     runs = syn.generate(noise=0.01, duration=1.0, n_samples=samples, seed=seed)
     base = syn.reference_wheel()
-    param = idf.Parametrisation(NAMES, idf.base_values(base))
     truth = {k: syn.TRUTH[k] for k in NAMES}
     bounds = {k: (v / 1.6, v * 1.6) for k, v in truth.items()}
-    theta0s = param.sample_starts({k: v * 1.3 for k, v in truth.items()}, bounds, starts, seed + 1)
+    param = idf.Parametrisation(NAMES, idf.base_values(base), bounds=bounds)
+    # the first start 30 % off in every parameter, the others a shifted Halton sample of the box
+    first = param.unconstrained({k: v * 1.3 for k, v in truth.items()}, margin=idf.params.START_MARGIN)
+    theta0s = np.concatenate([first[None], param.sample(starts - 1, seed + 1)])
     return idf.Problem.build(base, runs, param), theta0s, truth
 
 
@@ -105,6 +115,74 @@ def compare(problem, theta0s, truth, runs, clock):
     return out
 
 
+def numba_comparison(samples, starts, seed=0):
+    """Table 3's rows: (label, wall time of the optimisation [s], best loss, max error [%], function
+    evaluations or iterations)."""
+    import numba  # noqa: F401  (the bench extra)
+    from scipy.optimize import least_squares
+
+    import reference as ref
+    from jaxwheel.state import initial_state
+
+    names = ("burnout", "sideslip")
+    signals = ("w_axis", "v_0_x", "v_0_z")
+    table = {k: (v[0], v[1], signals) for k, v in syn.manoeuvres(1.0).items() if k in names}
+    runs = syn.generate(names, noise=0.01, duration=1.0, n_samples=samples, seed=seed, table=table)
+    base = syn.reference_wheel()
+    box = {"mu_A": (0.5, 1.5), "mu_S": (0.3, 1.2), "sAdhesion": (0.02, 0.1), "sSlide": (0.06, 0.3)}
+    param = idf.Parametrisation(NAMES, idf.base_values(base), bounds=box)
+    problem = idf.Problem.build(base, runs, param)
+    truth = np.array([syn.TRUTH[k] for k in NAMES])
+    theta0s = param.sample(starts, seed + 7)
+    phys0 = param.physical_many(theta0s)
+    rows = []
+
+    # jaxwheel: compile first (one throwaway fit of the same shapes), then time the fit
+    idf.fit(problem, theta0s, steps=2, with_uncertainty=False)
+    t = time.perf_counter()
+    res = idf.fit(problem, theta0s, steps=40, with_uncertainty=False)
+    wall = time.perf_counter() - t
+    rows.append(("jaxwheel LM (optimistix steps, forward-mode Jacobian), all starts in lockstep", wall, res.loss,
+                 100 * np.max(np.abs(res.fitted_all[res.best] / truth - 1)), int(np.sum(res.iterations)),
+                 res.compile_time))
+
+    # numba + scipy on the very same grids, data and weights
+    ts, meas, sqrtw = (np.asarray(a) for a in (problem.ts, problem.meas, problem.sqrtw))
+    y0s = [ref.state_of(initial_state(base, **r.initial)) for r in runs]
+    p_base = ref.params_of(base)
+    idx = {n: ref.PARAMS.index(n) for n in NAMES}
+
+    def model(y):
+        qn = np.sqrt(np.sum(y[:, 4:8] ** 2, axis=1))
+        qw, qx, qy, qz = (y[:, 4 + k] / qn for k in range(4))
+        axis = np.stack([2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)], axis=1)
+        return {"w_axis": np.sum(y[:, 8:11] * axis, axis=1), "v_0_x": y[:, 2], "v_0_z": y[:, 3]}
+
+    def resid(x):
+        p = p_base.copy()
+        for k, n in enumerate(NAMES):
+            p[idx[n]] = x[k]
+        out = []
+        for i, y0 in enumerate(y0s):
+            y, _, _ = ref.numba_solve(y0, p, ts[i], problem.rtol, problem.atol)
+            m = model(y)
+            out.append(np.stack([sqrtw[i, j] * (m[s] - meas[i, j]) for j, s in enumerate(problem.signals)]).ravel())
+        return np.concatenate(out)
+
+    r_truth = resid(truth)  # numba compiles here (cached on disk after the first run)
+    lo = [box[n][0] for n in NAMES]
+    hi = [box[n][1] for n in NAMES]
+    t = time.perf_counter()
+    fits = [least_squares(resid, x0, bounds=(lo, hi), method="trf", diff_step=1e-6, x_scale="jac", max_nfev=400)
+            for x0 in phys0]
+    wall = time.perf_counter() - t
+    best = min(fits, key=lambda f: f.cost)
+    rows.append(("numba Tsit5 + scipy least_squares (trf, 2-point differences), one start after another", wall,
+                 float(best.cost), 100 * np.max(np.abs(best.x / truth - 1)), int(sum(f.nfev for f in fits)), 0.0))
+    agree = float(0.5 * np.sum(r_truth ** 2))
+    return rows, agree
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--starts", type=int, default=4)
@@ -112,7 +190,16 @@ def main():
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--reverse", action="store_true", help="also Adam and L-BFGS with reverse-mode gradients")
     p.add_argument("--out", default=None, help="also write the tables (Markdown) to this file")
+    p.add_argument("--numba", action="store_true", help="only table 3 (jaxwheel against numba + scipy)")
     args = p.parse_args()
+    if args.numba:
+        rows, loss_truth = numba_comparison(args.samples, args.starts)
+        text = numba_table(rows, loss_truth, args)
+        print(text)
+        if args.out:
+            with open(args.out, "w") as fh:
+                fh.write(text + "\n")
+        return
     load0 = os.getloadavg()[0]
     clock = CompileClock()
     problem, theta0s, truth = problem_and_starts(args.samples, args.starts)
@@ -147,6 +234,16 @@ def main():
     if args.out:
         with open(args.out, "w") as fh:
             fh.write(text + "\n")
+
+
+def numba_table(rows, loss_truth, args):
+    lines = [f"| optimisation ({args.starts} starts, burnout + sideslip, {args.samples} samples, 1 % noise) "
+             "| wall [s] | best loss | max error [%] | evaluations | compile [s] |", "|---|---|---|---|---|---|"]
+    for label, wall, loss, err, n, comp in rows:
+        lines.append(f"| {label} | {wall:.2f} | {loss:.6g} | {err:.3f} | {n} | {comp:.1f} |")
+    lines.append(f"\n(loss of the numba model at the truth: {loss_truth:.6g}; jaxwheel / numba+scipy wall time "
+                 f"{rows[0][1] / rows[1][1]:.2f}; load average {os.getloadavg()[0]:.1f})")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

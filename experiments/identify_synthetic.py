@@ -31,12 +31,13 @@ NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 def run_case(noise, *, names, optimizer, starts, steps, seed, duration, n_samples, spread):
     runs = syn.generate(noise=noise, duration=duration, n_samples=n_samples, seed=seed)
     base = syn.reference_wheel(**{k: 1.0 * v for k, v in syn.TRUTH.items()})
-    param = idf.Parametrisation(names, idf.base_values(base))
-    problem = idf.Problem.build(base, runs, param)
     truth = {k: syn.TRUTH[k] for k in names}
     bounds = {k: (v / spread, v * spread) for k, v in truth.items()}
-    # random starts, none closer than 30 % to the truth in every parameter
-    theta0s = param.sample_starts({k: v * 1.3 for k, v in truth.items()}, bounds, starts, seed + 1)
+    param = idf.Parametrisation(names, idf.base_values(base), bounds=bounds)
+    problem = idf.Problem.build(base, runs, param)
+    # the first start 30 % off in every parameter, the others a shifted Halton sample of the box
+    first = param.unconstrained({k: v * 1.3 for k, v in truth.items()}, margin=idf.params.START_MARGIN)
+    theta0s = np.concatenate([first[None], param.sample(starts - 1, seed + 1)])
     res = idf.fit(problem, theta0s, optimizer=optimizer, steps=steps, known_noise=False)
     converged = int(np.sum(np.all(np.abs(res.fitted_all / np.array([truth[k] for k in names]) - 1)
                                   < max(0.01, 5 * noise), axis=1)))

@@ -73,16 +73,25 @@ def rich_fit(rich_problem):
     return idf.fit(rich_problem, STARTS, optimizer="lm", steps=STEPS)
 
 
-@pytest.fixture(scope="module")
-def coverage_fits(clean_runs):
+def _coverage_fits(clean_runs, seeds):
     """One 1 %-noise fit per seed, warm-started at the truth: the coverage of the standard errors
     is a property of the optimum the estimator finds, and recovery from far starts is tested
-    separately (test_noise_free_recovery_from_starts_30_percent_off)."""
-    problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in COVERAGE_SEEDS]
+    separately (test_noise_free_recovery_from_starts_30_percent_off, tests/test_identify_global.py)."""
+    problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in seeds]
     fits = []
     for i in range(0, len(problems), S):
         fits += idf.fit_datasets(problems[i:i + S], THETA_TRUE, optimizer="lm", steps=STEPS)
     return fits
+
+
+def standardised_errors(fits):
+    """z = (fitted - truth) / SE, (fits, parameters)."""
+    return np.array([[(f.fitted[n] - TRUTH[n]) / f.uncertainty.se[k] for k, n in enumerate(NAMES)] for f in fits])
+
+
+@pytest.fixture(scope="module")
+def coverage_fits(clean_runs):
+    return _coverage_fits(clean_runs, COVERAGE_SEEDS)
 
 
 def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
@@ -123,8 +132,7 @@ def test_noise_coverage_within_two_standard_errors(coverage_fits):
     >= 0.87 within 2 SE and 0.51 .. 0.86 within 1 SE (SEs neither too small nor inflated).
     The mean of z per parameter (16 draws) is within 3 / sqrt(16) of 0: no bias.
     """
-    z = np.array([[(f.fitted[n] - TRUTH[n]) / f.uncertainty.se[k] for k, n in enumerate(NAMES)]
-                  for f in coverage_fits])
+    z = standardised_errors(coverage_fits)
     assert z.shape == (16, 4) and np.all(np.isfinite(z))
     for f in coverage_fits:
         u = f.uncertainty
@@ -139,6 +147,22 @@ def test_noise_coverage_within_two_standard_errors(coverage_fits):
     assert within2 >= 0.87, (within2, z)
     assert 0.51 <= within1 <= 0.86, (within1, z)
     assert np.all(np.abs(z.mean(axis=0)) < 0.75), z.mean(axis=0)
+
+
+@pytest.mark.slow
+def test_noise_coverage_over_50_seeds(clean_runs):
+    """The issue's calibration check: over 50 noise seeds (150-199, fixed before the first run),
+    about 95 % of |fitted - truth| / SE are below 2. 200 standardised errors: if the SEs are
+    right, the fraction within 2 SE lies within 3 binomial standard deviations (0.044) of 0.954
+    and the fraction within 1 SE within 0.099 of 0.683."""
+    z = standardised_errors(_coverage_fits(clean_runs, range(150, 200)))
+    assert z.shape == (50, 4) and np.all(np.isfinite(z))
+    within2, within1 = np.mean(np.abs(z) < 2), np.mean(np.abs(z) < 1)
+    print(f"coverage over 50 seeds: {within2:.3f} within 2 SE, {within1:.3f} within 1 SE; "
+          f"per parameter within 2 SE: {np.mean(np.abs(z) < 2, axis=0)}; std of z: {z.std(axis=0)}")
+    assert within2 >= 0.954 - 0.044, (within2, z)
+    assert 0.683 - 0.099 <= within1 <= 0.683 + 0.099, (within1, z)
+    assert np.all(np.abs(z.mean(axis=0)) < 3 / np.sqrt(50)), z.mean(axis=0)  # no bias
 
 
 def _check_constraints(thetas):

@@ -41,8 +41,10 @@ def corners(off=0.35):
     return out
 
 
-FAR = {"mu_A": 0.9 * 1.5, "mu_S": 0.6 * 0.5, "sAdhesion": 0.05 * 1.5, "sSlide": 0.15 * 0.5}
-"""A guess 50 % off in every parameter (mu_A high, mu_S low, sAdhesion high, sSlide low)."""
+FAR = {"mu_A": 0.9 * 1.5, "mu_S": 0.6 * 0.5, "sAdhesion": 0.05 * 0.5, "sSlide": 0.15 * 1.5}
+"""A guess 50 % off in every parameter: mu_A high (the brake torque, 7 N m at most, then never
+reaches the adhesion limit mu_A f_n radius = 7.9 N m, and the drive ramp only in its last
+samples, so lock-up and spin-up give LM little to go on), mu_S low, sAdhesion low, sSlide high."""
 
 
 @pytest.fixture(scope="module")
@@ -90,17 +92,15 @@ def test_global_phase_finds_the_basin_from_a_guess_50_percent_off(traced_fit, gu
     res, _ = traced_fit
     g = len(guesses) - 1
     assert guesses[g] == FAR
-    np.testing.assert_allclose(res.starts_all[g] / TRUE, [1.5, 0.5, 1.5, 0.5], rtol=1e-2)
+    np.testing.assert_allclose(res.starts_all[g] / TRUE, [1.5, 0.5, 0.5, 1.5], rtol=1e-2)
     k, fitted = _default_fit_of(res, g)
     assert k != g  # LM from the guess itself is not what found the truth ...
     assert np.all(np.abs(fitted / TRUE - 1) < 1e-3), fitted
     gp = res.global_phase
     assert gp.thetas.shape == (SAMPLES, 4) and np.all(np.isfinite(gp.losses))
-    # ... the global phase did: its best points are far better than the guess's start, and the best
-    # of them lies inside the 35 % box
+    # ... the global phase did: the fit came from one of its best points, which stand out of the sample
+    assert res.origins[k].startswith("sample ")
     assert gp.losses[gp.chosen[0]] < 0.1 * np.median(gp.losses)
-    best_point = PARAM.physical_many(gp.thetas[gp.chosen[:1]])[0]
-    assert np.all(np.abs(best_point / TRUE - 1) < 0.5), best_point
     assert res.history[-1] < 1e-6 * res.history[0]  # the overall best start's loss history
 
 
