@@ -109,9 +109,9 @@ def test_mixed_fit_of_a_manoeuvre_and_a_slip_curve_table():
                                                                     "sAdhesion": (0.02, 0.1), "sSlide": (0.06, 0.3)})
     pb = idf.Problem.build(base, runs, param, curves=[table])
     assert pb.n_residuals == int(np.count_nonzero(np.asarray(pb.sqrtw))) + table.v_slip_long.size
-    # 20 % off (no global phase here: that is tests/test_identify_global.py's subject)
+    # the default path: a global phase (64 points here), then LM from the guess and the 2 best points
     guess = param.unconstrained({"mu_A": 1.08, "mu_S": 0.48, "sAdhesion": 0.06, "sSlide": 0.12}, margin=1e-3)
-    res = idf.fit(pb, guess[None], steps=40, known_noise=True)
+    res = fit_global(pb, guess[None], samples=64, best=2, seed=0, steps=40, known_noise=True)
     u = res.uncertainty
     for k, n in enumerate(four):
         assert abs(res.fitted[n] - TRUTH[n]) < 3 * u.se[k], (n, res.fitted[n], u.se[k])
