@@ -5,8 +5,9 @@ synthetic manoeuvres (51 samples each), the example config's feasible box, and a
 the 12 feasible corners of the box 35 % around the truth plus a guess 50 % off. `fit_global`
 runs the global phase (the loss at 256 points of a shifted Halton sample, one vmapped
 solve) and then LM from every guess and from the sample's 3 best points, all in one lockstep
-batch: each guess's result is exactly what `jaxwheel fit` would report with that guess alone
-(the best of its own LM run and the 3 from the sample; the runs do not interact).
+batch: each guess's result is what `jaxwheel fit` would report with that guess alone (the best
+of its own LM run and the 3 from the sample). The runs interact only through LM's abandoning of
+stuck starts (more than twice a terminated start's loss), which cannot change which is best.
 """
 
 import itertools

@@ -61,6 +61,8 @@ class FitResult:
     """Where each start came from ('guess', 'start 1', ..., 'sample 17'), when `fit_global` made them."""
     global_phase: "GlobalPhase | None" = None
     """The global phase's sample and losses (`fit_global`)."""
+    abandoned: np.ndarray | None = None
+    """Starts LM ended early, stuck far above a terminated start (bool per start; None: not LM)."""
     agreeing: np.ndarray | None = None
     """Which starts `agree` counts (bool per start)."""
     compile_time: float = 0.0
@@ -101,7 +103,7 @@ class CompileClock:
             self._active.remove(self)
 
 
-def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress):
+def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress, abandon=True):
     if optimizer not in OPTIMIZERS:
         raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
     if gradient not in GRADIENTS:
@@ -116,7 +118,7 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
     clock = CompileClock().__enter__()
     if optimizer in ("lm", "gauss-newton"):
         path = opt.least_squares(lambda th: linearise_starts(problem, th), theta0s, method=optimizer, steps=steps,
-                                 rtol=rtol, atol=atol, progress=progress)
+                                 rtol=rtol, atol=atol, progress=progress, abandon=abandon)
     else:
         vg = lambda th: batch_value_and_grad(problem, th, gradient)
         if optimizer == "adam":
@@ -178,6 +180,7 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
         evaluations=path.evaluations,
         gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",
         compile_time=getattr(path, "compile_time", 0.0),
+        abandoned=None if path.abandoned is None else path.abandoned[keep],
     )
 
 
@@ -226,8 +229,9 @@ def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", ste
     """
     K = len(problems)
     theta0s = jnp.broadcast_to(jnp.asarray(theta0s, dtype=float), (K, problems[0].param.size))
+    # abandon=False: each lockstep slot is another data set, whose loss says nothing about the others'
     path, wall = _optimise(stack_data(problems), theta0s, optimizer, steps, learning_rate, gradient, rtol, atol,
-                           progress)
+                           progress, abandon=False)
     return [_result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
             for k, p in enumerate(problems)]
 

@@ -58,6 +58,8 @@ class Path:
     jacobian: np.ndarray | None = None
     compile_time: float = 0.0
     """Seconds spent tracing and compiling during the run (set by the caller's clock)."""
+    abandoned: np.ndarray | None = None
+    """Starts ended early as stuck far above a terminated start (least_squares' `abandon`)."""
     """Jacobian at the last accepted iterate (starts, N, P), when the optimiser had it."""
 
 
@@ -143,7 +145,7 @@ def _solver(method: str, rtol: float, atol: float):
 
 
 def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: int = 40, rtol: float = 1e-8,
-                  atol: float = 1e-8, progress: Callable | None = None) -> Path:
+                  atol: float = 1e-8, progress: Callable | None = None, abandon: bool = True) -> Path:
     """Levenberg-Marquardt ('lm') or Gauss-Newton ('gauss-newton') from every start at once.
 
     **Arguments:**
@@ -155,9 +157,11 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
       atol + rtol |theta| and every residual by less than atol + rtol |r|) or its next step
       would change theta by less than atol + rtol |theta|.
     - `progress`: None or a callable(iteration, best loss) called after every iteration.
+    - `abandon`: end a start stuck at more than twice a terminated start's loss (see the loop).
     """
     solver = _solver(method, float(rtol), float(atol))
     y0 = jnp.asarray(theta0s, dtype=float)
+    abandoned = np.zeros(y0.shape[0], bool)
     state = None
     thetas, losses, trials = [np.asarray(y0)], [], []
     for k in range(steps):
@@ -170,6 +174,19 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
         loss = np.asarray(loss)
         thetas.append(np.asarray(state["y"]))
         losses.append(loss)
+        if abandon:
+            # Lockstep: the loop runs until the last start terminates, and a start in a local minimum
+            # crawls until the step cap. Such a start is ended once a terminated start's loss is below
+            # half its own and its loss fell by less than 1 % over the last 5 iterations: it would
+            # need a miracle to become the best. (Measured on configs/fit_example.toml: one of four
+            # starts crawled from iteration 16 to the cap of 30 at 43 times the best loss.)
+            done = np.asarray(state["done"])
+            if np.any(done) and len(losses) > 5:
+                best_done = np.min(np.where(done, loss, np.inf))
+                stuck = ~done & (loss > 2 * best_done) & (losses[-6] - loss < 0.01 * loss)
+                if np.any(stuck):
+                    state = dict(state, done=jnp.logical_or(state["done"], jnp.asarray(stuck)))
+                    abandoned |= stuck
         if progress is not None:
             progress(k, float(np.min(loss)))
         if bool(np.all(state["done"])):
@@ -180,7 +197,8 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
         losses.append(losses[-1])
     info = state["info"]
     return _stack_path(thetas, losses, trials, np.asarray(state["n"]), len(trials),
-                       residuals=np.asarray(info.residual), jacobian=np.asarray(info.jac.as_matrix()))
+                       residuals=np.asarray(info.residual), jacobian=np.asarray(info.jac.as_matrix()),
+                       abandoned=abandoned)
 
 
 @functools.lru_cache(maxsize=None)

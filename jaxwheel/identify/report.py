@@ -127,7 +127,8 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
              "fitted": dict(zip(names, result.fitted_all[k].tolist())),
              "loss": float(result.losses[k]),
              "iterations": None if result.iterations is None else int(result.iterations[k]),
-             "agrees_with_best": bool(k in _agreeing(result))}
+             "agrees_with_best": bool(k in _agreeing(result)),
+             "abandoned": bool(result.abandoned[k]) if result.abandoned is not None else False}
             for k in range(len(result.losses))
         ],
         "global_phase": None if gp is None else {
