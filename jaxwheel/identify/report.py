@@ -204,7 +204,7 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
         files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
                                   true_params=true, fitted_params=fitted,
                                   title=f"{run.name}: measured vs fitted ({result.optimizer})"))
-    plt = viz._pyplot()
+    plt = viz.pyplot()
     for c in cfg.curves:
         files.append(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"), plt))
     fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
@@ -226,7 +226,7 @@ def plot_curve_fit(curve, fitted: dict, true: dict | None, path: Path, plt=None)
     if plt is None:
         from .. import viz
 
-        plt = viz._pyplot()
+        plt = viz.pyplot()
     fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
     sig = "mu" if "mu" in curve.signals else curve.signals[0]
     mu = np.asarray(curve.values[sig], float) / (1.0 if sig == "mu" else np.asarray(curve.f_n))
