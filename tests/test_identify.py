@@ -223,14 +223,17 @@ def test_jacobian_matches_finite_differences(rich_problem, rich_fit):
     LM returned at its optimum) against central differences, and so the gradient J^T r."""
     theta, J = rich_fit.theta, rich_fit.jacobian
     P = len(NAMES)
-    h = 1e-4
-    E = h * np.eye(P)
+    # steps of 1e-4 in log p_k (relative changes of 1e-4 of each parameter, whatever the coordinates'
+    # scale: d log p_k / d theta_k = (log U - log L) cos(theta_k) / 2 is 1-3 here)
+    dlogp = np.diag(PARAM.physical_jacobian(theta)) / PARAM.physical_many(theta[None])[0]
+    h = 1e-4 / np.abs(dlogp)
+    E = np.diag(h)
     points = np.concatenate([theta + E, theta - E, theta + 2 * E, theta - 2 * E])
     r = _fd_residuals(rich_problem, points).reshape(4, P, -1)
     measured = np.asarray(rich_problem.sqrtw).reshape(-1) > 0
     for k in range(P):
-        fd = (r[0, k] - r[1, k]) / (2 * h)
-        fd2 = (r[2, k] - r[3, k]) / (4 * h)
+        fd = (r[0, k] - r[1, k]) / (2 * h[k])
+        fd2 = (r[2, k] - r[3, k]) / (4 * h[k])
         scale = np.max(np.abs(fd))
         assert scale > 0
         # central differences are unreliable at a few samples: near the slip-to-rolling transitions
