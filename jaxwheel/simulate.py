@@ -173,7 +173,7 @@ _STATS = ("status", "t_end", "num_steps", "num_accepted_steps", "liftoff_impulse
 
 def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, outputs=None, adjoint=None) -> dict:
     """`solve_states` then `observe_states` in one trace: the spec's variables and the
-    solve's statistics of one element (used by the identification residuals)."""
+    solve's statistics of one element (used by the identification residuals, `jaxwheel.identify.observe`)."""
     solved = solve_states(wheel, state0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
     return dict(observe_states(solved, ts, outputs), **{k: solved[k] for k in _STATS})
 
