@@ -18,6 +18,7 @@ _API = {
     "status": ("Status",),
     "trajectory": ("Trajectory",),
     "simulate": ("simulate", "simulate_batch"),
+    "solver": ("UnrolledTsit5",),
     "state": ("WheelState", "initial_state"),
     "torque": ("AbstractTorque", "ConstantTorque", "FunctionTorque", "PiecewiseLinearTorque"),
     "vehicle": ("Chassis", "Corner", "QuarterCar", "QuarterCarState", "Suspension", "Vehicle", "VehicleState",

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 import jaxwheel as jw
 from jaxwheel import identify as idf
 from jaxwheel.identify import synthetic as syn
-from jaxwheel.identify.lsq import jacobian, loss_and_grad, residuals
+from jaxwheel.identify.problem import jacobian, loss_and_grad, residuals
 
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 TRUTH = {k: syn.TRUTH[k] for k in NAMES}
@@ -73,16 +73,25 @@ def rich_fit(rich_problem):
     return idf.fit(rich_problem, STARTS, optimizer="lm", steps=STEPS)
 
 
-@pytest.fixture(scope="module")
-def coverage_fits(clean_runs):
+def _coverage_fits(clean_runs, seeds):
     """One 1 %-noise fit per seed, warm-started at the truth: the coverage of the standard errors
     is a property of the optimum the estimator finds, and recovery from far starts is tested
-    separately (test_noise_free_recovery_from_starts_30_percent_off)."""
-    problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in COVERAGE_SEEDS]
+    separately (test_noise_free_recovery_from_starts_30_percent_off, tests/test_identify_global.py)."""
+    problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in seeds]
     fits = []
     for i in range(0, len(problems), S):
         fits += idf.fit_datasets(problems[i:i + S], THETA_TRUE, optimizer="lm", steps=STEPS)
     return fits
+
+
+def standardised_errors(fits):
+    """z = (fitted - truth) / SE, (fits, parameters)."""
+    return np.array([[(f.fitted[n] - TRUTH[n]) / f.uncertainty.se[k] for k, n in enumerate(NAMES)] for f in fits])
+
+
+@pytest.fixture(scope="module")
+def coverage_fits(clean_runs):
+    return _coverage_fits(clean_runs, COVERAGE_SEEDS)
 
 
 def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
@@ -100,7 +109,9 @@ def test_noise_free_recovery_from_starts_30_percent_off(rich_fit):
     assert np.all(res.losses[~agreeing] > 1e6 * res.loss)
     assert res.history[-1] < 1e-6 * res.history[0]
     assert all(res.uncertainty.identifiable)
-    assert np.all(res.iterations < STEPS)  # stopped by the termination test, not the step limit
+    # the best start stopped by the termination test, not the step limit (a start in a local minimum
+    # may crawl along its valley until the cap: the bounded coordinates never saturate there)
+    assert res.iterations[res.best] < STEPS
 
 
 def test_observe_matches_simulate(rich_problem):
@@ -121,8 +132,7 @@ def test_noise_coverage_within_two_standard_errors(coverage_fits):
     >= 0.87 within 2 SE and 0.51 .. 0.86 within 1 SE (SEs neither too small nor inflated).
     The mean of z per parameter (16 draws) is within 3 / sqrt(16) of 0: no bias.
     """
-    z = np.array([[(f.fitted[n] - TRUTH[n]) / f.uncertainty.se[k] for k, n in enumerate(NAMES)]
-                  for f in coverage_fits])
+    z = standardised_errors(coverage_fits)
     assert z.shape == (16, 4) and np.all(np.isfinite(z))
     for f in coverage_fits:
         u = f.uncertainty
@@ -137,6 +147,22 @@ def test_noise_coverage_within_two_standard_errors(coverage_fits):
     assert within2 >= 0.87, (within2, z)
     assert 0.51 <= within1 <= 0.86, (within1, z)
     assert np.all(np.abs(z.mean(axis=0)) < 0.75), z.mean(axis=0)
+
+
+@pytest.mark.slow
+def test_noise_coverage_over_50_seeds(clean_runs):
+    """The issue's calibration check: over 50 noise seeds (150-199, fixed before the first run),
+    about 95 % of |fitted - truth| / SE are below 2. 200 standardised errors: if the SEs are
+    right, the fraction within 2 SE lies within 3 binomial standard deviations (0.044) of 0.954
+    and the fraction within 1 SE within 0.099 of 0.683."""
+    z = standardised_errors(_coverage_fits(clean_runs, range(150, 200)))
+    assert z.shape == (50, 4) and np.all(np.isfinite(z))
+    within2, within1 = np.mean(np.abs(z) < 2), np.mean(np.abs(z) < 1)
+    print(f"coverage over 50 seeds: {within2:.3f} within 2 SE, {within1:.3f} within 1 SE; "
+          f"per parameter within 2 SE: {np.mean(np.abs(z) < 2, axis=0)}; std of z: {z.std(axis=0)}")
+    assert within2 >= 0.954 - 0.044, (within2, z)
+    assert 0.683 - 0.099 <= within1 <= 0.683 + 0.099, (within1, z)
+    assert np.all(np.abs(z.mean(axis=0)) < 3 / np.sqrt(50)), z.mean(axis=0)  # no bias
 
 
 def _check_constraints(thetas):
@@ -197,14 +223,17 @@ def test_jacobian_matches_finite_differences(rich_problem, rich_fit):
     LM returned at its optimum) against central differences, and so the gradient J^T r."""
     theta, J = rich_fit.theta, rich_fit.jacobian
     P = len(NAMES)
-    h = 1e-4
-    E = h * np.eye(P)
+    # steps of 1e-4 in log p_k (relative changes of 1e-4 of each parameter, whatever the coordinates'
+    # scale: d log p_k / d theta_k = (log U - log L) cos(theta_k) / 2 is 1-3 here)
+    dlogp = np.diag(PARAM.physical_jacobian(theta)) / PARAM.physical_many(theta[None])[0]
+    h = 1e-4 / np.abs(dlogp)
+    E = np.diag(h)
     points = np.concatenate([theta + E, theta - E, theta + 2 * E, theta - 2 * E])
     r = _fd_residuals(rich_problem, points).reshape(4, P, -1)
     measured = np.asarray(rich_problem.sqrtw).reshape(-1) > 0
     for k in range(P):
-        fd = (r[0, k] - r[1, k]) / (2 * h)
-        fd2 = (r[2, k] - r[3, k]) / (4 * h)
+        fd = (r[0, k] - r[1, k]) / (2 * h[k])
+        fd2 = (r[2, k] - r[3, k]) / (4 * h[k])
         scale = np.max(np.abs(fd))
         assert scale > 0
         # central differences are unreliable at a few samples: near the slip-to-rolling transitions
@@ -256,7 +285,7 @@ def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs)
         with pytest.raises(ValueError, match="problem 1 differs from problem 0 in more than its data"):
             idf.stack_data([a, other])
     with pytest.raises(ValueError, match="holds 2 data sets, but 4 starts"):
-        idf.lsq.per_start(idf.stack_data([a, a]), 4)
+        idf.problem.per_start(idf.stack_data([a, a]), 4)
     with pytest.raises(ValueError, match="optimizer = 'sgd'"):
         idf.fit(a, STARTS, optimizer="sgd")
     with pytest.raises(ValueError, match="gradient = 'central'"):
@@ -271,14 +300,40 @@ def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs)
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-8, 8), min_size=6, max_size=6), st.floats(0.0, 0.9), st.floats(0.05, 1.0))
 def test_reparametrisation_satisfies_constraints_and_round_trips(theta, lo, width):
+    """Every theta is a feasible wheel, and the values map back to a theta with the same values
+    (the sine is periodic: theta itself comes back only on its principal branch |theta| <= pi/2)."""
     names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
     p = idf.Parametrisation(names, idf.base_values(BASE), (lo, lo + width))
     th = np.asarray(theta)
     v = {k: float(x) for k, x in zip(names, np.asarray(p.physical_vector(jnp.asarray(th))))}
-    assert p.constraint_violation(v) == 0.0
+    assert p.constraint_violation(v) == 0.0 and p.feasible(v), p.violation(v)
     assert v["sSlide"] > v["sAdhesion"] > 0 and v["vSlide_min"] > v["vAdhesion_min"] > 0
-    if abs(th[1]) < 6 and v["sSlide"] - v["sAdhesion"] > 1e-3 * v["sSlide"] and v["vSlide_min"] - v["vAdhesion_min"] > 1e-3 * v["vSlide_min"]:
-        np.testing.assert_allclose(p.unconstrained(v), th, rtol=1e-6, atol=1e-6)
+    back = p.physical_vector(jnp.asarray(p.unconstrained(v)))
+    np.testing.assert_allclose(np.asarray(back), [v[k] for k in names], rtol=1e-9)
+    principal = np.arcsin(np.sin(th))
+    if np.all(np.abs(np.cos(th)) > 1e-3):
+        np.testing.assert_allclose(p.unconstrained(v), principal, atol=1e-6)
+
+
+def test_parametrisation_jacobian_vanishes_only_on_the_faces():
+    """The issue-13 failure: the old logit and log-difference coordinates made d p / d theta vanish
+    inside the feasible set (a flat slip curve, mu_S -> mu_A, sSlide -> sAdhesion). Now the diagonal
+    of d log p / d theta is (log U - log L) cos(theta) / 2: it vanishes only where the unit coordinate
+    is 0 or 1, and next to a flat curve it is still a few percent of its peak."""
+    p = PARAM
+    flat = {"mu_A": 0.9, "mu_S": 0.9 * 0.999, "sAdhesion": 0.05, "sSlide": 0.05 * 1.002}
+    th = p.unconstrained(flat)
+    G = p.physical_jacobian(th)
+    u = p.unit(th)
+    assert u[1] > 0.99 and u[3] < 0.01  # next to the faces mu_S = mu_A and sSlide = sAdhesion
+    for k, n in enumerate(NAMES):
+        L, U = p._limits(n, flat, np)
+        expected = flat[n] * (np.log(U) - np.log(L)) * np.cos(th[k]) / 2
+        assert G[k, k] == pytest.approx(expected, rel=1e-9)
+        # |cos theta| = 2 sqrt(u (1 - u)): 0.036 at u = 3e-4 from a face, where a logit's slope is 1e-3
+        # of its peak and shrinks exponentially toward the face (8e-7 in the issue's stalled fits)
+        assert abs(np.cos(th[k])) == pytest.approx(2 * np.sqrt(u[k] * (1 - u[k])), rel=1e-9)
+        assert abs(np.cos(th[k])) > 0.03
 
 
 @pytest.mark.parametrize("names", [("sAdhesion",), ("sSlide",), ("mu_S",), ("mu_A",), ("vSlide_min", "m")])
@@ -295,9 +350,32 @@ def test_parametrisation_errors():
     p = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE))
     with pytest.raises(ValueError, match="sSlide"):
         p.unconstrained({"sAdhesion": 0.2, "sSlide": 0.1})
-    starts = p.sample_starts({"sAdhesion": 0.04, "sSlide": 0.12}, {"sAdhesion": (0.01, 0.2)}, 20, 0)
-    v = p.physical_many(starts)
-    assert starts.shape == (20, 2) and np.all(v[:, 1] > v[:, 0])
+    with pytest.raises(ValueError, match=r"sAdhesion = 0.6 is outside its bounds \[0.005, 0.5\]"):
+        p.unconstrained({"sAdhesion": 0.6, "sSlide": 0.7})
+    with pytest.raises(ValueError, match=r"bounds sSlide = \[0.01, 0.05\] with sAdhesion = 0.04 \(fixed\)|no value"):
+        idf.Parametrisation(("sSlide",), {**idf.base_values(BASE), "sAdhesion": 0.06}, bounds={"sSlide": (0.01, 0.05)})
+    with pytest.raises(ValueError, match="bounds for 'mu_A', which is not fitted"):
+        idf.Parametrisation(("sAdhesion",), idf.base_values(BASE), bounds={"mu_A": (0.5, 1.0)})
+    q = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE), bounds={"sAdhesion": (0.01, 0.2)})
+    starts = q.sample(64, 0)
+    v = q.physical_many(starts)
+    assert starts.shape == (64, 2) and np.all(v[:, 1] > v[:, 0]) and np.all((v[:, 0] >= 0.01) & (v[:, 0] <= 0.2))
+    # space-filling: every eighth of the unit square's sides holds some points (a random sample of 64
+    # leaves one empty with probability ~ 0.3 per axis)
+    u = q.unit(starts)
+    for k in range(2):
+        assert np.all(np.bincount((u[:, k] * 8).astype(int), minlength=8) >= 6)
+    # another seed shifts the sample
+    assert not np.allclose(q.sample(64, 1), starts)
+
+
+def test_halton_is_the_radical_inverse():
+    """The first Halton points in bases 2 and 3 (unshifted: subtract the seed's shift)."""
+    from jaxwheel.identify.params import halton
+
+    shift = np.random.default_rng(0).random(2)
+    h = (halton(4, 2, 0) - shift) % 1.0
+    np.testing.assert_allclose(h, [[1 / 2, 1 / 3], [1 / 4, 2 / 3], [3 / 4, 1 / 9], [1 / 8, 4 / 9]], atol=1e-12)
 
 
 # ----------------------------------------------------------------------------- data files
