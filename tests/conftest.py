@@ -1,5 +1,10 @@
+import os
+
 import jax
 
+# In-process CLI tests must not write the user's compilation cache (the subprocess tests of
+# tests/test_cli_compile.py give the command its own cache directory).
+os.environ.setdefault("JAXWHEEL_COMPILATION_CACHE", "off")
 # The tests are an entry point: float64 is switched on here, never by importing jaxwheel.
 jax.config.update("jax_enable_x64", True)
 # Two XLA CPU devices, for the multi-device sweep tests (must precede any JAX computation).
