@@ -117,7 +117,7 @@ def bare_solve(repeat):
     @jax.jit
     def solve(y0, wheel):
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(vector_field), jw.UnrolledTsit5(), ts[0], ts[-1], None, y0, args=wheel,
+            diffrax.ODETerm(vector_field), diffrax.Tsit5(), ts[0], ts[-1], None, y0, args=wheel,
             saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
             stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL), max_steps=65536, throw=False)
         return sol.ys
@@ -132,7 +132,7 @@ def implicit_rows(repeat):
     ts_slow = np.linspace(0.0, 20.0, 201)
     out = []
     for label, s0, ts in (("slow rolling 20 s", slow, ts_slow), ("sliding launch 2 s", STATE0, TS)):
-        for name, solver in (("UnrolledTsit5", None), ("Kvaerno5", "stiff")):
+        for name, solver in (("Tsit5", None), ("UnrolledTsit5", "unrolled_tsit5"), ("Kvaerno5", "stiff")):
             t = time.perf_counter()
             tr = jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver)
             jax.block_until_ready(tr.x)
@@ -179,7 +179,7 @@ def random_wheels(n, seed=0):
 def stiff_rows(n):
     wheel, s0 = random_wheels(n)
     out = {}
-    for name in ("unrolled_tsit5", "auto"):
+    for name in ("tsit5", "auto"):
         t = time.perf_counter()
         tr = jw.simulate_batch(wheel, s0, np.array([0.0, 1.0]), max_steps=20000, solver=name, outputs=("x",))
         st = np.asarray(tr.status)
@@ -195,13 +195,13 @@ def car_standstill_rows():
     cfg = load_vehicle_config(os.path.join(os.path.dirname(__file__), "..", "configs", "car_split_mu_braking.toml"))
     y0 = cfg.state0()
     out = {}
-    for solver in ("unrolled_tsit5", "stiff"):
+    for solver in ("tsit5", "stiff"):
         costs = []
         for t1 in (3.0, 6.0):
             ts = np.linspace(0.0, t1, 301)
             run = lambda: jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
                                               solver=solver).status
-            _, t_run, _ = timed(run, 3)
+            _, t_run, _ = timed(run, 1)
             tr = jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=solver)
             costs.append((t_run, int(tr.num_steps), int(tr.status)))
         out[solver] = costs
@@ -327,7 +327,7 @@ def main():
         rows.append(("`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)", f"{s2:.1f} s",
                      f"1 device {s1:.1f} s", f"{s1 / s2:.2f}x", ">= 1.7x", verdict(s1 / s2, 1.7, True)))
     if stiff is not None:
-        frac_d, t_d = stiff["unrolled_tsit5"]
+        frac_d, t_d = stiff["tsit5"]
         frac_a, t_a = stiff["auto"]
         rows.append((f"{args.stiff_n} random stiff wheels, 1 s, max_steps 20 000: success or physical status",
                      f"auto {100 * frac_a:.2f} % ({t_a:.0f} s)", f"default {100 * frac_d:.2f} % ({t_d:.0f} s)", "",

@@ -11,7 +11,7 @@ import numpy as np
 
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
-from .solver import AUTO_STIFF_STEPS, SOLVER_NAMES, STIFF_SOLVER, UnrolledTsit5, named_solver
+from .solver import AUTO_STIFF_STEPS, SOLVER_NAMES, STIFF_SOLVER, named_solver
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -20,8 +20,9 @@ from .wheel import SlippingWheel, check_wheel, wheel_valid
 from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
 from .trajectory import OUTPUTS, Trajectory
 
-DEFAULT_SOLVER = UnrolledTsit5()
-"""The solver used when none is given: diffrax's Tsit5 step with unrolled stages (`jaxwheel.solver`)."""
+DEFAULT_SOLVER = diffrax.Tsit5()
+"""The solver used when none is given. `jaxwheel.solver.UnrolledTsit5` ("unrolled_tsit5")
+takes bitwise the same steps but measured slower on batches and gradients (README, Performance)."""
 
 
 def _continue_angles(sequence, angles0, R_t, w_t):
@@ -298,9 +299,9 @@ def simulate_batch(
       groups of `batch_size` and the groups run in parallel on `workers` threads
       (`jaxwheel.batching`); under the caller's jit/grad trace the groups are a
       `jax.lax.map` instead. None: one vmap over the whole batch.
-    - `solver`: a diffrax solver, or a name: "unrolled_tsit5" (the default, None:
-      `jaxwheel.solver.UnrolledTsit5`, diffrax's Tsit5 with its stages unrolled),
-      "tsit5" (`diffrax.Tsit5()`, the reference it is tested against), "stiff"
+    - `solver`: a diffrax solver, or a name: "tsit5" (the default, None: `diffrax.Tsit5()`),
+      "unrolled_tsit5" (`jaxwheel.solver.UnrolledTsit5`, the same steps with the stages
+      unrolled: faster for one forward run, slower for batches and gradients), "stiff"
       (`diffrax.Kvaerno5()`, for wheels whose slip law is stiff: light wheels, small
       vAdhesion_min, long nearly-rolling runs), or "auto": the stiff solver where
       `batching.expected_cost` estimates more than `solver.AUTO_STIFF_STEPS` explicit

@@ -50,9 +50,14 @@ def _dot(coefficients, ks):
 class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
     """Tsitouras' 5(4) method, as `diffrax.Tsit5`, with its stages unrolled.
 
-    A drop-in replacement for `diffrax.Tsit5()` in `diffrax.diffeqsolve` for ODE
-    terms whose state is a single array (jaxwheel's flat state vector). It is
-    jaxwheel's default solver; pass `solver=diffrax.Tsit5()` for the reference.
+    A drop-in replacement for `diffrax.Tsit5()` in `diffrax.diffeqsolve`
+    (`solver="unrolled_tsit5"`). It is not jaxwheel's default: measured in one
+    process on this project's 2-core machine it is faster for one forward run
+    (3.7 vs 4.9 ms on the sliding launch) but slower on lockstep batches (3 489 vs
+    4 379 sims/s at 4 096 elements: with every parameter batched, diffrax's stage
+    loop is not the bottleneck) and for gradients (reverse mode 15x vs 6.6x a
+    forward run, compile 46 vs 17 s: six inlined copies of the vector field and
+    its transpose). See the README's performance section.
     """
 
     term_structure: ClassVar = diffrax.AbstractTerm
@@ -104,10 +109,10 @@ AUTO_STIFF_STEPS = 4096.0
 """`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates
 more explicit steps than this."""
 
-SOLVER_NAMES = ("unrolled_tsit5", "tsit5", "stiff", "kvaerno5", "auto")
+SOLVER_NAMES = ("tsit5", "unrolled_tsit5", "stiff", "kvaerno5", "auto")
 """Names accepted for `solver=` and the config's [solver] method: the default
-(`UnrolledTsit5`), diffrax's reference `Tsit5`, the stiff solver (`kvaerno5` is
-the same), and `auto`, which chooses per element between the first and the stiff one."""
+(`diffrax.Tsit5`), `UnrolledTsit5`, the stiff solver (`kvaerno5` is the same), and
+`auto`, which chooses per element between the default and the stiff one."""
 
 
 def named_solver(name: str) -> diffrax.AbstractSolver:

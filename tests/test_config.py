@@ -107,10 +107,10 @@ def test_solver_method():
 
     assert isinstance(named_solver(parse_config('[solver]\nmethod = "kvaerno5"\n').solver()), diffrax.Kvaerno5)
     assert isinstance(named_solver(parse_config('[solver]\nmethod = "stiff"\n').solver()), diffrax.Kvaerno5)
-    assert isinstance(named_solver(parse_config('[solver]\nmethod = "tsit5"\n').solver()), diffrax.Tsit5)
-    assert isinstance(named_solver(parse_config("").solver()), UnrolledTsit5)
+    assert isinstance(named_solver(parse_config('[solver]\nmethod = "unrolled_tsit5"\n').solver()), UnrolledTsit5)
+    assert isinstance(named_solver(parse_config("").solver()), diffrax.Tsit5)
     assert parse_config('[solver]\nmethod = "auto"\n').solver() == "auto"
-    with pytest.raises(ValueError, match=r"\[solver\] method = 'rk4': must be one of 'unrolled_tsit5', 'tsit5', 'stiff', 'kvaerno5', 'auto'"):
+    with pytest.raises(ValueError, match=r"\[solver\] method = 'rk4': must be one of 'tsit5', 'unrolled_tsit5', 'stiff', 'kvaerno5', 'auto'"):
         parse_config('[solver]\nmethod = "rk4"\n')
 
 

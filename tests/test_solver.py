@@ -1,4 +1,4 @@
-"""UnrolledTsit5 (the default) against diffrax.Tsit5 (the reference) on the core scenarios.
+"""UnrolledTsit5 ("unrolled_tsit5") against diffrax.Tsit5 (the default and reference) on the core scenarios.
 
 The two take the same step algebraically; only the order of floating-point sums
 differs. So at rtol 1e-10 they must accept the same steps (within one) and agree

@@ -14,7 +14,7 @@ vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
 I_axis, I_long), [world] (g, n), [road] (type = flat, incline, bumps,
 height_map, oscillating or split_mu, and that road's fields; sets surface =
 true), [initial] (x, z, angles, der_angles, vx, vz, y, vy), [time] (t0, t1,
-n_save), [solver] (rtol, atol, max_steps, method = "unrolled_tsit5" | "tsit5" | "stiff" | "auto") and [output] (directory, name,
+n_save), [solver] (rtol, atol, max_steps, method = "tsit5" | "unrolled_tsit5" | "stiff" | "auto") and [output] (directory, name,
 trajectory, plot). Unknown keys are errors.
 A config with a [vehicle] (four-wheel car) or [quarter_car] section simulates a
 vehicle instead (see jaxwheel/config/vehicle.py for its sections).

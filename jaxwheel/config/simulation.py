@@ -10,8 +10,8 @@ Sections and keys (unknown ones are errors):
                and that road's fields (`jaxwheel.config.road`); makes the joint's surface = true
     [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`; y may be "static")
     [time]     t0, t1, n_save    (n_save output points from t0 to t1, inclusive)
-    [solver]   rtol, atol, max_steps, method ("unrolled_tsit5", default; "tsit5" the diffrax
-               reference; "stiff"/"kvaerno5" for stiff or long, slow runs; "auto")
+    [solver]   rtol, atol, max_steps, method ("tsit5", default; "unrolled_tsit5";
+               "stiff"/"kvaerno5" for stiff or long, slow runs; "auto")
     [output]   directory, name, trajectory, plot
 """
 
@@ -43,13 +43,13 @@ SCHEMA: dict[str, dict[str, Any]] = {
     "road": {},  # keys depend on the road type: checked by `parse_road`
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
-    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "unrolled_tsit5"},
+    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
     "output": {"directory": "out", "name": "trajectory", "trajectory": True, "plot": True},
 }
 TOP_LEVEL = ("description",)
 SOLVERS = SOLVER_NAMES
-"""[solver] method names (`jaxwheel.solver.SOLVER_NAMES`): "unrolled_tsit5" (default, diffrax's
-Tsit5 step with its stages unrolled), "tsit5" (diffrax.Tsit5, the reference), "stiff" or
+"""[solver] method names (`jaxwheel.solver.SOLVER_NAMES`): "tsit5" (default, diffrax.Tsit5),
+"unrolled_tsit5" (the same steps, stages unrolled: faster for one run only), "stiff" or
 "kvaerno5" (L-stable ESDIRK: steps over the slip law's stiffness near rolling, wins on long,
 slowly varying runs and light wheels, loses on slip transients; benchmarks/compare.py) and
 "auto" (the stiff solver where the stiffness estimate asks for it)."""
@@ -77,7 +77,7 @@ class SimulationConfig(RunConfig):
     """A parsed, validated simulation config."""
 
     wheel: SlippingWheel
-    method: str = "unrolled_tsit5"
+    method: str = "tsit5"
     """The [solver] method: one of `SOLVERS`."""
 
     def state0(self):

@@ -75,7 +75,7 @@ def observe(
         raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
     adjoint = diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
     bases = tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
-    # diffrax's Tsit5, not simulate's default UnrolledTsit5: for the fits' forward-mode Jacobian
+    # diffrax's Tsit5 (simulate's default too), not UnrolledTsit5: for the fits' forward-mode Jacobian
     # (4 starts x 4 runs x 101 samples, jacfwd through ForwardMode) the unrolled solver measured
     # 70.6 s to compile and 0.67 s per call against 31.9 s and 0.21 s (one session, load about 4).
     out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),

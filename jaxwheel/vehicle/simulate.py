@@ -9,7 +9,7 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
-from ..solver import UnrolledTsit5, named_solver
+from ..solver import named_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
@@ -170,7 +170,7 @@ def _finite(tree):
 
 def _solver(solver):
     if solver is None:
-        return UnrolledTsit5()
+        return diffrax.Tsit5()
     return named_solver(solver) if isinstance(solver, str) else solver
 
 
@@ -292,7 +292,8 @@ def simulate_vehicle(
       the breakpoints of steering, drive and brake tables are its `jump_ts`.
     - `max_steps`: solver step budget.
     - `solver`: a diffrax solver or a name (`jaxwheel.solver.named_solver`): default
-      "unrolled_tsit5"; "stiff" (Kvaerno5) for cars that come to a standstill.
+      "tsit5" (`diffrax.Tsit5()`); "stiff" (Kvaerno5) takes fewer steps to a standstill but
+      each costs far more (benchmarks/compare.py).
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps all.
 
     **Returns:**
