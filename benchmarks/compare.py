@@ -1,7 +1,7 @@
 """jaxwheel against a compiled reference (numba) and scipy, on the sliding-launch scenario.
 
     pip install -e ".[bench]"
-    python benchmarks/compare.py            # add --big for the 100 000-element batch
+    python benchmarks/compare.py
 
 Scenario: upright wheel launched at 5 m/s without spin (the sliding launch), 2 s,
 rtol 1e-6, atol 1e-8, 201 saved points for single runs; batches draw mu_A, mu_S,
@@ -31,7 +31,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jaxwheel as jw  # noqa: E402
-from jaxwheel.batching import DEFAULT_GROUP_SIZE, default_workers  # noqa: E402
+from jaxwheel.batching import DEFAULT_GROUP_SIZE  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
 import reference as ref  # noqa: E402
@@ -140,22 +140,6 @@ def implicit_rows(repeat):
             run = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver).x), max(3, repeat // 3))
             out.append((label, name, comp - run, run, int(tr.num_steps), float(tr.x[-1])))
     return out
-
-
-def peak_memory_subprocess(n, batch_size):
-    """Peak resident memory [MiB] of a fresh process (jaxwheel only, no numba) solving the n-element batch."""
-    code = (
-        "import jax; jax.config.update('jax_enable_x64', True)\n"
-        "import numpy as np, equinox as eqx, jaxwheel as jw\n"
-        "w = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0)); s0 = jw.initial_state(w, vx=5.0)\n"
-        f"rng = np.random.default_rng(0); mu_A = rng.uniform(0.7, 1.1, {n}); mu_S = mu_A * rng.uniform(0.6, 0.9, {n})\n"
-        "w = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S), w, (mu_A, mu_S))\n"
-        f"tr = jw.simulate_batch(w, s0, np.array([0.0, 2.0]), rtol={RTOL}, atol={ATOL}, batch_size={batch_size})\n"
-        "jax.block_until_ready(tr.x)\n"
-        "print(dict(l.split(':', 1) for l in open('/proc/self/status'))['VmHWM'].split()[0])\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return int(out.stdout.split()[-1]) / 1024  # MiB
 
 
 def random_wheels(n, seed=0):

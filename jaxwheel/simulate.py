@@ -11,7 +11,7 @@ import numpy as np
 
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
-from .solver import AUTO_STIFF_STEPS, SOLVER_NAMES, STIFF_SOLVER, named_solver
+from .solver import AUTO_STIFF_STEPS, STIFF_SOLVER, check_solver, resolve_solver
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -20,9 +20,6 @@ from .wheel import SlippingWheel, check_wheel, wheel_valid
 from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
 from .trajectory import OUTPUTS, Trajectory
 
-DEFAULT_SOLVER = diffrax.Tsit5()
-"""The solver used when none is given. `jaxwheel.solver.UnrolledTsit5` ("unrolled_tsit5")
-takes bitwise the same steps but measured slower on batches and gradients (README, Performance)."""
 
 
 def _continue_angles(sequence, angles0, R_t, w_t):
@@ -117,7 +114,7 @@ def solve_states(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, adjoi
 
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),
-        DEFAULT_SOLVER if solver is None else solver,
+        resolve_solver(solver),
         ts_used[0],
         ts_used[-1],
         None,
@@ -335,11 +332,7 @@ def simulate_batch(
             raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
     if workers is not None and not (isinstance(workers, int) and workers > 0):
         raise ValueError(f"workers = {workers!r}: must be a positive integer or None")
-    if isinstance(solver, str):
-        if solver not in SOLVER_NAMES:
-            raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
-    elif solver is not None and not isinstance(solver, diffrax.AbstractSolver):
-        raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
+    check_solver(solver)
     batch = tuple(_batch_shape(wheel, state0))
     if batch == ():
         wheel_b, state_b = wheel, state0
@@ -362,8 +355,8 @@ def simulate_batch(
                     idx = np.flatnonzero(stiff == flag)
                     parts[flag] = (idx, simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=sv, **kwargs))
                 return _interleave(parts, batch, ts)
-    elif isinstance(solver, str):
-        solver = named_solver(solver)
+    else:
+        solver = resolve_solver(solver)
     ts_j = jnp.asarray(ts)
 
     def solve(w, s, group):

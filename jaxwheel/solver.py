@@ -115,6 +115,18 @@ SOLVER_NAMES = ("tsit5", "unrolled_tsit5", "stiff", "kvaerno5", "auto")
 `auto`, which chooses per element between the default and the stiff one."""
 
 
+DEFAULT_SOLVER = diffrax.Tsit5()
+"""The solver used when none is given. `UnrolledTsit5` ("unrolled_tsit5") takes bitwise
+the same steps but measured slower on batches and gradients (README, Performance)."""
+
+
+def check_solver(solver) -> None:
+    """ValueError unless `solver` is None, a diffrax solver or one of `SOLVER_NAMES`."""
+    if isinstance(solver, str) and solver in SOLVER_NAMES or solver is None or isinstance(solver, diffrax.AbstractSolver):
+        return
+    raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
+
+
 def named_solver(name: str) -> diffrax.AbstractSolver:
     """The solver a name of `SOLVER_NAMES` stands for (not "auto", which is decided per element)."""
     if name == "unrolled_tsit5":
@@ -124,3 +136,11 @@ def named_solver(name: str) -> diffrax.AbstractSolver:
     if name in ("stiff", "kvaerno5"):
         return STIFF_SOLVER
     raise ValueError(f"solver = {name!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
+
+
+def resolve_solver(solver) -> diffrax.AbstractSolver:
+    """The diffrax solver for a `solver=` argument: None is `DEFAULT_SOLVER`, a name is `named_solver`'s."""
+    check_solver(solver)
+    if solver is None:
+        return DEFAULT_SOLVER
+    return named_solver(solver) if isinstance(solver, str) else solver

@@ -9,7 +9,7 @@ import numpy as np
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import is_concrete
 from ..rotations import matrix_to_angles
-from ..solver import named_solver
+from ..solver import resolve_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
@@ -168,12 +168,6 @@ def _finite(tree):
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _solver(solver):
-    if solver is None:
-        return diffrax.Tsit5()
-    return named_solver(solver) if isinstance(solver, str) else solver
-
-
 def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
     n_w = model.n_wheels
     valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
@@ -306,7 +300,7 @@ def simulate_vehicle(
     ts, outputs = _prepare(model, ts, rtol, atol, max_steps, outputs)
     y0 = _initial_array(model, state0, state_size(model))
     return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=_solver(solver), outputs=outputs, batched=False)
+                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=False)
 
 
 def simulate_vehicle_batch(
@@ -331,4 +325,4 @@ def simulate_vehicle_batch(
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
     return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=_solver(solver), outputs=outputs, batched=True)
+                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=True)
