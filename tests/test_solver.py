@@ -93,7 +93,7 @@ def test_roundoff_sensitive_scenarios_agree_as_closely_as_tsit5_with_itself(refe
     assert abs(int(a.num_accepted_steps) - n_b) <= max(1, 2 * abs(int(b_nudged.num_accepted_steps) - n_b), n_b // 100)
     for var in ("x", "w_roll", "f_n", "e_axis_0"):
         own = rel(getattr(b_nudged, var), getattr(b, var))
-        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12) + 1e-8, var
+        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12), var
         assert rel(getattr(a, var), getattr(b, var)) < 1e-6, var  # far below the physics' scales
 
 
