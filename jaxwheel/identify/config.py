@@ -19,6 +19,20 @@
     [runs.initial]  x, z, angles, der_angles, vx, vz   (see `jaxwheel.initial_state`)
     [runs.tau]      value  or  times, values
 
+A vehicle fit (a car's tires from vehicle tests) is one whose runs name a vehicle config:
+
+    [[runs]]   name, vehicle (a vehicle config, relative to the fit config: the car, its tires,
+               road, steering, drive and brake inputs, initial speed and t0), set = {"section.key" =
+               value} (overrides of that config, as `--set`), file, signals (`vehicle.VEHICLE_SIGNALS`:
+               speed, v_body_x, v_body_z, accel_body_x, accel_body_z, omega_body_y, heading,
+               spin_rate_FL, ...), weights, sigma, window
+    [fit] parameters   tire paths (`params.VEHICLE_FITTABLE`): tire.mu_A (all four tires) or
+               front.tire.mu_A and rear.tire.mu_A (per axle), likewise mu_S, sAdhesion, sSlide,
+               vAdhesion_min, vSlide_min; [fit.start], [fit.bounds], [truth] use the same paths
+    The runs' cars must have the same tires (the values of the parameters not fitted); [joint],
+    [body] and [world] do not apply; [solver] rtol, atol, max_steps default to the first run's
+    vehicle config.
+
 Unknown sections and keys are errors naming the file and the key; a guess or start that breaks
 a constraint is an error naming the constraint.
 """
@@ -35,12 +49,14 @@ from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .data import Run, read_measurements
 from .optimisers import OPTIMIZERS
 from .problem import GRADIENTS
-from .params import FITTABLE, Parametrisation, base_values
+from .params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
+from . import vehicle as vehicle_fit
 
 FIT_KEYS = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
             "bounds": {}, "global_samples": 256, "global_best": 3}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
+VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
 KINDS = ("time_series", "slip_curve")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
@@ -114,6 +130,14 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     for k in raw:
         if k not in SECTIONS:
             raise ValueError(f"{where}: unknown section or key {k!r}; allowed: {', '.join(SECTIONS)}")
+    runs_raw = raw.get("runs")
+    vehicle_mode = isinstance(runs_raw, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs_raw)
+    if vehicle_mode:
+        for sec in ("joint", "body", "world"):
+            if sec in raw:
+                raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
+                                 "which hold the car and its tires)")
+    fittable = VEHICLE_FITTABLE if vehicle_mode else FITTABLE
     for sec in ("joint", "body", "world", "solver"):
         table = raw.get(sec, {})
         _check_keys(where, sec, table, simconfig.SCHEMA[sec])
@@ -126,7 +150,11 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     fit = {**FIT_KEYS, **fit}
     params = fit["parameters"]
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
-        raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(FITTABLE)}")
+        raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(fittable)}")
+    bad = [p for p in params if p not in fittable]
+    if bad:
+        kind = "a vehicle fit (its runs name vehicle configs)" if vehicle_mode else "a wheel fit"
+        raise ValueError(f"{where}: [fit] parameters: {bad} cannot be fitted in {kind}; choose from {', '.join(fittable)}")
     if fit["optimizer"] not in OPTIMIZERS:
         raise ValueError(f"{where}: [fit] optimizer = {fit['optimizer']!r}: choose one of {', '.join(OPTIMIZERS)}")
     if fit["gradient"] not in GRADIENTS:
@@ -163,7 +191,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         if not (isinstance(v, list) and len(v) == 2) or not 0 < _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
             raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with 0 < lo < hi")
         bounds[k] = (float(v[0]), float(v[1]))
-    truth = {k: _number(where, f"[truth] {k}", v) for k, v in _names(where, "[truth]", raw.get("truth", {}), FITTABLE).items()}
+    truth = {k: _number(where, f"[truth] {k}", v) for k, v in _names(where, "[truth]", raw.get("truth", {}), fittable).items()}
     out = raw.get("output", {})
     _check_keys(where, "output", out, OUTPUT_KEYS)
     out = {**OUTPUT_KEYS, **out}
@@ -171,13 +199,27 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     if solver["method"] not in ("unrolled_tsit5", "tsit5"):
         # the fits' forward-mode Jacobians go through the explicit solver only
         raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
+    if not (isinstance(runs_raw, list) and runs_raw):
+        raise ValueError(f"{where}: no [[runs]]: give at least one run with a data file")
+    cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
     try:
-        wheel = SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
-        param = Parametrisation(tuple(params), base_values(wheel), tuple(float(x) for x in ratio), bounds)
+        if vehicle_mode:
+            wheel = None
+            fixed = vehicle_fit.base_values(cars[0][1].model)
+            if "rtol" not in raw.get("solver", {}):
+                solver["rtol"] = cars[0][1].rtol
+            if "atol" not in raw.get("solver", {}):
+                solver["atol"] = cars[0][1].atol
+            if "max_steps" not in raw.get("solver", {}):
+                solver["max_steps"] = cars[0][1].max_steps
+        else:
+            wheel = SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
+            fixed = base_values(wheel)
+        param = Parametrisation(tuple(params), fixed, tuple(float(x) for x in ratio), bounds)
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
     # the guess and the explicit starts must be feasible: an error naming the constraint, before any solve
-    guess = {**{k: v for k, v in base_values(wheel).items() if k in params}, **start}
+    guess = {**{k: v for k, v in fixed.items() if k in params}, **start}
     why = param.violation(guess)
     guess_from = "[fit.start]" if start else "the fixed sections"
     if why is not None:
@@ -188,13 +230,13 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         why = param.violation(st)
         if why is not None:
             raise ValueError(f"{where}: [fit] starts #{i}: {why}")
-    runs_raw = raw.get("runs")
-    if not (isinstance(runs_raw, list) and runs_raw):
-        raise ValueError(f"{where}: no [[runs]]: give at least one run with a data file")
     runs, curves = [], []
     for i, r in enumerate(runs_raw, start=1):
         if not isinstance(r, dict):
             raise ValueError(f"{where}: [[runs]] #{i} must be a table")
+        if vehicle_mode:
+            runs.append(_vehicle_run(where, i, r, cars[i - 1], base_dir))
+            continue
         kind = r.get("kind", "time_series")
         if kind not in KINDS:
             raise ValueError(f"{where}: [[runs]] #{i}: kind = {kind!r}: choose one of {', '.join(KINDS)}")
@@ -241,6 +283,69 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      output_name=str(out["name"]), plots=bool(out["plots"]), source=text,
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from)
+
+
+def vehicle_configs(where, runs_raw, base_dir):
+    """(name, VehicleConfig) of every vehicle run, read now; their tires must agree."""
+    from ..config.vehicle import load_vehicle_config
+    from ..vehicle.car import Vehicle
+
+    out = []
+    for i, r in enumerate(runs_raw, start=1):
+        if not isinstance(r, dict):
+            raise ValueError(f"{where}: [[runs]] #{i} must be a table")
+        name = r.get("name", f"run{i}")
+        _check_keys(where, f"[runs] #{i} (a vehicle run)", r, VEHICLE_RUN_KEYS)
+        rw = f"{where}: run {name!r}"
+        if not isinstance(r.get("vehicle"), str):
+            raise ValueError(f"{rw}: vehicle = {r.get('vehicle')!r}: every run of a vehicle fit names its vehicle "
+                             "config (a file name)")
+        overrides = r.get("set", {})
+        if not isinstance(overrides, dict):
+            raise ValueError(f"{rw}: set must be a table {{\"section.key\" = value}}")
+        path = Path(r["vehicle"])
+        path = path if path.is_absolute() else base_dir / path
+        try:
+            vcfg = load_vehicle_config(path, overrides)
+        except OSError as e:
+            raise ValueError(f"{rw}: vehicle = {r['vehicle']!r}: cannot read {path}: {e.strerror}") from None
+        except ValueError as e:
+            raise ValueError(f"{rw}: {e}") from None
+        if not isinstance(vcfg.model, Vehicle):
+            raise ValueError(f"{rw}: {path} is a quarter car; vehicle fits take a four-wheel car ([vehicle])")
+        out.append((name, vcfg))
+    first = vehicle_fit.base_values(out[0][1].model)
+    for name, vcfg in out[1:]:
+        other = vehicle_fit.base_values(vcfg.model)
+        diff = [k for k in first if not np.isclose(first[k], other[k], rtol=1e-12, atol=0.0)]
+        if diff:
+            k = diff[0]
+            raise ValueError(f"{where}: run {name!r}: its car's tires differ from run {out[0][0]!r}'s ({k} = "
+                             f"{other[k]:g}, not {first[k]:g}): the runs of a vehicle fit test one car")
+    return out
+
+
+def _vehicle_run(where, i, r, named, base_dir):
+    name, vcfg = named
+    rw = f"{where}: run {name!r}"
+    if "file" not in r or "signals" not in r:
+        raise ValueError(f"{rw}: needs 'file' and 'signals'")
+    window = r.get("window")
+    if window is not None and not (isinstance(window, list) and len(window) == 2
+                                   and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
+        raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")
+    path = Path(r["file"])
+    path = path if path.is_absolute() else base_dir / path
+    try:
+        data = read_measurements(path)
+        return Run(name=name, data=data, initial=dict(vcfg.initial), tau=None, signals=tuple(r["signals"]),
+                   weights={k: _number(rw, f"weights.{k}", v) for k, v in r.get("weights", {}).items()},
+                   sigma={k: _number(rw, f"sigma.{k}", v) for k, v in r.get("sigma", {}).items()},
+                   window=tuple(window) if window else None, t_initial=float(vcfg.initial["t0"]),
+                   vehicle=vcfg.model)
+    except ValueError as e:
+        msg = str(e)
+        raise ValueError(msg if msg.startswith(str(path)) or msg.startswith(where) else f"{rw}: {msg}") from None
 
 
 def _slip_curve(where, name, r, base_dir):

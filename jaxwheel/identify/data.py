@@ -18,7 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from ..torque import AbstractTorque
-from .observe import SIGNALS, VECTOR_SIGNALS, _components
+from .observe import SIGNALS as WHEEL_SIGNALS
+from .observe import VECTOR_SIGNALS, _components
+from .vehicle import VEHICLE_SIGNALS
+
+SIGNALS = WHEEL_SIGNALS + tuple(VEHICLE_SIGNALS)
+"""Every signal a measurement file may hold: a wheel's (`observe.SIGNALS`) and a car's (`VEHICLE_SIGNALS`)."""
 
 TIME_COLUMNS = ("time", "t")
 _MISSING = {"", "nan", "NaN", "NAN", "NA", "na", "null", "None"}
@@ -54,8 +59,8 @@ class Run:
     data: Measurements
     initial: dict
     """Keyword arguments of `jaxwheel.initial_state` (x, z, angles, der_angles, vx, vz)."""
-    tau: AbstractTorque
-    """The applied axle torque of this run (constant or piecewise linear)."""
+    tau: AbstractTorque | None
+    """The applied axle torque of this run (constant or piecewise linear); None for a vehicle run."""
     signals: tuple[str, ...]
     """The signals in the loss."""
     weights: dict = dataclasses.field(default_factory=dict)
@@ -67,9 +72,18 @@ class Run:
     """(t0, t1): only samples with t0 <= t <= t1 enter the loss (default: all)."""
     t_initial: float = 0.0
     """Time of the initial state [s]; the simulation starts there."""
+    vehicle: object = None
+    """A vehicle run's car (`jaxwheel.vehicle.Vehicle`: chassis, tires, road, steering, drive and
+    brake inputs); `initial` then holds `vehicle_initial_state`'s keywords (x, z, heading, speed, t0).
+    None for a wheel run."""
 
     def __post_init__(self):
         where = f"run {self.name!r} ({self.data.source})"
+        kind = "vehicle" if self.vehicle is not None else "wheel"
+        wrong = [s for s in self.signals if (s in VEHICLE_SIGNALS) != (self.vehicle is not None)]
+        if wrong:
+            raise ValueError(f"{where}: signals {wrong} are not signals of a {kind} run (a {kind} run fits "
+                             f"{', '.join(VEHICLE_SIGNALS) if self.vehicle is not None else 'the wheel signals of jaxwheel.identify.observe.SIGNALS'})")
         missing = [s for s in self.signals if s not in self.data.signals]
         if missing:
             raise ValueError(f"{where}: signals {missing} are not in the data (it has {sorted(self.data.signals)})")

@@ -42,7 +42,14 @@ from ..wheel import SlippingWheel
 JOINT_PARAMETERS = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min", "radius", "c_z", "d_z")
 BODY_PARAMETERS = ("m", "I_axis", "I_long")
 FITTABLE = JOINT_PARAMETERS + BODY_PARAMETERS
-"""Parameters that can be fitted, in the order they are reported."""
+"""Parameters of a wheel that can be fitted, in the order they are reported."""
+TIRE_PARAMETERS = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
+"""The slip law's parameters: what a vehicle fit identifies of its tires."""
+AXLES = {"tire.": (0, 1, 2, 3), "front.tire.": (0, 1), "rear.tire.": (2, 3)}
+"""Parameter-path prefixes of a vehicle's tires and the wheels (FL, FR, RL, RR) each one sets:
+`tire.mu_A` is shared by all four tires, `front.tire.mu_A` and `rear.tire.mu_A` set one axle."""
+VEHICLE_FITTABLE = tuple(a + n for a in AXLES for n in TIRE_PARAMETERS)
+"""Parameters of a vehicle that can be fitted (the paths of `AXLES` and `TIRE_PARAMETERS`)."""
 
 DEFAULT_BOUNDS = {"mu_A": (0.1, 2.0), "mu_S": (0.05, 2.0), "sAdhesion": (0.005, 0.5), "sSlide": (0.01, 1.0),
                   "vAdhesion_min": (0.005, 0.5), "vSlide_min": (0.01, 1.0)}
@@ -59,6 +66,18 @@ START_MARGIN = 1e-3
 transformation's derivative vanishes."""
 
 _PAIRS = (("mu_A", "mu_S"), ("sAdhesion", "sSlide"), ("vAdhesion_min", "vSlide_min"))
+
+
+def split_path(name: str) -> tuple[str, str]:
+    """'front.tire.mu_A' -> ('front.tire.', 'mu_A'); 'mu_A' -> ('', 'mu_A'). The constraints pair
+    parameters of one prefix (one wheel, or one set of tires)."""
+    prefix, dot, base = name.rpartition(".")
+    return prefix + dot, base
+
+
+def prefixes(names) -> tuple[str, ...]:
+    """The distinct prefixes of parameter paths, in order."""
+    return tuple(dict.fromkeys(split_path(n)[0] for n in names))
 
 
 def base_values(wheel: SlippingWheel) -> dict[str, float]:
@@ -117,11 +136,21 @@ class Parametrisation:
         object.__setattr__(self, "mu_S_ratio", tuple(float(x) for x in self.mu_S_ratio))
         items = self.fixed.items() if isinstance(self.fixed, dict) else self.fixed
         object.__setattr__(self, "fixed", tuple(sorted((k, float(v)) for k, v in items)))
-        unknown = [n for n in self.names if n not in FITTABLE]
+        vehicle = any(n in VEHICLE_FITTABLE for n in self.names)
+        allowed = VEHICLE_FITTABLE if vehicle else FITTABLE
+        unknown = [n for n in self.names if n not in allowed]
         if unknown:
-            raise ValueError(f"cannot fit {unknown}: fittable parameters are {', '.join(FITTABLE)}")
+            raise ValueError(f"cannot fit {unknown}: fittable parameters are {', '.join(allowed)}")
         if len(set(self.names)) != len(self.names) or not self.names:
             raise ValueError(f"parameters = {list(self.names)}: give each fitted parameter once, at least one")
+        for n in self.names:
+            pre, base = split_path(n)
+            if pre == "tire." and ({"front.tire." + base, "rear.tire." + base} & set(self.names)):
+                raise ValueError(f"parameters: {n} (shared by all four tires) with a per-axle {base}: fit it "
+                                 f"either shared ({n}) or per axle (front.{n}, rear.{n})")
+        missing = [n for n in self.names if n not in dict(self.fixed)]
+        if missing:
+            raise ValueError(f"fixed values lack {missing}")
         lo, hi = self.mu_S_ratio
         if not (0.0 <= lo < hi):
             raise ValueError(f"mu_S_ratio = {list(self.mu_S_ratio)}: need 0 <= lo < hi")
@@ -136,8 +165,8 @@ class Parametrisation:
         for n in self.names:
             if n in given:
                 box[n] = (float(given[n][0]), float(given[n][1]))
-            elif n in DEFAULT_BOUNDS:
-                box[n] = DEFAULT_BOUNDS[n]
+            elif split_path(n)[1] in DEFAULT_BOUNDS:
+                box[n] = DEFAULT_BOUNDS[split_path(n)[1]]
             else:
                 box[n] = (fixed[n] / DEFAULT_FACTOR, fixed[n] * DEFAULT_FACTOR)
         object.__setattr__(self, "bounds", tuple((n, box[n]) for n in self.names))
@@ -163,20 +192,23 @@ class Parametrisation:
         r_lo, r_hi = self.mu_S_ratio
         fit = set(self.names)
         f = self.fixed_values
+        pre, base = split_path(n)
         mx, mn = (xp.maximum, xp.minimum) if xp is jnp else (max, min)
-        if n == "mu_A":
+        if base == "mu_A":
             # the first of its pair: room for mu_S (fitted: its box, else its value) above r_lo mu_A, below r_hi mu_A
-            s_lo, s_hi = self.box["mu_S"] if "mu_S" in fit else (f["mu_S"], f["mu_S"])
+            s = pre + "mu_S"
+            s_lo, s_hi = self.box[s] if s in fit else (f[s], f[s])
             lo = max(lo, s_lo / r_hi)
             hi = min(hi, s_hi / r_lo) if r_lo > 0 else hi
-        elif n == "mu_S":
-            a = values["mu_A"] if "mu_A" in fit else f["mu_A"]
+        elif base == "mu_S":
+            a = values[pre + "mu_A"] if pre + "mu_A" in fit else f[pre + "mu_A"]
             lo, hi = mx(lo, r_lo * a), mn(hi, r_hi * a)
         for small, large in _PAIRS[1:]:
-            if n == small:
+            small, large = pre + small, pre + large
+            if n == small and large in f:
                 l_hi = self.box[large][1] if large in fit else f[large]
                 hi = min(hi, l_hi / (1 + GAP))
-            elif n == large:
+            elif n == large and small in f:
                 a = values[small] if small in fit else f[small]
                 lo = mx(lo, a * (1 + GAP))
         return lo, hi
@@ -188,20 +220,21 @@ class Parametrisation:
         f = self.fixed_values
         for n in self.names:
             lo, hi = self.box[n]
-            if n in ("mu_A", "sAdhesion", "vAdhesion_min"):
+            pre, base = split_path(n)
+            if base in ("mu_A", "sAdhesion", "vAdhesion_min"):
                 L, U = self._limits(n, {}, np)
                 if not L < U:
-                    partner = dict(_PAIRS)[n]
+                    partner = pre + dict(_PAIRS)[base]
                     what = (f"[fit.bounds] {partner} = {list(self.box[partner])}" if partner in fit
                             else f"{partner} = {_fmt(f[partner])}")
-                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if n == "mu_A"
+                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if base == "mu_A"
                             else f"{n} < {partner}")
                     raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies {rule}")
-            elif n in ("mu_S", "sSlide", "vSlide_min") and dict((b, a) for a, b in _PAIRS)[n] not in fit:
-                partner = dict((b, a) for a, b in _PAIRS)[n]
+            elif base in ("mu_S", "sSlide", "vSlide_min") and pre + dict((b, a) for a, b in _PAIRS)[base] not in fit:
+                partner = pre + dict((b, a) for a, b in _PAIRS)[base]
                 L, U = self._limits(n, {}, np)
                 if not L < U:
-                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if n == "mu_S"
+                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if base == "mu_S"
                             else f"{partner} < {n}")
                     raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {partner} = {_fmt(f[partner])}: "
                                      f"no value satisfies {rule}")
@@ -245,13 +278,15 @@ class Parametrisation:
             lo, hi = self.box[n]
             if not lo <= v[n] <= hi:
                 return f"{n} = {_fmt(v[n])} is outside its bounds [{_fmt(lo)}, {_fmt(hi)}]"
-        if "mu_A" in v or "mu_S" in v:
-            if not r_lo * f["mu_A"] <= f["mu_S"] <= r_hi * f["mu_A"]:
-                return (f"mu_S = {_fmt(f['mu_S'])}, mu_A = {_fmt(f['mu_A'])} break {r_lo:g} mu_A <= mu_S <= "
-                        f"{r_hi:g} mu_A (mu_S_ratio)")
-        for small, large in _PAIRS[1:]:
-            if (small in v or large in v) and not f[large] >= f[small] * (1 + GAP) * (1 - 1e-12):
-                return f"{small} = {_fmt(f[small])}, {large} = {_fmt(f[large])} break {small} < {large}"
+        for pre in prefixes(self.names):
+            a, s = pre + "mu_A", pre + "mu_S"
+            if (a in v or s in v) and not r_lo * f[a] <= f[s] <= r_hi * f[a]:
+                return (f"{s} = {_fmt(f[s])}, {a} = {_fmt(f[a])} break {r_lo:g} {a} <= {s} <= "
+                        f"{r_hi:g} {a} (mu_S_ratio)")
+            for small, large in _PAIRS[1:]:
+                small, large = pre + small, pre + large
+                if (small in v or large in v) and not f[large] >= f[small] * (1 + GAP) * (1 - 1e-12):
+                    return f"{small} = {_fmt(f[small])}, {large} = {_fmt(f[large])} break {small} < {large}"
         for n in self.names:  # the narrowed box of the first of a pair (room for the second)
             L, U = self._limits(n, v, np)
             if not L * (1 - 1e-12) <= v[n] <= U * (1 + 1e-12):
@@ -281,10 +316,11 @@ class Parametrisation:
         physical values (arrays allowed; for tests and checks)."""
         lo, hi = self.mu_S_ratio
         f = {**self.fixed_values, **{k: np.asarray(v, float) for k, v in values.items()}}
-        checks = [-f[n] for n in FITTABLE if n in values]
-        checks += [f["sAdhesion"] - f["sSlide"], f["vAdhesion_min"] - f["vSlide_min"]]
-        if "mu_S" in values or "mu_A" in values:
-            checks += [lo * f["mu_A"] - f["mu_S"], f["mu_S"] - hi * f["mu_A"]]
+        checks = [-f[n] for n in values]
+        for pre in prefixes(list(values) + list(self.names)):
+            checks += [f[pre + "sAdhesion"] - f[pre + "sSlide"], f[pre + "vAdhesion_min"] - f[pre + "vSlide_min"]]
+            if pre + "mu_S" in values or pre + "mu_A" in values:
+                checks += [lo * f[pre + "mu_A"] - f[pre + "mu_S"], f[pre + "mu_S"] - hi * f[pre + "mu_A"]]
         for n in values:
             if n in self.box:
                 checks += [self.box[n][0] - f[n], f[n] - self.box[n][1]]

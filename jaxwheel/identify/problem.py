@@ -18,6 +18,7 @@ from .data import Run
 from .observe import observe
 from .curves import steady_f_long
 from .params import Parametrisation, apply
+from .vehicle import VehicleRuns
 
 _FAILED = 1e6
 """Residual scale of a run whose solve failed (the step is then rejected)."""
@@ -52,8 +53,8 @@ class Problem(eqx.Module):
     padded. Loss: 0.5 * sum of squares.
     """
 
-    wheel: SlippingWheel
-    """Base wheel: fixed parameters (and the values of the unfitted ones)."""
+    wheel: SlippingWheel | None
+    """Base wheel: fixed parameters (and the values of the unfitted ones); None for vehicle runs."""
     ts: jax.Array
     """(runs, samples) simulation times (initial time first, padding after the end)."""
     meas: jax.Array
@@ -81,16 +82,23 @@ class Problem(eqx.Module):
     rtol: float = eqx.field(static=True)
     atol: float = eqx.field(static=True)
     max_steps: int = eqx.field(static=True)
+    vehicle: VehicleRuns | None = None
+    """The runs' cars when the runs are vehicle runs (`Run.vehicle`): the fitted parameters are then
+    tire paths (`params.VEHICLE_FITTABLE`) and the signals `vehicle.VEHICLE_SIGNALS`."""
 
     @classmethod
     def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),
               rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 65536) -> "Problem":
         """**Arguments:** the base `wheel`, the time-series `runs` and the slip-curve tables
         `curves` (`jaxwheel.identify.curves.SlipCurve`) fitted jointly with one parameter set,
-        the `Parametrisation` of the fitted parameters, and ODE solver settings."""
+        the `Parametrisation` of the fitted parameters, and ODE solver settings. Vehicle runs
+        (`Run.vehicle` set; `wheel` None, no curves) fit a car's tires."""
         runs, curves = list(runs), list(curves)
         if not runs and not curves:
             raise ValueError("no runs to fit")
+        cars = [r.vehicle is not None for r in runs]
+        if any(cars) and (not all(cars) or curves):
+            raise ValueError("a fit takes either vehicle runs only or wheel runs and slip curves, not both")
         signals = tuple(dict.fromkeys(s for r in runs for s in r.signals))
         grids = []
         for r in runs:
@@ -126,7 +134,11 @@ class Problem(eqx.Module):
         if count <= param.size:
             raise ValueError(f"{count} measured samples for {param.size} parameters: not enough data")
         flat = lambda parts: jnp.asarray(np.concatenate(parts) if parts else np.zeros(0))
-        if runs:
+        vehicle = None
+        if runs and all(cars):
+            tau = state0 = None
+            vehicle = VehicleRuns.build(runs, [float(g[-1]) for g in grids])
+        elif runs:
             M = max(np.size(getattr(r.tau, "times", np.zeros(2))) for r in runs)
             tabs = [torque_table(r.tau, float(g[-1]), max(M, 2)) for r, g in zip(runs, grids)]
             tau = PiecewiseLinearTorque(np.stack([a for a, _ in tabs]), np.stack([b for _, b in tabs]))
@@ -136,7 +148,7 @@ class Problem(eqx.Module):
             tau = state0 = None
         return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, flat(cv), flat(cw),
                    flat(cfn), flat(cmu), flat(cmeas), flat(csqrtw), param, signals, float(rtol), float(atol),
-                   int(max_steps))
+                   int(max_steps), vehicle)
 
     @property
     def n_residuals(self) -> int:
@@ -154,9 +166,12 @@ class Problem(eqx.Module):
 
     def predict(self, theta, mode: str = "reverse"):
         """(model signals (runs, signals, samples), ok (runs,)) of the time-series runs."""
-        wheel = self.wheel_at(theta)
         if self.n_runs == 0:
             return jnp.zeros(self.meas.shape), jnp.ones(0, bool)
+        if self.vehicle is not None:
+            return self.vehicle.predict(self.param.physical(theta), self.ts, self.signals, rtol=self.rtol,
+                                        atol=self.atol, max_steps=self.max_steps, mode=mode)
+        wheel = self.wheel_at(theta)
 
         def one(state0, ts, times, values):
             w = eqx.tree_at(lambda w: w.tau, wheel, PiecewiseLinearTorque(times, values))

@@ -10,6 +10,9 @@ from .config import FitConfig
 from .fit import FitResult, fit_global
 from .params import START_MARGIN
 from .problem import Problem
+from .vehicle import VEHICLE_SIGNALS
+
+VEHICLE_UNITS = {k: u for k, (u, _) in VEHICLE_SIGNALS.items()}
 
 
 class _Progress:
@@ -88,14 +91,15 @@ def table(result: FitResult, truth: dict | None = None) -> str:
     """The report table: parameter, start, fitted, standard error, true value, identifiability."""
     truth = truth or {}
     u = result.uncertainty
-    head = f"{'parameter':<14} {'start':>11} {'fitted':>11} {'std err':>10} {'true':>11} {'error %':>8}  note"
+    wn = max([14] + [len(n) for n in result.names])
+    head = f"{'parameter':<{wn}} {'start':>11} {'fitted':>11} {'std err':>10} {'true':>11} {'error %':>8}  note"
     lines = [head, "-" * len(head)]
     for k, n in enumerate(result.names):
         se = u.se[k] if u is not None else np.nan
         tv = truth.get(n)
         err = f"{100 * (result.fitted[n] - tv) / tv:+8.3f}" if tv else " " * 8
         note = "" if u is None or u.identifiable[k] else f"NOT IDENTIFIABLE: {u.reasons[k]}"
-        lines.append(f"{n:<14} {result.start[n]:>11.5g} {result.fitted[n]:>11.5g} "
+        lines.append(f"{n:<{wn}} {result.start[n]:>11.5g} {result.fitted[n]:>11.5g} "
                      f"{'—' if not np.isfinite(se) else format(se, '.3g'):>10} "
                      f"{'' if tv is None else format(tv, '.5g'):>11} {err}  {note}")
     return "\n".join(lines)
@@ -190,6 +194,8 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
     from .params import base_values
 
     pred, _ = model_values(problem, result)
+    if cfg.wheel is None:
+        return _plot_vehicle_result(cfg, problem, result, prefix, pred)
     base = {**base_values(cfg.wheel), "v_small": float(np.asarray(cfg.wheel.joint.v_small))}
     fitted = {**base, **result.fitted}
     true = {**base, **cfg.truth} if cfg.truth else None
@@ -216,6 +222,52 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
     plt.close(fig)
     files.append(path)
     return files
+
+
+def _plot_vehicle_result(cfg, problem, result, prefix, pred) -> list:
+    """Per vehicle run: measured vs fitted signals (at most 4) with the front tires' fitted and true
+    slip curves at the run's initial speed; the loss history."""
+    from .. import viz
+    from .vehicle import base_values as vehicle_values
+
+    base = vehicle_values(cfg.runs[0].vehicle)
+    files = []
+    ts = np.asarray(problem.ts)
+    for i, run in enumerate(cfg.runs):
+        t = run.sample_times()
+        idx = np.searchsorted(ts[i], t)
+        measured = {"time": t, **{s: run.values(s) for s in run.signals}}
+        model = {"time": t, **{s: pred[i, problem.signals.index(s), idx] for s in run.signals}}
+
+        def front(values):
+            # the front axle's slip law: its own paths where fitted per axle, else the shared ones
+            v = {**base, **values}
+            shared = {k[len("tire."):]: x for k, x in v.items() if k.startswith("tire.")}
+            return {**shared, **{k[len("front.tire."):]: x for k, x in values.items() if k.startswith("front.tire.")}}
+
+        speed = float(run.initial.get("speed", 0.0))
+        files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
+                                  true_params=front(cfg.truth) if cfg.truth else None,
+                                  fitted_params=front(result.fitted), rolling_speed=speed,
+                                  units={s: VEHICLE_UNITS[s] for s in run.signals},
+                                  title=f"{run.name}: measured vs fitted ({result.optimizer}); front tires' "
+                                        f"slip curve at {speed:g} m/s"))
+    files.append(_plot_loss(result, prefix))
+    return files
+
+
+def _plot_loss(result, prefix) -> Path:
+    from .. import viz
+
+    plt = viz.pyplot()
+    fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
+    h = result.history
+    a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)
+    a.set(xlabel="iteration", ylabel="loss 0.5 sum(w r^2)", title=f"loss history (best of {len(result.losses)} starts)")
+    path = Path(f"{prefix}_loss.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def plot_curve_fit(curve, fitted: dict, true: dict | None, path: Path, plt=None) -> Path:

@@ -152,3 +152,82 @@ def slip_curve_table(speeds=(0.5, 1.5, 3.0, 6.0), *, truth=None, wheel: Slipping
     value = value + rng.normal(0.0, 1.0, value.shape) * noise * sd
     return SlipCurve(name=name, v_slip_long=v, w_roll=w, f_n=fn, values={signal: value}, signals=(signal,),
                      sigma={signal: noise * sd} if noise > 0 else {}, source=f"synthetic:{name}")
+
+
+# ---------------------------------------------------------------------- vehicle tests
+
+
+def model_signals(problem, values: dict, starts: int = 1) -> np.ndarray:
+    """The model's signals (runs, signals, samples) at physical `values` of the problem's fitted
+    parameters, NaN where the problem has no data. Evaluated through the fits' own compiled
+    linearisation (`batch_linearise` with `starts` copies of the point), so generating data for a
+    fit of `starts` starts compiles nothing the fit would not compile anyway."""
+    from .problem import batch_linearise
+
+    theta = problem.param.unconstrained(values)
+    r, _ = batch_linearise(problem, np.tile(theta, (starts, 1)))
+    w, meas = np.asarray(problem.sqrtw), np.asarray(problem.meas)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(w > 0, meas + np.asarray(r)[0, : w.size].reshape(w.shape) / w, np.nan)
+
+
+def vehicle_runs(runs: list[Run], param, truth: dict, *, noise: float = 0.0, seed: int = 0, rtol: float = 1e-6,
+                 atol: float = 1e-8, max_steps: int = 262144, starts: int = 1) -> list[Run]:
+    """Synthetic data for vehicle runs: each run's signals at its sample times simulated with the
+    tire parameters `truth` (values of `param`'s fitted paths; the rest as the runs' cars have
+    them), plus noise as `add_noise` (`noise` times each signal's standard deviation over its run,
+    that sigma set as the known noise). `runs` give the cars, signals and sample times; their data
+    values are not used."""
+    from .problem import Problem
+
+    blank = [dataclasses.replace(r, data=Measurements(r.data.times, {s: np.zeros(r.data.times.shape) for s in r.signals},
+                                                      r.data.source), weights={s: 1.0 for s in r.signals}, sigma={})
+             for r in runs]
+    problem = Problem.build(None, blank, param, rtol=rtol, atol=atol, max_steps=max_steps)
+    pred = model_signals(problem, truth, starts)
+    out = []
+    ts = np.asarray(problem.ts)
+    for i, r in enumerate(blank):
+        t = r.sample_times()
+        idx = np.searchsorted(ts[i], t)
+        keep = r.in_window()
+        data = {}
+        for s in r.signals:
+            v = np.full(r.data.times.shape, np.nan)
+            v[keep] = pred[i, problem.signals.index(s), idx]
+            if not np.all(np.isfinite(v[keep])):
+                raise RuntimeError(f"run {r.name!r}: the simulation with {truth} failed")
+            data[s] = v
+        out.append(dataclasses.replace(r, data=Measurements(r.data.times, data, f"synthetic:{r.name}"), weights={}))
+    return add_noise(out, noise, seed)
+
+
+def vehicle_example_runs(config_path, times: dict, **kwargs) -> tuple[list[Run], object, dict]:
+    """The vehicle runs of a fit config (its [[runs]] with their vehicle configs, signals and
+    windows) with synthetic data at `times` {run name: sample times} from its [truth]:
+    (runs, parametrisation, truth). What `experiments/identify_car.py --write-example` writes to
+    the config's data files; `kwargs` as for `vehicle_runs`."""
+    import tomllib
+    from pathlib import Path
+
+    from . import config as fitconfig
+    from . import vehicle as vehicle_fit
+    from .params import Parametrisation
+
+    path = Path(config_path)
+    raw = tomllib.loads(path.read_text())
+    cars = fitconfig.vehicle_configs(str(path), raw["runs"], path.parent)
+    fit = raw["fit"]
+    param = Parametrisation(tuple(fit["parameters"]), vehicle_fit.base_values(cars[0][1].model),
+                            tuple(fit.get("mu_S_ratio", (0.2, 1.0))), {k: tuple(v) for k, v in fit.get("bounds", {}).items()})
+    runs = []
+    for r, (name, vcfg) in zip(raw["runs"], cars):
+        t = np.asarray(times[name], float)
+        runs.append(Run(name=name, data=Measurements(t, {s: np.zeros(t.shape) for s in r["signals"]}, str(path)),
+                        initial=dict(vcfg.initial), tau=None, signals=tuple(r["signals"]),
+                        window=tuple(r["window"]) if "window" in r else None,
+                        t_initial=float(vcfg.initial["t0"]), vehicle=vcfg.model))
+    truth = {k: float(v) for k, v in raw["truth"].items()}
+    solver = raw.get("solver", {})
+    kwargs = {"rtol": solver.get("rtol", cars[0][1].rtol), "atol": solver.get("atol", cars[0][1].atol), **kwargs}
+    return vehicle_runs(runs, param, truth, **kwargs), param, truth

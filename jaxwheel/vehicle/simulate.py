@@ -168,7 +168,7 @@ def _finite(tree):
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
+def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None):
     n_w = model.n_wheels
     valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
     jump_ts = model.jump_times()
@@ -195,6 +195,8 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
         event=diffrax.Event(cond_fn=[flat, invalid]),
         max_steps=max_steps,
         throw=False,
+        # ForwardMode for jax.jacfwd (identification's Jacobians); the checkpointed default for jax.grad
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
     )
     ys, y_end, t_end = sol.ys[0], sol.ys[1][0], sol.ts[1][0]
     simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
@@ -223,6 +225,19 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs):
         liftoff_impulse=impulse,
         liftoff_time=liftoff_time,
     )
+
+
+def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None) -> dict:
+    """One (unbatched) vehicle solve from the packed initial array `y0` (`pack` plus the lift-off
+    integrals), traceable: {output: (times, ...)} plus status, t_end, step counts and lift-off.
+    `adjoint`: a diffrax adjoint (`diffrax.ForwardMode()` for forward-mode derivatives); the
+    one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.vehicle` uses it)."""
+    return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint)
+
+
+def initial_array(model, state0):
+    """The packed initial array of a model and its state (checked): what `solve_one` takes."""
+    return _initial_array(model, state0, state_size(model))
 
 
 def _chassis_angles(R):
