@@ -1,10 +1,12 @@
 """A car's tires identified from vehicle tests (jaxwheel/identify/vehicle.py and the vehicle paths
 of params.py, config.py, problem.py).
 
-The recovery test generates its data through the fit's own compiled linearisation (two copies of
-the truth, `synthetic.model_signals`) and fits the noise-free and the 1 %-noise data sets in
-lockstep (`fit_datasets`): one compiled program serves all of it. Short runs (1.2 s, 25 Hz) keep
-it cheap; the per-axle study on the full example is `slow`.
+The recovery tests generate their data through the fit's own compiled linearisation (two copies
+of the truth, `synthetic.model_signals`) and fit the noise-free and the 1 %-noise data sets in
+lockstep (`fit_datasets`): one compiled program serves all of it. Even so, that one vehicle
+forward-mode Jacobian program (two runs, vmapped) took 145 s to compile at load 3-7 and the fixture
+641 s at load 10 on the shared 2-core machine, far beyond the default run's budget, so every test
+that solves a car is `slow`; the default run keeps the parameter-path and config tests (< 1 s).
 """
 
 import json
@@ -71,7 +73,7 @@ def _config(tmp_path, body):
      '[[runs]]\nname = "b"\nvehicle = "car_split_mu_braking.toml"\nfile = "fit_car_data/split_mu_braking.csv"\n'
      'signals = ["speed"]\n', r"run 'b': its car's tires differ from run 'a''s \(tire.mu_A = 1, not 0.9\)"),
     ('[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nfile = "fit_car_data/step_steer.csv"\n'
-     'signals = ["speed"]\ntau = { value = 1.0 }\n', r"unknown key 'tau' in \[runs\] #1 \(a vehicle run\)"),
+     'signals = ["speed"]\ntau = { value = 1.0 }\n', r"unknown key 'tau' in \[\[runs\] #1\]; allowed: name, vehicle, set, file"),
     ('[[runs]]\nname = "a"\nvehicle = "no_such_car.toml"\nfile = "fit_car_data/step_steer.csv"\n'
      'signals = ["speed"]\n', r"run 'a': .*no_such_car.toml"),
 ])
@@ -90,7 +92,7 @@ def test_wheel_parameters_are_refused_in_a_vehicle_fit(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def recovered():
+def recovered():  # slow: see the module docstring
     """(truth, noise-free fit, 1 %-noise fit) on 1.2 s of both example runs, in one compiled program."""
     clean, param, truth = syn.vehicle_example_runs(CONFIG, {"split_mu_braking": TIMES, "step_steer": TIMES},
                                                     noise=0.0, starts=2)
@@ -101,12 +103,14 @@ def recovered():
     return truth, res[0], res[1]
 
 
+@pytest.mark.slow
 def test_noise_free_vehicle_data_give_the_true_tires_within_0_1_percent(recovered):
     truth, clean, _ = recovered
     for n, v in truth.items():
         assert abs(clean.fitted[n] / v - 1) < 1e-3, (n, clean.fitted[n], v)
 
 
+@pytest.mark.slow
 def test_one_percent_noise_recovers_the_tires_within_3_standard_errors(recovered):
     truth, _, noisy = recovered
     u = noisy.uncertainty

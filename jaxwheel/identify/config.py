@@ -295,7 +295,7 @@ def vehicle_configs(where, runs_raw, base_dir):
         if not isinstance(r, dict):
             raise ValueError(f"{where}: [[runs]] #{i} must be a table")
         name = r.get("name", f"run{i}")
-        _check_keys(where, f"[runs] #{i} (a vehicle run)", r, VEHICLE_RUN_KEYS)
+        _check_keys(where, f"[runs] #{i}", r, VEHICLE_RUN_KEYS)
         rw = f"{where}: run {name!r}"
         if not isinstance(r.get("vehicle"), str):
             raise ValueError(f"{rw}: vehicle = {r.get('vehicle')!r}: every run of a vehicle fit names its vehicle "
