@@ -1,10 +1,12 @@
 """Figures, the 3D renderer, videos and the HTML viewer (no display needed: Agg, Pillow, imageio)."""
 
 import json
+import math
 import re
 import shutil
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -333,12 +335,22 @@ def test_frame_times_follow_playback_speed():
     assert len(render.frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
 
 
-@pytest.mark.filterwarnings("ignore:os.fork")  # imageio starts ffmpeg (fork + exec) beside JAX's threads
+def _gif_delays(path):
+    from PIL import ImageSequence
+
+    with Image.open(path) as im:
+        return [f.info["duration"] for f in ImageSequence.Iterator(im)]
+
+
+@pytest.mark.filterwarnings("ignore:os.fork")  # the test's imageio reader starts ffmpeg with a Python fork
 def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     size = (160, 120)
     scene = render.wheel_scene(run)
     # no force arrows: they are drawn on top and may cover the probed point
-    out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
+    with warnings.catch_warnings(record=True) as caught:  # JAX is initialised in this process
+        warnings.simplefilter("always")
+        out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
+    assert not [w for w in caught if "os.fork" in str(w.message)]  # the writer forks no Python
     reader = iio.get_reader(out)
     frames = [f for f in reader]
     assert reader.get_meta_data()["fps"] == 10  # 0.1 s of simulation per 0.1 s of video: real time
@@ -349,8 +361,8 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
                                forces=False)
     g = iio.mimread(gif)
     assert len(g) == 7 and g[0].shape[:2] == (120, 160)  # half speed: twice the frames
-    with Image.open(gif) as im:
-        assert im.info["duration"] == 100  # ms per frame at 10 fps
+    assert _gif_delays(gif) == [100] * 7  # ms per frame at 10 fps
+    assert not list(tmp_path.glob("*.partial*"))
     # the (lossy) video frame k still shows the tire where the trajectory puts it
     for k in (0, 3):
         t = times[k]
@@ -360,6 +372,21 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
         col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
         assert _is_tire(frames[k][int(row), int(col)]), frames[k][int(row), int(col)]
         assert _is_tire(g[2 * k][int(row), int(col)][:3])
+
+
+@pytest.mark.parametrize("fps", [30.0, 24.0, 7.0, 60.0])
+def test_gifs_play_at_the_requested_rate(run, tmp_path, fps):
+    """GIF delays are whole centiseconds: they alternate (30 fps: 3, 4, 3 cs) so the clip lasts frames / fps."""
+    delays = render.gif_delays(40, fps)
+    assert set(delays) <= {math.floor(100 / fps), math.ceil(100 / fps)}
+    assert all(abs(sum(delays[:k]) - 100 * k / fps) <= 0.5 for k in range(1, 41))  # never drifts
+    scene = render.wheel_scene(run)
+    gif = render.write_video(render.render_frames(scene, render.frame_times(0.0, 0.5, fps), size=(32, 24)),
+                             tmp_path / "a.gif", fps)
+    written = _gif_delays(gif)
+    n = len(render.frame_times(0.0, 0.5, fps))
+    assert len(written) == n and abs(sum(written) / 1000 - n / fps) <= 0.01  # within one centisecond
+    assert render.gif_delays(3, 30.0) == [3, 4, 3]
 
 
 def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path):
@@ -486,6 +513,17 @@ def test_plot_reads_a_zarr_sweep(tmp_path):
     assert main(["plot", str(store), "--var", "distance", "-o", str(tmp_path / "z.png")]) == 0
     with Image.open(tmp_path / "z.png") as im:
         assert im.size[0] > 300
+
+
+def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
+    """`jaxwheel render x.mp4` reads NetCDF and draws with NumPy: no JAX, and ffmpeg starts without a
+    Python-level fork, so JAX's "os.fork() was called" warning cannot appear."""
+    res = subprocess.run([sys.executable, "-W", "always", "-m", "jaxwheel.cli", "render", str(run_file),
+                          "-o", str(tmp_path / "w.mp4"), "--size", "64x48", "--t1", "0.2"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "os.fork()" not in res.stderr and "Warning" not in res.stderr, res.stderr
+    assert (tmp_path / "w.mp4").stat().st_size > 500 and not list(tmp_path.glob("*.partial*"))
 
 
 def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():

@@ -13,6 +13,9 @@ def add_parser(sub):
                        description="Draw the wheel as the spec describes it (tire of the given radius, width and "
                                    "color, two rim spokes turning with it), the ground with the contact track, "
                                    "force arrows and a time label, seen by a camera that follows the wheel. "
+                                   "A vehicle trajectory (car or quarter car) draws the chassis in its pose and "
+                                   "every wheel steered and spinning, each wheel's track and forces, on its road "
+                                   "(split-mu zones coloured, bumps shaded), seen by a chase camera. "
                                    ".html writes a self-contained interactive viewer with a time slider.")
     r.add_argument("trajectory", help="a trajectory (.nc), or a sweep store with --select")
     r.add_argument("-o", "--output", help="wheel.mp4, wheel.gif, frame.png or view.html (default: MP4 beside the input)")
@@ -22,6 +25,9 @@ def add_parser(sub):
     r.add_argument("--t0", type=float, help="first simulated time to show [s]")
     r.add_argument("--t1", type=float, help="last simulated time to show [s]")
     r.add_argument("--no-forces", action="store_true", help="no contact-force arrows")
+    r.add_argument("--camera", choices=("chase", "follow", "fixed"),
+                   help="chase: behind, along the path (default for vehicles); follow: from a fixed direction, "
+                        "moving along (default for a wheel); fixed: one camera seeing the whole path")
     r.add_argument("--supersample", type=int, default=1, help="anti-aliasing factor (2: 4x slower)")
     r.add_argument("--select", action="append", metavar="DIM=VALUE", help="pick one member of a sweep")
     r.set_defaults(func=run)
@@ -50,7 +56,7 @@ def run(args):
         try:
             path = viz.render_animation(ds, out, fps=args.fps, speed=args.speed, size=args.size,
                                         forces=not args.no_forces, t_range=(args.t0, args.t1),
-                                        supersample=args.supersample)
+                                        camera=args.camera, supersample=args.supersample)
         except ImportError as e:
             raise ValueError(str(e)) from None
     else:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import Scene, subdivide, wheel_scene
+from .render import Scene, scene_of, subdivide
 
 DATA_ID = "jaxwheel-data"
 
@@ -54,14 +54,14 @@ def write_html(ds_or_scene, path: str | Path, *, size: tuple[int, int] = (640, 4
 
     **Arguments:**
 
-    - `ds_or_scene`: a trajectory Dataset or a `jaxwheel.viz.render.Scene`.
+    - `ds_or_scene`: a trajectory Dataset (a wheel's or a vehicle's) or a `jaxwheel.viz.render.Scene`.
     - `size`: canvas (width, height) in pixels.
     - `speed`: initial playback speed (simulated seconds per second).
     - `title`: page title (default: the scene's status text).
 
     **Returns:** the path written.
     """
-    scene = ds_or_scene if isinstance(ds_or_scene, Scene) else wheel_scene(ds_or_scene)
+    scene = ds_or_scene if isinstance(ds_or_scene, Scene) else scene_of(ds_or_scene)
     data = scene_json(scene)
     # "</" inside a <script> element would end it; JSON allows the escaped form.
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")

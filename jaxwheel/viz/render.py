@@ -15,13 +15,25 @@ through Pillow; videos through imageio (`.mp4` with the ffmpeg binary shipped in
 the imageio-ffmpeg wheel, `.gif` with Pillow). Nothing here imports matplotlib.
 
 A scene is a list of `RigidBody`s, each a list of `Mesh`es in its body frame and
-a pose per sample. A wheel is one body; a vehicle (issue 5) adds its wheels and a
-chassis `box_mesh` body to the same list.
+a pose per sample, over a `Ground`: a plane per sample (the road under the bodies)
+that is ray-cast per pixel and may be painted by a function of the hit point (the
+friction zones of a split-mu road, the crests of bumps). A wheel is one body over
+y = 0 (`wheel_scene`); a vehicle is its chassis and wheels over its road
+(`jaxwheel.viz.vehicle_render.vehicle_scene`); `scene_of` picks one for a Dataset.
+
+Videos are written without a Python-level fork: ffmpeg is started with
+`subprocess.Popen(..., process_group=0)`, which forks and execs in C without running
+Python's at-fork handlers (imageio-ffmpeg's writer passes `preexec_fn=os.setpgrp`,
+whose Python-level fork trips JAX's "os.fork() was called" warning when JAX is loaded).
+GIF frame delays are whole centiseconds; they alternate so their sum follows the frame
+rate (30 fps: 3, 3, 4 cs).
 """
 
 import dataclasses
 import json
 import math
+import subprocess
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -244,6 +256,21 @@ class Arrow:
 
 
 @dataclasses.dataclass(frozen=True)
+class Ground:
+    """The road under a scene: per sample a plane through `point` (T, 3) [m] with unit
+    normal `normal` (T, 3), onto which the ground is ray-cast, and an optional
+    `paint(x, z, t, rgb) -> rgb` that recolours the checkerboard at the hit points
+    (arrays of world x, z [m] and (n, 3) colours in [0, 1]).
+
+    A plane per sample is exact for flat, inclined and oscillating roads; on bumps it
+    is the mean plane under the wheels and `paint` shades the crests."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    paint: Callable[[np.ndarray, np.ndarray, float, np.ndarray], np.ndarray] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
 class Scene:
     """Bodies, contact tracks and arrows sampled at `times` (valid samples only)."""
 
@@ -252,6 +279,9 @@ class Scene:
     tracks: list[np.ndarray] = dataclasses.field(default_factory=list)
     arrows: list[Arrow] = dataclasses.field(default_factory=list)
     ground_height: float = 0.0
+    """Height of the ground plane y = ground_height [m] when there is no `ground`."""
+    ground: Ground | None = None
+    """The road under the bodies (default: the plane y = ground_height)."""
     tile: float = 0.5
     title: str = ""
     length_scale: float = 0.3
@@ -270,6 +300,13 @@ class Scene:
     def centre(self, t: float) -> np.ndarray:
         """Mean position of the bodies: what the follow camera looks at."""
         return np.mean([b.pose(t)[0] for b in self.bodies], axis=0) if self.bodies else np.zeros(3)
+
+    def ground_plane(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(a point, the unit normal) of the ground plane at time t."""
+        if self.ground is None:
+            return np.array([0.0, self.ground_height, 0.0]), np.array([0.0, 1.0, 0.0])
+        n = _interp(self.times, self.ground.normal, t)
+        return _interp(self.times, self.ground.point, t), n / np.linalg.norm(n)
 
 
 def wheel_parameters(ds) -> dict:
@@ -424,6 +461,67 @@ def follow_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480),
     return Camera(c + offset, c, width=size[0], height=size[1], fov_y=fov_y)
 
 
+def heading(scene: Scene, t: float, *, window: float = 0.1) -> np.ndarray:
+    """The horizontal direction the chase camera looks along at time t: the velocity
+    of the bodies' centre (a central difference over `window` [s]) plus half a metre per
+    second along the first body's x axis (a car's chassis points forward), so a car
+    spinning out is seen along its path, and a car at rest from behind."""
+    a, b = max(scene.t0, t - window / 2), min(scene.t1, t + window / 2)
+    v = (scene.centre(b) - scene.centre(a)) / (b - a) if b > a else np.zeros(3)
+    x_body = scene.bodies[0].pose(t)[1][0] if scene.bodies else np.array([1.0, 0.0, 0.0])
+    d = v + 0.5 * x_body
+    d[1] = 0.0
+    n = np.linalg.norm(d)
+    return d / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
+
+
+def chase_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480), azimuth: float = 30.0,
+                 elevation: float = 18.0, distance: float | None = None, fov_y: float = 40.0) -> Camera:
+    """A camera behind the bodies along their `heading`, turned by `azimuth` [deg] toward
+    their right (+z of a car) and `elevation` [deg] above the ground; `distance`
+    defaults to 7 body sizes (`Scene.length_scale`)."""
+    c = scene.centre(t)
+    d = distance if distance is not None else 7.0 * scene.length_scale
+    h = heading(scene, t)
+    right = np.cross(h, [0.0, 1.0, 0.0])
+    az, el = math.radians(azimuth), math.radians(elevation)
+    back = -math.cos(az) * h + math.sin(az) * right
+    offset = d * (math.cos(el) * back + math.sin(el) * np.array([0.0, 1.0, 0.0]))
+    return Camera(c + offset, c, width=size[0], height=size[1], fov_y=fov_y)
+
+
+def fixed_camera(scene: Scene, *, size: tuple[int, int] = (640, 480), azimuth: float = 35.0,
+                 elevation: float = 35.0, fov_y: float = 40.0) -> Camera:
+    """One camera for the whole animation: it looks at the middle of the bodies' path
+    from `azimuth` (as in `follow_camera`) and `elevation` [deg], far enough to see all of it."""
+    cs = np.array([scene.centre(float(t)) for t in scene.times])
+    lo, hi = cs.min(0), cs.max(0)
+    c = 0.5 * (lo + hi)
+    half = 0.5 * float(np.linalg.norm(hi - lo)) + 1.5 * scene.length_scale
+    tan_half = math.tan(math.radians(fov_y) / 2) * min(1.0, size[0] / size[1])  # the narrower of the two fields
+    d = max(half / tan_half, 7.0 * scene.length_scale)
+    az, el = math.radians(azimuth), math.radians(elevation)
+    offset = d * np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
+    return Camera(c + offset, c, width=size[0], height=size[1], fov_y=fov_y)
+
+
+CAMERAS = ("chase", "follow", "fixed")
+"""Camera kinds: `chase` (behind, along the path), `follow` (a fixed world direction,
+moving with the bodies), `fixed` (one camera seeing the whole path)."""
+
+
+def camera_kind(kind: str, scene: Scene, size: tuple[int, int]) -> Callable[[Scene, float], Camera]:
+    """`(scene, t) -> Camera` for a kind in CAMERAS."""
+    if kind == "chase":
+        return lambda sc, t: chase_camera(sc, t, size=size)
+    if kind == "follow":
+        return lambda sc, t: follow_camera(sc, t, size=size)
+    if kind == "fixed":
+        cam = fixed_camera(scene, size=size)
+        return lambda sc, t: cam
+    raise ValueError(f"camera {kind!r}: must be one of {', '.join(CAMERAS)}")
+
+
 # ----------------------------------------------------------------------------- rasteriser
 
 
@@ -467,34 +565,33 @@ def _raster_triangles(img: np.ndarray, zbuf: np.ndarray, tri: np.ndarray, colors
         img[y0:y1, x0:x1][m] = c
 
 
-def _ground(cam: Camera, scene: Scene, H: int, W: int) -> tuple[np.ndarray, np.ndarray]:
-    """Ray-cast the checkerboard plane y = ground_height; sky above the horizon.
-
-    The camera has no roll (its right vector is horizontal), so a ray's slope, its
-    distance to the plane and the fog depend on the image row only.
-    """
-    r, u, f = cam.basis()
-    cols = ((np.arange(W) + 0.5 - 0.5 * W) / cam.focal).astype(np.float32)
-    rows = (0.5 * H - (np.arange(H) + 0.5)) / cam.focal
+def _ground(cam: Camera, scene: Scene, H: int, W: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ray-cast the checkerboard ground plane at time t (`Scene.ground_plane`), painted
+    by `Ground.paint`; sky above the horizon. Returns the image and the depth of each pixel."""
+    r, u, f = (b.astype(np.float32) for b in cam.basis())
+    cols = ((np.arange(W) + 0.5 - 0.5 * W) / cam.focal).astype(np.float32)[None, :]
+    rows = ((0.5 * H - (np.arange(H) + 0.5)) / cam.focal).astype(np.float32)[:, None]
     eye = np.asarray(cam.eye, float)
-    dy = f[1] + rows * u[1]  # r[1] == 0
+    p0, n = scene.ground_plane(t)
+    # the ray through a pixel is eye + s (f + rows u + cols r): forward component 1, so s is the depth
+    dn = np.float32(f @ n) + rows * np.float32(u @ n) + cols * np.float32(r @ n)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (scene.ground_height - eye[1]) / dy
-    hit = (dy < 0) & (t > 0)
-    t = np.where(hit, t, np.inf)
-    img = np.empty((H, W, 3), np.float32)
-    img[~hit] = SKY_COLOR
-    if hit.any():
-        th = t[hit][:, None].astype(np.float32)
-        rh = rows[hit][:, None].astype(np.float32)
-        px = np.float32(eye[0] / scene.tile) + th * ((np.float32(f[0]) + rh * np.float32(u[0]) + cols * np.float32(r[0])) / np.float32(scene.tile))
-        pz = np.float32(eye[2] / scene.tile) + th * ((np.float32(f[2]) + rh * np.float32(u[2]) + cols * np.float32(r[2])) / np.float32(scene.tile))
-        checker = ((np.floor(px) + np.floor(pz)) % 2).astype(np.intp)
-        # fade the far ground into the sky so the checkerboard does not alias there
-        fog = np.clip((t[hit] - 12 * scene.tile) / (60 * scene.tile), 0, 1)[:, None, None]
-        palette = (1 - fog) * np.stack(GROUND_COLORS)[None] + fog * SKY_COLOR  # (rows, 2, 3)
-        img[hit] = palette.astype(np.float32)[np.arange(len(th))[:, None], checker]
-    return img, np.broadcast_to(t[:, None], (H, W)).copy()  # rays have unit forward component: t is the depth
+        s = np.float32((p0 - eye) @ n) / dn
+    hit = (dn < 0) & (s > 0)
+    s = np.where(hit, s, np.float32(np.inf))
+    sh = np.where(hit, s, np.float32(0))  # whole-image arrays: cheaper than gathering the hit pixels
+    x = np.float32(eye[0]) + sh * (f[0] + rows * u[0] + cols * r[0])
+    z = np.float32(eye[2]) + sh * (f[2] + rows * u[2] + cols * r[2])
+    inv = np.float32(1 / scene.tile)
+    checker = ((np.floor(x * inv) + np.floor(z * inv)) % 2).astype(np.intp)
+    rgb = np.stack(GROUND_COLORS).astype(np.float32)[checker]
+    if scene.ground is not None and scene.ground.paint is not None:
+        rgb = np.asarray(scene.ground.paint(x.ravel(), z.ravel(), t, rgb.reshape(-1, 3)), np.float32).reshape(H, W, 3)
+    # fade the far ground into the sky so the checkerboard does not alias there (beyond what the camera looks at)
+    near = max(12 * scene.tile, 1.2 * float(np.linalg.norm(np.asarray(cam.target, float) - eye)))
+    fog = np.clip((s - near) / (60 * scene.tile), 0, 1)[..., None]  # 1 above the horizon (s = inf)
+    img = rgb + fog * (SKY_COLOR.astype(np.float32) - rgb)
+    return img, s
 
 
 def _polyline_px(cam: Camera, pts: np.ndarray, near: float) -> list[tuple[float, float]]:
@@ -528,7 +625,7 @@ def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: 
         frame = frame.reshape(cam.height, s, cam.width, s, 3).mean(axis=(1, 3))
         return (frame + 0.5).astype(np.uint8)
     W, H = cam.width, cam.height
-    ground, zbuf = _ground(cam, scene, H, W)
+    ground, zbuf = _ground(cam, scene, H, W, t)
     img = Image.fromarray((ground * 255).astype(np.uint8))
     draw = ImageDraw.Draw(img)
     lw = max(1, round(H / 240))
@@ -566,8 +663,9 @@ def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: 
     draw.text((8, 6), text, fill=(0, 0, 0), font=font)
     if forces and scene.arrows:
         step = H // 26 + 4
-        y = H - 8 - len(scene.arrows) * step
-        for arrow in scene.arrows:
+        legend = list({(a.label, a.color): a for a in scene.arrows}.values())  # one entry per kind of arrow
+        y = H - 8 - len(legend) * step
+        for arrow in legend:
             draw.line([(8, y + step // 2), (8 + 2 * step, y + step // 2)], fill=arrow.color, width=2 * lw)
             draw.text((12 + 2 * step, y), arrow.label, fill=arrow.color, font=font)
             y += step
@@ -630,76 +728,148 @@ def render_frames(scene: Scene, times: Sequence[float], *, size: tuple[int, int]
         yield render_frame(scene, t, cam, forces=forces, label=label, supersample=supersample)
 
 
-def write_video(frames, path: str | Path, fps: float = 30.0) -> Path:
-    """Write frames to .mp4 (H.264 through imageio-ffmpeg's bundled ffmpeg) or .gif (Pillow).
+def gif_delays(n: int, fps: float) -> list[int]:
+    """Frame delays [cs] of an n-frame GIF at `fps`: whole centiseconds (the format's unit)
+    that alternate so frame k ends at round(100 (k + 1) / fps) cs, so the total stays
+    within half a centisecond of n / fps s (30 fps: 3, 3, 4, 3, 3, 4, ...)."""
+    ends = np.round(100.0 * np.arange(1, n + 1) / fps).astype(int)
+    return np.diff(ends, prepend=0).clip(min=1).tolist()  # a zero delay would mean "as fast as possible"
 
-    Returns the path; the file is written under a temporary name and renamed.
-    """
+
+def _ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
+    from fractions import Fraction
+
+    import imageio_ffmpeg
+
+    rate = Fraction(fps).limit_denominator(1001)
+    return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+            "-s", f"{size[0]}x{size[1]}", "-r", str(rate), "-i", "-", "-an", "-c:v", "libx264",
+            "-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "18", "-r", str(rate), str(path)]
+
+
+def _write_mp4(frames, path: Path, tmp: Path, fps: float) -> int:
+    n, proc, log = 0, None, None
     try:
-        import imageio.v2 as iio
-    except ImportError:
-        raise ImportError("video output needs imageio and imageio-ffmpeg: pip install 'jaxwheel[viz]'") from None
+        for frame in frames:
+            frame = np.ascontiguousarray(frame, dtype=np.uint8)
+            if proc is None:
+                if frame.shape[0] % 2 or frame.shape[1] % 2:
+                    raise ValueError(f"{path}: H.264 needs an even frame size, got {frame.shape[1]}x{frame.shape[0]}")
+                size = (frame.shape[1], frame.shape[0])
+                log = tempfile.TemporaryFile()
+                # process_group=0: ffmpeg gets its own process group (Ctrl-C reaches only us, and we stop it)
+                # without a preexec_fn, so no Python code runs between fork and exec (see the module docstring)
+                proc = subprocess.Popen(_ffmpeg_command(tmp, size, fps), stdin=subprocess.PIPE,
+                                        stdout=subprocess.DEVNULL, stderr=log, process_group=0)
+            elif (frame.shape[1], frame.shape[0]) != size:
+                raise ValueError(f"{path}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, the first was {size[0]}x{size[1]}")
+            proc.stdin.write(frame.tobytes())
+            n += 1
+        if proc is not None:
+            proc.stdin.close()
+            if proc.wait() != 0:
+                log.seek(0)
+                raise ValueError(f"{path}: ffmpeg failed: {log.read().decode(errors='replace').strip()}")
+    except BaseException:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        raise
+    finally:
+        if log is not None:
+            log.close()
+    return n
+
+
+def _write_gif(frames, tmp: Path, fps: float) -> int:
+    from PIL import Image
+
+    # GIF frames are palette images: one byte per pixel held until the file is written
+    images = [Image.fromarray(np.asarray(f, np.uint8)).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
+    if images:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], loop=0,
+                       duration=[10 * d for d in gif_delays(len(images), fps)])  # Pillow takes ms
+    return len(images)
+
+
+def write_video(frames, path: str | Path, fps: float = 30.0) -> Path:
+    """Write frames to .mp4 (H.264 through the ffmpeg binary of imageio-ffmpeg) or .gif (Pillow).
+
+    Returns the path; the file is written under a temporary name and renamed, and a
+    failed or interrupted write leaves no file behind.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".mp4", ".gif"):
         raise ValueError(f"{path}: video format must be .mp4 or .gif")
+    try:
+        import PIL  # noqa: F401
+
+        if suffix == ".mp4":
+            import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise ImportError("video output needs Pillow and imageio-ffmpeg: pip install 'jaxwheel[viz]'") from None
+    if not fps > 0:
+        raise ValueError(f"fps = {fps}: must be > 0")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    n = 0
-    if suffix == ".mp4":
-        writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8,
-                                pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
-                                output_params=["-preset", "veryfast"])
-    else:
-        # GIF frame durations are whole hundredths of a second; this writer takes seconds.
-        writer = iio.get_writer(tmp, format="GIF-PIL", mode="I", duration=round(100 / fps) / 100, loop=0)
     try:
-        for frame in frames:
-            if suffix == ".mp4" and (frame.shape[0] % 2 or frame.shape[1] % 2):
-                raise ValueError(f"{path}: H.264 needs an even frame size, got {frame.shape[1]}x{frame.shape[0]}")
-            writer.append_data(frame)
-            n += 1
+        n = _write_mp4(frames, path, tmp, fps) if suffix == ".mp4" else _write_gif(frames, tmp, fps)
+        if n == 0:
+            raise ValueError(f"{path}: no frames to write")
+        tmp.replace(path)
     finally:
-        writer.close()
-    if n == 0:
         tmp.unlink(missing_ok=True)
-        raise ValueError(f"{path}: no frames to write")
-    tmp.replace(path)
     return path
+
+
+def scene_of(ds, *, forces: bool = True) -> Scene:
+    """The Scene of a trajectory Dataset: a vehicle's (`vehicle_render.vehicle_scene`, a car or a
+    quarter car) or a wheel's (`wheel_scene`)."""
+    from . import vehicle_render
+
+    if vehicle_render.is_vehicle(ds):
+        return vehicle_render.vehicle_scene(ds, forces=forces)
+    return wheel_scene(ds, forces=forces)
 
 
 def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed: float = 1.0,
                      size: tuple[int, int] = (640, 480), forces: bool = True,
                      t_range: tuple[float | None, float | None] = (None, None),
-                     camera: Callable[[Scene, float], Camera] | None = None, supersample: int = 1) -> Path:
+                     camera: str | Callable[[Scene, float], Camera] | None = None, supersample: int = 1) -> Path:
     """Animate a trajectory to `path` (.mp4 or .gif; .png writes the first frame).
 
     **Arguments:**
 
-    - `ds_or_scene`: a trajectory Dataset or a `Scene`.
+    - `ds_or_scene`: a trajectory Dataset (a wheel's or a vehicle's) or a `Scene`.
     - `fps`: video frames per second; `speed`: simulated seconds per real second
       (1 = real time, 0.25 = slow motion).
     - `size`: (width, height) in pixels.
     - `forces`: draw the contact-force arrows.
     - `t_range`: (start, stop) simulation times, None for the trajectory's ends.
-    - `camera`: `(scene, t) -> Camera`; default follows the wheel.
+    - `camera`: a kind in `CAMERAS` or `(scene, t) -> Camera`; default: `chase` for a
+      vehicle, `follow` for a wheel.
     - `supersample`: anti-aliasing factor (2: four times the work per frame).
 
     **Returns:** the path written.
     """
-    scene = ds_or_scene if isinstance(ds_or_scene, Scene) else wheel_scene(ds_or_scene, forces=forces)
+    scene = ds_or_scene if isinstance(ds_or_scene, Scene) else scene_of(ds_or_scene, forces=forces)
     t0 = scene.t0 if t_range[0] is None else max(scene.t0, float(t_range[0]))
     t1 = scene.t1 if t_range[1] is None else min(scene.t1, float(t_range[1]))
     if t1 < t0:
         raise ValueError(f"empty time range {t0}..{t1} (the trajectory covers {scene.t0}..{scene.t1} s)")
     times = frame_times(t0, t1, fps, speed)
+    if camera is None:
+        camera = "chase" if scene.bodies and scene.bodies[0].name == "chassis" else "follow"
+    if isinstance(camera, str):
+        camera = camera_kind(camera, scene, size)
     path = Path(path)
     if path.suffix.lower() == ".png":
         from PIL import Image
 
         path.parent.mkdir(parents=True, exist_ok=True)
-        cam = camera(scene, t0) if camera is not None else None
-        Image.fromarray(render_frame(scene, t0, cam, size=size, forces=forces, supersample=supersample)).save(path)
+        frame = render_frame(scene, t0, camera(scene, t0), size=size, forces=forces, supersample=supersample)
+        Image.fromarray(frame).save(path)
         return path
     frames = render_frames(scene, times, size=size, forces=forces, camera=camera, speed=speed, supersample=supersample)
     return write_video(frames, path, fps)
