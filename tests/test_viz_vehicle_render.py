@@ -17,7 +17,7 @@ import xarray as xr
 import jaxwheel as jw
 from jaxwheel import viz
 from jaxwheel.config.vehicle import load_vehicle_config
-from jaxwheel.storage.netcdf import save_vehicle_trajectory
+from jaxwheel.storage.netcdf import save_vehicle_trajectory, vehicle_dataset
 from jaxwheel.viz import render, vehicle_render
 from jaxwheel.viz.html import read_html_data
 
@@ -244,8 +244,13 @@ def test_cli_renders_a_car(car_file, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def quarter_car(tmp_path_factory):
-    return viz.load_result(_simulate("configs/quarter_car_shaker.toml", tmp_path_factory, 0.5, 6))
+def quarter_car():
+    """The shaker run of tests/vehicle/test_vehicle_quarter.py (same model and times: one compiled solver)."""
+    from vehicle.cars import N, shaker, steady_state
+
+    qc = shaker(1e-3, 1.2)
+    traj = jw.simulate_vehicle(qc, steady_state(qc, 1e-3, 1.2)[1], jnp.linspace(0, 3, N), rtol=1e-10, atol=1e-12)
+    return vehicle_dataset(traj, qc.wheel_names)
 
 
 def test_quarter_car_body_over_its_wheel(quarter_car):
@@ -254,7 +259,7 @@ def test_quarter_car_body_over_its_wheel(quarter_car):
     assert body.name == "chassis" and wheel.name == "wheel"
     np.testing.assert_allclose(body.r_0, quarter_car.r.values)
     np.testing.assert_allclose(wheel.r_0, quarter_car.r_0.values[:, 0])
-    t = float(scene.times[3])
+    t = float(scene.times[60])
     r_w = wheel.pose(t)[0]
     cam = render.Camera(r_w + [0.5, 0.6, 4.0], r_w + [0.0, 0.3, 0.0], width=240, height=240)
     frame = render.render_frame(scene, t, cam, forces=False)

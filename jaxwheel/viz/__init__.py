@@ -9,9 +9,10 @@ the path when `path` is given):
 - `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
 - `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
 
-3D (`jaxwheel.viz.render`, no matplotlib): `render_animation` (.mp4, .gif, .png),
-`render_frame`, `wheel_scene`, `combine_scenes`, `Camera`, `follow_camera`; `write_html` writes a
-self-contained interactive viewer (`jaxwheel.viz.html`).
+3D (`jaxwheel.viz.render`, no matplotlib, no JAX): `render_animation` (.mp4, .gif, .png),
+`render_frame`, `wheel_scene`, `vehicle_scene` (a car or quarter car, `jaxwheel.viz.vehicle_render`),
+`scene_of` (either, for a Dataset), `combine_scenes`, `Camera`, `follow_camera`, `chase_camera`,
+`fixed_camera`; `write_html` writes a self-contained interactive viewer (`jaxwheel.viz.html`).
 
 `load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
 - `plot_dashboard` (`jaxwheel.viz.vehicle`): the dashboard of a vehicle trajectory.
@@ -34,11 +35,16 @@ from .plots import pyplot as pyplot
 from .plots import select_members as select_members
 from .plots import slip_curve as slip_curve
 from .plots import slip_parameters as slip_parameters
+from .render import CAMERAS as CAMERAS
 from .render import Camera as Camera
+from .render import chase_camera as chase_camera
 from .render import combine_scenes as combine_scenes
+from .render import fixed_camera as fixed_camera
 from .render import follow_camera as follow_camera
 from .render import render_animation as render_animation
 from .render import render_frame as render_frame
+from .render import scene_of as scene_of
 from .render import wheel_parameters as wheel_parameters
 from .render import wheel_scene as wheel_scene
 from .vehicle import plot_dashboard as plot_dashboard
+from .vehicle_render import vehicle_scene as vehicle_scene
