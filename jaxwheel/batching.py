@@ -30,7 +30,7 @@ def expected_cost(wheel, state0, t_span):
 
     After the contact reaches adhesion an explicit solver's step is capped by the
     slip law's stiffness lambda = g (1.5 mu_A / vAdhesion)(1 + k), k = m r^2 / I_axis
-    (REFERENCE.md); while sliding, steps are few. The sliding phase lasts about
+    (docs/model.md, "Closed forms on flat ground"); while sliding, steps are few. The sliding phase lasts about
     |v_slip(0)| / (mu_S g (1 + k)).
     """
     j, b = wheel.joint, wheel.body
