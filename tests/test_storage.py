@@ -21,7 +21,7 @@ def test_wheel_trajectory_round_trip(reference_wheel, tmp_path):
     s0 = jw.initial_state(reference_wheel, vx=2.0)
     tr = jw.simulate(reference_wheel, s0, grid(0.5))
     path = save_trajectory(tmp_path / "sub" / "w.nc", tr, reference_wheel, config_text="[joint]\nmu_A = 0.95\n")
-    assert path.exists() and not list(path.parent.glob("*.partial"))  # written whole, then renamed
+    assert sorted(p.name for p in path.parent.iterdir()) == ["w.nc"]  # written whole, then renamed
     ds = load_trajectory(path)
     np.testing.assert_array_equal(ds["time"].values, np.asarray(tr.ts))
     for name, (unit, _) in {**VARIABLES, **PER_RUN}.items():

@@ -1,8 +1,13 @@
-"""Helpers every subcommand shares: `--set`-style assignments and setting JAX up in an entry point."""
+"""Helpers every subcommand shares: `--set`-style assignments, checking outputs before any work,
+stage lines on stderr, and setting JAX up in an entry point."""
 
+import contextlib
 import os
 import sys
+import tempfile
+import time
 import tomllib
+from pathlib import Path
 
 
 def parse_assignments(items, flag: str, form: str) -> dict:
@@ -83,3 +88,105 @@ def cache_line() -> str | None:
     if hits == misses == 0:
         return None
     return f"  compile cache   {hits} program(s) loaded from the cache, {misses} compiled and stored"
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def check_outputs(files=(), dirs=()) -> None:
+    """Raise a ValueError naming the first output that cannot be written, and why.
+
+    Called as soon as a command knows its output paths, before it loads data or compiles
+    anything, so a bad `--output-dir` or `-o` fails at once instead of after the work.
+    `files` are output files, `dirs` output directories (a directory that does not exist
+    yet must be creatable). The test is the real thing: create the missing directories
+    and a probe file in the deepest one, then remove what was created (as root,
+    permission bits say nothing about /proc or a read-only mount).
+    """
+    for d in map(Path, dirs):
+        _check_dir(d, f"cannot write to {d}")
+    for f in map(Path, files):
+        if f.is_dir():
+            raise ValueError(f"cannot write {f}: it is a directory")
+        _check_dir(f.parent, f"cannot write {f}", own=False)
+
+
+def _check_dir(d: Path, what: str, own: bool = True) -> None:
+    d = Path(os.path.abspath(d))
+    missing = []
+    top = d
+    while not top.exists() and top != top.parent:
+        missing.append(top)
+        top = top.parent
+    if not top.is_dir():
+        why = "it is an existing file, not a directory" if own and top == d else f"{top} is a file, not a directory"
+        raise ValueError(f"{what}: {why}")
+    made = []
+    try:
+        for m in reversed(missing):
+            try:
+                m.mkdir()
+            except OSError as e:
+                raise ValueError(f"{what}: cannot create the directory {m} ({e.strerror})") from None
+            made.append(m)
+        try:
+            fd, probe = tempfile.mkstemp(dir=d, prefix=".jaxwheel-probe-")
+        except OSError as e:
+            raise ValueError(f"{what}: cannot create files in {d} ({e.strerror})") from None
+        os.close(fd)
+        os.unlink(probe)
+    finally:
+        for m in reversed(made):
+            with contextlib.suppress(OSError):
+                m.rmdir()
+
+
+# ----------------------------------------------------------------------------- stage lines
+
+
+T_START = time.perf_counter()
+"""When the command line started (this module is imported as the process starts): the first
+stage line's time includes importing JAX."""
+
+
+class Stages:
+    """What a command is doing and how long each phase took, as lines on stderr
+    (stdout keeps the summary): `with stages("solving"): ...` prints
+    `jaxwheel: solving ... 3.2 s`, the start as the phase begins, the time when it ends.
+
+    A phase with its own output inside (a progress bar) passes `inner=True`: its start
+    and its end then get lines of their own. `quiet` prints nothing.
+    """
+
+    def __init__(self, quiet: bool = False):
+        self.quiet = quiet
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f"jaxwheel: {text}", file=sys.stderr, flush=True)
+
+    def done(self, what: str, since: float = T_START) -> None:
+        """The line of a phase that ended now and began at `since` (perf_counter), printed at its
+        end only: loading, whose errors must stay the only line a bad input prints."""
+        self.say(f"{what}: {time.perf_counter() - since:.1f} s")
+
+    @contextlib.contextmanager
+    def __call__(self, what: str, inner: bool = False):
+        if self.quiet:
+            yield
+            return
+        print(f"jaxwheel: {what} ...", end="\n" if inner else "", file=sys.stderr, flush=True)
+        t = time.perf_counter()
+        try:
+            yield
+        except BaseException:
+            if not inner:  # the error or interruption line starts on a line of its own
+                print(file=sys.stderr, flush=True)
+            raise
+        took = f"{time.perf_counter() - t:.1f} s"
+        print(f"jaxwheel: {what}: {took}" if inner else f" {took}", file=sys.stderr, flush=True)
+
+
+def add_quiet_option(parser) -> None:
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no stage lines on stderr (what runs and how long it took); the summary is unchanged")

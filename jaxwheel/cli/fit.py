@@ -2,7 +2,7 @@
 
 import argparse
 
-from .common import add_cache_options, setup_jax
+from .common import Stages, add_cache_options, check_outputs, setup_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -28,7 +28,10 @@ def add_parser(sub):
 
 
 def run(args):
+    if args.output_dir:  # known before anything is loaded
+        check_outputs(dirs=[args.output_dir])
     setup_jax(args.compilation_cache, not args.no_compilation_cache)
     from ..identify.report import main_fit
 
-    return main_fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress)
+    return main_fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
+                    stages=Stages(args.quiet), check_outputs=check_outputs)

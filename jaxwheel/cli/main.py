@@ -1,10 +1,14 @@
 """The `jaxwheel` console command: one module per subcommand, each with `add_parser` and `run`.
 
 Building the parser imports no JAX: a subcommand imports what it needs when it runs.
+
+Exit status: 0 done, 1 a result that is not complete, 2 bad input (`jaxwheel: error: ...`),
+3 a solve that ended early, 130 interrupted (Ctrl-C: one line, `jaxwheel: interrupted`).
 """
 
 import argparse
 import os
+import signal
 import sys
 
 from . import common, fit, plot, render, simulate, sweep
@@ -20,7 +24,13 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
+    for parser in sub.choices.values():
+        common.add_quiet_option(parser)
     return p
+
+
+INTERRUPTED = 130
+"""The exit status after Ctrl-C (128 + SIGINT), as shells report it."""
 
 
 def main(argv=None) -> int:
@@ -34,10 +44,27 @@ def main(argv=None) -> int:
         common.EQX_CHECKS_CACHEABLE = os.environ["EQX_ON_ERROR"] in ("nan", "off")
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        rc = args.func(args)
     except ValueError as e:
         print(f"jaxwheel: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        rc = INTERRUPTED
+    if rc != INTERRUPTED:
+        return rc
+    if argv is None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C does not interrupt the way out
+    print("jaxwheel: interrupted", file=sys.stderr, flush=True)
+    if argv is None:  # the process's own command line (not a call from Python)
+        # Leave without finalising the interpreter: a compilation that Ctrl-C interrupted
+        # goes on in XLA's threads, and when one of them re-enters a finalising interpreter
+        # the process dies (SIGSEGV, or SIGABRT with "terminate called after throwing an
+        # instance of ''" / "FATAL: exception not rethrown" from the thread's forced
+        # unwind). Everything that must reach the disk already has: outputs are renamed
+        # into place only when complete, and a sweep waits for the chunks being written.
+        sys.stdout.flush()
+        os._exit(INTERRUPTED)
+    return rc
 
 
 if __name__ == "__main__":

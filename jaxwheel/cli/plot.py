@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from .common import parse_assignments
+from .common import check_outputs, parse_assignments
 
 
 def add_parser(sub):
@@ -34,10 +34,15 @@ def viz_module():
 
 
 def run(args):
+    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
+    check_outputs(files=[out])  # before the data is read
     viz = viz_module()
+    from ..storage.atomic import atomic_path
+
     # a sweep figure of one variable reads only that variable (a sweep store may hold trajectories)
     only = [args.var] if args.var and args.kind in ("auto", "sweep") else None
     ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"), variables=only)
-    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
-    print(f"wrote {viz.plot(ds, out, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=args.reduce or None, title=args.title)}")
+    with atomic_path(out) as tmp:
+        viz.plot(ds, tmp, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=args.reduce or None, title=args.title)
+    print(f"wrote {out}")
     return 0

@@ -4,7 +4,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import parse_assignments
+from .common import check_outputs, parse_assignments
 from .plot import viz_module
 
 
@@ -39,21 +39,44 @@ def _size(text):
 
 
 def run(args):
-    viz = viz_module()
-    ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"))
     out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".mp4")
     suffix = out.suffix.lower()
-    t = time.perf_counter()
-    if suffix == ".html":
-        path = viz.write_html(ds, out, size=args.size, speed=args.speed)
-    elif suffix in (".mp4", ".gif", ".png"):
-        try:
-            path = viz.render_animation(ds, out, fps=args.fps, speed=args.speed, size=args.size,
-                                        forces=not args.no_forces, t_range=(args.t0, args.t1),
-                                        supersample=args.supersample)
-        except ImportError as e:
-            raise ValueError(str(e)) from None
-    else:
+    # the output is checked before the data is read
+    if suffix not in (".html", ".mp4", ".gif", ".png"):
         raise ValueError(f"{out}: output must end in .mp4, .gif, .png (one frame) or .html (interactive)")
-    print(f"wrote {path} in {time.perf_counter() - t:.1f} s")
+    check_outputs(files=[out])
+    viz = viz_module()
+    from ..storage.atomic import atomic_path
+
+    ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"))
+    if "x" in ds.variables and not viz.is_trajectory(ds):
+        raise ValueError(f"{args.trajectory}: {how_to_pick(ds)}")
+    t = time.perf_counter()
+    with atomic_path(out) as tmp:
+        if suffix == ".html":
+            viz.write_html(ds, tmp, size=args.size, speed=args.speed)
+        else:
+            try:
+                viz.render_animation(ds, tmp, fps=args.fps, speed=args.speed, size=args.size,
+                                     forces=not args.no_forces, t_range=(args.t0, args.t1),
+                                     supersample=args.supersample)
+            except ImportError as e:
+                raise ValueError(str(e)) from None
+    print(f"wrote {out} in {time.perf_counter() - t:.1f} s")
     return 0
+
+
+def how_to_pick(ds) -> str:
+    """What to say when `render` is given a sweep store without --select: its dimensions, the swept
+    parameters and a --select that picks one member (a sweep's cases carry the swept values as
+    coordinates)."""
+    dims = [d for d in ds["x"].dims if d != "time"]
+    swept = [str(c) for c in ds.coords if "." in str(c) and set(ds[c].dims) <= set(dims) and ds[c].ndim]
+    picks = " ".join(f"--select {d}=0" for d in dims)
+    text = (f"holds {int(ds['x'].size // max(ds.sizes.get('time', 1), 1))} trajectories (dimensions "
+            f"{', '.join(f'{d} = {ds.sizes[d]}' for d in dims)}); render one member: {picks}")
+    if swept:
+        first = {c: ds[c].values.ravel()[0] for c in swept}
+        text += (f", or by its swept parameters ({', '.join(swept)}; nearest value), e.g. "
+                 + " ".join(f"--select {c}={v:.6g}" for c, v in first.items()))
+    return text

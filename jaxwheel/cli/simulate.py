@@ -4,7 +4,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import add_cache_options, cache_line, parse_assignments, setup_jax
+from .common import Stages, add_cache_options, cache_line, check_outputs, parse_assignments, setup_jax
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -35,41 +35,55 @@ def add_parser(sub):
 
 
 def run(args):
+    stages = Stages(args.quiet)
+    overrides = parse_assignments(args.set, "--set", "section.key=value")
+    if args.output_dir:  # known before anything is loaded
+        check_outputs(dirs=[args.output_dir])
     setup_jax(args.compilation_cache, not args.no_compilation_cache)
     import jax
     import numpy as np
 
     from ..config import is_vehicle_config, load_config
     from ..simulate import simulate
+    from ..storage.atomic import atomic_path
     from ..storage.netcdf import save_trajectory, to_dataset
     from ..sweep import metrics
 
-    overrides = parse_assignments(args.set, "--set", "section.key=value")
     if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
-        return run_vehicle(args, overrides)
+        return run_vehicle(args, overrides, stages)
     cfg = load_config(args.config, overrides)
+    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
+    plot = cfg.write_plot and not args.no_plot
+    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+    stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     t = time.perf_counter()
-    traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=cfg.solver())
-    jax.block_until_ready(traj.x)
+    with stages("compiling and solving (compiled programs come from the cache when it has them)"):
+        traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
+                        solver=cfg.solver())
+        jax.block_until_ready(traj.x)
     wall = time.perf_counter() - t
-    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    with stages("summarising"):
+        ok = np.asarray(traj.ts) <= float(traj.t_end)
+        last = int(np.flatnonzero(ok)[-1])
+        e = np.asarray(traj.energy)
+        t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
+        speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
     files = []
     if cfg.write_trajectory:
-        files.append(save_trajectory(out_dir / f"{cfg.output_name}.nc", traj, cfg.wheel, config_text=cfg.source))
-    if cfg.write_plot and not args.no_plot:
+        with stages(f"writing {nc}"):
+            files.append(save_trajectory(nc, traj, cfg.wheel, config_text=cfg.source))
+    if plot:
         from ..viz import plot_trajectory
 
-        files.append(plot_trajectory(to_dataset(traj, cfg.wheel), out_dir / f"{cfg.output_name}.png", title=f"{args.config}: {traj.messages()[0]}"))
+        with stages(f"plotting {png}"), atomic_path(png) as tmp:
+            plot_trajectory(to_dataset(traj, cfg.wheel), tmp, title=f"{args.config}: {traj.messages()[0]}")
+        files.append(png)
 
-    ok = np.asarray(traj.ts) <= float(traj.t_end)
-    last = int(np.flatnonzero(ok)[-1])
-    e = np.asarray(traj.energy)
-    t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
-    speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
     print(f"jaxwheel simulate {args.config}")
-    if cfg.description:
-        print(f"  {cfg.description}")
+    for line in description_lines(cfg.description, overrides):
+        print(line)
     print(f"  status          {traj.messages()[0]}")
     print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
           f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
@@ -78,6 +92,7 @@ def run(args):
     print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
     print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
           f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")
+    print(W_LINE)
     print(f"  normal force    f_n in [{float(np.min(np.asarray(traj.f_n)[ok])):.4g}, {float(np.max(np.asarray(traj.f_n)[ok])):.4g}] N")
     print(f"  energy          {e[0]:.4g} J -> {e[last]:.4g} J (dissipated {e[0] - e[last]:.4g} J)")
     print(f"  rolling from    {'t = %.3f s' % t_roll if np.isfinite(t_roll) else 'not reached'} (v_slip < vAdhesion)")
@@ -86,32 +101,65 @@ def run(args):
     return 0 if int(traj.status) in (0,) else 3
 
 
-def run_vehicle(args, overrides: dict) -> int:
+W_LINE = ("                  (w_roll = der(angles[2]), its sign set by the Cardan branch, |w_roll| in the slip law; "
+          "w_axis = w_0 . e_axis_0, the spin about the axle)")
+"""What the two spin rates of the summary are (docs/model.md "Angles"): they agree in size for an
+upright wheel and may differ in sign, which looks contradictory without it."""
+
+
+def description_lines(description: str, overrides: dict) -> list[str]:
+    """The config's description and, under it, the `--set` overrides that change what it describes."""
+    lines = [f"  {description}"] if description else []
+    if overrides:
+        lines.append("  overrides       " + ", ".join(f"{k} = {_toml(v)}" for k, v in overrides.items())
+                     + (" (the description above is the config's, without them)" if description else ""))
+    return lines
+
+
+def _toml(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, str):
+        return f'"{v}"'
+    return repr(v)
+
+
+def run_vehicle(args, overrides: dict, stages) -> int:
     """`jaxwheel simulate` of a vehicle config."""
     import jax
 
     from ..config.vehicle import load_vehicle_config
     from ..status import VehicleStatus
+    from ..storage.atomic import atomic_path
     from ..storage.netcdf import save_vehicle_trajectory
     from ..vehicle import simulate_vehicle
-    from ..viz.vehicle import plot_dashboard
 
     cfg = load_vehicle_config(args.config, overrides)
+    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
+    plot = cfg.write_plot and not args.no_plot
+    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+    stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     tic = time.perf_counter()
-    traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
-    jax.block_until_ready(traj.f_n)
+    with stages("compiling and solving (compiled programs come from the cache when it has them)"):
+        traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
+        jax.block_until_ready(traj.f_n)
     wall = time.perf_counter() - tic
     names = cfg.model.wheel_names
-    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
     files = []
     if cfg.write_trajectory:
-        files.append(save_vehicle_trajectory(out_dir / f"{cfg.output_name}.nc", traj, names, config_text=cfg.source))
-    if cfg.write_plot and not args.no_plot:
-        files.append(plot_dashboard(traj, names, out_dir / f"{cfg.output_name}.png", title=f"{args.config}: {traj.messages(names)[0]}"))
+        with stages(f"writing {nc}"):
+            files.append(save_vehicle_trajectory(nc, traj, names, config_text=cfg.source))
+    if plot:
+        from ..viz.vehicle import plot_dashboard
+
+        with stages(f"plotting {png}"), atomic_path(png) as tmp:
+            plot_dashboard(traj, names, tmp, title=f"{args.config}: {traj.messages(names)[0]}")
+        files.append(png)
     print(f"jaxwheel simulate {args.config} ({type(cfg.model).__name__})")
-    if cfg.description:
-        print(f"  {cfg.description}")
+    for line in description_lines(cfg.description, overrides):
+        print(line)
     for line in vehicle_summary(traj, names, wall):
         print(line)
     for f in files:

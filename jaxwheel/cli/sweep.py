@@ -4,7 +4,7 @@ import argparse
 import os
 from pathlib import Path
 
-from .common import add_cache_options, setup_jax
+from .common import Stages, add_cache_options, check_outputs, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -70,6 +70,8 @@ def run(args):
     shard = _parse_shard(args.shard) if args.shard else None
     if args.merge is not None and (shard or args.scheduler):
         raise ValueError("--merge N combines finished shard stores; give it without --shard and --scheduler")
+    if args.output_dir:  # known before anything is loaded
+        check_outputs(dirs=[args.output_dir])
     import jax
 
     # One XLA CPU device per core: must be set before JAX initialises its backend, which
@@ -90,6 +92,10 @@ def run(args):
             raise ValueError(f"--chunk-size {args.chunk_size}: must be a multiple of [sweep] batch_size = {spec.batch_size}")
         spec = dataclasses.replace(spec, chunk_size=args.chunk_size)
     store = Path(args.output_dir) / f"{spec.output_name}.zarr" if args.output_dir else spec.store_path
+    check_outputs(dirs=[store.parent])
+    if store.exists() and not store.is_dir():
+        raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
+    Stages(args.quiet).done(f"loaded {args.config}")
     from .. import sweep
 
     print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "

@@ -229,7 +229,10 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                             t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0))))
         except ValueError as e:
             msg = str(e)
-            raise ValueError(msg if msg.startswith(str(path)) or msg.startswith(where) else f"{rw}: {msg}") from None
+            if not (msg.startswith(str(path)) or msg.startswith(where)):
+                # a Run's own message already names the run (and its file): add only the config
+                msg = f"{where}: {msg}" if msg.startswith(f"run {name!r}") else f"{rw}: {msg}"
+            raise ValueError(msg) from None
     out_dir = Path(out["directory"])
     return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
                      starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),

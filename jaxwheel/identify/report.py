@@ -159,14 +159,22 @@ def _agreeing(result: FitResult) -> set:
     return set(np.flatnonzero(result.agreeing).tolist()) if result.agreeing is not None else {result.best}
 
 
-def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, *, plots: bool = True) -> list:
+def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, *, plots: bool = True,
+                  on_file=None) -> list:
+    """The JSON result and (with `plots`) the figures; each file is written whole or not at all
+    (`jaxwheel.storage.atomic`). `on_file()` is called after each file."""
+    from ..storage.atomic import atomic_path
+
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     path = out_dir / f"{cfg.output_name}.json"
-    path.write_text(json.dumps(result_dict(cfg, problem, result), indent=2))
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(result_dict(cfg, problem, result), indent=2))
     files.append(path)
+    if on_file is not None:
+        on_file()
     if plots:
-        files += plot_result(cfg, problem, result, out_dir / cfg.output_name)
+        files += plot_result(cfg, problem, result, out_dir / cfg.output_name, on_file=on_file)
     return files
 
 
@@ -183,11 +191,18 @@ def model_values(problem: Problem, result: FitResult):
     return series, curve
 
 
-def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path) -> list:
+def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path, on_file=None) -> list:
     """Per run: measured vs fitted signals with the slip curves (`jaxwheel.viz.plot_fit`); per slip-curve
-    table: measured and fitted friction against slip velocity at each wheel speed; the loss history."""
+    table: measured and fitted friction against slip velocity at each wheel speed; the loss history.
+    Each figure is written whole or not at all; `on_file()` is called after each."""
     from .. import viz
+    from ..storage.atomic import atomic_path
     from .params import base_values
+
+    def written(path):
+        if on_file is not None:
+            on_file()
+        return Path(path)
 
     pred, _ = model_values(problem, result)
     base = {**base_values(cfg.wheel), "v_small": float(np.asarray(cfg.wheel.joint.v_small))}
@@ -201,20 +216,26 @@ def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Pat
         g = ts[i]
         idx = np.searchsorted(g, t)
         model = {"time": t, **{s: pred[i, problem.signals.index(s), idx] for s in run.signals}}
-        files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
-                                  true_params=true, fitted_params=fitted,
-                                  title=f"{run.name}: measured vs fitted ({result.optimizer})"))
+        path = Path(f"{prefix}_{run.name}.png")
+        with atomic_path(path) as tmp:
+            viz.plot_fit(measured, model, tmp, variables=list(run.signals)[:4], true_params=true,
+                         fitted_params=fitted, title=f"{run.name}: measured vs fitted ({result.optimizer})")
+        files.append(written(path))
     plt = viz.pyplot()
     for c in cfg.curves:
-        files.append(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"), plt))
+        path = Path(f"{prefix}_{c.name}.png")
+        with atomic_path(path) as tmp:
+            plot_curve_fit(c, fitted, true, tmp, plt)
+        files.append(written(path))
     fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
     h = result.history
     a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)
     a.set(xlabel="iteration", ylabel="loss 0.5 sum(w r^2)", title=f"loss history (best of {len(result.losses)} starts)")
     path = Path(f"{prefix}_loss.png")
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    files.append(path)
+    files.append(written(path))
     return files
 
 
@@ -266,10 +287,18 @@ def summary(result: FitResult) -> list[str]:
     return lines
 
 
-def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True) -> int:
+def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages=None, check_outputs=None) -> int:
+    """`jaxwheel fit`: `stages` (`jaxwheel.cli.common.Stages`) prints the phases and their times on
+    stderr; `check_outputs(files=, dirs=)` raises a ValueError when the outputs cannot be written,
+    called before anything compiles."""
     from .config import load_fit_config
 
     cfg = load_fit_config(config_path)
+    out_dir = Path(output_dir) if output_dir else cfg.output_directory
+    if check_outputs is not None:
+        check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
+    if stages is not None:
+        stages.done(f"loaded {config_path} and its data")
     n_data = sum(int(np.isfinite(r.values(s)).sum()) for r in cfg.runs for s in r.signals)
     n_data += sum(int(np.isfinite(np.asarray(c.values[s], float)).sum()) for c in cfg.curves for s in c.signals)
     say = lambda text: print(text, flush=True)
@@ -281,16 +310,37 @@ def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True) -> i
     say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
         f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
         + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
-    problem, result = run_fit(cfg, progress=progress, say=say)
+    phase = {}
+
+    def say_phase(text):
+        if text:
+            say(text)
+        if stages is not None:  # the time of the phase that ended, on stderr
+            now = time.perf_counter()
+            if phase:
+                stages.say(f"{phase['name']}: {now - phase['t']:.1f} s (compilation included)")
+            phase.update(name="global phase" if text.startswith("  global") else "local fits", t=now)
+
+    problem, result = run_fit(cfg, progress=progress, say=say_phase)
+    say_phase("")  # closes the last phase
     for line in summary(result):
         say(line)
     say(table(result, cfg.truth))
-    out_dir = Path(output_dir) if output_dir else cfg.output_directory
     plots = cfg.plots and not no_plot
     t = time.perf_counter()
+    n_figures = len(cfg.runs) + len(cfg.curves) + 1
     if plots:
-        say(f"  writing the JSON result and {len(cfg.runs) + len(cfg.curves) + 1} figure(s) to {out_dir} ...")
-    files = write_outputs(cfg, problem, result, out_dir, plots=plots)
+        say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
+    bar = None
+    if plots and progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
+    try:
+        files = write_outputs(cfg, problem, result, out_dir, plots=plots, on_file=bar.update if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
     for f in files:
         say(f"  wrote {f}")
     if plots:

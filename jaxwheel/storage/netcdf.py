@@ -12,6 +12,7 @@ import numpy as np
 import xarray as xr
 
 from ..parameters import flat_parameters
+from .atomic import atomic_path
 from ..status import Status
 from ..trajectory import PER_RUN, VARIABLES, Trajectory
 from ..wheel import SlippingWheel
@@ -59,12 +60,11 @@ def to_dataset(traj: Trajectory, wheel: SlippingWheel, *, config_text: str | Non
 
 
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a Dataset to NetCDF (to a temporary name, then renamed: never half a file)."""
+    """Write a Dataset to NetCDF (to a temporary name, then renamed: never half a file, and no
+    temporary left behind when the write or the rename fails)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
-    ds.to_netcdf(tmp, engine="h5netcdf")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
     return path
 
 

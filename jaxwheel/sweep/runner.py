@@ -158,6 +158,8 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
     solver = make_chunk_solver(spec)
     stop = threading.Event()
     lock = threading.Lock()
+    writing = threading.Condition()  # guards stop and the count of chunks being written
+    active = [0]
     done = [0]
 
     def solve(values, chunk):
@@ -168,12 +170,18 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
 
     def write(k, idx, out):
         i, n = todo[k], sizes[k]
-        if stop.is_set():
-            return
+        with writing:
+            if stop.is_set():
+                return
+            active[0] += 1
         try:
             write_chunk(spec, store, i, {key: v[:n] for key, v in out.items()})
         except Exception as e:
             raise ChunkFailed(i, e) from e
+        finally:
+            with writing:
+                active[0] -= 1
+                writing.notify_all()
         with lock:
             done[0] += 1
             count = done[0]
@@ -185,7 +193,12 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
         run_groups(solve, (cases, chunk_of), len(cases), None, group_size=spec.chunk_size, workers=len(devices),
                    devices=devices, on_group=write)
     finally:
-        stop.set()
+        # No chunk starts being written after this, and the ones being written are finished
+        # before the caller reads the store: its summary is then what the store holds.
+        # (Chunks still solving in the pool are dropped when they end; XLA cannot be stopped.)
+        with writing:
+            stop.set()
+            writing.wait_for(lambda: active[0] == 0)
     return done[0]
 
 
