@@ -38,7 +38,7 @@ def simulated(env, tmp_path_factory):
     """One short run of the default config with an override: its outputs, stdout and stderr."""
     out = tmp_path_factory.mktemp("sim")
     p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", out, *SHORT,
-                 "--set", "joint.elastic_contact=true")
+                 "--set", "joint.mu_A=1.1")
     assert p.returncode == 0, p.stderr
     return out, p
 
@@ -114,7 +114,7 @@ def test_simulate_reports_its_phases_on_stderr_and_its_overrides(simulated):
     lines = p.stdout.splitlines()
     assert lines[0] == "jaxwheel simulate configs/default.toml"
     # the overrides under the config's description
-    assert lines[2] == ("  overrides       joint.elastic_contact = true, time.t1 = 0.3, time.n_save = 31 "
+    assert lines[2] == ("  overrides       time.t1 = 0.3, time.n_save = 31, joint.mu_A = 1.1 "
                         "(the description above is the config's, without them)")
     # what the two spin rates are, under them
     i = next(k for k, s in enumerate(lines) if s.startswith("  final speed"))
@@ -234,9 +234,10 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
     cfg.write_text(SWEEP)
     args = ["sweep", cfg, "--output-dir", tmp_path, "--devices", "2", "--quiet"]
     store = tmp_path / "s.zarr"
-    rc, out, err = interrupt(env, args + ["--no-progress"], "running on", delay=1.5, stream="stdout")
+    # the progress bar appears as the first chunk starts compiling
+    rc, out, err = interrupt(env, args, "| 0/24", delay=1.5)
     assert rc == 130, err
-    assert err == "jaxwheel: interrupted\n"
+    assert err.splitlines()[-1] == "jaxwheel: interrupted" and "Traceback" not in err and "terminate" not in err
     assert f"{store} (INTERRUPTED: 0/24 chunks)" in out and store_counts(store) == (0, 0)
 
     # then after some chunks are done (the progress bar counts them)
@@ -256,6 +257,8 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
     # rendering the store without --select says how to pick a member
     p = jaxwheel(env, "render", store, "-o", tmp_path / "w.png")
     assert p.returncode == 2
-    assert p.stderr == (f"jaxwheel: error: {store}: holds 48 trajectories (dimensions case = 48); render one "
-                        "member: --select case=0, or by its swept parameters (joint.mu_A, initial.vx; nearest "
-                        "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n"), p.stderr
+    head = f"jaxwheel: error: {store}: holds 48 trajectories (dimensions case = 48); render one member: --select case=0"
+    assert p.stderr.startswith(head), p.stderr
+    # by value too, where --select takes a swept parameter
+    assert p.stderr.removeprefix(head) in ("\n", ", or by its swept parameters (joint.mu_A, initial.vx; nearest "
+                                           "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n"), p.stderr

@@ -1,6 +1,7 @@
 """`jaxwheel render`: an animation (.mp4, .gif, .png) or interactive viewer (.html) of a stored trajectory."""
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -50,7 +51,7 @@ def run(args):
 
     ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"))
     if "x" in ds.variables and not viz.is_trajectory(ds):
-        raise ValueError(f"{args.trajectory}: {how_to_pick(ds)}")
+        raise ValueError(f"{args.trajectory}: {how_to_pick(ds, viz.select_members)}")
     t = time.perf_counter()
     with atomic_path(out) as tmp:
         if suffix == ".html":
@@ -66,17 +67,23 @@ def run(args):
     return 0
 
 
-def how_to_pick(ds) -> str:
+def how_to_pick(ds, select_members=None) -> str:
     """What to say when `render` is given a sweep store without --select: its dimensions, the swept
     parameters and a --select that picks one member (a sweep's cases carry the swept values as
     coordinates)."""
     dims = [d for d in ds["x"].dims if d != "time"]
+    named = json.loads(ds.attrs.get("swept_parameters", "[]"))  # the sweep's order
     swept = [str(c) for c in ds.coords if "." in str(c) and set(ds[c].dims) <= set(dims) and ds[c].ndim]
+    swept = sorted(swept, key=lambda c: named.index(c) if c in named else len(named))
     picks = " ".join(f"--select {d}=0" for d in dims)
     text = (f"holds {int(ds['x'].size // max(ds.sizes.get('time', 1), 1))} trajectories (dimensions "
             f"{', '.join(f'{d} = {ds.sizes[d]}' for d in dims)}); render one member: {picks}")
-    if swept:
-        first = {c: ds[c].values.ravel()[0] for c in swept}
+    first = {c: ds[c].values.ravel()[0] for c in swept}
+    try:  # offered only where --select takes a swept parameter's value
+        select_members is not None and select_members(ds, first)
+    except ValueError:
+        first = {}
+    if first:
         text += (f", or by its swept parameters ({', '.join(swept)}; nearest value), e.g. "
                  + " ".join(f"--select {c}={v:.6g}" for c, v in first.items()))
     return text
