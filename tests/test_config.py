@@ -145,6 +145,22 @@ def test_vehicle_config_errors_name_file_and_key(tmp_path):
         parse_vehicle_config('[vehicle]\n[road]\ntype = "ice"\n')
     with pytest.raises(ValueError, match=r"\[vehicle\] stiffness = 1.0: must be a list of 2 numbers"):
         parse_vehicle_config("[vehicle]\nstiffness = 1.0\n")
+    with pytest.raises(ValueError, match=r"<config>: .*ackermann = 1.2 violates 0 <= ackermann <= 1"):
+        parse_vehicle_config("[vehicle]\nackermann = 1.2\n")
+    with pytest.raises(ValueError, match=r"<config>: .*bump_clearance = -0.1 violates bump_clearance >= 0"):
+        parse_vehicle_config("[vehicle]\nbump_clearance = -0.1\n")
+
+
+def test_vehicle_config_sets_the_chassis_parts():
+    default = parse_vehicle_config("[vehicle]\n").model
+    assert float(default.ackermann) == 0.0 and np.all(np.asarray(default.anti_roll) == 0)
+    assert all(float(c.suspension.stop_stiffness) == 0.0 for c in default.corners)
+    car = parse_vehicle_config("[vehicle]\ntrack_front = 1.5\ntrack_rear = 1.6\nroll_stiffness = [45000.0, 25600.0]\n"
+                               "ackermann = 0.8\nbump_clearance = 0.06\nstop_stiffness = 1e5\n").model
+    np.testing.assert_allclose(np.asarray(car.anti_roll), [45000.0 / 1.5**2, 25600.0 / 1.6**2], rtol=1e-15)  # [N/m]
+    assert float(car.ackermann) == 0.8
+    assert {float(c.suspension.bump_clearance) for c in car.corners} == {0.06}
+    assert {float(c.suspension.stop_stiffness) for c in car.corners} == {1e5}
 
 
 @pytest.mark.parametrize("name", ["quarter_car_shaker", "car_step_steer", "car_split_mu_braking"])

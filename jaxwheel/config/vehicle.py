@@ -5,7 +5,9 @@ Sections and keys (unknown ones are errors):
 
     [vehicle]      the car's geometry (`Vehicle.from_geometry`): m, inertia, wheelbase, cg_to_front,
                    track_front, track_rear, cg_height, stiffness, damping (front, rear), steer_ratio
-                   (front, rear), brake_w_eps, g
+                   (front, rear), brake_w_eps, g; chassis parts: roll_stiffness (front, rear anti-roll
+                   bars [N*m/rad]), ackermann (0 parallel .. 1 full), bump_clearance,
+                   rebound_clearance, stop_stiffness, stop_onset (the bump and rebound stops)
     [quarter_car]  sprung_mass, stiffness, damping, preload (default: the sprung weight), speed, g
     [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...);
                    elastic_contact = true and angular_state = false are implied
@@ -43,7 +45,8 @@ _TIRE_KEYS = tuple(
 )
 SCHEMA = {
     "vehicle": ("m", "inertia", "wheelbase", "cg_to_front", "track_front", "track_rear", "cg_height", "stiffness",
-                "damping", "steer_ratio", "brake_w_eps", "g"),
+                "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
+                "rebound_clearance", "stop_stiffness", "stop_onset"),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
     "tire": _TIRE_KEYS,
     "wheel": ("m", "I_axis", "I_long"),
@@ -57,7 +60,7 @@ SCHEMA = {
     "output": ("directory", "name", "trajectory", "plot"),
     "experiment": None,
 }
-VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "share": 4}
+VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "roll_stiffness": 2, "share": 4}
 """List-valued keys of [vehicle] (front, rear pairs; the inertia triple) and of [drive], [brake] (share)."""
 _VECTOR_SECTIONS = ("vehicle", "drive", "brake")
 

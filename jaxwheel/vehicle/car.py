@@ -23,6 +23,15 @@ through its centre:
 
 with w = R omega_body. The spin angle does not enter the dynamics (the wheel is
 axisymmetric); it is integrated for animations.
+
+Steering geometry: with `ackermann` = A, a front wheel at lateral position z_i steers by
+delta_i = atan2(L sin d, L cos d + A z_i sin d), d = steer_ratio_i * steering(t), L the
+wheelbase: A = 0 is parallel steering (delta_i = d), A = 1 full Ackermann (every front
+wheel perpendicular to the line to one turn centre on the rear axle line, cot delta_i =
+cot d + z_i / L). The rear wheels steer by d.
+
+Anti-roll bars: the front and rear bars store 0.5 anti_roll (travel_L - travel_R)^2 each
+and push the two travels of their axle toward each other.
 """
 
 from typing import ClassVar
@@ -30,18 +39,25 @@ from typing import ClassVar
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .._types import Array, Float
-from .._validation import as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from .._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
 from .._vec import V3, quat_columns, quat_rate
 from ..road import AbstractRoad, FlatRoad
 from ..torque import AbstractTorque, ConstantTorque
 from ..wheel import SlipWheelJoint, WheelBody
 from .kane import Body
 from .model import AbstractVehicle
-from .parts import CHASSIS_BOUNDS, Chassis, Corner, Suspension, check, corner_valid, stack_modules, vehicle_joint
+from .parts import (CHASSIS_BOUNDS, Chassis, Corner, Suspension, check, corner_valid, stack_modules, suspension_energy,
+                    suspension_force, vehicle_joint)
 
-VEHICLE_BOUNDS = (nonnegative("g"), positive("brake_w_eps"))
+VEHICLE_BOUNDS = (
+    nonnegative("g"),
+    positive("brake_w_eps"),
+    Bound(("anti_roll",), lambda xp, k: xp.all(k >= 0, axis=-1), "anti_roll >= 0 (front and rear bar rates)"),
+    Bound(("ackermann",), lambda xp, a: (a >= 0) & (a <= 1), "0 <= ackermann <= 1"),
+)
 
 
 def _rot(R, p: V3) -> V3:
@@ -101,6 +117,11 @@ class Vehicle(AbstractVehicle):
     """Brake regularisation [rad/s]: brake torque = -brake * tanh(spin_rate / brake_w_eps), so a
     locked wheel creeps at a small fraction of brake_w_eps instead of chattering around zero spin
     (a Coulomb sign(.) would make the ODE non-Lipschitz)."""
+    anti_roll: Float[Array, "*b 2"] = eqx.field(default=(0.0, 0.0), converter=_real)
+    """Anti-roll bar rates at the wheel, (front, rear) [N/m]: the force on each wheel of the axle
+    per metre of left-right travel difference (roll stiffness anti_roll * track^2 [N*m/rad])."""
+    ackermann: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Fraction of full Ackermann steering of the front wheels [1]: 0 parallel, 1 full Ackermann."""
 
     state_type: ClassVar[type] = VehicleState
     n_q: ClassVar[int] = 15
@@ -117,6 +138,8 @@ class Vehicle(AbstractVehicle):
             raise ValueError(f"Vehicle.steering must be a jaxwheel time function (ConstantTorque, ...), got {type(self.steering).__name__}")
         if not isinstance(self.road, AbstractRoad):
             raise ValueError(f"Vehicle.road must be a road (jaxwheel.road), got {type(self.road).__name__}")
+        if np.shape(self.anti_roll)[-1:] != (2,):
+            raise ValueError(f"Vehicle.anti_roll: must have 2 components (front, rear), got shape {np.shape(self.anti_roll)}")
         check("Vehicle", self, VEHICLE_BOUNDS)
 
     # ------------------------------------------------------------------ construction
@@ -142,6 +165,12 @@ class Vehicle(AbstractVehicle):
         road: AbstractRoad | None = None,
         g: float = 9.80665,
         brake_w_eps: float = 1.0,
+        roll_stiffness=(0.0, 0.0),
+        ackermann: float = 0.0,
+        bump_clearance: float = 0.08,
+        rebound_clearance: float = 0.1,
+        stop_stiffness: float = 0.0,
+        stop_onset: float = 0.005,
     ) -> "Vehicle":
         """A car from its geometry, standing level at `cg_height` on flat ground when at rest.
 
@@ -155,7 +184,11 @@ class Vehicle(AbstractVehicle):
         - `stiffness`, `damping`: (front, rear) suspension rates at the wheel [N/m], [N*s/m].
         - `steer_ratio`: (front, rear) steering ratio; `steering`: the steering input delta(t) [rad].
         - `drive`, `brake`: 4 torques (FL, FR, RL, RR) or None (none applied).
-        - `road`, `g`, `brake_w_eps`: as the fields.
+        - `road`, `g`, `brake_w_eps`, `ackermann`: as the fields.
+        - `roll_stiffness`: (front, rear) roll stiffness of the anti-roll bars [N*m/rad]; the
+          bar rate at the wheel is roll_stiffness / track^2 (the springs add stiffness * track^2 / 2).
+        - `bump_clearance`, `rebound_clearance`, `stop_stiffness`, `stop_onset`: the stops of
+          every suspension (`Suspension`).
 
         The suspensions are vertical (chassis -y). Each spring's preload is its share of the
         sprung weight (front m g b/(2L), rear m g a/(2L)) and each wheel mount sits at
@@ -170,6 +203,12 @@ class Vehicle(AbstractVehicle):
         for name, v in (("track_front", track_front), ("track_rear", track_rear), ("cg_height", cg_height), ("m", m)):
             if not float(v) > 0:
                 raise ValueError(f"Vehicle.from_geometry: {name} = {v} violates {name} > 0")
+        roll_stiffness = np.asarray(roll_stiffness, dtype=float)
+        if roll_stiffness.shape != (2,) or not np.all(roll_stiffness >= 0):
+            raise ValueError(f"Vehicle.from_geometry: roll_stiffness = {roll_stiffness.tolist()} must be (front, rear) "
+                             "with roll_stiffness >= 0 [N*m/rad]")
+        stops = dict(bump_clearance=bump_clearance, rebound_clearance=rebound_clearance, stop_stiffness=stop_stiffness,
+                     stop_onset=stop_onset)
         b = L - a
         drive = (ConstantTorque(),) * 4 if drive is None else tuple(drive)
         brake = (ConstantTorque(),) * 4 if brake is None else tuple(brake)
@@ -187,7 +226,7 @@ class Vehicle(AbstractVehicle):
                 Corner(
                     joint=joint,
                     wheel=wheel,
-                    suspension=Suspension(stiffness=stiffness[axle], damping=damping[axle], preload=preload),
+                    suspension=Suspension(stiffness=stiffness[axle], damping=damping[axle], preload=preload, **stops),
                     position=(x, float(joint.radius) - pen - cg_height, zc),
                     axis=(0.0, -1.0, 0.0),
                     steer_ratio=steer_ratio[axle],
@@ -202,6 +241,8 @@ class Vehicle(AbstractVehicle):
             road=FlatRoad() if road is None else road,
             g=g,
             brake_w_eps=brake_w_eps,
+            anti_roll=roll_stiffness / np.array([float(track_front), float(track_rear)]) ** 2,
+            ackermann=ackermann,
         )
 
     # ------------------------------------------------------------------ interface
@@ -221,7 +262,21 @@ class Vehicle(AbstractVehicle):
         """(delta, delta') of each wheel, shape (4,)."""
         delta, rate = _rate(self.steering, t)
         ratio = self._corners()[4]
-        return ratio * delta, ratio * rate
+        return self._steer_geometry(ratio * delta, ratio * rate)
+
+    def _steer_geometry(self, d, d_rate):
+        """Each wheel's (angle, rate) from its share d of the steering input (the Ackermann correction)."""
+        position = self._corners()[2]
+        L = 0.5 * (position.x[0] + position.x[1] - position.x[2] - position.x[3])
+        front = jnp.array([True, True, False, False])
+
+        def angle(d):
+            s, c = jnp.sin(d), jnp.cos(d)
+            ackermann = jnp.arctan2(L * s, L * c + self.ackermann * position.z * s)
+            # exactly parallel steering at ackermann = 0 (atan2(sin d, cos d) is d only to roundoff)
+            return jnp.where(front & (self.ackermann != 0), ackermann, d)
+
+        return jax.jvp(angle, (d,), (d_rate,))
 
     def q_dot(self, q, u):
         R = quat_columns(q[3:7])
@@ -271,8 +326,10 @@ class Vehicle(AbstractVehicle):
         return V3(q[0], q[1], q[2]) + self._arm(R, q), self._axis(R, t)
 
     def _spring(self, q, u):
-        susp = self._corners()[0]
-        return susp.preload - susp.stiffness * q[7:11] - susp.damping * u[6:10]
+        travel = q[7:11]
+        diff = travel[jnp.array([0, 2])] - travel[jnp.array([1, 3])]  # left - right, front and rear
+        bars = jnp.repeat(self.anti_roll * diff, 2) * jnp.array([-1.0, 1.0, -1.0, 1.0])
+        return suspension_force(self._corners()[0], travel, u[6:10]) + bars
 
     def _axle_torques(self, u, t):
         """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m]."""
@@ -285,8 +342,9 @@ class Vehicle(AbstractVehicle):
         return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(u, t)[2]])
 
     def spring_energy(self, q):
-        susp = self._corners()[0]
-        return jnp.sum(0.5 * susp.stiffness * q[7:11] ** 2 - susp.preload * q[7:11])
+        travel = q[7:11]
+        diff = travel[jnp.array([0, 2])] - travel[jnp.array([1, 3])]
+        return jnp.sum(suspension_energy(self._corners()[0], travel)) + jnp.sum(0.5 * self.anti_roll * diff**2)
 
     def observe(self, q, u, t):
         R = quat_columns(q[3:7])

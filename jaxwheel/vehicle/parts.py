@@ -30,7 +30,15 @@ CHASSIS_BOUNDS = (
         "the triangle inequalities of a rigid body's principal moments (I1 + I2 >= I3, ...)",
     ),
 )
-SUSPENSION_BOUNDS = (positive("stiffness"), nonnegative("damping"), Bound(("preload",), lambda xp, p: p == p, "preload finite"))
+SUSPENSION_BOUNDS = (
+    positive("stiffness"),
+    nonnegative("damping"),
+    Bound(("preload",), lambda xp, p: p == p, "preload finite"),
+    nonnegative("bump_clearance"),
+    nonnegative("rebound_clearance"),
+    nonnegative("stop_stiffness"),
+    positive("stop_onset"),
+)
 CORNER_BOUNDS = (
     Bound(("position",), lambda xp, p: p == p, "position finite"),
     Bound(("axis",), lambda xp, a: xp.sum(a * a, axis=-1) > 0, "axis != 0 (suspension direction)"),
@@ -92,12 +100,20 @@ class Chassis(eqx.Module):
 
 
 class Suspension(eqx.Module):
-    """A linear spring-damper along the corner's suspension axis.
+    """A linear spring-damper along the corner's suspension axis, with bump and rebound stops.
 
-    The spring force F = preload - stiffness * travel - damping * der(travel)
+    The force F = preload - stiffness * travel - damping * der(travel) + F_bump - F_rebound
     pushes the wheel away from the chassis along the axis (compression
     positive); `travel` is the wheel centre's displacement along the axis from
     its design position (positive: extension, away from the chassis).
+
+    The stops engage beyond the clearances: with e = max(0, -travel - bump_clearance)
+    (compression past the bump stop) or e = max(0, travel - rebound_clearance), each
+    pushes back with `stop_force(e)`, which rises as stop_stiffness e^2 / (2 stop_onset)
+    over the first stop_onset of engagement and continues linearly at rate
+    stop_stiffness (continuous with a continuous slope, so the solver sees no kink). The
+    stops are elastic: their energy `stop_energy(e)` is part of the spring energy.
+    stop_stiffness = 0 (the default) means no stops.
     """
 
     stiffness: Float[Array, "*b"] = eqx.field(default=30000.0, converter=_real)
@@ -106,9 +122,45 @@ class Suspension(eqx.Module):
     """Damper rate at the wheel [N*s/m]."""
     preload: Float[Array, "*b"] = eqx.field(default=3400.0, converter=_real)
     """Spring force at zero travel [N] (the static load it carries at design ride height)."""
+    bump_clearance: Float[Array, "*b"] = eqx.field(default=0.08, converter=_real)
+    """Compression from zero travel before the bump stop engages [m]."""
+    rebound_clearance: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    """Extension from zero travel before the rebound stop engages [m]."""
+    stop_stiffness: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Rate of both stops once fully engaged [N/m] (0: no stops)."""
+    stop_onset: Float[Array, "*b"] = eqx.field(default=0.005, converter=_real)
+    """Engagement over which a stop's rate rises from 0 to stop_stiffness [m]."""
 
     def __check_init__(self):
         check("Suspension", self, SUSPENSION_BOUNDS)
+
+
+def stop_force(e, k, h):
+    """A stop's force at engagement e >= 0 [m] (rate k [N/m], onset h [m]): k e^2/(2h), then k (e - h/2)."""
+    return k * jnp.where(e < h, e * e / (2 * h), e - h / 2)
+
+
+def stop_energy(e, k, h):
+    """The potential of `stop_force` (its integral from 0 to e) [J]."""
+    return k * jnp.where(e < h, e**3 / (6 * h), e * e / 2 - h * e / 2 + h * h / 6)
+
+
+def _engagement(s: Suspension, travel):
+    return jnp.maximum(0.0, -travel - s.bump_clearance), jnp.maximum(0.0, travel - s.rebound_clearance)
+
+
+def suspension_force(s: Suspension, travel, travel_rate):
+    """The force of `s` at (travel, der(travel)), compression positive [N] (any shape)."""
+    bump, rebound = _engagement(s, travel)
+    linear = s.preload - s.stiffness * travel - s.damping * travel_rate
+    return linear + (stop_force(bump, s.stop_stiffness, s.stop_onset) - stop_force(rebound, s.stop_stiffness, s.stop_onset))
+
+
+def suspension_energy(s: Suspension, travel):
+    """Potential energy of the spring (about zero travel, preload included) and the stops [J] (any shape)."""
+    bump, rebound = _engagement(s, travel)
+    stops = stop_energy(bump, s.stop_stiffness, s.stop_onset) + stop_energy(rebound, s.stop_stiffness, s.stop_onset)
+    return 0.5 * s.stiffness * travel**2 - s.preload * travel + stops
 
 
 def _default_wheel():

@@ -25,7 +25,8 @@ from ..torque import AbstractTorque, ConstantTorque
 from ..wheel import BODY_BOUNDS, JOINT_BOUNDS, SlipWheelJoint, WheelBody
 from .kane import Body
 from .model import AbstractVehicle
-from .parts import SUSPENSION_BOUNDS, Suspension, check, check_vehicle_joint, stack_modules, vehicle_joint
+from .parts import (SUSPENSION_BOUNDS, Suspension, check, check_vehicle_joint, stack_modules, suspension_energy,
+                    suspension_force, vehicle_joint)
 
 QUARTER_BOUNDS = (positive("sprung_mass"), nonnegative("g"), nonnegative("speed"))
 
@@ -128,16 +129,14 @@ class QuarterCar(AbstractVehicle):
         return self.body_positions(q, t)[1], self._axis()
 
     def _spring(self, q, u):
-        s = self.suspension
-        return s.preload - s.stiffness * q[1] - s.damping * u[1]
+        return suspension_force(self.suspension, q[1], u[1])
 
     def generalized_forces(self, q, u, t):
         zero = jnp.zeros((), dtype=u.dtype)
         return jnp.stack([zero, self._spring(q, u) + zero, -jnp.asarray(self.drive(t), dtype=u.dtype)])
 
     def spring_energy(self, q):
-        s = self.suspension
-        return 0.5 * s.stiffness * q[1] ** 2 - s.preload * q[1]
+        return suspension_energy(self.suspension, q[1])
 
     def observe(self, q, u, t):
         x = self.speed * t + jnp.zeros_like(q[0])

@@ -57,3 +57,35 @@ def test_power_balance_of_the_elastic_contact_law():
     assert np.all(np.abs(np.asarray(camber)) > 0.09)  # the wheels lean by 0.1 rad
     assert abs(float(power)) > 1.0  # [W]
     np.testing.assert_allclose(float(de), float(power), rtol=1e-9)
+
+
+def test_anti_roll_bars_and_bump_stops_conserve_energy():
+    # The bars (front 30, rear 20 kN m/rad) and the stops (5 mm clearances) add their
+    # potentials to the spring energy: along the vector field of the frictionless, undamped
+    # car, dE/dt = 0 at an upright pose (where the tire law is conservative too; see above)
+    # with the travels left-right apart and both stops engaged, however the wheels move.
+    joint = jw.vehicle_joint(mu_A=A(0.0), mu_S=A(0.0), d_z=A(0.0))
+    car = make_car(joint=joint, damping=(A(0.0), A(0.0)))
+    car = eqx.tree_at(
+        lambda c: (c.anti_roll,) + tuple(x for k in c.corners for x in (k.suspension.bump_clearance,
+                                         k.suspension.rebound_clearance, k.suspension.stop_stiffness)),
+        car, (A([30000.0, 20000.0]) / 1.56**2,) + (A(0.005), A(0.005), A(2e5)) * 4,
+    )
+    s0 = jw.vehicle_initial_state(car, speed=10.0)
+
+    @jax.jit
+    def energy_rate(car, s):
+        y = jnp.concatenate([car.pack(s), jnp.zeros(4)])
+        deriv = mechanics(car, y, 0.0, observe=False)["deriv"]
+        e, de = jax.jvp(lambda y: mechanics(car, y, 0.0)["energy"], (y,), (deriv,))
+        o = mechanics(car, y, 0.0)
+        return de, e, o["spring_force"]
+
+    travel = A([-0.02, 0.012, -0.008, 0.003])  # FL in the bump stop, FR in the rebound stop
+    moving = eqx.tree_at(lambda s: (s.travel, s.omega_body, s.travel_rate), s0,
+                         (s0.travel + travel, A([0.0, 0.3, 0.4]), A([0.3, -0.2, 0.1, -0.4])))
+    de, e, force = energy_rate(car, moving)
+    plain, _, force0 = energy_rate(eqx.tree_at(lambda c: c.anti_roll, car, A([0.0, 0.0])), moving)
+    # the bars do act (90 to 400 N), and they do no net work
+    assert np.abs(np.asarray(force) - np.asarray(force0)).min() > 50.0
+    assert abs(float(de)) < 1e-9 * float(e)

@@ -1,8 +1,15 @@
-"""Construction checks of the vehicle's parameter modules (jaxwheel.vehicle.parts, car, quarter): one table of bad values."""
+"""The vehicle's parameter modules (jaxwheel.vehicle.parts, car, quarter): construction checks, bump stops."""
 
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
 import pytest
 
 import jaxwheel as jw
+from jaxwheel.vehicle.parts import stop_energy, stop_force, suspension_force
+
+from cars import G, N, A, shaker
 
 
 @pytest.mark.parametrize(
@@ -13,6 +20,13 @@ import jaxwheel as jw
         (lambda: jw.Chassis(inertia=(100.0, 100.0)), "3 components"),
         (lambda: jw.Suspension(stiffness=0.0), r"Suspension: stiffness = 0.0 violates stiffness > 0"),
         (lambda: jw.Suspension(damping=-1.0), r"damping >= 0"),
+        (lambda: jw.Suspension(bump_clearance=-0.01), r"bump_clearance = -0.01 violates bump_clearance >= 0"),
+        (lambda: jw.Suspension(stop_stiffness=-1.0), r"stop_stiffness >= 0"),
+        (lambda: jw.Suspension(stop_onset=0.0), r"stop_onset = 0.0 violates stop_onset > 0"),
+        (lambda: jw.Vehicle.from_geometry(roll_stiffness=(-1.0, 0.0)), r"roll_stiffness = \[-1.0, 0.0\].*>= 0"),
+        (lambda: jw.Vehicle.from_geometry(roll_stiffness=(1.0,)), r"roll_stiffness.*\(front, rear\)"),
+        (lambda: jw.Vehicle.from_geometry(ackermann=1.5), r"ackermann = 1.5 violates 0 <= ackermann <= 1"),
+        (lambda: jw.Vehicle.from_geometry(stop_stiffness=-2.0), r"stop_stiffness = -2.0 violates stop_stiffness >= 0"),
         (lambda: jw.Corner(joint=jw.SlipWheelJoint(angular_state=False)), "rigid contact.*not supported on a vehicle"),
         (lambda: jw.Corner(joint=jw.SlipWheelJoint(elastic_contact=True)), "angular_state = true"),
         (lambda: jw.Corner(joint=jw.vehicle_joint(mu_A=-0.1)), r"mu_A = -0.1 violates mu_A >= 0"),
@@ -30,3 +44,75 @@ import jaxwheel as jw
 def test_bad_parameters_are_rejected_at_construction(build, message):
     with pytest.raises(ValueError, match=message):
         build()
+
+
+def test_stop_force_is_zero_inside_the_clearance_continuous_and_conservative():
+    k, h = 2e5, 0.005
+    e = jnp.linspace(0.0, 0.03, 3001)
+    f = stop_force(e, k, h)
+    assert float(f[0]) == 0.0 and float(jax.grad(stop_force)(0.0, k, h)) == 0.0  # no kink at contact
+    # C1 at the end of the onset, then linear at rate k
+    below, above = h * (1 - 1e-9), h * (1 + 1e-9)
+    np.testing.assert_allclose(stop_force(below, k, h), stop_force(above, k, h), rtol=1e-8)
+    np.testing.assert_allclose(jax.grad(stop_force)(below, k, h), jax.grad(stop_force)(above, k, h), rtol=1e-8)
+    np.testing.assert_allclose(jax.grad(stop_force)(0.02, k, h), k, rtol=1e-14)
+    # the energy is its potential
+    np.testing.assert_allclose(jax.vmap(jax.grad(stop_energy), (0, None, None))(e, k, h), f, rtol=1e-12, atol=1e-9)
+    assert np.all(np.diff(np.asarray(f)) >= 0)
+    # inside the clearances the suspension is exactly the linear spring-damper
+    s = jw.Suspension(stiffness=25000.0, damping=1800.0, preload=3000.0, bump_clearance=0.05, rebound_clearance=0.07,
+                      stop_stiffness=k, stop_onset=h)
+    x = jnp.linspace(-0.05, 0.07, 121)
+    np.testing.assert_array_equal(suspension_force(s, x, 0.3), 3000.0 - 25000.0 * x - 1800.0 * 0.3)
+    assert float(suspension_force(s, -0.06, 0.0)) > 3000.0 + 25000.0 * 0.06  # the bump stop pushes out
+    assert float(suspension_force(s, 0.08, 0.0)) < 3000.0 - 25000.0 * 0.08  # the rebound stop pulls in
+
+
+def _stopped_quarter_car(preload, clearance, k_stop, h, damping=1800.0, d_z=500.0, c_z=250000.0):
+    qc = shaker(0.0, 1.0)  # the shaker's structure (one compiled solver), with the road at rest
+    return eqx.tree_at(
+        lambda q: (q.suspension.preload, q.suspension.bump_clearance, q.suspension.stop_stiffness, q.suspension.stop_onset,
+                   q.suspension.damping, q.joint.d_z, q.joint.c_z),
+        qc, (A(preload), A(clearance), A(k_stop), A(h), A(damping), A(d_z), A(c_z)),
+    )
+
+
+def test_bump_stop_carries_a_sagging_quarter_car_at_the_closed_form_travel():
+    # Preload 40 % of the sprung weight: the spring alone would sag 0.094 m; the bump stop
+    # at 0.03 m holds it at x = c + e with k x + k_b (e - h/2) = (1 - 0.4) W (e > h).
+    m, k, c, k_b, h = 400.0, 25000.0, 0.03, 1.5e5, 0.005
+    qc = _stopped_quarter_car(0.4 * m * G, c, k_b, h)
+    dw = 0.6 * m * G
+    e = (dw - k * c + k_b * h / 2) / (k + k_b)
+    assert e > h
+    s0 = jw.vehicle_initial_state(qc)
+    np.testing.assert_allclose(-float(s0.travel), c + e, rtol=1e-12)
+
+
+def test_drop_onto_the_bump_stop_conserves_energy_and_limits_the_travel():
+    # Undamped, on a stiff tire (c_z = 1e7 N/m, 400 k), the sprung mass hits at 1.5 m/s with
+    # the spring preloaded by its weight. Its kinetic energy goes into the spring and the
+    # stop: 0.5 m v^2 = 0.5 k x^2 + U_stop(x - c) at the peak compression x (a quadratic in
+    # e = x - c once e > h): about clearance + peak stop force / k_b + h/2. Without the stop
+    # the spring alone takes it: x = v sqrt(m / k) = 0.19 m.
+    m, k, c, k_b, h, v = 400.0, 25000.0, 0.05, 2e5, 0.005, 1.5
+    ts = jnp.linspace(0, 1, N)
+    out = {}
+    for name, rate in (("stop", k_b), ("free", 0.0)):
+        qc = _stopped_quarter_car(m * G, c, rate, h, damping=0.0, d_z=0.0, c_z=1e7)
+        s0 = jw.vehicle_initial_state(qc)
+        s1 = eqx.tree_at(lambda s: (s.vy, s.travel_rate), s0, (A(-v), A(-v)))
+        tr = jw.simulate_vehicle(qc, s1, ts, rtol=1e-10, atol=1e-12)
+        # undamped, the rebound may throw the wheel off the road (still conservative)
+        assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
+        out[name] = -float(np.min(np.asarray(tr.travel[:, 0])))
+        e = np.asarray(tr.energy)
+        # measured 1.3e-8 with the stop: the integrator loses order where the force laws (stop
+        # onset, tire lift-off) are only C1; it shrinks with rtol
+        assert np.abs(e - e[0]).max() < 5e-8 * 0.5 * m * v**2
+    E = 0.5 * m * v**2
+    qa, qb, qc_ = (k + k_b) / 2, k * c - k_b * h / 2, 0.5 * k * c**2 + k_b * h**2 / 6 - E
+    e_max = (-qb + np.sqrt(qb * qb - 4 * qa * qc_)) / (2 * qa)
+    assert e_max > h
+    np.testing.assert_allclose(out["stop"], c + e_max, rtol=1e-2)  # measured 0.6 % (the tire, the sampling)
+    np.testing.assert_allclose(out["free"], v * np.sqrt(m / k), rtol=1e-2)
