@@ -8,13 +8,15 @@ from .common import add_cache_options, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
-[initial], [time], [solver] as for `simulate`), the swept parameters
+[initial], [time], [solver] as for `simulate`) or car (a vehicle config's sections:
+[vehicle], [tire], [road], [brake], ...), the swept parameters
 ([sweep.parameters]: values, linspace, logspace, geomspace, arange grids;
 uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
 [sweep.table] explicit cases) and the outputs ([outputs] directory, name,
 metrics, trajectories). Results go to a zarr store written chunk by chunk;
 an interrupted sweep continues with --resume.
-Example: jaxwheel sweep configs/sweep_braking.toml
+Examples: jaxwheel sweep configs/sweep_braking.toml
+          jaxwheel sweep configs/sweep_car_braking.toml
 """
 
 
@@ -54,9 +56,15 @@ def _parse_shard(text):
 def list_parameters() -> int:
     from .. import parameters
 
+    from ..sweep import vehicle
+
+    print("wheel sweeps (a [joint], [body], ... base):")
     for p in parameters.registry().values():
         bounds = f"  ({'; '.join(p.bounds)})" if p.bounds else ""
         print(f"  {p.path:<26s} [{p.unit}]{bounds}")
+    print("vehicle sweeps (a [vehicle] base; [i] is a 1-based component: front, rear or FL, FR, RL, RR):")
+    for path, (unit, doc) in vehicle.registry().items():
+        print(f"  {path:<30s} [{unit}]  {doc}")
     return 0
 
 

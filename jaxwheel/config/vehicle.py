@@ -122,6 +122,13 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
     current directory).
     """
     raw = toml.apply_overrides(toml.loads(text, where), overrides, "tire.mu_A")
+    return vehicle_config_from_tables(raw, where, base_dir, text)
+
+
+def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str | Path | None = None,
+                               text: str = "") -> VehicleConfig:
+    """A `VehicleConfig` from the parsed TOML tables of a vehicle config (`text`: the source kept with it)."""
+    raw = dict(raw)
     description = str(raw.pop("description", ""))
     toml.check_sections(where, raw, SCHEMA)
     for name, value in raw.items():

@@ -78,6 +78,10 @@ def make_chunk_solver(spec: SweepSpec, *, batch_size: int | None | str = "spec",
     depends only on the sweep's structure (swept names, chunk and batch size,
     time grid, tolerances, outputs), so sweeps that differ in values share it.
     """
+    if spec.kind == "vehicle":  # the other kind of case: a car built from its config
+        from . import vehicle
+
+        return vehicle.make_solver(spec, batch_size=batch_size)
     bs = spec.batch_size if batch_size == "spec" else batch_size
     sort = spec.sort if sort is None else sort
     cfg = spec.base

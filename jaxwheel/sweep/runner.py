@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..batching import run_groups
-from ..status import Status
+from ..status import Status, VehicleStatus
 from ..storage.zarr import completed_chunks, open_sweep
 from .chunk import make_chunk_solver, solve_chunk
 from .spec import SweepSpec
@@ -116,7 +116,8 @@ def _status_counts(store: Path, chunks) -> dict:
     for i in chunks:
         if done[i]:
             counts.update(np.asarray(g["status"][i * c:(i + 1) * c]).tolist())
-    return {Status(k).name: v for k, v in sorted(counts.items())}
+    table = VehicleStatus if g.attrs.get("sweep_kind") == "vehicle" else Status
+    return {table(k).name: v for k, v in sorted(counts.items())}
 
 
 class _Progress:

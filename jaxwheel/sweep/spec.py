@@ -16,6 +16,12 @@ A sweep TOML has the sections of a simulation config ([joint], [body], [world],
     [sweep.table]      explicit cases: equal-length columns, or file = "cases.csv"
     [outputs]          directory, name, metrics, trajectories
 
+A sweep whose base has a [vehicle] section is a vehicle sweep: the base case is a
+four-wheel car's config (the sections of `jaxwheel.config.vehicle`), the parameters are
+named as that config spells them ("vehicle.m", "tire.mu_A", "vehicle.stiffness[1]",
+"brake.value", "road.factor_high", ...; `jaxwheel.sweep.vehicle`) and the metrics are the
+car's (`jaxwheel.sweep.vehicle.METRICS`).
+
 The case table is the outer product of the grid axes (`values`, `linspace`,
 `logspace`, `geomspace`, `arange`), of one block of `samples` random draws of
 every random parameter (`uniform`, `loguniform`, `normal`, `integers`), drawn
@@ -39,12 +45,14 @@ from ..config.simulation import SCHEMA as SIM_SCHEMA
 from ..config.simulation import SimulationConfig, parse_config
 from ..trajectory import VARIABLES
 from .metrics import DEFAULT_METRICS, METRICS
+from . import vehicle as _vehicle
 
 _AXES = ("values", "linspace", "logspace", "geomspace", "arange")
 _RANDOM = ("uniform", "loguniform", "normal", "integers")
 SWEEP_KEYS = {"chunk_size": 1024, "batch_size": 64, "samples": None, "seed": 0, "sort": True}
 OUTPUT_KEYS = {"directory": "out", "name": "sweep", "metrics": list(DEFAULT_METRICS), "trajectories": []}
 _BASE_SECTIONS = tuple(k for k in SIM_SCHEMA if k != "output")  # every section of a simulation config
+_VEHICLE_SECTIONS = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +77,21 @@ class SweepSpec:
     source: str
     """The sweep TOML text (stored with the results)."""
     where: str = "<sweep>"
+    kind: str = "wheel"
+    """'wheel' (a SlippingWheel base) or 'vehicle' (a four-wheel car's config)."""
+    base_tables: dict | None = None
+    """A vehicle sweep's base config as TOML tables (each case is built from them)."""
+    base_dir: Path = Path(".")
+    """Where files named by the base config resolve."""
+
+    def unit(self, name: str) -> str:
+        """The unit of a swept parameter."""
+        return _vehicle.unit(name) if self.kind == "vehicle" else parameters.unit(name)
+
+    @property
+    def metric_catalogue(self) -> dict:
+        """{metric: (unit, meaning[, per wheel])} of this kind of sweep."""
+        return _vehicle.METRICS if self.kind == "vehicle" else METRICS
 
     @property
     def n_cases(self) -> int:
@@ -150,13 +173,15 @@ def _random(where, name, kind, arg, rng, n) -> np.ndarray:
     return np.exp(rng.uniform(np.log(a), np.log(b), n))
 
 
-def _check_name(where, name, section="[sweep.parameters]"):
-    if name not in parameters.registry():
-        raise _err(where, f"{section}: " + parameters.unknown(name, parameters.registry(),
+def _check_name(where, name, section="[sweep.parameters]", kind="wheel"):
+    allowed = _vehicle.registry() if kind == "vehicle" else parameters.registry()
+    if name not in allowed:
+        what = "vehicle-sweep parameter" if kind == "vehicle" else "parameter"
+        raise _err(where, f"{section}: " + parameters.unknown(name, allowed, what=what,
                                                             listing="jaxwheel sweep --list-parameters"))
 
 
-def _read_table(where, table, base_dir):
+def _read_table(where, table, base_dir, kind="wheel"):
     table = dict(table)
     if "file" in table:
         fname = table.pop("file")
@@ -182,7 +207,7 @@ def _read_table(where, table, base_dir):
         raise _err(where, "[sweep.table]: empty; give columns or file = '...'")
     lengths = set()
     for name, col in table.items():
-        _check_name(where, name, "[sweep.table]")
+        _check_name(where, name, "[sweep.table]", kind)
         _numbers(where, f'[sweep.table] "{name}"', col)
         lengths.add(len(col))
     if len(lengths) != 1:
@@ -197,18 +222,30 @@ def _positive_int(where, section, key, value):
 def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -> SweepSpec:
     """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here)."""
     raw = toml.loads(text, where)
-    allowed = ("description",) + _BASE_SECTIONS + ("sweep", "outputs")
+    if "quarter_car" in raw:
+        raise _err(where, "a quarter car cannot be swept (sweeps take a wheel or a four-wheel [vehicle] base)")
+    sweep_kind = "vehicle" if "vehicle" in raw else "wheel"
+    sections = _VEHICLE_SECTIONS if sweep_kind == "vehicle" else _BASE_SECTIONS
+    allowed = ("description",) + sections + ("sweep", "outputs")
     for key in raw:
         if key not in allowed:
             hint = " (a sweep writes [outputs], not [output])" if key == "output" else ""
             raise _err(where, f"unknown section or key {key!r}{hint}; allowed: {', '.join(allowed)}")
-    overrides = {}
-    for section in _BASE_SECTIONS:
-        value = raw.get(section, {})
-        if not isinstance(value, dict):
-            raise _err(where, f"{section} must be a [{section}] table")
-        overrides.update({f"{section}.{k}": v for k, v in value.items()})
-    base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides, base_dir=base_dir)
+    base_tables = None
+    if sweep_kind == "vehicle":
+        from ..config.vehicle import vehicle_config_from_tables
+
+        base_tables = {k: v for k, v in raw.items() if k in ("description",) + sections}
+        base = vehicle_config_from_tables(base_tables, where, base_dir)
+    else:
+        overrides = {}
+        for section in _BASE_SECTIONS:
+            value = raw.get(section, {})
+            if not isinstance(value, dict):
+                raise _err(where, f"{section} must be a [{section}] table")
+            overrides.update({f"{section}.{k}": v for k, v in value.items()})
+        base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides,
+                            base_dir=base_dir)
 
     sweep = raw.get("sweep")
     if not isinstance(sweep, dict):
@@ -234,7 +271,7 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     grid_axes = []
     random = []
     for name, spec in params.items():
-        _check_name(where, name)
+        _check_name(where, name, kind=sweep_kind)
         if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in _AXES + _RANDOM:
             raise _err(where, f'[sweep.parameters] "{name}" = {spec!r}: must be one of '
                               + ", ".join(f"{{{k} = [...]}}" for k in _AXES + _RANDOM))
@@ -261,21 +298,23 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     if "table" in sweep:
         if not isinstance(sweep["table"], dict):
             raise _err(where, "[sweep.table] must be a table")
-        table = _read_table(where, sweep["table"], Path(base_dir))
+        table = _read_table(where, sweep["table"], Path(base_dir), sweep_kind)
         blocks.append((tuple(table), np.stack(list(table.values()), axis=1)))
     if not blocks:
         raise _err(where, "[sweep] defines no cases: add [sweep.parameters] or [sweep.table]")
     names = tuple(itertools.chain.from_iterable(b[0] for b in blocks))
-    if "tau.value" in names and type(getattr(base.wheel, "tau", None)).__name__ != "ConstantTorque":
+    if sweep_kind == "vehicle":
+        _vehicle.check_names(names, base_tables, where)
+    elif "tau.value" in names and type(getattr(base.wheel, "tau", None)).__name__ != "ConstantTorque":
         raise _err(where, "tau.value can be swept only with a constant axle torque ([tau] value = ..., the default)")
-    for name in names:
+    for name in names if sweep_kind == "wheel" else ():
         if name.startswith("road."):
             road = base.wheel.road
             field = name.partition(".")[2]
             if road is None or field not in {f.name for f in dataclasses.fields(road)}:
                 have = "no [road]" if road is None else f"a {type(road).__name__} road without {field!r}"
                 raise _err(where, f"{name} can be swept only when the base config's [road] has it (it has {have})")
-    for name in ("initial.y", "initial.vy"):
+    for name in ("initial.y", "initial.vy") if sweep_kind == "wheel" else ():
         if name in names and not base.wheel.joint.elastic_contact:
             raise _err(where, f"{name} can be swept only with [joint] elastic_contact = true "
                               "(rigid contact fixes the height and its rate)")
@@ -293,10 +332,14 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
         if key not in OUTPUT_KEYS:
             raise _err(where, f"unknown key {key!r} in [outputs]; allowed: {', '.join(OUTPUT_KEYS)}")
     out = {**OUTPUT_KEYS, **outputs}
+    catalogue = _vehicle.METRICS if sweep_kind == "vehicle" else METRICS
+    if "metrics" not in outputs or out["metrics"] == "all":
+        out["metrics"] = list(catalogue)
     metrics = out["metrics"]
-    if metrics == "all":
-        metrics = list(DEFAULT_METRICS)
-    for key, value, allowed_names in (("metrics", metrics, METRICS), ("trajectories", out["trajectories"], VARIABLES)):
+    if sweep_kind == "vehicle" and out["trajectories"]:
+        raise _err(where, "[outputs] trajectories: a vehicle sweep stores metrics only (simulate single cases "
+                          "with jaxwheel simulate for their trajectories)")
+    for key, value, allowed_names in (("metrics", metrics, catalogue), ("trajectories", out["trajectories"], VARIABLES)):
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise _err(where, f"[outputs] {key} = {value!r}: must be a list of names")
         for v in value:
@@ -321,6 +364,9 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
         output_name=out["name"],
         source=text,
         where=where,
+        kind=sweep_kind,
+        base_tables=base_tables,
+        base_dir=Path(base_dir),
     )
 
 

@@ -26,11 +26,10 @@ import numpy as np
 import xarray as xr
 
 from .. import parameters
-from ..status import status_codes
+from ..status import VehicleStatus, status_codes
 from ..storage.netcdf import variable_dims
 from ..storage.zarr import FORMAT, read_attrs
 from ..trajectory import VARIABLES
-from .metrics import METRICS
 from .spec import SweepSpec
 
 _INT_METRICS = ("status", "num_steps")
@@ -47,7 +46,14 @@ def bytes_per_case(spec: SweepSpec) -> int:
     """Uncompressed bytes one case takes in the store."""
     n_t = spec.base.ts.size
     traj = sum(n_t * int(np.prod(_extra(v))) for v in spec.trajectories)
-    return 8 * (len(spec.metrics) + traj + len(spec.names))
+    metrics = sum(4 if _per_wheel(spec, m) else 1 for m in spec.metrics)
+    return 8 * (metrics + traj + len(spec.names))
+
+
+def _per_wheel(spec: SweepSpec, metric: str) -> bool:
+    """A vehicle metric with one value per wheel (a `wheel` dimension in the store)."""
+    info = spec.metric_catalogue[metric]
+    return len(info) > 2 and info[2]
 
 
 def _attrs(spec: SweepSpec) -> dict:
@@ -64,7 +70,9 @@ def _attrs(spec: SweepSpec) -> dict:
         fingerprint=spec.fingerprint,
         swept_parameters=json.dumps(list(spec.names)),
         grid_axes=json.dumps([list(a) for a in spec.grid_axes]),
-        base_parameters=json.dumps(parameters.flat_parameters(cfg.wheel)),
+        base_parameters=json.dumps(parameters.flat_parameters(cfg.wheel) if spec.kind == "wheel"
+                                   else _plain(spec.base_tables)),
+        sweep_kind=spec.kind,
         base_initial=json.dumps({k: np.asarray(v).tolist() for k, v in cfg.initial.items()}),
         rtol=cfg.rtol,
         atol=cfg.atol,
@@ -73,9 +81,18 @@ def _attrs(spec: SweepSpec) -> dict:
         chunk_size=spec.chunk_size,
         n_chunks=spec.n_chunks,
         batch_size=spec.batch_size,
-        sorted_by_expected_cost=int(spec.sort),
-        status_codes=json.dumps(status_codes()),
+        sorted_by_expected_cost=int(spec.sort and spec.kind == "wheel"),
+        status_codes=json.dumps(status_codes(VehicleStatus) if spec.kind == "vehicle" else status_codes()),
     )
+
+
+def _plain(tables):
+    """TOML tables as JSON-able values (NumPy arrays as lists)."""
+    if isinstance(tables, dict):
+        return {k: _plain(v) for k, v in tables.items()}
+    if isinstance(tables, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in tables]
+    return tables.item() if isinstance(tables, np.generic) else tables
 
 
 def template(spec: SweepSpec) -> xr.Dataset:
@@ -88,12 +105,16 @@ def template(spec: SweepSpec) -> xr.Dataset:
         "time": ("time", np.asarray(spec.base.ts), {"units": "s", "long_name": "output time"}),
     }
     for j, name in enumerate(spec.names):
-        coords[name] = ("case", spec.cases[:, j], {"units": parameters.unit(name), "long_name": f"swept parameter {name}"})
+        coords[name] = ("case", spec.cases[:, j], {"units": spec.unit(name), "long_name": f"swept parameter {name}"})
     data = {}
     for name in spec.metrics:
         dtype = np.int32 if name in _INT_METRICS else np.float64
-        unit, long_name = METRICS[name]
-        data[name] = xr.Variable(("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name})
+        unit, long_name = spec.metric_catalogue[name][:2]
+        if _per_wheel(spec, name):
+            data[name] = xr.Variable(("case", "wheel"), da.zeros((n, 4), dtype=dtype, chunks=(c, 4)),
+                                     {"units": unit, "long_name": long_name})
+        else:
+            data[name] = xr.Variable(("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name})
     for name in spec.trajectories:
         extra = _extra(name)
         dims = ("case", "time") + variable_dims(name, len(extra))
@@ -104,6 +125,9 @@ def template(spec: SweepSpec) -> xr.Dataset:
         ("chunk",), da.zeros((spec.n_chunks,), dtype=np.int8, chunks=1),
         {"long_name": "1 once every case of the chunk is written (set last)"},
     )
+    if any(_per_wheel(spec, m) for m in spec.metrics):
+        coords["wheel"] = ("wheel", np.array(["FL", "FR", "RL", "RR"], dtype=object),
+                           {"long_name": "front-left, front-right, rear-left, rear-right"})
     if any(_extra(t) for t in spec.trajectories):
         coords.update(component=np.array(["x", "y", "z"], dtype=object), angle=[1, 2, 3], row=[1, 2, 3], col=[1, 2, 3])
     ds = xr.Dataset(data, coords=coords, attrs=_attrs(spec))
