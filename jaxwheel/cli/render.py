@@ -1,10 +1,11 @@
 """`jaxwheel render`: an animation (.mp4, .gif, .png) or interactive viewer (.html) of a stored trajectory."""
 
 import argparse
+import json
 import time
 from pathlib import Path
 
-from .common import parse_assignments
+from .common import check_outputs, parse_assignments
 from .plot import viz_module
 
 
@@ -13,6 +14,9 @@ def add_parser(sub):
                        description="Draw the wheel as the spec describes it (tire of the given radius, width and "
                                    "color, two rim spokes turning with it), the ground with the contact track, "
                                    "force arrows and a time label, seen by a camera that follows the wheel. "
+                                   "A vehicle trajectory (car or quarter car) draws the chassis in its pose and "
+                                   "every wheel steered and spinning, each wheel's track and forces, on its road "
+                                   "(split-mu zones coloured, bumps shaded), seen by a chase camera. "
                                    ".html writes a self-contained interactive viewer with a time slider.")
     r.add_argument("trajectory", help="a trajectory (.nc), or a sweep store with --select")
     r.add_argument("-o", "--output", help="wheel.mp4, wheel.gif, frame.png or view.html (default: MP4 beside the input)")
@@ -22,6 +26,9 @@ def add_parser(sub):
     r.add_argument("--t0", type=float, help="first simulated time to show [s]")
     r.add_argument("--t1", type=float, help="last simulated time to show [s]")
     r.add_argument("--no-forces", action="store_true", help="no contact-force arrows")
+    r.add_argument("--camera", choices=("chase", "follow", "fixed"),
+                   help="chase: behind, along the path (default for vehicles); follow: from a fixed direction, "
+                        "moving along (default for a wheel); fixed: one camera seeing the whole path")
     r.add_argument("--supersample", type=int, default=1, help="anti-aliasing factor (2: 4x slower)")
     r.add_argument("--select", action="append", metavar="DIM=VALUE", help="pick one member of a sweep")
     r.set_defaults(func=run)
@@ -39,21 +46,50 @@ def _size(text):
 
 
 def run(args):
-    viz = viz_module()
-    ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"))
     out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".mp4")
     suffix = out.suffix.lower()
-    t = time.perf_counter()
-    if suffix == ".html":
-        path = viz.write_html(ds, out, size=args.size, speed=args.speed)
-    elif suffix in (".mp4", ".gif", ".png"):
-        try:
-            path = viz.render_animation(ds, out, fps=args.fps, speed=args.speed, size=args.size,
-                                        forces=not args.no_forces, t_range=(args.t0, args.t1),
-                                        supersample=args.supersample)
-        except ImportError as e:
-            raise ValueError(str(e)) from None
-    else:
+    # the output is checked before the data is read
+    if suffix not in (".html", ".mp4", ".gif", ".png"):
         raise ValueError(f"{out}: output must end in .mp4, .gif, .png (one frame) or .html (interactive)")
-    print(f"wrote {path} in {time.perf_counter() - t:.1f} s")
+    check_outputs(files=[out])
+    viz = viz_module()
+    from ..storage.atomic import atomic_path
+
+    ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "DIM=VALUE"))
+    if "x" in ds.variables and not viz.is_trajectory(ds):
+        raise ValueError(f"{args.trajectory}: {how_to_pick(ds, viz.select_members)}")
+    t = time.perf_counter()
+    with atomic_path(out) as tmp:
+        if suffix == ".html":
+            viz.write_html(ds, tmp, size=args.size, speed=args.speed)
+        else:
+            try:
+                viz.render_animation(ds, tmp, fps=args.fps, speed=args.speed, size=args.size,
+                                     forces=not args.no_forces, t_range=(args.t0, args.t1),
+                                     camera=args.camera, supersample=args.supersample)
+            except ImportError as e:
+                raise ValueError(str(e)) from None
+    print(f"wrote {out} in {time.perf_counter() - t:.1f} s")
     return 0
+
+
+def how_to_pick(ds, select_members=None) -> str:
+    """What to say when `render` is given a sweep store without --select: its dimensions, the swept
+    parameters and a --select that picks one member (a sweep's cases carry the swept values as
+    coordinates)."""
+    dims = [d for d in ds["x"].dims if d != "time"]
+    named = json.loads(ds.attrs.get("swept_parameters", "[]"))  # the sweep's order
+    swept = [str(c) for c in ds.coords if "." in str(c) and set(ds[c].dims) <= set(dims) and ds[c].ndim]
+    swept = sorted(swept, key=lambda c: named.index(c) if c in named else len(named))
+    picks = " ".join(f"--select {d}=0" for d in dims)
+    text = (f"holds {int(ds['x'].size // max(ds.sizes.get('time', 1), 1))} trajectories (dimensions "
+            f"{', '.join(f'{d} = {ds.sizes[d]}' for d in dims)}); render one member: {picks}")
+    first = {c: ds[c].values.ravel()[0] for c in swept}
+    try:  # offered only where --select takes a swept parameter's value
+        select_members is not None and select_members(ds, first)
+    except ValueError:
+        first = {}
+    if first:
+        text += (f", or by its swept parameters ({', '.join(swept)}; nearest value), e.g. "
+                 + " ".join(f"--select {c}={v:.6g}" for c, v in first.items()))
+    return text

@@ -4,17 +4,19 @@ import argparse
 import os
 from pathlib import Path
 
-from .common import add_cache_options, setup_jax
+from .common import Stages, add_cache_options, check_outputs, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
-[initial], [time], [solver] as for `simulate`), the swept parameters
+[initial], [time], [solver] as for `simulate`) or car (a vehicle config's sections:
+[vehicle], [tire], [road], [brake], ...), the swept parameters
 ([sweep.parameters]: values, linspace, logspace, geomspace, arange grids;
 uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
 [sweep.table] explicit cases) and the outputs ([outputs] directory, name,
 metrics, trajectories). Results go to a zarr store written chunk by chunk;
 an interrupted sweep continues with --resume.
-Example: jaxwheel sweep configs/sweep_braking.toml
+Examples: jaxwheel sweep configs/sweep_braking.toml
+          jaxwheel sweep configs/sweep_car_braking.toml
 """
 
 
@@ -54,9 +56,15 @@ def _parse_shard(text):
 def list_parameters() -> int:
     from .. import parameters
 
+    from ..sweep import vehicle
+
+    print("wheel sweeps (a [joint], [body], ... base):")
     for p in parameters.registry().values():
         bounds = f"  ({'; '.join(p.bounds)})" if p.bounds else ""
         print(f"  {p.path:<26s} [{p.unit}]{bounds}")
+    print("vehicle sweeps (a [vehicle] base; [i] is a 1-based component: front, rear or FL, FR, RL, RR):")
+    for path, (unit, doc) in vehicle.registry().items():
+        print(f"  {path:<30s} [{unit}]  {doc}")
     return 0
 
 
@@ -70,6 +78,8 @@ def run(args):
     shard = _parse_shard(args.shard) if args.shard else None
     if args.merge is not None and (shard or args.scheduler):
         raise ValueError("--merge N combines finished shard stores; give it without --shard and --scheduler")
+    if args.output_dir:  # known before anything is loaded
+        check_outputs(dirs=[args.output_dir])
     import jax
 
     # One XLA CPU device per core: must be set before JAX initialises its backend, which
@@ -90,6 +100,10 @@ def run(args):
             raise ValueError(f"--chunk-size {args.chunk_size}: must be a multiple of [sweep] batch_size = {spec.batch_size}")
         spec = dataclasses.replace(spec, chunk_size=args.chunk_size)
     store = Path(args.output_dir) / f"{spec.output_name}.zarr" if args.output_dir else spec.store_path
+    check_outputs(dirs=[store.parent])
+    if store.exists() and not store.is_dir():
+        raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
+    Stages(args.quiet).done(f"loaded {args.config}")
     from .. import sweep
 
     print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
