@@ -153,10 +153,20 @@ def test_fit_run_with_a_missing_signal_names_the_run_once(env, tmp_path):
 # ----------------------------------------------------------------------------- Ctrl-C
 
 
+AS_FROM_A_TERMINAL = """
+import runpy, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+sys.argv = ["jaxwheel", *sys.argv[1:]]
+runpy.run_module("jaxwheel", run_name="__main__")
+"""
+"""`python -m jaxwheel ...` with Ctrl-C as in a terminal: a test run started in the background of a
+non-interactive shell inherits SIGINT ignored, which Python then keeps ignoring."""
+
+
 def interrupt(env, args, ready, *, delay=0.0, stream="stderr", cwd=ROOT):
     """Start the command, wait until `ready` appears on `stream` (and `delay` more seconds), then
     Ctrl-C it; (return code, stdout, stderr)."""
-    p = subprocess.Popen([sys.executable, "-m", "jaxwheel", *map(str, args)], cwd=cwd, env=env, text=True,
+    p = subprocess.Popen([sys.executable, "-c", AS_FROM_A_TERMINAL, *map(str, args)], cwd=cwd, env=env, text=True,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     pipe = p.stderr if stream == "stderr" else p.stdout
     seen = ""
