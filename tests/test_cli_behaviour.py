@@ -272,3 +272,28 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
     # by value too, where --select takes a swept parameter
     assert p.stderr.removeprefix(head) in ("\n", ", or by its swept parameters (joint.mu_A, initial.vx; nearest "
                                            "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n"), p.stderr
+
+
+SWALLOWED = """
+import signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from jaxwheel.cli import main
+sys.unraisablehook = main._redeliver_interrupt  # what the command line installs
+
+class Collected:
+    def __del__(self):  # Python ignores exceptions here, as in JAX's garbage-collector callback
+        raise KeyboardInterrupt
+
+try:
+    Collected()
+    time.sleep(30)
+    print("lost")
+except KeyboardInterrupt:
+    print("delivered")
+"""
+
+
+def test_ctrl_c_landing_where_python_ignores_exceptions_is_delivered_again(env):
+    # Ctrl-C once landed in JAX's gc callback: "Exception ignored ... KeyboardInterrupt", and the fit ran on
+    p = subprocess.run([sys.executable, "-c", SWALLOWED], env=env, capture_output=True, text=True, timeout=60)
+    assert p.stdout == "delivered\n" and p.stderr == "", (p.stdout, p.stderr)

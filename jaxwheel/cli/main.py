@@ -43,6 +43,8 @@ def main(argv=None) -> int:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
         common.EQX_CHECKS_CACHEABLE = os.environ["EQX_ON_ERROR"] in ("nan", "off")
     args = build_parser().parse_args(argv)
+    if argv is None:  # the process's own command line
+        sys.unraisablehook = _redeliver_interrupt
     try:
         rc = args.func(args)
     except ValueError as e:
@@ -65,6 +67,18 @@ def main(argv=None) -> int:
         sys.stdout.flush()
         os._exit(INTERRUPTED)
     return rc
+
+
+def _redeliver_interrupt(unraisable, _default=sys.unraisablehook):
+    """Ctrl-C that landed where Python ignores exceptions (a garbage-collector callback such as
+    JAX's, a __del__) is delivered again to the main thread instead of being printed as
+    "Exception ignored ... KeyboardInterrupt" and lost, which let the command run on to the end."""
+    if issubclass(unraisable.exc_type, KeyboardInterrupt):
+        import _thread
+
+        _thread.interrupt_main()
+        return
+    _default(unraisable)
 
 
 if __name__ == "__main__":
