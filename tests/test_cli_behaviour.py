@@ -277,8 +277,8 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
 SWALLOWED = """
 import signal, sys, time
 signal.signal(signal.SIGINT, signal.default_int_handler)
-from jaxwheel.cli import main
-sys.unraisablehook = main._redeliver_interrupt  # what the command line installs
+from jaxwheel.cli.main import _redeliver_interrupt
+sys.unraisablehook = _redeliver_interrupt  # what the command line installs
 
 class Collected:
     def __del__(self):  # Python ignores exceptions here, as in JAX's garbage-collector callback
