@@ -75,8 +75,11 @@ def _redeliver_interrupt(unraisable, _default=sys.unraisablehook):
     "Exception ignored ... KeyboardInterrupt" and lost, which let the command run on to the end."""
     if issubclass(unraisable.exc_type, KeyboardInterrupt):
         import _thread
+        import threading
 
-        _thread.interrupt_main()
+        # from another thread a moment later: raised in here, it would be ignored again
+        # (and if it lands in such a place again, this hook runs again)
+        threading.Timer(0.05, _thread.interrupt_main).start()
         return
     _default(unraisable)
 
