@@ -295,5 +295,7 @@ except KeyboardInterrupt:
 
 def test_ctrl_c_landing_where_python_ignores_exceptions_is_delivered_again(env):
     # Ctrl-C once landed in JAX's gc callback: "Exception ignored ... KeyboardInterrupt", and the fit ran on
+    t = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", SWALLOWED], env=env, capture_output=True, text=True, timeout=60)
     assert p.stdout == "delivered\n" and p.stderr == "", (p.stdout, p.stderr)
+    assert time.perf_counter() - t < 20  # it woke the 30 s sleep, as a Ctrl-C does

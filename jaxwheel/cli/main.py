@@ -74,12 +74,13 @@ def _redeliver_interrupt(unraisable, _default=sys.unraisablehook):
     JAX's, a __del__) is delivered again to the main thread instead of being printed as
     "Exception ignored ... KeyboardInterrupt" and lost, which let the command run on to the end."""
     if issubclass(unraisable.exc_type, KeyboardInterrupt):
-        import _thread
         import threading
 
-        # from another thread a moment later: raised in here, it would be ignored again
-        # (and if it lands in such a place again, this hook runs again)
-        threading.Timer(0.05, _thread.interrupt_main).start()
+        # a real SIGINT to the main thread (it wakes a sleep or a wait, as Ctrl-C does), sent
+        # from another thread a moment later: raised in here it would be ignored again (and
+        # if it lands in such a place again, this hook runs again)
+        main = threading.main_thread().ident
+        threading.Timer(0.05, signal.pthread_kill, (main, signal.SIGINT)).start()
         return
     _default(unraisable)
 
