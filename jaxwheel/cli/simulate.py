@@ -123,6 +123,8 @@ def vehicle_summary(traj, wheel_names, wall: float) -> list[str]:
     """The lines `jaxwheel simulate` prints for a vehicle trajectory."""
     import numpy as np
 
+    if len(wheel_names) == 1:
+        return quarter_car_summary(traj, wheel_names, wall)
 
     ok = np.asarray(traj.ts) <= float(traj.t_end)
     last = int(np.flatnonzero(ok)[-1])
@@ -141,3 +143,22 @@ def vehicle_summary(traj, wheel_names, wall: float) -> list[str]:
         lines.append(f"  f_n {nm:<12s} in [{f_n[:, i].min():.5g}, {f_n[:, i].max():.5g}] N")
     lines.append(f"  energy          {e[0]:.6g} J -> {e[last]:.6g} J")
     return lines
+
+
+def quarter_car_summary(traj, wheel_names, wall: float) -> list[str]:
+    """The lines `jaxwheel simulate` prints for a quarter car: travel, tire load, lift-off, transfer ratio
+    (no heading, yaw rate or final position: its body only moves up and down)."""
+    import numpy as np
+
+    from ..viz.quarter_car import quarter_car_summary_lines
+
+    ok = np.asarray(traj.ts) <= float(traj.t_end)
+    last = int(np.flatnonzero(ok)[-1])
+    e = np.asarray(traj.energy)
+    return [
+        f"  status          {traj.messages(tuple(wheel_names))[0]}",
+        f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
+        f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)",
+        *quarter_car_summary_lines(traj),
+        f"  energy          {e[0]:.6g} J -> {e[last]:.6g} J",
+    ]

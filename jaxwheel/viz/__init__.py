@@ -5,7 +5,8 @@ the path when `path` is given):
 
 - `plot_trajectory`: the dashboard of one trajectory.
 - `plot_slip_curve`: the friction curve mu(v_slip), several curves overlaid.
-- `plot_sweep`: heatmaps and line plots over the swept coordinates of a sweep.
+- `plot_sweep`: lines, heatmaps and small multiples over the swept parameters of a sweep
+  (`sweep_view` regrids its flat case dimension; `select_members` picks cases by parameter).
 - `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
 - `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
 
@@ -24,16 +25,17 @@ from .plots import PLOT_KINDS as PLOT_KINDS
 from .plots import SLIP_PARAMETERS as SLIP_PARAMETERS
 from .plots import contact_events as contact_events
 from .plots import is_trajectory as is_trajectory
-from .plots import load_result as load_result
+from .load import load_result as load_result
+from .load import select_members as select_members
+from .load import swept_parameters as swept_parameters
 from .plots import plot as plot
 from .plots import plot_fit as plot_fit
 from .plots import plot_slip_curve as plot_slip_curve
-from .plots import plot_sweep as plot_sweep
 from .plots import plot_trajectory as plot_trajectory
 from .plots import pyplot as pyplot
-from .plots import select_members as select_members
 from .plots import slip_curve as slip_curve
 from .plots import slip_parameters as slip_parameters
+from .plots import is_vehicle_trajectory as is_vehicle_trajectory
 from .render import Camera as Camera
 from .render import combine_scenes as combine_scenes
 from .render import follow_camera as follow_camera
@@ -41,4 +43,7 @@ from .render import render_animation as render_animation
 from .render import render_frame as render_frame
 from .render import wheel_parameters as wheel_parameters
 from .render import wheel_scene as wheel_scene
+from .sweep import SweepView as SweepView
+from .sweep import plot_sweep as plot_sweep
+from .sweep import sweep_view as sweep_view
 from .vehicle import plot_dashboard as plot_dashboard

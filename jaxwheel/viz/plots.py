@@ -6,7 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .load import load_result as load_result
+from .load import select_members as select_members
 from .render import wheel_parameters
+from .style import STYLE as _STYLE
+from .style import finish as _finish
+from .style import pyplot as pyplot
 
 
 SLIP_PARAMETERS = ("vAdhesion_min", "vSlide_min", "sAdhesion", "sSlide", "mu_A", "mu_S")
@@ -18,102 +23,10 @@ def _spec_defaults() -> dict:
 
     return {k: SlipWheelJoint.__dataclass_fields__[k].default for k in SLIP_PARAMETERS}
 
-_STYLE = {
-    "font.size": 9,
-    "axes.titlesize": 10,
-    "axes.labelsize": 9,
-    "legend.fontsize": 8,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "savefig.bbox": "tight",
-}
 _REGIME_COLORS = {"sliding": "tab:red", "transition": "gold"}
 
 
-def pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        raise ImportError("plotting needs matplotlib: pip install 'jaxwheel[viz]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _finish(fig, path, dpi):
-    plt = pyplot()
-    if path is None:
-        return fig
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
-
-
 # ----------------------------------------------------------------------------- loading
-
-
-def load_result(path: str | Path, select: Mapping[str, object] | None = None,
-                variables: Sequence[str] | None = None):
-    """Open a stored trajectory or sweep as an xarray Dataset (loaded into memory).
-
-    `.nc` (and other files) are read as NetCDF with h5netcdf, a `.zarr` folder with
-    zarr (if installed). `select` picks members of a sweep: `{dim: value}` selects
-    the nearest coordinate value, an integer for a dimension without coordinates
-    is a position; `variables` reads only those (with the coordinates). Errors are
-    `ValueError`s naming the file.
-    """
-    import xarray as xr
-
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: no such file")
-    try:  # opened lazily: a sweep member is selected before anything is read
-        if path.suffix == ".zarr" or (path.is_dir() and ((path / ".zgroup").exists() or (path / "zarr.json").exists())):
-            ds = xr.open_zarr(path, consolidated=False)
-            if str(ds.attrs.get("format", "")).startswith("jaxwheel-sweep"):
-                # a jaxwheel sweep store: open_sweep drops the cases of unfinished chunks
-                from ..storage.zarr import open_sweep
-
-                ds = open_sweep(path)
-        elif path.is_dir():
-            raise ValueError("a folder that is not a zarr store")
-        else:
-            ds = xr.open_dataset(path, engine="h5netcdf")
-    except ImportError as e:
-        raise ValueError(f"{path}: cannot read it: {e}") from None
-    except (OSError, ValueError, TypeError) as e:
-        raise ValueError(f"{path}: cannot read it as a NetCDF trajectory or sweep ({type(e).__name__}: {e})") from None
-    try:
-        out = select_members(ds, select, source=str(path)) if select else ds
-        if variables is not None:
-            missing = [v for v in variables if v not in out.data_vars]
-            if missing:
-                raise ValueError(f"{path}: no variable {missing[0]!r}; variables: {sorted(out.data_vars)}")
-            out = out[list(variables)]
-        return out.load()
-    finally:
-        ds.close()
-
-
-def select_members(ds, select: Mapping[str, object], *, source: str = "the data"):
-    """`ds` reduced by `{dim: value}` (nearest coordinate value, or a position for a
-    dimension without coordinates); unknown dimensions are errors."""
-    for key, value in select.items():
-        if key not in ds.dims:
-            raise ValueError(f"{source}: cannot select {key}={value}: dimensions are {list(ds.dims)}")
-        if key in ds.indexes:
-            try:
-                ds = ds.sel({key: value}, method="nearest")
-            except (TypeError, ValueError, KeyError):
-                ds = ds.sel({key: value})
-        else:
-            ds = ds.isel({key: int(value)})
-    return ds
 
 
 DASHBOARD_VARIABLES = ("x", "z", "s", "w", "v_0", "w_roll", "v_slip_long", "v_slip_lat", "v_slip", "vAdhesion",
@@ -133,12 +46,6 @@ def _stored_parameters(ds) -> dict:
         if "." in str(name) and np.ndim(ds[name]) == 0:
             p[str(name)] = ds[name].item()
     return p
-
-
-def _label(da, name: str | None = None) -> str:
-    name = name or da.name or ""
-    unit = da.attrs.get("units", "")
-    return f"{name} [{unit}]" if unit else str(name)
 
 
 # ----------------------------------------------------------------------------- dashboard
@@ -340,19 +247,30 @@ def slip_curve(params=None, v_slip=None, rolling_speed: float = 0.0):
     return v_slip, mu, va, vs
 
 
-def _draw_slip_curves(a, params, rolling_speed, labels, v_max, style="-", colors=None, mark=True):
+ZOOM_VSLIDE = 3.0
+"""The slip-curve figure's main axis ends at this many times the largest vSlide; a
+longer range (the samples of a fast skid) goes to an inset."""
+
+
+def _curves(params, rolling_speed):
     param_list = list(params) if isinstance(params, (list, tuple)) else [params]
     speeds = list(np.atleast_1d(rolling_speed)) if rolling_speed is not None else [0.0]
-    curves = [(p, s) for p in param_list for s in speeds]
+    return [(p, s) for p in param_list for s in speeds], len(speeds)
+
+
+def _draw_slip_curves(a, params, rolling_speed, labels, v_max, style="-", colors=None, mark=True, zoom=None):
+    curves, n_speeds = _curves(params, rolling_speed)
     if v_max is None:
         v_max = 2.0 * max(slip_curve(p, [0.0], s)[3] for p, s in curves)
+    # dense over the zoomed range too: the adhesion peak is a few cm/s wide
+    v_grid = np.union1d(np.linspace(0.0, v_max, 500), np.linspace(0.0, min(zoom or v_max, v_max), 500))
     for i, (p, s) in enumerate(curves):
-        v, mu, va, vs = slip_curve(p, np.linspace(0.0, v_max, 500), s)
+        v, mu, va, vs = slip_curve(p, v_grid, s)
         q = slip_parameters(p)
         if labels is not None:
             label = labels[i]
         else:
-            label = f"mu_A={q['mu_A']:.3g}, mu_S={q['mu_S']:.3g}" + (f", r|w_roll|={s:.3g} m/s" if len(speeds) > 1 or s else "")
+            label = f"mu_A={q['mu_A']:.3g}, mu_S={q['mu_S']:.3g}" + (f", r|w_roll|={s:.3g} m/s" if n_speeds > 1 or s else "")
         c = colors[i] if colors is not None else f"C{i % 10}"
         a.plot(v, mu, style, color=c, label=label)
         if mark:
@@ -369,166 +287,61 @@ def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_spee
     """The friction curve mu(v_slip) = f / f_n with vAdhesion (circle, dotted line)
     and vSlide (square, dashed line) marked; several curves overlaid.
 
+    The main axis shows [0, ZOOM_VSLIDE x the largest vSlide], where the adhesion
+    peak and the transition lie; when the curves or samples reach further (a skid
+    at several m/s), an inset shows the whole range [0, v_slip_max] with the
+    zoomed window shaded.
+
     **Arguments:**
 
     - `params`: one parameter set or a list of them (SlipWheelJoint, SlippingWheel,
       mapping of SLIP_PARAMETERS, or a trajectory Dataset); None: the spec's defaults.
     - `rolling_speed`: radius*|w_roll| [m/s], one or several (a curve each): it
       moves vAdhesion and vSlide (spec: max(vAdhesion_min, sAdhesion*|radius*w_roll|)).
-    - `v_slip_max`: right end of the axis (default twice the largest vSlide).
+    - `v_slip_max`: right end of the full range (default twice the largest vSlide,
+      or just beyond the largest v_slip of `trajectory`).
     - `labels`: one per curve (params x rolling speeds).
     - `trajectory`: a trajectory Dataset whose samples (v_slip, f/f_n) are drawn
       as operating points, coloured by time.
     """
     plt = pyplot()
+    curves, _ = _curves(params, rolling_speed)
+    vs_max = max(slip_curve(p, [0.0], s)[3] for p, s in curves)
+    mu_max = max(slip_parameters(p)["mu_A"] for p, _ in curves)
+    zoom = ZOOM_VSLIDE * vs_max
     with plt.rc_context(_STYLE):
         fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
         if trajectory is not None and v_slip_max is None:
             v_slip_max = 1.05 * float(np.nanmax(trajectory["v_slip"].values))
-        v_max = _draw_slip_curves(a, params, rolling_speed, labels, v_slip_max)
+        v_max = _draw_slip_curves(a, params, rolling_speed, labels, v_slip_max, zoom=zoom)
+        inset = v_max > 1.25 * zoom
         if trajectory is not None:
             f_n = np.asarray(trajectory["f_n"].values, float)
             with np.errstate(invalid="ignore", divide="ignore"):
                 mu = np.asarray(trajectory["f"].values, float) / f_n
-            sc = a.scatter(trajectory["v_slip"].values, mu, c=trajectory["time"].values, s=6, cmap="viridis",
-                           zorder=3, label="trajectory samples")
+            v_s, t_s = trajectory["v_slip"].values, trajectory["time"].values
+            sc = a.scatter(v_s, mu, c=t_s, s=6, cmap="viridis", zorder=3, label="trajectory samples")
             fig.colorbar(sc, ax=a, label="t [s]")
-        a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", xlim=(0, v_max), ylim=(0, None),
+        a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", xlim=(0, zoom if inset else v_max),
+              ylim=(0, 1.45 * mu_max if inset else None),
               title=title or "slip curve limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)")
+        if inset:
+            ins = a.inset_axes([0.5, 0.62, 0.47, 0.33])
+            _draw_slip_curves(ins, params, rolling_speed, labels, v_max, colors=None, mark=False, zoom=zoom)
+            if trajectory is not None:
+                ins.scatter(v_s, mu, c=t_s, s=2, cmap="viridis", zorder=3)
+            ins.axvspan(0, zoom, color="0.5", alpha=0.15, lw=0)
+            ins.set_xlim(0, v_max)
+            ins.set_ylim(0, 1.1 * mu_max)
+            ins.tick_params(labelsize=7)
+            ins.set_title(f"full range to {v_max:.3g} m/s (shaded: main axis)", fontsize=7)
+            ins.set_label("full range")
         from matplotlib.lines import Line2D
 
         handles, _ = a.get_legend_handles_labels()
         handles += [Line2D([], [], color="0.3", ls=":", marker="o", label="vAdhesion (peak mu_A)"),
                     Line2D([], [], color="0.3", ls="--", marker="s", label="vSlide (plateau mu_S)")]
         a.legend(handles=handles, loc="lower right")
-    return _finish(fig, path, dpi)
-
-
-# ----------------------------------------------------------------------------- sweeps
-
-_REDUCTIONS = ("final", "max", "min", "mean", "absmax")
-
-
-def _reduce_time(da, how):
-    if "time" not in da.dims or how is None:
-        return da
-    if how == "final":
-        # the last finite sample of each member (early stops leave NaN after t_end)
-        ok = np.isfinite(da)
-        idx = (ok * np.arange(da.sizes["time"])).max("time")
-        out = da.isel(time=idx.astype(int))
-        out = out.drop_vars("time", errors="ignore")
-        out.attrs = dict(da.attrs)
-        out.name = f"{da.name} (final)"
-        return out
-    if how not in _REDUCTIONS:
-        raise ValueError(f"reduce = {how!r}: choose one of {_REDUCTIONS} or None")
-    out = abs(da).max("time") if how == "absmax" else getattr(da, how)("time")
-    out.attrs = dict(da.attrs)
-    out.name = f"{da.name} ({how} over time)"
-    return out
-
-
-def _unstack_runs(da, x, y):
-    """A sweep stored along one run dimension, with x (and y) as coordinates on
-    it, becomes a grid over x (and y)."""
-    names = [n for n in (x, y) if n is not None]
-    if not names or any(n in da.dims for n in names):
-        return da
-    dims = {da[n].dims for n in names if n in da.coords}
-    if len(dims) == 1 and len(next(iter(dims))) == 1:
-        dim = next(iter(dims))[0]
-        if len(names) == 1:
-            values = da[names[0]].values
-            return da.swap_dims({dim: names[0]}) if len(np.unique(values)) == len(values) else da
-        try:
-            return da.set_index({dim: names}).unstack(dim)
-        except ValueError:
-            return da
-    return da
-
-
-def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, x: str | None = None,
-               y: str | None = None, reduce: str | None = "final", kind: str = "auto",
-               title: str | None = None, dpi: int = 110):
-    """A heatmap or line plot of a quantity over the swept coordinates of a sweep.
-
-    **Arguments:**
-
-    - `data`: an xarray DataArray, or a Dataset with `var` the variable to show.
-      Swept parameters are its (named) coordinates; a sweep stored along one run
-      dimension with the parameters as coordinates on it is unstacked to a grid.
-    - `x`, `y`: the coordinates on the axes (default: the first two dimensions).
-    - `reduce`: how a `time` dimension collapses: 'final' (last finite sample),
-      'max', 'min', 'mean', 'absmax', or None to keep time as a coordinate.
-    - `kind`: 'heatmap' (two dimensions), 'line' (x on the axis, one curve per
-      value of the other dimension), or 'auto' (heatmap for two, line for one).
-    """
-    plt = pyplot()
-    if hasattr(data, "data_vars"):
-        if var is None:
-            names = sorted(v for v in data.data_vars if v != "chunk_complete")
-            raise ValueError(f"plot_sweep: name the variable to plot (var=..., --var); variables: {names}")
-        if var not in data.data_vars:
-            raise ValueError(f"plot_sweep: no variable {var!r}; variables: {sorted(data.data_vars)}")
-        da = data[var]
-    else:
-        da = data
-        var = da.name or "value"
-    da = _reduce_time(da, reduce)
-    if x is None and y is None:
-        # a sweep along one case dimension: its grid axes (sweep store attrs) or its swept coordinates
-        axes = [a[0] for a in json.loads(getattr(data, "attrs", {}).get("grid_axes", "[]") or "[]")]
-        if not axes and da.ndim == 1:
-            axes = [str(c) for c in da.coords if c not in da.dims and da[c].dims == da.dims]
-        if 1 <= len(axes) <= 2 and all(a in da.coords for a in axes):
-            x, y = axes[0], (axes[1] if len(axes) > 1 else None)
-    da = _unstack_runs(da, x, y)
-    dims = list(da.dims)
-    if not dims:
-        raise ValueError(f"plot_sweep: {var} has no dimensions left to plot")
-    x = x or dims[0]
-    if x not in dims:
-        raise ValueError(f"plot_sweep: x = {x!r} is not a dimension of {var}: {dims}")
-    rest = [d for d in dims if d != x]
-    if y is None and rest:
-        y = rest[0]
-    if y is not None and y not in dims:
-        raise ValueError(f"plot_sweep: y = {y!r} is not a dimension of {var}: {dims}")
-    others = [d for d in dims if d not in (x, y)]
-    if others:
-        raise ValueError(f"plot_sweep: {var} has more dimensions {dims} than the axes {x!r}, {y!r}: "
-                         f"select the others first (e.g. --select {others[0]}=...)")
-    if kind == "auto":
-        kind = "heatmap" if y is not None else "line"
-    if kind == "heatmap" and y is None:
-        raise ValueError("plot_sweep: a heatmap needs two dimensions")
-    label = _label(da, str(var) if reduce is None or "time" not in data.dims else da.name)
-    with plt.rc_context(_STYLE):
-        fig, a = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
-        xs = da[x].values if x in da.coords else np.arange(da.sizes[x])
-        if kind == "heatmap":
-            ys = da[y].values if y in da.coords else np.arange(da.sizes[y])
-            z = da.transpose(y, x).values
-            m = a.pcolormesh(xs, ys, np.ma.masked_invalid(z), shading="nearest", cmap="viridis")
-            fig.colorbar(m, ax=a, label=label)
-            a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=_label(da[y], y) if y in da.coords else y)
-            a.grid(False)
-        elif kind == "line":
-            style = "o-" if len(xs) <= 30 else "-"  # markers only where they show the sampled values
-            if y is None:
-                a.plot(xs, da.values, style, ms=3)
-            else:
-                ys = da[y].values if y in da.coords else np.arange(da.sizes[y])
-                cmap = plt.get_cmap("viridis")
-                for i, yv in enumerate(ys):
-                    a.plot(xs, da.isel({y: i}).values, style, ms=3, color=cmap(i / max(len(ys) - 1, 1)),
-                           label=f"{y} = {yv:.4g}" if np.issubdtype(np.asarray(yv).dtype, np.number) else f"{y} = {yv}")
-                a.legend(loc="best", ncols=1 + len(ys) // 8)
-            a.set(xlabel=_label(da[x], x) if x in da.coords else x, ylabel=label)
-        else:
-            raise ValueError(f"plot_sweep: kind = {kind!r}: choose 'auto', 'heatmap' or 'line'")
-        a.set_title(title or f"{var} over {x}" + (f" and {y}" if y is not None else ""))
     return _finish(fig, path, dpi)
 
 
@@ -644,20 +457,37 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
 PLOT_KINDS = ("auto", "dashboard", "slip-curve", "sweep")
 
 
+def is_vehicle_trajectory(ds) -> bool:
+    """True for one stored vehicle trajectory (`jaxwheel.storage.netcdf.vehicle_dataset`)."""
+    return ds.attrs.get("model") == "vehicle" and "r" in ds.variables and tuple(ds["r"].dims) == ("time", "xyz")
+
+
 def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x: str | None = None,
-         y: str | None = None, reduce: str | None = "final", title: str | None = None):
-    """Plot a stored result: the dashboard of a trajectory ('auto' / 'dashboard'),
-    its slip curve with the operating points ('slip-curve'), or a sweep figure
-    ('sweep', the default for anything that is not one trajectory)."""
+         y: str | None = None, reduce: str | None = "final", reduce_dims: Mapping[str, str | None] | None = None,
+         select: Mapping[str, object] | None = None, title: str | None = None, source: str = "plot",
+         notes: list | None = None):
+    """Plot a stored result: the dashboard of a wheel or vehicle trajectory ('auto' /
+    'dashboard'), a wheel's slip curve with the operating points ('slip-curve'), or a
+    sweep figure ('sweep', the default for anything that is not one trajectory; see
+    `plot_sweep` for `x`, `y`, `select`, `reduce`, `reduce_dims`). Errors name `source`;
+    `notes`, a list, receives what the sweep figure has to say (values selected, ...)."""
     if kind not in PLOT_KINDS:
         raise ValueError(f"kind = {kind!r}: choose one of {PLOT_KINDS}")
     traj = is_trajectory(ds)
+    vehicle = is_vehicle_trajectory(ds)
     if kind == "auto":
-        kind = "dashboard" if traj and var is None else "sweep"
+        kind = "dashboard" if (traj or vehicle) and var is None else "sweep"
+    if kind == "dashboard" and vehicle:
+        from .vehicle import plot_dashboard
+
+        return plot_dashboard(ds, [str(w) for w in ds["wheel"].values], path, title=title or "")
+    if kind == "slip-curve" and vehicle:
+        raise ValueError(f"{source}: kind slip-curve is drawn for a wheel trajectory (jaxwheel simulate of a wheel "
+                         "config); a vehicle trajectory has the dashboard (--kind dashboard)")
     if kind in ("dashboard", "slip-curve") and not traj:
         dims = [d for d in ds.dims if d != "time"] if "x" not in ds.variables else [d for d in ds["x"].dims if d != "time"]
         raise ValueError(f"kind {kind} needs one trajectory, this has dimensions {dims}: select one member "
-                         f"(--select DIM=VALUE) or use --kind sweep")
+                         f"(--select NAME=VALUE) or use --kind sweep")
     if kind == "dashboard":
         return plot_trajectory(ds, path, title=title)
     if kind == "slip-curve":
@@ -668,4 +498,7 @@ def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x:
             speeds += [round(fastest, 3)] if fastest > 0 else []
         points = all(k in ds.variables for k in ("v_slip", "f", "f_n"))
         return plot_slip_curve(ds, path, rolling_speed=speeds, trajectory=ds if points else None, title=title)
-    return plot_sweep(ds, var, path, x=x, y=y, reduce=reduce, title=title)
+    from .sweep import plot_sweep, sweep_view
+
+    view = sweep_view(ds, var, x=x, y=y, select=select, reduce=reduce, reduce_dims=reduce_dims, source=source)
+    return plot_sweep(view, path=path, title=title, notes=notes)

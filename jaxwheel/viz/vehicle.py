@@ -1,32 +1,40 @@
 """The dashboard figure of a vehicle trajectory (for `jaxwheel simulate` of a vehicle config)."""
 
+import types
 from pathlib import Path
 
 import numpy as np
 
-from .plots import pyplot
+from .quarter_car import plot_quarter_car
+from .style import pyplot
+
+
+def _arrays(ds):
+    """A stored vehicle trajectory (`vehicle_dataset`) read like a VehicleTrajectory."""
+    return types.SimpleNamespace(ts=ds["time"].values, **{str(k): ds[k].values for k in ds.data_vars})
 
 
 def plot_dashboard(traj, wheel_names, path, *, title: str = ""):
-    """Path, speed and yaw rate, wheel loads, suspension travel, wheel surface speeds, slip velocities."""
+    """The dashboard of a vehicle trajectory (`VehicleTrajectory` or its stored Dataset).
+
+    A car: path, speed and yaw rate, wheel loads, suspension travel, wheel surface
+    speeds, slip velocities. A quarter car (one wheel): `plot_quarter_car`.
+    `path` None returns the figure.
+    """
+    if len(wheel_names) == 1:
+        return plot_quarter_car(traj, path, title=title)
+    if hasattr(traj, "data_vars"):
+        traj = _arrays(traj)
     plt = pyplot()
     t = np.asarray(traj.ts)
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), dpi=80)
     ax = axes[0, 0]
     r = np.asarray(traj.r)
-    if len(wheel_names) == 1:  # quarter car: heights
-        ax.plot(t, r[:, 1], label="sprung mount height y [m]")
-        ax.plot(t, np.asarray(traj.r_0[:, 0, 1]), label="wheel centre height [m]")
-        ax.plot(t, np.asarray(traj.r_road_0[:, 0, 1]), label="road under the wheel [m]")
-        ax.set_xlabel("t [s]")
-        ax.legend(fontsize=8)
-        ax.set_title("heights")
-    else:
-        ax.plot(r[:, 0], -r[:, 2], "k")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("-z (left) [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title("path of the mass centre")
+    ax.plot(r[:, 0], -r[:, 2], "k")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("-z (left) [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("path of the mass centre")
     ax = axes[0, 1]
     ax.plot(t, np.linalg.norm(np.asarray(traj.v), axis=1), label="speed [m/s]")
     ax.plot(t, np.asarray(traj.omega[:, 1]), label="yaw rate [rad/s]")
@@ -51,6 +59,8 @@ def plot_dashboard(traj, wheel_names, path, *, title: str = ""):
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
+    if path is None:
+        return fig
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
