@@ -2,6 +2,9 @@
 
     python experiments/sweep_braking.py            # runs (or resumes) the sweep, writes docs/sweep_braking.png
 
+The middle panel is what `jaxwheel plot` draws for the same selection (the command is in the
+README's sweep section).
+
 The sweep is configs/sweep_braking.toml: a wheel launched at vx with no spin
 skids until friction has spun it up to rolling. While it slides faster than
 vSlide the friction force is mu_S m g, so (docs/model.md, k = m r^2 / I_axis)
@@ -27,6 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxwheel.sweep import load_sweep, open_sweep, run_sweep, to_grid  # noqa: E402
+from jaxwheel.viz import plot_sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,7 +40,8 @@ def main():
     store = ROOT / spec.store_path
     result = run_sweep(spec, store=store, resume=store.exists(), progress=True)
     print(result.summary())
-    ds = to_grid(open_sweep(store).load())
+    flat = open_sweep(store).load()
+    ds = to_grid(flat)
     wheel = spec.base.wheel
     g, m, r, I = (float(v) for v in (wheel.g, wheel.body.m, wheel.joint.radius, wheel.body.I_axis))
     k = m * r**2 / I
@@ -54,12 +59,12 @@ def main():
     ax.legend(fontsize=8)
 
     ax = axes[1]
+    # the same view as the command line draws: `jaxwheel plot out/sweep_braking.zarr --var braking_distance
+    # --x joint.mu_S --y joint.mu_A --select initial.vx=20 --select joint.sAdhesion=0.04`
     vmax = float(ds["initial.vx"].max())
-    top = ds.sel({"initial.vx": vmax, "joint.sAdhesion": 0.04})
-    im = ax.pcolormesh(top["joint.mu_S"], top["joint.mu_A"], top.braking_distance.transpose("joint.mu_A", "joint.mu_S"),
-                       shading="nearest", cmap="viridis")
-    fig.colorbar(im, ax=ax, label="braking distance [m]")
-    ax.set(xlabel="mu_S", ylabel="mu_A", title=f"skid length at vx = {vmax:g} m/s, sAdhesion = 0.04")
+    plot_sweep(flat, "braking_distance", x="joint.mu_S", y="joint.mu_A",
+               select={"initial.vx": vmax, "joint.sAdhesion": 0.04}, ax=ax,
+               title=f"skid length at vx = {vmax:g} m/s, sAdhesion = 0.04")
 
     ax = axes[2]
     rel = 100 * (ds.braking_distance / analytic(ds["initial.vx"], ds["joint.mu_S"]) - 1)

@@ -494,3 +494,28 @@ def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
+
+
+def test_slip_curve_zooms_on_the_adhesion_peak_with_a_full_range_inset(run, run_file, tmp_path):
+    # the default run skids at up to 7.5 m/s: the main axis shows a few vSlide, an inset all of it
+    fig = viz.plot(run, None, kind="slip-curve")
+    main = fig.axes[0]
+    fastest = float(np.nanmax(0.3 * np.abs(run["w_roll"].values)))
+    vs = max(0.15, 0.12 * round(fastest, 3))  # vSlide at the fastest rolling speed (sSlide 0.12, radius 0.3)
+    assert main.get_xlim() == pytest.approx((0.0, viz.plots.ZOOM_VSLIDE * vs))
+    (inset,) = main.child_axes
+    v_max = float(np.nanmax(run["v_slip"].values))
+    assert inset.get_xlim() == pytest.approx((0.0, 1.05 * v_max)) and v_max > 2 * main.get_xlim()[1]
+    assert len(inset.collections[-1].get_offsets()) == run.sizes["time"]  # every sample, also the fast ones
+    # the adhesion peak at rest (vAdhesion_min = 0.05 m/s) is resolved: 20+ curve points below 0.1 m/s
+    rest = next(ln for ln in main.get_lines() if len(ln.get_xdata()) > 10)
+    assert (rest.get_xdata() < 0.1).sum() > 20 and rest.get_ydata().max() == pytest.approx(0.95, abs=2e-3)
+    # and the command draws it: the zoom window is shaded grey in the inset, upper right
+    out = tmp_path / "mu.png"
+    done = subprocess.run([sys.executable, "-m", "jaxwheel", "plot", str(run_file), "--kind", "slip-curve", "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and f"wrote {out}" in done.stdout, done.stderr
+    _, img = _png_size(out)
+    h, w, _ = img.shape
+    shade = np.all((img >= 233) & (img <= 239), axis=-1)
+    assert shade[: h // 2, w // 2:].sum() > 2000 and shade[h // 2:, : w // 2].sum() < 200

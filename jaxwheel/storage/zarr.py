@@ -31,11 +31,12 @@ def completed_chunks(path: Path) -> np.ndarray:
     return np.asarray(zarr.open_array(str(path), path="chunk_complete", mode="r")[:]) == 1
 
 
-def open_sweep(path: str | Path, *, complete_only: bool = True) -> xr.Dataset:
-    """Open a sweep store lazily. With complete_only, cases of unfinished chunks are dropped."""
+def open_sweep(path: str | Path, *, complete_only: bool = True, chunks="auto") -> xr.Dataset:
+    """Open a sweep store lazily. With complete_only, cases of unfinished chunks are dropped.
+    `chunks` as `xarray.open_zarr`: None reads lazily without dask (a reader that only selects and loads)."""
     path = Path(path)
     read_attrs(path)
-    ds = xr.open_zarr(path, consolidated=False)
+    ds = xr.open_zarr(path, consolidated=False, chunks=chunks)
     if complete_only:
         done = completed_chunks(path)
         if not done.all():

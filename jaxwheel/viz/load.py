@@ -30,13 +30,14 @@ def load_result(path: str | Path, select: Mapping[str, object] | None = None,
         raise ValueError(f"{path}: no such file")
     try:  # opened lazily: a sweep member is selected before anything is read
         if path.suffix == ".zarr" or (path.is_dir() and ((path / ".zgroup").exists() or (path / "zarr.json").exists())):
-            ds = xr.open_zarr(path, consolidated=False)
+            # no dask: selecting members and loading them needs none, and importing it costs a second
+            ds = xr.open_zarr(path, consolidated=False, chunks=None)
             if str(ds.attrs.get("format", "")).startswith("jaxwheel-sweep"):
                 # a jaxwheel sweep store: open_sweep drops the cases of unfinished chunks
                 from ..storage.zarr import open_sweep
 
                 ds.close()
-                ds = open_sweep(path)
+                ds = open_sweep(path, chunks=None)
         elif path.is_dir():
             raise ValueError("a folder that is not a zarr store")
         else:

@@ -163,7 +163,7 @@ def sweep_view(data, var: str | None = None, *, x: str | None = None, y: str | N
         if not regridded:
             return _scatter_view(da, var, lab, names, run, x, y, reduce_dims, kind, source, notes)
     for n in names:  # a parameter with one value here is a fixed value, not an axis
-        if n in da.dims and da.sizes[n] == 1 and n not in axes:
+        if n in da.dims and da.sizes[n] == 1:
             da = da.squeeze(n)
     params = [d for d in da.dims if d in names]
     dims = list(da.dims)
