@@ -64,7 +64,7 @@ def main():
     vmax = float(ds["initial.vx"].max())
     plot_sweep(flat, "braking_distance", x="joint.mu_S", y="joint.mu_A",
                select={"initial.vx": vmax, "joint.sAdhesion": 0.04}, ax=ax,
-               title=f"skid length at vx = {vmax:g} m/s, sAdhesion = 0.04")
+               title="skid length over mu_S x mu_A")
 
     ax = axes[2]
     rel = 100 * (ds.braking_distance / analytic(ds["initial.vx"], ds["joint.mu_S"]) - 1)

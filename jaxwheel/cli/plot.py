@@ -39,7 +39,7 @@ def add_parser(sub):
     pl.add_argument("--kind", default="auto", choices=("auto", "dashboard", "slip-curve", "sweep"))
     pl.add_argument("--var", help="sweep variable to plot (e.g. distance, braking_distance, final_speed)")
     pl.add_argument("--x", help="swept parameter on the x axis (default: the first swept one)")
-    pl.add_argument("--y", help="second swept parameter (heatmap; with --kind sweep lines: one line per value)")
+    pl.add_argument("--y", help="swept parameter on the y axis of the heatmap (default: the second swept one)")
     pl.add_argument("--reduce", action="append", metavar="[NAME=]HOW",
                     help="time reduction final|max|min|mean|absmax ('' keeps time; max/min/mean/absmax also reduce "
                          "the swept parameters off the axes), or NAME=HOW for one parameter (repeatable)")

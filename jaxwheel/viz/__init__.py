@@ -15,7 +15,8 @@ the path when `path` is given):
 self-contained interactive viewer (`jaxwheel.viz.html`).
 
 `load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
-- `plot_dashboard` (`jaxwheel.viz.vehicle`): the dashboard of a vehicle trajectory.
+- `plot_dashboard` (`jaxwheel.viz.vehicle`): the dashboard of a vehicle trajectory; a quarter
+  car's (`jaxwheel.viz.quarter_car`) shows travel, tire load and lift-off, and the transfer ratio.
 """
 
 from .html import read_html_data as read_html_data

@@ -66,7 +66,6 @@ COMMANDS = {
     "bad_y": ["--var", "braking_distance", "--x", VX, "--y", "joint.mu_Z"],
     "bad_select": ["--var", "braking_distance", "--select", "joint.radius=0.3"],
     "scatter": ["--var", "braking_distance", "--store", "table"],
-    "scatter_reduce": ["--var", "braking_distance", "--store", "table", "--reduce", f"{MU_S}=mean"],
 }
 
 
@@ -220,6 +219,5 @@ def test_cases_that_form_no_grid_are_a_scatter(stores, runs):
     np.testing.assert_allclose(sc.get_offsets(), np.stack([ds[MU_A].values, ds[MU_S].values], 1))
     np.testing.assert_allclose(sc.get_array(), ds.braking_distance.values)
     assert json.loads(ds.attrs["grid_axes"]) == []
-    rc, out, err, png = runs["scatter_reduce"]
-    assert rc == 2 and "Traceback" not in err
-    assert "cannot reduce over joint.mu_S: the 7 cases form no grid" in err
+    with pytest.raises(ValueError, match="cannot reduce over joint.mu_S: the 7 cases form no grid"):
+        viz.sweep_view(ds, "braking_distance", reduce_dims={MU_S: "mean"})
