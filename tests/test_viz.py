@@ -519,3 +519,21 @@ def test_slip_curve_zooms_on_the_adhesion_peak_with_a_full_range_inset(run, run_
     h, w, _ = img.shape
     shade = np.all((img >= 233) & (img <= 239), axis=-1)
     assert shade[: h // 2, w // 2:].sum() > 2000 and shade[h // 2:, : w // 2].sum() < 200
+
+
+def test_a_stored_car_trajectory_gets_the_car_dashboard():
+    # the variables a car's file holds (vehicle_dataset), synthetic: `plot` picks the car dashboard
+    t = np.linspace(0.0, 1.0, 11)
+    wheels = ["front-left", "front-right", "rear-left", "rear-right"]
+    per_wheel = {k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
+                 for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat")}
+    xyz = {k: (("time", "xyz"), np.stack([t, 0 * t, -t], 1)) for k in ("r", "v", "omega", "angles")}
+    ds = xr.Dataset({**per_wheel, **xyz}, coords={"time": t, "wheel": wheels}, attrs={"model": "vehicle"})
+    assert viz.is_vehicle_trajectory(ds) and not viz.is_trajectory(ds)
+    fig = viz.plot(ds, None)
+    titles = [a.get_title() for a in fig.axes]
+    assert titles == ["path of the mass centre", "chassis", "normal forces", "suspension travel (+: extension)",
+                      "wheel spin about frame_a z", "contact-point slip"]
+    np.testing.assert_allclose(fig.axes[2].get_lines()[3].get_ydata(), 4.0 * t)  # f_n of the rear-right wheel
+    with pytest.raises(ValueError, match="kind slip-curve is drawn for a wheel trajectory"):
+        viz.plot(ds, None, kind="slip-curve")

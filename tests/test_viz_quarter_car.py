@@ -1,8 +1,8 @@
 """The quarter car's summary and dashboard (jaxwheel.viz.quarter_car) through `jaxwheel simulate` and `jaxwheel plot`.
 
-Two runs of configs/quarter_car_shaker.toml (4 s): the shipped 1 mm at 1.2 Hz, whose tire keeps
+Two runs of configs/quarter_car_shaker.toml: the shipped 1 mm at 1.2 Hz (4 s), whose tire keeps
 contact and whose steady transfer ratios are the linear 2-DOF ones, and 30 mm at 9 Hz (near wheel
-hop), which lifts off. The second run loads the first one's compiled solver from a cache directory.
+hop, 1 s), which lifts off. The second run loads the first one's compiled solver from a cache directory.
 """
 
 import os
@@ -23,7 +23,7 @@ from PIL import Image  # noqa: E402
 pytest.importorskip("matplotlib")
 
 SHORT = ["--set", "time.t1=4.0", "--set", "time.n_save=801"]
-RUNS = {"shaker": [], "hop": ["--set", "road.amplitude=0.03", "--set", "road.frequency=9.0"]}
+RUNS = {"shaker": [], "hop": ["--set", "road.amplitude=0.03", "--set", "road.frequency=9.0", "--set", "time.t1=1.0"]}
 
 
 def linear_transfer(f):
