@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from .common import parse_assignments
+from .common import check_outputs, parse_assignments
 
 SWEEP_HELP = """\
 Sweeps: the cases of a sweep store lie along one flat `case` dimension; the plot regrids
@@ -77,16 +77,20 @@ def viz_module():
 
 def run(args):
     reduce, reduce_dims = parse_reduce(args.reduce)
+    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
+    check_outputs(files=[out])  # before the data is read
     viz = viz_module()
+    from ..storage.atomic import atomic_path
+
     # a sweep figure of one variable reads only that variable (a sweep store may hold trajectories)
     only = [args.var] if args.var and args.kind in ("auto", "sweep") else None
     notes = []
     ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "NAME=VALUE"), variables=only,
                          notes=notes)
-    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
-    path = viz.plot(ds, out, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=reduce, reduce_dims=reduce_dims,
-                    title=args.title, source=args.trajectory, notes=notes)
+    with atomic_path(out) as tmp:
+        viz.plot(ds, tmp, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=reduce, reduce_dims=reduce_dims,
+                 title=args.title, source=args.trajectory, notes=notes)
     for note in notes:
         print(f"  {note}")
-    print(f"wrote {path}")
+    print(f"wrote {out}")
     return 0

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..batching import run_groups
-from ..status import Status
+from ..status import Status, VehicleStatus
 from ..storage.zarr import completed_chunks, open_sweep
 from .chunk import make_chunk_solver, solve_chunk
 from .spec import SweepSpec
@@ -116,7 +116,8 @@ def _status_counts(store: Path, chunks) -> dict:
     for i in chunks:
         if done[i]:
             counts.update(np.asarray(g["status"][i * c:(i + 1) * c]).tolist())
-    return {Status(k).name: v for k, v in sorted(counts.items())}
+    table = VehicleStatus if g.attrs.get("sweep_kind") == "vehicle" else Status
+    return {table(k).name: v for k, v in sorted(counts.items())}
 
 
 class _Progress:
@@ -158,6 +159,8 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
     solver = make_chunk_solver(spec)
     stop = threading.Event()
     lock = threading.Lock()
+    writing = threading.Condition()  # guards stop and the count of chunks being written
+    active = [0]
     done = [0]
 
     def solve(values, chunk):
@@ -168,12 +171,18 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
 
     def write(k, idx, out):
         i, n = todo[k], sizes[k]
-        if stop.is_set():
-            return
+        with writing:
+            if stop.is_set():
+                return
+            active[0] += 1
         try:
             write_chunk(spec, store, i, {key: v[:n] for key, v in out.items()})
         except Exception as e:
             raise ChunkFailed(i, e) from e
+        finally:
+            with writing:
+                active[0] -= 1
+                writing.notify_all()
         with lock:
             done[0] += 1
             count = done[0]
@@ -185,7 +194,12 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
         run_groups(solve, (cases, chunk_of), len(cases), None, group_size=spec.chunk_size, workers=len(devices),
                    devices=devices, on_group=write)
     finally:
-        stop.set()
+        # No chunk starts being written after this, and the ones being written are finished
+        # before the caller reads the store: its summary is then what the store holds.
+        # (Chunks still solving in the pool are dropped when they end; XLA cannot be stopped.)
+        with writing:
+            stop.set()
+            writing.wait_for(lambda: active[0] == 0)
     return done[0]
 
 
