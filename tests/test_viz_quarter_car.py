@@ -115,7 +115,7 @@ def test_dashboard_panels_show_the_quarter_car(runs):
             assert not lifted and panels["tire load"].get_ylim()[0] > 4000  # scaled to the load, not to 0
             assert panels["tire load"].get_title() == f"tire load: no lift-off (min {q['f_n'].min():.5g} N)"
         else:
-            assert len(lifted) > 10  # one span per hop
+            assert 6 <= len(lifted) <= 9  # one span per hop, at most one per road cycle (9 Hz for 1 s)
             spans = [(p.get_x(), p.get_x() + p.get_width()) for p in lifted]
             t = ds["time"].values
             inside = np.zeros(len(t), bool)
