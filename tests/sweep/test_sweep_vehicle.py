@@ -125,20 +125,32 @@ def test_vehicle_sweep_metrics_equal_direct_runs_and_textbook_stops(tiny_store):
     spec, store = tiny_store
     ds = open_sweep(store).load()
     assert ds.lock_time.dims == ("case", "wheel") and list(ds.wheel.values) == ["FL", "FR", "RL", "RR"]
+    err = {}
     for i, (factor, brake) in enumerate(spec.cases):
         cfg = parse_vehicle_config(BASE, overrides={"road.factor_high": factor, "brake.value": brake})
         tr = jw.simulate_vehicle(cfg.model, cfg.state0(), cfg.ts, rtol=cfg.rtol, atol=cfg.atol)
         direct = jax.jit(vs.compute)(jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], tr), jnp.asarray(cfg.ts))
+        # equal up to roundoff: vmapped arithmetic fuses differently, and where a locked wheel
+        # makes a step decision marginal one more step may be taken (seen: 5710 against 5709),
+        # which moves the solution within the solver's tolerance (rtol 1e-6)
         for name in spec.metrics:
-            np.testing.assert_allclose(ds[name].values[i], np.asarray(direct[name])[0], rtol=1e-9, atol=1e-9, err_msg=name)
+            a, b = ds[name].values[i], np.asarray(direct[name])[0]
+            if name == "num_steps":
+                assert abs(int(a) - int(b)) <= 2, (a, b)
+            else:
+                np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6, err_msg=name)
+            err[name] = max(err.get(name, 0.0), float(np.nanmax(np.abs(a - b) / np.maximum(np.abs(b), 1e-300))))
+    print("max relative differences, sweep vs direct", err)
     v, g = 8.0, G
     d = ds.stopping_distance.values
     print("stopping distances", d, ds.time_to_stop.values, ds.final_heading.values, ds.lock_time.values)
     # uniform road (cases 0, 1). Weak brake (800 N m front, 400 rear): no wheel locks, the
-    # brakes' force sum(T)/r decelerates the car, its wheels and their spin inertia:
-    # d = v^2 / (2 a), a = (2400 / 0.3) / (1400 + 4 * 40 + 4 * 1.0 / 0.3^2)
+    # brakes' force sum(T) / lam decelerates the car, its wheels and their spin inertia,
+    # lam = radius - pen the loaded radius (the contact's lever arm; pen ~ (m g / 4 + m_u g) / c_z):
+    # d = v^2 / (2 a), a = (2400 / lam) / (1400 + 4 * 40 + 4 * 1.0 / lam^2)
     assert np.all(np.isnan(ds.lock_time.values[0]))
-    a = (2400.0 / 0.3) / (1400.0 + 160.0 + 4 / 0.09)
+    lam = 0.3 - (1400.0 * G / 4 + 40.0 * G) / 250000.0
+    a = (2400.0 / lam) / (1400.0 + 160.0 + 4 / lam**2)
     np.testing.assert_allclose(d[0], v**2 / (2 * a), rtol=2e-2)
     # strong brake (3000 front, 1500 rear): every wheel locks and slides, the car stops
     # between the sliding and the peak friction bounds (mu_S = 0.8, mu_A = 1.0)
