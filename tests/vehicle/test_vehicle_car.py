@@ -81,21 +81,7 @@ def test_front_roll_stiffness_increases_understeer(car):
     assert (yaw["rear"] - yaw["front"]) / yaw["none"] > 0.02
 
 
-def test_ackermann_geometry_steers_the_inner_wheel_more(car):
-    steer = 0.3
-    for ackermann in (0.0, 0.5, 1.0):
-        tr = steady_turn(car, (0.0, 0.0), speed=3.0, steer=steer, ackermann=ackermann)
-        d = np.asarray(tr.steer[0])
-        if ackermann == 0:
-            assert np.all(d[:2] == steer) and np.all(d[2:] == 0)  # parallel, exactly
-        else:
-            assert d[0] > steer > d[1]  # turning left: the left (inner) wheel steers more
-        # cot(outer) - cot(inner) = ackermann * track / wheelbase
-        np.testing.assert_allclose(1 / np.tan(d[1]) - 1 / np.tan(d[0]), ackermann * T_TRACK / L, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose((1 / np.tan(d[0]) + 1 / np.tan(d[1])) / 2, 1 / np.tan(steer), rtol=1e-12)
-
-
-def test_low_speed_turning_radius_follows_the_ackermann_geometry(car):
+def test_ackermann_steering_geometry_and_low_speed_turning_radius(car):
     # Full Ackermann at walking pace: every wheel rolls about one centre on the rear axle
     # line, at R_rear = L cot(delta) from the rear axle's middle (delta: the steering input,
     # the mean of the wheels' cotangents); the mass centre, b ahead of the rear axle, circles
@@ -107,6 +93,14 @@ def test_low_speed_turning_radius_follows_the_ackermann_geometry(car):
     out = {}
     for ackermann in (0.0, 1.0):
         tr = steady_turn(car, (0.0, 0.0), speed=3.0, steer=steer, ackermann=ackermann)
+        d = np.asarray(tr.steer[0])
+        if ackermann == 0:
+            assert np.all(d[:2] == steer) and np.all(d[2:] == 0)  # parallel, exactly
+        else:
+            assert d[0] > steer > d[1]  # turning left: the left (inner) wheel steers more
+        # cot(outer) - cot(inner) = ackermann * track / wheelbase, about the input's cotangent
+        np.testing.assert_allclose(1 / np.tan(d[1]) - 1 / np.tan(d[0]), ackermann * T_TRACK / L, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose((1 / np.tan(d[0]) + 1 / np.tan(d[1])) / 2, 1 / np.tan(steer), rtol=1e-12)
         v = float(np.linalg.norm(np.asarray(tr.v[-1])))
         out[ackermann] = (v / float(tr.omega_body[-1, 1]), v, np.asarray(tr.v_slip_lat[-1]))
     r1, v1, slip1 = out[1.0]

@@ -31,6 +31,17 @@ def test_energy_is_conserved_with_frictionless_undamped_tires():
     assert np.abs(p_x - p_x[0]).max() < 1e-8 * abs(p_x[0])
 
 
+@eqx.filter_jit
+def energy_rate(car, s):
+    """(dE/dt along the vector field, the tire law's power beyond its potential, e_axis_0 . y, E, spring_force)."""
+    y = jnp.concatenate([car.pack(s), jnp.zeros(4)])
+    deriv = mechanics(car, y, 0.0, observe=False)["deriv"]
+    e, de = jax.jvp(lambda y: mechanics(car, y, 0.0)["energy"], (y,), (deriv,))
+    o = mechanics(car, y, 0.0)
+    power = jnp.sum(o["f_n"] * (jnp.sum(o["e_n_0"] * o["vContact_0"], axis=-1) + o["der_pen"]))
+    return de, power, o["e_axis_0"][:, 1], e, o["spring_force"]
+
+
 def test_power_balance_of_the_elastic_contact_law():
     # dE/dt along the vector field equals the power the tire law does beyond its potential
     # 0.5 c_z pen^2: sum f_n (e_n_0 . vContact_0 + der(pen)). It vanishes for upright wheels;
@@ -39,16 +50,7 @@ def test_power_balance_of_the_elastic_contact_law():
     joint = jw.vehicle_joint(mu_A=A(0.0), mu_S=A(0.0), d_z=A(0.0))
     car = make_car(joint=joint, damping=(A(0.0), A(0.0)))
     s0 = jw.vehicle_initial_state(car, speed=10.0)
-
-    def energy_rate(s):
-        y = jnp.concatenate([car.pack(s), jnp.zeros(4)])
-        deriv = mechanics(car, y, 0.0, observe=False)["deriv"]
-        _, de = jax.jvp(lambda y: mechanics(car, y, 0.0)["energy"], (y,), (deriv,))
-        o = mechanics(car, y, 0.0)
-        power = jnp.sum(o["f_n"] * (jnp.sum(o["e_n_0"] * o["vContact_0"], axis=-1) + o["der_pen"]))
-        return de, power, o["e_axis_0"][:, 1]
-
-    f = jax.jit(energy_rate)
+    f = lambda s: energy_rate(car, s)[:3]
     upright = eqx.tree_at(lambda s: (s.omega_body, s.travel_rate), s0, (A([0.0, 0.3, 0.4]), A([0.1, 0.1, -0.1, -0.1])))
     de, power, camber = f(upright)
     assert abs(float(power)) < 1e-9 and abs(float(de)) < 1e-8
@@ -73,19 +75,11 @@ def test_anti_roll_bars_and_bump_stops_conserve_energy():
     )
     s0 = jw.vehicle_initial_state(car, speed=10.0)
 
-    @jax.jit
-    def energy_rate(car, s):
-        y = jnp.concatenate([car.pack(s), jnp.zeros(4)])
-        deriv = mechanics(car, y, 0.0, observe=False)["deriv"]
-        e, de = jax.jvp(lambda y: mechanics(car, y, 0.0)["energy"], (y,), (deriv,))
-        o = mechanics(car, y, 0.0)
-        return de, e, o["spring_force"]
-
     travel = A([-0.02, 0.012, -0.008, 0.003])  # FL in the bump stop, FR in the rebound stop
     moving = eqx.tree_at(lambda s: (s.travel, s.omega_body, s.travel_rate), s0,
                          (s0.travel + travel, A([0.0, 0.3, 0.4]), A([0.3, -0.2, 0.1, -0.4])))
-    de, e, force = energy_rate(car, moving)
-    plain, _, force0 = energy_rate(eqx.tree_at(lambda c: c.anti_roll, car, A([0.0, 0.0])), moving)
+    de, power, _, e, force = energy_rate(car, moving)
+    *_, force0 = energy_rate(eqx.tree_at(lambda c: c.anti_roll, car, A([0.0, 0.0])), moving)
     # the bars do act (90 to 400 N), and they do no net work
     assert np.abs(np.asarray(force) - np.asarray(force0)).min() > 50.0
-    assert abs(float(de)) < 1e-9 * float(e)
+    assert abs(float(power)) < 1e-9 and abs(float(de)) < 1e-9 * float(e)

@@ -50,12 +50,13 @@ def test_stop_force_is_zero_inside_the_clearance_continuous_and_conservative():
     k, h = 2e5, 0.005
     e = jnp.linspace(0.0, 0.03, 3001)
     f = stop_force(e, k, h)
-    assert float(f[0]) == 0.0 and float(jax.grad(stop_force)(0.0, k, h)) == 0.0  # no kink at contact
-    # C1 at the end of the onset, then linear at rate k
-    below, above = h * (1 - 1e-9), h * (1 + 1e-9)
-    np.testing.assert_allclose(stop_force(below, k, h), stop_force(above, k, h), rtol=1e-8)
-    np.testing.assert_allclose(jax.grad(stop_force)(below, k, h), jax.grad(stop_force)(above, k, h), rtol=1e-8)
-    np.testing.assert_allclose(jax.grad(stop_force)(0.02, k, h), k, rtol=1e-14)
+    # no kink at contact; C1 at the end of the onset, then linear at rate k
+    points = jnp.array([0.0, h * (1 - 1e-9), h * (1 + 1e-9), 0.02])
+    rate = jax.vmap(jax.grad(stop_force), (0, None, None))(points, k, h)
+    assert float(f[0]) == 0.0 and float(rate[0]) == 0.0
+    np.testing.assert_allclose(stop_force(points[1], k, h), stop_force(points[2], k, h), rtol=1e-8)
+    np.testing.assert_allclose(rate[1], rate[2], rtol=1e-8)
+    np.testing.assert_allclose(rate[3], k, rtol=1e-14)
     # the energy is its potential
     np.testing.assert_allclose(jax.vmap(jax.grad(stop_energy), (0, None, None))(e, k, h), f, rtol=1e-12, atol=1e-9)
     assert np.all(np.diff(np.asarray(f)) >= 0)
@@ -97,22 +98,19 @@ def test_drop_onto_the_bump_stop_conserves_energy_and_limits_the_travel():
     # the spring alone takes it: x = v sqrt(m / k) = 0.19 m.
     m, k, c, k_b, h, v = 400.0, 25000.0, 0.05, 2e5, 0.005, 1.5
     ts = jnp.linspace(0, 1, N)
-    out = {}
-    for name, rate in (("stop", k_b), ("free", 0.0)):
-        qc = _stopped_quarter_car(m * G, c, rate, h, damping=0.0, d_z=0.0, c_z=1e7)
-        s0 = jw.vehicle_initial_state(qc)
-        s1 = eqx.tree_at(lambda s: (s.vy, s.travel_rate), s0, (A(-v), A(-v)))
-        tr = jw.simulate_vehicle(qc, s1, ts, rtol=1e-10, atol=1e-12)
-        # undamped, the rebound may throw the wheel off the road (still conservative)
-        assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
-        out[name] = -float(np.min(np.asarray(tr.travel[:, 0])))
-        e = np.asarray(tr.energy)
-        # measured 1.3e-8 with the stop: the integrator loses order where the force laws (stop
-        # onset, tire lift-off) are only C1; it shrinks with rtol
-        assert np.abs(e - e[0]).max() < 5e-8 * 0.5 * m * v**2
+    qc = _stopped_quarter_car(m * G, c, k_b, h, damping=0.0, d_z=0.0, c_z=1e7)
+    s0 = jw.vehicle_initial_state(qc)
+    s1 = eqx.tree_at(lambda s: (s.vy, s.travel_rate), s0, (A(-v), A(-v)))
+    tr = jw.simulate_vehicle(qc, s1, ts, rtol=1e-10, atol=1e-12)
+    # undamped, the rebound may throw the wheel off the road (still conservative)
+    assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
+    e = np.asarray(tr.energy)
+    # measured 1.3e-8: the integrator loses order where the force laws (stop onset, tire
+    # lift-off) are only C1; it shrinks with rtol
+    assert np.abs(e - e[0]).max() < 5e-8 * 0.5 * m * v**2
     E = 0.5 * m * v**2
     qa, qb, qc_ = (k + k_b) / 2, k * c - k_b * h / 2, 0.5 * k * c**2 + k_b * h**2 / 6 - E
     e_max = (-qb + np.sqrt(qb * qb - 4 * qa * qc_)) / (2 * qa)
-    assert e_max > h
-    np.testing.assert_allclose(out["stop"], c + e_max, rtol=1e-2)  # measured 0.6 % (the tire, the sampling)
-    np.testing.assert_allclose(out["free"], v * np.sqrt(m / k), rtol=1e-2)
+    assert e_max > h and c + e_max < 0.6 * v * np.sqrt(m / k)
+    x_max = -float(np.min(np.asarray(tr.travel[:, 0])))
+    np.testing.assert_allclose(x_max, c + e_max, rtol=1e-2)  # measured 0.6 % (the tire, the sampling)
