@@ -1,10 +1,12 @@
 """Figures, the 3D renderer, videos and the HTML viewer (no display needed: Agg, Pillow, imageio)."""
 
 import json
+import math
 import re
 import shutil
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -333,12 +335,22 @@ def test_frame_times_follow_playback_speed():
     assert len(render.frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
 
 
-@pytest.mark.filterwarnings("ignore:os.fork")  # imageio starts ffmpeg (fork + exec) beside JAX's threads
+def _gif_delays(path):
+    from PIL import ImageSequence
+
+    with Image.open(path) as im:
+        return [f.info["duration"] for f in ImageSequence.Iterator(im)]
+
+
+@pytest.mark.filterwarnings("ignore:os.fork")  # the test's imageio reader starts ffmpeg with a Python fork
 def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     size = (160, 120)
     scene = render.wheel_scene(run)
     # no force arrows: they are drawn on top and may cover the probed point
-    out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
+    with warnings.catch_warnings(record=True) as caught:  # JAX is initialised in this process
+        warnings.simplefilter("always")
+        out = viz.render_animation(run, tmp_path / "wheel.mp4", fps=10, t_range=(0.2, 0.5), size=size, forces=False)
+    assert not [w for w in caught if "os.fork" in str(w.message)]  # the writer forks no Python
     reader = iio.get_reader(out)
     frames = [f for f in reader]
     assert reader.get_meta_data()["fps"] == 10  # 0.1 s of simulation per 0.1 s of video: real time
@@ -349,8 +361,8 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
                                forces=False)
     g = iio.mimread(gif)
     assert len(g) == 7 and g[0].shape[:2] == (120, 160)  # half speed: twice the frames
-    with Image.open(gif) as im:
-        assert im.info["duration"] == 100  # ms per frame at 10 fps
+    assert _gif_delays(gif) == [100] * 7  # ms per frame at 10 fps
+    assert not list(tmp_path.glob("*.partial*"))
     # the (lossy) video frame k still shows the tire where the trajectory puts it
     for k in (0, 3):
         t = times[k]
@@ -360,6 +372,21 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
         col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
         assert _is_tire(frames[k][int(row), int(col)]), frames[k][int(row), int(col)]
         assert _is_tire(g[2 * k][int(row), int(col)][:3])
+
+
+@pytest.mark.parametrize("fps", [30.0, 24.0, 7.0, 60.0])
+def test_gifs_play_at_the_requested_rate(run, tmp_path, fps):
+    """GIF delays are whole centiseconds: they alternate (30 fps: 3, 4, 3 cs) so the clip lasts frames / fps."""
+    delays = render.gif_delays(40, fps)
+    assert set(delays) <= {math.floor(100 / fps), math.ceil(100 / fps)}
+    assert all(abs(sum(delays[:k]) - 100 * k / fps) <= 0.5 for k in range(1, 41))  # never drifts
+    scene = render.wheel_scene(run)
+    gif = render.write_video(render.render_frames(scene, render.frame_times(0.0, 0.5, fps), size=(32, 24)),
+                             tmp_path / "a.gif", fps)
+    written = _gif_delays(gif)
+    n = len(render.frame_times(0.0, 0.5, fps))
+    assert len(written) == n and abs(sum(written) / 1000 - n / fps) <= 0.01  # within one centisecond
+    assert render.gif_delays(3, 30.0) == [3, 4, 3]
 
 
 def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path):
@@ -488,9 +515,63 @@ def test_plot_reads_a_zarr_sweep(tmp_path):
         assert im.size[0] > 300
 
 
+def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
+    """`jaxwheel render x.mp4` reads NetCDF and draws with NumPy: no JAX, and ffmpeg starts without a
+    Python-level fork, so JAX's "os.fork() was called" warning cannot appear."""
+    res = subprocess.run([sys.executable, "-W", "always", "-m", "jaxwheel.cli", "render", str(run_file),
+                          "-o", str(tmp_path / "w.mp4"), "--size", "64x48", "--t1", "0.2"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "os.fork()" not in res.stderr and "Warning" not in res.stderr, res.stderr
+    assert (tmp_path / "w.mp4").stat().st_size > 500 and not list(tmp_path.glob("*.partial*"))
+
+
 def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
     code = ("import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.render, jaxwheel.viz.html; "
             "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
+
+
+def test_slip_curve_zooms_on_the_adhesion_peak_with_a_full_range_inset(run, run_file, tmp_path):
+    # the default run skids at up to 7.5 m/s: the main axis shows a few vSlide, an inset all of it
+    fig = viz.plot(run, None, kind="slip-curve")
+    main = fig.axes[0]
+    fastest = float(np.nanmax(0.3 * np.abs(run["w_roll"].values)))
+    vs = max(0.15, 0.12 * round(fastest, 3))  # vSlide at the fastest rolling speed (sSlide 0.12, radius 0.3)
+    assert main.get_xlim() == pytest.approx((0.0, viz.plots.ZOOM_VSLIDE * vs))
+    (inset,) = main.child_axes
+    v_max = float(np.nanmax(run["v_slip"].values))
+    assert inset.get_xlim() == pytest.approx((0.0, 1.05 * v_max)) and v_max > 2 * main.get_xlim()[1]
+    assert len(inset.collections[-1].get_offsets()) == run.sizes["time"]  # every sample, also the fast ones
+    # the adhesion peak at rest (vAdhesion_min = 0.05 m/s) is resolved: 20+ curve points below 0.1 m/s
+    rest = next(ln for ln in main.get_lines() if len(ln.get_xdata()) > 10)
+    assert (rest.get_xdata() < 0.1).sum() > 20 and rest.get_ydata().max() == pytest.approx(0.95, abs=2e-3)
+    # and the command draws it: the zoom window is shaded grey in the inset, upper right
+    out = tmp_path / "mu.png"
+    done = subprocess.run([sys.executable, "-m", "jaxwheel", "plot", str(run_file), "--kind", "slip-curve", "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and f"wrote {out}" in done.stdout, done.stderr
+    _, img = _png_size(out)
+    h, w, _ = img.shape
+    shade = np.all((img >= 233) & (img <= 239), axis=-1)
+    assert shade[: h // 2, w // 2:].sum() > 2000 and shade[h // 2:, : w // 2].sum() < 200
+
+
+def test_a_stored_car_trajectory_gets_the_car_dashboard():
+    # the variables a car's file holds (vehicle_dataset), synthetic: `plot` picks the car dashboard
+    t = np.linspace(0.0, 1.0, 11)
+    wheels = ["front-left", "front-right", "rear-left", "rear-right"]
+    per_wheel = {k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
+                 for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat")}
+    xyz = {k: (("time", "xyz"), np.stack([t, 0 * t, -t], 1)) for k in ("r", "v", "omega", "angles")}
+    ds = xr.Dataset({**per_wheel, **xyz}, coords={"time": t, "wheel": wheels}, attrs={"model": "vehicle"})
+    assert viz.is_vehicle_trajectory(ds) and not viz.is_trajectory(ds)
+    fig = viz.plot(ds, None)
+    titles = [a.get_title() for a in fig.axes]
+    assert titles == ["path of the mass centre", "chassis", "normal forces", "suspension travel (+: extension)",
+                      "wheel spin about frame_a z", "contact-point slip"]
+    np.testing.assert_allclose(fig.axes[2].get_lines()[3].get_ydata(), 4.0 * t)  # f_n of the rear-right wheel
+    with pytest.raises(ValueError, match="kind slip-curve is drawn for a wheel trajectory"):
+        viz.plot(ds, None, kind="slip-curve")
