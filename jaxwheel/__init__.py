@@ -25,6 +25,7 @@ _API = {
                 "VehicleStatus", "VehicleTrajectory", "simulate_vehicle", "simulate_vehicle_batch",
                 "vehicle_initial_state", "vehicle_joint"),
     "wheel": ("SlippingWheel", "SlipWheelJoint", "WheelBody"),
+    "vehicle.control": ("ABS", "AbstractController", "Chain", "PathDriver", "YawControl"),
 }
 """module -> the public names it defines (or, for `vehicle`, re-exports)."""
 

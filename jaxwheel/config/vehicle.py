@@ -15,6 +15,12 @@ Sections and keys (unknown ones are errors):
     [steering]     value = angle, or times = [...], values = [...] (a table) [rad]
     [drive]        value or times/values [N*m] and share = [FL, FR, RL, RR] (factor per wheel)
     [brake]        value or times/values [N*m] and share = [FL, FR, RL, RR]
+    [controller.driver]  a path-following driver (`PathDriver`): path_x, path_z (lists [m]), preview,
+                   gain, max_steer
+    [controller.yaw]     a yaw-rate stability controller (`YawControl`): gain, release, wheelbase
+                   (default: the car's), understeer_gradient, steer_ratio (default: the front ratio)
+    [controller.abs]     a smooth ABS (`ABS`): slip_target, sharpness, authority
+                   (any of the three; applied in this order: driver, yaw, abs; a four-wheel car only)
     [initial]      x, z, heading, speed (`vehicle_initial_state`; a quarter car takes none)
     [time]         t0, t1, n_save
     [solver]       rtol, atol, max_steps
@@ -30,6 +36,7 @@ import numpy as np
 from ..road import FlatRoad
 from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
 from ..vehicle.car import Vehicle
+from ..vehicle.control import ABS, Chain, PathDriver, YawControl
 from ..vehicle.parts import Suspension, vehicle_joint
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
@@ -55,8 +62,15 @@ SCHEMA = {
     "time": ("t0", "t1", "n_save"),
     "solver": ("rtol", "atol", "max_steps"),
     "output": ("directory", "name", "trajectory", "plot"),
+    "controller": ("driver", "yaw", "abs"),
     "experiment": None,
 }
+CONTROLLER_KEYS = {
+    "driver": ("path_x", "path_z", "preview", "gain", "max_steer"),
+    "yaw": ("gain", "release", "wheelbase", "understeer_gradient", "steer_ratio"),
+    "abs": ("slip_target", "sharpness", "authority"),
+}
+"""Keys of the [controller.*] tables."""
 VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "share": 4}
 """List-valued keys of [vehicle] (front, rear pairs; the inertia triple) and of [drive], [brake] (share)."""
 _VECTOR_SECTIONS = ("vehicle", "drive", "brake")
@@ -111,6 +125,35 @@ def _torques(table: dict, where: str, section: str, n: int, default_share):
     return [ConstantTorque(np.asarray(base.value) * share[i]) for i in range(n)]
 
 
+def _controller(where: str, tables: dict, geometry: dict):
+    """The [controller.*] tables as one controller (a `Chain` in the order driver, yaw, abs), or None."""
+    out = []
+    for name, cls in (("driver", PathDriver), ("yaw", YawControl), ("abs", ABS)):
+        if name not in tables:
+            continue
+        table = tables[name]
+        if not isinstance(table, dict):
+            raise ValueError(f"{where}: [controller.{name}] must be a table, got {table!r}")
+        toml.check_keys(where, f"controller.{name}", table, CONTROLLER_KEYS[name])
+        kw = {}
+        for key, v in table.items():
+            label = f"[controller.{name}] {key}"
+            if key in ("path_x", "path_z"):
+                kw[key] = np.asarray(toml.numbers(where, label, v, finite=True), dtype=np.float64)
+            else:
+                kw[key] = np.float64(toml.number(where, label, v))
+        if name == "driver" and not {"path_x", "path_z"} <= set(kw):
+            raise ValueError(f"{where}: [controller.driver] needs path_x and path_z (the path's lateral position z(x), lists of numbers)")
+        if name == "yaw":
+            kw.setdefault("wheelbase", np.float64(geometry.get("wheelbase", 2.6)))
+            kw.setdefault("steer_ratio", np.float64(geometry.get("steer_ratio", (1.0, 0.0))[0]))
+        try:
+            out.append(cls(**kw))
+        except ValueError as e:
+            raise ValueError(f"{where}: [controller.{name}]: {e}") from None
+    return Chain(tuple(out)) if out else None
+
+
 def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | None = None,
                          base_dir: str | Path | None = None) -> VehicleConfig:
     """Parse TOML text into a `VehicleConfig`; `overrides` maps 'section.key' to values.
@@ -126,8 +169,9 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
             toml.check_keys(where, name, value, SCHEMA[name])
     if ("vehicle" in raw) == ("quarter_car" in raw):
         raise ValueError(f"{where}: a vehicle config has exactly one of [vehicle] (a four-wheel car) and [quarter_car]")
-    sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment")}
+    sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment", "controller")}
     time, solver, out = sec["time"], sec["solver"], sec["output"]
+    controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None
     try:
         joint = vehicle_joint(**sec["tire"])
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
@@ -138,10 +182,11 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
             brake = _torques(sec["brake"], where, "brake", 4, (1.0, 1.0, 1.0, 1.0))
             geometry = dict(sec["vehicle"])
             model = Vehicle.from_geometry(joint=joint, wheel=wheel, drive=drive, brake=brake, steering=steering, road=road,
+                                          controller=controller,
                                           **{k: (tuple(v) if k in VECTORS else v) for k, v in geometry.items()})
             initial = sec["initial"]
         else:
-            for name in ("steering", "brake", "initial"):
+            for name in ("steering", "brake", "initial", "controller"):
                 if raw.get(name):
                     raise ValueError(f"[{name}] does not apply to a quarter car")
             qc = dict(sec["quarter_car"])

@@ -8,6 +8,7 @@ Modules, one idea each:
 - `parts`: Chassis, Suspension, Corner parameter modules.
 - `car`: the four-wheel `Vehicle`; `quarter`: the `QuarterCar`.
 - `dynamics`: the reduced ODE and every wheel's spec variables.
+- `control`: controllers (ABS, yaw-rate control, a path-following driver) on the inputs.
 - `state`: static-equilibrium initial states.
 - `simulate`: `simulate_vehicle`, `VehicleTrajectory`, `VehicleStatus`.
 - (TOML configs of vehicles: `jaxwheel.config.vehicle`; files and plots: `jaxwheel.storage`, `jaxwheel.viz`.)
@@ -26,3 +27,8 @@ from .simulate import VehicleTrajectory as VehicleTrajectory
 from .simulate import simulate_vehicle as simulate_vehicle
 from .simulate import simulate_vehicle_batch as simulate_vehicle_batch
 from .state import vehicle_initial_state as vehicle_initial_state
+from .control import ABS as ABS
+from .control import AbstractController as AbstractController
+from .control import Chain as Chain
+from .control import PathDriver as PathDriver
+from .control import YawControl as YawControl

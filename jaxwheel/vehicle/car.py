@@ -39,6 +39,7 @@ from ..torque import AbstractTorque, ConstantTorque
 from ..wheel import SlipWheelJoint, WheelBody
 from .kane import Body
 from .model import AbstractVehicle
+from .control import AbstractController, pose as _pose, sensors as _sensors
 from .parts import CHASSIS_BOUNDS, Chassis, Corner, Suspension, check, corner_valid, stack_modules, vehicle_joint
 
 VEHICLE_BOUNDS = (nonnegative("g"), positive("brake_w_eps"))
@@ -93,6 +94,9 @@ class Vehicle(AbstractVehicle):
     steering: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Steering input delta(t) [rad] (any jaxwheel time function); wheel i steers by
     steer_ratio_i * delta about the chassis y axis; positive turns left."""
+    controller: AbstractController | None = None
+    """Maps the time inputs (drive, brake, steering) and the state to what the car receives
+    (`jaxwheel.vehicle.control`: ABS, YawControl, PathDriver, Chain); None: the time inputs as they are."""
     road: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road surface every wheel rolls on (the joints' `surface` switch is not consulted)."""
     g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
@@ -115,6 +119,8 @@ class Vehicle(AbstractVehicle):
             raise ValueError("Vehicle.corners must be a tuple of 4 Corners (front-left, front-right, rear-left, rear-right)")
         if not isinstance(self.steering, AbstractTorque):
             raise ValueError(f"Vehicle.steering must be a jaxwheel time function (ConstantTorque, ...), got {type(self.steering).__name__}")
+        if not (self.controller is None or isinstance(self.controller, AbstractController)):
+            raise ValueError(f"Vehicle.controller must be a controller (jaxwheel.vehicle.control) or None, got {type(self.controller).__name__}")
         if not isinstance(self.road, AbstractRoad):
             raise ValueError(f"Vehicle.road must be a road (jaxwheel.road), got {type(self.road).__name__}")
         check("Vehicle", self, VEHICLE_BOUNDS)
@@ -139,6 +145,7 @@ class Vehicle(AbstractVehicle):
         drive=None,
         brake=None,
         steering: AbstractTorque | None = None,
+        controller: AbstractController | None = None,
         road: AbstractRoad | None = None,
         g: float = 9.80665,
         brake_w_eps: float = 1.0,
@@ -155,7 +162,7 @@ class Vehicle(AbstractVehicle):
         - `stiffness`, `damping`: (front, rear) suspension rates at the wheel [N/m], [N*s/m].
         - `steer_ratio`: (front, rear) steering ratio; `steering`: the steering input delta(t) [rad].
         - `drive`, `brake`: 4 torques (FL, FR, RL, RR) or None (none applied).
-        - `road`, `g`, `brake_w_eps`: as the fields.
+        - `controller`, `road`, `g`, `brake_w_eps`: as the fields.
 
         The suspensions are vertical (chassis -y). Each spring's preload is its share of the
         sprung weight (front m g b/(2L), rear m g a/(2L)) and each wheel mount sits at
@@ -199,6 +206,7 @@ class Vehicle(AbstractVehicle):
             chassis=Chassis(m=m, inertia=inertia),
             corners=tuple(corners),
             steering=ConstantTorque() if steering is None else steering,
+            controller=controller,
             road=FlatRoad() if road is None else road,
             g=g,
             brake_w_eps=brake_w_eps,
@@ -217,9 +225,20 @@ class Vehicle(AbstractVehicle):
         ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in self.corners])
         return c[0], c[1], V3.of(position), _unit(axis), ratio
 
-    def _steer(self, t):
-        """(delta, delta') of each wheel, shape (4,)."""
-        delta, rate = _rate(self.steering, t)
+    def _steers(self):
+        return self.controller is not None and self.controller.steers
+
+    def _steering_input(self, q, t):
+        """The steering input delta [rad] after the steering controllers (a function of the pose and t)."""
+        delta = self.steering(t)
+        return self.controller.steer(_pose(q, t), delta) if self._steers() else delta
+
+    def _steer(self, t, q=None, q_dot=None):
+        """(delta, delta') of each wheel, shape (4,); delta' along (q_dot, 1) (q, q_dot: needed with a steering controller)."""
+        if self._steers():
+            delta, rate = jax.jvp(self._steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
+        else:
+            delta, rate = _rate(self.steering, t)
         ratio = self._corners()[4]
         return ratio * delta, ratio * rate
 
@@ -228,8 +247,8 @@ class Vehicle(AbstractVehicle):
         w = _rot(R, V3(u[3], u[4], u[5]))
         return jnp.concatenate([u[0:3], jnp.stack(quat_rate(q[3:7], w)), u[6:10], u[10:14]])
 
-    def _axis(self, R, t):
-        delta, _ = self._steer(t)
+    def _axis(self, R, t, q=None):
+        delta, _ = self._steer(t, q)
         return _rot(R, V3(jnp.sin(delta), jnp.zeros_like(delta), jnp.cos(delta)))
 
     def _arm(self, R, q):
@@ -240,17 +259,17 @@ class Vehicle(AbstractVehicle):
         R = quat_columns(q[3:7])
         v = V3(u[0], u[1], u[2])
         w = _rot(R, V3(u[3], u[4], u[5]))
-        _, delta_dot = self._steer(t)
+        _, delta_dot = self._steer(t, q, self.q_dot(q, u) if self._steers() else None)
         axis = self._corners()[3]
         v_w = v + w.cross(self._arm(R, q)) + _rot(R, axis) * u[6:10]
-        w_w = w + R[1] * delta_dot + self._axis(R, t) * u[10:14]
+        w_w = w + R[1] * delta_dot + self._axis(R, t, q) * u[10:14]
         return (v, w), (v_w, w_w)
 
     def bodies(self, q, t):
         R = quat_columns(q[3:7])
         inertia = jnp.asarray(self.chassis.inertia)
         _, wheel, _, _, _ = self._corners()
-        e = self._axis(R, t)
+        e = self._axis(R, t, q)
 
         def chassis_inertia(vec):
             return R[0] * (inertia[0] * R[0].dot(vec)) + R[1] * (inertia[1] * R[1].dot(vec)) + R[2] * (inertia[2] * R[2].dot(vec))
@@ -268,21 +287,23 @@ class Vehicle(AbstractVehicle):
 
     def wheel_frames(self, q, t):
         R = quat_columns(q[3:7])
-        return V3(q[0], q[1], q[2]) + self._arm(R, q), self._axis(R, t)
+        return V3(q[0], q[1], q[2]) + self._arm(R, q), self._axis(R, t, q)
 
     def _spring(self, q, u):
         susp = self._corners()[0]
         return susp.preload - susp.stiffness * q[7:11] - susp.damping * u[6:10]
 
-    def _axle_torques(self, u, t):
-        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m]."""
+    def _axle_torques(self, q, u, t):
+        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m], after the controller."""
         drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
         brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
+        if self.controller is not None:
+            drive, brake = self.controller.torques(_sensors(self, q, u, t, self._steering_input(q, t)), drive, brake)
         return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
 
     def generalized_forces(self, q, u, t):
         zero = jnp.zeros((6,), dtype=u.dtype)
-        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(u, t)[2]])
+        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t)[2]])
 
     def spring_energy(self, q):
         susp = self._corners()[0]
@@ -291,7 +312,7 @@ class Vehicle(AbstractVehicle):
     def observe(self, q, u, t):
         R = quat_columns(q[3:7])
         w = _rot(R, V3(u[3], u[4], u[5]))
-        drive, brake, torque = self._axle_torques(u, t)
+        drive, brake, torque = self._axle_torques(q, u, t)
         return dict(
             r=q[0:3],
             quat=q[3:7] / jnp.sqrt(jnp.sum(q[3:7] ** 2)),
@@ -303,7 +324,7 @@ class Vehicle(AbstractVehicle):
             travel_rate=u[6:10],
             spin_angle=q[11:15],
             spin_rate=u[10:14],
-            steer=self._steer(t)[0],
+            steer=self._steer(t, q)[0],
             drive=drive,
             brake=brake,
             axle_torque=torque,
@@ -327,6 +348,8 @@ class Vehicle(AbstractVehicle):
 
     def valid(self):
         ok = traced_valid(self.chassis, CHASSIS_BOUNDS) & traced_valid(self, VEHICLE_BOUNDS) & self.road.valid()
+        if self.controller is not None:
+            ok = ok & self.controller.valid()
         for c in self.corners:
             ok = ok & corner_valid(c)
         return ok
@@ -337,6 +360,8 @@ class Vehicle(AbstractVehicle):
 
         check_concrete("Chassis", self.chassis, CHASSIS_BOUNDS, scalar_only=False)
         check_concrete("Vehicle", self, VEHICLE_BOUNDS, scalar_only=False)
+        if self.controller is not None:
+            self.controller.check()
         for c in self.corners:
             check_concrete("SlipWheelJoint", c.joint, JOINT_BOUNDS, scalar_only=False)
             check_concrete("WheelBody", c.wheel, BODY_BOUNDS, scalar_only=False)
