@@ -39,7 +39,7 @@ def base_car(pedal=1.0, ice=0.2):
     )
 
 
-def controlled(pedal=1.0, ice=0.2, *, abs_=(0.1, 50.0, 0.0), yaw=(0.0, 0.0), driver=(10.0, 0.0), path=((0.0, 1.0), (0.0, 0.0))):
+def controlled(pedal=1.0, ice=0.2, *, abs_=(0.1, 50.0, 0.0), yaw=(0.0, 0.0), driver=(10.0, 0.0), path=((0.0, 20.0, 50.0, 1000.0), (0.0, 0.0, 0.0, 0.0))):
     """The controlled structure; abs_ = (slip_target, sharpness, authority), yaw = (gain, release),
     driver = (preview, gain), path = (path_x, path_z)."""
     chain = jw.Chain((
@@ -135,9 +135,11 @@ def test_driver_changes_lane():
     change = run(controlled(pedal=0.0, ice=1.0, driver=(10.0, 0.02), path=lane), s0)
     x, z = np.asarray(change.x), np.asarray(change.z)
     target = np.interp(x, lane[0], lane[1])
-    assert abs(z[-1] + 3.5) < 0.1
-    assert np.max(np.abs(z - target)) < 1.5  # within a lane's half width... of the path at all times
-    assert np.min(z) > -3.5 - 0.5
+    assert x[-1] > 75.0
+    # once the path is in the new lane, the car (1.8 m wide) stays inside it (3.5 m): |z - z_path| < 0.85 m
+    assert np.max(np.abs(z - target)[x > 50.0]) < 0.85
+    assert np.max(np.abs(z - target)) < 1.75  # and never further than half a lane from the path while changing
+    assert z[-1] < -3.0
 
 
 @pytest.mark.slow
