@@ -84,7 +84,7 @@ class SweepResult:
             lines.append("  computed        nothing: the store was already complete")
         else:
             lines.append(f"  computed        {self.computed_cases} cases in {self.wall_s:.1f} s "
-                         f"({self.sims_per_s:.0f} sims/s, compilation included)")
+                         f"({self.sims_per_s:.3g} sims/s, compilation included)")
         lines.append(f"  status          {counts}")
         if not self.complete:
             lines.append("  resume with     --resume (completed chunks are kept)")
@@ -137,7 +137,7 @@ class _Progress:
         self.cases += n_cases
         if self.bar is not None:
             rate = self.cases / max(time.perf_counter() - self.t0, 1e-9)
-            self.bar.set_postfix_str(f"{rate:.0f} sims/s", refresh=False)
+            self.bar.set_postfix_str(f"{rate:.3g} sims/s", refresh=False)
             self.bar.update(1)
 
     def close(self):
