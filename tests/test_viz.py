@@ -523,6 +523,7 @@ def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "os.fork()" not in res.stderr and "Warning" not in res.stderr, res.stderr
+    assert "rendering" in res.stderr and "/7 " in res.stderr, res.stderr  # the frame bar: 0.2 s at 30 fps
     assert (tmp_path / "w.mp4").stat().st_size > 500 and not list(tmp_path.glob("*.partial*"))
 
 

@@ -66,7 +66,8 @@ def run(args):
             try:
                 viz.render_animation(ds, tmp, fps=args.fps, speed=args.speed, size=args.size,
                                      forces=not args.no_forces, t_range=(args.t0, args.t1),
-                                     camera=args.camera, supersample=args.supersample)
+                                     camera=args.camera, supersample=args.supersample,
+                                     progress=not args.quiet)
             except ImportError as e:
                 raise ValueError(str(e)) from None
     print(f"wrote {out} in {time.perf_counter() - t:.1f} s")

@@ -840,7 +840,8 @@ def scene_of(ds, *, forces: bool = True) -> Scene:
 def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed: float = 1.0,
                      size: tuple[int, int] = (640, 480), forces: bool = True,
                      t_range: tuple[float | None, float | None] = (None, None),
-                     camera: str | Callable[[Scene, float], Camera] | None = None, supersample: int = 1) -> Path:
+                     camera: str | Callable[[Scene, float], Camera] | None = None, supersample: int = 1,
+                     progress: bool = False) -> Path:
     """Animate a trajectory to `path` (.mp4 or .gif; .png writes the first frame).
 
     **Arguments:**
@@ -854,6 +855,7 @@ def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed:
     - `camera`: a kind in `CAMERAS` or `(scene, t) -> Camera`; default: `chase` for a
       vehicle, `follow` for a wheel.
     - `supersample`: anti-aliasing factor (2: four times the work per frame).
+    - `progress`: a progress bar over the frames on stderr.
 
     **Returns:** the path written.
     """
@@ -876,4 +878,8 @@ def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed:
         Image.fromarray(frame).save(path)
         return path
     frames = render_frames(scene, times, size=size, forces=forces, camera=camera, speed=speed, supersample=supersample)
+    if progress:
+        from tqdm import tqdm
+
+        frames = tqdm(frames, total=len(times), desc="rendering", unit="frame", leave=False)
     return write_video(frames, path, fps)
