@@ -153,10 +153,20 @@ def test_fit_run_with_a_missing_signal_names_the_run_once(env, tmp_path):
 # ----------------------------------------------------------------------------- Ctrl-C
 
 
+AS_FROM_A_TERMINAL = """
+import runpy, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+sys.argv = ["jaxwheel", *sys.argv[1:]]
+runpy.run_module("jaxwheel", run_name="__main__")
+"""
+"""`python -m jaxwheel ...` with Ctrl-C as in a terminal: a test run started in the background of a
+non-interactive shell inherits SIGINT ignored, which Python then keeps ignoring."""
+
+
 def interrupt(env, args, ready, *, delay=0.0, stream="stderr", cwd=ROOT):
     """Start the command, wait until `ready` appears on `stream` (and `delay` more seconds), then
     Ctrl-C it; (return code, stdout, stderr)."""
-    p = subprocess.Popen([sys.executable, "-m", "jaxwheel", *map(str, args)], cwd=cwd, env=env, text=True,
+    p = subprocess.Popen([sys.executable, "-c", AS_FROM_A_TERMINAL, *map(str, args)], cwd=cwd, env=env, text=True,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     pipe = p.stderr if stream == "stderr" else p.stdout
     seen = ""
@@ -262,3 +272,30 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
     # by value too, where --select takes a swept parameter
     assert p.stderr.removeprefix(head) in ("\n", ", or by its swept parameters (joint.mu_A, initial.vx; nearest "
                                            "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n"), p.stderr
+
+
+SWALLOWED = """
+import signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from jaxwheel.cli.main import _redeliver_interrupt
+sys.unraisablehook = _redeliver_interrupt  # what the command line installs
+
+class Collected:
+    def __del__(self):  # Python ignores exceptions here, as in JAX's garbage-collector callback
+        raise KeyboardInterrupt
+
+try:
+    Collected()
+    time.sleep(30)
+    print("lost")
+except KeyboardInterrupt:
+    print("delivered")
+"""
+
+
+def test_ctrl_c_landing_where_python_ignores_exceptions_is_delivered_again(env):
+    # Ctrl-C once landed in JAX's gc callback: "Exception ignored ... KeyboardInterrupt", and the fit ran on
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", SWALLOWED], env=env, capture_output=True, text=True, timeout=60)
+    assert p.stdout == "delivered\n" and p.stderr == "", (p.stdout, p.stderr)
+    assert time.perf_counter() - t < 20  # it woke the 30 s sleep, as a Ctrl-C does
