@@ -118,6 +118,25 @@ def _common_roads(cars):
     return [eqx.tree_at(lambda m: m.road, c, same) if isinstance(c.road, FlatRoad) else c for c in cars]
 
 
+def stable_dtmax(cars) -> float | None:
+    """The step cap [s] under which a locked wheel's derivatives stay right: 1 / lambda, lambda the
+    largest rate of the brake regularisation, brake / (brake_w_eps I_axis) [1/s] (None without brakes).
+
+    A locked wheel is held by brake tanh(spin_rate / brake_w_eps): a stiff, well-damped mode (about
+    1200/s for the example car). The step-size controller sees only the solution, which that mode
+    keeps near equilibrium, so it grows the step to the edge of the explicit solver's stability;
+    the forward-mode tangents it does not see are then not damped, and d spin_rate / d mu_A of the
+    locked wheel came out as large as 6e5 where finite differences give ~0 (1.2 s of the split-mu
+    braking example), which put the fits on spurious stationary points. With h lambda <= 1 the mode
+    is damped in the tangents too."""
+    lam = 0.0
+    for car in cars:
+        for c in car.corners:
+            peak = float(np.max(np.abs(np.asarray(getattr(c.brake, "values", getattr(c.brake, "value", 0.0))))))
+            lam = max(lam, peak / (float(np.asarray(car.brake_w_eps)) * float(np.asarray(c.wheel.I_axis))))
+    return 1.0 / lam if lam > 0 else None
+
+
 class VehicleRuns(eqx.Module):
     """The cars of every vehicle run, stacked (leading run axis), and their initial states."""
 
@@ -125,6 +144,8 @@ class VehicleRuns(eqx.Module):
     """The runs' cars (inputs and road included), every numeric leaf with a leading run axis."""
     y0: jax.Array
     """(runs, state) packed initial states (`jaxwheel.vehicle.simulate.initial_array`)."""
+    dtmax: float | None = eqx.field(static=True, default=None)
+    """The largest solver step [s] (`stable_dtmax`)."""
 
     @classmethod
     def build(cls, runs, t_ends) -> "VehicleRuns":
@@ -148,7 +169,7 @@ class VehicleRuns(eqx.Module):
             names = ", ".join(repr(r.name) for r in runs)
             raise ValueError(f"runs {names}: their cars must have the same structure to be fitted together (the same "
                              f"road type, tire switches and input kinds): {e}") from None
-        return cls(models, jnp.stack(y0))
+        return cls(models, jnp.stack(y0), stable_dtmax(cars))
 
     def predict(self, values: dict, ts, signals: tuple, *, rtol, atol, max_steps, mode: str):
         """(signals (runs, len(signals), samples), ok (runs,)) with the tire parameters `values`."""
@@ -161,7 +182,7 @@ class VehicleRuns(eqx.Module):
 
         def one(car, y0, t):
             out = solve_one(apply(car, values), y0, t, rtol, atol, max_steps=max_steps, solver=resolve_solver(None),
-                            outputs=outputs, adjoint=adjoint)
+                            outputs=outputs, adjoint=adjoint, dtmax=self.dtmax)
             # a wheel that lifts off and lands again is valid physics (elastic contact), not a failed solve
             ok = (out["status"] == VehicleStatus.success) | (out["status"] == VehicleStatus.wheel_lifted_off)
             return jnp.stack([signal_values(out, s) for s in signals]), ok

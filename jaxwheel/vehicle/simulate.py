@@ -168,7 +168,7 @@ def _finite(tree):
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None):
+def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None):
     n_w = model.n_wheels
     valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
     jump_ts = model.jump_times()
@@ -191,7 +191,7 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint
         y0,
         args=(model, valid),
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts, dtmax=dtmax),
         event=diffrax.Event(cond_fn=[flat, invalid]),
         max_steps=max_steps,
         throw=False,
@@ -227,12 +227,15 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint
     )
 
 
-def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None) -> dict:
+def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None, dtmax=None) -> dict:
     """One (unbatched) vehicle solve from the packed initial array `y0` (`pack` plus the lift-off
     integrals), traceable: {output: (times, ...)} plus status, t_end, step counts and lift-off.
     `adjoint`: a diffrax adjoint (`diffrax.ForwardMode()` for forward-mode derivatives); the
-    one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.vehicle` uses it)."""
-    return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint)
+    one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.vehicle` uses it).
+    `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
+    not its derivatives, see `jaxwheel.identify.vehicle.stable_dtmax`)."""
+    return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
+                      dtmax=dtmax)
 
 
 def initial_array(model, state0):
