@@ -217,8 +217,9 @@ def _cli(*args, check_jax=False):
 def test_cli_renders_a_car(car_file, tmp_path):
     """mp4, gif, png and html of a vehicle file from the command line, without JAX (and its fork warning)."""
     mp4, gif = tmp_path / "car.mp4", tmp_path / "car.gif"
-    res = _cli("render", str(car_file), "-o", str(mp4), "--fps", "10", "--size", "160x120")
+    res = _cli("render", str(car_file), "-o", str(mp4), "--fps", "10", "--size", "160x120", "--quiet")
     assert res.returncode == 0, res.stderr
+    # --quiet: not even the frame bar, so any warning would be all there is
     assert "os.fork()" not in res.stderr and res.stderr.strip() == ""
     assert "no jax" in res.stdout  # reading a NetCDF file and drawing it needs no JAX
     with warnings.catch_warnings():
