@@ -129,13 +129,20 @@ def test_python_sessions_run(index, tmp_path):
 
 @pytest.mark.slow
 def test_jaxwheel_commands_run(tmp_path):
-    # in order, in a scratch directory beside the repo's configs: outputs land in tmp_path/out
+    # In a scratch directory beside the repo's configs, so outputs land in tmp_path/out. In README
+    # order, except that a command reading an out/ file that a later command writes waits for it.
     (tmp_path / "configs").symlink_to(ROOT / "configs")
     env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE=str(tmp_path / "cache"))
+    pending = []
     for line in command_lines():
         argv = jaxwheel_argv(line)
         if argv is None or line.startswith(CLUSTER) or "--scheduler" in argv or "--merge" in argv or "--shard" in argv:
             continue
-        argv = [str(tmp_path / "sweep_store.zarr") if a == "SWEEP.zarr" else a for a in argv]
+        pending.append((line, argv))
+    while pending:
+        ready = [c for c in pending if all((tmp_path / a).exists() for a in c[1] if a.startswith("out/") and c[1][0] in ("plot", "render") and a == c[1][1])]
+        assert ready, f"README commands read files no command writes: {[line for line, _ in pending]}"
+        line, argv = ready[0]
+        pending.remove(ready[0])
         done = subprocess.run([sys.executable, "-m", "jaxwheel", *argv], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=3600)
         assert done.returncode == 0, f"{line}\n{done.stderr[-3000:]}"
