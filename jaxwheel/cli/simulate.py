@@ -34,6 +34,15 @@ def add_parser(sub):
     s.set_defaults(func=run)
 
 
+def _outputs(args, cfg):
+    """(.nc, .png, whether to plot) of a wheel or vehicle config, checked writable before any work."""
+    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
+    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
+    plot = cfg.write_plot and not args.no_plot
+    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+    return nc, png, plot
+
+
 def run(args):
     stages = Stages(args.quiet)
     overrides = parse_assignments(args.set, "--set", "section.key=value")
@@ -52,10 +61,7 @@ def run(args):
     if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
         return run_vehicle(args, overrides, stages)
     cfg = load_config(args.config, overrides)
-    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
-    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
-    plot = cfg.write_plot and not args.no_plot
-    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+    nc, png, plot = _outputs(args, cfg)
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     t = time.perf_counter()
@@ -135,10 +141,7 @@ def run_vehicle(args, overrides: dict, stages) -> int:
     from ..vehicle import simulate_vehicle
 
     cfg = load_vehicle_config(args.config, overrides)
-    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
-    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
-    plot = cfg.write_plot and not args.no_plot
-    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+    nc, png, plot = _outputs(args, cfg)
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     tic = time.perf_counter()
