@@ -20,8 +20,7 @@ from .._vec import quat_columns
 from .car import Vehicle
 from .control import sensors
 from .dynamics import vector_field
-from .simulate import _finite, _initial_array, _prepare
-from .dynamics import state_size
+from .simulate import _finite, _prepare, initial_array
 
 
 class Stop(NamedTuple):
@@ -122,6 +121,6 @@ def stop(
     _prepare(model, [0.0, t1], rtol, atol, max_steps, None)
     if not v_stop > 0:
         raise ValueError(f"stop: v_stop = {v_stop} violates v_stop > 0")
-    y0 = _initial_array(model, state0, state_size(model))
+    y0 = initial_array(model, state0)
     f = lambda x: jnp.asarray(x, dtype=float)
     return _stop(model, y0, f(0.0), f(t1), f(v_stop), f(rtol), f(atol), int(n_save), int(max_steps))
