@@ -15,6 +15,7 @@ _API = {
     "road": ("AbstractRoad", "BumpRoad", "FlatRoad", "HeightMapRoad", "InclinedRoad", "OscillatingRoad",
              "SplitMuRoad"),
     "rolling": ("RollingTrajectory", "RollingWheel", "simulate_rolling"),
+    "runtime": ("cpu_runtime", "use_fast_cpu_runtime"),
     "status": ("Status",),
     "trajectory": ("Trajectory",),
     "simulate": ("simulate", "simulate_batch"),

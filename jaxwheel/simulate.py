@@ -12,6 +12,7 @@ import numpy as np
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
 from .solver import AUTO_STIFF_STEPS, STIFF_SOLVER, check_solver, resolve_solver
+from .runtime import note_if_slow
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -226,11 +227,14 @@ def _broadcast(tree, batch):
 
 
 def require_x64():
+    """RuntimeError unless float64 is on; and a one-time `RuntimeNote` when CPU solves run on
+    XLA's slow thunk runtime (every solve entry point calls this first)."""
     if not jax.config.jax_enable_x64:
         raise RuntimeError(
             "jaxwheel needs float64: call jax.config.update('jax_enable_x64', True) "
             "(or set JAX_ENABLE_X64=1) before creating arrays"
         )
+    note_if_slow(jax.default_backend())
 
 
 def check_solve_args(ts, rtol, atol, max_steps):

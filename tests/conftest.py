@@ -1,6 +1,12 @@
 import os
 
-import jax
+from jaxwheel.runtime import use_fast_cpu_runtime
+
+# The suite runs on XLA:CPU's fast (legacy) runtime where this jaxlib has it (set before JAX
+# starts; a runtime named in the caller's XLA_FLAGS wins). On jaxlib >= 0.7.2 it is a no-op.
+use_fast_cpu_runtime()
+
+import jax  # noqa: E402
 
 # In-process CLI tests must not write the user's compilation cache (the subprocess tests of
 # tests/test_cli_compile.py give the command its own cache directory).

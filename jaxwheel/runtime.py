@@ -1,0 +1,143 @@
+"""XLA:CPU's runtime: which one runs, and the opt-in to the fast one.
+
+Since jaxlib 0.4.32 XLA:CPU runs a compiled program on its *thunk* runtime, which
+dispatches every kernel of a loop body on its own. A diffrax step of the wheel is a
+few dozen small kernels, so the dispatch, not the arithmetic, sets its cost (about
+11-15 us a Tsit5 step against numba's 1 us). The *legacy* runtime compiles the whole
+while loop into one function and is 3-12x faster on this project's solves and
+gradients (docs/performance.md). Its switch, `--xla_cpu_use_thunk_runtime=false`,
+works up to jax 0.6.2 and is ignored from 0.7.2 on (jax issues 40150, 30554).
+
+The switch is an XLA flag: it must be in `XLA_FLAGS` before JAX starts its CPU
+backend, and it holds for the whole process. The `jaxwheel` command sets it; a
+Python program opts in with `use_fast_cpu_runtime()` (or sets `XLA_FLAGS` itself).
+Importing jaxwheel never sets it: the legacy runtime has no CPU collectives, which
+other code in the same process may need (a sharded computation whose loop needs an
+all-reduce aborts with "Legacy XLA:CPU runtime does not support collective
+execution").
+
+Nothing here imports JAX: the command line calls it before JAX starts.
+"""
+
+import importlib.metadata
+import os
+import re
+import sys
+import warnings
+
+LEGACY_FLAG = "--xla_cpu_use_thunk_runtime=false"
+"""The XLA flag that selects the legacy (whole-loop) CPU runtime."""
+
+LAST_LEGACY_JAXLIB = (0, 7, 1)
+"""The newest jaxlib release that honours `LEGACY_FLAG` (0.7.2 ignores it with a warning)."""
+
+OPT_IN = "jaxwheel.use_fast_cpu_runtime()"
+"""The line a Python program runs, before its first JAX computation, to take the fast runtime."""
+
+_FLAG_RE = re.compile(r"--xla_cpu_use_thunk_runtime(?:=(\S*))?")
+
+
+class RuntimeNote(UserWarning):
+    """A solve ran on XLA:CPU's slow (thunk) runtime; the message says how to take the fast one."""
+
+
+def _version(text: str) -> tuple[int, ...]:
+    parts = []
+    for piece in text.split(".")[:3]:
+        digits = re.match(r"\d+", piece)
+        parts.append(int(digits.group()) if digits else 0)
+    return tuple(parts)
+
+
+def jaxlib_version() -> tuple[int, ...] | None:
+    """The installed jaxlib's version (from package metadata: JAX is not imported), or None."""
+    try:
+        return _version(importlib.metadata.version("jaxlib"))
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def legacy_supported() -> bool:
+    """Whether the installed jaxlib still has the legacy CPU runtime."""
+    v = jaxlib_version()
+    return v is not None and v <= LAST_LEGACY_JAXLIB
+
+
+def _flag_in(xla_flags: str) -> bool | None:
+    """The last value of --xla_cpu_use_thunk_runtime in an XLA_FLAGS string (None: not named)."""
+    found = _FLAG_RE.findall(xla_flags)
+    if not found:
+        return None
+    return found[-1].lower() not in ("false", "0")
+
+
+def _backend_started() -> bool:
+    """Whether JAX has started a backend in this process (then XLA_FLAGS is read already)."""
+    if "jax" not in sys.modules:
+        return False
+    try:
+        from jax._src import xla_bridge
+    except ImportError:  # pragma: no cover - a JAX without this module: assume the worst
+        return True
+    return bool(getattr(xla_bridge, "_backends", {}))
+
+
+def cpu_runtime() -> str:
+    """"legacy" or "thunk": the XLA:CPU runtime that programs compiled in this process run on.
+
+    Read from `XLA_FLAGS` and the jaxlib version (XLA reads its flags once, when the
+    backend starts, so a change made after that does not count; see `use_fast_cpu_runtime`).
+    """
+    use_thunk = _flag_in(os.environ.get("XLA_FLAGS", ""))
+    return "legacy" if use_thunk is False and legacy_supported() else "thunk"
+
+
+def use_fast_cpu_runtime(*, force: bool = False) -> str:
+    """Run this process's CPU programs on XLA's legacy runtime, where this jaxlib has it.
+
+    Call it before the first JAX computation (importing jax is fine; creating an array
+    is not): it adds `--xla_cpu_use_thunk_runtime=false` to `XLA_FLAGS`. A flag the user
+    set in `XLA_FLAGS` wins unless `force`. On jaxlib 0.7.2 and newer, which lack the
+    legacy runtime, it changes nothing. Calling it again is harmless.
+
+    **Returns:** the runtime now in force, "legacy" or "thunk" (see `cpu_runtime`).
+
+    **Raises:** `RuntimeError` if JAX's backend has already started without the flag:
+    XLA would silently ignore it.
+    """
+    if not legacy_supported():
+        return "thunk"
+    flags = os.environ.get("XLA_FLAGS", "")
+    named = _flag_in(flags)
+    if named is False or (named is True and not force):
+        return cpu_runtime()
+    if _backend_started():
+        raise RuntimeError(
+            f"{OPT_IN}: JAX has already started its CPU backend, which read XLA_FLAGS then; "
+            "call it before the first JAX computation (right after the imports)"
+        )
+    os.environ["XLA_FLAGS"] = (_FLAG_RE.sub("", flags).strip() + " " + LEGACY_FLAG).strip()
+    return cpu_runtime()
+
+
+_noted = False
+
+
+def note_if_slow(platform: str) -> None:
+    """Warn once per process (`RuntimeNote`) when a CPU solve runs on the thunk runtime."""
+    global _noted
+    if _noted or platform != "cpu" or cpu_runtime() == "legacy":
+        return
+    _noted = True
+    if legacy_supported():
+        how = (f"call {OPT_IN} before the first JAX computation (or set "
+               f"XLA_FLAGS={LEGACY_FLAG}) for 3-12x faster solves")
+    else:
+        v = ".".join(map(str, jaxlib_version() or ()))
+        how = (f"this jaxlib ({v}) has no faster runtime; the pinned stack "
+               "(pip install 'jaxwheel[cpu]') has it, 3-12x faster")
+    # point at the caller's line, outside jaxwheel
+    here, level, frame = os.path.dirname(__file__), 2, sys._getframe(1)
+    while frame is not None and frame.f_code.co_filename.startswith(here):
+        level, frame = level + 1, frame.f_back
+    warnings.warn(f"jaxwheel: solving on XLA:CPU's thunk runtime: {how}", RuntimeNote, stacklevel=level)
