@@ -6,6 +6,7 @@ element of a batch) the same table gives a boolean that marks the trajectory as
 `Status.invalid_parameters` instead of letting NaNs through.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -42,10 +43,18 @@ CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1, "heights": 2}
 """Fields whose unbatched value is a vector; every other field is a scalar."""
 
 
+_NAMES: dict = {}
+"""Leaf field names by tree structure (flattening with paths is slow; this runs before every solve)."""
+
+
 def field_names(tree) -> list[tuple[str, object]]:
     """(field name, leaf) pairs of a module pytree's array leaves (the name is the leaf's own field)."""
-    flat, _ = jax.tree_util.tree_flatten_with_path(tree)
-    return [(getattr(path[-1], "name", str(path[-1])), leaf) for path, leaf in flat]
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    names = _NAMES.get(treedef)
+    if names is None:
+        paths = jax.tree_util.tree_flatten_with_path(tree)[0]
+        names = _NAMES[treedef] = tuple(getattr(path[-1], "name", str(path[-1])) for path, _ in paths)
+    return list(zip(names, leaves))
 
 
 def is_concrete(x) -> bool:
@@ -64,21 +73,29 @@ def check_concrete(owner: str, module, bounds: tuple[Bound, ...], *, scalar_only
     field's own shape) or traced value are skipped: those are checked per
     element inside the solve.
     """
+    # Each value is read once; a 0-d one becomes a Python float, so that the common
+    # all-scalar wheel is checked with float comparisons, not NumPy calls (this runs
+    # before every `simulate`).
+    values = {}
     for name in dict.fromkeys(f for b in bounds for f in b.fields):
         value = getattr(module, name)
-        if is_concrete(value) and not np.all(np.isfinite(np.asarray(value))):
-            raise ValueError(f"{owner}.{name} = {_fmt(value)}: must be finite")
-    for bound in bounds:
-        values = [getattr(module, f) for f in bound.fields]
-        if not all(is_concrete(v) for v in values):
+        if not is_concrete(value):
             continue
-        arrays = [np.asarray(v, dtype=np.float64) for v in values]
+        a = np.asarray(value, dtype=np.float64)
+        a = a.item() if a.ndim == 0 else a
+        if not (math.isfinite(a) if isinstance(a, float) else np.all(np.isfinite(a))):
+            raise ValueError(f"{owner}.{name} = {_fmt(value)}: must be finite")
+        values[name] = a
+    for bound in bounds:
+        if not all(f in values for f in bound.fields):
+            continue
+        arrays = [values[f] for f in bound.fields]
         if scalar_only and any(
-            a.ndim > CORE_NDIM.get(f, 0) for f, a in zip(bound.fields, arrays)
+            np.ndim(a) > CORE_NDIM.get(f, 0) for f, a in zip(bound.fields, arrays)
         ):
             continue
-        ok = np.asarray(bound.test(np, *arrays))
-        if not np.all(ok):
+        ok = bound.test(np, *arrays)
+        if not (ok is True or np.all(ok)):
             shown = ", ".join(f"{f} = {_fmt(a)}" for f, a in zip(bound.fields, arrays))
             raise ValueError(f"{owner}: {shown} violates {bound.allowed}")
 

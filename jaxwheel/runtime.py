@@ -19,6 +19,7 @@ execution").
 Nothing here imports JAX: the command line calls it before JAX starts.
 """
 
+import functools
 import importlib.metadata
 import os
 import re
@@ -49,6 +50,7 @@ def _version(text: str) -> tuple[int, ...]:
     return tuple(parts)
 
 
+@functools.cache
 def jaxlib_version() -> tuple[int, ...] | None:
     """The installed jaxlib's version (from package metadata: JAX is not imported), or None."""
     try:

@@ -13,6 +13,7 @@ from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
 from .solver import AUTO_STIFF_STEPS, STIFF_SOLVER, check_solver, resolve_solver
 from .runtime import note_if_slow
+from ._packed import jitted_call, packed_call
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, field_names, is_concrete
@@ -177,9 +178,24 @@ def solve_one(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, outputs=
     return dict(observe_states(solved, ts, outputs), **{k: solved[k] for k in _STATS})
 
 
-def _map_batch(fn, args, batch, batch_size):
+ENGINES = ("map", "vmap")
+"""How a batch is solved inside one compiled program: "map" solves its elements one after
+another (`jax.lax.map`), each with its own step count; "vmap" solves them in lockstep (one
+batched while loop, which runs until the slowest element is done and pays the batched
+bookkeeping on every step). On a CPU one solve per element per core is the faster engine
+(docs/performance.md); on a GPU lockstep is."""
+
+
+def default_engine() -> str:
+    """The engine for concrete batches on the default backend: "map" on a CPU, else "vmap"."""
+    return "map" if jax.default_backend() == "cpu" else "vmap"
+
+
+def _map_batch(fn, args, batch, batch_size, engine="vmap"):
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn(args)
+    elif engine == "map":
+        out = jax.lax.map(fn, args)
     elif batch_size is None or math.prod(batch) <= batch_size:
         out = jax.vmap(fn)(args)
     else:
@@ -189,15 +205,19 @@ def _map_batch(fn, args, batch, batch_size):
 
 @eqx.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)  # counts traces (eqx.debug.get_num_traces): tests check reuse
-def batched_solve(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, adjoint):
+def batched_solve(wheel, state0, ts, rtol, atol, *, max_steps, solver, batch_size, batch, adjoint, engine):
     """`solve_states` over a flat batch (or, with batch == (), one element), reshaped to `batch`."""
     fn = lambda ws: solve_states(*ws, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
-    return _map_batch(fn, (wheel, state0), batch, batch_size)
+    return _map_batch(fn, (wheel, state0), batch, batch_size, engine)
 
 
 @eqx.filter_jit
 def batched_observe(solved, ts, *, batch_size, batch, outputs):
-    """`observe_states` over the (reshaped) result of `batched_solve`, as a Trajectory."""
+    """`observe_states` over the (reshaped) result of `batched_solve`, as a Trajectory.
+
+    A program of its own, apart from the solve's: XLA then compiles the solve the same
+    whichever `outputs` are kept, so every variable is bitwise the same in either case.
+    """
     flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch):]) if batch else v, solved)
     obs = _map_batch(lambda s: observe_states(s, ts, outputs), flat, batch, batch_size)
     return Trajectory(ts=ts, **obs, **{k: solved[k] for k in _STATS})
@@ -282,6 +302,7 @@ def simulate_batch(
     adjoint: diffrax.AbstractAdjoint = diffrax.RecursiveCheckpointAdjoint(),
     workers: int | None = None,
     sort: bool = True,
+    engine: str | None = None,
 ) -> Trajectory:
     """Simulate many wheels at once.
 
@@ -318,6 +339,11 @@ def simulate_batch(
       devices if there are several, else the usable cores.
     - `sort`: order a concrete batch's groups by `batching.expected_cost` (elements
       of similar cost finish together); the results come back in input order.
+    - `engine`: how a group of a concrete batch is solved (`ENGINES`): "map", one
+      solve per element after another on each core, each with its own step count;
+      "vmap", the group in lockstep. None: "map" on a CPU, "vmap" on a GPU
+      (`default_engine`). A batch traced by the caller's jit, grad or vmap is always
+      vmapped. Both give the same trajectories (on a CPU bitwise, tests/test_simulate.py).
 
     **Returns:**
 
@@ -336,6 +362,8 @@ def simulate_batch(
             raise ValueError(f"outputs: unknown variable(s) {unknown}; choose from {', '.join(OUTPUTS)}")
     if workers is not None and not (isinstance(workers, int) and workers > 0):
         raise ValueError(f"workers = {workers!r}: must be a positive integer or None")
+    if engine is not None and engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}: must be None or one of {', '.join(map(repr, ENGINES))}")
     check_solver(solver)
     batch = tuple(_batch_shape(wheel, state0))
     if batch == ():
@@ -352,7 +380,7 @@ def simulate_batch(
                 solver = STIFF_SOLVER if np.all(stiff) else None
             else:
                 kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size, outputs=outputs,
-                              adjoint=adjoint, workers=workers, sort=sort)
+                              adjoint=adjoint, workers=workers, sort=sort, engine=engine)
                 take = lambda tree, idx: jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[idx], tree)
                 parts = {}
                 for flag, sv in ((True, STIFF_SOLVER), (False, None)):
@@ -361,25 +389,30 @@ def simulate_batch(
                 return _interleave(parts, batch, ts)
     else:
         solver = resolve_solver(solver)
-    ts_j = jnp.asarray(ts)
+
+    engine = engine or (default_engine() if concrete else "vmap")
 
     def solve(w, s, group):
-        solved = batched_solve(
-            w, s, ts_j, jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-            max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint,
-        )
-        return batched_observe(solved, ts_j, batch_size=batch_size, batch=group, outputs=outputs)
+        static = dict(max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint,
+                      engine=engine)
+        args = (w, s, ts, np.float64(rtol) if concrete else rtol, np.float64(atol) if concrete else atol)
+        solved = packed_call(batched_solve, args, static)
+        return jitted_call(batched_observe, (solved, jnp.asarray(ts)),
+                           dict(batch_size=batch_size, batch=group, outputs=outputs))
     n = math.prod(batch)
-    if batch == () or batch_size is None or n <= batch_size or not concrete:
+    workers = default_workers() if workers is None else workers
+    group_size = n if batch_size is None else batch_size
+    if engine == "map":  # every core gets work, however small the batch
+        group_size = min(group_size, -(-n // workers))
+    if batch == () or group_size >= n or not concrete:
         return solve(wheel_b, state_b, batch)
     cost = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) if sort else None
 
     def solve_group(w, s):
-        tr = solve(w, s, (batch_size,))
+        tr = solve(w, s, (group_size,))
         return {f.name: getattr(tr, f.name) for f in dataclasses.fields(tr) if f.name != "ts" and getattr(tr, f.name) is not None}
 
-    out = run_groups(solve_group, (wheel_b, state_b), n, cost, group_size=batch_size,
-                     workers=default_workers() if workers is None else workers)
+    out = run_groups(solve_group, (wheel_b, state_b), n, cost, group_size=group_size, workers=workers)
     return Trajectory(ts=jnp.asarray(ts), **{k: jnp.asarray(v.reshape(batch + v.shape[1:])) for k, v in out.items()})
 
 
