@@ -349,6 +349,13 @@ def simulate_batch(
 
     A `Trajectory` with arrays of shape (*batch, times, ...).
     """
+    return _simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
+                           solver=solver, outputs=outputs, adjoint=adjoint, workers=workers, sort=sort, engine=engine)
+
+
+def _simulate_batch(wheel, state0, ts, *, rtol, atol, max_steps, batch_size, solver, outputs, adjoint, workers, sort,
+                    engine, batch=None) -> Trajectory:
+    """`simulate_batch`; `batch`: the batch shape when the caller has it already."""
     require_x64()
     ts = check_solve_args(ts, rtol, atol, max_steps)
     if batch_size is not None and not (isinstance(batch_size, int) and batch_size > 0):
@@ -365,7 +372,7 @@ def simulate_batch(
     if engine is not None and engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}: must be None or one of {', '.join(map(repr, ENGINES))}")
     check_solver(solver)
-    batch = tuple(_batch_shape(wheel, state0))
+    batch = tuple(_batch_shape(wheel, state0)) if batch is None else batch
     if batch == ():
         wheel_b, state_b = wheel, state0
     else:
@@ -385,7 +392,7 @@ def simulate_batch(
                 parts = {}
                 for flag, sv in ((True, STIFF_SOLVER), (False, None)):
                     idx = np.flatnonzero(stiff == flag)
-                    parts[flag] = (idx, simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=sv, **kwargs))
+                    parts[flag] = (idx, _simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=sv, **kwargs))
                 return _interleave(parts, batch, ts)
     else:
         solver = resolve_solver(solver)
@@ -440,5 +447,6 @@ def simulate(
             raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():
         raise ValueError("simulate: batched parameters or states; use simulate_batch")
-    return simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, solver=solver, outputs=outputs,
-                          adjoint=adjoint)
+    return _simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=DEFAULT_GROUP_SIZE,
+                           solver=solver, outputs=outputs, adjoint=adjoint, workers=None, sort=True, engine=None,
+                           batch=())

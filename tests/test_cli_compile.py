@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from jaxwheel.runtime import legacy_supported
+
 from conftest import N_SAVE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,8 +46,8 @@ def run(args, cwd, env):
 
 @pytest.fixture
 def env(tmp_path):
-    # a user with an empty cache directory; nothing set for equinox or JAX
-    e = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAXWHEEL_COMPILATION_CACHE")}
+    # a user with an empty cache directory; nothing set for equinox, JAX or XLA
+    e = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAXWHEEL_COMPILATION_CACHE", "XLA_FLAGS")}
     e["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
     return e
 
@@ -64,6 +66,9 @@ def test_second_process_loads_the_solver_from_the_default_cache(tmp_path, env):
     hits, stored = cache_counts(first.stdout)
     assert hits == 0 and stored >= 2  # the solve and the observables at least
     assert "note" not in first.stderr  # no warning that the cache cannot store the programs
+    # the command took XLA:CPU's fast runtime by itself, where this jaxlib has it
+    runtime = "legacy" if legacy_supported() else "thunk"
+    assert re.search(rf"runtime\s+jax \S+, XLA:CPU {runtime} runtime", first.stdout), first.stdout
     assert any((tmp_path / "xdg" / "jaxwheel" / "xla").iterdir())  # the user cache directory
     second = run(["simulate", str(cfg), "--output-dir", str(tmp_path / "out")], tmp_path, env)
     assert second.returncode == 0, second.stderr
@@ -76,9 +81,12 @@ def test_second_process_loads_the_solver_from_the_default_cache(tmp_path, env):
 def test_no_compilation_cache_writes_nothing(tmp_path, env):
     cfg = tmp_path / "launch.toml"
     cfg.write_text(CONFIG)
-    res = run(["simulate", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-compilation-cache"], tmp_path, env)
+    # and a runtime named in the user's XLA_FLAGS wins over the command's choice
+    res = run(["simulate", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-compilation-cache"], tmp_path,
+              dict(env, XLA_FLAGS="--xla_cpu_use_thunk_runtime=true"))
     assert res.returncode == 0, res.stderr
     assert "compile cache" not in res.stdout
+    assert re.search(r"runtime\s+jax \S+, XLA:CPU thunk runtime", res.stdout), res.stdout
     assert not (tmp_path / "xdg" / "jaxwheel").exists()
 
 

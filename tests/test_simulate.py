@@ -291,3 +291,24 @@ def test_implicit_solver_option_agrees_on_slow_rolling():
     # the end state is the rolling limit of conservation of angular momentum about the contact
     v_end = (M_ * R_ * 0.2 + IA_ * 0.2 / R_ * 0.9) / (M_ * R_ + IA_ / R_)
     np.testing.assert_allclose(float(implicit.v_0[-1, 0]), v_end, rtol=1e-6)
+
+
+def test_both_batch_engines_take_the_same_steps_and_agree_to_roundoff(reference_wheel):
+    """"map" (one solve per element, the CPU default) and "vmap" (lockstep) integrate the same
+    equations with the same controller: the same steps, statuses and, to round-off, states.
+    They are not bitwise equal: XLA compiles a lockstep batch into vectorised kernels,
+    which round differently from the scalar ones of one element (seen: 1e-13 m in x)."""
+    rng = np.random.default_rng(0)
+    mu_A = rng.uniform(0.7, 1.1, 6)
+    wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S), reference_wheel, (mu_A, 0.7 * mu_A))
+    s0 = jw.initial_state(reference_wheel, der_angles=(0, 25, 0.1), x=0.2, z=0.2, vx=rng.uniform(-2, 2, 6))
+    by_map = jw.simulate_batch(wheel, s0, grid(1.0), engine="map", workers=2)
+    by_vmap = jw.simulate_batch(wheel, s0, grid(1.0), engine="vmap")
+    np.testing.assert_array_equal(by_map.num_steps, by_vmap.num_steps)
+    np.testing.assert_array_equal(by_map.status, by_vmap.status)
+    np.testing.assert_array_equal(by_map.status, 0)
+    for name in ("x", "z", "v_0", "w_0", "e_axis_0", "f_n"):
+        a, b = np.asarray(getattr(by_map, name)), np.asarray(getattr(by_vmap, name))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.max(np.abs(b)))
+    with pytest.raises(ValueError, match="engine = 'lockstep': must be None or one of 'map', 'vmap'"):
+        jw.simulate_batch(wheel, s0, grid(1.0), engine="lockstep")

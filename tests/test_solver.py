@@ -152,3 +152,27 @@ def test_batched_default_solver_equals_single_runs(reference_wheel):
         assert int(trs.num_accepted_steps[i]) == int(one.num_accepted_steps)
         for var in ("x", "z", "w_roll", "f_n"):
             assert rel(getattr(trs, var)[i], getattr(one, var)) < 1e-12, var
+
+
+@pytest.mark.parametrize("scenario", ["launch", "slow_roll"])
+def test_the_stiff_solver_finishes_in_few_steps_and_agrees_with_tsit5(scenario):
+    """Kvaerno5 ("stiff"), with the linear solver and root finder of the installed lineax and
+    optimistix, solves the sliding launch (2 s) and a slow, nearly rolling run (20 s, where
+    Tsit5 needs thousands of steps at its stability limit) in a few hundred steps to the same
+    final state. On jax 0.6.2 with equinox 0.12.2, lineax 0.1.0 and optimistix 0.1.0 both ran
+    into max_steps with NaN states; this is the test that would have caught it."""
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    if scenario == "launch":
+        s0, t1 = jw.initial_state(wheel, vx=5.0), 2.0
+    else:
+        s0, t1 = jw.initial_state(wheel, vx=0.2, der_angles=(0.0, -0.2 / 0.3 * 0.9, 0.0)), 20.0
+    tol = dict(rtol=1e-8, atol=1e-10)
+    stiff = jw.simulate(wheel, s0, grid(t1), solver="stiff", outputs=("x", "w_roll"), **tol)
+    explicit = jw.simulate(wheel, s0, grid(t1), outputs=("x", "w_roll"), **tol)
+    assert int(stiff.status) == int(explicit.status) == jw.Status.success
+    assert int(stiff.num_steps) < 1000
+    assert np.all(np.isfinite(np.asarray(stiff.x)))
+    np.testing.assert_allclose(stiff.x, explicit.x, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(stiff.w_roll, explicit.w_roll, rtol=0, atol=1e-5 * np.max(np.abs(explicit.w_roll)))
+    if scenario == "slow_roll":  # the point of the stiff solver: far fewer steps where rolling is stiff
+        assert int(stiff.num_steps) < int(explicit.num_steps) / 5

@@ -82,6 +82,17 @@ def setup_jax(cache_dir, enabled: bool = True):
     jax.monitoring.register_event_listener(count)
 
 
+def runtime_line() -> str:
+    """The summary line naming the JAX version and XLA:CPU runtime the command ran on."""
+    import jax
+
+    from ..runtime import cpu_runtime
+
+    if jax.default_backend() != "cpu":
+        return f"  runtime         jax {jax.__version__} on {jax.default_backend()}"
+    return f"  runtime         jax {jax.__version__}, XLA:CPU {cpu_runtime()} runtime"
+
+
 def cache_line() -> str | None:
     """The summary line on the compilation cache, or None when it is off."""
     hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]

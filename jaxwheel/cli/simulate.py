@@ -4,7 +4,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import Stages, add_cache_options, cache_line, check_outputs, parse_assignments, setup_jax
+from .common import Stages, add_cache_options, cache_line, runtime_line, check_outputs, parse_assignments, setup_jax
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -93,6 +93,7 @@ def run(args):
     print(f"  status          {traj.messages()[0]}")
     print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
           f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    print(runtime_line())
     if cache_line():
         print(cache_line())
     print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")

@@ -1,0 +1,77 @@
+"""XLA:CPU's runtime: the opt-in, the one-time note, and what the command line takes.
+
+Each case runs in a fresh process: XLA reads its flags once, when JAX's backend starts.
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+import jaxwheel as jw
+from jaxwheel.runtime import LEGACY_FLAG, legacy_supported
+
+SOLVE = """
+import jax
+jax.config.update("jax_enable_x64", True)
+import numpy as np
+import jaxwheel as jw
+{before}
+wheel = jw.SlippingWheel()
+for vx in (1.0, 2.0):  # two solves: the note comes once
+    jw.simulate(wheel, jw.initial_state(wheel, vx=vx), np.linspace(0.0, 0.1, 11))
+print("runtime", jw.cpu_runtime())
+"""
+
+
+def python(code, xla_flags=None):
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    if xla_flags is not None:
+        env["XLA_FLAGS"] = xla_flags
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_the_suite_runs_on_the_fast_runtime_where_jaxlib_has_it():
+    assert jw.cpu_runtime() == ("legacy" if legacy_supported() else "thunk")
+
+
+def test_a_solve_on_the_thunk_runtime_notes_it_once_and_names_the_opt_in():
+    done = python(SOLVE.format(before=""))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("runtime thunk")
+    notes = [line for line in done.stderr.splitlines() if "RuntimeNote" in line]
+    assert len(notes) == 1, done.stderr
+    if legacy_supported():
+        assert "call jaxwheel.use_fast_cpu_runtime() before the first JAX computation" in notes[0]
+        assert LEGACY_FLAG in notes[0]
+    else:
+        assert "has no faster runtime" in notes[0]
+
+
+@pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy CPU runtime")
+def test_the_opt_in_before_the_first_computation_takes_the_legacy_runtime_silently():
+    done = python(SOLVE.format(before="print('took', jw.use_fast_cpu_runtime())"))
+    assert done.returncode == 0, done.stderr
+    assert "took legacy" in done.stdout and done.stdout.strip().endswith("runtime legacy")
+    assert "RuntimeNote" not in done.stderr
+
+
+@pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy CPU runtime")
+def test_the_opt_in_after_jax_started_is_a_clear_error():
+    done = python("import jax, jax.numpy as jnp, jaxwheel as jw\njnp.ones(2)\njw.use_fast_cpu_runtime()")
+    assert done.returncode == 1
+    assert "RuntimeError: jaxwheel.use_fast_cpu_runtime(): JAX has already started its CPU backend" in done.stderr
+
+
+def test_a_runtime_named_in_the_users_xla_flags_wins():
+    code = "import os, jaxwheel as jw\nprint(jw.use_fast_cpu_runtime(), os.environ['XLA_FLAGS'])"
+    done = python(code, xla_flags="--xla_cpu_use_thunk_runtime=true")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["thunk", "--xla_cpu_use_thunk_runtime=true"]
+
+
+def test_importing_jaxwheel_sets_no_flag():
+    done = python("import os, jaxwheel\njaxwheel.simulate\nprint(repr(os.environ.get('XLA_FLAGS')))")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "None"
