@@ -1,4 +1,4 @@
-"""Parameter bounds, checked twice from one table.
+"""Parameter bounds (the tables of `jaxwheel.bounds` and the modules), checked twice from one table.
 
 Outside jit (concrete values) a violated bound is a `ValueError` naming the
 parameter, its value and the allowed range. Inside jit (traced values, e.g. one
@@ -6,29 +6,13 @@ element of a batch) the same table gives a boolean that marks the trajectory as
 `Status.invalid_parameters` instead of letting NaNs through.
 """
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-
-@dataclass(frozen=True)
-class Bound:
-    """One rule: `test(xp, *values)` is true where the fields are admissible."""
-
-    fields: tuple[str, ...]
-    test: Callable
-    allowed: str
-
-
-def positive(name: str) -> Bound:
-    return Bound((name,), lambda xp, v: v > 0, f"{name} > 0")
-
-
-def nonnegative(name: str) -> Bound:
-    return Bound((name,), lambda xp, v: v >= 0, f"{name} >= 0")
+from .bounds import Bound as Bound  # noqa: F401  (the rule type, re-exported for the modules' tables)
+from .bounds import nonnegative as nonnegative  # noqa: F401
+from .bounds import positive as positive  # noqa: F401
 
 
 def as_real(value):

@@ -22,6 +22,7 @@ import textwrap
 
 import numpy as np
 
+from .config.toml import suggest as suggest  # one spelling-suggestion rule for configs and paths
 from .road import ROAD_TYPES
 from .torque import ConstantTorque
 from .wheel import BODY_BOUNDS, JOINT_BOUNDS, WORLD_BOUNDS, SlippingWheel, SlipWheelJoint, WheelBody
@@ -166,13 +167,6 @@ def unit(path: str) -> str:
 def fittable() -> tuple[str, ...]:
     """The paths a fit may identify."""
     return tuple(p for p, v in registry().items() if v.fittable)
-
-
-def suggest(name: str, allowed, n: int = 3) -> list[str]:
-    """The allowed names closest to a misspelt one (difflib), best first; case is ignored first."""
-    allowed = list(allowed)
-    same = [a for a in allowed if a.lower() == name.lower()]
-    return same or difflib.get_close_matches(name, allowed, n=n, cutoff=0.5)
 
 
 def unknown(name: str, allowed, *, what: str = "parameter", listing: str = "") -> str:

@@ -11,47 +11,13 @@ import numpy as np
 import equinox as eqx
 
 from ._types import Array, Float
-from ._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
+from ._validation import as_real as _real, check_concrete, traced_valid
+from .bounds import BODY_BOUNDS as BODY_BOUNDS
+from .bounds import JOINT_BOUNDS as JOINT_BOUNDS
+from .bounds import WORLD_BOUNDS as WORLD_BOUNDS
 from .road import AbstractRoad
 from .torque import AbstractTorque, ConstantTorque
 from .rotations import check_sequence
-
-
-JOINT_BOUNDS = (
-    positive("radius"),
-    positive("width"),
-    positive("c_z"),
-    nonnegative("d_z"),
-    positive("vAdhesion_min"),
-    Bound(
-        ("vAdhesion_min", "vSlide_min"),
-        lambda xp, a, s: s > a,
-        "0 < vAdhesion_min < vSlide_min",
-    ),
-    nonnegative("sAdhesion"),
-    Bound(("sAdhesion", "sSlide"), lambda xp, a, s: s > a, "0 <= sAdhesion < sSlide"),
-    nonnegative("mu_A"),
-    nonnegative("mu_S"),
-    positive("v_small"),
-    nonnegative("specular_coefficient"),
-    Bound(("color",), lambda xp, c: (c >= 0) & (c <= 1), "0 <= color <= 1 (RGBA)"),
-)
-
-BODY_BOUNDS = (
-    positive("m"),
-    positive("I_axis"),
-    positive("I_long"),
-    Bound(
-        ("I_axis", "I_long"),
-        lambda xp, ia, il: ia <= 2 * il,
-        "I_axis <= 2 * I_long (a rigid axisymmetric body)",
-    ),
-)
-
-WORLD_BOUNDS = (
-    nonnegative("g"),
-    Bound(("n",), lambda xp, n: xp.sum(n * n, axis=-1) > 0, "n != 0 (gravity direction)"),
-)
 
 
 class SlipWheelJoint(eqx.Module):

@@ -2,11 +2,13 @@
 stage lines on stderr, and setting JAX up in an entry point."""
 
 import contextlib
+import importlib
 import os
 import sys
 import tempfile
 import time
 import tomllib
+import types
 from pathlib import Path
 
 
@@ -82,6 +84,33 @@ def setup_jax(cache_dir, enabled: bool = True):
     jax.monitoring.register_event_listener(count)
 
 
+def start_jax(args, stages, *modules: str) -> None:
+    """JAX with float64 and the compilation cache, and the simulator's `modules` imported: the stage
+    line `starting JAX` (seconds: importing JAX, equinox and diffrax)."""
+    with stages("starting JAX"):
+        setup_jax(args.compilation_cache, not args.no_compilation_cache)
+        for module in modules:
+            importlib.import_module(module)
+    stages.mark()
+
+
+def cache_note() -> str:
+    """What the compilation cache did so far, for the end of a compiling stage's line ('' when it is off):
+    whether the programs were compiled or loaded."""
+    hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]
+    if hits == misses == 0:
+        return ""
+    if misses == 0:
+        return f"nothing compiled: {hits} compiled program(s) loaded from the cache"
+    return f"{misses} program(s) compiled and stored in the cache" + (f", {hits} loaded from it" if hits else "")
+
+
+def normal(path) -> Path:
+    """`path` as it is printed and used: normalised (`out/x.nc`, not `configs/../out/./x.nc`), still
+    relative when it was given relative (to the working directory)."""
+    return Path(os.path.normpath(path))
+
+
 def cache_line() -> str | None:
     """The summary line on the compilation cache, or None when it is off."""
     hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]
@@ -141,12 +170,28 @@ def _check_dir(d: Path, what: str, own: bool = True) -> None:
                 m.rmdir()
 
 
+def check_result(path, command: str) -> None:
+    """The input of `plot` or `render` exists and is not a config, checked before the plotting stack
+    is imported (a ValueError saying what to run instead)."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: no such file")
+    if path.suffix == ".toml":
+        from ..config import schema, toml
+
+        kind = schema.kind_of(toml.loads(toml.read(path), str(path)))
+        writer = schema.KIND_COMMAND[kind]
+        then = (f"jaxwheel {writer} {path} writes its own figures" if kind == "fit"
+                else f"run jaxwheel {writer} {path} to write one")
+        raise ValueError(f"{path} is a {kind} config, not a result: jaxwheel {command} reads a trajectory (.nc) "
+                         f"or a sweep store (.zarr); {then}")
+
+
 # ----------------------------------------------------------------------------- stage lines
 
 
 T_START = time.perf_counter()
-"""When the command line started (this module is imported as the process starts): the first
-stage line's time includes importing JAX."""
+"""When the command line started (this module is imported as the process starts)."""
 
 
 class Stages:
@@ -155,35 +200,44 @@ class Stages:
     `jaxwheel: solving ... 3.2 s`, the start as the phase begins, the time when it ends.
 
     A phase with its own output inside (a progress bar) passes `inner=True`: its start
-    and its end then get lines of their own. `quiet` prints nothing.
+    and its end then get lines of their own. What the phase turned out to be can be added to
+    its end line: `with stages("compiling and solving") as stage: ...; stage.note = "..."`
+    prints `... 3.2 s (NOTE)`. `quiet` prints nothing.
     """
 
     def __init__(self, quiet: bool = False):
         self.quiet = quiet
+        self.since = T_START
+        """Where the next `done` phase began: the command's start, or the last `mark`."""
+
+    def mark(self) -> None:
+        """The next `done` phase begins now (e.g. loading, after JAX has started)."""
+        self.since = time.perf_counter()
 
     def say(self, text: str) -> None:
         if not self.quiet:
             print(f"jaxwheel: {text}", file=sys.stderr, flush=True)
 
-    def done(self, what: str, since: float = T_START) -> None:
-        """The line of a phase that ended now and began at `since` (perf_counter), printed at its
-        end only: loading, whose errors must stay the only line a bad input prints."""
-        self.say(f"{what}: {time.perf_counter() - since:.1f} s")
+    def done(self, what: str, since: float | None = None) -> None:
+        """The line of a phase that ended now and began at `since` (perf_counter; default: the last
+        `mark`), printed at its end only: loading, whose errors must stay the only line a bad input prints."""
+        self.say(f"{what}: {time.perf_counter() - (self.since if since is None else since):.1f} s")
 
     @contextlib.contextmanager
     def __call__(self, what: str, inner: bool = False):
+        stage = types.SimpleNamespace(note="")
         if self.quiet:
-            yield
+            yield stage
             return
         print(f"jaxwheel: {what} ...", end="\n" if inner else "", file=sys.stderr, flush=True)
         t = time.perf_counter()
         try:
-            yield
+            yield stage
         except BaseException:
             if not inner:  # the error or interruption line starts on a line of its own
                 print(file=sys.stderr, flush=True)
             raise
-        took = f"{time.perf_counter() - t:.1f} s"
+        took = f"{time.perf_counter() - t:.1f} s" + (f" ({stage.note})" if stage.note else "")
         print(f"jaxwheel: {what}: {took}" if inner else f" {took}", file=sys.stderr, flush=True)
 
 

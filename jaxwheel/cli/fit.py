@@ -2,7 +2,8 @@
 
 import argparse
 
-from .common import Stages, add_cache_options, check_outputs, setup_jax
+from ..config import schema
+from .common import Stages, add_cache_options, check_outputs, start_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -30,8 +31,10 @@ def add_parser(sub):
 def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
-    setup_jax(args.compilation_cache, not args.no_compilation_cache)
+    schema.check(args.config, "fit")  # the config's sections and keys, before JAX starts
+    stages = Stages(args.quiet)
+    start_jax(args, stages, "jaxwheel.identify.report")
     from ..identify.report import main_fit
 
     return main_fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-                    stages=Stages(args.quiet), check_outputs=check_outputs)
+                    stages=stages, check_outputs=check_outputs)

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from .common import check_outputs, parse_assignments
+from .common import Stages, check_outputs, check_result, normal, parse_assignments
 
 SWEEP_HELP = """\
 Sweeps: the cases of a sweep store lie along one flat `case` dimension; the plot regrids
@@ -76,18 +76,22 @@ def viz_module():
 
 
 def run(args):
+    stages = Stages(args.quiet)
     reduce, reduce_dims = parse_reduce(args.reduce)
-    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".png")
+    select = parse_assignments(args.select, "--select", "NAME=VALUE")
+    out = normal(args.output) if args.output else normal(Path(args.trajectory).with_suffix(".png"))
     check_outputs(files=[out])  # before the data is read
+    check_result(args.trajectory, "plot")  # before matplotlib and xarray are imported
     viz = viz_module()
     from ..storage.atomic import atomic_path
 
     # a sweep figure of one variable reads only that variable (a sweep store may hold trajectories)
     only = [args.var] if args.var and args.kind in ("auto", "sweep") else None
     notes = []
-    ds = viz.load_result(args.trajectory, parse_assignments(args.select, "--select", "NAME=VALUE"), variables=only,
-                         notes=notes)
-    with atomic_path(out) as tmp:
+    stages.mark()
+    ds = viz.load_result(args.trajectory, select, variables=only, notes=notes)
+    stages.done(f"read {args.trajectory}")  # printed at its end: a bad --select stays the only line
+    with stages(f"plotting {out}"), atomic_path(out) as tmp:
         viz.plot(ds, tmp, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=reduce, reduce_dims=reduce_dims,
                  title=args.title, source=args.trajectory, notes=notes)
     for note in notes:

@@ -5,7 +5,7 @@ import json
 import time
 from pathlib import Path
 
-from .common import check_outputs, parse_assignments
+from .common import check_outputs, check_result, normal, parse_assignments
 from .plot import viz_module
 
 
@@ -46,12 +46,13 @@ def _size(text):
 
 
 def run(args):
-    out = Path(args.output) if args.output else Path(args.trajectory).with_suffix(".mp4")
+    out = normal(args.output) if args.output else normal(Path(args.trajectory).with_suffix(".mp4"))
     suffix = out.suffix.lower()
     # the output is checked before the data is read
     if suffix not in (".html", ".mp4", ".gif", ".png"):
         raise ValueError(f"{out}: output must end in .mp4, .gif, .png (one frame) or .html (interactive)")
     check_outputs(files=[out])
+    check_result(args.trajectory, "render")  # before the drawing code is imported
     viz = viz_module()
     from ..storage.atomic import atomic_path
 
@@ -59,19 +60,37 @@ def run(args):
     if "x" in ds.variables and not viz.is_trajectory(ds):
         raise ValueError(f"{args.trajectory}: {how_to_pick(ds, viz.select_members)}")
     t = time.perf_counter()
+    notes = []
     with atomic_path(out) as tmp:
         if suffix == ".html":
+            if args.t0 is not None or args.t1 is not None:
+                notes.append("  note: --t0 and --t1 do not apply to .html (the viewer shows the whole run, "
+                             "with a time slider)")
             viz.write_html(ds, tmp, size=args.size, speed=args.speed)
         else:
+            scene = viz.scene_of(ds, forces=not args.no_forces)
+            notes += clipped(args.t0, args.t1, scene.t0, scene.t1)
             try:
-                viz.render_animation(ds, tmp, fps=args.fps, speed=args.speed, size=args.size,
+                viz.render_animation(scene, tmp, fps=args.fps, speed=args.speed, size=args.size,
                                      forces=not args.no_forces, t_range=(args.t0, args.t1),
                                      camera=args.camera, supersample=args.supersample,
                                      progress=not args.quiet)
             except ImportError as e:
                 raise ValueError(str(e)) from None
+    for note in notes:
+        print(note)
     print(f"wrote {out} in {time.perf_counter() - t:.1f} s")
     return 0
+
+
+def clipped(t0, t1, start: float, end: float) -> list[str]:
+    """Notes for a --t0/--t1 window that reaches past the trajectory (it is clipped to it)."""
+    notes = []
+    if t0 is not None and t0 < start:
+        notes.append(f"  note: --t0 {t0:g} is before the trajectory's start: rendered from t = {start:g} s")
+    if t1 is not None and t1 > end:
+        notes.append(f"  note: --t1 {t1:g} is past the trajectory's end: rendered up to t = {end:g} s")
+    return notes
 
 
 def how_to_pick(ds, select_members=None) -> str:

@@ -4,7 +4,9 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import Stages, add_cache_options, cache_line, check_outputs, parse_assignments, setup_jax
+from ..config import schema
+from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,
+                     start_jax)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -34,12 +36,15 @@ def add_parser(sub):
     s.set_defaults(func=run)
 
 
-def _outputs(args, cfg):
-    """(.nc, .png, whether to plot) of a wheel or vehicle config, checked writable before any work."""
-    out_dir = Path(args.output_dir) if args.output_dir else cfg.output_directory
-    nc, png = out_dir / f"{cfg.output_name}.nc", out_dir / f"{cfg.output_name}.png"
-    plot = cfg.write_plot and not args.no_plot
-    check_outputs(files=[nc] * cfg.write_trajectory + [png] * plot, dirs=[out_dir])
+def _outputs(args, checked):
+    """(.nc, .png, whether to plot) of a wheel or vehicle config ([output]; `--output-dir` instead of
+    its directory), relative to the working directory, checked writable before any work."""
+    out = checked.raw.get("output", {})
+    out_dir = normal(args.output_dir or out.get("directory", "out"))
+    name = out.get("name", "vehicle" if checked.kind == "vehicle" else "trajectory")
+    nc, png = out_dir / f"{name}.nc", out_dir / f"{name}.png"
+    plot = out.get("plot", True) and not args.no_plot
+    check_outputs(files=[nc] * out.get("trajectory", True) + [png] * plot, dirs=[out_dir])
     return nc, png, plot
 
 
@@ -48,27 +53,31 @@ def run(args):
     overrides = parse_assignments(args.set, "--set", "section.key=value")
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
-    setup_jax(args.compilation_cache, not args.no_compilation_cache)
+    # the config (sections, keys, values, overrides) and the outputs, before JAX starts
+    checked = schema.check(args.config, "simulate", overrides)
+    outputs = _outputs(args, checked)
+    start_jax(args, stages, "jaxwheel.vehicle" if checked.kind == "vehicle" else "jaxwheel.simulate")
+    if checked.kind == "vehicle":  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
+        return run_vehicle(args, overrides, stages, outputs)
     import jax
     import numpy as np
 
-    from ..config import is_vehicle_config, load_config
+    from ..config import load_config
     from ..simulate import simulate
     from ..storage.atomic import atomic_path
     from ..storage.netcdf import save_trajectory, to_dataset
     from ..sweep import metrics
 
-    if is_vehicle_config(args.config):  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
-        return run_vehicle(args, overrides, stages)
     cfg = load_config(args.config, overrides)
-    nc, png, plot = _outputs(args, cfg)
+    nc, png, plot = outputs
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     t = time.perf_counter()
-    with stages("compiling and solving (compiled programs come from the cache when it has them)"):
+    with stages("compiling and solving") as stage:
         traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
                         solver=cfg.solver())
         jax.block_until_ready(traj.x)
+        stage.note = cache_note()
     wall = time.perf_counter() - t
     with stages("summarising"):
         ok = np.asarray(traj.ts) <= float(traj.t_end)
@@ -130,8 +139,8 @@ def _toml(v) -> str:
     return repr(v)
 
 
-def run_vehicle(args, overrides: dict, stages) -> int:
-    """`jaxwheel simulate` of a vehicle config."""
+def run_vehicle(args, overrides: dict, stages, outputs) -> int:
+    """`jaxwheel simulate` of a vehicle config (`outputs`: what `_outputs` gave)."""
     import jax
 
     from ..config.vehicle import load_vehicle_config
@@ -141,13 +150,14 @@ def run_vehicle(args, overrides: dict, stages) -> int:
     from ..vehicle import simulate_vehicle
 
     cfg = load_vehicle_config(args.config, overrides)
-    nc, png, plot = _outputs(args, cfg)
+    nc, png, plot = outputs
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     tic = time.perf_counter()
-    with stages("compiling and solving (compiled programs come from the cache when it has them)"):
+    with stages("compiling and solving") as stage:
         traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
         jax.block_until_ready(traj.f_n)
+        stage.note = cache_note()
     wall = time.perf_counter() - tic
     names = cfg.model.wheel_names
     files = []
@@ -163,7 +173,10 @@ def run_vehicle(args, overrides: dict, stages) -> int:
     print(f"jaxwheel simulate {args.config} ({type(cfg.model).__name__})")
     for line in description_lines(cfg.description, overrides):
         print(line)
-    for line in vehicle_summary(traj, names, wall):
+    lines = vehicle_summary(traj, names, wall)
+    if cache_line():  # under the `simulated` line, as for a wheel
+        lines.insert(2, cache_line())
+    for line in lines:
         print(line)
     for f in files:
         print(f"  wrote           {f}")

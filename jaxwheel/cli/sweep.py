@@ -1,10 +1,12 @@
 """`jaxwheel sweep`: a parameter sweep into a zarr store (local, Dask, shards, merge)."""
 
 import argparse
+import dataclasses
 import os
 from pathlib import Path
 
-from .common import Stages, add_cache_options, check_outputs, setup_jax
+from ..config import schema
+from .common import Stages, add_cache_options, check_outputs, normal, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -30,7 +32,10 @@ def add_parser(sub):
     sw.add_argument("--overwrite", action="store_true", help="replace an existing store")
     sw.add_argument("--output-dir", help="write the store here instead of [outputs] directory")
     sw.add_argument("--devices", type=int, metavar="N", help="XLA CPU devices, one thread each (default: all cores)")
-    sw.add_argument("--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size")
+    sw.add_argument("--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size (cases written to the "
+                    "store at a time)")
+    sw.add_argument("--batch-size", type=int, metavar="N", help="override [sweep] batch_size (cases solved at a time; "
+                    "must divide the chunk size; default: the config's, or the largest that divides --chunk-size)")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786: chunks become tasks "
                     "on its workers, which write to the same store (a shared file system)")
     sw.add_argument("--shard", metavar="I/N", help="do only shard I of N (chunks I, I+N, ...) into its own store, "
@@ -68,6 +73,32 @@ def list_parameters() -> int:
     return 0
 
 
+def chunking(args, sweep: dict) -> tuple[int, int, str]:
+    """(chunk_size, batch_size, a note or '') from [sweep] and --chunk-size, --batch-size.
+
+    A batch is the cases one compiled program solves at a time, a chunk the cases written to
+    the store at a time: a chunk is a whole number of batches. Given only --chunk-size, the
+    batch is the config's, or the largest that divides the chunk (and the note says so).
+    """
+    chunk = args.chunk_size or sweep.get("chunk_size", schema.SWEEP_DEFAULTS["chunk_size"])
+    for flag, n in (("--chunk-size", args.chunk_size), ("--batch-size", args.batch_size)):
+        if n is not None and n < 1:
+            raise ValueError(f"{flag} {n}: must be at least 1")
+    if args.batch_size:
+        if chunk % args.batch_size:
+            given = f"--chunk-size {chunk}" if args.chunk_size else f"[sweep] chunk_size = {chunk}"
+            raise ValueError(f"--batch-size {args.batch_size}: must divide {given} (a chunk is a whole number of batches)")
+        return chunk, args.batch_size, ""
+    batch = min(sweep.get("batch_size", schema.SWEEP_DEFAULTS["batch_size"]), chunk)
+    if chunk % batch == 0:
+        return chunk, batch, ""
+    if not args.chunk_size:  # the config's own mistake
+        raise ValueError(f"{args.config}: [sweep] chunk_size = {chunk} must be a multiple of batch_size = {batch}")
+    fits = max(d for d in range(1, batch + 1) if chunk % d == 0)
+    return chunk, fits, (f"  note            batches of {fits} cases: [sweep] batch_size = {batch} does not divide "
+                         f"--chunk-size {chunk} (give --batch-size to choose)")
+
+
 def run(args):
     if args.list_parameters:
         return list_parameters()
@@ -80,34 +111,37 @@ def run(args):
         raise ValueError("--merge N combines finished shard stores; give it without --shard and --scheduler")
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
-    import jax
-
-    # One XLA CPU device per core: must be set before JAX initialises its backend, which
-    # parsing the config already does (when main() is called from a process whose JAX is
-    # running, keep its devices).
-    try:
-        jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
-    except RuntimeError:
-        print(f"  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)")
-    setup_jax(args.compilation_cache, not args.no_compilation_cache)
-    from ..sweep.spec import load_sweep
-
-    spec = load_sweep(args.config)  # every config error is raised here, before any compilation
-    if args.chunk_size:
-        import dataclasses
-
-        if args.chunk_size % spec.batch_size:
-            raise ValueError(f"--chunk-size {args.chunk_size}: must be a multiple of [sweep] batch_size = {spec.batch_size}")
-        spec = dataclasses.replace(spec, chunk_size=args.chunk_size)
-    store = Path(args.output_dir) / f"{spec.output_name}.zarr" if args.output_dir else spec.store_path
+    stages = Stages(args.quiet)
+    # the config, the chunking and the store, before JAX starts
+    checked = schema.check(args.config, "sweep")
+    chunk_size, batch_size, note = chunking(args, checked.raw["sweep"])
+    outputs = checked.raw.get("outputs", {})
+    store = normal(Path(args.output_dir or outputs.get("directory", "out")) / f"{outputs.get('name', 'sweep')}.zarr")
     check_outputs(dirs=[store.parent])
     if store.exists() and not store.is_dir():
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
-    Stages(args.quiet).done(f"loaded {args.config}")
+    with stages("starting JAX"):
+        import jax
+
+        # One XLA CPU device per core: must be set before JAX initialises its backend, which
+        # parsing the config already does (when main() is called from a process whose JAX is
+        # running, keep its devices).
+        try:
+            jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
+        except RuntimeError:
+            note += f"\n  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)"
+        setup_jax(args.compilation_cache, not args.no_compilation_cache)
+        from ..sweep.spec import load_sweep
+    stages.mark()
+    spec = load_sweep(args.config)  # every other config error is raised here, before any compilation
+    spec = dataclasses.replace(spec, chunk_size=chunk_size, batch_size=batch_size)
+    stages.done(f"loaded {args.config}")
     from .. import sweep
 
     print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
           f"swept {', '.join(spec.names)}", flush=True)
+    if note:
+        print(note.lstrip("\n"), flush=True)
     if args.merge is not None:
         result = sweep.merge_shards(spec, args.merge, store=store, resume=args.resume, overwrite=args.overwrite,
                                     progress=not args.no_progress, clean_shards=args.clean_shards)

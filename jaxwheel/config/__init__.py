@@ -1,5 +1,7 @@
 """The one TOML front door: every config section of every command.
 
+- `schema`: every command's sections and keys, and the checks that need no JAX (`check`: what
+  each command runs first, so that a config error comes back before JAX starts).
 - `toml`: reading, --set overrides, unknown-key errors (with the nearest names), number checks.
 - `road`: the one [road] parser (every road type, one spelling each).
 - `simulation`: a single wheel's config (`load_config`, `SimulationConfig`).
@@ -8,17 +10,17 @@ The sweep sections ([sweep], [outputs]) are read by `jaxwheel.sweep.spec` on the
 depends on config, never the reverse).
 
 Fit configs are read by `jaxwheel.identify.config`, on the same helpers.
+
+The names below are imported on first use, so `jaxwheel.config.schema` and `jaxwheel.config.toml`
+can be read without JAX.
 """
 
-from .road import parse_road as parse_road
-from .road import road_keys as road_keys
-from .simulation import SCHEMA as SCHEMA
-from .simulation import SOLVERS as SOLVERS
-from .simulation import SimulationConfig as SimulationConfig
-from .simulation import check_value as check_value
-from .simulation import load_config as load_config
-from .simulation import parse_config as parse_config
-from .vehicle import VehicleConfig as VehicleConfig
-from .vehicle import is_vehicle_config as is_vehicle_config
-from .vehicle import load_vehicle_config as load_vehicle_config
-from .vehicle import parse_vehicle_config as parse_vehicle_config
+from .._lazy import attach
+
+_API = {
+    "road": ("parse_road", "road_keys"),
+    "simulation": ("SCHEMA", "SOLVERS", "SimulationConfig", "check_value", "load_config", "parse_config"),
+    "vehicle": ("VehicleConfig", "is_vehicle_config", "load_vehicle_config", "parse_vehicle_config"),
+}
+
+__getattr__, __dir__, __all__ = attach(__name__, _API)

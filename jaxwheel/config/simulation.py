@@ -17,7 +17,6 @@ Sections and keys (unknown ones are errors):
 
 import dataclasses
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -25,34 +24,20 @@ from ..solver import SOLVER_NAMES
 from ..state import initial_state
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
-from . import toml
+from . import schema, toml
 from .road import parse_road
 
-_BOOL = ("render", "surface", "elastic_contact", "angular_state", "iscut")
-
-
-def _module_keys(cls) -> tuple[str, ...]:
-    return tuple(f.name for f in dataclasses.fields(cls))
-
-
-SCHEMA: dict[str, dict[str, Any]] = {
-    "joint": {k: None for k in _module_keys(SlipWheelJoint)},
-    "body": {k: None for k in _module_keys(WheelBody)},
-    "world": {"g": None, "n": None},
-    "tau": {"value": None, "times": None, "values": None},
-    "road": {},  # keys depend on the road type: checked by `parse_road`
-    "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
-    "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
-    "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
-    "output": {"directory": "out", "name": "trajectory", "trajectory": True, "plot": True},
-}
-TOP_LEVEL = ("description",)
+SCHEMA = schema.SIMULATION
+"""The sections of a single wheel's config, {key: default} (None: the module's default)."""
+TOP_LEVEL = schema.TOP_LEVEL
 SOLVERS = SOLVER_NAMES
 """[solver] method names (`jaxwheel.solver.SOLVER_NAMES`): "tsit5" (default, diffrax.Tsit5),
 "unrolled_tsit5" (the same steps, stages unrolled: faster for one run only), "stiff" or
 "kvaerno5" (L-stable ESDIRK: steps over the slip law's stiffness near rolling, wins on long,
 slowly varying runs and light wheels, loses on slip transients; benchmarks/compare.py) and
 "auto" (the stiff solver where the stiffness estimate asks for it)."""
+check_value = schema.check_value
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RunConfig:
@@ -88,32 +73,6 @@ class SimulationConfig(RunConfig):
         return self.method
 
 
-def check_value(where: str, key: str, value, section: str) -> None:
-    """Check the type of one value of a simulation section (ValueError naming file, section, key)."""
-    name = f"[{section}] {key}"
-    if section == "joint" and key in _BOOL or section == "output" and key in ("trajectory", "plot"):
-        toml.boolean(where, name, value)
-    elif section == "output" and key in ("directory", "name"):
-        toml.string(where, name, value)
-    elif section == "solver" and key == "method":
-        if value not in SOLVERS:
-            raise ValueError(f"{where}: [solver] method = {value!r}: must be one of {', '.join(map(repr, SOLVERS))}")
-    elif section == "solver" and key == "max_steps" or section == "time" and key == "n_save":
-        toml.integer(where, name, value, 2)
-    elif section == "initial" and key == "y" and value == "static":
-        pass
-    elif section == "tau" and key in ("times", "values"):
-        if not (isinstance(value, list) and all(toml.is_number(v) for v in value)):
-            raise ValueError(f"{where}: [tau] {key} = {value!r}: must be a list of numbers")
-    elif key in _VECTORS:
-        toml.numbers(where, name, value, _VECTORS[key])
-    else:
-        toml.number(where, name, value)
-
-
-_VECTORS = {"sequence": 3, "color": 4, "n": 3, "angles": 3, "der_angles": 3}
-
-
 def parse_config(
     text: str, where: str = "<config>", overrides: dict | None = None, base_dir: str | Path | None = None
 ) -> SimulationConfig:
@@ -123,13 +82,7 @@ def parse_config(
     current directory).
     """
     raw = toml.apply_overrides(toml.loads(text, where), overrides)
-    toml.check_sections(where, raw, SCHEMA, TOP_LEVEL)
-    for name, value in raw.items():
-        if name in TOP_LEVEL or name == "road":
-            continue  # [road] is checked by parse_road, per road type
-        toml.check_keys(where, name, value, SCHEMA[name])
-        for key, v in value.items():
-            check_value(where, key, v, name)
+    schema.check_simulation(raw, where)  # what needs no modules: sections, keys, types, [road], bounds
     sec = {name: {**{k: v for k, v in SCHEMA[name].items() if v is not None}, **raw.get(name, {})} for name in SCHEMA}
     road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else None
     if road is not None:

@@ -5,11 +5,10 @@ section and key, so `jaxwheel: error: configs/x.toml: [joint] mu_A = 'high': mus
 a number` points at the line to fix.
 """
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
-
-from ..parameters import suggest
 
 
 def read(path: str | Path, what: str = "config") -> str:
@@ -18,7 +17,11 @@ def read(path: str | Path, what: str = "config") -> str:
     try:
         return path.read_text()
     except OSError as e:
-        raise ValueError(f"{path}: cannot read {what}: {e.strerror}") from None
+        near = ""
+        if isinstance(e, FileNotFoundError) and path.parent.is_dir():  # a typo in the name
+            siblings = sorted(p.name for p in path.parent.glob(f"*{path.suffix}"))
+            near = "".join(f" (did you mean {path.parent / n}?)" for n in suggest(path.name, siblings, n=1))
+        raise ValueError(f"{path}: cannot read {what}: {e.strerror}{near}") from None
 
 
 def loads(text: str, where: str) -> dict:
@@ -36,6 +39,13 @@ def apply_overrides(raw: dict, overrides: dict | None, example: str = "joint.mu_
             raise ValueError(f"override {dotted!r}: must be section.key, e.g. {example}")
         raw.setdefault(section, {})[key] = value
     return raw
+
+
+def suggest(name: str, allowed, n: int = 3) -> list[str]:
+    """The allowed names closest to a misspelt one (difflib), best first; case is ignored first."""
+    allowed = list(allowed)
+    same = [a for a in allowed if a.lower() == name.lower()]
+    return same or difflib.get_close_matches(name, allowed, n=n, cutoff=0.5)
 
 
 def _near(name, allowed) -> str:

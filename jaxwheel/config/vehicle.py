@@ -43,40 +43,15 @@ from ..vehicle.parts import Suspension, vehicle_joint
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
 from ..wheel import SlipWheelJoint, WheelBody
-from . import toml
+from . import schema, toml
 from .road import parse_road
 from .simulation import RunConfig
-_TIRE_KEYS = tuple(
-    f.name for f in dataclasses.fields(SlipWheelJoint)
-    if f.name not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
-)
-SCHEMA = {
-    "vehicle": ("m", "inertia", "wheelbase", "cg_to_front", "track_front", "track_rear", "cg_height", "stiffness",
-                "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
-                "rebound_clearance", "stop_stiffness", "stop_onset"),
-    "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
-    "tire": _TIRE_KEYS,
-    "wheel": ("m", "I_axis", "I_long"),
-    "road": None,
-    "steering": ("value", "times", "values"),
-    "drive": ("value", "times", "values", "share"),
-    "brake": ("value", "times", "values", "share"),
-    "initial": ("x", "z", "heading", "speed"),
-    "time": ("t0", "t1", "n_save"),
-    "solver": ("rtol", "atol", "max_steps"),
-    "output": ("directory", "name", "trajectory", "plot"),
-    "controller": ("driver", "yaw", "abs"),
-    "experiment": None,
-}
-CONTROLLER_KEYS = {
-    "driver": ("path_x", "path_z", "preview", "gain", "max_steer"),
-    "yaw": ("gain", "release", "wheelbase", "understeer_gradient", "steer_ratio"),
-    "abs": ("slip_target", "sharpness", "authority"),
-}
+_TIRE_KEYS = schema.TIRE
+SCHEMA = schema.VEHICLE
+CONTROLLER_KEYS = schema.CONTROLLER_KEYS
 """Keys of the [controller.*] tables."""
-VECTORS = {"inertia": 3, "stiffness": 2, "damping": 2, "steer_ratio": 2, "roll_stiffness": 2, "share": 4}
+VECTORS = schema.VEHICLE_VECTORS
 """List-valued keys of [vehicle] (front, rear pairs; the inertia triple) and of [drive], [brake] (share)."""
-_VECTOR_SECTIONS = ("vehicle", "drive", "brake")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -99,24 +74,7 @@ def is_vehicle_config(path) -> bool:
     return "vehicle" in raw or "quarter_car" in raw
 
 
-def _values(where, section, table):
-    out = {}
-    for key, v in table.items():
-        name = f"[{section}] {key}"
-        if (key in VECTORS and section in _VECTOR_SECTIONS) or key in ("times", "values"):
-            n = VECTORS.get(key) if key in VECTORS else None
-            if not (isinstance(v, list) and (n is None or len(v) == n)):
-                raise ValueError(f"{where}: {name} = {v!r}: must be a list of {n or 'some'} numbers")
-            out[key] = np.asarray([toml.number(where, name, x) for x in v], dtype=np.float64)
-        elif key in ("directory", "name"):
-            out[key] = toml.string(where, name, v)
-        elif key in ("trajectory", "plot"):
-            out[key] = toml.boolean(where, name, v)
-        elif key in ("n_save", "max_steps"):
-            out[key] = toml.integer(where, name, v, 2)
-        else:
-            out[key] = np.float64(toml.number(where, name, v))
-    return out
+_values = schema.vehicle_values
 
 
 def _torques(table: dict, where: str, section: str, n: int, default_share):
@@ -173,12 +131,7 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
     """A `VehicleConfig` from the parsed TOML tables of a vehicle config (`text`: the source kept with it)."""
     raw = dict(raw)
     description = str(raw.pop("description", ""))
-    toml.check_sections(where, raw, SCHEMA)
-    for name, value in raw.items():
-        if SCHEMA[name] is not None:
-            toml.check_keys(where, name, value, SCHEMA[name])
-    if ("vehicle" in raw) == ("quarter_car" in raw):
-        raise ValueError(f"{where}: a vehicle config has exactly one of [vehicle] (a four-wheel car) and [quarter_car]")
+    schema.check_vehicle(raw, where)  # what needs no modules: sections, keys, types, [road], tire bounds
     sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment", "controller")}
     time, solver, out = sec["time"], sec["solver"], sec["output"]
     controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import parameters
-from ..config import toml
+from ..config import schema, toml
 from ..config.simulation import SCHEMA as SIM_SCHEMA
 from ..config.simulation import SimulationConfig, parse_config
 from ..trajectory import VARIABLES
@@ -52,7 +52,7 @@ _RANDOM = ("uniform", "loguniform", "normal", "integers")
 SWEEP_KEYS = {"chunk_size": 1024, "batch_size": 64, "samples": None, "seed": 0, "sort": True}
 OUTPUT_KEYS = {"directory": "out", "name": "sweep", "metrics": list(DEFAULT_METRICS), "trajectories": []}
 _BASE_SECTIONS = tuple(k for k in SIM_SCHEMA if k != "output")  # every section of a simulation config
-_VEHICLE_SECTIONS = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
+_VEHICLE_SECTIONS = schema.VEHICLE_SWEEP_BASE
 
 
 @dataclasses.dataclass(frozen=True)
