@@ -7,6 +7,7 @@ compilation cache directory, so a program compiled by one test is loaded by the 
 """
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -107,9 +108,11 @@ def test_unsupported_render_format_is_refused_before_reading(env, tmp_path):
 def test_simulate_reports_its_phases_on_stderr_and_its_overrides(simulated):
     out, p = simulated
     stages = p.stderr.splitlines()
-    assert [s.split(" ")[1] for s in stages] == ["loaded", "compiling", "summarising", "writing", "plotting"], stages
-    for s in stages:  # each phase with its time
-        assert s.startswith("jaxwheel: ") and s.endswith(" s") and float(s.split()[-2]) >= 0, s
+    assert [s.split(" ")[1] for s in stages] == ["starting", "loaded", "compiling", "summarising", "writing",
+                                                 "plotting"], stages
+    for s in stages:  # each phase with its time (and, after compiling, what the compilation cache did)
+        took = re.search(r" (\d+\.\d) s( \(.+\))?$", s)
+        assert s.startswith("jaxwheel: ") and took and float(took.group(1)) >= 0, s
     assert f"writing {out / 'default.nc'} ..." in p.stderr and f"plotting {out / 'default.png'} ..." in p.stderr
     lines = p.stdout.splitlines()
     assert lines[0] == "jaxwheel simulate configs/default.toml"

@@ -86,12 +86,11 @@ def setup_jax(cache_dir, enabled: bool = True):
 
 def start_jax(args, stages, *modules: str) -> None:
     """JAX with float64 and the compilation cache, and the simulator's `modules` imported: the stage
-    line `starting JAX` (seconds: importing JAX, equinox and diffrax)."""
-    with stages("starting JAX"):
+    line `starting JAX: 3.1 s` (importing JAX, equinox and diffrax), printed with the loading line."""
+    with stages.before_loading("starting JAX"):
         setup_jax(args.compilation_cache, not args.no_compilation_cache)
         for module in modules:
             importlib.import_module(module)
-    stages.mark()
 
 
 def cache_note() -> str:
@@ -209,6 +208,17 @@ class Stages:
         self.quiet = quiet
         self.since = T_START
         """Where the next `done` phase began: the command's start, or the last `mark`."""
+        self.pending = []
+        """Lines of `before_loading` phases, printed by the next `done`."""
+
+    @contextlib.contextmanager
+    def before_loading(self, what: str):
+        """A phase before loading (starting JAX) whose line is printed with the loading line, by the
+        next `done`: until the input has loaded, an error stays the only line a bad input prints."""
+        t = time.perf_counter()
+        yield
+        self.pending.append(f"{what}: {time.perf_counter() - t:.1f} s")
+        self.mark()
 
     def mark(self) -> None:
         """The next `done` phase begins now (e.g. loading, after JAX has started)."""
@@ -221,6 +231,9 @@ class Stages:
     def done(self, what: str, since: float | None = None) -> None:
         """The line of a phase that ended now and began at `since` (perf_counter; default: the last
         `mark`), printed at its end only: loading, whose errors must stay the only line a bad input prints."""
+        for line in self.pending:
+            self.say(line)
+        self.pending.clear()
         self.say(f"{what}: {time.perf_counter() - (self.since if since is None else since):.1f} s")
 
     @contextlib.contextmanager

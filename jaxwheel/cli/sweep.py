@@ -120,7 +120,7 @@ def run(args):
     check_outputs(dirs=[store.parent])
     if store.exists() and not store.is_dir():
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
-    with stages("starting JAX"):
+    with stages.before_loading("starting JAX"):
         import jax
 
         # One XLA CPU device per core: must be set before JAX initialises its backend, which
@@ -132,7 +132,6 @@ def run(args):
             note += f"\n  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)"
         setup_jax(args.compilation_cache, not args.no_compilation_cache)
         from ..sweep.spec import load_sweep
-    stages.mark()
     spec = load_sweep(args.config)  # every other config error is raised here, before any compilation
     spec = dataclasses.replace(spec, chunk_size=chunk_size, batch_size=batch_size)
     stages.done(f"loaded {args.config}")
