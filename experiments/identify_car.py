@@ -70,7 +70,7 @@ def main():
             print("wrote", write_csv(CONFIG.parent / "fit_car_data" / f"{r.name}.csv", r.data.times, r.data.signals))
         return
     identifiability(runs, param, truth)
-    from jaxwheel.identify.config import load_fit_config
+    from jaxwheel.config.fit import load_fit_config
     from jaxwheel.identify.report import run_fit, summary, table
 
     cfg = load_fit_config(CONFIG)

@@ -20,7 +20,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from jaxwheel.identify import synthetic as syn  # noqa: E402
-from jaxwheel.identify.config import load_fit_config  # noqa: E402
+from jaxwheel.config.fit import load_fit_config  # noqa: E402
 from jaxwheel.identify.curves import write_slip_curve  # noqa: E402
 from jaxwheel.identify.report import run_fit, summary, table, write_outputs  # noqa: E402
 

@@ -487,7 +487,7 @@ def test_unreadable_parquet_file(tmp_path):
 def test_fit_config_refuses_other_solver_methods():
     from pathlib import Path
 
-    from jaxwheel.identify.config import parse_fit_config
+    from jaxwheel.config.fit import parse_fit_config
 
     text = Path("configs/fit_example.toml").read_text()
     text = text.replace("[solver]", '[solver]\nmethod = "kvaerno5"') if "[solver]" in text else text + '\n[solver]\nmethod = "kvaerno5"\n'

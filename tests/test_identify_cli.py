@@ -151,7 +151,7 @@ def test_fit_command_rejects_infeasible_starts_before_compiling(tmp_path, case):
 
 @pytest.mark.parametrize("start, starts, match", BAD_STARTS)
 def test_fit_config_names_the_broken_constraint(tmp_path, start, starts, match):
-    from jaxwheel.identify.config import load_fit_config
+    from jaxwheel.config.fit import load_fit_config
 
     cfg, _ = _setup(tmp_path, start=start, starts=starts)
     with pytest.raises(ValueError, match=match) as e:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from jaxwheel.identify import synthetic as syn
-from jaxwheel.identify.config import load_fit_config, parse_fit_config
+from jaxwheel.config.fit import load_fit_config, parse_fit_config
 from jaxwheel.identify.fit import fit_datasets
 from jaxwheel.identify.params import START_MARGIN, Parametrisation
 from jaxwheel.identify.problem import Problem

@@ -1,6 +1,12 @@
-"""`jaxwheel fit`: identify tire parameters from measured runs."""
+"""`jaxwheel fit`: identify tire parameters from measured runs.
+
+The config is read by `jaxwheel.config.fit`, the fit run and reported by `jaxwheel.identify.report`,
+the figures drawn by `jaxwheel.viz.fit`.
+"""
 
 import argparse
+import time
+from pathlib import Path
 
 from .common import Stages, add_cache_options, check_outputs, setup_jax
 
@@ -31,7 +37,67 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     setup_jax(args.compilation_cache, not args.no_compilation_cache)
-    from ..identify.report import main_fit
+    return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
+               stages=Stages(args.quiet))
 
-    return main_fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-                    stages=Stages(args.quiet), check_outputs=check_outputs)
+
+def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None) -> int:
+    """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
+    their times on stderr. The outputs are checked (`check_outputs`) before anything compiles."""
+    import numpy as np
+
+    from ..config.fit import load_fit_config
+    from ..identify.report import run_fit, summary, table, write_outputs
+
+    cfg = load_fit_config(config_path)
+    out_dir = Path(output_dir) if output_dir else cfg.output_directory
+    check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
+    if stages is not None:
+        stages.done(f"loaded {config_path} and its data")
+    n_data = sum(int(np.isfinite(r.values(s)).sum()) for r in cfg.runs for s in r.signals)
+    n_data += sum(int(np.isfinite(np.asarray(c.values[s], float)).sum()) for c in cfg.curves for s in c.signals)
+    say = lambda text: print(text, flush=True)
+    say(f"jaxwheel fit {config_path}")
+    if cfg.description:
+        say(f"  {cfg.description}")
+    what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} slip-curve table(s)"] if cfg.curves else [])
+    n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
+    say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
+        f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
+        + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
+    phase = {}
+
+    def say_phase(text):
+        if text:
+            say(text)
+        if stages is not None:  # the time of the phase that ended, on stderr
+            now = time.perf_counter()
+            if phase:
+                stages.say(f"{phase['name']}: {now - phase['t']:.1f} s (compilation included)")
+            phase.update(name="global phase" if text.startswith("  global") else "local fits", t=now)
+
+    problem, result = run_fit(cfg, progress=progress, say=say_phase)
+    say_phase("")  # closes the last phase
+    for line in summary(result):
+        say(line)
+    say(table(result, cfg.truth))
+    plots = cfg.plots and not no_plot
+    t = time.perf_counter()
+    n_figures = len(cfg.runs) + len(cfg.curves) + 1
+    if plots:
+        say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
+    bar = None
+    if plots and progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
+    try:
+        files = write_outputs(cfg, problem, result, out_dir, plots=plots, on_file=bar.update if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    for f in files:
+        say(f"  wrote {f}")
+    if plots:
+        say(f"  outputs written in {time.perf_counter() - t:.1f} s")
+    return 0

@@ -7,7 +7,7 @@
 The sweep sections ([sweep], [outputs]) are read by `jaxwheel.sweep.spec` on these helpers (the sweep
 depends on config, never the reverse).
 
-Fit configs are read by `jaxwheel.identify.config`, on the same helpers.
+- `fit`: a fit config (`load_fit_config`, `FitConfig`; `jaxwheel fit`), on the same helpers.
 """
 
 from .road import parse_road as parse_road

@@ -63,14 +63,23 @@ def check_keys(where: str, section: str, table: dict, allowed, note: str = "") -
                              f"{', '.join(allowed)}{_near(key, allowed)}")
 
 
+def table(where: str, section: str, value, allowed, note: str = "") -> dict:
+    """`value` as the table [section] whose keys are all allowed (`check_keys`)."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: [{section}]{note} must be a table")
+    check_keys(where, section, value, allowed, note)
+    return value
+
+
 def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def number(where: str, name: str, v) -> float:
-    """A real number (not a bool); `name` is how the message shows it, e.g. '[joint] mu_A'."""
-    if not is_number(v):
-        raise ValueError(f"{where}: {name} = {v!r}: must be a number")
+def number(where: str, name: str, v, *, finite: bool = False) -> float:
+    """A real number (not a bool; with `finite`, not inf or nan); `name` is how the message shows it,
+    e.g. '[joint] mu_A'."""
+    if not is_number(v) or (finite and not math.isfinite(v)):
+        raise ValueError(f"{where}: {name} = {v!r}: must be a {'finite ' if finite else ''}number")
     return float(v)
 
 

@@ -1,18 +1,20 @@
-"""Running a fit config end to end: progress bar, table, JSON result and figures."""
+"""Running a fit config (`jaxwheel.config.fit`) and reporting it: progress bar, table, summary, JSON
+result; the figures are `jaxwheel.viz.fit`'s. The command is `jaxwheel.cli.fit`."""
+
+from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import FitConfig
 from .fit import FitResult, fit_global
 from .params import START_MARGIN
 from .problem import Problem
-from .vehicle import VEHICLE_SIGNALS
 
-VEHICLE_UNITS = {k: u for k, (u, _) in VEHICLE_SIGNALS.items()}
+if TYPE_CHECKING:
+    from ..config.fit import FitConfig
 
 
 class _Progress:
@@ -178,7 +180,10 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     if on_file is not None:
         on_file()
     if plots:
-        files += plot_result(cfg, problem, result, out_dir / cfg.output_name, on_file=on_file)
+        from ..viz.fit import plot_fit_result
+
+        files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
+                                 on_file=on_file)
     return files
 
 
@@ -193,133 +198,6 @@ def model_values(problem: Problem, result: FitResult):
         series = np.where(w > 0, np.asarray(problem.meas) + r[:n].reshape(w.shape) / w, np.nan)
         curve = np.where(wc > 0, np.asarray(problem.curve_meas) + r[n:] / wc, np.nan)
     return series, curve
-
-
-def plot_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path, on_file=None) -> list:
-    """Per run: measured vs fitted signals with the slip curves (`jaxwheel.viz.plot_fit`); per slip-curve
-    table: measured and fitted friction against slip velocity at each wheel speed; the loss history.
-    Each figure is written whole or not at all; `on_file()` is called after each."""
-    from .. import viz
-    from ..storage.atomic import atomic_path
-    from .params import base_values
-
-    def written(path):
-        if on_file is not None:
-            on_file()
-        return Path(path)
-
-    pred, _ = model_values(problem, result)
-    if cfg.wheel is None:
-        return _plot_vehicle_result(cfg, problem, result, prefix, pred)
-    base = {**base_values(cfg.wheel), "v_small": float(np.asarray(cfg.wheel.joint.v_small))}
-    fitted = {**base, **result.fitted}
-    true = {**base, **cfg.truth} if cfg.truth else None
-    files = []
-    ts = np.asarray(problem.ts)
-    for i, run in enumerate(cfg.runs):
-        t = run.sample_times()
-        measured = {"time": t, **{s: run.values(s) for s in run.signals}}
-        g = ts[i]
-        idx = np.searchsorted(g, t)
-        model = {"time": t, **{s: pred[i, problem.signals.index(s), idx] for s in run.signals}}
-        path = Path(f"{prefix}_{run.name}.png")
-        with atomic_path(path) as tmp:
-            viz.plot_fit(measured, model, tmp, variables=list(run.signals)[:4], true_params=true,
-                         fitted_params=fitted, title=f"{run.name}: measured vs fitted ({result.optimizer})")
-        files.append(written(path))
-    plt = viz.pyplot()
-    for c in cfg.curves:
-        path = Path(f"{prefix}_{c.name}.png")
-        with atomic_path(path) as tmp:
-            plot_curve_fit(c, fitted, true, tmp, plt)
-        files.append(written(path))
-    fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
-    h = result.history
-    a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)
-    a.set(xlabel="iteration", ylabel="loss 0.5 sum(w r^2)", title=f"loss history (best of {len(result.losses)} starts)")
-    path = Path(f"{prefix}_loss.png")
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    files.append(written(path))
-    return files
-
-
-def _plot_vehicle_result(cfg, problem, result, prefix, pred) -> list:
-    """Per vehicle run: measured vs fitted signals (at most 4) with the front tires' fitted and true
-    slip curves at the run's initial speed; the loss history."""
-    from .. import viz
-    from .vehicle import base_values as vehicle_values
-
-    base = vehicle_values(cfg.runs[0].vehicle)
-    files = []
-    ts = np.asarray(problem.ts)
-    for i, run in enumerate(cfg.runs):
-        t = run.sample_times()
-        idx = np.searchsorted(ts[i], t)
-        measured = {"time": t, **{s: run.values(s) for s in run.signals}}
-        model = {"time": t, **{s: pred[i, problem.signals.index(s), idx] for s in run.signals}}
-
-        def front(values):
-            # the front axle's slip law: its own paths where fitted per axle, else the shared ones
-            v = {**base, **values}
-            shared = {k[len("tire."):]: x for k, x in v.items() if k.startswith("tire.")}
-            return {**shared, **{k[len("front.tire."):]: x for k, x in values.items() if k.startswith("front.tire.")}}
-
-        speed = float(run.initial.get("speed", 0.0))
-        files.append(viz.plot_fit(measured, model, f"{prefix}_{run.name}.png", variables=list(run.signals)[:4],
-                                  true_params=front(cfg.truth) if cfg.truth else None,
-                                  fitted_params=front(result.fitted), rolling_speed=speed,
-                                  units={s: VEHICLE_UNITS[s] for s in run.signals},
-                                  title=f"{run.name}: measured vs fitted ({result.optimizer}); front tires' "
-                                        f"slip curve at {speed:g} m/s"))
-    files.append(_plot_loss(result, prefix))
-    return files
-
-
-def _plot_loss(result, prefix) -> Path:
-    from .. import viz
-
-    plt = viz.pyplot()
-    fig, a = plt.subplots(figsize=(5.5, 3.6), constrained_layout=True)
-    h = result.history
-    a.semilogy(np.arange(len(h)), np.maximum(h, 1e-300), "-o", ms=3)
-    a.set(xlabel="iteration", ylabel="loss 0.5 sum(w r^2)", title=f"loss history (best of {len(result.losses)} starts)")
-    path = Path(f"{prefix}_loss.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_curve_fit(curve, fitted: dict, true: dict | None, path: Path, plt=None) -> Path:
-    """Measured friction mu = f_long / f_n of a slip-curve table against v_slip_long, one colour per
-    wheel speed, with the fitted (and true) steady-state curves."""
-    from .curves import steady_f_long
-
-    if plt is None:
-        from .. import viz
-
-        plt = viz.pyplot()
-    fig, a = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-    sig = "mu" if "mu" in curve.signals else curve.signals[0]
-    mu = np.asarray(curve.values[sig], float) / (1.0 if sig == "mu" else np.asarray(curve.f_n))
-    speeds = np.round(np.abs(curve.w_roll) * fitted["radius"], 6)
-    grid = np.linspace(min(0.0, curve.v_slip_long.min()), curve.v_slip_long.max(), 400)
-    for k, V in enumerate(np.unique(speeds)):
-        rows = speeds == V
-        color = f"C{k % 10}"
-        a.plot(curve.v_slip_long[rows], mu[rows], "o", ms=3, color=color, label=f"measured, r|w| = {V:g} m/s")
-        w = np.full_like(grid, V / fitted["radius"])
-        for params, style, label in ((fitted, "-", "fitted"), (true, ":", "true")):
-            if params is None:
-                continue
-            f = np.asarray(steady_f_long(params, grid, w, np.ones_like(grid)))
-            a.plot(grid, f, style, color=color, lw=1.2, label=label if k == 0 else None)
-    a.set(xlabel="v_slip_long [m/s]", ylabel="mu = f_long / f_n [1]", title=f"{curve.name}: slip curve, measured vs fitted")
-    a.legend(fontsize=7)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def summary(result: FitResult) -> list[str]:
@@ -337,64 +215,3 @@ def summary(result: FitResult) -> list[str]:
                     f"local fits {run - gp.wall_time + gp.compile_time:.1f} s, {int(np.max(result.iterations))} iterations)"
                     if gp is not None else ""))
     return lines
-
-
-def main_fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages=None, check_outputs=None) -> int:
-    """`jaxwheel fit`: `stages` (`jaxwheel.cli.common.Stages`) prints the phases and their times on
-    stderr; `check_outputs(files=, dirs=)` raises a ValueError when the outputs cannot be written,
-    called before anything compiles."""
-    from .config import load_fit_config
-
-    cfg = load_fit_config(config_path)
-    out_dir = Path(output_dir) if output_dir else cfg.output_directory
-    if check_outputs is not None:
-        check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
-    if stages is not None:
-        stages.done(f"loaded {config_path} and its data")
-    n_data = sum(int(np.isfinite(r.values(s)).sum()) for r in cfg.runs for s in r.signals)
-    n_data += sum(int(np.isfinite(np.asarray(c.values[s], float)).sum()) for c in cfg.curves for s in c.signals)
-    say = lambda text: print(text, flush=True)
-    say(f"jaxwheel fit {config_path}")
-    if cfg.description:
-        say(f"  {cfg.description}")
-    what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} slip-curve table(s)"] if cfg.curves else [])
-    n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
-    say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
-        f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
-        + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
-    phase = {}
-
-    def say_phase(text):
-        if text:
-            say(text)
-        if stages is not None:  # the time of the phase that ended, on stderr
-            now = time.perf_counter()
-            if phase:
-                stages.say(f"{phase['name']}: {now - phase['t']:.1f} s (compilation included)")
-            phase.update(name="global phase" if text.startswith("  global") else "local fits", t=now)
-
-    problem, result = run_fit(cfg, progress=progress, say=say_phase)
-    say_phase("")  # closes the last phase
-    for line in summary(result):
-        say(line)
-    say(table(result, cfg.truth))
-    plots = cfg.plots and not no_plot
-    t = time.perf_counter()
-    n_figures = len(cfg.runs) + len(cfg.curves) + 1
-    if plots:
-        say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
-    bar = None
-    if plots and progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
-    try:
-        files = write_outputs(cfg, problem, result, out_dir, plots=plots, on_file=bar.update if bar else None)
-    finally:
-        if bar is not None:
-            bar.close()
-    for f in files:
-        say(f"  wrote {f}")
-    if plots:
-        say(f"  outputs written in {time.perf_counter() - t:.1f} s")
-    return 0

@@ -210,7 +210,7 @@ def vehicle_example_runs(config_path, times: dict, **kwargs) -> tuple[list[Run],
     import tomllib
     from pathlib import Path
 
-    from . import config as fitconfig
+    from ..config import fit as fitconfig
     from . import vehicle as vehicle_fit
     from .params import Parametrisation
 

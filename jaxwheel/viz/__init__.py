@@ -7,7 +7,8 @@ the path when `path` is given):
 - `plot_slip_curve`: the friction curve mu(v_slip), several curves overlaid.
 - `plot_sweep`: lines, heatmaps and small multiples over the swept parameters of a sweep
   (`sweep_view` regrids its flat case dimension; `select_members` picks cases by parameter).
-- `plot_fit`: measured versus fitted signals, true versus fitted slip curve.
+- `plot_fit`: measured versus fitted signals, true versus fitted slip curve; `plot_fit_result`
+  (`jaxwheel.viz.fit`) draws every figure of a `jaxwheel fit` run with it.
 - `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
 
 3D (`jaxwheel.viz.render`, no matplotlib, no JAX): `render_animation` (.mp4, .gif, .png),
@@ -22,6 +23,7 @@ the path when `path` is given):
 
 from .html import read_html_data as read_html_data
 from .html import write_html as write_html
+from .fit import plot_fit_result as plot_fit_result
 from .plots import DASHBOARD_VARIABLES as DASHBOARD_VARIABLES
 from .plots import PLOT_KINDS as PLOT_KINDS
 from .plots import SLIP_PARAMETERS as SLIP_PARAMETERS

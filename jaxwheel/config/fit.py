@@ -38,19 +38,19 @@ a constraint is an error naming the constraint.
 """
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from .. import config as simconfig
+from ..identify import vehicle as vehicle_fit
+from ..identify.data import Run, read_measurements
+from ..identify.optimisers import OPTIMIZERS
+from ..identify.params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
+from ..identify.problem import GRADIENTS
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
-from .data import Run, read_measurements
-from .optimisers import OPTIMIZERS
-from .problem import GRADIENTS
-from .params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
-from . import vehicle as vehicle_fit
+from . import toml
+from .simulation import SCHEMA, check_value
 
 FIT_KEYS = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
@@ -60,7 +60,8 @@ VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sig
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
 KINDS = ("time_series", "slip_curve")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
-SECTIONS = ("description", "fit", "truth", "joint", "body", "world", "solver", "output", "runs")
+SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs")
+"""The sections of a fit config ([[runs]] is an array of tables; `description` is a top-level key)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,39 +98,30 @@ class FitConfig:
     """'[fit.start]', 'the fixed sections' or '' (no guess)."""
 
 
-def _number(where, key, v):
-    if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
-        raise ValueError(f"{where}: {key} = {v!r}: must be a finite number")
-    return float(v)
+def _number(where, name, v) -> float:
+    return toml.number(where, name, v, finite=True)
 
 
-def _names(where, key, v, allowed):
-    if not isinstance(v, dict):
-        raise ValueError(f"{where}: {key} must be a table {{name = ...}}")
-    for k in v:
-        if k not in allowed:
-            raise ValueError(f"{where}: unknown key {k!r} in {key}; allowed: {', '.join(allowed)}")
-    return v
+def _window(rw, window):
+    """A run's window = [t0, t1] with t0 < t1, as a tuple (None when not given)."""
+    if window is None:
+        return None
+    if not (isinstance(window, list) and len(window) == 2
+            and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
+        raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")
+    return tuple(window)
 
 
-def _check_keys(where, section, table, allowed):
-    if not isinstance(table, dict):
-        raise ValueError(f"{where}: [{section}] must be a table")
-    for k in table:
-        if k not in allowed:
-            raise ValueError(f"{where}: unknown key {k!r} in [{section}]; allowed: {', '.join(allowed)}")
+def _weights(rw, r) -> dict:
+    """A run's weights = {signal = w} and sigma = {signal = noise std}, as `Run` takes them."""
+    return {key: {k: _number(rw, f"{key}.{k}", v) for k, v in r.get(key, {}).items()} for key in ("weights", "sigma")}
 
 
 def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | None = None) -> FitConfig:
     """Parse a fit config; data files are read (and checked) now."""
     base_dir = Path(base_dir or ".")
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{where}: not valid TOML: {e}") from None
-    for k in raw:
-        if k not in SECTIONS:
-            raise ValueError(f"{where}: unknown section or key {k!r}; allowed: {', '.join(SECTIONS)}")
+    raw = toml.loads(text, where)
+    toml.check_sections(where, raw, SECTIONS, top_level=("description", "runs"))
     runs_raw = raw.get("runs")
     vehicle_mode = isinstance(runs_raw, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs_raw)
     if vehicle_mode:
@@ -139,14 +131,12 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                                  "which hold the car and its tires)")
     fittable = VEHICLE_FITTABLE if vehicle_mode else FITTABLE
     for sec in ("joint", "body", "world", "solver"):
-        table = raw.get(sec, {})
-        _check_keys(where, sec, table, simconfig.SCHEMA[sec])
-        for k, v in table.items():
-            simconfig.check_value(where, k, v, sec)
+        for k, v in toml.table(where, sec, raw.get(sec, {}), SCHEMA[sec]).items():
+            check_value(where, k, v, sec)
     fit = raw.get("fit")
     if fit is None:
         raise ValueError(f"{where}: missing [fit] section (parameters = [...] at least)")
-    _check_keys(where, "fit", fit, FIT_KEYS)
+    toml.table(where, "fit", fit, FIT_KEYS)
     fit = {**FIT_KEYS, **fit}
     params = fit["parameters"]
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
@@ -160,9 +150,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     if fit["gradient"] not in GRADIENTS:
         raise ValueError(f"{where}: [fit] gradient = {fit['gradient']!r}: choose one of {', '.join(GRADIENTS)}")
     for k, least in (("steps", 1), ("seed", 0), ("global_samples", 0), ("global_best", 0)):
-        v = fit[k]
-        if not isinstance(v, int) or isinstance(v, bool) or v < least:
-            raise ValueError(f"{where}: [fit] {k} = {v!r}: must be an integer >= {least}")
+        toml.integer(where, f"[fit] {k}", fit[k], least)
     if fit["global_samples"] and fit["global_best"] > fit["global_samples"]:
         raise ValueError(f"{where}: [fit] global_best = {fit['global_best']} is more than global_samples = "
                          f"{fit['global_samples']}")
@@ -173,29 +161,28 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     for k in ("learning_rate", "rel_se_max"):
         if _number(where, f"[fit] {k}", fit[k]) <= 0:
             raise ValueError(f"{where}: [fit] {k} = {fit[k]!r}: must be > 0")
-    if not isinstance(fit["known_noise"], bool):
-        raise ValueError(f"{where}: [fit] known_noise = {fit['known_noise']!r}: must be true or false")
+    toml.boolean(where, "[fit] known_noise", fit["known_noise"])
     ratio = fit["mu_S_ratio"]
     if not (isinstance(ratio, list) and len(ratio) == 2):
         raise ValueError(f"{where}: [fit] mu_S_ratio = {ratio!r}: must be [lo, hi]")
-    start = {k: _number(where, f"[fit.start] {k}", v) for k, v in _names(where, "[fit.start]", fit["start"], params).items()}
+    start = {k: _number(where, f"[fit.start] {k}", v) for k, v in toml.table(where, "fit.start", fit["start"], params).items()}
     starts = []
     for i, st in enumerate(fit["starts"], 1):
-        st = {k: _number(where, f"[fit] starts #{i} {k}", v) for k, v in _names(where, f"[fit] starts #{i}", st, params).items()}
+        st = {k: _number(where, f"[fit] starts #{i} {k}", v) for k, v in toml.table(where, "fit", st, params, f" starts #{i}").items()}
         missing = [k for k in params if k not in st]
         if missing:
             raise ValueError(f"{where}: [fit] starts #{i} lacks {', '.join(missing)}: give every fitted parameter")
         starts.append(st)
     bounds = {}
-    for k, v in _names(where, "[fit.bounds]", fit["bounds"], params).items():
+    for k, v in toml.table(where, "fit.bounds", fit["bounds"], params).items():
         if not (isinstance(v, list) and len(v) == 2) or not 0 < _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
             raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with 0 < lo < hi")
         bounds[k] = (float(v[0]), float(v[1]))
-    truth = {k: _number(where, f"[truth] {k}", v) for k, v in _names(where, "[truth]", raw.get("truth", {}), fittable).items()}
+    truth = {k: _number(where, f"[truth] {k}", v) for k, v in toml.table(where, "truth", raw.get("truth", {}), fittable).items()}
     out = raw.get("output", {})
-    _check_keys(where, "output", out, OUTPUT_KEYS)
+    toml.table(where, "output", out, OUTPUT_KEYS)
     out = {**OUTPUT_KEYS, **out}
-    solver = {**{k: v for k, v in simconfig.SCHEMA["solver"].items()}, "rtol": 1e-8, "atol": 1e-8, **raw.get("solver", {})}
+    solver = {**{k: v for k, v in SCHEMA["solver"].items()}, "rtol": 1e-8, "atol": 1e-8, **raw.get("solver", {})}
     if solver["method"] not in ("unrolled_tsit5", "tsit5"):
         # the fits' forward-mode Jacobians go through the explicit solver only
         raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
@@ -242,33 +229,27 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             raise ValueError(f"{where}: [[runs]] #{i}: kind = {kind!r}: choose one of {', '.join(KINDS)}")
         name = r.get("name", f"run{i}")
         if kind == "slip_curve":
-            _check_keys(where, f"[runs] #{i} (slip_curve)", r, CURVE_KEYS)
+            toml.table(where, f"[runs] #{i} (slip_curve)", r, CURVE_KEYS)
             curves.append(_slip_curve(where, name, r, base_dir))
             continue
-        _check_keys(where, f"[runs] #{i}", r, RUN_KEYS)
+        toml.table(where, f"[runs] #{i}", r, RUN_KEYS)
         rw = f"{where}: run {name!r}"
         if "file" not in r or "signals" not in r:
             raise ValueError(f"{rw}: needs 'file' and 'signals'")
-        init = r.get("initial", {})
-        _check_keys(where, f"runs.initial ({name})", init, simconfig.SCHEMA["initial"])
+        init = toml.table(where, f"runs.initial ({name})", r.get("initial", {}), SCHEMA["initial"])
         for k, v in init.items():
-            simconfig.check_value(rw, k, v, "initial")
-        tau_t = r.get("tau", {})
-        _check_keys(where, f"runs.tau ({name})", tau_t, simconfig.SCHEMA["tau"])
+            check_value(rw, k, v, "initial")
+        tau_t = toml.table(where, f"runs.tau ({name})", r.get("tau", {}), SCHEMA["tau"])
         for k, v in tau_t.items():
-            simconfig.check_value(rw, k, v, "tau")
-        window = r.get("window")
-        if window is not None and not (isinstance(window, list) and len(window) == 2 and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
-            raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")
+            check_value(rw, k, v, "tau")
+        window = _window(rw, r.get("window"))
         path = Path(r["file"])
         path = path if path.is_absolute() else base_dir / path
         try:
             data = read_measurements(path)
             runs.append(Run(name=name, data=data, initial=init, tau=parse_torque(tau_t, rw), signals=tuple(r["signals"]),
-                            weights={k: _number(rw, f"weights.{k}", v) for k, v in r.get("weights", {}).items()},
-                            sigma={k: _number(rw, f"sigma.{k}", v) for k, v in r.get("sigma", {}).items()},
-                            window=tuple(window) if window else None,
-                            t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0))))
+                            window=window, t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0)),
+                            **_weights(rw, r)))
         except ValueError as e:
             msg = str(e)
             if not (msg.startswith(str(path)) or msg.startswith(where)):
@@ -290,15 +271,15 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
 
 def vehicle_configs(where, runs_raw, base_dir):
     """(name, VehicleConfig) of every vehicle run, read now; their tires must agree."""
-    from ..config.vehicle import load_vehicle_config
     from ..vehicle.car import Vehicle
+    from .vehicle import load_vehicle_config
 
     out = []
     for i, r in enumerate(runs_raw, start=1):
         if not isinstance(r, dict):
             raise ValueError(f"{where}: [[runs]] #{i} must be a table")
         name = r.get("name", f"run{i}")
-        _check_keys(where, f"[runs] #{i}", r, VEHICLE_RUN_KEYS)
+        toml.table(where, f"[runs] #{i}", r, VEHICLE_RUN_KEYS)
         rw = f"{where}: run {name!r}"
         if not isinstance(r.get("vehicle"), str):
             raise ValueError(f"{rw}: vehicle = {r.get('vehicle')!r}: every run of a vehicle fit names its vehicle "
@@ -333,19 +314,13 @@ def _vehicle_run(where, i, r, named, base_dir):
     rw = f"{where}: run {name!r}"
     if "file" not in r or "signals" not in r:
         raise ValueError(f"{rw}: needs 'file' and 'signals'")
-    window = r.get("window")
-    if window is not None and not (isinstance(window, list) and len(window) == 2
-                                   and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
-        raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")
+    window = _window(rw, r.get("window"))
     path = Path(r["file"])
     path = path if path.is_absolute() else base_dir / path
     try:
         data = read_measurements(path)
         return Run(name=name, data=data, initial=dict(vcfg.initial), tau=None, signals=tuple(r["signals"]),
-                   weights={k: _number(rw, f"weights.{k}", v) for k, v in r.get("weights", {}).items()},
-                   sigma={k: _number(rw, f"sigma.{k}", v) for k, v in r.get("sigma", {}).items()},
-                   window=tuple(window) if window else None, t_initial=float(vcfg.initial["t0"]),
-                   vehicle=vcfg.model)
+                   window=window, t_initial=float(vcfg.initial["t0"]), vehicle=vcfg.model, **_weights(rw, r))
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) or msg.startswith(where) else f"{rw}: {msg}") from None
@@ -353,7 +328,7 @@ def _vehicle_run(where, i, r, named, base_dir):
 
 def _slip_curve(where, name, r, base_dir):
     """A `kind = "slip_curve"` run: a steady-state table read now (`jaxwheel.identify.curves`)."""
-    from .curves import read_slip_curve
+    from ..identify.curves import read_slip_curve
 
     rw = f"{where}: run {name!r}"
     if "file" not in r:
@@ -362,17 +337,13 @@ def _slip_curve(where, name, r, base_dir):
     path = path if path.is_absolute() else base_dir / path
     try:
         return read_slip_curve(path, name=name, signals=tuple(r["signals"]) if "signals" in r else None,
-                               weights={k: _number(rw, f"weights.{k}", v) for k, v in r.get("weights", {}).items()},
-                               sigma={k: _number(rw, f"sigma.{k}", v) for k, v in r.get("sigma", {}).items()})
+                               **_weights(rw, r))
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) else f"{rw}: {msg}") from None
 
 
 def load_fit_config(path: str | Path) -> FitConfig:
+    """Read and parse a fit config file; its relative paths are relative to its folder."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read config: {e.strerror}") from None
-    return parse_fit_config(text, str(path), path.parent)
+    return parse_fit_config(toml.read(path), str(path), path.parent)
