@@ -37,13 +37,14 @@ def test_key_lists_are_the_modules_fields():
 
 
 def test_sweep_and_fit_key_lists_are_their_readers():
-    from jaxwheel.identify import config as fit
+    from jaxwheel.config import fit
     from jaxwheel.sweep import spec
 
     assert schema.SWEEP_KEYS == tuple(spec.SWEEP_KEYS) + ("parameters", "table")
     assert schema.SWEEP_DEFAULTS.items() <= spec.SWEEP_KEYS.items()
     assert schema.SWEEP_OUTPUT_KEYS == tuple(spec.OUTPUT_KEYS)
     assert schema.FIT_SECTIONS == fit.SECTIONS and schema.FIT_OUTPUT_KEYS == tuple(fit.OUTPUT_KEYS)
+    assert schema.FIT_KEYS == tuple(fit.FIT_KEYS)
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)

@@ -6,10 +6,10 @@
 - `road`: the one [road] parser (every road type, one spelling each).
 - `simulation`: a single wheel's config (`load_config`, `SimulationConfig`).
 - `vehicle`: a car's or a quarter car's config (`load_vehicle_config`, `VehicleConfig`).
+- `fit`: a fit config (`load_fit_config`, `FitConfig`; `jaxwheel fit`), on the same helpers.
+
 The sweep sections ([sweep], [outputs]) are read by `jaxwheel.sweep.spec` on these helpers (the sweep
 depends on config, never the reverse).
-
-Fit configs are read by `jaxwheel.identify.config`, on the same helpers.
 
 The names below are imported on first use, so `jaxwheel.config.schema` and `jaxwheel.config.toml`
 can be read without JAX.

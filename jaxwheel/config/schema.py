@@ -271,8 +271,11 @@ SWEEP_OUTPUT_KEYS = ("directory", "name", "metrics", "trajectories")
 SWEEP_DEFAULTS = {"chunk_size": 1024, "batch_size": 64}
 WHEEL_SWEEP_BASE = tuple(k for k in SIMULATION if k != "output")
 VEHICLE_SWEEP_BASE = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
-FIT_SECTIONS = ("description", "fit", "truth", "joint", "body", "world", "solver", "output", "runs")
-"""The top-level entries of a fit config (`jaxwheel.identify.config`)."""
+FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs")
+"""The sections of a fit config (`jaxwheel.config.fit`; [[runs]] an array of tables)."""
+FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", "learning_rate", "gradient",
+            "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best")
+"""The [fit] keys."""
 FIT_OUTPUT_KEYS = ("directory", "name", "plots")
 
 
@@ -305,13 +308,21 @@ def check_sweep(raw: dict, where: str) -> None:
 
 
 def check_fit(raw: dict, where: str) -> None:
-    """The top-level entries of a fit config and its [fit] and [output] keys."""
-    for key in raw:
-        if key not in FIT_SECTIONS:
-            raise ValueError(f"{where}: unknown section or key {key!r}; allowed: {', '.join(FIT_SECTIONS)}")
-    if not isinstance(raw.get("output", {}), dict):
-        raise ValueError(f"{where}: output must be an [output] table")
-    toml.check_keys(where, "output", raw.get("output", {}), FIT_OUTPUT_KEYS)
+    """The sections of a fit config, the keys and types of its wheel sections and the [fit] and
+    [output] keys (the runs and their data are read once the modules are built)."""
+    toml.check_sections(where, raw, FIT_SECTIONS, top_level=("description", "runs"))
+    runs = raw.get("runs")
+    if isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs):
+        for sec in ("joint", "body", "world"):
+            if sec in raw:
+                raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
+                                 "which hold the car and its tires)")
+    for sec in ("joint", "body", "world", "solver"):
+        for k, v in toml.table(where, sec, raw.get(sec, {}), SIMULATION[sec]).items():
+            check_value(where, k, v, sec)
+    if "fit" in raw:
+        toml.table(where, "fit", raw["fit"], FIT_KEYS)
+    toml.table(where, "output", raw.get("output", {}), FIT_OUTPUT_KEYS)
 
 
 # ----------------------------------------------------------------------------- which command
