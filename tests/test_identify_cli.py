@@ -73,7 +73,7 @@ def _run(cfg, cwd, *extra):
                                "HOME": str(cwd)})
 
 
-def test_fit_command_writes_every_start_and_resolves_outputs_against_the_config(tmp_path):
+def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working_directory(tmp_path):
     cfg, elsewhere = _setup(tmp_path, starts='starts = [{mu_A = 0.6, mu_S = 0.55, sAdhesion = 0.09, sSlide = 0.1}]')
     p = _run(cfg, elsewhere)
     assert p.returncode == 0, p.stderr
@@ -82,10 +82,12 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_config(
     assert "global phase: the loss at 64 points" in out and "local fits: lm from 5 start(s)" in out
     assert "writing the JSON result and 2 figure(s)" in out
     assert "starts reached it" in out and "time: " in out and "compile" in out and "run" in out
-    # outputs next to the config (directory = "results" is relative to it), none in the cwd
-    res_dir = tmp_path / "cfg" / "results"
+    # outputs in the working directory (directory = "results" is relative to it, as for every
+    # command), none beside the config (whose data file is read relative to it)
+    res_dir = elsewhere / "results"
     assert (res_dir / "rig_fit.json").exists() and (res_dir / "rig_fit_rig.png").exists()
-    assert not (elsewhere / "results").exists()
+    assert not (tmp_path / "cfg" / "results").exists()
+    assert "  wrote results/rig_fit.json\n" in out
     r = json.loads((res_dir / "rig_fit.json").read_text())
     assert r["starts"] == 5 and len(r["every_start"]) == 5
     origins = [s["origin"] for s in r["every_start"]]
@@ -108,6 +110,26 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_config(
     p = _run(cfg, elsewhere, "--output-dir", "mine", "--no-plot")
     assert p.returncode == 0, p.stderr
     assert (elsewhere / "mine" / "rig_fit.json").exists()
+
+
+def test_fit_stage_lines_come_in_order_and_an_early_end_completes_the_bar(tmp_path):
+    # stdout and stderr into one pipe, as a terminal shows them
+    cfg, elsewhere = _setup(tmp_path, plots="false")
+    p = subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg)], cwd=elsewhere, stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True, timeout=600,
+                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu",
+                            "HOME": str(elsewhere)})
+    assert p.returncode == 0, p.stdout
+    lines = p.stdout.splitlines()  # (text mode: each of the bar's redraws, after a \r, is a line of its own)
+    at = {key: next(i for i, line in enumerate(lines) if line.startswith(key)) for key in (
+        "jaxwheel: starting JAX: ", "jaxwheel: loaded ", "  global phase: ", "jaxwheel: global phase: ",
+        "  local fits: ", "jaxwheel: local fits: ")}
+    assert list(at.values()) == sorted(at.values()), lines  # each stage's line when it starts or ends, in order
+    # LM converged before its 40 iterations: the bar completes and says so
+    bar = [line for line in lines if line.startswith("fit: ")][-1]  # as it was left
+    n = int(bar.split("converged after ")[1].split()[0])
+    assert n < 40 and f" {n}/{n} " in bar and "100%" in bar and bar.endswith(f"converged after {n} iterations "
+                                                                          "(at most 40)]"), bar
 
 
 def test_fit_command_warns_when_only_one_start_reaches_the_best(tmp_path):

@@ -130,7 +130,7 @@ def test_one_percent_noise_recovers_the_tires_within_3_standard_errors(recovered
 
 @pytest.mark.slow  # compiles the vehicle fit again in its own process (about as long as `recovered`)
 def test_fit_command_on_the_car_example_prints_fitted_tires_with_standard_errors(tmp_path):
-    text = CONFIG.read_text().replace('directory = "../out"', f'directory = "{tmp_path / "out"}"')
+    text = CONFIG.read_text().replace('directory = "out"', f'directory = "{tmp_path / "out"}"')
     for name in ("car_split_mu_braking.toml", "car_step_steer.toml", "fit_car_data/split_mu_braking.csv",
                  "fit_car_data/step_steer.csv"):
         text = text.replace(f'"{name}"', f'"{ROOT / "configs" / name}"')

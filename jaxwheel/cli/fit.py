@@ -6,10 +6,9 @@ the figures drawn by `jaxwheel.viz.fit`.
 
 import argparse
 import time
-from pathlib import Path
 
 from ..config import schema
-from .common import Stages, add_cache_options, check_outputs, start_jax
+from .common import Stages, add_cache_options, check_outputs, normal, start_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -37,7 +36,10 @@ def add_parser(sub):
 def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
-    schema.check(args.config, "fit")  # the config's sections and keys, before JAX starts
+    # the config's sections and keys and the outputs, before JAX starts
+    output = schema.check(args.config, "fit").raw.get("output", {})
+    out_dir = normal(args.output_dir or output.get("directory", "out"))
+    check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
     stages = Stages(args.quiet)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
@@ -53,7 +55,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     from ..identify.report import run_fit, summary, table, write_outputs
 
     cfg = load_fit_config(config_path)
-    out_dir = Path(output_dir) if output_dir else cfg.output_directory
+    out_dir = normal(output_dir or cfg.output_directory)
     check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
     if stages is not None:
         stages.done(f"loaded {config_path} and its data")
@@ -71,13 +73,13 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     phase = {}
 
     def say_phase(text):
+        # the end of the phase before (its time, on stderr), then the start of the next (stdout): in order
+        now = time.perf_counter()
+        if stages is not None and phase:
+            stages.say(f"{phase['name']}: {now - phase['t']:.1f} s (compilation included)")
         if text:
             say(text)
-        if stages is not None:  # the time of the phase that ended, on stderr
-            now = time.perf_counter()
-            if phase:
-                stages.say(f"{phase['name']}: {now - phase['t']:.1f} s (compilation included)")
-            phase.update(name="global phase" if text.startswith("  global") else "local fits", t=now)
+        phase.update(name="global phase" if text.startswith("  global") else "local fits", t=now)
 
     problem, result = run_fit(cfg, progress=progress, say=say_phase)
     say_phase("")  # closes the last phase

@@ -12,7 +12,7 @@
     [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
     [truth]    {name = value}: true values, when known (shown in the report)
     [joint], [body], [world], [solver]   as in simulation configs (`jaxwheel.config`)
-    [output]   directory (relative to the config file), name, plots
+    [output]   directory (relative to the working directory, as for every command), name, plots
     [[runs]]   name, kind ('time_series', the default, or 'slip_curve'), file (relative to the
                config file), signals, weights = {signal = w}, sigma = {signal = noise std},
                and for time series: window = [t0, t1], t_initial, [runs.initial], [runs.tau]
@@ -263,7 +263,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      known_noise=fit["known_noise"], rel_se_max=float(fit["rel_se_max"]), start=guess,
                      bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
                      max_steps=int(solver["max_steps"]),
-                     output_directory=out_dir if out_dir.is_absolute() else base_dir / out_dir,
+                     output_directory=out_dir,  # relative to the working directory, as every command's outputs
                      output_name=str(out["name"]), plots=bool(out["plots"]), source=text,
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from)

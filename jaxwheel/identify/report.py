@@ -19,8 +19,9 @@ if TYPE_CHECKING:
 
 class _Progress:
     """tqdm bar over the optimiser iterations, showing the best loss so far (called by the
-    optimiser's Python loop after every iteration; it stops short of `steps` when the fit
-    terminates early)."""
+    optimiser's Python loop after every iteration). A fit that terminates early (every start
+    converged) completes the bar at the iteration it stopped and says so, rather than leaving
+    it short of `steps` as if it had frozen."""
 
     def __init__(self, steps: int, enabled: bool = True):
         self.steps, self.enabled, self.bar, self.best, self.last = steps, enabled, None, np.inf, -1
@@ -37,6 +38,14 @@ class _Progress:
             self.bar.update(k - self.last)
             self.last = k
         self.bar.set_postfix(loss=f"{self.best:.4g}", refresh=False)
+
+    def finish(self):
+        """The fit ended normally: an early end completes the bar, with the reason."""
+        done = self.last + 1
+        if self.bar is not None and done < self.steps:
+            self.bar.total = done
+            self.bar.set_postfix_str(f"loss={self.best:.4g}, converged after {done} iterations (at most {self.steps})",
+                                     refresh=False)
 
     def close(self):
         if self.bar is not None:
@@ -84,6 +93,7 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
                             optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
                             gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
                             progress=bar if progress else None, on_phase=on_phase)
+        bar.finish()
     finally:
         bar.close()
     return problem, result
