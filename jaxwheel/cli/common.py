@@ -72,7 +72,10 @@ def setup_jax(cache_dir, enabled: bool = True):
               file=sys.stderr)
         return
     jax.config.update("jax_compilation_cache_dir", str(cache_dir))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    # Every program, however quick to compile: on the legacy runtime many compile in about the
+    # old 0.2 s threshold, so whether one was stored depended on the machine's load (and a
+    # cached run recompiled it); loading a small program from the cache is faster than compiling it.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
     def count(event, **kwargs):
