@@ -11,7 +11,7 @@ import numpy as np
 
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
-from .solver import AUTO_STIFF_STEPS, STIFF_SOLVER, check_solver, resolve_solver
+from .solver import STIFF_SOLVER, auto_stiff_steps, check_solver, resolve_solver
 from .runtime import note_if_slow
 from ._packed import jitted_call, packed_call
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
@@ -272,6 +272,27 @@ def check_solve_args(ts, rtol, atol, max_steps):
     return ts
 
 
+def _auto(wheel_b, state_b, ts, batch, **kwargs) -> Trajectory:
+    """`solver="auto"` on a concrete batch: the stiff solver where `expected_cost` exceeds
+    `solver.auto_stiff_steps()`, the explicit one elsewhere; an element the explicit solver
+    leaves at max_steps is solved again with the stiff one (its statistics are the stiff solve's)."""
+    if batch == ():
+        wheel_b, state_b = _broadcast(wheel_b, (1,)), _broadcast(state_b, (1,))
+    take = lambda tree, idx: jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[idx], tree)
+    stiff = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) > auto_stiff_steps()
+    stiff = np.broadcast_to(stiff, (math.prod(batch),)).copy()
+    parts = {}
+    explicit = np.flatnonzero(~stiff)
+    if explicit.size:
+        tr = _simulate_batch(take(wheel_b, explicit), take(state_b, explicit), ts, solver=None, **kwargs)
+        parts["explicit"] = (explicit, tr)
+        stiff[explicit[np.asarray(tr.status) == Status.max_steps_reached]] = True
+    idx = np.flatnonzero(stiff)
+    if idx.size:  # after the explicit part: a retried element's stiff result replaces its explicit one
+        parts["stiff"] = (idx, _simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=STIFF_SOLVER, **kwargs))
+    return _interleave(parts, batch, ts)
+
+
 def _interleave(parts: dict, batch, ts) -> Trajectory:
     """One Trajectory of shape `batch` from solves of index subsets {key: (flat indices, Trajectory)}."""
     n = math.prod(batch)
@@ -323,11 +344,11 @@ def simulate_batch(
       `jax.lax.map` instead. None: one vmap over the whole batch.
     - `solver`: a diffrax solver, or a name: "tsit5" (the default, None: `diffrax.Tsit5()`),
       "unrolled_tsit5" (`jaxwheel.solver.UnrolledTsit5`, the same steps with the stages
-      unrolled: faster for one forward run, slower for batches and gradients), "stiff"
-      (`diffrax.Kvaerno5()`, for wheels whose slip law is stiff: light wheels, small
-      vAdhesion_min, long nearly-rolling runs), or "auto": the stiff solver where
-      `batching.expected_cost` estimates more than `solver.AUTO_STIFF_STEPS` explicit
-      steps, chosen per element of a concrete batch (traced inputs: the default).
+      unrolled), "stiff" (`diffrax.Kvaerno5()`, for wheels whose slip law is stiff: light
+      wheels, small vAdhesion_min, long nearly-rolling runs), or "auto": the stiff solver
+      where `batching.expected_cost` estimates more than `solver.auto_stiff_steps()`
+      explicit steps, and for any element the explicit solver leaves at `max_steps`;
+      chosen per element of a concrete batch (traced inputs: the default).
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps
       all. The others are never computed, which saves time and memory in big batches.
     - `adjoint`: how the solve is differentiated; default
@@ -382,18 +403,8 @@ def _simulate_batch(wheel, state0, ts, *, rtol, atol, max_steps, batch_size, sol
         if not concrete:  # traced inputs: the choice cannot depend on their values
             solver = None
         else:
-            stiff = np.asarray(expected_cost(wheel_b, state_b, float(ts[-1] - ts[0]))) > AUTO_STIFF_STEPS
-            if batch == () or not stiff.any() or stiff.all():
-                solver = STIFF_SOLVER if np.all(stiff) else None
-            else:
-                kwargs = dict(rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size, outputs=outputs,
-                              adjoint=adjoint, workers=workers, sort=sort, engine=engine)
-                take = lambda tree, idx: jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[idx], tree)
-                parts = {}
-                for flag, sv in ((True, STIFF_SOLVER), (False, None)):
-                    idx = np.flatnonzero(stiff == flag)
-                    parts[flag] = (idx, _simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=sv, **kwargs))
-                return _interleave(parts, batch, ts)
+            return _auto(wheel_b, state_b, ts, batch, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
+                         outputs=outputs, adjoint=adjoint, workers=workers, sort=sort, engine=engine)
     else:
         solver = resolve_solver(solver)
 

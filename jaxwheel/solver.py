@@ -106,8 +106,25 @@ which caps an explicit step at a few times the inverse of that rate; an implicit
 method steps over it."""
 
 AUTO_STIFF_STEPS = 4096.0
-"""`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates
-more explicit steps than this."""
+"""`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates more
+explicit steps than this (XLA:CPU's thunk runtime, and GPUs)."""
+
+AUTO_STIFF_STEPS_LEGACY = 65536.0
+"""The same on XLA:CPU's legacy runtime. There a Tsit5 step of the wheel costs about 1.5 us,
+while a Kvaerno5 step costs about 1.3 ms (300-900 Tsit5 steps): XLA expands the triangular
+solves of its LU into slow loops on that runtime (docs/performance.md). The explicit
+solver is then the cheaper one wherever it finishes."""
+
+
+def auto_stiff_steps() -> float:
+    """The `solver="auto"` threshold for the runtime this process's solves run on."""
+    import jax
+
+    from .runtime import cpu_runtime
+
+    if jax.default_backend() == "cpu" and cpu_runtime() == "legacy":
+        return AUTO_STIFF_STEPS_LEGACY
+    return AUTO_STIFF_STEPS
 
 SOLVER_NAMES = ("tsit5", "unrolled_tsit5", "stiff", "kvaerno5", "auto")
 """Names accepted for `solver=` and the config's [solver] method: the default

@@ -176,3 +176,24 @@ def test_the_stiff_solver_finishes_in_few_steps_and_agrees_with_tsit5(scenario):
     np.testing.assert_allclose(stiff.w_roll, explicit.w_roll, rtol=0, atol=1e-5 * np.max(np.abs(explicit.w_roll)))
     if scenario == "slow_roll":  # the point of the stiff solver: far fewer steps where rolling is stiff
         assert int(stiff.num_steps) < int(explicit.num_steps) / 5
+
+
+def test_auto_retries_with_the_stiff_solver_what_the_explicit_one_leaves_at_max_steps():
+    """A 5 s launch (Tsit5: 568 steps) beside a slow 5 s roll (Tsit5: 1 715 steps), with a budget of
+    1 000: "auto" keeps the explicit result of the first and the stiff one of the second."""
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    launch = jw.initial_state(wheel, vx=5.0)
+    roll = jw.initial_state(wheel, vx=0.2, der_angles=(0.0, -0.2 / 0.3 * 0.9, 0.0))
+    both = jax.tree_util.tree_map(lambda a, b: np.stack([a, b]), launch, roll)
+    kw = dict(max_steps=1000, outputs=("x",))
+    ts = grid(5.0)
+    auto = jw.simulate_batch(wheel, both, ts, solver="auto", **kw)
+    explicit = [jw.simulate(wheel, s, ts, **kw) for s in (launch, roll)]
+    stiff = jw.simulate(wheel, roll, ts, solver="stiff", **kw)
+    assert int(explicit[1].status) == jw.Status.max_steps_reached
+    np.testing.assert_array_equal(auto.status, [jw.Status.success, jw.Status.success])
+    np.testing.assert_array_equal(auto.num_steps, [int(explicit[0].num_steps), int(stiff.num_steps)])
+    np.testing.assert_allclose(auto.x[0], explicit[0].x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(auto.x[1], stiff.x, rtol=0, atol=1e-12)
+    one = jw.simulate(wheel, roll, ts, solver="auto", **kw)  # one wheel: the same retry
+    assert int(one.status) == jw.Status.success and int(one.num_steps) == int(stiff.num_steps)
