@@ -1,29 +1,43 @@
 """jaxwheel against a compiled reference (numba) and scipy, on the sliding-launch scenario.
 
-    pip install -e ".[bench]"
-    python benchmarks/compare.py
+    pip install -e ".[bench,cpu]"
+    python benchmarks/compare.py                   # this process's jax and runtime
+    python benchmarks/compare.py --both-runtimes   # XLA:CPU's legacy and thunk runtimes, side by side
 
 Scenario: upright wheel launched at 5 m/s without spin (the sliding launch), 2 s,
 rtol 1e-6, atol 1e-8, 201 saved points for single runs; batches draw mu_A, mu_S,
 sAdhesion and sSlide at random and keep only the final state (2 output times) in
-every peer. The in-process rows come from this one process, so their ratios are
+every peer. The in-process rows come from one process, so their ratios are
 comparable; the command-line rows run `jaxwheel` in fresh subprocesses.
 
-Prints one table with every target of the performance issue: this machine's
-figures, the references, the target and a verdict.
+Prints one table with every target of the performance issue (Performance III): this
+machine's figures, the references, the target and a verdict, headed by the jax version
+and the XLA:CPU runtime it ran on. With --both-runtimes each runtime runs in a fresh
+process of its own (XLA reads its flags once) and the table shows both columns.
 
-    python benchmarks/compare.py [--repeat N] [--skip-cli] [--skip-stiff]
+    python benchmarks/compare.py [--repeat N] [--skip-cli] [--skip-stiff] [--stiff-n N] [--json FILE]
 """
 
-import argparse
 import os
-import subprocess
 import sys
-import time
 
-import jax
+# Before JAX starts: the runtime asked for (the parent of --both-runtimes sets XLA_FLAGS for
+# each child) or else the fast one, and one XLA CPU device per core, as the command line does.
+if "--thunk" in sys.argv:
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_use_thunk_runtime=true").strip()
+from jaxwheel.runtime import use_fast_cpu_runtime  # noqa: E402
+
+use_fast_cpu_runtime()
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_num_cpu_devices", os.cpu_count() or 1)
 
 import diffrax  # noqa: E402
 import equinox as eqx  # noqa: E402
@@ -55,14 +69,15 @@ def batch_params(n, seed=0):
     return mu_A, mu_A * rng.uniform(0.6, 0.9, n), s_adh, s_adh * rng.uniform(1.5, 4.0, n)
 
 
-def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE):
+def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE, engine=None, solver=None):
     mu_A, mu_S, s_adh, s_sl = batch_params(n)
     wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S, w.joint.sAdhesion, w.joint.sSlide), WHEEL,
                         (mu_A, mu_S, s_adh, s_sl))
     ts = TS[[0, -1]]
 
     def run():
-        tr = jw.simulate_batch(wheel, STATE0, ts, rtol=RTOL, atol=ATOL, batch_size=batch_size)
+        tr = jw.simulate_batch(wheel, STATE0, ts, rtol=RTOL, atol=ATOL, batch_size=batch_size, engine=engine,
+                               solver=solver)
         jax.block_until_ready(tr.x)
         return tr
 
@@ -75,36 +90,6 @@ def numba_batch(n):
     ps[:, 5], ps[:, 6], ps[:, 3], ps[:, 4] = mu_A, mu_S, s_adh, s_sl
     y0s = np.tile(ref.state_of(STATE0), (n, 1))
     return lambda: ref.numba_solve_batch(y0s, ps, TS[[0, -1]], RTOL, ATOL)
-
-
-def vector_field_cost(repeat, batch=256, n_eval=200):
-    """ns per element and evaluation of the vmapped vector field (every parameter batched, as
-    simulate_batch passes them), and the fusions / arithmetic ops / divisions / square roots
-    of its optimised HLO."""
-    import collections
-    import re
-
-    from jaxwheel.dynamics import pack, vector_field
-
-    rng = np.random.default_rng(1)
-    s0 = jw.initial_state(WHEEL, vx=5.0, der_angles=(0, 3.0, 0))
-    y0 = pack(WHEEL, s0)
-    ys = jnp.asarray(y0 + 1e-3 * rng.standard_normal((batch, y0.shape[0])))
-    wb = jax.tree_util.tree_map(lambda l: jnp.broadcast_to(jnp.asarray(l, float), (batch,) + jnp.shape(l)), WHEEL)
-    wb = eqx.tree_at(lambda w: w.joint.mu_A, wb, jnp.asarray(rng.uniform(0.7, 1.1, batch)))
-    vf = jax.vmap(lambda y, w: vector_field(0.0, y, w))
-
-    @eqx.filter_jit
-    def loop(ys, wb):
-        return jax.lax.fori_loop(0, n_eval, lambda i, ys: ys + 1e-9 * vf(ys, wb), ys)
-
-    hlo = jax.jit(vf).lower(ys, wb).compile().as_text()
-    ops = collections.Counter(re.findall(r"= f64\[[^\]]*\][^ ]* (\w+)\(", hlo))
-    arith = sum(v for k, v in ops.items() if k in ("add", "subtract", "multiply", "divide", "sqrt", "rsqrt", "maximum",
-                                                   "minimum", "select", "compare", "negate", "abs", "clamp", "power"))
-    fusions = len(re.findall(r"^\s*\S+ = \S+ fusion\(", hlo, re.M))
-    t = median_time(lambda: jax.block_until_ready(loop(ys, wb)), repeat)
-    return t / n_eval / batch, fusions, arith, ops["divide"], ops["sqrt"] + ops["rsqrt"]
 
 
 def bare_solve(repeat):
@@ -160,18 +145,6 @@ def random_wheels(n, seed=0):
     return wheel, jw.initial_state(wheel, vx=vx, der_angles=np.stack([np.zeros(n), spin, np.zeros(n)], -1))
 
 
-def stiff_rows(n):
-    wheel, s0 = random_wheels(n)
-    out = {}
-    for name in ("tsit5", "auto"):
-        t = time.perf_counter()
-        tr = jw.simulate_batch(wheel, s0, np.array([0.0, 1.0]), max_steps=20000, solver=name, outputs=("x",))
-        st = np.asarray(tr.status)
-        physical = (st == jw.Status.success) | (st == jw.Status.negative_normal_force) | (st == jw.Status.wheel_lying_flat)
-        out[name] = (float(np.mean(physical)), time.perf_counter() - t)
-    return out
-
-
 def car_standstill_rows():
     """Cost of the split-mu braking car to a standstill over 6 s against its first 3 s."""
     from jaxwheel.config.vehicle import load_vehicle_config
@@ -217,126 +190,225 @@ def verdict(value, target, higher_is_better=False):
     return "met" if ok else "missed"
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--repeat", type=int, default=10)
-    p.add_argument("--skip-cli", action="store_true", help="skip the command-line rows (fresh processes, ~3 min)")
-    p.add_argument("--skip-stiff", action="store_true", help="skip the stiff-case rows (~2 min)")
-    p.add_argument("--stiff-n", type=int, default=2000, help="random wheels in the stiff-case row")
-    args = p.parse_args()
-    rows = []  # (what, jaxwheel, reference, ratio, target, verdict)
+def extreme_rows(n):
+    """The extreme population (`random_wheels`) with solver "auto": the share that ends in
+    max_steps_reached, the share with a physical status, and the wall time."""
+    wheel, s0 = random_wheels(n)
+    t = time.perf_counter()
+    tr = jw.simulate_batch(wheel, s0, np.array([0.0, 1.0]), max_steps=20000, solver="auto", outputs=("x",))
+    st = np.asarray(tr.status)
+    wall = time.perf_counter() - t
+    physical = (st == jw.Status.success) | (st == jw.Status.negative_normal_force) | (st == jw.Status.wheel_lying_flat)
+    return float(np.mean(st == jw.Status.max_steps_reached)), float(np.mean(physical)), wall
 
+
+def cli_cost_rows(repeat):
+    """Drawing the default run's dashboard and writing its NetCDF, in this process (imports done)."""
+    from jaxwheel.config import load_config
+    from jaxwheel.storage.netcdf import to_dataset, write_netcdf
+    from jaxwheel.viz.plots import plot_trajectory
+    import tempfile
+
+    cfg = load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "default.toml"))
+    tr = jw.simulate(cfg.wheel, cfg.state0(), cfg.ts, rtol=cfg.rtol, atol=cfg.atol)
+    ds = to_dataset(tr, cfg.wheel)
+    with tempfile.TemporaryDirectory() as tmp:
+        t_plot = median_time(lambda: plot_trajectory(ds, os.path.join(tmp, "d.png")), max(1, repeat // 5))
+        t_nc = median_time(lambda: write_netcdf(to_dataset(tr, cfg.wheel), os.path.join(tmp, "d.nc")), max(1, repeat // 5))
+    return t_plot, t_nc
+
+
+def measure(args):
+    """Every figure of the table, in this process: a dict (JSON-able)."""
+    r = {"jax": jax.__version__, "runtime": jw.cpu_runtime(), "devices": len(jax.devices("cpu")),
+         "cores": os.cpu_count(), "numba_threads": ref.numba_threads()}
     # --- single run and compile -----------------------------------------------------
     t = time.perf_counter()
     tr = jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL)
     jax.block_until_ready(tr.x)
-    compile_fwd = time.perf_counter() - t
-    t_jax = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL).x), args.repeat)
-    t_bare = bare_solve(args.repeat)
+    r["compile_fwd"] = time.perf_counter() - t
+    r["simulate"] = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL).x), args.repeat)
+    r["bare"] = bare_solve(args.repeat)
     y0, prm = ref.state_of(STATE0), ref.params_of(WHEEL)
     out, acc, nfev = ref.numba_solve(y0, prm, TS, RTOL, ATOL)
-    t_numba = median_time(lambda: ref.numba_solve(y0, prm, TS, RTOL, ATOL), args.repeat * 10)
-    t_scipy = median_time(lambda: ref.scipy_solve(y0, prm, TS, RTOL, ATOL), 3)
-    dev = np.max(np.abs(out[:, 0] - np.asarray(tr.x)))
+    r["numba"] = median_time(lambda: ref.numba_solve(y0, prm, TS, RTOL, ATOL), args.repeat * 10)
+    r["scipy"] = median_time(lambda: ref.scipy_solve(y0, prm, TS, RTOL, ATOL), 3)
+    r["dev"] = float(np.max(np.abs(out[:, 0] - np.asarray(tr.x))))
+    r["steps"] = (int(tr.num_accepted_steps), int(tr.num_steps), int(acc), int(nfev))
+    t = time.perf_counter()
+    jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL, solver="unrolled_tsit5").x)
+    r["compile_fwd_unrolled"] = time.perf_counter() - t
+    r["simulate_unrolled"] = median_time(
+        lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL, solver="unrolled_tsit5").x),
+        args.repeat)
 
     # --- gradients ----------------------------------------------------------------------
     names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
 
-    def loss_of(adjoint):
+    def loss_of(adjoint, solver=None):
         def loss(pv):
             w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=adjoint)
+            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=adjoint,
+                            solver=solver)
             return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
 
         return loss
 
     p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
-    grads = {
-        "reverse (jax.grad, RecursiveCheckpointAdjoint)": jax.jit(jax.grad(loss_of(diffrax.RecursiveCheckpointAdjoint()))),
-        "forward (jax.jacfwd, ForwardMode)": jax.jit(jax.jacfwd(loss_of(diffrax.ForwardMode()))),
-    }
+    _, r["loss"], _ = timed(lambda: jax.jit(loss_of(diffrax.RecursiveCheckpointAdjoint()))(p0), args.repeat)
     loss_fwd = jax.jit(loss_of(diffrax.RecursiveCheckpointAdjoint()))
-    _, t_loss, _ = timed(lambda: loss_fwd(p0), args.repeat)
-    grad_res = {}
-    for label, g in grads.items():
-        c, tg, val = timed(lambda: g(p0), args.repeat)
-        grad_res[label] = (c, tg, np.asarray(val))
-    best_grad = min(grad_res, key=lambda k: grad_res[k][1])
-    g_vals = [v[2] for v in grad_res.values()]
-    grad_dev = float(np.max(np.abs(g_vals[0] - g_vals[1]) / np.maximum(np.abs(g_vals[0]), 1e-12)))
+    _, r["loss"], _ = timed(lambda: loss_fwd(p0), args.repeat)
+    vals = {}
+    for solver in (None, "unrolled_tsit5"):
+        tag = "" if solver is None else "_unrolled"
+        for mode, g in (("reverse", jax.jit(jax.grad(loss_of(diffrax.RecursiveCheckpointAdjoint(), solver)))),
+                        ("forward", jax.jit(jax.jacfwd(loss_of(diffrax.ForwardMode(), solver))))):
+            c, tg, val = timed(lambda: g(p0), args.repeat)
+            r[f"grad_{mode}{tag}"], r[f"grad_{mode}_compile{tag}"] = tg, c
+            vals[mode + tag] = np.asarray(val)
+    r["grad_dev"] = float(np.max(np.abs(vals["reverse"] - vals["forward"]) / np.maximum(np.abs(vals["reverse"]), 1e-12)))
 
-    # --- vector field, batches ------------------------------------------------------------
-    ns_vf, fusions, arith, divides, sqrts = vector_field_cost(args.repeat)
-    brows = []
+    # --- batches --------------------------------------------------------------------------
     for n in (1000, 10000):
         reps = max(1, min(args.repeat, 20000 // n))
-        ch = median_time(jax_batch(n), reps)
-        vm = median_time(jax_batch(n, None), reps)
-        nb = median_time(numba_batch(n), reps)
-        brows.append((n, n / ch, n / vm, n / nb))
-    imp = implicit_rows(args.repeat)
-    stiff = None if args.skip_stiff else stiff_rows(args.stiff_n)
-    car = None if args.skip_stiff else car_standstill_rows()
+        r[f"batch_{n}"] = {
+            "map": n / median_time(jax_batch(n), reps),
+            "vmap": n / median_time(jax_batch(n, engine="vmap"), reps),
+            "map_unrolled": n / median_time(jax_batch(n, solver="unrolled_tsit5"), reps),
+            "numba": n / median_time(numba_batch(n), reps),
+        }
+    r["implicit"] = implicit_rows(args.repeat)
+    if not args.skip_stiff:
+        r["extreme"] = extreme_rows(args.stiff_n)
+        r["car"] = car_standstill_rows()
+    r["plot"], r["netcdf"] = cli_cost_rows(args.repeat)
     if not args.skip_cli:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            cli = cli_rows(tmp)
+            r["cli"] = cli_rows(tmp)
+    return r
 
-    # --- the table --------------------------------------------------------------------------
-    n10k = brows[-1]
-    rows.append(("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), sims/s, 2 threads",
-                 f"{n10k[1]:.0f}", f"numba {n10k[3]:.0f}", f"{n10k[1] / n10k[3]:.2f}x", ">= 1.0x (stretch 2x)",
-                 verdict(n10k[1] / n10k[3], 1.0, True)))
-    rows.append(("vmapped vector field, ns per element and evaluation", f"{ns_vf * 1e9:.0f} ns",
-                 f"{fusions} fusions, {arith} ops, {divides} div, {sqrts} sqrt", "", "<= 60 ns", verdict(ns_vf * 1e9, 60)))
-    rows.append(("one simulate vs a bare diffeqsolve (same vector field, solver, SaveAt)", f"{t_jax * 1e3:.2f} ms",
-                 f"bare {t_bare * 1e3:.2f} ms", f"{t_jax / t_bare:.2f}x", "<= 1.2x", verdict(t_jax / t_bare, 1.2)))
-    rows.append(("one simulate vs numba (201 points)", f"{t_jax * 1e3:.2f} ms", f"numba {t_numba * 1e3:.3f} ms",
-                 f"{t_jax / t_numba:.1f}x", "<= 15x", verdict(t_jax / t_numba, 15)))
-    rows.append(("one simulate vs scipy RK45", f"{t_jax * 1e3:.2f} ms", f"scipy {t_scipy * 1e3:.1f} ms",
-                 f"{t_scipy / t_jax:.1f}x faster", "", ""))
-    for label, (c, tg, _) in grad_res.items():
-        rows.append((f"gradient, 6 friction parameters, {label}", f"{tg * 1e3:.1f} ms", f"loss {t_loss * 1e3:.1f} ms",
-                     f"{tg / t_loss:.2f}x", "<= 3x" if label == best_grad else "", verdict(tg / t_loss, 3) if label == best_grad else ""))
-    rows.append(("forward compile (first simulate in this process)", f"{compile_fwd:.1f} s", "", "", "<= 4 s", verdict(compile_fwd, 4)))
-    c_best = grad_res[best_grad][0]
-    rows.append((f"gradient compile ({best_grad.split(' ')[0]} mode)", f"{c_best:.1f} s", "", "", "<= 10 s", verdict(c_best, 10)))
-    if not args.skip_cli:
-        cold, cached, s1, s2 = cli
-        rows.append(("first `jaxwheel simulate configs/default.toml`, fresh process, cold", f"{cold:.1f} s", "", "",
-                     "<= 10 s", verdict(cold, 10)))
-        rows.append(("second `jaxwheel simulate configs/default.toml`, compilation cache", f"{cached:.1f} s", "", "",
-                     "<= 3 s", verdict(cached, 3)))
-        rows.append(("`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)", f"{s2:.1f} s",
-                     f"1 device {s1:.1f} s", f"{s1 / s2:.2f}x", ">= 1.7x", verdict(s1 / s2, 1.7, True)))
-    if stiff is not None:
-        frac_d, t_d = stiff["tsit5"]
-        frac_a, t_a = stiff["auto"]
-        rows.append((f"{args.stiff_n} random stiff wheels, 1 s, max_steps 20 000: success or physical status",
-                     f"auto {100 * frac_a:.2f} % ({t_a:.0f} s)", f"default {100 * frac_d:.2f} % ({t_d:.0f} s)", "",
-                     ">= 99.5 %", verdict(frac_a, 0.995, True)))
-        for solver, ((t3, n3, _), (t6, n6, st6)) in car.items():
-            rows.append((f"car split-mu braking to standstill, 6 s vs 3 s, solver {solver}", f"{t6 * 1e3:.0f} ms ({n6} steps)",
-                         f"3 s: {t3 * 1e3:.0f} ms ({n3} steps)", f"{t6 / t3:.2f}x", "<= 2x" if solver == "stiff" else "",
-                         verdict(t6 / t3, 2) if solver == "stiff" else ""))
 
-    print(f"jax {jax.__version__}, {os.cpu_count()} cores, numba threads {ref.numba_threads()}; "
-          f"numba vs jaxwheel max |x| difference {dev:.1e} m at rtol 1e-6; gradients' modes agree to {grad_dev:.1e}")
+def table(results):
+    """The rows (what, one column per runtime, target, verdict of the first runtime) from `measure` results."""
+    rows = []
+
+    def row(what, fmt, target="", check=None):
+        cells = [fmt(r) for r in results]
+        v = check(results[0]) if check else ""
+        rows.append((what, *cells, target, v))
+
+    row("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), per-element engine vs numba, 2 threads",
+        lambda r: f"{r['batch_10000']['map']:.0f} sims/s = {r['batch_10000']['map'] / r['batch_10000']['numba']:.2f}x "
+                  f"numba ({r['batch_10000']['numba']:.0f})",
+        ">= 1.0x (stretch 1.5x)", lambda r: verdict(r["batch_10000"]["map"] / r["batch_10000"]["numba"], 1.0, True))
+    row("the same batch, lockstep vmap engine vs numba",
+        lambda r: f"{r['batch_10000']['vmap']:.0f} sims/s = {r['batch_10000']['vmap'] / r['batch_10000']['numba']:.2f}x")
+    row("one simulate vs numba (201 points)",
+        lambda r: f"{r['simulate'] * 1e3:.2f} ms = {r['simulate'] / r['numba']:.1f}x ({r['numba'] * 1e3:.3f} ms)",
+        "<= 3x", lambda r: verdict(r["simulate"] / r["numba"], 3))
+    row("one simulate vs a bare diffeqsolve (same field, solver, SaveAt)",
+        lambda r: f"{r['simulate'] / r['bare']:.2f}x (bare {r['bare'] * 1e3:.2f} ms)",
+        "<= 1.2x", lambda r: verdict(r["simulate"] / r["bare"], 1.2))
+    row("one simulate vs scipy RK45", lambda r: f"{r['scipy'] / r['simulate']:.0f}x faster")
+    row("forward-mode gradient (jacfwd), 6 params, vs one forward solve",
+        lambda r: f"{r['grad_forward'] * 1e3:.1f} ms = {r['grad_forward'] / r['loss']:.2f}x ({r['loss'] * 1e3:.2f} ms)",
+        "<= 3x", lambda r: verdict(r["grad_forward"] / r["loss"], 3))
+    row("reverse-mode gradient (grad), 6 params, vs one forward solve",
+        lambda r: f"{r['grad_reverse'] * 1e3:.1f} ms = {r['grad_reverse'] / r['loss']:.2f}x",
+        "<= 4x", lambda r: verdict(r["grad_reverse"] / r["loss"], 4))
+    row("forward compile / forward-mode gradient compile",
+        lambda r: f"{r['compile_fwd']:.1f} s / {r['grad_forward_compile']:.1f} s",
+        "<= 4 s / <= 10 s", lambda r: verdict(max(r["compile_fwd"] / 4, r["grad_forward_compile"] / 10), 1))
+    row("reverse-mode gradient compile", lambda r: f"{r['grad_reverse_compile']:.1f} s")
+    if all("cli" in r for r in results):
+        row("`jaxwheel simulate configs/default.toml`, fresh process, cold / cached",
+            lambda r: f"{r['cli'][0]:.1f} s / {r['cli'][1]:.1f} s", "<= 8 s / <= 2.5 s",
+            lambda r: verdict(max(r["cli"][0] / 8, r["cli"][1] / 2.5), 1))
+        row("`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)",
+            lambda r: f"{r['cli'][3]:.1f} s vs {r['cli'][2]:.1f} s = {r['cli'][2] / r['cli'][3]:.2f}x",
+            ">= 1.8x", lambda r: verdict(r["cli"][2] / r["cli"][3], 1.8, True))
+    row("dashboard figure of the default run / its NetCDF file (in process)",
+        lambda r: f"{r['plot']:.2f} s / {r['netcdf']:.2f} s", "<= 1 s / <= 0.3 s",
+        lambda r: verdict(max(r["plot"], r["netcdf"] / 0.3), 1))
+    if all("extreme" in r for r in results):
+        n = results[0]["extreme_n"]
+        row(f"{n} extreme wheels (vAdhesion_min 1e-3..0.1, m 0.1..100 kg), 1 s, solver auto: max_steps share",
+            lambda r: f"{100 * r['extreme'][0]:.2f} % ({r['extreme'][2]:.0f} s)", "<= 0.5 %",
+            lambda r: verdict(r["extreme"][0], 0.005))
+        row("the same: success or a physical status", lambda r: f"{100 * r['extreme'][1]:.2f} %", ">= 99.5 %",
+            lambda r: verdict(r["extreme"][1], 0.995, True))
+    row("UnrolledTsit5 / Tsit5: one simulate", lambda r: f"{r['simulate_unrolled'] / r['simulate']:.2f}x")
+    row("UnrolledTsit5 / Tsit5: batch of 10 000 (per-element engine)",
+        lambda r: f"{r['batch_10000']['map'] / r['batch_10000']['map_unrolled']:.2f}x")
+    row("UnrolledTsit5 / Tsit5: forward / reverse gradient",
+        lambda r: f"{r['grad_forward_unrolled'] / r['grad_forward']:.2f}x / {r['grad_reverse_unrolled'] / r['grad_reverse']:.2f}x")
+    row("UnrolledTsit5 / Tsit5: compile forward / fwd grad / rev grad",
+        lambda r: f"{r['compile_fwd_unrolled'] / r['compile_fwd']:.2f}x / "
+                  f"{r['grad_forward_compile_unrolled'] / r['grad_forward_compile']:.2f}x / "
+                  f"{r['grad_reverse_compile_unrolled'] / r['grad_reverse_compile']:.2f}x")
+    return rows
+
+
+def print_report(results):
+    heads = [f"jax {r['jax']}, {r['runtime']} runtime" for r in results]
+    r0 = results[0]
+    print(f"{r0['cores']} cores, {r0['devices']} XLA CPU devices, numba threads {r0['numba_threads']}; numba vs jaxwheel "
+          f"max |x| difference {r0['dev']:.1e} m at rtol 1e-6; gradients' modes agree to {r0['grad_dev']:.1e}")
     print()
-    print("| what | jaxwheel | reference | ratio | target | verdict |")
-    print("|---|---|---|---|---|---|")
-    for r in rows:
-        print("| " + " | ".join(r) + " |")
-    print()
-    print("batches [sims/s]: n, default groups of 256 on threads, one vmap, numba (2 threads)")
-    for n, a, b, c in brows:
-        print(f"  {n:6d} {a:9.0f} {b:9.0f} {c:9.0f}")
-    print(f"single run: {int(tr.num_accepted_steps)} accepted / {int(tr.num_steps)} steps; numba {acc} accepted, {nfev} evaluations")
-    print()
-    print(f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
-    for label, name, comp, run, nst, x1 in imp:
-        print(f"{label:22s} {name:14s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
+    print("| what | " + " | ".join(heads) + " | target | verdict |")
+    print("|---|" + "---|" * len(heads) + "---|---|")
+    for row in table(results):
+        print("| " + " | ".join(row) + " |")
+    for r, head in zip(results, heads):
+        print()
+        print(f"{head}: batches [sims/s]: n, per-element engine, lockstep vmap, numba")
+        for n in (1000, 10000):
+            b = r[f"batch_{n}"]
+            print(f"  {n:6d} {b['map']:9.0f} {b['vmap']:9.0f} {b['numba']:9.0f}")
+        acc, steps, nacc, nfev = r["steps"]
+        print(f"single run: {acc} accepted / {steps} steps; numba {nacc} accepted, {nfev} evaluations")
+        print(f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
+        for label, name, comp, run, nst, x1 in r["implicit"]:
+            print(f"{label:22s} {name:14s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
+        for solver, ((t3, n3, _), (t6, n6, st6)) in r.get("car", {}).items():
+            print(f"car split-mu braking to standstill, solver {solver}: 6 s {t6 * 1e3:.0f} ms ({n6} steps), "
+                  f"3 s {t3 * 1e3:.0f} ms ({n3} steps)")
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--repeat", type=int, default=10)
+    p.add_argument("--skip-cli", action="store_true", help="skip the command-line rows (fresh processes, ~3 min)")
+    p.add_argument("--skip-stiff", action="store_true", help="skip the extreme-wheel and car rows")
+    p.add_argument("--stiff-n", type=int, default=10000, help="wheels in the extreme-wheel row")
+    p.add_argument("--both-runtimes", action="store_true",
+                   help="run the legacy and the thunk runtime, each in a fresh process, and print both columns")
+    p.add_argument("--thunk", action="store_true", help="run on the thunk runtime (set before JAX starts)")
+    p.add_argument("--json", metavar="FILE", help="also write the measured figures to FILE")
+    args = p.parse_args()
+    if args.both_runtimes:
+        import tempfile
+
+        results = []
+        passed = [a for a in sys.argv[1:] if a not in ("--both-runtimes", "--thunk")]
+        with tempfile.TemporaryDirectory() as tmp:
+            for extra in ([], ["--thunk"]):
+                out = os.path.join(tmp, "r.json")
+                env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+                subprocess.run([sys.executable, __file__, *passed, *extra, "--json", out], check=True, env=env,
+                               stdout=subprocess.DEVNULL)
+                with open(out) as f:
+                    results.append(json.load(f))
+    else:
+        r = measure(args)
+        r["extreme_n"] = args.stiff_n
+        results = [r]
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(r, f)
+    print_report(results)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ import pytest
 
 import jaxwheel as jw
 from jaxwheel.dynamics import pack, vector_field
+from jaxwheel.runtime import cpu_runtime
 from jaxwheel.solver import UnrolledTsit5
 
 from conftest import grid
@@ -21,6 +22,17 @@ from test_simulate import tilted_spinning_state
 
 TOL = 1e-10
 SOLVERS = {"unrolled": UnrolledTsit5(), "diffrax": diffrax.Tsit5()}
+
+FUSED = jax.default_backend() == "cpu" and cpu_runtime() == "legacy"
+"""On XLA:CPU's legacy runtime a whole step is one LLVM function, which contracts the two
+formulations' multiply-adds into fused ones differently: their round-off differs a few times
+more than on the thunk runtime (measured there: 3.4e-12 relative in the elastic contact's pen
+where a few-ulp nudge changes nothing, 2.8e-6 in the tilted roll's f_n, 1.7e-6 in the
+reference gradient's own spread; on the thunk runtime all stay below the floors 1e-12 and 1e-6)."""
+FLOOR = 1e-11 if FUSED else 1e-12
+"""Relative agreement that round-off alone can spoil."""
+CAP = 1e-5 if FUSED else 1e-6
+"""Relative differences still far below the physics' scales."""
 
 
 def rel(a, b):
@@ -40,7 +52,16 @@ def scenarios(wheel):
 
 
 def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
-    """From the same state, one step gives exactly diffrax.Tsit5's solution and error estimate."""
+    """From the same state, one step gives exactly diffrax.Tsit5's solution and error estimate.
+
+    Bitwise on XLA:CPU's thunk runtime, which runs each stage's contraction as its own kernel.
+    The legacy runtime compiles the whole step into one function, where LLVM contracts the two
+    formulations' multiply-adds differently: there the solution agrees to a few ulp and the
+    error estimate (about 1e-20 here, against atol 1e-8) to 1e-15 |y|, far below anything the
+    step-size controller can see (the next tests check that it takes the same steps)."""
+    from jaxwheel.runtime import cpu_runtime
+
+    bitwise = cpu_runtime() == "thunk" or jax.default_backend() != "cpu"
     term = diffrax.ODETerm(vector_field)
     states = [pack(reference_wheel, s0) for s0 in scenarios(reference_wheel).values()]
 
@@ -53,7 +74,11 @@ def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
             a = jax.jit(lambda y: step(SOLVERS["unrolled"], y, dt))(y0)
             b = jax.jit(lambda y: step(SOLVERS["diffrax"], y, dt))(y0)
             for u, v in zip(a, b):
-                np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+                if bitwise:
+                    np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+                else:
+                    np.testing.assert_allclose(np.asarray(u), np.asarray(v), rtol=0,
+                                               atol=1e-15 * float(np.max(np.abs(np.asarray(y0)))))
 
 
 SLIDING = 0.15
@@ -93,8 +118,8 @@ def test_roundoff_sensitive_scenarios_agree_as_closely_as_tsit5_with_itself(refe
     assert abs(int(a.num_accepted_steps) - n_b) <= max(1, 2 * abs(int(b_nudged.num_accepted_steps) - n_b), n_b // 100)
     for var in ("x", "w_roll", "f_n", "e_axis_0"):
         own = rel(getattr(b_nudged, var), getattr(b, var))
-        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12), var
-        assert rel(getattr(a, var), getattr(b, var)) < 1e-6, var  # far below the physics' scales
+        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, FLOOR), var
+        assert rel(getattr(a, var), getattr(b, var)) < CAP, var  # far below the physics' scales
 
 
 def test_elastic_contact_same_as_diffrax_tsit5():
@@ -106,7 +131,7 @@ def test_elastic_contact_same_as_diffrax_tsit5():
     assert abs(int(a.num_accepted_steps) - int(b.num_accepted_steps)) <= 1
     for var in ("x", "y", "pen", "f_n", "w_roll"):
         own = rel(getattr(b_nudged, var), getattr(b, var))
-        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, 1e-12), var
+        assert rel(getattr(a, var), getattr(b, var)) < max(10 * own, FLOOR), var
 
 
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
@@ -137,21 +162,36 @@ def test_gradients_same_as_diffrax_tsit5(mode):
     a, b, b_nudged = (np.asarray(x) for x in (g(SOLVERS["unrolled"]), g(SOLVERS["diffrax"]), g(SOLVERS["diffrax"], 1e-14)))
     assert np.all(np.isfinite(a)) and np.all(np.abs(a) > 0)  # every parameter acts on this loss
     own = np.max(np.abs(b_nudged - b) / np.abs(b))
-    assert 0 < own < 1e-6  # the reference's own spread: small, but far above 1e-12
+    assert 0 < own < CAP  # the reference's own spread: small, but far above 1e-12
     assert np.max(np.abs(a - b) / np.abs(b)) < 10 * own
 
 
 def test_batched_default_solver_equals_single_runs(reference_wheel):
-    """vmapped lockstep solves with the default solver give each element's own trajectory."""
+    """vmapped lockstep solves with the default solver give each element's own trajectory (the
+    per-element engine's agreement with lockstep is tests/test_simulate.py's). The tilted roll
+    is round-off sensitive (see above): on the thunk runtime the batch and the single runs take
+    the same steps to 1e-12; on the legacy one, whose vectorised and scalar code round
+    differently, they agree as closely as a single run agrees with itself after a few-ulp nudge."""
     mu_A = np.array([0.7, 0.9, 1.2])
     batch = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu_A)
     s0 = scenarios(reference_wheel)["tilted"]
-    trs = jw.simulate_batch(batch, s0, grid(2.0), rtol=TOL, atol=TOL)
+    trs = jw.simulate_batch(batch, s0, grid(2.0), rtol=TOL, atol=TOL, engine="vmap")
     for i, mu in enumerate(mu_A):
-        one = jw.simulate(eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu), s0, grid(2.0), rtol=TOL, atol=TOL)
-        assert int(trs.num_accepted_steps[i]) == int(one.num_accepted_steps)
+        wheel = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu)
+        one = jw.simulate(wheel, s0, grid(2.0), rtol=TOL, atol=TOL)
+        if not FUSED:
+            assert int(trs.num_accepted_steps[i]) == int(one.num_accepted_steps)
+            for var in ("x", "z", "w_roll", "f_n"):
+                assert rel(getattr(trs, var)[i], getattr(one, var)) < 1e-12, var
+            continue
+        nudged = jw.simulate(wheel, _nudged(s0), grid(2.0), rtol=TOL, atol=TOL)
+        n = int(one.num_accepted_steps)
+        spread = abs(int(nudged.num_accepted_steps) - n)
+        assert abs(int(trs.num_accepted_steps[i]) - n) <= max(1, 2 * spread, n // 100)
         for var in ("x", "z", "w_roll", "f_n"):
-            assert rel(getattr(trs, var)[i], getattr(one, var)) < 1e-12, var
+            own = rel(getattr(nudged, var), getattr(one, var))
+            assert rel(getattr(trs, var)[i], getattr(one, var)) < max(10 * own, FLOOR), var
+            assert rel(getattr(trs, var)[i], getattr(one, var)) < CAP, var
 
 
 @pytest.mark.parametrize("scenario", ["launch", "slow_roll"])
