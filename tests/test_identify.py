@@ -10,7 +10,6 @@ lockstep slot), the finite-difference checks and every optimiser. The fits stop 
 
 import dataclasses
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
-"""A car's tires identified from vehicle tests (jaxwheel/identify/vehicle.py and the vehicle paths
-of params.py, config.py, problem.py).
+"""A car's tires identified from vehicle tests: the vehicle paths of jaxwheel/identify/ (signals,
+observe, params, problem) and of jaxwheel/config/fit.py.
 
 The recovery tests generate their data through the fit's own compiled linearisation (two copies
 of the truth, `synthetic.model_signals`) and fit the noise-free and the 1 %-noise data sets in
@@ -22,7 +22,7 @@ from jaxwheel.config.fit import load_fit_config, parse_fit_config
 from jaxwheel.identify.fit import fit_datasets
 from jaxwheel.identify.params import START_MARGIN, Parametrisation
 from jaxwheel.identify.problem import Problem
-from jaxwheel.identify import vehicle as vf
+from jaxwheel.identify import params as vf
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "fit_car.toml"

@@ -23,7 +23,7 @@ A vehicle fit (a car's tires from vehicle tests) is one whose runs name a vehicl
 
     [[runs]]   name, vehicle (a vehicle config, relative to the fit config: the car, its tires,
                road, steering, drive and brake inputs, initial speed and t0), set = {"section.key" =
-               value} (overrides of that config, as `--set`), file, signals (`vehicle.VEHICLE_SIGNALS`:
+               value} (overrides of that config, as `--set`), file, signals (`jaxwheel.identify.signals.VEHICLE_SIGNALS`:
                speed, v_body_x, v_body_z, accel_body_x, accel_body_z, omega_body_y, heading,
                spin_rate_FL, ...), weights, sigma, window
     [fit] parameters   tire paths (`params.VEHICLE_FITTABLE`): tire.mu_A (all four tires) or
@@ -42,7 +42,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..identify import vehicle as vehicle_fit
 from ..identify.data import Run, read_measurements
 from ..identify.optimisers import OPTIMIZERS
 from ..identify.params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
@@ -192,7 +191,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     try:
         if vehicle_mode:
             wheel = None
-            fixed = vehicle_fit.base_values(cars[0][1].model)
+            fixed = base_values(cars[0][1].model)
             if "rtol" not in raw.get("solver", {}):
                 solver["rtol"] = cars[0][1].rtol
             if "atol" not in raw.get("solver", {}):
@@ -298,9 +297,9 @@ def vehicle_configs(where, runs_raw, base_dir):
         if not isinstance(vcfg.model, Vehicle):
             raise ValueError(f"{rw}: {path} is a quarter car; vehicle fits take a four-wheel car ([vehicle])")
         out.append((name, vcfg))
-    first = vehicle_fit.base_values(out[0][1].model)
+    first = base_values(out[0][1].model)
     for name, vcfg in out[1:]:
-        other = vehicle_fit.base_values(vcfg.model)
+        other = base_values(vcfg.model)
         diff = [k for k in first if not np.isclose(first[k], other[k], rtol=1e-12, atol=0.0)]
         if diff:
             k = diff[0]

@@ -1,10 +1,21 @@
-"""Gradient-based tire identification: fit slip-curve (and other) parameters to measured runs
-and to steady-state slip-curve tables (`curves`).
+"""Gradient-based tire identification: fit slip-curve (and other) parameters to measured runs of a
+wheel or a car, and to steady-state slip-curve tables (`curves`).
 
-Data flow: measurement files (`data`) -> runs and a base wheel (`config`) ->
-`Parametrisation` (constraints by reparametrisation) -> `Problem` (weighted
-residuals through the ODE solve, `observe`) -> `fit` (optax or optimistix,
-multi-start, driven from Python: `optimisers`; `fit_global` adds the global phase) -> `uncertainty` (Gauss-Newton covariance, identifiability).
+The modules are stages, each importing only the ones before it; a car's signals, parameters and
+inputs live in the same stage as a wheel's:
+
+    signals  what can be measured: a wheel's and a car's signals, with units
+    data     measurement files (CSV, Parquet, NetCDF) -> `Run`;  curves: slip-curve tables
+    observe  the signals of one wheel or car from its ODE solve (`observe`, `observe_vehicle`)
+    params   the fitted parameters of a wheel or a car (`Parametrisation`, `apply`, `base_values`)
+    problem  weighted residuals of every run through one vmapped solve (`Problem`, `VehicleRuns`)
+    optimisers, fit   optax or optimistix, multi-start from Python; `fit_global` adds the global phase
+    uncertainty       Gauss-Newton covariance, identifiability
+    report   running a fit config (`jaxwheel.config.fit`): table, summary, JSON result
+    synthetic         synthetic runs for tests and examples
+
+The fit config is read by `jaxwheel.config.fit`, the command is `jaxwheel.cli.fit`, and its figures
+are `jaxwheel.viz.fit`'s.
 """
 
 from .curves import SlipCurve as SlipCurve
@@ -29,5 +40,8 @@ from .params import FITTABLE as FITTABLE
 from .params import Parametrisation as Parametrisation
 from .params import apply as apply
 from .params import base_values as base_values
-from .observe import SIGNALS as SIGNALS
 from .observe import observe as observe
+from .observe import observe_vehicle as observe_vehicle
+from .signals import SIGNALS as SIGNALS
+from .signals import VEHICLE_SIGNALS as VEHICLE_SIGNALS
+from .signals import WHEEL_SIGNALS as WHEEL_SIGNALS

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..friction import limit_S_triple
-from .data import _MISSING
+from .data import read_csv_table
 
 SLIP_COLUMNS = ("v_slip_long", "slip_ratio")
 MEASURED = ("f_long", "mu")
@@ -103,57 +103,36 @@ def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, 
                     sigma=None) -> SlipCurve:
     """Read a slip-curve CSV (header row; rows counted from 1 = the header, like `data.read_csv`)."""
     path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read slip-curve file: {e.strerror}") from None
-    except (UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"{path}: not a CSV text file: {e}") from None
-    if not rows:
-        raise ValueError(f"{path}: empty file")
-    header = [h.strip() for h in rows[0]]
-    for h in header:
-        if h not in COLUMNS:
-            raise ValueError(f"{path}: row 1, column {h!r}: unknown slip-curve column; known: {', '.join(COLUMNS)}")
-    if len(set(header)) != len(header):
-        raise ValueError(f"{path}: row 1: repeated column names in {header}")
-    slip = [h for h in header if h in SLIP_COLUMNS]
-    if len(slip) != 1:
-        raise ValueError(f"{path}: row 1: need exactly one slip column (v_slip_long, or slip_ratio with v_0_x), "
-                         f"header is {header}")
-    need = ["w_roll", "f_n"] + (["v_0_x"] if slip[0] == "slip_ratio" else [])
-    missing = [h for h in need if h not in header]
-    if missing:
-        raise ValueError(f"{path}: row 1: missing column(s) {', '.join(missing)} (header is {header})")
-    if not any(h in MEASURED for h in header):
-        raise ValueError(f"{path}: row 1: no measured column ({' or '.join(MEASURED)}), header is {header}")
-    numbers = []
-    for i, r in enumerate(rows[1:], start=2):
-        if not r or all(not c.strip() for c in r):
+
+    def check_header(header):
+        for h in header:
+            if h not in COLUMNS:
+                raise ValueError(f"{path}: row 1, column {h!r}: unknown slip-curve column; known: {', '.join(COLUMNS)}")
+        if len(set(header)) != len(header):
+            raise ValueError(f"{path}: row 1: repeated column names in {header}")
+        slip = [h for h in header if h in SLIP_COLUMNS]
+        if len(slip) != 1:
+            raise ValueError(f"{path}: row 1: need exactly one slip column (v_slip_long, or slip_ratio with v_0_x), "
+                             f"header is {header}")
+        need = ["w_roll", "f_n"] + (["v_0_x"] if slip[0] == "slip_ratio" else [])
+        missing = [h for h in need if h not in header]
+        if missing:
+            raise ValueError(f"{path}: row 1: missing column(s) {', '.join(missing)} (header is {header})")
+        if not any(h in MEASURED for h in header):
+            raise ValueError(f"{path}: row 1: no measured column ({' or '.join(MEASURED)}), header is {header}")
+
+    header, numbers, rows = read_csv_table(path, "slip-curve file", check_header)
+    for j, h in enumerate(header):
+        if h in MEASURED:
             continue
-        if len(r) != len(header):
-            raise ValueError(f"{path}: row {i}: {len(r)} fields, the header has {len(header)}")
-        line = []
-        for h, c in zip(header, r):
-            c = c.strip()
-            if c in _MISSING:
-                if h not in MEASURED:
-                    raise ValueError(f"{path}: row {i}, column {h!r}: missing value (only {' and '.join(MEASURED)} "
-                                     "may be missing)")
-                line.append(np.nan)
-                continue
-            try:
-                x = float(c)
-            except ValueError:
-                raise ValueError(f"{path}: row {i}, column {h!r}: {c!r} is not a number") from None
-            if h == "f_n" and not x > 0:
-                raise ValueError(f"{path}: row {i}, column 'f_n': {x!r} must be > 0")
-            line.append(x)
-        numbers.append(line)
-    if len(numbers) < 2:
-        raise ValueError(f"{path}: need at least 2 data rows, found {len(numbers)}")
-    a = dict(zip(header, np.array(numbers, float).T))
+        bad = np.flatnonzero(np.isnan(numbers[:, j]) if h != "f_n" else ~(numbers[:, j] > 0))
+        if bad.size:
+            i = int(bad[0])
+            if np.isnan(numbers[i, j]):
+                raise ValueError(f"{path}: row {rows[i]}, column {h!r}: missing value (only "
+                                 f"{' and '.join(MEASURED)} may be missing)")
+            raise ValueError(f"{path}: row {rows[i]}, column 'f_n': {float(numbers[i, j])!r} must be > 0")
+    a = dict(zip(header, numbers.T))
     v = a["v_slip_long"] if "v_slip_long" in a else a["slip_ratio"] * a["v_0_x"]
     return SlipCurve(name=name or path.stem, v_slip_long=v, w_roll=a["w_roll"], f_n=a["f_n"],
                      values={h: a[h] for h in header if h in MEASURED}, signals=tuple(signals or ()),

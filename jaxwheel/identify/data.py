@@ -1,7 +1,7 @@
 """Measured runs: time series of observable signals read from CSV, Parquet or NetCDF.
 
 A file holds a time column (`time`, or `t`) and any subset of the signals in
-`jaxwheel.identify.observe.SIGNALS` (the spec's names; vector components as
+`jaxwheel.identify.signals.SIGNALS` (the spec's names; vector components as
 `v_0_x`, `v_0_y`, `v_0_z`, ...). Missing samples are NaN (an empty CSV cell,
 `nan`, `NA`, a Parquet null): they are masked in the loss. A NetCDF file may be
 a trajectory written by `jaxwheel simulate` (vectors with a `component` dimension).
@@ -18,15 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from ..torque import AbstractTorque
-from .observe import SIGNALS as WHEEL_SIGNALS
-from .observe import VECTOR_SIGNALS, _components
-from .vehicle import VEHICLE_SIGNALS
-
-SIGNALS = WHEEL_SIGNALS + tuple(VEHICLE_SIGNALS)
-"""Every signal a measurement file may hold: a wheel's (`observe.SIGNALS`) and a car's (`VEHICLE_SIGNALS`)."""
+from .signals import SIGNALS, VECTOR_SIGNALS, VEHICLE_SIGNALS, components
 
 TIME_COLUMNS = ("time", "t")
-_MISSING = {"", "nan", "NaN", "NAN", "NA", "na", "null", "None"}
+MISSING = {"", "nan", "NaN", "NAN", "NA", "na", "null", "None"}
+"""The cell texts of a missing sample (read as NaN)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +79,7 @@ class Run:
         wrong = [s for s in self.signals if (s in VEHICLE_SIGNALS) != (self.vehicle is not None)]
         if wrong:
             raise ValueError(f"{where}: signals {wrong} are not signals of a {kind} run (a {kind} run fits "
-                             f"{', '.join(VEHICLE_SIGNALS) if self.vehicle is not None else 'the wheel signals of jaxwheel.identify.observe.SIGNALS'})")
+                             f"{', '.join(VEHICLE_SIGNALS) if self.vehicle is not None else 'the wheel signals of jaxwheel.identify.signals.WHEEL_SIGNALS'})")
         missing = [s for s in self.signals if s not in self.data.signals]
         if missing:
             raise ValueError(f"{where}: signals {missing} are not in the data (it has {sorted(self.data.signals)})")
@@ -127,16 +123,6 @@ class Run:
         return 1.0 / var
 
 
-def _to_float(text: str, path, row: int, column: str) -> float:
-    s = text.strip()
-    if s in _MISSING:
-        return np.nan
-    try:
-        return float(s)
-    except ValueError:
-        raise ValueError(f"{path}: row {row}, column {column!r}: {text!r} is not a number") from None
-
-
 def _check_time(path, t, rows):
     if np.any(~np.isfinite(t)):
         i = int(np.flatnonzero(~np.isfinite(t))[0])
@@ -147,20 +133,24 @@ def _check_time(path, t, rows):
         raise ValueError(f"{path}: row {rows[i]}, column 'time': {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})")
 
 
-def read_csv(path: str | Path) -> Measurements:
-    """Read a CSV file with a header row (rows are counted from 1 = the header)."""
+def read_csv_table(path: str | Path, what: str = "data file", check_header=None):
+    """(header, values (rows, columns), row numbers) of a CSV file with a header row: missing cells
+    (`MISSING`) are NaN, rows are counted from 1 = the header (a text editor's line numbers), blank
+    lines are skipped. `check_header(header)` runs before the rows are read; `what` names the file
+    in messages. What `read_csv` and `jaxwheel.identify.curves.read_slip_curve` share."""
     path = Path(path)
     try:
         with path.open(newline="") as fh:
             rows = list(csv.reader(fh))
     except OSError as e:
-        raise ValueError(f"{path}: cannot read data file: {e.strerror}") from None
+        raise ValueError(f"{path}: cannot read {what}: {e.strerror}") from None
     except (UnicodeDecodeError, csv.Error) as e:
         raise ValueError(f"{path}: not a CSV text file: {e}") from None
     if not rows:
         raise ValueError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
-    _check_header(path, header, "row 1")
+    if check_header is not None:
+        check_header(header)
     body, numbers = [], []
     for i, r in enumerate(rows[1:], start=2):
         if not r or all(not c.strip() for c in r):
@@ -171,7 +161,23 @@ def read_csv(path: str | Path) -> Measurements:
         numbers.append([_to_float(c, path, i, header[j]) for j, c in enumerate(r)])
     if len(body) < 2:
         raise ValueError(f"{path}: need at least 2 data rows, found {len(body)}")
-    return _measurements(path, header, np.array(numbers, float), body)
+    return header, np.array(numbers, float), body
+
+
+def _to_float(text: str, path, row: int, column: str) -> float:
+    s = text.strip()
+    if s in MISSING:
+        return np.nan
+    try:
+        return float(s)
+    except ValueError:
+        raise ValueError(f"{path}: row {row}, column {column!r}: {text!r} is not a number") from None
+
+
+def read_csv(path: str | Path) -> Measurements:
+    """Read a CSV file with a header row (rows are counted from 1 = the header)."""
+    header, numbers, rows = read_csv_table(path, check_header=lambda h: _check_header(path, h, "row 1"))
+    return _measurements(path, header, numbers, rows)
 
 
 def _check_header(path, header, at=None):
@@ -232,7 +238,7 @@ def read_parquet(path: str | Path) -> Measurements:
                     raise ValueError(f"{path}: row {i}, column {h!r}: {len(v)} components, a vector has 3")
                 vec[i - 1] = [np.nan if x is None else float(x) for x in v]
             values = list(vec.T)
-            h = [f"{h}_{c}" for c in _components(h)]
+            h = [f"{h}_{c}" for c in components(h)]
         else:
             raise ValueError(f"{path}: column {h!r}: type {kind} is not numeric")
         header += h if isinstance(h, list) else [h]
@@ -261,7 +267,7 @@ def read_netcdf(path: str | Path) -> Measurements:
         if da.dims == ("time",) and name in SIGNALS:
             signals[name] = np.asarray(da.values, float)
         elif name in VECTOR_SIGNALS and da.dims and da.dims[0] == "time" and da.ndim == 2 and da.shape[1] == 3:
-            for k, c in enumerate(_components(name)):
+            for k, c in enumerate(components(name)):
                 signals[f"{name}_{c}"] = np.asarray(da.values[:, k], float)
     if not signals:
         raise ValueError(f"{path}: no signal variables along 'time' (known: {', '.join(SIGNALS)})")

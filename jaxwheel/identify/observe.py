@@ -1,4 +1,4 @@
-"""The observed signals of one wheel for identification, differentiable in either AD mode.
+"""The observed signals of a wheel and of a car for identification, differentiable in either AD mode.
 
 `observe` is a thin view of `jaxwheel.simulate`'s solve (`solve_one`, the one
 place that calls `diffrax.diffeqsolve` for the wheel): the same vector field,
@@ -7,40 +7,34 @@ with `outputs` restricted to the signals asked for (XLA never computes the
 others) and the adjoint chosen per AD mode: `diffrax.ForwardMode()` for
 `jax.jacfwd` (Gauss-Newton and Levenberg-Marquardt Jacobians, forward-mode
 gradients), `diffrax.RecursiveCheckpointAdjoint()` for `jax.grad`.
+
+`observe_vehicle` is the same for a four-wheel car: a view of `jaxwheel.vehicle.simulate.solve_one`
+(the vehicle's one diffrax call) whose outputs are a test car's instruments (`VEHICLE_SIGNALS`).
 """
 
 import diffrax
 import jax.numpy as jnp
 
 from ..simulate import solve_one
-from ..status import Status
+from ..solver import resolve_solver
 from ..state import WheelState
+from ..status import Status, VehicleStatus
+from ..vehicle import simulate as vehicle_simulate
+from ..vehicle.car import Vehicle
 from ..wheel import SlippingWheel
+from .signals import VEHICLE_SIGNALS, WHEELS, split_signal
 
-VECTOR_SIGNALS = {"v_0": 3, "w_0": 3, "r_road_0": 3, "f_wheel_0": 3, "vContact_0": 3, "e_axis_0": 3,
-                  "angles": 3, "der_angles": 3}
-"""Vector trajectory fields: component k is the signal `NAME_x`, `NAME_y`, `NAME_z`
-(`angles_1`, `angles_2`, `angles_3` for the Cardan angles and their rates)."""
-SCALAR_SIGNALS = ("x", "y", "z", "phi_roll", "w_roll", "w_axis", "f_n", "f_lat", "f_long", "pen", "s", "w",
-                  "v_slip_long", "v_slip_lat", "v_slip", "slip_ratio", "f", "vAdhesion", "vSlide", "tau", "energy")
+def outputs_of(signals) -> tuple[str, ...]:
+    """The trajectory fields a wheel's solve must output for these signals."""
+    return tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
 
 
-def _components(name):
-    return ("1", "2", "3") if name in ("angles", "der_angles") else ("x", "y", "z")
-
-
-SIGNALS = SCALAR_SIGNALS + tuple(f"{v}_{c}" for v in VECTOR_SIGNALS for c in _components(v))
-"""Every signal a measurement file may hold (the spec's names)."""
-
-
-def split_signal(name: str) -> tuple[str, int | None]:
-    """'v_0_x' -> ('v_0', 0); 'w_roll' -> ('w_roll', None)."""
-    if name in SCALAR_SIGNALS:
-        return name, None
-    base, _, comp = name.rpartition("_")
-    if base in VECTOR_SIGNALS and comp in _components(base):
-        return base, _components(base).index(comp)
-    raise ValueError(f"unknown signal {name!r}; known: {', '.join(SIGNALS)}")
+def adjoint_for(mode: str):
+    """The diffrax adjoint of an AD mode: `ForwardMode()` for 'forward' (`jax.jacfwd`, `jax.jvp`),
+    the checkpointed adjoint (diffrax's default) for 'reverse' (`jax.grad`, `jax.vjp`)."""
+    if mode not in ("forward", "reverse"):
+        raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
+    return diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
 
 
 def observe(
@@ -60,7 +54,7 @@ def observe(
 
     - `wheel`, `state0`: as for `jaxwheel.simulate`; traced values pass through.
     - `ts`: output times; the solve runs from ts[0] to ts[-1].
-    - `signals`: names from `SIGNALS`.
+    - `signals`: names from `jaxwheel.identify.signals.WHEEL_SIGNALS`.
     - `rtol`, `atol`, `max_steps`: as for `simulate` (Tsit5, PID controller).
     - `mode`: 'forward' (differentiable by `jax.jacfwd`/`jax.jvp`) or 'reverse'
       (by `jax.grad`/`jax.vjp`).
@@ -71,10 +65,8 @@ def observe(
     the trajectory's status is `Status.success` (else the values are NaN from
     where the solve stopped).
     """
-    if mode not in ("forward", "reverse"):
-        raise ValueError(f"mode = {mode!r}: 'forward' or 'reverse'")
-    adjoint = diffrax.ForwardMode() if mode == "forward" else diffrax.RecursiveCheckpointAdjoint()
-    bases = tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
+    adjoint = adjoint_for(mode)
+    bases = outputs_of(signals)
     # diffrax's Tsit5 (simulate's default too), not UnrolledTsit5: for the fits' forward-mode Jacobian
     # (4 starts x 4 runs x 101 samples, jacfwd through ForwardMode) the unrolled solver measured
     # 70.6 s to compile and 0.67 s per call against 31.9 s and 0.21 s (one session, load about 4).
@@ -86,3 +78,51 @@ def observe(
         base, k = split_signal(n)
         rows.append(out[base] if k is None else out[base][:, k])
     return jnp.stack(rows), ok
+
+
+_NEEDS = {"speed": ("v",), "v_body_x": ("v", "R"), "v_body_z": ("v", "R"), "accel_body_x": ("accel", "R"),
+          "accel_body_z": ("accel", "R"), "omega_body_y": ("omega_body",), "heading": ("angles",),
+          **{f"spin_rate_{w}": ("spin_rate",) for w in WHEELS}}
+"""The outputs of the vehicle's solve each vehicle signal is computed from."""
+
+
+def vehicle_signal(out: dict, name: str):
+    """One vehicle signal (times,) from the outputs of a vehicle's solve (`solve_one`)."""
+    if name == "speed":
+        return jnp.sqrt(jnp.sum(out["v"] ** 2, axis=-1))
+    if name in ("v_body_x", "v_body_z", "accel_body_x", "accel_body_z"):
+        vec = out["v" if name.startswith("v_") else "accel"]
+        axis = 0 if name.endswith("x") else 2
+        return jnp.sum(out["R"][..., :, axis] * vec, axis=-1)  # R's columns are the chassis axes
+    if name == "omega_body_y":
+        return out["omega_body"][..., 1]
+    if name == "heading":
+        return out["angles"][..., 0]
+    if name.startswith("spin_rate_"):
+        return out["spin_rate"][..., WHEELS.index(name[len("spin_rate_"):])]
+    raise ValueError(f"unknown vehicle signal {name!r}; known: {', '.join(VEHICLE_SIGNALS)}")
+
+
+def observe_vehicle(car: Vehicle, y0, ts, signals: tuple[str, ...], *, rtol: float, atol: float, max_steps: int,
+                    mode: str = "reverse", dtmax: float | None = None):
+    """The named signals (`VEHICLE_SIGNALS`) of one (unbatched) car at the times `ts`.
+
+    **Arguments:**
+
+    - `car`: the car, its inputs and road included; traced values pass through.
+    - `y0`: its packed initial state (`jaxwheel.vehicle.simulate.initial_array`).
+    - `ts`, `signals`, `rtol`, `atol`, `max_steps`, `mode`: as for `observe`.
+    - `dtmax`: the largest solver step [s] (`jaxwheel.identify.problem.stable_dtmax`).
+
+    **Returns:**
+
+    `(values, ok)`: an array (len(signals), len(ts)) and a scalar bool, True when the solve
+    succeeded (a wheel that lifts off and lands again counts as success).
+    """
+    adjoint = adjoint_for(mode)
+    outputs = tuple(dict.fromkeys(k for s in signals for k in _NEEDS[s]))
+    out = vehicle_simulate.solve_one(car, y0, ts, rtol, atol, max_steps=max_steps, solver=resolve_solver(None),
+                                     outputs=outputs, adjoint=adjoint, dtmax=dtmax)
+    # a wheel that lifts off and lands again is valid physics (elastic contact), not a failed solve
+    ok = (out["status"] == VehicleStatus.success) | (out["status"] == VehicleStatus.wheel_lifted_off)
+    return jnp.stack([vehicle_signal(out, s) for s in signals]), ok

@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..vehicle.car import Vehicle
 from ..wheel import SlippingWheel
 
 # The single place where the fittable parameter paths are listed: when
@@ -80,10 +81,17 @@ def prefixes(names) -> tuple[str, ...]:
     return tuple(dict.fromkeys(split_path(n)[0] for n in names))
 
 
-def base_values(wheel: SlippingWheel) -> dict[str, float]:
-    """The fittable parameters of an unbatched wheel, as floats."""
-    out = {k: float(np.asarray(getattr(wheel.joint, k))) for k in JOINT_PARAMETERS}
-    out.update({k: float(np.asarray(getattr(wheel.body, k))) for k in BODY_PARAMETERS})
+def base_values(model: SlippingWheel | Vehicle) -> dict[str, float]:
+    """The fittable parameters of an unbatched wheel (`FITTABLE`) or car (`VEHICLE_FITTABLE`), as
+    floats; a car's per axle from the axle's first wheel (FL, RL), shared from the front-left wheel."""
+    if isinstance(model, Vehicle):
+        out = {}
+        for prefix, wheels in AXLES.items():
+            joint = model.corners[wheels[0]].joint
+            out.update({prefix + k: float(np.asarray(getattr(joint, k))) for k in TIRE_PARAMETERS})
+        return out
+    out = {k: float(np.asarray(getattr(model.joint, k))) for k in JOINT_PARAMETERS}
+    out.update({k: float(np.asarray(getattr(model.body, k))) for k in BODY_PARAMETERS})
     return out
 
 
@@ -343,8 +351,20 @@ def _physical_jacobian(param, theta):
     return jax.jacfwd(param.physical_vector)(theta)
 
 
-def apply(wheel: SlippingWheel, values: dict) -> SlippingWheel:
-    """The wheel with the named parameters replaced (traced values pass through)."""
+def apply(model: SlippingWheel | Vehicle, values: dict):
+    """The wheel or car with the named parameters replaced (traced values pass through); a car's tire
+    paths (`VEHICLE_FITTABLE`) set the wheels their prefix names (`AXLES`)."""
+    if isinstance(model, Vehicle):
+        targets = []
+        for name, value in values.items():
+            if name not in VEHICLE_FITTABLE:
+                raise ValueError(f"cannot set {name!r} on a vehicle; fittable: {', '.join(VEHICLE_FITTABLE)}")
+            prefix, base = split_path(name)
+            targets += [(i, base, value) for i in AXLES[prefix]]
+        if not targets:
+            return model
+        where = lambda c: tuple(getattr(c.corners[i].joint, k) for i, k, _ in targets)
+        return eqx.tree_at(where, model, tuple(jnp.asarray(v, dtype=float) for _, _, v in targets))
     names = list(values)
     where = lambda w: tuple(getattr(w.joint if n in JOINT_PARAMETERS else w.body, n) for n in names)
-    return eqx.tree_at(where, wheel, tuple(jnp.asarray(values[n], dtype=float) for n in names))
+    return eqx.tree_at(where, model, tuple(jnp.asarray(values[n], dtype=float) for n in names))

@@ -4,6 +4,11 @@ All runs are solved together: their time grids are padded to one length (padded
 samples sit a microsecond apart after the run's end and carry zero weight) and
 their torques become piecewise-linear tables of one length, so one compiled,
 vmapped solve serves every run, every start and every optimiser iteration.
+
+A car's runs (`VehicleRuns`) are stacked the same way: their steering, drive and brake inputs
+become piecewise-linear tables of one length, and a flat road beside a split-mu road becomes a
+split-mu road with factor 1 on both sides (the same friction, bit for bit), so the runs' models
+stack into one pytree; the fitted parameters are then tire paths (`params.VEHICLE_FITTABLE`).
 """
 
 import equinox as eqx
@@ -11,14 +16,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..road import FlatRoad, SplitMuRoad
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
+from ..vehicle.car import Vehicle
+from ..vehicle.parts import stack_modules
+from ..vehicle.simulate import initial_array
+from ..vehicle.state import vehicle_initial_state
 from ..wheel import SlippingWheel
-from .data import Run
-from .observe import observe
 from .curves import steady_f_long
+from .data import Run
+from .observe import observe, observe_vehicle
 from .params import Parametrisation, apply
-from .vehicle import VehicleRuns
 
 _FAILED = 1e6
 """Residual scale of a run whose solve failed (the step is then rejected)."""
@@ -37,6 +46,95 @@ def torque_table(tau, t_end: float, n: int):
     times = np.concatenate([times, start + np.arange(extra)])
     values = np.concatenate([values, np.full(extra, values[-1])])
     return times, values
+
+
+def _table(fn, t_end: float, n: int) -> PiecewiseLinearTorque:
+    # the wheel fits' padding (`torque_table`): points after t_end hold the last value
+    times, values = torque_table(fn, t_end, n)
+    return PiecewiseLinearTorque(times, values)
+
+
+def _inputs(car: Vehicle):
+    return (car.steering,) + tuple(x for c in car.corners for x in (c.drive, c.brake))
+
+
+def _with_inputs(car: Vehicle, tables) -> Vehicle:
+    steering, rest = tables[0], tables[1:]
+    corners = tuple(eqx.tree_at(lambda c: (c.drive, c.brake), c, (rest[2 * i], rest[2 * i + 1]))
+                    for i, c in enumerate(car.corners))
+    return eqx.tree_at(lambda m: (m.steering, m.corners), car, (steering, corners))
+
+
+def _common_roads(cars):
+    """Flat roads become split-mu roads with factor 1 when another run is on a split-mu road."""
+    split = [c.road for c in cars if isinstance(c.road, SplitMuRoad) and isinstance(c.road.base, FlatRoad)]
+    if not split:
+        return cars
+    same = SplitMuRoad(base=FlatRoad(), boundary=0.0, factor_low=1.0, factor_high=1.0)
+    return [eqx.tree_at(lambda m: m.road, c, same) if isinstance(c.road, FlatRoad) else c for c in cars]
+
+
+def stable_dtmax(cars) -> float | None:
+    """The step cap [s] under which a locked wheel's derivatives stay right: 1 / lambda, lambda the
+    largest rate of the brake regularisation, brake / (brake_w_eps I_axis) [1/s] (None without brakes).
+
+    A locked wheel is held by brake tanh(spin_rate / brake_w_eps): a stiff, well-damped mode (about
+    1200/s for the example car). The step-size controller sees only the solution, which that mode
+    keeps near equilibrium, so it grows the step to the edge of the explicit solver's stability;
+    the forward-mode tangents it does not see are then not damped, and d spin_rate / d mu_A of the
+    locked wheel came out as large as 6e5 where finite differences give ~0 (1.2 s of the split-mu
+    braking example), which put the fits on spurious stationary points. With h lambda <= 1 the mode
+    is damped in the tangents too."""
+    lam = 0.0
+    for car in cars:
+        for c in car.corners:
+            peak = float(np.max(np.abs(np.asarray(getattr(c.brake, "values", getattr(c.brake, "value", 0.0))))))
+            lam = max(lam, peak / (float(np.asarray(car.brake_w_eps)) * float(np.asarray(c.wheel.I_axis))))
+    return 1.0 / lam if lam > 0 else None
+
+
+class VehicleRuns(eqx.Module):
+    """The cars of every vehicle run, stacked (leading run axis), and their initial states."""
+
+    models: Vehicle
+    """The runs' cars (inputs and road included), every numeric leaf with a leading run axis."""
+    y0: jax.Array
+    """(runs, state) packed initial states (`jaxwheel.vehicle.simulate.initial_array`)."""
+    dtmax: float | None = eqx.field(static=True, default=None)
+    """The largest solver step [s] (`stable_dtmax`)."""
+
+    @classmethod
+    def build(cls, runs, t_ends) -> "VehicleRuns":
+        """From the vehicle runs (`Run` with `vehicle` set) and the last simulated time of each."""
+        cars = [r.vehicle for r in runs]
+        for r, car in zip(runs, cars):
+            if not isinstance(car, Vehicle):
+                raise ValueError(f"run {r.name!r}: vehicle fits take a four-wheel Vehicle, got {type(car).__name__}")
+            for fn in _inputs(car):
+                if not isinstance(fn, (ConstantTorque, PiecewiseLinearTorque)):
+                    raise ValueError(f"run {r.name!r}: vehicle fits take constant or piecewise-linear steering, "
+                                     f"drive and brake inputs, got {type(fn).__name__}")
+        n = max([2] + [np.size(getattr(fn, "times", np.zeros(2))) for c in cars for fn in _inputs(c)])
+        cars = [_with_inputs(c, [_table(fn, float(t), n) for fn in _inputs(c)]) for c, t in zip(cars, t_ends)]
+        cars = _common_roads(cars)
+        # the equilibrium of the car as configured (the tables hold its inputs' values at t0)
+        y0 = [initial_array(c, vehicle_initial_state(r.vehicle, **r.initial)) for c, r in zip(cars, runs)]
+        try:
+            models = stack_modules(cars)
+        except ValueError as e:
+            names = ", ".join(repr(r.name) for r in runs)
+            raise ValueError(f"runs {names}: their cars must have the same structure to be fitted together (the same "
+                             f"road type, tire switches and input kinds): {e}") from None
+        return cls(models, jnp.stack(y0), stable_dtmax(cars))
+
+    def predict(self, values: dict, ts, signals: tuple, *, rtol, atol, max_steps, mode: str):
+        """(signals (runs, len(signals), samples), ok (runs,)) with the tire parameters `values`."""
+
+        def one(car, y0, t):
+            return observe_vehicle(apply(car, values), y0, t, signals, rtol=rtol, atol=atol, max_steps=max_steps,
+                                   mode=mode, dtmax=self.dtmax)
+
+        return jax.vmap(one)(self.models, self.y0, ts)
 
 
 class Problem(eqx.Module):
@@ -84,7 +182,7 @@ class Problem(eqx.Module):
     max_steps: int = eqx.field(static=True)
     vehicle: VehicleRuns | None = None
     """The runs' cars when the runs are vehicle runs (`Run.vehicle`): the fitted parameters are then
-    tire paths (`params.VEHICLE_FITTABLE`) and the signals `vehicle.VEHICLE_SIGNALS`."""
+    tire paths (`params.VEHICLE_FITTABLE`) and the signals `signals.VEHICLE_SIGNALS`."""
 
     @classmethod
     def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),

@@ -22,7 +22,7 @@ from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from .curves import SlipCurve
 from .data import Measurements, Run
 from .problem import torque_table
-from .observe import split_signal
+from .signals import split_signal
 
 TRUTH = dict(mu_A=0.9, mu_S=0.6, sAdhesion=0.05, sSlide=0.15, vAdhesion_min=0.05, vSlide_min=0.15)
 """Slip-law parameters the synthetic data are generated with."""
@@ -211,14 +211,13 @@ def vehicle_example_runs(config_path, times: dict, **kwargs) -> tuple[list[Run],
     from pathlib import Path
 
     from ..config import fit as fitconfig
-    from . import vehicle as vehicle_fit
-    from .params import Parametrisation
+    from .params import Parametrisation, base_values
 
     path = Path(config_path)
     raw = tomllib.loads(path.read_text())
     cars = fitconfig.vehicle_configs(str(path), raw["runs"], path.parent)
     fit = raw["fit"]
-    param = Parametrisation(tuple(fit["parameters"]), vehicle_fit.base_values(cars[0][1].model),
+    param = Parametrisation(tuple(fit["parameters"]), base_values(cars[0][1].model),
                             tuple(fit.get("mu_S_ratio", (0.2, 1.0))), {k: tuple(v) for k, v in fit.get("bounds", {}).items()})
     runs = []
     for r, (name, vcfg) in zip(raw["runs"], cars):

@@ -31,8 +31,7 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
     (runs, signals, samples) model values at the best fit. Each figure is written whole or not at
     all; `on_file()` is called after each."""
     from ..identify.params import base_values
-    from ..identify.vehicle import VEHICLE_SIGNALS
-    from ..identify.vehicle import base_values as vehicle_values
+    from ..identify.signals import VEHICLE_SIGNALS
 
     def written(path):
         if on_file is not None:
@@ -41,7 +40,7 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
 
     if cfg.wheel is None:
         # a car's runs: the front tires' slip law (per axle where fitted so, else the shared one)
-        base = vehicle_values(cfg.runs[0].vehicle)
+        base = base_values(cfg.runs[0].vehicle)
 
         def curve_params(values):
             v = {**base, **values}
