@@ -21,7 +21,9 @@ from PIL import Image  # noqa: E402
 from jaxwheel import SlipWheelJoint  # noqa: E402
 from jaxwheel.config import load_config  # noqa: E402
 from jaxwheel.storage.netcdf import to_dataset  # noqa: E402
-from jaxwheel.viz.render import frame_times, render_frame, wheel_scene  # noqa: E402
+from jaxwheel.viz.raster import render_frame  # noqa: E402
+from jaxwheel.viz.video import frame_times  # noqa: E402
+from jaxwheel.viz.wheel3d import wheel_scene  # noqa: E402
 from jaxwheel.simulate import simulate  # noqa: E402
 from jaxwheel.viz import plot_slip_curve, plot_trajectory, render_animation  # noqa: E402
 

@@ -19,7 +19,11 @@ from jaxwheel.config import load_config
 from jaxwheel.cli import main
 from jaxwheel.storage.netcdf import to_dataset
 from jaxwheel.sweep import metrics
-from jaxwheel.viz import render
+from jaxwheel.viz.camera import Camera, follow_camera
+from jaxwheel.viz.raster import frame_label, render_frame
+from jaxwheel.viz.scene import RIM_COLOR, RigidBody, Scene, box_mesh, combine_scenes, subdivide, wheel_meshes
+from jaxwheel.viz.video import frame_times, gif_delays, render_frames, write_video
+from jaxwheel.viz.wheel3d import wheel_parameters, wheel_scene
 from jaxwheel.viz.html import read_html_data
 
 PIL = pytest.importorskip("PIL")
@@ -191,25 +195,25 @@ def test_fit_figure(tmp_path):
 
 def test_meshes_match_the_spec_geometry():
     r, w = 0.3, 0.035
-    tire, rim1, rim2 = render.wheel_meshes(r, w, (1, 0, 0, 1))
+    tire, rim1, rim2 = wheel_meshes(r, w, (1, 0, 0, 1))
     ring = tire.vertices[:-2]
     np.testing.assert_allclose(np.hypot(ring[:, 0], ring[:, 1]), r)
     assert set(np.round(ring[:, 2], 12)) == {-w / 2, w / 2}
     assert rim1.vertices[:, 0].min() == pytest.approx(-r) and rim1.vertices[:, 0].max() == pytest.approx(r)
     assert rim2.vertices[:, 1].min() == pytest.approx(-r) and rim2.vertices[:, 1].max() == pytest.approx(r)
-    assert np.ptp(rim1.vertices[:, 1]) == pytest.approx(r / 3) and rim1.color == render.RIM_COLOR
-    for m in (tire, rim1, render.box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))):
+    assert np.ptp(rim1.vertices[:, 1]) == pytest.approx(r / 3) and rim1.color == RIM_COLOR
+    for m in (tire, rim1, box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))):
         tri = m.vertices[m.faces]
         # outward windings: the divergence theorem gives a positive volume
         vol = np.sum(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))) / 6
         assert vol > 0
-    box = render.box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))
+    box = box_mesh([0, 0, 0], [1, 0, 0], 2.0, 1.0, 0.5, (0, 0, 1))
     tri = box.vertices[box.faces]
     assert np.sum(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))) / 6 == pytest.approx(1.0)
 
 
 def test_camera_projects_the_target_to_the_image_centre():
-    cam = render.Camera(np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.3, -1.0]), width=200, height=100)
+    cam = Camera(np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.3, -1.0]), width=200, height=100)
     col, row, depth = cam.project(cam.target)
     assert (col, row) == pytest.approx((100, 50)) and depth == pytest.approx(np.linalg.norm(cam.target - cam.eye))
     right, up, _ = cam.basis()
@@ -233,7 +237,7 @@ def _body_point_px(scene, k, p_body, size):
     """Pixel (row, col) of a body point of the wheel at sample k, by the renderer's camera."""
     body = scene.bodies[0]
     t = float(scene.times[k])
-    cam = render.follow_camera(scene, t, size=size)
+    cam = follow_camera(scene, t, size=size)
     r_0, R = body.pose(t)
     col, row, _ = cam.project(r_0 + R.T @ np.asarray(p_body))
     return int(row), int(col), cam, r_0, R
@@ -241,9 +245,9 @@ def _body_point_px(scene, k, p_body, size):
 
 @pytest.mark.parametrize("k", [0, 60, 140, 200])
 def test_tire_and_spokes_are_drawn_where_the_trajectory_says(run, k):
-    scene = render.wheel_scene(run)
+    scene = wheel_scene(run)
     size = (320, 240)
-    frame = render.render_frame(scene, float(scene.times[k]), size=size, forces=False)
+    frame = render_frame(scene, float(scene.times[k]), size=size, forces=False)
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     radius, width = 0.3, 0.035
     _, _, cam, r_0, R = _body_point_px(scene, k, [0, 0, 0], size)
@@ -267,27 +271,27 @@ def test_color_and_radius_come_from_the_parameters(run):
     params = json.loads(ds.attrs["parameters"])
     params["joint.color"] = [0.0, 0.2, 1.0, 1.0]
     ds.attrs["parameters"] = json.dumps(params)
-    scene = render.wheel_scene(ds)
-    assert render.wheel_parameters(ds)["color"] == [0.0, 0.2, 1.0, 1.0]
-    frame = render.render_frame(scene, 0.0, size=(320, 240), forces=False)
+    scene = wheel_scene(ds)
+    assert wheel_parameters(ds)["color"] == [0.0, 0.2, 1.0, 1.0]
+    frame = render_frame(scene, 0.0, size=(320, 240), forces=False)
     i, j, *_ = _body_point_px(scene, 0, [0.2, 0.2, 0.02], (320, 240))
     assert _is_tire(frame[i, j], color=(0, 0.2, 1)), frame[i, j]
     params["joint.render"] = False  # the spec's render switch: nothing of the wheel is drawn
     ds.attrs["parameters"] = json.dumps(params)
-    frame = render.render_frame(render.wheel_scene(ds), 0.0, size=(320, 240), forces=False)
+    frame = render_frame(wheel_scene(ds), 0.0, size=(320, 240), forces=False)
     assert not _is_tire(frame[i, j], color=(0, 0.2, 1))
 
 
 def test_scene_of_several_bodies(run):
     """Scenes are lists of bodies (a vehicle adds its wheels and a chassis): a blue box beside the wheel."""
-    wheel = render.wheel_scene(run)
+    wheel = wheel_scene(run)
     t = wheel.times[:2]
-    box = render.RigidBody([render.box_mesh([-0.3, 0, 0], [1, 0, 0], 0.6, 0.3, 0.3, (0, 0, 1))], t,
+    box = RigidBody([box_mesh([-0.3, 0, 0], [1, 0, 0], 0.6, 0.3, 0.3, (0, 0, 1))], t,
                            np.array([[1.0, 0.5, 0.2]] * 2), np.stack([np.eye(3)] * 2), name="chassis")
-    scene = render.Scene(t, [wheel.bodies[0], box], length_scale=0.3)
+    scene = Scene(t, [wheel.bodies[0], box], length_scale=0.3)
     assert scene.centre(t[0]) == pytest.approx((wheel.bodies[0].r_0[0] + [1.0, 0.5, 0.2]) / 2)
-    cam = render.follow_camera(scene, t[0], size=(320, 240))
-    frame = render.render_frame(scene, t[0], cam)
+    cam = follow_camera(scene, t[0], size=(320, 240))
+    frame = render_frame(scene, t[0], cam)
     col, row, _ = cam.project(np.array([1.0, 0.5 + 0.15, 0.2]))  # top face of the box
     assert _is_tire(frame[int(row), int(col)], color=(0, 0, 1)), frame[int(row), int(col)]
     r_0, R = wheel.bodies[0].pose(t[0])
@@ -299,17 +303,17 @@ def test_two_wheels_in_one_scene(run):
     other = run.copy()
     other["z"] = other["z"] + 1.0  # a second wheel 1 m beside the first
     other["r_road_0"] = other["r_road_0"] + np.array([0.0, 0.0, 1.0])
-    scene = render.combine_scenes(render.wheel_scene(run), render.wheel_scene(other))
+    scene = combine_scenes(wheel_scene(run), wheel_scene(other))
     assert len(scene.bodies) == 2 and len(scene.tracks) == 2 and len(scene.arrows) == 4
-    cam = render.follow_camera(scene, 0.0, size=(320, 240), distance=4.0)
-    frame = render.render_frame(scene, 0.0, cam, forces=False)
+    cam = follow_camera(scene, 0.0, size=(320, 240), distance=4.0)
+    frame = render_frame(scene, 0.0, cam, forces=False)
     for body in scene.bodies:
         r_0, R = body.pose(0.0)
         side = np.sign((cam.eye - r_0) @ R[2])
         col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
         assert _is_tire(frame[int(row), int(col)])
     with pytest.raises(ValueError, match="different sample times"):
-        render.combine_scenes(scene, render.wheel_scene(run.isel(time=slice(0, 10))))
+        combine_scenes(scene, wheel_scene(run.isel(time=slice(0, 10))))
 
 
 def test_scene_drops_samples_after_an_early_stop(run):
@@ -320,19 +324,19 @@ def test_scene_drops_samples_after_an_early_stop(run):
     ds["x"] = ("time", x)
     ds["status"] = xr.DataArray(np.int32(jw.Status.wheel_lying_flat))
     ds.attrs["status_message"] = jw.Status.wheel_lying_flat.message
-    scene = render.wheel_scene(ds)
+    scene = wheel_scene(ds)
     assert scene.t1 <= 0.5 and np.all(np.isfinite(scene.bodies[0].r_0))
     # the last frame says why the animation ends there
-    assert render.frame_label(scene, scene.t1).endswith(f"stopped: {jw.Status.wheel_lying_flat.message}")
-    assert render.frame_label(scene, 0.2, speed=0.25) == "t =  0.200 s   x0.25"
-    frames = list(render.render_frames(scene, render.frame_times(0.4, scene.t1, 10), size=(64, 48)))
+    assert frame_label(scene, scene.t1).endswith(f"stopped: {jw.Status.wheel_lying_flat.message}")
+    assert frame_label(scene, 0.2, speed=0.25) == "t =  0.200 s   x0.25"
+    frames = list(render_frames(scene, frame_times(0.4, scene.t1, 10), size=(64, 48)))
     assert len(frames) == 2 and frames[-1].shape == (48, 64, 3)
 
 
 def test_frame_times_follow_playback_speed():
-    np.testing.assert_allclose(render.frame_times(0.0, 1.0, fps=10), np.linspace(0, 1, 11))
-    assert len(render.frame_times(0.0, 1.0, fps=10, speed=0.5)) == 21
-    assert len(render.frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
+    np.testing.assert_allclose(frame_times(0.0, 1.0, fps=10), np.linspace(0, 1, 11))
+    assert len(frame_times(0.0, 1.0, fps=10, speed=0.5)) == 21
+    assert len(frame_times(0.0, 1.0, fps=30, speed=2.0)) == 16
 
 
 def _gif_delays(path):
@@ -345,7 +349,7 @@ def _gif_delays(path):
 @pytest.mark.filterwarnings("ignore:os.fork")  # the test's imageio reader starts ffmpeg with a Python fork
 def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     size = (160, 120)
-    scene = render.wheel_scene(run)
+    scene = wheel_scene(run)
     # no force arrows: they are drawn on top and may cover the probed point
     with warnings.catch_warnings(record=True) as caught:  # JAX is initialised in this process
         warnings.simplefilter("always")
@@ -355,7 +359,7 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     frames = [f for f in reader]
     assert reader.get_meta_data()["fps"] == 10  # 0.1 s of simulation per 0.1 s of video: real time
     reader.close()
-    times = render.frame_times(0.2, 0.5, 10)
+    times = frame_times(0.2, 0.5, 10)
     assert len(frames) == len(times) == 4 and frames[0].shape == (120, 160, 3)
     gif = viz.render_animation(run, tmp_path / "wheel.gif", fps=10, t_range=(0.2, 0.5), size=size, speed=0.5,
                                forces=False)
@@ -366,7 +370,7 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     # the (lossy) video frame k still shows the tire where the trajectory puts it
     for k in (0, 3):
         t = times[k]
-        cam = render.follow_camera(scene, t, size=size)
+        cam = follow_camera(scene, t, size=size)
         r_0, R = scene.bodies[0].pose(t)
         side = np.sign((cam.eye - r_0) @ R[2])
         col, row, _ = cam.project(r_0 + R.T @ np.array([0.16, 0.16, side * 0.0175]))
@@ -377,16 +381,16 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
 @pytest.mark.parametrize("fps", [30.0, 24.0, 7.0, 60.0])
 def test_gifs_play_at_the_requested_rate(run, tmp_path, fps):
     """GIF delays are whole centiseconds: they alternate (30 fps: 3, 4, 3 cs) so the clip lasts frames / fps."""
-    delays = render.gif_delays(40, fps)
+    delays = gif_delays(40, fps)
     assert set(delays) <= {math.floor(100 / fps), math.ceil(100 / fps)}
     assert all(abs(sum(delays[:k]) - 100 * k / fps) <= 0.5 for k in range(1, 41))  # never drifts
-    scene = render.wheel_scene(run)
-    gif = render.write_video(render.render_frames(scene, render.frame_times(0.0, 0.5, fps), size=(32, 24)),
+    scene = wheel_scene(run)
+    gif = write_video(render_frames(scene, frame_times(0.0, 0.5, fps), size=(32, 24)),
                              tmp_path / "a.gif", fps)
     written = _gif_delays(gif)
-    n = len(render.frame_times(0.0, 0.5, fps))
+    n = len(frame_times(0.0, 0.5, fps))
     assert len(written) == n and abs(sum(written) / 1000 - n / fps) <= 0.01  # within one centisecond
-    assert render.gif_delays(3, 30.0) == [3, 4, 3]
+    assert gif_delays(3, 30.0) == [3, 4, 3]
 
 
 def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path):
@@ -408,8 +412,8 @@ def test_html_viewer_is_self_contained_and_carries_the_trajectory(run, tmp_path)
 
 
 def test_subdivision_keeps_the_surface():
-    for m in render.wheel_meshes(0.3, 0.035, (1, 0, 0)):
-        f = render.subdivide(m, 0.05)
+    for m in wheel_meshes(0.3, 0.035, (1, 0, 0)):
+        f = subdivide(m, 0.05)
         tri = f.vertices[f.faces]
         assert np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=-1).max() <= 0.05 + 1e-12
         def volume(mesh):
@@ -498,9 +502,9 @@ def test_a_sweep_member_renders_with_its_swept_radius(run):
     members = xr.concat([run, run], dim="case").assign_coords({"joint.radius": ("case", [0.3, 0.25])})
     members.attrs["base_parameters"] = members.attrs.pop("parameters")
     one = viz.select_members(members, {"case": 1})
-    assert render.wheel_parameters(one)["radius"] == 0.25
+    assert wheel_parameters(one)["radius"] == 0.25
     assert viz.slip_parameters(one)["mu_A"] == 0.95
-    scene = render.wheel_scene(one)
+    scene = wheel_scene(one)
     np.testing.assert_allclose(np.hypot(*scene.bodies[0].meshes[0].vertices[:-2, :2].T), 0.25)
 
 
@@ -528,7 +532,7 @@ def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
 
 
 def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
-    code = ("import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.render, jaxwheel.viz.html; "
+    code = ("import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.video, jaxwheel.viz.html; "
             "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

@@ -11,10 +11,11 @@ the path when `path` is given):
   (`jaxwheel.viz.fit`) draws every figure of a `jaxwheel fit` run with it.
 - `plot`: picks one of the above for a stored file (what `jaxwheel plot` runs).
 
-3D (`jaxwheel.viz.render`, no matplotlib, no JAX): `render_animation` (.mp4, .gif, .png),
-`render_frame`, `wheel_scene`, `vehicle_scene` (a car or quarter car, `jaxwheel.viz.vehicle_render`),
-`scene_of` (either, for a Dataset), `combine_scenes`, `Camera`, `follow_camera`, `chase_camera`,
-`fixed_camera`; `write_html` writes a self-contained interactive viewer (`jaxwheel.viz.html`).
+3D (no matplotlib, no JAX), one module per idea: `scene` (meshes, bodies, the `Scene`,
+`combine_scenes`), `camera` (`Camera`, `follow_camera`, `chase_camera`, `fixed_camera`), `raster`
+(`render_frame`), `video` (`render_animation`: .mp4, .gif, .png), `wheel3d` (`wheel_scene`) and
+`vehicle3d` (`vehicle_scene`: a car or quarter car; `scene_of` picks either for a Dataset); `write_html` writes
+a self-contained interactive viewer (`jaxwheel.viz.html`).
 
 `load_result` opens a stored trajectory or sweep (NetCDF, or zarr when installed).
 - `plot_dashboard` (`jaxwheel.viz.vehicle`): the dashboard of a vehicle trajectory; a quarter
@@ -40,19 +41,19 @@ from .plots import pyplot as pyplot
 from .plots import slip_curve as slip_curve
 from .plots import slip_parameters as slip_parameters
 from .plots import is_vehicle_trajectory as is_vehicle_trajectory
-from .render import CAMERAS as CAMERAS
-from .render import Camera as Camera
-from .render import chase_camera as chase_camera
-from .render import combine_scenes as combine_scenes
-from .render import fixed_camera as fixed_camera
-from .render import follow_camera as follow_camera
-from .render import render_animation as render_animation
-from .render import render_frame as render_frame
-from .render import scene_of as scene_of
-from .render import wheel_parameters as wheel_parameters
-from .render import wheel_scene as wheel_scene
+from .camera import CAMERAS as CAMERAS
+from .camera import Camera as Camera
+from .camera import chase_camera as chase_camera
+from .camera import fixed_camera as fixed_camera
+from .camera import follow_camera as follow_camera
+from .raster import render_frame as render_frame
+from .scene import combine_scenes as combine_scenes
+from .video import render_animation as render_animation
+from .vehicle3d import scene_of as scene_of
+from .wheel3d import wheel_parameters as wheel_parameters
+from .wheel3d import wheel_scene as wheel_scene
 from .sweep import SweepView as SweepView
 from .sweep import plot_sweep as plot_sweep
 from .sweep import sweep_view as sweep_view
 from .vehicle import plot_dashboard as plot_dashboard
-from .vehicle_render import vehicle_scene as vehicle_scene
+from .vehicle3d import vehicle_scene as vehicle_scene

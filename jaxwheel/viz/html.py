@@ -3,7 +3,7 @@
 The page carries the scene as JSON (meshes in the body frame, the pose r_0, R of
 every body at every valid sample, the contact track and the force arrows) and a
 few hundred lines of inline JavaScript that draw it on a <canvas> with the same
-follow camera as `jaxwheel.viz.render` (flat-shaded faces, painter's algorithm):
+follow camera as `jaxwheel.viz.camera` (flat-shaded faces, painter's algorithm):
 a time slider, play/pause at a chosen speed, force arrows on/off, drag to orbit,
 scroll to zoom. Nothing is fetched: it opens from disk without a server.
 """
@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import Scene, scene_of, subdivide
+from .scene import Scene, subdivide
+from .vehicle3d import scene_of
 
 DATA_ID = "jaxwheel-data"
 
@@ -54,7 +55,7 @@ def write_html(ds_or_scene, path: str | Path, *, size: tuple[int, int] = (640, 4
 
     **Arguments:**
 
-    - `ds_or_scene`: a trajectory Dataset (a wheel's or a vehicle's) or a `jaxwheel.viz.render.Scene`.
+    - `ds_or_scene`: a trajectory Dataset (a wheel's or a vehicle's) or a `jaxwheel.viz.scene.Scene`.
     - `size`: canvas (width, height) in pixels.
     - `speed`: initial playback speed (simulated seconds per second).
     - `title`: page title (default: the scene's status text).
@@ -132,7 +133,7 @@ function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 function cross(a, b) { return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]; }
 function norm(a) { const n = Math.hypot(a[0], a[1], a[2]); return [a[0] / n, a[1] / n, a[2] / n]; }
 
-function camera(k) {  // the follow camera of jaxwheel.viz.render.follow_camera
+function camera(k) {  // the follow camera of jaxwheel.viz.camera.follow_camera
   let c = [0, 0, 0];
   for (const b of D.bodies) c = add(c, scale(b.r_0[k], 1 / D.bodies.length));
   const eye = add(c, scale([Math.sin(az) * Math.cos(el), Math.sin(el), Math.cos(az) * Math.cos(el)], dist));

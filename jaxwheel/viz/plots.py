@@ -8,7 +8,7 @@ import numpy as np
 
 from .load import load_result as load_result
 from .load import select_members as select_members
-from .render import wheel_parameters
+from .wheel3d import wheel_parameters
 from .style import STYLE as _STYLE
 from .style import finish as _finish
 from .style import pyplot as pyplot

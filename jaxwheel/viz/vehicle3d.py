@@ -19,6 +19,8 @@ config (`jaxwheel.storage.netcdf.vehicle_dataset`), read with NumPy only (no JAX
 The chassis box spans the wheel mounts (from the wheel centres at the first sample, in
 chassis axes) with overhangs of one tire radius and a cabin on top; a quarter car (one
 wheel) is a body box above its wheel.
+
+`scene_of` picks a vehicle's scene or a wheel's (`jaxwheel.viz.wheel3d`) for a Dataset.
 """
 
 import json
@@ -27,7 +29,7 @@ import tomllib
 
 import numpy as np
 
-from .render import (
+from .scene import (
     FRICTION_FORCE_COLOR,
     GROUND_COLORS,
     NORMAL_FORCE_COLOR,
@@ -35,10 +37,11 @@ from .render import (
     Ground,
     RigidBody,
     Scene,
-    _valid_samples,
     box_mesh,
+    valid_samples,
     wheel_meshes,
 )
+from .wheel3d import wheel_scene
 
 CHASSIS_COLOR = (0.15, 0.35, 0.80)
 """Colour of the chassis box (blue, apart from the spec's red tires)."""
@@ -173,7 +176,7 @@ def vehicle_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scen
     t = arr("time")
     r, R, r_0 = arr("r"), arr("R"), arr("r_0")
     steer, spin = arr("steer"), arr("spin_angle")
-    ok = _valid_samples(t, r, R, r_0, steer, spin)
+    ok = valid_samples(t, r, R, r_0, steer, spin)
     if "t_end" in ds.variables:
         ok &= t <= float(ds["t_end"].values) + 1e-12
     if ok.sum() < 1:
@@ -213,3 +216,15 @@ def vehicle_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scen
                  ground=ground, tile=tile if tile is not None else 1.0,
                  length_scale=max(0.55 * size, 3 * radius), title=message,
                  ended_early=message or f"status {status}" if status != 0 else "")
+
+
+def scene_of(ds, *, forces: bool = True) -> Scene:
+    """The Scene of a trajectory Dataset: a vehicle's (`vehicle_scene`, a car or a quarter car) or a
+    wheel's (`jaxwheel.viz.wheel3d.wheel_scene`)."""
+    if is_vehicle(ds):
+        return vehicle_scene(ds, forces=forces)
+    if "x" not in ds.variables and "r" not in ds.variables:
+        raise ValueError(f"not a wheel trajectory (x, y, z, R) nor a vehicle trajectory (r, R, r_0 per wheel): "
+                         f"it has {sorted(map(str, ds.data_vars))[:12]}; a sweep store holds trajectories only "
+                         f"for the variables its [outputs] trajectories names")
+    return wheel_scene(ds, forces=forces)
