@@ -27,7 +27,6 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from jaxwheel.sweep import load_sweep, open_sweep, run_sweep, to_grid  # noqa: E402
 from jaxwheel.viz import plot_sweep  # noqa: E402

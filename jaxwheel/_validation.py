@@ -42,6 +42,12 @@ CORE_NDIM = {"color": 1, "n": 1, "times": 1, "values": 1, "heights": 2}
 """Fields whose unbatched value is a vector; every other field is a scalar."""
 
 
+def all_finite(tree) -> jax.Array:
+    """A traced bool: every leaf of the pytree is finite (True for a tree without leaves)."""
+    leaves = [jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in jax.tree_util.tree_leaves(tree)]
+    return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
+
+
 def field_names(tree) -> list[tuple[str, object]]:
     """(field name, leaf) pairs of a module pytree's array leaves (the name is the leaf's own field)."""
     flat, _ = jax.tree_util.tree_flatten_with_path(tree)

@@ -12,7 +12,9 @@ that factor. Plain roads return 1.
 """
 
 import abc
+import dataclasses
 from pathlib import Path
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -21,7 +23,7 @@ import numpy as np
 
 from ._types import Array, Float
 from ._validation import as_real as _real
-from ._validation import is_concrete
+from ._validation import all_finite, is_concrete
 from ._vec import V3
 
 
@@ -36,13 +38,19 @@ def _scalar(value, name: str, *, positive: bool = False):
     return value
 
 
-def _finite(tree):
-    leaves = jax.tree_util.tree_leaves(tree)
-    return jnp.all(jnp.array([jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in leaves] or [True]))
-
-
 class AbstractRoad(eqx.Module):
     """A road surface y = height(x, z, t) in the world frame [m]."""
+
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+    """The fields that must be > 0; every other number must be finite."""
+
+    def __check_init__(self):
+        # runs after a subclass's own checks (equinox walks the MRO): every numeric field finite,
+        # element-wise when batched, the POSITIVE ones > 0; a sub-road checked itself when built
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, AbstractRoad):
+                _scalar(value, f"{type(self).__name__}.{f.name}", positive=f.name in self.POSITIVE)
 
     @abc.abstractmethod
     def height(self, x, z, t):
@@ -64,7 +72,7 @@ class AbstractRoad(eqx.Module):
         traced ones (one element of a batch), which the solver turns into
         `Status.invalid_parameters`.
         """
-        return _finite(self)
+        return all_finite(self)
 
     def harmless(self):
         """A road of the same pytree structure on which nothing can go wrong (flat, y = 0).
@@ -103,9 +111,6 @@ class FlatRoad(AbstractRoad):
     offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height of the plane [m]."""
 
-    def __check_init__(self):
-        _scalar(self.offset, "FlatRoad.offset")
-
     @property
     def planar(self) -> bool:
         return True
@@ -132,11 +137,9 @@ class InclinedRoad(AbstractRoad):
         a = _scalar(self.angle, "InclinedRoad.angle")
         if is_concrete(a) and not np.all(np.abs(np.asarray(a)) < np.pi / 2):
             raise ValueError(f"InclinedRoad.angle = {np.asarray(a).tolist()!r}: must satisfy |angle| < pi/2")
-        _scalar(self.azimuth, "InclinedRoad.azimuth")
-        _scalar(self.offset, "InclinedRoad.offset")
 
     def valid(self):
-        return _finite(self) & jnp.all(jnp.abs(self.angle) < np.pi / 2)
+        return all_finite(self) & jnp.all(jnp.abs(self.angle) < np.pi / 2)
 
     @property
     def planar(self) -> bool:
@@ -158,14 +161,10 @@ class BumpRoad(AbstractRoad):
     phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase of the sine at the origin [rad]."""
 
-    def __check_init__(self):
-        _scalar(self.amplitude, "BumpRoad.amplitude")
-        _scalar(self.wavelength, "BumpRoad.wavelength", positive=True)
-        _scalar(self.azimuth, "BumpRoad.azimuth")
-        _scalar(self.phase, "BumpRoad.phase")
+    POSITIVE = ("wavelength",)
 
     def valid(self):
-        return _finite(self) & jnp.all(self.wavelength > 0)
+        return all_finite(self) & jnp.all(self.wavelength > 0)
 
     def harmless(self):
         return eqx.tree_at(lambda r: r.wavelength, super().harmless(), jnp.ones_like(self.wavelength))
@@ -186,12 +185,6 @@ class OscillatingRoad(AbstractRoad):
     """Phase at t = 0 [rad]."""
     offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
     """Mean height [m]."""
-
-    def __check_init__(self):
-        _scalar(self.amplitude, "OscillatingRoad.amplitude")
-        _scalar(self.frequency, "OscillatingRoad.frequency")
-        _scalar(self.phase, "OscillatingRoad.phase")
-        _scalar(self.offset, "OscillatingRoad.offset")
 
     @property
     def planar(self) -> bool:
@@ -223,10 +216,9 @@ class SplitMuRoad(AbstractRoad):
             v = _scalar(getattr(self, name), f"SplitMuRoad.{name}")
             if is_concrete(v) and not np.all(np.asarray(v) >= 0):
                 raise ValueError(f"SplitMuRoad.{name} = {np.asarray(v).tolist()!r}: must be >= 0")
-        _scalar(self.boundary, "SplitMuRoad.boundary")
 
     def valid(self):
-        return self.base.valid() & _finite(self) & jnp.all(self.factor_low >= 0) & jnp.all(self.factor_high >= 0)
+        return self.base.valid() & all_finite(self) & jnp.all(self.factor_low >= 0) & jnp.all(self.factor_high >= 0)
 
     def harmless(self):
         return eqx.tree_at(lambda r: r.base, super().harmless(), self.base.harmless())
@@ -295,6 +287,8 @@ class HeightMapRoad(AbstractRoad):
     dz: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
     """Grid spacing along z [m], > 0."""
 
+    POSITIVE = ("dx", "dz")
+
     def __check_init__(self):
         if is_concrete(self.heights):
             h = np.asarray(self.heights)
@@ -306,10 +300,6 @@ class HeightMapRoad(AbstractRoad):
             if not np.all(np.isfinite(h)):
                 bad = np.argwhere(~np.isfinite(h))[0].tolist()
                 raise ValueError(f"HeightMapRoad.heights: must be finite; heights{bad} = {h[tuple(bad)]}")
-        _scalar(self.x0, "HeightMapRoad.x0")
-        _scalar(self.z0, "HeightMapRoad.z0")
-        _scalar(self.dx, "HeightMapRoad.dx", positive=True)
-        _scalar(self.dz, "HeightMapRoad.dz", positive=True)
 
     @classmethod
     def from_file(cls, path, *, x0=0.0, z0=0.0, dx=0.1, dz=0.1) -> "HeightMapRoad":
@@ -369,7 +359,7 @@ class HeightMapRoad(AbstractRoad):
         return form(dwx, wz), form(wx, dwz)
 
     def valid(self):
-        return _finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)
+        return all_finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)
 
     def harmless(self):
         zero = super().harmless()

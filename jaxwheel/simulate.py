@@ -14,7 +14,7 @@ from .dynamics import flat_road_flatness, mechanics, pack, vector_field
 from .solver import AUTO_STIFF_STEPS, STIFF_SOLVER, check_solver, resolve_solver
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
-from ._validation import CORE_NDIM, field_names, is_concrete
+from ._validation import CORE_NDIM, all_finite, field_names, is_concrete
 from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_groups
 from .wheel import SlippingWheel, check_wheel, wheel_valid
 from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
@@ -55,13 +55,10 @@ def _safe_inputs(wheel, state0, ts):
     An invalid element is integrated with a default wheel for one step (so no NaN
     can arise), stopped by the `invalid` event, then masked.
     """
-    def finite(tree):
-        return jnp.all(jnp.array([jnp.all(jnp.isfinite(leaf)) for leaf in jax.tree_util.tree_leaves(tree)] or [True]))
-
-    tau_ok = finite(wheel.tau)
+    tau_ok = all_finite(wheel.tau)
     if wheel.tau.jump_times() is not None:
         tau_ok = tau_ok & jnp.all(jnp.diff(wheel.tau.jump_times()) > 0)
-    valid = wheel_valid(wheel) & tau_ok & finite(state0) & (ts[-1] > ts[0])
+    valid = wheel_valid(wheel) & tau_ok & all_finite(state0) & (ts[-1] > ts[0])
     default = SlippingWheel()
     safe = eqx.tree_at(
         lambda w: (w.joint, w.body, w.g, w.n, w.tau),

@@ -7,7 +7,6 @@ spec, where they are `structural parameter`s.
 """
 
 import jax
-import numpy as np
 import equinox as eqx
 
 from ._types import Array, Float

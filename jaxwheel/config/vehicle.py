@@ -46,7 +46,7 @@ from ..wheel import SlipWheelJoint, WheelBody
 from . import toml
 from .road import parse_road
 from .simulation import RunConfig
-_TIRE_KEYS = tuple(
+TIRE_KEYS = tuple(
     f.name for f in dataclasses.fields(SlipWheelJoint)
     if f.name not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
 )
@@ -55,7 +55,7 @@ SCHEMA = {
                 "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
                 "rebound_clearance", "stop_stiffness", "stop_onset"),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
-    "tire": _TIRE_KEYS,
+    "tire": TIRE_KEYS,
     "wheel": ("m", "I_axis", "I_long"),
     "road": None,
     "steering": ("value", "times", "values"),

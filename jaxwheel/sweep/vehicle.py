@@ -24,11 +24,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import parameters
-from ..config.vehicle import _TIRE_KEYS, SCHEMA, VECTORS, vehicle_config_from_tables
+from ..config.vehicle import TIRE_KEYS, SCHEMA, VECTORS, vehicle_config_from_tables
 from ..road import ROAD_TYPES
 from ..status import VehicleStatus
 from ..vehicle.simulate import simulate_vehicle_batch
-from ..vehicle.state import vehicle_initial_state
 
 WHEELS = ("FL", "FR", "RL", "RR")
 V_STOP = 0.1
@@ -65,7 +64,7 @@ def registry() -> dict[str, tuple[str, str]]:
                 out[f"vehicle.{key}[{i}]"] = (unit, f"[vehicle] {key}, {label}")
         else:
             out[f"vehicle.{key}"] = (unit, f"[vehicle] {key}")
-    for key in _TIRE_KEYS:
+    for key in TIRE_KEYS:
         p = wheel_reg.get(f"joint.{key}")
         if p is not None:
             out[f"tire.{key}"] = (p.unit, f"[tire] {key}, all four tires")

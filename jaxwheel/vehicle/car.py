@@ -269,7 +269,7 @@ class Vehicle(AbstractVehicle):
     def _steers(self):
         return self.controller is not None and self.controller.steers
 
-    def _steering_input(self, q, t):
+    def steering_input(self, q, t):
         """The steering input delta [rad] after the steering controllers (a function of the pose and t)."""
         delta = self.steering(t)
         return self.controller.steer(_pose(q, t), delta) if self._steers() else delta
@@ -277,7 +277,7 @@ class Vehicle(AbstractVehicle):
     def _steer(self, t, q=None, q_dot=None):
         """(delta, delta') of each wheel, shape (4,); delta' along (q_dot, 1) (q, q_dot: needed with a steering controller)."""
         if self._steers():
-            delta, rate = jax.jvp(self._steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
+            delta, rate = jax.jvp(self.steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
         else:
             delta, rate = _rate(self.steering, t)
         ratio = self._corners()[4]
@@ -355,7 +355,7 @@ class Vehicle(AbstractVehicle):
         drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
         brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
         if self.controller is not None:
-            drive, brake = self.controller.torques(_sensors(self, q, u, t, self._steering_input(q, t)), drive, brake)
+            drive, brake = self.controller.torques(_sensors(self, q, u, t, self.steering_input(q, t)), drive, brake)
         return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
 
     def generalized_forces(self, q, u, t):

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._types import Array, ArrayLike, Bool, Float, Int
-from .._validation import is_concrete
+from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
 from ..solver import resolve_solver
 from ..simulate import check_solve_args, require_x64
@@ -163,14 +163,9 @@ OUTPUTS = tuple(name for name in VehicleTrajectory.__dataclass_fields__ if name 
 """Names of the per-time variables a VehicleTrajectory can carry (the `outputs` choices)."""
 
 
-def _finite(tree):
-    leaves = [jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in jax.tree_util.tree_leaves(tree)]
-    return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
-
-
 def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None):
     n_w = model.n_wheels
-    valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
+    valid = model.valid() & all_finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
     jump_ts = model.jump_times()
     if jump_ts is not None:
         valid = valid & jnp.all(jnp.isfinite(jump_ts))
@@ -231,9 +226,9 @@ def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adj
     """One (unbatched) vehicle solve from the packed initial array `y0` (`pack` plus the lift-off
     integrals), traceable: {output: (times, ...)} plus status, t_end, step counts and lift-off.
     `adjoint`: a diffrax adjoint (`diffrax.ForwardMode()` for forward-mode derivatives); the
-    one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.vehicle` uses it).
+    one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
-    not its derivatives, see `jaxwheel.identify.vehicle.stable_dtmax`)."""
+    not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
     return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
                       dtmax=dtmax)
 
@@ -256,7 +251,9 @@ def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
     return VehicleTrajectory(ts=ts, **out)
 
 
-def _prepare(model, ts, rtol, atol, max_steps, outputs):
+def check_inputs(model, ts, rtol, atol, max_steps, outputs):
+    """(ts, outputs) checked before anything compiles: float64 on, a vehicle model, the solve
+    arguments, known output names and the model's own parameters (ValueError otherwise)."""
     require_x64()
     if not isinstance(model, AbstractVehicle):
         raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
@@ -315,7 +312,7 @@ def simulate_vehicle(
     traceable: `jax.vmap`, `jax.grad` and `jax.jit` work through it (traced values are
     checked inside, status `invalid_parameters`).
     """
-    ts, outputs = _prepare(model, ts, rtol, atol, max_steps, outputs)
+    ts, outputs = check_inputs(model, ts, rtol, atol, max_steps, outputs)
     y0 = _initial_array(model, state0, state_size(model))
     return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
                   max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=False)
@@ -339,7 +336,7 @@ def simulate_vehicle_batch(
     or stack single models with `jax.tree.map(lambda *x: jnp.stack(x), *cars)`). Each element
     gets its own status. See `simulate_vehicle` for the other arguments.
     """
-    ts, outputs = _prepare(models, ts, rtol, atol, max_steps, outputs)
+    ts, outputs = check_inputs(models, ts, rtol, atol, max_steps, outputs)
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
     return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),

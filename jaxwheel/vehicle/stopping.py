@@ -16,11 +16,12 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from .._types import Array, Float
+from .._validation import all_finite
 from .._vec import quat_columns
 from .car import Vehicle
 from .control import sensors
 from .dynamics import vector_field
-from .simulate import _finite, _prepare, initial_array
+from .simulate import check_inputs, initial_array
 
 
 class Stop(NamedTuple):
@@ -57,7 +58,7 @@ def _heading(y):
 
 @eqx.filter_jit
 def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps):
-    valid = model.valid() & _finite(model) & jnp.all(jnp.isfinite(y0))
+    valid = model.valid() & all_finite(model) & jnp.all(jnp.isfinite(y0))
     jump_ts = model.jump_times()
     n_q = model.n_q
 
@@ -90,7 +91,7 @@ def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps):
 
     def look(t, y):
         q, u = y[:n_q], y[n_q : n_q + n_u]
-        s = sensors(model, q, u, t, model._steering_input(q, t))
+        s = sensors(model, q, u, t, model.steering_input(q, t))
         return s.yaw_rate, s.slip_ratio
 
     yaw_rate, slip = jax.vmap(look)(jnp.where(done, ts, t_end), ys)
@@ -118,7 +119,7 @@ def stop(
     """
     if not isinstance(model, Vehicle):
         raise ValueError(f"stop: model must be a Vehicle, got {type(model).__name__}")
-    _prepare(model, [0.0, t1], rtol, atol, max_steps, None)
+    check_inputs(model, [0.0, t1], rtol, atol, max_steps, None)
     if not v_stop > 0:
         raise ValueError(f"stop: v_stop = {v_stop} violates v_stop > 0")
     y0 = initial_array(model, state0)
