@@ -3,10 +3,13 @@
 The public API is the table below: each name and the module it lives in. Names are
 imported on first use (PEP 562), so `import jaxwheel` and `jaxwheel --help` import no
 JAX; `from jaxwheel import simulate`, `jaxwheel.simulate` and `dir(jaxwheel)` work as
-if every name were imported here.
+if every name were imported here. Type checkers and editors see the same names through the
+`TYPE_CHECKING` block below (tests/test_api.py keeps it equal to `_API`), and `py.typed` marks
+the package as typed.
 """
 
 import importlib.metadata
+from typing import TYPE_CHECKING
 
 from ._lazy import attach
 
@@ -30,6 +33,51 @@ _API = {
 """module -> the public names it defines (or, for `vehicle`, re-exports)."""
 
 __getattr__, __dir__, __all__ = attach(__name__, _API)
+
+if TYPE_CHECKING:  # what type checkers and editors see: the same names, imported eagerly
+    from .friction import limit_S_triple as limit_S_triple
+    from .road import AbstractRoad as AbstractRoad
+    from .road import BumpRoad as BumpRoad
+    from .road import FlatRoad as FlatRoad
+    from .road import HeightMapRoad as HeightMapRoad
+    from .road import InclinedRoad as InclinedRoad
+    from .road import OscillatingRoad as OscillatingRoad
+    from .road import SplitMuRoad as SplitMuRoad
+    from .rolling import RollingTrajectory as RollingTrajectory
+    from .rolling import RollingWheel as RollingWheel
+    from .rolling import simulate_rolling as simulate_rolling
+    from .status import Status as Status
+    from .trajectory import Trajectory as Trajectory
+    from .simulate import simulate as simulate
+    from .simulate import simulate_batch as simulate_batch
+    from .solver import UnrolledTsit5 as UnrolledTsit5
+    from .state import WheelState as WheelState
+    from .state import initial_state as initial_state
+    from .torque import AbstractTorque as AbstractTorque
+    from .torque import ConstantTorque as ConstantTorque
+    from .torque import FunctionTorque as FunctionTorque
+    from .torque import PiecewiseLinearTorque as PiecewiseLinearTorque
+    from .vehicle import Chassis as Chassis
+    from .vehicle import Corner as Corner
+    from .vehicle import QuarterCar as QuarterCar
+    from .vehicle import QuarterCarState as QuarterCarState
+    from .vehicle import Suspension as Suspension
+    from .vehicle import Vehicle as Vehicle
+    from .vehicle import VehicleState as VehicleState
+    from .vehicle import VehicleStatus as VehicleStatus
+    from .vehicle import VehicleTrajectory as VehicleTrajectory
+    from .vehicle import simulate_vehicle as simulate_vehicle
+    from .vehicle import simulate_vehicle_batch as simulate_vehicle_batch
+    from .vehicle import vehicle_initial_state as vehicle_initial_state
+    from .vehicle import vehicle_joint as vehicle_joint
+    from .wheel import SlippingWheel as SlippingWheel
+    from .wheel import SlipWheelJoint as SlipWheelJoint
+    from .wheel import WheelBody as WheelBody
+    from .vehicle.control import ABS as ABS
+    from .vehicle.control import AbstractController as AbstractController
+    from .vehicle.control import Chain as Chain
+    from .vehicle.control import PathDriver as PathDriver
+    from .vehicle.control import YawControl as YawControl
 
 try:
     __version__ = importlib.metadata.version("jaxwheel")

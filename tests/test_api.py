@@ -44,3 +44,21 @@ def test_importing_jaxwheel_starts_no_backend_and_sets_no_config():
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
     done = subprocess.run([sys.executable, "-c", IMPORT], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr
+
+
+def test_the_type_checking_block_lists_exactly_the_lazy_api():
+    """What type checkers see (`if TYPE_CHECKING:` imports `from .module import name as name`) is
+    what `_API` imports lazily at run time: the same names from the same modules."""
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse(Path(jw.__file__).read_text())
+    block = next(n for n in tree.body if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING")
+    seen = {}
+    for node in block.body:
+        assert isinstance(node, ast.ImportFrom) and node.level == 1, ast.dump(node)
+        for alias in node.names:
+            assert alias.asname == alias.name, f"{alias.name} must be re-exported as itself (as {alias.name})"
+            seen.setdefault(node.module, []).append(alias.name)
+    assert {m: sorted(n) for m, n in seen.items()} == {m: sorted(n) for m, n in jw._API.items()}
+    assert (Path(jw.__file__).parent / "py.typed").exists()
