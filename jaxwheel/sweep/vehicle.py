@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import parameters
-from ..config.vehicle import TIRE_KEYS, SCHEMA, VECTORS, vehicle_config_from_tables
+from ..config.vehicle import SCHEMA, TIRE_KEYS, VECTORS, vehicle_config_from_tables
 from ..road import ROAD_TYPES
 from ..status import VehicleStatus
 from ..vehicle.simulate import simulate_vehicle_batch
