@@ -11,6 +11,7 @@ import importlib.metadata
 from ._lazy import attach
 
 _API = {
+    "compilation_cache": ("use_compilation_cache",),
     "friction": ("limit_S_triple",),
     "road": ("AbstractRoad", "BumpRoad", "FlatRoad", "HeightMapRoad", "InclinedRoad", "OscillatingRoad",
              "SplitMuRoad"),
