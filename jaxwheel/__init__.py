@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from ._lazy import attach
 
 _API = {
+    "compilation_cache": ("use_compilation_cache",),
     "friction": ("limit_S_triple",),
     "road": ("AbstractRoad", "BumpRoad", "FlatRoad", "HeightMapRoad", "InclinedRoad", "OscillatingRoad",
              "SplitMuRoad"),
