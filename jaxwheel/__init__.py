@@ -33,9 +33,8 @@ _API = {
 }
 """module -> the public names it defines (or, for `vehicle`, re-exports)."""
 
-__getattr__, __dir__, __all__ = attach(__name__, _API)
-
 if TYPE_CHECKING:  # what type checkers and editors see: the same names, imported eagerly
+    from .compilation_cache import use_compilation_cache as use_compilation_cache
     from .friction import limit_S_triple as limit_S_triple
     from .road import AbstractRoad as AbstractRoad
     from .road import BumpRoad as BumpRoad
@@ -79,6 +78,8 @@ if TYPE_CHECKING:  # what type checkers and editors see: the same names, importe
     from .vehicle.control import Chain as Chain
     from .vehicle.control import PathDriver as PathDriver
     from .vehicle.control import YawControl as YawControl
+else:  # at run time each name is imported on first use
+    __getattr__, __dir__, __all__ = attach(__name__, _API)
 
 try:
     __version__ = importlib.metadata.version("jaxwheel")
