@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._types import Array, Float
+from ._types import ArrayLike, Float
 from ._validation import as_real as _real
 from ._validation import all_finite, is_concrete
 from ._vec import V3
@@ -108,7 +108,7 @@ class AbstractRoad(eqx.Module):
 class FlatRoad(AbstractRoad):
     """The plane y = offset (offset = 0 is the spec's flat ground, as a surface road)."""
 
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height of the plane [m]."""
 
     @property
@@ -126,11 +126,11 @@ class InclinedRoad(AbstractRoad):
     goes down towards +x.
     """
 
-    angle: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    angle: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Slope angle [rad], |angle| < pi/2; positive: downhill along the azimuth direction."""
-    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    azimuth: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Horizontal downhill direction, measured from +x towards +z [rad]."""
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height at the origin [m]."""
 
     def __check_init__(self):
@@ -152,13 +152,13 @@ class InclinedRoad(AbstractRoad):
 class BumpRoad(AbstractRoad):
     """Sinusoidal bumps h = amplitude sin(2 pi (x cos(azimuth) + z sin(azimuth)) / wavelength + phase)."""
 
-    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
+    amplitude: Float[ArrayLike, "*b"] = eqx.field(default=0.01, converter=_real)
     """Bump amplitude [m] (zero gives the flat road)."""
-    wavelength: Float[Array, "*b"] = eqx.field(default=2.0, converter=_real)
+    wavelength: Float[ArrayLike, "*b"] = eqx.field(default=2.0, converter=_real)
     """Distance between crests along the azimuth direction [m]."""
-    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    azimuth: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Direction of travel across the crests, from +x towards +z [rad]."""
-    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    phase: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase of the sine at the origin [rad]."""
 
     POSITIVE = ("wavelength",)
@@ -177,13 +177,13 @@ class BumpRoad(AbstractRoad):
 class OscillatingRoad(AbstractRoad):
     """A flat road moving vertically, h = offset + amplitude sin(2 pi frequency t + phase) (a shaker rig)."""
 
-    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
+    amplitude: Float[ArrayLike, "*b"] = eqx.field(default=0.01, converter=_real)
     """Vertical amplitude [m]."""
-    frequency: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    frequency: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Oscillation frequency [Hz]."""
-    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    phase: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase at t = 0 [rad]."""
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Mean height [m]."""
 
     @property
@@ -202,11 +202,11 @@ class SplitMuRoad(AbstractRoad):
 
     base: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road's geometry."""
-    factor_low: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    factor_low: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Factor on mu_A, mu_S where z < boundary [-], >= 0."""
-    factor_high: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    factor_high: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
     """Factor on mu_A, mu_S where z >= boundary [-], >= 0."""
-    boundary: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    boundary: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """z of the dividing line [m]."""
 
     def __check_init__(self):
@@ -276,15 +276,15 @@ class HeightMapRoad(AbstractRoad):
     `HeightMapRoad.from_file` (.npy or CSV) or `HeightMapRoad.from_road`.
     """
 
-    heights: Float[Array, "*b nx nz"] = eqx.field(converter=_real)
+    heights: Float[ArrayLike, "*b nx nz"] = eqx.field(converter=_real)
     """Road heights y at the grid nodes [m], shape (nx, nz), nx, nz >= 2."""
-    x0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    x0: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """x of the first grid column heights[0, :] [m]."""
-    z0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    z0: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """z of the first grid row heights[:, 0] [m]."""
-    dx: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    dx: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Grid spacing along x [m], > 0."""
-    dz: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    dz: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Grid spacing along z [m], > 0."""
 
     POSITIVE = ("dx", "dz")

@@ -38,13 +38,13 @@ class RollingWheel(eqx.Module):
     parameters are unused), so a slipping and a rolling wheel can share one joint.
     """
 
-    radius: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    radius: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
     """Wheel radius [m]."""
     body: WheelBody = eqx.field(default_factory=WheelBody)
     """The wheel's rigid body."""
-    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    g: Float[ArrayLike, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration magnitude [m/s^2]."""
-    n: Float[Array, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
+    n: Float[ArrayLike, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
     """Direction of gravity [1]."""
     tau: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Applied axle torque about e_axis_0 [N*m]."""

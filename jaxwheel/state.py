@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._types import Array, ArrayLike, Float
+from ._types import ArrayLike, Float
 from ._validation import CORE_NDIM, field_names, is_concrete
 from ._vec import V3
 from .contact import elastic_contact, rigid_contact
@@ -23,15 +23,15 @@ class WheelState(eqx.Module):
     from the orientation); `initial_state` makes them consistent.
     """
 
-    r_0: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    r_0: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Position of the wheel centre (frame_a origin), [x, y, z] [m]."""
-    v_0: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    v_0: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Velocity of the wheel centre [m/s]."""
-    q: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    q: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Unit quaternion (w, x, y, z) rotating frame_a vectors into the world frame."""
-    w_0: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    w_0: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Angular velocity of the wheel [rad/s]."""
-    angles: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    angles: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Cardan angles of q in the joint's sequence [rad]: the branch from which the
     reported `angles` continue (they accumulate, e.g. phi_roll past pi)."""
 

@@ -14,7 +14,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._types import Array, Float
+from ._types import Array, ArrayLike, Float
 from ._validation import as_real as _real, is_concrete
 
 
@@ -33,7 +33,7 @@ class AbstractTorque(eqx.Module):
 class ConstantTorque(AbstractTorque):
     """A constant axle torque."""
 
-    value: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    value: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Torque about e_axis_0 [N*m]."""
 
     def __check_init__(self):
@@ -47,9 +47,9 @@ class ConstantTorque(AbstractTorque):
 class PiecewiseLinearTorque(AbstractTorque):
     """A torque table, linear between the points and constant outside them."""
 
-    times: Float[Array, "*b n"] = eqx.field(converter=_real)
+    times: Float[ArrayLike, "*b n"] = eqx.field(converter=_real)
     """Strictly increasing table times [s]."""
-    values: Float[Array, "*b n"] = eqx.field(converter=_real)
+    values: Float[ArrayLike, "*b n"] = eqx.field(converter=_real)
     """Torque at the table times [N*m]."""
 
     def __check_init__(self):

@@ -9,7 +9,7 @@ spec, where they are `structural parameter`s.
 import jax
 import equinox as eqx
 
-from ._types import Array, Float
+from ._types import ArrayLike, Float
 from ._validation import as_real as _real, check_concrete, traced_valid
 from .bounds import BODY_BOUNDS as BODY_BOUNDS
 from .bounds import JOINT_BOUNDS as JOINT_BOUNDS
@@ -26,31 +26,31 @@ class SlipWheelJoint(eqx.Module):
     `ValueError` here; batched values are checked per element by the solver.
     """
 
-    radius: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    radius: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
     """Radius of the wheel [m]."""
-    width: Float[Array, "*b"] = eqx.field(default=0.035, converter=_real)
+    width: Float[ArrayLike, "*b"] = eqx.field(default=0.035, converter=_real)
     """Width of the wheel in animations [m]."""
-    c_z: Float[Array, "*b"] = eqx.field(default=250000.0, converter=_real)
+    c_z: Float[ArrayLike, "*b"] = eqx.field(default=250000.0, converter=_real)
     """Vertical contact stiffness, used only when elastic_contact = true [N/m]."""
-    d_z: Float[Array, "*b"] = eqx.field(default=500.0, converter=_real)
+    d_z: Float[ArrayLike, "*b"] = eqx.field(default=500.0, converter=_real)
     """Vertical contact damping, used only when elastic_contact = true [N*s/m]."""
-    vAdhesion_min: Float[Array, "*b"] = eqx.field(default=0.05, converter=_real)
+    vAdhesion_min: Float[ArrayLike, "*b"] = eqx.field(default=0.05, converter=_real)
     """Minimum velocity for the peak of the adhesion curve (regularization) [m/s]."""
-    vSlide_min: Float[Array, "*b"] = eqx.field(default=0.15, converter=_real)
+    vSlide_min: Float[ArrayLike, "*b"] = eqx.field(default=0.15, converter=_real)
     """Minimum velocity for the start of the flat region of the slip curve [m/s]."""
-    sAdhesion: Float[Array, "*b"] = eqx.field(default=0.04, converter=_real)
+    sAdhesion: Float[ArrayLike, "*b"] = eqx.field(default=0.04, converter=_real)
     """Adhesion slippage: the adhesion peak is at slip velocity sAdhesion*|radius*w_roll| [1]."""
-    sSlide: Float[Array, "*b"] = eqx.field(default=0.12, converter=_real)
+    sSlide: Float[ArrayLike, "*b"] = eqx.field(default=0.12, converter=_real)
     """Sliding slippage: the flat region starts at slip velocity sSlide*|radius*w_roll| [1]."""
-    mu_A: Float[Array, "*b"] = eqx.field(default=0.8, converter=_real)
+    mu_A: Float[ArrayLike, "*b"] = eqx.field(default=0.8, converter=_real)
     """Friction coefficient at the adhesion peak [1]."""
-    mu_S: Float[Array, "*b"] = eqx.field(default=0.6, converter=_real)
+    mu_S: Float[ArrayLike, "*b"] = eqx.field(default=0.6, converter=_real)
     """Friction coefficient at full sliding [1]."""
-    v_small: Float[Array, "*b"] = eqx.field(default=1e-5, converter=_real)
+    v_small: Float[ArrayLike, "*b"] = eqx.field(default=1e-5, converter=_real)
     """Small value added to v_slip to avoid division by zero in the slip model [m/s]."""
-    color: Float[Array, "*b 4"] = eqx.field(default=(1.0, 0.0, 0.0, 1.0), converter=_real)
+    color: Float[ArrayLike, "*b 4"] = eqx.field(default=(1.0, 0.0, 0.0, 1.0), converter=_real)
     """Tire colour in animations, RGBA in [0, 1]."""
-    specular_coefficient: Float[Array, "*b"] = eqx.field(default=1.5, converter=_real)
+    specular_coefficient: Float[ArrayLike, "*b"] = eqx.field(default=1.5, converter=_real)
     """Specular reflection coefficient of the tire in animations [1]."""
     render: bool = eqx.field(default=True, static=True)
     """Draw the wheel in animations."""
@@ -91,11 +91,11 @@ class WheelBody(eqx.Module):
     Defaults are Dyad MultibodyComponents' SlippingWheel.
     """
 
-    m: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    m: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Mass [kg]."""
-    I_axis: Float[Array, "*b"] = eqx.field(default=0.06, converter=_real)
+    I_axis: Float[ArrayLike, "*b"] = eqx.field(default=0.06, converter=_real)
     """Moment of inertia about the spin axis (frame_a z) [kg*m^2]."""
-    I_long: Float[Array, "*b"] = eqx.field(default=0.12, converter=_real)
+    I_long: Float[ArrayLike, "*b"] = eqx.field(default=0.12, converter=_real)
     """Moment of inertia about any diameter (frame_a x and y) [kg*m^2]."""
 
     def __check_init__(self):
@@ -112,9 +112,9 @@ class SlippingWheel(eqx.Module):
     """The contact and friction model."""
     body: WheelBody = eqx.field(default_factory=WheelBody)
     """The wheel's rigid body."""
-    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    g: Float[ArrayLike, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration magnitude [m/s^2]."""
-    n: Float[Array, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
+    n: Float[ArrayLike, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
     """Direction of gravity, world frame [1] (normalised before use)."""
     tau: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Applied axle torque tau(t) about e_axis_0 [N*m] (`jaxwheel.torque`); default none."""

@@ -179,7 +179,7 @@ class Stages:
         self.quiet = quiet
         self.since = T_START
         """Where the next `done` phase began: the command's start, or the last `mark`."""
-        self.pending = []
+        self.pending: list[str] = []
         """Lines of `before_loading` phases, printed by the next `done`."""
 
     @contextlib.contextmanager

@@ -70,7 +70,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
         f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
         + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
-    phase = {}
+    phase: dict = {}
 
     def say_phase(text):
         # the end of the phase before (its time, on stderr), then the start of the next (stdout): in order

@@ -51,7 +51,7 @@ from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from . import toml
 from .simulation import SCHEMA, check_value
 
-FIT_KEYS = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
+FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
             "bounds": {}, "global_samples": 256, "global_best": 3}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")

@@ -99,7 +99,8 @@ def halton(n: int, d: int, seed: int = 0) -> np.ndarray:
     """n points of the d-dimensional Halton sequence in [0, 1)^d (radical inverses in the first
     d primes), randomly shifted modulo 1 by `seed` (a Cranley-Patterson rotation: every seed gives
     an equally space-filling sample)."""
-    primes, k = [], 2
+    primes: list[int] = []
+    k = 2
     while len(primes) < d:
         if all(k % p for p in primes):
             primes.append(k)
@@ -250,7 +251,7 @@ class Parametrisation:
     # ------------------------------------------------------------------ maps
     def physical(self, theta) -> dict:
         """{name: value} of the fitted parameters (traceable; theta has shape (size,))."""
-        p = {}
+        p: dict[str, float] = {}
         for i, n in enumerate(self.names):
             L, U = self._limits(n, p, jnp)
             u = 0.5 * (1.0 + jnp.sin(theta[i]))

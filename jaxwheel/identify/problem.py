@@ -225,9 +225,12 @@ class Problem(eqx.Module):
             for s in c.signals:
                 v = np.asarray(c.values[s], float)
                 ok = np.isfinite(v)
-                cv.append(c.v_slip_long), cw.append(c.w_roll), cfn.append(c.f_n)
+                cv.append(c.v_slip_long)
+                cw.append(c.w_roll)
+                cfn.append(c.f_n)
                 cmu.append(np.full(v.size, 1.0 if s == "mu" else 0.0))
-                cmeas.append(np.where(ok, v, 0.0)), csqrtw.append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
+                cmeas.append(np.where(ok, v, 0.0))
+                csqrtw.append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
                 count += int(ok.sum())
         if count <= param.size:
             raise ValueError(f"{count} measured samples for {param.size} parameters: not enough data")
@@ -276,6 +279,7 @@ class Problem(eqx.Module):
             return observe(w, state0, ts, self.signals, rtol=self.rtol, atol=self.atol,
                            max_steps=self.max_steps, mode=mode)
 
+        assert self.tau is not None  # wheel runs have their torque tables
         return jax.vmap(one)(self.state0, self.ts, self.tau.times, self.tau.values)
 
     def predict_curves(self, theta):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,7 +24,8 @@ class _Progress:
     it short of `steps` as if it had frozen."""
 
     def __init__(self, steps: int, enabled: bool = True):
-        self.steps, self.enabled, self.bar, self.best, self.last = steps, enabled, None, np.inf, -1
+        self.steps, self.enabled, self.best, self.last = steps, enabled, np.inf, -1
+        self.bar: Any = None  # a tqdm bar once the first iteration is reported
 
     def __call__(self, k: int, loss: float):
         if not self.enabled:
@@ -57,9 +58,11 @@ def start_thetas(cfg: FitConfig) -> tuple[np.ndarray, list[str]]:
     """The unconstrained starts of a config (the guess, then the explicit starts) and their names."""
     values, names = [], []
     if cfg.start is not None:
-        values.append(cfg.start), names.append("guess")
+        values.append(cfg.start)
+        names.append("guess")
     for i, st in enumerate(cfg.starts, 1):
-        values.append(st), names.append(f"start {i}")
+        values.append(st)
+        names.append(f"start {i}")
     th = [cfg.param.unconstrained(v, margin=START_MARGIN) for v in values]
     return np.array(th).reshape(-1, cfg.param.size), names
 

@@ -48,7 +48,7 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
     # the data may well determine it, but the fit was stopped by the bound, so no standard error.
     unit = problem.param.unit(np.asarray(theta))
     at_bound = np.minimum(unit, 1 - unit) < 1e-9
-    reasons = [[] for _ in names]
+    reasons: list[list[str]] = [[] for _ in names]
     for k in np.flatnonzero(at_bound):
         lo, hi = problem.param.box[names[k]]
         reasons[k].append(f"at a bound of the feasible set ({names[k]} = {p[k]:.6g}; box [{lo:.6g}, {hi:.6g}])")

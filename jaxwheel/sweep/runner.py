@@ -112,7 +112,7 @@ def _status_counts(store: Path, chunks) -> dict:
     done = completed_chunks(store)
     g = zarr.open_group(str(store), mode="r")
     c = int(g.attrs["chunk_size"])
-    counts = Counter()
+    counts: Counter = Counter()
     for i in chunks:
         if done[i]:
             counts.update(np.asarray(g["status"][i * c:(i + 1) * c]).tolist())

@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._types import Array, Float
+from .._types import ArrayLike, Float
 from .._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
 from .._vec import V3, quat_columns, quat_rate
 from ..road import AbstractRoad, FlatRoad
@@ -78,21 +78,21 @@ def _rate(fn, t):
 class VehicleState(eqx.Module):
     """Mechanical state of a four-wheel `Vehicle` (wheels FL, FR, RL, RR)."""
 
-    r: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    r: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis mass centre, world frame [m]."""
-    quat: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    quat: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Chassis orientation, unit quaternion (w, x, y, z) rotating chassis vectors into the world frame."""
-    travel: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    travel: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Suspension travel of each wheel along its axis [m] (positive: extension)."""
-    spin_angle: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    spin_angle: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel rotation about its axle relative to the carrier [rad]."""
-    v: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    v: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis mass-centre velocity, world frame [m/s]."""
-    omega_body: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    omega_body: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis angular velocity in chassis axes (roll x, yaw y, pitch z) [rad/s]."""
-    travel_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    travel_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """d(travel)/dt [m/s]."""
-    spin_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    spin_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel spin rate relative to the carrier, about e_axis_0 [rad/s] (negative when rolling forward)."""
 
 
@@ -115,16 +115,16 @@ class Vehicle(AbstractVehicle):
     (`jaxwheel.vehicle.control`: ABS, YawControl, PathDriver, Chain); None: the time inputs as they are."""
     road: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road surface every wheel rolls on (the joints' `surface` switch is not consulted)."""
-    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    g: Float[ArrayLike, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration along -y [m/s^2]."""
-    brake_w_eps: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    brake_w_eps: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Brake regularisation [rad/s]: brake torque = -brake * tanh(spin_rate / brake_w_eps), so a
     locked wheel creeps at a small fraction of brake_w_eps instead of chattering around zero spin
     (a Coulomb sign(.) would make the ODE non-Lipschitz)."""
-    anti_roll: Float[Array, "*b 2"] = eqx.field(default=(0.0, 0.0), converter=_real)
+    anti_roll: Float[ArrayLike, "*b 2"] = eqx.field(default=(0.0, 0.0), converter=_real)
     """Anti-roll bar rates at the wheel, (front, rear) [N/m]: the force on each wheel of the axle
     per metre of left-right travel difference (roll stiffness anti_roll * track^2 [N*m/rad])."""
-    ackermann: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    ackermann: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Fraction of full Ackermann steering of the front wheels [1]: 0 parallel, 1 full Ackermann."""
 
     state_type: ClassVar[type] = VehicleState

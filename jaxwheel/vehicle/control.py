@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._types import Array, Float
+from .._types import Array, ArrayLike, Float
 from .._validation import Bound, as_real as _real, check_concrete, is_concrete, nonnegative, positive, traced_valid
 
 
@@ -172,11 +172,11 @@ class ABS(AbstractController):
     parameters. `authority = 0` passes the command through exactly.
     """
 
-    slip_target: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    slip_target: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Slip ratio at which the brake is half released (times `authority`) [1], in (0, 1)."""
-    sharpness: Float[Array, "*b"] = eqx.field(default=50.0, converter=_real)
+    sharpness: Float[ArrayLike, "*b"] = eqx.field(default=50.0, converter=_real)
     """Slope of the release per unit slip ratio [1]; the regulation band is ~ 4 / sharpness wide."""
-    authority: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    authority: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Largest fraction of the command the ABS may release [1], in [0, 1] (0: no ABS)."""
 
     bounds = (
@@ -211,15 +211,15 @@ class YawControl(AbstractController):
     exactly. With `steer_ratio` zero (nobody steers) the reference is zero yaw rate.
     """
 
-    gain: Float[Array, "*b"] = eqx.field(default=2000.0, converter=_real)
+    gain: Float[ArrayLike, "*b"] = eqx.field(default=2000.0, converter=_real)
     """Brake torque added to the outer front wheel per unit yaw-rate error [N*m*s/rad], >= 0."""
-    release: Float[Array, "*b"] = eqx.field(default=5.0, converter=_real)
+    release: Float[ArrayLike, "*b"] = eqx.field(default=5.0, converter=_real)
     """Rate of release of the pulling side's brakes per unit yaw-rate error [s/rad], >= 0."""
-    wheelbase: Float[Array, "*b"] = eqx.field(default=2.6, converter=_real)
+    wheelbase: Float[ArrayLike, "*b"] = eqx.field(default=2.6, converter=_real)
     """Wheelbase of the reference bicycle model [m], > 0."""
-    understeer_gradient: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    understeer_gradient: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Understeer term of the reference, K in r_ref = v delta / (L + K v^2) [s^2/m], >= 0 (0: neutral steer)."""
-    steer_ratio: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    steer_ratio: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Road-wheel angle per unit steering input in the reference [1] (the car's front ratio)."""
 
     bounds = (
@@ -262,15 +262,15 @@ class PathDriver(AbstractController):
     (positive delta turns left, toward -z). `gain = 0` passes the command through exactly.
     """
 
-    path_x: Float[Array, "*b n"] = eqx.field(converter=_real)
+    path_x: Float[ArrayLike, "*b n"] = eqx.field(converter=_real)
     """Strictly increasing x of the path's points (world) [m]."""
-    path_z: Float[Array, "*b n"] = eqx.field(converter=_real)
+    path_z: Float[ArrayLike, "*b n"] = eqx.field(converter=_real)
     """Lateral position z of the path at path_x (world; +z is the car's right at zero heading) [m]."""
-    preview: Float[Array, "*b"] = eqx.field(default=10.0, converter=_real)
+    preview: Float[ArrayLike, "*b"] = eqx.field(default=10.0, converter=_real)
     """Preview distance ahead of the mass centre [m], >= 0."""
-    gain: Float[Array, "*b"] = eqx.field(default=0.02, converter=_real)
+    gain: Float[ArrayLike, "*b"] = eqx.field(default=0.02, converter=_real)
     """Steering angle per metre of lateral error at the preview point [rad/m], >= 0."""
-    max_steer: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    max_steer: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
     """Largest correction the driver applies [rad], > 0."""
 
     bounds = (nonnegative("preview"), nonnegative("gain"), positive("max_steer"))

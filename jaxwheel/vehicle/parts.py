@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._types import Array, Float
+from .._types import ArrayLike, Float
 from .._validation import Bound, as_real as _real, check_concrete, is_concrete, nonnegative, positive, traced_valid
 from ..torque import AbstractTorque, ConstantTorque
 from ..wheel import JOINT_BOUNDS, BODY_BOUNDS, SlipWheelJoint, WheelBody
@@ -88,9 +88,9 @@ def check_vehicle_joint(owner: str, joint) -> None:
 class Chassis(eqx.Module):
     """The sprung mass: a free rigid body whose frame origin is its mass centre."""
 
-    m: Float[Array, "*b"] = eqx.field(default=1400.0, converter=_real)
+    m: Float[ArrayLike, "*b"] = eqx.field(default=1400.0, converter=_real)
     """Sprung mass [kg]."""
-    inertia: Float[Array, "*b 3"] = eqx.field(default=(500.0, 2600.0, 2300.0), converter=_real)
+    inertia: Float[ArrayLike, "*b 3"] = eqx.field(default=(500.0, 2600.0, 2300.0), converter=_real)
     """Principal moments about the mass centre along chassis x (roll), y (yaw), z (pitch) [kg*m^2]."""
 
     def __check_init__(self):
@@ -116,19 +116,19 @@ class Suspension(eqx.Module):
     stop_stiffness = 0 (the default) means no stops.
     """
 
-    stiffness: Float[Array, "*b"] = eqx.field(default=30000.0, converter=_real)
+    stiffness: Float[ArrayLike, "*b"] = eqx.field(default=30000.0, converter=_real)
     """Spring rate at the wheel [N/m]."""
-    damping: Float[Array, "*b"] = eqx.field(default=3000.0, converter=_real)
+    damping: Float[ArrayLike, "*b"] = eqx.field(default=3000.0, converter=_real)
     """Damper rate at the wheel [N*s/m]."""
-    preload: Float[Array, "*b"] = eqx.field(default=3400.0, converter=_real)
+    preload: Float[ArrayLike, "*b"] = eqx.field(default=3400.0, converter=_real)
     """Spring force at zero travel [N] (the static load it carries at design ride height)."""
-    bump_clearance: Float[Array, "*b"] = eqx.field(default=0.08, converter=_real)
+    bump_clearance: Float[ArrayLike, "*b"] = eqx.field(default=0.08, converter=_real)
     """Compression from zero travel before the bump stop engages [m]."""
-    rebound_clearance: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    rebound_clearance: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Extension from zero travel before the rebound stop engages [m]."""
-    stop_stiffness: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    stop_stiffness: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Rate of both stops once fully engaged [N/m] (0: no stops)."""
-    stop_onset: Float[Array, "*b"] = eqx.field(default=0.005, converter=_real)
+    stop_onset: Float[ArrayLike, "*b"] = eqx.field(default=0.005, converter=_real)
     """Engagement over which a stop's rate rises from 0 to stop_stiffness [m]."""
 
     def __check_init__(self):
@@ -181,11 +181,11 @@ class Corner(eqx.Module):
     """Unsprung mass m [kg] and the wheel's inertia I_axis (spin), I_long (diameters) [kg*m^2]."""
     suspension: Suspension = eqx.field(default_factory=Suspension)
     """Spring-damper between chassis and wheel carrier."""
-    position: Float[Array, "*b 3"] = eqx.field(default=(1.2, -0.25, -0.78), converter=_real)
+    position: Float[ArrayLike, "*b 3"] = eqx.field(default=(1.2, -0.25, -0.78), converter=_real)
     """Wheel centre at zero travel, chassis frame (from the sprung mass centre) [m]."""
-    axis: Float[Array, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
+    axis: Float[ArrayLike, "*b 3"] = eqx.field(default=(0.0, -1.0, 0.0), converter=_real)
     """Suspension direction in the chassis frame, chassis to wheel (normalised before use) [1]."""
-    steer_ratio: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    steer_ratio: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """This wheel's steering angle per unit of the vehicle's steering input [1] (0: not steered)."""
     drive: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Drive torque [N*m], positive drives the car forward (the torque on the wheel about e_axis_0 is -drive)."""

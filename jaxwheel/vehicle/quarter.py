@@ -17,7 +17,7 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 
-from .._types import Array, Float
+from .._types import ArrayLike, Float
 from .._validation import as_real as _real, check_concrete, nonnegative, positive, traced_valid
 from .._vec import V3
 from ..road import AbstractRoad, FlatRoad
@@ -34,17 +34,17 @@ QUARTER_BOUNDS = (positive("sprung_mass"), nonnegative("g"), nonnegative("speed"
 class QuarterCarState(eqx.Module):
     """Mechanical state of a `QuarterCar`."""
 
-    y: Float[Array, "*b"] = eqx.field(converter=_real)
+    y: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """Height of the suspension mount (the wheel centre's height at zero travel) [m]."""
-    travel: Float[Array, "*b"] = eqx.field(converter=_real)
+    travel: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """Suspension travel, wheel centre below the mount [m] (positive: extension)."""
-    spin_angle: Float[Array, "*b"] = eqx.field(converter=_real)
+    spin_angle: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """Wheel rotation about its axle [rad]."""
-    vy: Float[Array, "*b"] = eqx.field(converter=_real)
+    vy: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """Vertical velocity of the sprung mass [m/s]."""
-    travel_rate: Float[Array, "*b"] = eqx.field(converter=_real)
+    travel_rate: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """d(travel)/dt [m/s]."""
-    spin_rate: Float[Array, "*b"] = eqx.field(converter=_real)
+    spin_rate: Float[ArrayLike, "*b"] = eqx.field(converter=_real)
     """Wheel spin about world +z [rad/s] (negative when rolling toward +x)."""
 
 
@@ -59,7 +59,7 @@ def _quarter_wheel():
 class QuarterCar(AbstractVehicle):
     """Sprung mass on a vertical guide, suspension, wheel with a SlipWheelJoint tire, on a road."""
 
-    sprung_mass: Float[Array, "*b"] = eqx.field(default=400.0, converter=_real)
+    sprung_mass: Float[ArrayLike, "*b"] = eqx.field(default=400.0, converter=_real)
     """Sprung mass [kg]."""
     suspension: Suspension = eqx.field(default_factory=_quarter_suspension)
     """Spring-damper between the sprung mass and the wheel (default preload: the sprung weight)."""
@@ -69,11 +69,11 @@ class QuarterCar(AbstractVehicle):
     """Unsprung mass m [kg] and the wheel's inertia I_axis, I_long [kg*m^2]."""
     drive: AbstractTorque = eqx.field(default_factory=ConstantTorque)
     """Drive torque [N*m], positive drives toward +x (the torque about the axle's +z is -drive)."""
-    speed: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    speed: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Speed of the guide along +x [m/s] (0: a shaker rig)."""
     road: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road (e.g. `OscillatingRoad` for a shaker)."""
-    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    g: Float[ArrayLike, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration along -y [m/s^2]."""
 
     state_type: ClassVar[type] = QuarterCarState

@@ -59,7 +59,7 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
         measured = {"time": t, **{s: run.values(s) for s in run.signals}}
         fit = {"time": t, **{s: model[i, problem.signals.index(s), idx] for s in run.signals}}
         title = f"{run.name}: measured vs fitted ({result.optimizer})"
-        extra = {}
+        extra: dict = {}
         if cfg.wheel is None:
             speed = float(run.initial.get("speed", 0.0))
             title += f"; front tires' slip curve at {speed:g} m/s"

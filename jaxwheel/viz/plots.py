@@ -198,7 +198,7 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
 # ----------------------------------------------------------------------------- slip curve
 
 
-_JIT_CURVE = []
+_JIT_CURVE: list = []
 
 
 def _limit_S_triple():

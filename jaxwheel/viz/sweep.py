@@ -14,6 +14,7 @@ import math
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,7 @@ MAX_PANELS = 6
 class SweepView:
     """One variable of a sweep, ready to draw."""
 
-    data: object
+    data: Any
     """xarray DataArray with dims (x[, y][, row][, col]) on a grid, or the cases (scatter)."""
     var: str
     """Name of the variable."""
@@ -126,7 +127,7 @@ def sweep_view(data, var: str | None = None, *, x: str | None = None, y: str | N
     (at most two of them; `MAX_PANELS` values each). Errors (`ValueError`) name
     the swept parameters to choose from.
     """
-    notes = []
+    notes: list[str] = []
     if select:
         data = select_members(data, select, source=source, notes=notes)
     names = swept_parameters(data)

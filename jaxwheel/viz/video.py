@@ -62,7 +62,9 @@ def _ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
 
 
 def _write_mp4(frames, path: Path, tmp: Path, fps: float) -> int:
-    n, proc, log = 0, None, None
+    n = 0
+    proc: subprocess.Popen | None = None
+    log = None
     try:
         for frame in frames:
             frame = np.ascontiguousarray(frame, dtype=np.uint8)
@@ -77,11 +79,12 @@ def _write_mp4(frames, path: Path, tmp: Path, fps: float) -> int:
                                         stdout=subprocess.DEVNULL, stderr=log, process_group=0)
             elif (frame.shape[1], frame.shape[0]) != size:
                 raise ValueError(f"{path}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, the first was {size[0]}x{size[1]}")
-            proc.stdin.write(frame.tobytes())
+            proc.stdin.write(frame.tobytes())  # type: ignore[union-attr]  # stdin=PIPE
             n += 1
         if proc is not None:
-            proc.stdin.close()
+            proc.stdin.close()  # type: ignore[union-attr]  # stdin=PIPE
             if proc.wait() != 0:
+                assert log is not None  # opened with proc
                 log.seek(0)
                 raise ValueError(f"{path}: ffmpeg failed: {log.read().decode(errors='replace').strip()}")
     except BaseException:
