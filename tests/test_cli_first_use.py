@@ -185,3 +185,9 @@ def test_the_first_sweep_runs_with_a_chunk_size_its_batch_size_does_not_divide(e
             "(give --batch-size to choose)") in p.stdout.splitlines()
     assert "status          success 50" in p.stdout
     assert stage_names(p.stderr)[:2] == ["starting JAX", "loaded configs/sweep_small.toml"], p.stderr
+    # the store exists now: without --resume or --overwrite that is an error, found before JAX starts
+    t = time.perf_counter()
+    p = jaxwheel(env, "sweep", "configs/sweep_small.toml", "--output-dir", tmp_path)
+    assert (p.returncode, p.stdout) == (2, "") and time.perf_counter() - t < 1.0
+    assert p.stderr == (f"jaxwheel: error: {tmp_path / 'sweep_small.zarr'}: exists; use --resume to continue it "
+                        "or --overwrite to replace it\n")

@@ -120,6 +120,8 @@ def run(args):
     check_outputs(dirs=[store.parent])
     if store.exists() and not store.is_dir():
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
+    if store.exists() and not (args.resume or args.overwrite) and shard is None and args.merge is None:
+        raise ValueError(f"{store}: exists; use --resume to continue it or --overwrite to replace it")
     with stages.before_loading("starting JAX"):
         import jax
 
