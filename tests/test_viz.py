@@ -74,6 +74,30 @@ def test_dashboard_axes_units_events_and_size(run, traj_and_wheel, tmp_path):
     assert pink.sum() > 200
 
 
+def test_dashboard_draws_the_rolling_speed_from_w_axis_and_only_regimes_that_occur(run):
+    fig = viz.plot_trajectory(run)
+    speed = next(a for a in fig.axes if a.get_title() == "centre speed and rolling speed")
+    lines = {ln.get_label(): ln for ln in speed.get_lines()}
+    radius = viz.plots.wheel_parameters(run)["radius"]
+    rolling = lines["rolling speed, radius·|w_axis|"]
+    np.testing.assert_allclose(rolling.get_ydata(), radius * np.abs(run["w_axis"].values))
+    # the Cardan rate is drawn too, faint, with the note on why it dips
+    (cardan,) = [ln for name, ln in lines.items() if name.startswith("radius·|w_roll|")]
+    assert "change branch" in cardan.get_label() and cardan.get_color() == "0.55"
+    # the legend has a regime only where it is drawn, with its duration
+    legend = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    regime = viz.contact_events(run)["regime"]
+    for name in ("sliding", "transition"):
+        entries = [t for t in legend if t.startswith(name)]
+        assert len(entries) == int((regime == name).any()), (name, legend)
+        if entries:
+            assert re.search(r": \d[\d.e-]* s$", entries[0]), entries[0]
+    ds = run.copy()  # no transition at all: no transition entry
+    ds["vSlide"] = ds["vAdhesion"] * (1 + 1e-12)
+    legend = [t.get_text() for lg in viz.plot_trajectory(ds).legends for t in lg.get_texts()]
+    assert not any(t.startswith("transition") for t in legend), legend
+
+
 def test_dashboard_marks_an_early_stop(run):
     ds = run.copy()
     ds["status"] = xr.DataArray(np.int32(jw.Status.wheel_lying_flat))

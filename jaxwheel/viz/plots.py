@@ -24,6 +24,8 @@ def _spec_defaults() -> dict:
     return {k: SlipWheelJoint.__dataclass_fields__[k].default for k in SLIP_PARAMETERS}
 
 _REGIME_COLORS = {"sliding": "tab:red", "transition": "gold"}
+_REGIME_ALPHA = {"sliding": 0.12, "transition": 0.3}
+"""Shading of the time panels (gold needs more than red to show on white)."""
 
 
 # ----------------------------------------------------------------------------- loading
@@ -88,10 +90,10 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
     """The dashboard of one trajectory: six panels sharing the time axis.
 
     Path of the centre and the contact track in the x-z plane; horizontal speed
-    and radius*|w_roll|; slip velocities with vAdhesion and vSlide; f_n, f_long,
+    and the rolling speed radius*|w_axis| (with the slip law's radius*|w_roll|); slip velocities with vAdhesion and vSlide; f_n, f_long,
     f_lat; slip ratio; energy and camber. The contact regime shades every time
     panel (yellow: v_slip between vAdhesion and vSlide, red: sliding beyond
-    vSlide); markers show the start, the time rolling is reached, samples with
+    vSlide; the legend names the regimes that occur, with their durations); markers show the start, the time rolling is reached, samples with
     f_n < 0 and an early end of the integration (status).
 
     **Arguments:**
@@ -132,11 +134,17 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         speed = np.linalg.norm(ds["v_0"].values[:, [0, 2]], axis=-1)
         a = ax[0, 1]
         a.plot(t, speed, label="|v_0| horizontal")
-        a.plot(t, radius * np.abs(ds["w_roll"].values), "--", label="radius·|w_roll|")
+        # The rolling speed a reader expects is the spin about the axle (w_axis). The spec's w_roll
+        # = der(angles[2]) is a Cardan-angle rate: it passes through 0 where the angles change
+        # branch while the wheel rolls on steadily, which looks like a bug unless it is labelled.
         if "w_axis" in ds.variables:
-            a.plot(t, radius * np.abs(ds["w_axis"].values), ":", label="radius·|w_axis|")
+            a.plot(t, radius * np.abs(ds["w_axis"].values), "--", label="rolling speed, radius·|w_axis|")
+            a.plot(t, radius * np.abs(ds["w_roll"].values), ":", color="0.55", lw=0.9,
+                   label="radius·|w_roll| (slip law's Cardan rate: dips\nto 0 where the angles change branch)")
+        else:
+            a.plot(t, radius * np.abs(ds["w_roll"].values), "--", label="radius·|w_roll| (Cardan rate)")
         a.set(ylabel="speed [m/s]", title="centre speed and rolling speed")
-        a.legend(loc="best")
+        a.legend(loc="center right")
 
         a = ax[0, 2]
         a.plot(t, ds["v_slip_long"], label="v_slip_long")
@@ -176,15 +184,22 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         for a in time_axes:
             for name, color in _REGIME_COLORS.items():
                 for i0, i1 in _runs(regime == name):
-                    a.axvspan(t[i0], t[min(i1, len(t) - 1)], color=color, alpha=0.12, lw=0)
+                    a.axvspan(t[i0], t[min(i1, len(t) - 1)], color=color, alpha=_REGIME_ALPHA[name], lw=0)
             if ev["rolling_from"] is not None:
                 a.axvline(ev["rolling_from"], color="tab:orange", lw=0.9, ls="-.")
             if ev["status_code"] != 0:
                 a.axvline(ev["t_end"], color="r", lw=1.2)
         from matplotlib.patches import Patch
 
-        handles = [Patch(color=c, alpha=0.25, label=f"{n} (v_slip {'> vSlide' if n == 'sliding' else 'in (vAdhesion, vSlide]'})")
-                   for n, c in _REGIME_COLORS.items()]
+        # a regime gets a legend entry only where it is drawn, with how long it lasted (a
+        # transition of one sample is a band too thin to see: its duration says it happened)
+        handles = []
+        for n, c in _REGIME_COLORS.items():
+            runs = _runs(regime == n)
+            if runs:
+                took = sum(t[min(i1, len(t) - 1)] - t[i0] for i0, i1 in runs)
+                where = "> vSlide" if n == "sliding" else "in (vAdhesion, vSlide]"
+                handles.append(Patch(color=c, alpha=2 * _REGIME_ALPHA[n], label=f"{n} (v_slip {where}): {took:.3g} s"))
         from matplotlib.lines import Line2D
 
         handles.append(Line2D([], [], color="tab:orange", ls="-.", label="rolling reached (v_slip <= vAdhesion from here)"))
