@@ -14,7 +14,6 @@ Config parsing, sweeps, fits, storage and plots all spell parameters through her
 
 import ast
 import dataclasses
-import difflib
 import functools
 import inspect
 import re

@@ -2,7 +2,6 @@
 
 import argparse
 import time
-from pathlib import Path
 
 from ..config import schema
 from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,

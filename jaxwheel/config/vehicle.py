@@ -42,11 +42,11 @@ from ..vehicle.control import ABS, Chain, PathDriver, YawControl
 from ..vehicle.parts import Suspension, vehicle_joint
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
-from ..wheel import SlipWheelJoint, WheelBody
+from ..wheel import WheelBody
 from . import schema, toml
 from .road import parse_road
 from .simulation import RunConfig
-_TIRE_KEYS = schema.TIRE
+TIRE_KEYS = schema.TIRE
 SCHEMA = schema.VEHICLE
 CONTROLLER_KEYS = schema.CONTROLLER_KEYS
 """Keys of the [controller.*] tables."""
