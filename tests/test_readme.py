@@ -1,4 +1,4 @@
-"""Every code block in README.md and docs/cli.md runs as written.
+"""Every code block in README.md and in every page of docs/ runs as written.
 
 Python blocks form sessions, as a reader pasting them into one interpreter would:
 a block that starts with an import begins a new session, any other block
@@ -7,7 +7,8 @@ parsed by the real command-line parser and the files they name must exist, and
 (marked slow) every local command is run for real in a scratch directory.
 TOML blocks parse and say only what the readers accept.
 
-docs/cli.md (the command-line page): its commands parse and name existing files, each of its TOML
+The pages are README.md and every docs/*.md (`PAGES`, found by glob, so a new page is covered when it
+is added); their links point at files of this repository. docs/cli.md (the command-line page): its commands parse and name existing files, each of its TOML
 blocks is a complete config that its command's reader loads, its `$ command` transcripts are what the
 command prints, and its Python block runs.
 
@@ -30,6 +31,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 CLI_PAGE = ROOT / "docs" / "cli.md"
+SWEEPS_PAGE = ROOT / "docs" / "sweeps.md"
+PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
+"""Every page of the manual: the front page and docs/."""
+PAGE_IDS = [str(p.relative_to(ROOT)) for p in PAGES]
 FENCE = re.compile(r"^( *)```(\w*)\n(.*?)^\1```", re.S | re.M)  # a fence may be indented (in a list item)
 # Commands that need another machine or a scheduler: checked, never run.
 CLUSTER = ("dask ", "sbatch ", "#")
@@ -39,9 +44,9 @@ def blocks(lang, page=README):
     return [textwrap.dedent(body) for _, kind, body in FENCE.findall(page.read_text()) if kind == lang]
 
 
-def python_sessions():
+def python_sessions(page=README):
     sessions = []
-    for body in blocks("python"):
+    for body in blocks("python", page):
         first = next(line for line in body.splitlines() if line.strip())
         if first.startswith(("import ", "from ")) or not sessions:
             sessions.append(body)
@@ -67,13 +72,36 @@ def jaxwheel_argv(line):
     return words[1:] if words and words[0] == "jaxwheel" else None
 
 
-def test_readme_has_blocks_of_every_kind():
-    assert len(python_sessions()) >= 2 and len(command_lines()) >= 20 and blocks("toml")
+SESSIONS = [(page, i) for page in PAGES for i in range(len(python_sessions(page)))]
+SESSION_IDS = [f"{p.relative_to(ROOT)}:{i}" for p, i in SESSIONS]
 
 
-@pytest.mark.parametrize("index", range(len(python_sessions())))
-def test_python_blocks_compile(index):
-    compile(python_sessions()[index], f"README.md python session {index}", "exec")
+def test_the_pages_have_blocks_of_every_kind():
+    assert python_sessions(README) and len(command_lines(README)) >= 5
+    assert len(SESSIONS) >= 4 and sum(len(command_lines(p)) for p in PAGES) >= 60 and blocks("toml", SWEEPS_PAGE)
+
+
+@pytest.mark.parametrize("page, index", SESSIONS, ids=SESSION_IDS)
+def test_python_blocks_compile(page, index):
+    compile(python_sessions(page)[index], f"{page.name} python session {index}", "exec")
+
+
+LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=PAGE_IDS)
+def test_links_point_at_files_of_the_repository(page):
+    for target in LINK.findall(page.read_text()):
+        assert not target.startswith(("http:", "https:", "/")), f"{page.name}: {target} is not a file of the repository"
+        path = (page.parent / target.partition("#")[0]).resolve()
+        assert path.exists() and ROOT in path.parents, f"{page.name}: {target} does not exist"
+
+
+def test_the_front_page_links_every_page_of_the_manual():
+    text = README.read_text()
+    manual = [p for p in PAGES[1:] if p.name != "fit_synthetic_table.md"]  # a table that identification.md shows
+    assert [p.name for p in manual if f"](docs/{p.name})" not in text] == []
+    assert len(text.splitlines()) <= 200
 
 
 def test_first_lines_are_the_two_setup_commands():
@@ -108,15 +136,26 @@ def check_commands(page) -> int:
     return checked
 
 
-def test_every_jaxwheel_command_parses_and_names_existing_files():
-    assert check_commands(README) >= 15
+@pytest.mark.parametrize("page", PAGES, ids=PAGE_IDS)
+def test_every_jaxwheel_command_parses_and_names_existing_files(page):
+    check_commands(page)
+
+
+def test_the_pages_check_many_commands():
+    assert sum(check_commands(page) for page in PAGES) >= 40
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if p != CLI_PAGE], ids=[i for i in PAGE_IDS if i != "docs/cli.md"])
+def test_toml_blocks_parse(page):
+    for block in blocks("toml", page):
+        tomllib.loads(block)
 
 
 def test_toml_blocks_are_accepted_by_the_sweep_reader(tmp_path):
-    # the block documents [sweep] and [outputs]; joined to a base case it must load
+    # the block of docs/sweeps.md documents [sweep] and [outputs]; joined to a base case it must load
     from jaxwheel.sweep.spec import load_sweep
 
-    (block,) = blocks("toml")
+    (block,) = blocks("toml", SWEEPS_PAGE)
     tomllib.loads(block)
     body = block.replace("[sweep.table]", "").replace('samples = 1000', 'samples = 4')
     path = tmp_path / "readme_sweep.toml"
@@ -129,10 +168,10 @@ def test_toml_blocks_are_accepted_by_the_sweep_reader(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(len(python_sessions())))
-def test_python_sessions_run(index, tmp_path):
+@pytest.mark.parametrize("page, index", SESSIONS, ids=SESSION_IDS)
+def test_python_sessions_run(page, index, tmp_path):
     script = tmp_path / "session.py"
-    script.write_text(python_sessions()[index])
+    script.write_text(python_sessions(page)[index])
     env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE="off")
     done = subprocess.run([sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, env=env, timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -227,7 +266,7 @@ def test_cli_page_python_blocks_run(index, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("page", [README, CLI_PAGE], ids=["README", "cli"])
+@pytest.mark.parametrize("page", PAGES, ids=PAGE_IDS)
 def test_jaxwheel_commands_run(page, tmp_path):
     # In a scratch directory beside the repo's configs, so outputs land in tmp_path/out. In README
     # order, except that a command reading an out/ file that a later command writes waits for it.
