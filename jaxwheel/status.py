@@ -34,6 +34,9 @@ class Status(enum.IntEnum):
     def message(self) -> str:
         return _MESSAGES[self]
 
+    def __str__(self) -> str:  # print(traj.result) shows Status.success, not the bare code 0
+        return f"{type(self).__name__}.{self.name}"
+
 
 _MESSAGES = {
     Status.success: "success",
@@ -68,6 +71,8 @@ class VehicleStatus(enum.IntEnum):
     @property
     def message(self) -> str:
         return _VEHICLE_MESSAGES.get(self, Status(self).message)
+
+    __str__ = Status.__str__
 
 
 _VEHICLE_MESSAGES = {

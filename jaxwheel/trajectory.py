@@ -118,6 +118,38 @@ class Trajectory(eqx.Module):
         """Readable status of every trajectory (flattened over batch axes)."""
         return [Status(int(c)).message for c in np.ravel(np.asarray(self.status))]
 
+    # `status` stays an integer array (so that a Trajectory can be vmapped, jitted and stacked);
+    # these read it.
+    @property
+    def result(self) -> "Status | np.ndarray":
+        """The `Status` of one trajectory (`Status.success`, ...); for a batch, an array of `Status`
+        members in the batch's shape."""
+        codes = np.asarray(self.status)
+        if codes.ndim == 0:
+            return Status(int(codes))
+        return np.vectorize(Status, otypes=[object])(codes)
+
+    @property
+    def status_names(self) -> "str | np.ndarray":
+        """The status name of one trajectory ('success', ...); for a batch, an array of names in the
+        batch's shape."""
+        codes = np.asarray(self.status)
+        if codes.ndim == 0:
+            return Status(int(codes)).name
+        return np.vectorize(lambda c: Status(c).name, otypes=[object])(codes)
+
+    def __repr__(self) -> str:
+        """A summary (the arrays are `traj.x`, ...): the status, the time span and the solver steps;
+        for a batch, how many trajectories ended with each status."""
+        codes = np.asarray(self.status)
+        ts = np.asarray(self.ts)
+        span = f"t = {ts[0]:.4g} .. {ts[-1]:.4g} s, {ts.size} times"
+        if codes.ndim == 0:
+            ended = "" if int(codes) == Status.success else f", ended at t = {float(np.asarray(self.t_end)):.4g} s"
+            return f"Trajectory({Status(int(codes)).name}, {span}{ended}, {int(np.asarray(self.num_steps))} steps)"
+        counts = ", ".join(f"{int((codes == s).sum())} {s.name}" for s in Status if (codes == s).any())
+        return f"Trajectory(batch {codes.shape}: {counts}; {span})"
+
 
 OUTPUTS = tuple(
     name

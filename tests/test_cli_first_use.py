@@ -115,6 +115,15 @@ def test_a_config_error_is_found_before_jax_is_imported(case, env):
     assert p.returncode == 0 and p.stdout == "[]\n", (p.stdout, p.stderr)
 
 
+@pytest.mark.parametrize("command", ["simulate", "sweep", "fit"])
+def test_help_points_to_the_command_line_page(command, env):
+    p = jaxwheel(env, command, "--help")
+    assert p.returncode == 0 and "docs/cli.md" in p.stdout and (ROOT / "docs" / "cli.md").is_file()
+    assert "jaxwheel/config/" not in p.stdout  # not to a source file
+    if command == "simulate":  # [tau], the way to drive or brake a single wheel, is named
+        assert "[tau] (the axle torque that drives or brakes" in " ".join(p.stdout.split())
+
+
 # ----------------------------------------------------------------------------- stage lines, paths
 
 

@@ -17,7 +17,9 @@ optimiser, starts and bounds ([fit], [fit.start], [fit.bounds]), the fixed wheel
 ([joint], [body], [world], [solver] as for `simulate`), optional true values
 ([truth]) and the runs ([[runs]]: data file (CSV, Parquet or NetCDF), signals, weights,
 sigma, window, [runs.initial], [runs.tau]). Prints a progress bar and a table,
-writes a JSON result and figures (measured vs fitted, slip curves, loss history).
+writes a JSON result and figures (measured vs fitted, slip curves, loss history)
+into [output] directory (relative to the working directory; the data files are
+read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
 """
 

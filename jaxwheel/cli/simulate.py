@@ -12,14 +12,18 @@ Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
 and a PNG of the key signals. The config sections are [joint] (every
 SlipWheelJoint parameter: radius, mu_A, mu_S, sAdhesion, sSlide, vAdhesion_min,
 vSlide_min, v_small, c_z, d_z, elastic_contact, sequence, ...), [body] (m,
-I_axis, I_long), [world] (g, n), [road] (type = flat, incline, bumps,
-height_map, oscillating or split_mu, and that road's fields; sets surface =
-true), [initial] (x, z, angles, der_angles, vx, vz, y, vy), [time] (t0, t1,
-n_save), [solver] (rtol, atol, max_steps, method = "tsit5" | "unrolled_tsit5" | "stiff" | "auto") and [output] (directory, name,
-trajectory, plot). Unknown keys are errors.
+I_axis, I_long), [world] (g, n), [tau] (the axle torque that drives or brakes
+the wheel, N*m: value = constant, or times = [...] and values = [...], a table),
+[road] (type = flat, incline, bumps, height_map, oscillating or split_mu, and
+that road's fields; sets surface = true), [initial] (x, z, angles, der_angles,
+vx, vz, y, vy), [time] (t0, t1, n_save), [solver] (rtol, atol, max_steps,
+method = "tsit5" | "unrolled_tsit5" | "stiff" | "auto") and [output]
+(directory, name, trajectory, plot). Unknown keys are errors.
 A config with a [vehicle] (four-wheel car) or [quarter_car] section simulates a
-vehicle instead (see jaxwheel/config/vehicle.py for its sections).
+vehicle instead. docs/cli.md describes every section, with an example of each.
+Output paths are relative to the working directory.
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
+         jaxwheel simulate configs/default.toml --set tau.value=-2.0
          jaxwheel simulate configs/car_step_steer.toml --set initial.speed=25
 """
 

@@ -16,8 +16,10 @@ Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world]
 uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
 [sweep.table] explicit cases) and the outputs ([outputs] directory, name,
 metrics, trajectories). Results go to a zarr store written chunk by chunk;
-an interrupted sweep continues with --resume.
-Examples: jaxwheel sweep configs/sweep_braking.toml
+an interrupted sweep continues with --resume. docs/cli.md describes every
+section, with an example of each.
+Examples: jaxwheel sweep configs/sweep_small.toml        (50 cases: a first sweep)
+          jaxwheel sweep configs/sweep_braking.toml
           jaxwheel sweep configs/sweep_car_braking.toml
 """
 
