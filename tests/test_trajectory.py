@@ -14,8 +14,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def trajectory(status, t_end=3.0):
     status = np.asarray(status, dtype=np.int32)
     b = status.shape
-    return jw.Trajectory(ts=np.linspace(0.0, 3.0, 301), status=status, t_end=np.full(b, t_end),
-                         num_steps=np.full(b, 120), num_accepted_steps=np.full(b, 100), liftoff_impulse=np.zeros(b))
+    return jw.Trajectory(
+        ts=np.linspace(0.0, 3.0, 301),
+        status=status,
+        t_end=np.full(b, t_end),
+        num_steps=np.full(b, 120),
+        num_accepted_steps=np.full(b, 100),
+        liftoff_impulse=np.zeros(b),
+    )
 
 
 def test_one_trajectory_has_its_status_as_the_enum():
@@ -32,8 +38,9 @@ def test_a_batch_reads_as_names_and_counts():
     traj = trajectory([[0, 1, 0], [0, 0, 4]])
     assert traj.status_names.shape == (2, 3) and traj.status_names[0, 1] == "max_steps_reached"
     assert traj.result[1, 2] is jw.Status.invalid_parameters
-    assert repr(traj) == ("Trajectory(batch (2, 3): 4 success, 1 max_steps_reached, 1 invalid_parameters; "
-                          "t = 0 .. 3 s, 301 times)")
+    assert repr(traj) == (
+        "Trajectory(batch (2, 3): 4 success, 1 max_steps_reached, 1 invalid_parameters; t = 0 .. 3 s, 301 times)"
+    )
 
 
 SCRIPT = """
@@ -49,8 +56,14 @@ print(traj)
 
 
 def test_printing_a_solved_trajectory_says_what_happened():
-    p = subprocess.run([sys.executable, "-c", SCRIPT], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu"})
+    p = subprocess.run(
+        [sys.executable, "-c", SCRIPT],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu"},
+    )
     assert p.returncode == 0, p.stderr
     first, second = p.stdout.splitlines()[-2:]
     assert first == "Status.success"
