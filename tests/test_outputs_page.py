@@ -32,7 +32,6 @@ checks that it matches them.
 """
 
 
-
 def _shape(cls, name) -> str:
     hint = typing.get_type_hints(cls, include_extras=False).get(name)
     text = str(cls.__annotations__.get(name, ""))
@@ -58,10 +57,19 @@ def page() -> str:
     from jaxwheel.trajectory import PER_RUN, VARIABLES, Trajectory
     from jaxwheel.vehicle.simulate import VehicleTrajectory
 
-    lines = [HEAD, "## A wheel: `Trajectory`", "", *_table(Trajectory, {**VARIABLES, **PER_RUN}), "",
-             "## A car or a quarter car: `VehicleTrajectory`", "",
-             "Per-wheel variables have a `wheels` axis (FL, FR, RL, RR for a `Vehicle`; one for a `QuarterCar`).",
-             "", *_table(VehicleTrajectory, {}), ""]
+    lines = [
+        HEAD,
+        "## A wheel: `Trajectory`",
+        "",
+        *_table(Trajectory, {**VARIABLES, **PER_RUN}),
+        "",
+        "## A car or a quarter car: `VehicleTrajectory`",
+        "",
+        "Per-wheel variables have a `wheels` axis (FL, FR, RL, RR for a `Vehicle`; one for a `QuarterCar`).",
+        "",
+        *_table(VehicleTrajectory, {}),
+        "",
+    ]
     return "\n".join(lines)
 
 
