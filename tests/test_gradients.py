@@ -108,7 +108,7 @@ def test_reverse_and_forward_mode_agree_on_a_fixed_step_grid():
     # sequence (diffrax.StepTo, steps landing on the torque table's kinks) the two
     # gradients of a loss through 500 Tsit5 steps agree to round-off. (With the adaptive
     # controller diffrax's two adjoints differ at ~1e-6 relative, below the gradient's
-    # discretisation error: tests/test_identify.py.)
+    # discretisation error: tests/identify/test_identify_fit.py.)
     from jaxwheel.dynamics import pack, vector_field
 
     tau = jw.PiecewiseLinearTorque(np.array([0.0, 0.25, 0.2502, 0.6, 1.0]), np.array([0.0, 2.0, -1.0, -1.0, 0.5]))

@@ -380,7 +380,7 @@ def _each(problem, fn, thetas):
 
 
 @eqx.filter_jit
-@eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/test_identify.py)
+@eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/test_identify_fit.py)
 def linearise_starts(problem, thetas):
     """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start: all runs of all
     starts in one vmapped solve (`problem` with one data set per start, `per_start`)."""

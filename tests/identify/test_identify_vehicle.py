@@ -24,7 +24,7 @@ from jaxwheel.identify.params import START_MARGIN, Parametrisation
 from jaxwheel.identify.problem import Problem
 from jaxwheel.identify import params as vf
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "fit_car.toml"
 TIMES = np.round(np.arange(0.0, 1.2 + 1e-9, 0.04), 10)
 GUESS = {"tire.mu_A": 0.8, "tire.mu_S": 0.6, "tire.sAdhesion": 0.055, "tire.sSlide": 0.16}

@@ -1,4 +1,5 @@
-"""Tire identification: recovery, coverage, identifiability, constraints, derivatives, data files.
+"""Tire identification fits (jaxwheel/identify/fit.py, problem.py, uncertainty.py): recovery, coverage,
+identifiability, constraints at every iterate, derivatives through the solve.
 
 Cost: every fit here has one shape (4 runs x 51 samples x 5 signals, the four slip-law
 parameters, S = 2 starts or data sets in lockstep), so the model evaluation the optimisers
@@ -13,10 +14,7 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-import jaxwheel as jw
 from jaxwheel import identify as idf
 from jaxwheel.identify import synthetic as syn
 from jaxwheel.identify.problem import jacobian, loss_and_grad, residuals
@@ -75,7 +73,7 @@ def rich_fit(rich_problem):
 def _coverage_fits(clean_runs, seeds):
     """One 1 %-noise fit per seed, warm-started at the truth: the coverage of the standard errors
     is a property of the optimum the estimator finds, and recovery from far starts is tested
-    separately (test_noise_free_recovery_from_starts_30_percent_off, tests/test_identify_global.py)."""
+    separately (test_noise_free_recovery_from_starts_30_percent_off, tests/identify/test_identify_global.py)."""
     problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in seeds]
     fits = []
     for i in range(0, len(problems), S):
@@ -291,204 +289,3 @@ def test_fit_datasets_rejects_problems_that_differ_beyond_their_data(clean_runs)
         idf.fit(a, STARTS, optimizer="adam", gradient="central")
     with pytest.raises(ValueError, match="theta0s has 3 columns"):
         idf.fit(a, STARTS[:, :3])
-
-
-# ----------------------------------------------------------------------------- parametrisation (no solves)
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.floats(-8, 8), min_size=6, max_size=6), st.floats(0.0, 0.9), st.floats(0.05, 1.0))
-def test_reparametrisation_satisfies_constraints_and_round_trips(theta, lo, width):
-    """Every theta is a feasible wheel, and the values map back to a theta with the same values
-    (the sine is periodic: theta itself comes back only on its principal branch |theta| <= pi/2)."""
-    names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
-    p = idf.Parametrisation(names, idf.base_values(BASE), (lo, lo + width))
-    th = np.asarray(theta)
-    v = {k: float(x) for k, x in zip(names, np.asarray(p.physical_vector(jnp.asarray(th))))}
-    assert p.constraint_violation(v) == 0.0 and p.feasible(v), p.violation(v)
-    assert v["sSlide"] > v["sAdhesion"] > 0 and v["vSlide_min"] > v["vAdhesion_min"] > 0
-    back = p.physical_vector(jnp.asarray(p.unconstrained(v)))
-    np.testing.assert_allclose(np.asarray(back), [v[k] for k in names], rtol=1e-9)
-    principal = np.arcsin(np.sin(th))
-    if np.all(np.abs(np.cos(th)) > 1e-3):
-        np.testing.assert_allclose(p.unconstrained(v), principal, atol=1e-6)
-
-
-def test_parametrisation_jacobian_vanishes_only_on_the_faces():
-    """The issue-13 failure: the old logit and log-difference coordinates made d p / d theta vanish
-    inside the feasible set (a flat slip curve, mu_S -> mu_A, sSlide -> sAdhesion). Now the diagonal
-    of d log p / d theta is (log U - log L) cos(theta) / 2: it vanishes only where the unit coordinate
-    is 0 or 1, and next to a flat curve it is still a few percent of its peak."""
-    p = PARAM
-    flat = {"mu_A": 0.9, "mu_S": 0.9 * 0.999, "sAdhesion": 0.05, "sSlide": 0.05 * 1.002}
-    th = p.unconstrained(flat)
-    G = p.physical_jacobian(th)
-    u = p.unit(th)
-    assert u[1] > 0.99 and u[3] < 0.01  # next to the faces mu_S = mu_A and sSlide = sAdhesion
-    for k, n in enumerate(NAMES):
-        L, U = p._limits(n, flat, np)
-        expected = flat[n] * (np.log(U) - np.log(L)) * np.cos(th[k]) / 2
-        assert G[k, k] == pytest.approx(expected, rel=1e-9)
-        # |cos theta| = 2 sqrt(u (1 - u)): 0.036 at u = 3e-4 from a face, where a logit's slope is 1e-3
-        # of its peak and shrinks exponentially toward the face (8e-7 in the issue's stalled fits)
-        assert abs(np.cos(th[k])) == pytest.approx(2 * np.sqrt(u[k] * (1 - u[k])), rel=1e-9)
-        assert abs(np.cos(th[k])) > 0.03
-
-
-@pytest.mark.parametrize("names", [("sAdhesion",), ("sSlide",), ("mu_S",), ("mu_A",), ("vSlide_min", "m")])
-def test_constraints_against_fixed_partners(names):
-    p = idf.Parametrisation(names, idf.base_values(BASE), (0.3, 0.9))
-    for th in np.linspace(-10, 10, 21):
-        v = {k: float(x) for k, x in zip(names, np.asarray(p.physical_vector(jnp.full(len(names), th))))}
-        assert p.constraint_violation(v) == 0.0, (names, th, v)
-
-
-def test_parametrisation_errors():
-    with pytest.raises(ValueError, match="cannot fit"):
-        idf.Parametrisation(("mu_X",), idf.base_values(BASE))
-    p = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE))
-    with pytest.raises(ValueError, match="sSlide"):
-        p.unconstrained({"sAdhesion": 0.2, "sSlide": 0.1})
-    with pytest.raises(ValueError, match=r"sAdhesion = 0.6 is outside its bounds \[0.005, 0.5\]"):
-        p.unconstrained({"sAdhesion": 0.6, "sSlide": 0.7})
-    with pytest.raises(ValueError, match=r"bounds sSlide = \[0.01, 0.05\] with sAdhesion = 0.04 \(fixed\)|no value"):
-        idf.Parametrisation(("sSlide",), {**idf.base_values(BASE), "sAdhesion": 0.06}, bounds={"sSlide": (0.01, 0.05)})
-    with pytest.raises(ValueError, match="bounds for 'mu_A', which is not fitted"):
-        idf.Parametrisation(("sAdhesion",), idf.base_values(BASE), bounds={"mu_A": (0.5, 1.0)})
-    q = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE), bounds={"sAdhesion": (0.01, 0.2)})
-    starts = q.sample(64, 0)
-    v = q.physical_many(starts)
-    assert starts.shape == (64, 2) and np.all(v[:, 1] > v[:, 0]) and np.all((v[:, 0] >= 0.01) & (v[:, 0] <= 0.2))
-    # space-filling: every eighth of the unit square's sides holds some points (a random sample of 64
-    # leaves one empty with probability ~ 0.3 per axis)
-    u = q.unit(starts)
-    for k in range(2):
-        assert np.all(np.bincount((u[:, k] * 8).astype(int), minlength=8) >= 6)
-    # another seed shifts the sample
-    assert not np.allclose(q.sample(64, 1), starts)
-
-
-def test_halton_is_the_radical_inverse():
-    """The first Halton points in bases 2 and 3 (unshifted: subtract the seed's shift)."""
-    from jaxwheel.identify.params import halton
-
-    shift = np.random.default_rng(0).random(2)
-    h = (halton(4, 2, 0) - shift) % 1.0
-    np.testing.assert_allclose(h, [[1 / 2, 1 / 3], [1 / 4, 2 / 3], [3 / 4, 1 / 9], [1 / 8, 4 / 9]], atol=1e-12)
-
-
-# ----------------------------------------------------------------------------- data files
-
-
-def test_csv_round_trip_and_missing_samples(tmp_path):
-    t = np.linspace(0, 1, 5)
-    w = np.array([1.0, np.nan, 3.0, 4.0, 5.0])
-    path = idf.write_csv(tmp_path / "run.csv", t, {"w_roll": w, "v_0_x": t * 2})
-    m = idf.read_measurements(path)
-    np.testing.assert_allclose(m.times, t)
-    assert np.isnan(m.signals["w_roll"][1]) and m.signals["w_roll"][2] == 3.0
-    run = idf.Run("r", m, {}, jw.ConstantTorque(0.0), ("w_roll",))
-    assert run.weight("w_roll") == pytest.approx(1 / np.nanvar(w))
-
-
-@pytest.mark.parametrize(
-    "text, match",
-    [
-        ("time,w_roll\n0,1\n0.1,abc\n", r"row 3, column 'w_roll': 'abc' is not a number"),
-        ("time,w_rol\n0,1\n0.1,2\n", r"row 1, column 'w_rol': unknown signal"),
-        ("w_roll\n0\n1\n", r"row 1: need exactly one time column"),
-        ("time,w_roll\n0,1\n0,2\n", r"row 3, column 'time': 0.0 does not increase \(previous 0.0\)"),
-        ("time,w_roll\n0,1\n0.1\n", r"row 3: 1 fields"),
-        ("time,w_roll\n0,1\n,2\n", r"row 3, column 'time': missing"),
-    ],
-)
-def test_bad_csv_names_file_column_and_row(tmp_path, text, match):
-    path = tmp_path / "bad.csv"
-    path.write_text(text)
-    with pytest.raises(ValueError, match=match) as e:
-        idf.read_measurements(path)
-    assert str(path) in str(e.value)
-
-
-def test_netcdf_trajectory_file_is_read(tmp_path, reference_wheel):
-    import xarray as xr
-
-    ds = xr.Dataset({"w_roll": ("time", np.arange(4.0)), "v_0": (("time", "component"), np.ones((4, 3)))},
-                    coords={"time": np.linspace(0, 0.3, 4)})
-    ds.to_netcdf(tmp_path / "run.nc", engine="h5netcdf")
-    m = idf.read_measurements(tmp_path / "run.nc")
-    assert set(m.signals) == {"w_roll", "v_0_x", "v_0_y", "v_0_z"}
-
-
-def _parquet(path, columns: dict):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    pq.write_table(pa.table(columns), path)
-    return path
-
-
-def test_parquet_reads_like_csv(tmp_path):
-    """The same run as CSV and as Parquet (float, integer, nullable and text columns) reads the same."""
-    import pyarrow as pa
-
-    t = np.linspace(0, 1, 5)  # binary fractions: the CSV's 10 digits are exact
-    w = np.array([1.0, np.nan, 3.0, 4.5, 5.0])
-    idf.write_csv(tmp_path / "run.csv", t, {"w_roll": w, "v_0_x": 2 * t, "f_n": np.array([1.0, 2, 3, 4, 5])})
-    _parquet(tmp_path / "run.parquet", {
-        "time": pa.array(t),
-        "w_roll": pa.array([1.0, None, 3.0, 4.5, 5.0]),                     # null = missing
-        "v_0_x": pa.array([repr(float(x)) for x in 2 * t]),                         # text column of numbers
-        "f_n": pa.array([1, 2, 3, 4, 5], pa.int32()),
-        "w_0": pa.array([[1.0, 0.0, 2.0]] * 4 + [None]),                     # a vector: one list column
-    })
-    a, b = idf.read_measurements(tmp_path / "run.csv"), idf.read_measurements(tmp_path / "run.parquet")
-    assert list(a.signals) == ["w_roll", "v_0_x", "f_n"]
-    assert list(b.signals) == ["w_roll", "v_0_x", "f_n", "w_0_x", "w_0_y", "w_0_z"]
-    np.testing.assert_array_equal(b.times, a.times)
-    for n in a.signals:
-        np.testing.assert_array_equal(b.signals[n], a.signals[n])  # NaN where missing, in both
-    for n, v in (("w_0_x", 1.0), ("w_0_y", 0.0), ("w_0_z", 2.0)):
-        np.testing.assert_array_equal(b.signals[n], [v] * 4 + [np.nan])
-    assert np.isnan(b.signals["w_roll"][1]) and b.source == str(tmp_path / "run.parquet")
-
-
-@pytest.mark.parametrize(
-    "columns, match",
-    [
-        (lambda pa: {"time": [0.0, 0.1, 0.2], "w_roll": ["1", "2", "fast"]}, r"row 3, column 'w_roll': 'fast' is not a number"),
-        (lambda pa: {"time": [0.0, 0.1], "w_roll": pa.array([True, False])}, r"column 'w_roll': type bool is not numeric"),
-        (lambda pa: {"w_roll": [0.0, 1.0]}, r"need exactly one time column \('time' or 't'\), columns are \['w_roll'\]"),
-        (lambda pa: {"time": [0.0, 0.1], "w_rol": [0.0, 1.0]}, r"column 'w_rol': unknown signal"),
-        (lambda pa: {"time": [0.0, 0.2, 0.1], "w_roll": [0.0, 1.0, 2.0]}, r"row 3, column 'time': 0.1 does not increase"),
-        (lambda pa: {"time": [0.0, None, 0.2], "w_roll": [0.0, 1.0, 2.0]}, r"row 2, column 'time': missing"),
-        (lambda pa: {"time": [0.0, 0.1], "v_0": pa.array([[1.0, 0, 0], [1.0, 0]])}, r"row 2, column 'v_0': 2 components, a vector has 3"),
-        (lambda pa: {"time": [0.0, 0.1], "f_n": pa.array([[1.0], [2.0]])}, r"column 'f_n': type list<.*double> is not numeric"),
-    ],
-)
-def test_bad_parquet_names_file_column_and_row(tmp_path, columns, match):
-    import pyarrow as pa
-
-    path = _parquet(tmp_path / "bad.parquet", columns(pa))
-    with pytest.raises(ValueError, match=match) as e:
-        idf.read_measurements(path)
-    assert str(e.value).startswith(f"{path}: ")
-
-
-def test_unreadable_parquet_file(tmp_path):
-    path = tmp_path / "broken.parquet"
-    path.write_text("time,w_roll\n0,1\n")
-    with pytest.raises(ValueError, match="cannot read Parquet data file") as e:
-        idf.read_measurements(path)
-    assert str(e.value).startswith(f"{path}: ")
-
-
-def test_fit_config_refuses_other_solver_methods():
-    from pathlib import Path
-
-    from jaxwheel.config.fit import parse_fit_config
-
-    text = Path("configs/fit_example.toml").read_text()
-    text = text.replace("[solver]", '[solver]\nmethod = "kvaerno5"') if "[solver]" in text else text + '\n[solver]\nmethod = "kvaerno5"\n'
-    with pytest.raises(ValueError, match=r"\[solver\] method = 'kvaerno5': fits support only 'unrolled_tsit5' and 'tsit5'"):
-        parse_fit_config(text, "x.toml", Path("configs"))

@@ -1,7 +1,7 @@
 """`jaxwheel fit` as a user runs it: the real command in a subprocess.
 
 The fits here are slip-curve tables (closed-form residuals, no ODE), so a whole command takes
-seconds; the time-series path is the same code after `Problem.build` (tests/test_identify*.py).
+seconds; the time-series path is the same code after `Problem.build` (tests/identify/).
 Config errors must come before any compilation: those commands fail within the import time.
 """
 
@@ -16,7 +16,7 @@ import pytest
 from jaxwheel.identify import synthetic as syn
 from jaxwheel.identify.curves import write_slip_curve
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 CONFIG = """
 description = "slip-curve fit for the CLI tests"
