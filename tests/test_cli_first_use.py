@@ -193,6 +193,7 @@ def test_the_first_sweep_runs_with_a_chunk_size_its_batch_size_does_not_divide(e
     assert ("  note            batches of 20 cases: [sweep] batch_size = 25 does not divide --chunk-size 40 "
             "(give --batch-size to choose)") in p.stdout.splitlines()
     assert "status          success 50" in p.stdout
+    assert f"  store           {tmp_path / 'sweep_small.zarr'} (complete: 2/2 chunks)" in p.stdout.splitlines()
     assert stage_names(p.stderr)[:2] == ["starting JAX", "loaded configs/sweep_small.toml"], p.stderr
     # the store exists now: without --resume or --overwrite that is an error, found before JAX starts
     t = time.perf_counter()

@@ -153,6 +153,8 @@ def run(args):
         print(f"  running on      {where}" + (f", shard {shard[0]}/{shard[1]}" if shard else ""), flush=True)
         result = sweep.run_sweep(spec, store=store, resume=args.resume, overwrite=args.overwrite,
                                  scheduler=args.scheduler, shard=shard, progress=not args.no_progress)
+    if Path(result.store) == store.resolve():  # the runner keeps it absolute (for Dask workers): print it as given
+        result = dataclasses.replace(result, store=store)
     print(result.summary())
     if result.interrupted:
         return 130
