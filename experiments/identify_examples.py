@@ -1,4 +1,4 @@
-"""Fit the example datasets of each kind and write the README's figures.
+"""Fit the example datasets of each kind and write the figures of docs/identification.md.
 
     python experiments/identify_examples.py --write-data   # regenerate the slip-curve tables
     python experiments/identify_examples.py                # fit configs/fit_example.toml (time series),

@@ -1,4 +1,4 @@
-"""Regenerate the figures in README.md:  python experiments/readme_figures.py
+"""Regenerate the dashboard, slip-curve and animation figures (README.md, docs/figures.md):  python experiments/readme_figures.py
 
 docs/default.png      dashboard of configs/default.toml (Multibody.jl's "slip wheel in world")
 docs/slip_curve.png   the friction curve: spec defaults and the default config, at rest and rolling

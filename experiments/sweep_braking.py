@@ -3,7 +3,7 @@
     python experiments/sweep_braking.py            # runs (or resumes) the sweep, writes docs/sweep_braking.png
 
 The middle panel is what `jaxwheel plot` draws for the same selection (the command is in the
-README's sweep section).
+docs/sweeps.md).
 
 The sweep is configs/sweep_braking.toml: a wheel launched at vx with no spin
 skids until friction has spun it up to rolling. While it slides faster than

@@ -19,7 +19,7 @@ over the wheels, against the best constant torques below lock.
 
 Every run is one model structure (the controllers switched off by zero gains), so one
 compiled forward solve and one compiled gradient serve them all. Writes
-docs/tune_abs.png and prints the markdown table of the README.
+docs/tune_abs.png and prints the markdown table of docs/vehicles.md.
 """
 
 import jax

@@ -3,9 +3,8 @@
 `diffrax.Tsit5` runs its seven stages in a while loop over a (7, n) stage buffer
 that it contracts with the Butcher tableau at every stage. For the wheel's
 12-13 scalar states that loop, not arithmetic, dominates a step: under `vmap` it
-cost about 1 000 of 1 170 ns per element and step (see the README's performance
-section). `UnrolledTsit5` takes the same step with the stages written out: no
-stage loop, no stage buffer, one small contraction per stage.
+cost about 1 000 of 1 170 ns per element and step (see docs/performance.md).
+`UnrolledTsit5` takes the same step with the stages written out: no stage loop, no stage buffer, one small contraction per stage.
 
 Everything else is diffrax's: the tableau (`diffrax.Tsit5.tableau`), the dense
 interpolation (`diffrax.Tsit5.interpolation_cls`), and `diffrax.diffeqsolve`
@@ -57,7 +56,7 @@ class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
     4 379 sims/s at 4 096 elements: with every parameter batched, diffrax's stage
     loop is not the bottleneck) and for gradients (reverse mode 15x vs 6.6x a
     forward run, compile 46 vs 17 s: six inlined copies of the vector field and
-    its transpose). See the README's performance section.
+    its transpose). See docs/performance.md.
     """
 
     term_structure: ClassVar = diffrax.AbstractTerm
@@ -117,7 +116,7 @@ SOLVER_NAMES = ("tsit5", "unrolled_tsit5", "stiff", "kvaerno5", "auto")
 
 DEFAULT_SOLVER = diffrax.Tsit5()
 """The solver used when none is given. `UnrolledTsit5` ("unrolled_tsit5") takes bitwise
-the same steps but measured slower on batches and gradients (README, Performance)."""
+the same steps but measured slower on batches and gradients (docs/performance.md)."""
 
 
 def check_solver(solver) -> None:

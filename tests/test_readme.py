@@ -13,7 +13,7 @@ blocks is a complete config that its command's reader loads, its `$ command` tra
 command prints, and its Python block runs.
 
 The default run checks what costs nothing (syntax, arguments, files, TOML keys);
-running the Python sessions and commands compiles solvers for minutes and is
+running the Python sessions and commands compiles solvers (docs/performance.md) and is
 marked slow: `python -m pytest -q -m slow tests/test_readme.py`.
 """
 

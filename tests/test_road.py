@@ -289,7 +289,7 @@ def test_vector_field_gradient_wrt_road_amplitude():
     assert abs(J[12]) > 10  # d f_n / d amplitude: the bump's curvature matters
 
 
-@pytest.mark.slow  # reverse mode through a road solver compiles for 1-3 minutes
+@pytest.mark.slow  # reverse mode through a road solver: a long compile
 @pytest.mark.parametrize("road", [SHAKER, BUMPS], ids=["shaker", "bumps"])
 def test_gradient_wrt_road_amplitude_matches_central_differences(road):
     ts = grid(0.4)

@@ -67,9 +67,8 @@ def observe(
     """
     adjoint = adjoint_for(mode)
     bases = outputs_of(signals)
-    # diffrax's Tsit5 (simulate's default too), not UnrolledTsit5: for the fits' forward-mode Jacobian
-    # (4 starts x 4 runs x 101 samples, jacfwd through ForwardMode) the unrolled solver measured
-    # 70.6 s to compile and 0.67 s per call against 31.9 s and 0.21 s (one session, load about 4).
+    # diffrax's Tsit5 (simulate's default too), not UnrolledTsit5: the fits' forward-mode Jacobians
+    # (jacfwd through ForwardMode) compile and run faster with it (docs/performance.md, "Fits").
     out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
                      outputs=bases, adjoint=adjoint)
     ok = out["status"] == Status.success

@@ -5,8 +5,8 @@ lockstep) that is compiled once per problem shape, and then a small compiled
 update. The loop itself runs in Python. Tracing the whole optimiser loop
 instead (a `lax.scan` over steps with the ODE solve inside each step, and for
 L-BFGS inside its line search's while loop as well) makes XLA compile the
-solve and its derivatives several times over: that took minutes for
-Levenberg-Marquardt and more than 15 min for L-BFGS on the 2-core machine.
+solve and its derivatives several times over, which multiplies the compile time
+(docs/performance.md, "Fits").
 
 The drivers know nothing about wheels: they take callables on a (starts, P)
 array of unconstrained parameters.

@@ -3,10 +3,9 @@ observe, params, problem) and of jaxwheel/config/fit.py.
 
 The recovery tests generate their data through the fit's own compiled linearisation (two copies
 of the truth, `synthetic.model_signals`) and fit the noise-free and the 1 %-noise data sets in
-lockstep (`fit_datasets`): one compiled program serves all of it. Even so, the two recovery tests
-took 349 s (load 2-3) and the command test 174 s on the shared 2-core machine (641 s for the fixture
-at load 10), far beyond the default run's budget, so every test that solves a car is `slow`; the
-default run keeps the parameter-path and config tests (2 s).
+lockstep (`fit_datasets`): one compiled program serves all of it. Every test that solves a car
+compiles the vehicle fit, so it is `slow` (docs/performance.md says how long); the default run keeps
+the parameter-path and config tests.
 """
 
 import json

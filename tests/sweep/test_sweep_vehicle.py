@@ -120,7 +120,7 @@ def tiny_store(tmp_path_factory):
     return spec, store
 
 
-@pytest.mark.slow  # compiles the car's batched solver and the single-car solver: minutes
+@pytest.mark.slow  # compiles the car's batched solver and the single-car solver
 def test_vehicle_sweep_metrics_equal_direct_runs_and_textbook_stops(tiny_store):
     spec, store = tiny_store
     ds = open_sweep(store).load()
