@@ -1,4 +1,4 @@
-"""Regenerate the figures in README.md:  python experiments/readme_figures.py
+"""Regenerate the dashboard, slip-curve and animation figures (README.md, docs/figures.md):  python experiments/readme_figures.py
 
 docs/default.png      dashboard of configs/default.toml (Multibody.jl's "slip wheel in world")
 docs/slip_curve.png   the friction curve: spec defaults and the default config, at rest and rolling
@@ -21,7 +21,9 @@ from PIL import Image  # noqa: E402
 from jaxwheel import SlipWheelJoint  # noqa: E402
 from jaxwheel.config import load_config  # noqa: E402
 from jaxwheel.storage.netcdf import to_dataset  # noqa: E402
-from jaxwheel.viz.render import frame_times, render_frame, wheel_scene  # noqa: E402
+from jaxwheel.viz.raster import render_frame  # noqa: E402
+from jaxwheel.viz.video import frame_times  # noqa: E402
+from jaxwheel.viz.wheel3d import wheel_scene  # noqa: E402
 from jaxwheel.simulate import simulate  # noqa: E402
 from jaxwheel.viz import plot_slip_curve, plot_trajectory, render_animation  # noqa: E402
 

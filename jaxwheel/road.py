@@ -12,16 +12,18 @@ that factor. Plain roads return 1.
 """
 
 import abc
+import dataclasses
 from pathlib import Path
+from typing import ClassVar
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._types import Array, Float
+from ._types import ArrayLike, Float
 from ._validation import as_real as _real
-from ._validation import is_concrete
+from ._validation import all_finite, is_concrete
 from ._vec import V3
 
 
@@ -36,13 +38,19 @@ def _scalar(value, name: str, *, positive: bool = False):
     return value
 
 
-def _finite(tree):
-    leaves = jax.tree_util.tree_leaves(tree)
-    return jnp.all(jnp.array([jnp.all(jnp.isfinite(jnp.asarray(leaf))) for leaf in leaves] or [True]))
-
-
 class AbstractRoad(eqx.Module):
     """A road surface y = height(x, z, t) in the world frame [m]."""
+
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+    """The fields that must be > 0; every other number must be finite."""
+
+    def __check_init__(self):
+        # runs after a subclass's own checks (equinox walks the MRO): every numeric field finite,
+        # element-wise when batched, the POSITIVE ones > 0; a sub-road checked itself when built
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, AbstractRoad):
+                _scalar(value, f"{type(self).__name__}.{f.name}", positive=f.name in self.POSITIVE)
 
     @abc.abstractmethod
     def height(self, x, z, t):
@@ -64,7 +72,7 @@ class AbstractRoad(eqx.Module):
         traced ones (one element of a batch), which the solver turns into
         `Status.invalid_parameters`.
         """
-        return _finite(self)
+        return all_finite(self)
 
     def harmless(self):
         """A road of the same pytree structure on which nothing can go wrong (flat, y = 0).
@@ -100,11 +108,8 @@ class AbstractRoad(eqx.Module):
 class FlatRoad(AbstractRoad):
     """The plane y = offset (offset = 0 is the spec's flat ground, as a surface road)."""
 
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height of the plane [m]."""
-
-    def __check_init__(self):
-        _scalar(self.offset, "FlatRoad.offset")
 
     @property
     def planar(self) -> bool:
@@ -121,22 +126,20 @@ class InclinedRoad(AbstractRoad):
     goes down towards +x.
     """
 
-    angle: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    angle: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Slope angle [rad], |angle| < pi/2; positive: downhill along the azimuth direction."""
-    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    azimuth: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Horizontal downhill direction, measured from +x towards +z [rad]."""
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Height at the origin [m]."""
 
     def __check_init__(self):
         a = _scalar(self.angle, "InclinedRoad.angle")
         if is_concrete(a) and not np.all(np.abs(np.asarray(a)) < np.pi / 2):
             raise ValueError(f"InclinedRoad.angle = {np.asarray(a).tolist()!r}: must satisfy |angle| < pi/2")
-        _scalar(self.azimuth, "InclinedRoad.azimuth")
-        _scalar(self.offset, "InclinedRoad.offset")
 
     def valid(self):
-        return _finite(self) & jnp.all(jnp.abs(self.angle) < np.pi / 2)
+        return all_finite(self) & jnp.all(jnp.abs(self.angle) < np.pi / 2)
 
     @property
     def planar(self) -> bool:
@@ -149,23 +152,19 @@ class InclinedRoad(AbstractRoad):
 class BumpRoad(AbstractRoad):
     """Sinusoidal bumps h = amplitude sin(2 pi (x cos(azimuth) + z sin(azimuth)) / wavelength + phase)."""
 
-    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
+    amplitude: Float[ArrayLike, "*b"] = eqx.field(default=0.01, converter=_real)
     """Bump amplitude [m] (zero gives the flat road)."""
-    wavelength: Float[Array, "*b"] = eqx.field(default=2.0, converter=_real)
+    wavelength: Float[ArrayLike, "*b"] = eqx.field(default=2.0, converter=_real)
     """Distance between crests along the azimuth direction [m]."""
-    azimuth: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    azimuth: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Direction of travel across the crests, from +x towards +z [rad]."""
-    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    phase: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase of the sine at the origin [rad]."""
 
-    def __check_init__(self):
-        _scalar(self.amplitude, "BumpRoad.amplitude")
-        _scalar(self.wavelength, "BumpRoad.wavelength", positive=True)
-        _scalar(self.azimuth, "BumpRoad.azimuth")
-        _scalar(self.phase, "BumpRoad.phase")
+    POSITIVE = ("wavelength",)
 
     def valid(self):
-        return _finite(self) & jnp.all(self.wavelength > 0)
+        return all_finite(self) & jnp.all(self.wavelength > 0)
 
     def harmless(self):
         return eqx.tree_at(lambda r: r.wavelength, super().harmless(), jnp.ones_like(self.wavelength))
@@ -178,20 +177,14 @@ class BumpRoad(AbstractRoad):
 class OscillatingRoad(AbstractRoad):
     """A flat road moving vertically, h = offset + amplitude sin(2 pi frequency t + phase) (a shaker rig)."""
 
-    amplitude: Float[Array, "*b"] = eqx.field(default=0.01, converter=_real)
+    amplitude: Float[ArrayLike, "*b"] = eqx.field(default=0.01, converter=_real)
     """Vertical amplitude [m]."""
-    frequency: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    frequency: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Oscillation frequency [Hz]."""
-    phase: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    phase: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Phase at t = 0 [rad]."""
-    offset: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    offset: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Mean height [m]."""
-
-    def __check_init__(self):
-        _scalar(self.amplitude, "OscillatingRoad.amplitude")
-        _scalar(self.frequency, "OscillatingRoad.frequency")
-        _scalar(self.phase, "OscillatingRoad.phase")
-        _scalar(self.offset, "OscillatingRoad.offset")
 
     @property
     def planar(self) -> bool:
@@ -209,11 +202,11 @@ class SplitMuRoad(AbstractRoad):
 
     base: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road's geometry."""
-    factor_low: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    factor_low: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Factor on mu_A, mu_S where z < boundary [-], >= 0."""
-    factor_high: Float[Array, "*b"] = eqx.field(default=0.3, converter=_real)
+    factor_high: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
     """Factor on mu_A, mu_S where z >= boundary [-], >= 0."""
-    boundary: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    boundary: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """z of the dividing line [m]."""
 
     def __check_init__(self):
@@ -223,10 +216,9 @@ class SplitMuRoad(AbstractRoad):
             v = _scalar(getattr(self, name), f"SplitMuRoad.{name}")
             if is_concrete(v) and not np.all(np.asarray(v) >= 0):
                 raise ValueError(f"SplitMuRoad.{name} = {np.asarray(v).tolist()!r}: must be >= 0")
-        _scalar(self.boundary, "SplitMuRoad.boundary")
 
     def valid(self):
-        return self.base.valid() & _finite(self) & jnp.all(self.factor_low >= 0) & jnp.all(self.factor_high >= 0)
+        return self.base.valid() & all_finite(self) & jnp.all(self.factor_low >= 0) & jnp.all(self.factor_high >= 0)
 
     def harmless(self):
         return eqx.tree_at(lambda r: r.base, super().harmless(), self.base.harmless())
@@ -284,16 +276,18 @@ class HeightMapRoad(AbstractRoad):
     `HeightMapRoad.from_file` (.npy or CSV) or `HeightMapRoad.from_road`.
     """
 
-    heights: Float[Array, "*b nx nz"] = eqx.field(converter=_real)
+    heights: Float[ArrayLike, "*b nx nz"] = eqx.field(converter=_real)
     """Road heights y at the grid nodes [m], shape (nx, nz), nx, nz >= 2."""
-    x0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    x0: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """x of the first grid column heights[0, :] [m]."""
-    z0: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    z0: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """z of the first grid row heights[:, 0] [m]."""
-    dx: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    dx: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Grid spacing along x [m], > 0."""
-    dz: Float[Array, "*b"] = eqx.field(default=0.1, converter=_real)
+    dz: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
     """Grid spacing along z [m], > 0."""
+
+    POSITIVE = ("dx", "dz")
 
     def __check_init__(self):
         if is_concrete(self.heights):
@@ -306,10 +300,6 @@ class HeightMapRoad(AbstractRoad):
             if not np.all(np.isfinite(h)):
                 bad = np.argwhere(~np.isfinite(h))[0].tolist()
                 raise ValueError(f"HeightMapRoad.heights: must be finite; heights{bad} = {h[tuple(bad)]}")
-        _scalar(self.x0, "HeightMapRoad.x0")
-        _scalar(self.z0, "HeightMapRoad.z0")
-        _scalar(self.dx, "HeightMapRoad.dx", positive=True)
-        _scalar(self.dz, "HeightMapRoad.dz", positive=True)
 
     @classmethod
     def from_file(cls, path, *, x0=0.0, z0=0.0, dx=0.1, dz=0.1) -> "HeightMapRoad":
@@ -369,7 +359,7 @@ class HeightMapRoad(AbstractRoad):
         return form(dwx, wz), form(wx, dwz)
 
     def valid(self):
-        return _finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)
+        return all_finite(self) & jnp.all(self.dx > 0) & jnp.all(self.dz > 0)
 
     def harmless(self):
         zero = super().harmless()

@@ -115,6 +115,15 @@ def test_a_config_error_is_found_before_jax_is_imported(case, env):
     assert p.returncode == 0 and p.stdout == "[]\n", (p.stdout, p.stderr)
 
 
+@pytest.mark.parametrize("command", ["simulate", "sweep", "fit"])
+def test_help_points_to_the_command_line_page(command, env):
+    p = jaxwheel(env, command, "--help")
+    assert p.returncode == 0 and "docs/cli.md" in p.stdout and (ROOT / "docs" / "cli.md").is_file()
+    assert "jaxwheel/config/" not in p.stdout  # not to a source file
+    if command == "simulate":  # [tau], the way to drive or brake a single wheel, is named
+        assert "[tau] (the axle torque that drives or brakes" in " ".join(p.stdout.split())
+
+
 # ----------------------------------------------------------------------------- stage lines, paths
 
 
@@ -184,4 +193,11 @@ def test_the_first_sweep_runs_with_a_chunk_size_its_batch_size_does_not_divide(e
     assert ("  note            batches of 20 cases: [sweep] batch_size = 25 does not divide --chunk-size 40 "
             "(give --batch-size to choose)") in p.stdout.splitlines()
     assert "status          success 50" in p.stdout
+    assert f"  store           {tmp_path / 'sweep_small.zarr'} (complete: 2/2 chunks)" in p.stdout.splitlines()
     assert stage_names(p.stderr)[:2] == ["starting JAX", "loaded configs/sweep_small.toml"], p.stderr
+    # the store exists now: without --resume or --overwrite that is an error, found before JAX starts
+    t = time.perf_counter()
+    p = jaxwheel(env, "sweep", "configs/sweep_small.toml", "--output-dir", tmp_path)
+    assert (p.returncode, p.stdout) == (2, "") and time.perf_counter() - t < 1.0
+    assert p.stderr == (f"jaxwheel: error: {tmp_path / 'sweep_small.zarr'}: exists; use --resume to continue it "
+                        "or --overwrite to replace it\n")

@@ -17,7 +17,9 @@ optimiser, starts and bounds ([fit], [fit.start], [fit.bounds]), the fixed wheel
 ([joint], [body], [world], [solver] as for `simulate`), optional true values
 ([truth]) and the runs ([[runs]]: data file (CSV, Parquet or NetCDF), signals, weights,
 sigma, window, [runs.initial], [runs.tau]). Prints a progress bar and a table,
-writes a JSON result and figures (measured vs fitted, slip curves, loss history).
+writes a JSON result and figures (measured vs fitted, slip curves, loss history)
+into [output] directory (relative to the working directory; the data files are
+read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
 """
 
@@ -70,7 +72,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
         f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
         + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
-    phase = {}
+    phase: dict = {}
 
     def say_phase(text):
         # the end of the phase before (its time, on stderr), then the start of the next (stdout): in order

@@ -16,8 +16,10 @@ Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world]
 uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
 [sweep.table] explicit cases) and the outputs ([outputs] directory, name,
 metrics, trajectories). Results go to a zarr store written chunk by chunk;
-an interrupted sweep continues with --resume.
-Examples: jaxwheel sweep configs/sweep_braking.toml
+an interrupted sweep continues with --resume. docs/cli.md describes every
+section, with an example of each.
+Examples: jaxwheel sweep configs/sweep_small.toml        (50 cases: a first sweep)
+          jaxwheel sweep configs/sweep_braking.toml
           jaxwheel sweep configs/sweep_car_braking.toml
 """
 
@@ -120,6 +122,8 @@ def run(args):
     check_outputs(dirs=[store.parent])
     if store.exists() and not store.is_dir():
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
+    if store.exists() and not (args.resume or args.overwrite) and shard is None and args.merge is None:
+        raise ValueError(f"{store}: exists; use --resume to continue it or --overwrite to replace it")
     with stages.before_loading("starting JAX"):
         import jax
 
@@ -149,6 +153,8 @@ def run(args):
         print(f"  running on      {where}" + (f", shard {shard[0]}/{shard[1]}" if shard else ""), flush=True)
         result = sweep.run_sweep(spec, store=store, resume=args.resume, overwrite=args.overwrite,
                                  scheduler=args.scheduler, shard=shard, progress=not args.no_progress)
+    if Path(result.store) == store.resolve():  # the runner keeps it absolute (for Dask workers): print it as given
+        result = dataclasses.replace(result, store=store)
     print(result.summary())
     if result.interrupted:
         return 130

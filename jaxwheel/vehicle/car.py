@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._types import Array, Float
+from .._types import ArrayLike, Float
 from .._validation import Bound, as_real as _real, check_concrete, nonnegative, positive, traced_valid
 from .._vec import V3, quat_columns, quat_rate
 from ..road import AbstractRoad, FlatRoad
@@ -78,21 +78,21 @@ def _rate(fn, t):
 class VehicleState(eqx.Module):
     """Mechanical state of a four-wheel `Vehicle` (wheels FL, FR, RL, RR)."""
 
-    r: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    r: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis mass centre, world frame [m]."""
-    quat: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    quat: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Chassis orientation, unit quaternion (w, x, y, z) rotating chassis vectors into the world frame."""
-    travel: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    travel: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Suspension travel of each wheel along its axis [m] (positive: extension)."""
-    spin_angle: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    spin_angle: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel rotation about its axle relative to the carrier [rad]."""
-    v: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    v: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis mass-centre velocity, world frame [m/s]."""
-    omega_body: Float[Array, "*b 3"] = eqx.field(converter=_real)
+    omega_body: Float[ArrayLike, "*b 3"] = eqx.field(converter=_real)
     """Chassis angular velocity in chassis axes (roll x, yaw y, pitch z) [rad/s]."""
-    travel_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    travel_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """d(travel)/dt [m/s]."""
-    spin_rate: Float[Array, "*b 4"] = eqx.field(converter=_real)
+    spin_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel spin rate relative to the carrier, about e_axis_0 [rad/s] (negative when rolling forward)."""
 
 
@@ -115,16 +115,16 @@ class Vehicle(AbstractVehicle):
     (`jaxwheel.vehicle.control`: ABS, YawControl, PathDriver, Chain); None: the time inputs as they are."""
     road: AbstractRoad = eqx.field(default_factory=FlatRoad)
     """The road surface every wheel rolls on (the joints' `surface` switch is not consulted)."""
-    g: Float[Array, "*b"] = eqx.field(default=9.80665, converter=_real)
+    g: Float[ArrayLike, "*b"] = eqx.field(default=9.80665, converter=_real)
     """Gravity acceleration along -y [m/s^2]."""
-    brake_w_eps: Float[Array, "*b"] = eqx.field(default=1.0, converter=_real)
+    brake_w_eps: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Brake regularisation [rad/s]: brake torque = -brake * tanh(spin_rate / brake_w_eps), so a
     locked wheel creeps at a small fraction of brake_w_eps instead of chattering around zero spin
     (a Coulomb sign(.) would make the ODE non-Lipschitz)."""
-    anti_roll: Float[Array, "*b 2"] = eqx.field(default=(0.0, 0.0), converter=_real)
+    anti_roll: Float[ArrayLike, "*b 2"] = eqx.field(default=(0.0, 0.0), converter=_real)
     """Anti-roll bar rates at the wheel, (front, rear) [N/m]: the force on each wheel of the axle
     per metre of left-right travel difference (roll stiffness anti_roll * track^2 [N*m/rad])."""
-    ackermann: Float[Array, "*b"] = eqx.field(default=0.0, converter=_real)
+    ackermann: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Fraction of full Ackermann steering of the front wheels [1]: 0 parallel, 1 full Ackermann."""
 
     state_type: ClassVar[type] = VehicleState
@@ -269,7 +269,7 @@ class Vehicle(AbstractVehicle):
     def _steers(self):
         return self.controller is not None and self.controller.steers
 
-    def _steering_input(self, q, t):
+    def steering_input(self, q, t):
         """The steering input delta [rad] after the steering controllers (a function of the pose and t)."""
         delta = self.steering(t)
         return self.controller.steer(_pose(q, t), delta) if self._steers() else delta
@@ -277,7 +277,7 @@ class Vehicle(AbstractVehicle):
     def _steer(self, t, q=None, q_dot=None):
         """(delta, delta') of each wheel, shape (4,); delta' along (q_dot, 1) (q, q_dot: needed with a steering controller)."""
         if self._steers():
-            delta, rate = jax.jvp(self._steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
+            delta, rate = jax.jvp(self.steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
         else:
             delta, rate = _rate(self.steering, t)
         ratio = self._corners()[4]
@@ -355,7 +355,7 @@ class Vehicle(AbstractVehicle):
         drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
         brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
         if self.controller is not None:
-            drive, brake = self.controller.torques(_sensors(self, q, u, t, self._steering_input(q, t)), drive, brake)
+            drive, brake = self.controller.torques(_sensors(self, q, u, t, self.steering_input(q, t)), drive, brake)
         return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
 
     def generalized_forces(self, q, u, t):
