@@ -37,7 +37,7 @@ def _unpack(flat, layout):
     leaves, start = [], 0
     for shape in shapes:
         size = math.prod(shape)
-        leaves.append(flat[start:start + size].reshape(shape))
+        leaves.append(flat[start : start + size].reshape(shape))
         start += size
     return jax.tree_util.tree_unflatten(treedef, leaves)
 
@@ -58,8 +58,12 @@ def _compiled(fn, layout, static):
 
 def device_of(tree):
     """The one device that the committed JAX arrays of `tree` live on, or None."""
-    devices = {d for leaf in jax.tree_util.tree_leaves(tree) if isinstance(leaf, jax.Array) and leaf.committed
-               for d in leaf.devices()}
+    devices = {
+        d
+        for leaf in jax.tree_util.tree_leaves(tree)
+        if isinstance(leaf, jax.Array) and leaf.committed
+        for d in leaf.devices()
+    }
     return devices.pop() if len(devices) == 1 else None
 
 

@@ -85,7 +85,7 @@ def _backend_started() -> bool:
 
 
 def cpu_runtime() -> str:
-    """"legacy" or "thunk": the XLA:CPU runtime that programs compiled in this process run on.
+    """ "legacy" or "thunk": the XLA:CPU runtime that programs compiled in this process run on.
 
     Read from `XLA_FLAGS` and the jaxlib version (XLA reads its flags once, when the
     backend starts, so a change made after that does not count; see `use_fast_cpu_runtime`).
@@ -132,12 +132,13 @@ def note_if_slow(platform: str) -> None:
         return
     _noted = True
     if legacy_supported():
-        how = (f"call {OPT_IN} before the first JAX computation (or set "
-               f"XLA_FLAGS={LEGACY_FLAG}) for 3-12x faster solves")
+        how = f"call {OPT_IN} before the first JAX computation (or set XLA_FLAGS={LEGACY_FLAG}) for 3-12x faster solves"
     else:
         v = ".".join(map(str, jaxlib_version() or ()))
-        how = (f"this jaxlib ({v}) has no faster runtime; the pinned stack "
-               "(pip install 'jaxwheel[cpu]') has it, 3-12x faster")
+        how = (
+            f"this jaxlib ({v}) has no faster runtime; the pinned stack "
+            "(pip install 'jaxwheel[cpu]') has it, 3-12x faster"
+        )
     # point at the caller's line, outside jaxwheel
     here, level, frame = os.path.dirname(__file__), 2, sys._getframe(1)
     while frame is not None and frame.f_code.co_filename.startswith(here):
