@@ -47,6 +47,8 @@ if TYPE_CHECKING:  # what type checkers and editors see: the same names, importe
     from .rolling import RollingTrajectory as RollingTrajectory
     from .rolling import RollingWheel as RollingWheel
     from .rolling import simulate_rolling as simulate_rolling
+    from .runtime import cpu_runtime as cpu_runtime
+    from .runtime import use_fast_cpu_runtime as use_fast_cpu_runtime
     from .status import Status as Status
     from .trajectory import Trajectory as Trajectory
     from .simulate import simulate as simulate

@@ -107,7 +107,8 @@ def test_the_front_page_links_every_page_of_the_manual():
 def test_first_lines_are_the_two_setup_commands():
     first = [body.strip() for _, kind, body in FENCE.findall(README.read_text())[:2]]
     assert first[0].endswith("jaxwheel simulate configs/default.toml") and "pip install -e" in first[0]
-    assert first[1].endswith("python -m pytest -q") and '".[test]"' in first[1]
+    assert first[1].endswith("python -m pytest -q") and '".[test,cpu]"' in first[1]
+    assert '".[viz,cpu]"' in first[0]  # both on the pinned stack with the fast CPU runtime
     # CI runs exactly the second command's test run
     assert "python -m pytest -q" in (ROOT / ".ci" / "run").read_text()
 
