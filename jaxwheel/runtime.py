@@ -119,16 +119,73 @@ def use_fast_cpu_runtime(*, force: bool = False) -> str:
             "call it before the first JAX computation (right after the imports)"
         )
     os.environ["XLA_FLAGS"] = (_FLAG_RE.sub("", flags).strip() + " " + LEGACY_FLAG).strip()
+    if "jax" in sys.modules and cpu_runtime() == "legacy":  # else the first solve applies them
+        apply_legacy_fixes()
     return cpu_runtime()
+
+
+def apply_legacy_fixes() -> None:
+    """Work around a wrong result of jaxlib 0.6.2's legacy runtime (idempotent; needs JAX).
+
+    There LAPACK's triangular solve (the `lapack_dtrsm_ffi` call) returns wrong values when its
+    right-hand side has one column made by reshaping a vector, as `jax.scipy.linalg.solve_triangular`
+    does for a vector (measured: errors of 0.07-1.4 on a well-conditioned 5 x 5 system, while the
+    same solve with two or more columns is exact). lineax's QR and so optimistix's
+    Levenberg-Marquardt, which the fits use, make such solves. The fix pads a one-column
+    right-hand side to two columns and drops the padding: the same arithmetic for that column.
+    It patches `jax.lax.linalg.triangular_solve` for the whole process, which runs on the legacy
+    runtime anyway; tests/test_runtime.py checks every variant of the solve against NumPy.
+    """
+    import jax.numpy as jnp
+    from jax import lax
+    from jax._src.lax import linalg as lax_linalg
+
+    original = lax_linalg.triangular_solve
+    if getattr(original, "_jaxwheel_fix", False):
+        return
+
+    @functools.wraps(original)
+    def triangular_solve(
+        a, b, *, left_side=False, lower=False, transpose_a=False, conjugate_a=False, unit_diagonal=False
+    ):
+        kw = dict(
+            left_side=left_side,
+            lower=lower,
+            transpose_a=transpose_a,
+            conjugate_a=conjugate_a,
+            unit_diagonal=unit_diagonal,
+        )
+        axis = -1 if left_side else -2
+        b = jnp.asarray(b)
+        if b.ndim < 2 or b.shape[axis] != 1:
+            return original(a, b, **kw)
+        x = original(a, jnp.concatenate([b, jnp.zeros_like(b)], axis=axis), **kw)
+        return lax.slice_in_dim(x, 0, 1, axis=b.ndim + axis)
+
+    triangular_solve._jaxwheel_fix = True  # type: ignore[attr-defined]
+    lax_linalg.triangular_solve = triangular_solve
+    lax.linalg.triangular_solve = triangular_solve
+
+
+def fix_if_legacy() -> None:
+    """`apply_legacy_fixes` when this process's CPU programs run on the legacy runtime (starts JAX)."""
+    import jax
+
+    if jax.default_backend() == "cpu" and cpu_runtime() == "legacy":
+        apply_legacy_fixes()
 
 
 _noted = False
 
 
 def note_if_slow(platform: str) -> None:
-    """Warn once per process (`RuntimeNote`) when a CPU solve runs on the thunk runtime."""
+    """Before a solve: on the legacy runtime, `apply_legacy_fixes`; on the thunk runtime, warn once
+    per process (`RuntimeNote`) that a faster runtime exists."""
     global _noted
-    if _noted or platform != "cpu" or cpu_runtime() == "legacy":
+    if platform == "cpu" and cpu_runtime() == "legacy":
+        apply_legacy_fixes()
+        return
+    if _noted or platform != "cpu":
         return
     _noted = True
     if legacy_supported():

@@ -8,6 +8,11 @@ use_fast_cpu_runtime()
 
 import jax  # noqa: E402
 
+from jaxwheel.runtime import apply_legacy_fixes, cpu_runtime  # noqa: E402
+
+if cpu_runtime() == "legacy":
+    apply_legacy_fixes()
+
 # In-process CLI tests must not write the user's compilation cache (the subprocess tests of
 # tests/test_cli_compile.py give the command its own cache directory).
 os.environ.setdefault("JAXWHEEL_COMPILATION_CACHE", "off")

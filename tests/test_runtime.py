@@ -75,3 +75,40 @@ def test_importing_jaxwheel_sets_no_flag():
     done = python("import os, jaxwheel\njaxwheel.simulate\nprint(repr(os.environ.get('XLA_FLAGS')))")
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "None"
+
+
+@pytest.mark.parametrize("left_side", [True, False])
+@pytest.mark.parametrize("columns", [None, 1, 3])
+def test_triangular_solves_are_right_on_the_runtime_in_use(left_side, columns):
+    """Every variant of a triangular solve against NumPy, compiled on this process's runtime.
+    jaxlib 0.6.2's legacy runtime got the one-column ones wrong (errors up to 1.4) until
+    `jaxwheel.runtime.apply_legacy_fixes`, which the suite applies as the command line does."""
+    import itertools
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    m = rng.standard_normal((5, 5)) + 5 * np.eye(5)
+    for lower, trans, unit in itertools.product([True, False], [0, 1], [False, True]):
+        t = np.tril(m) if lower else np.triu(m)
+        if unit:
+            np.fill_diagonal(t, 1.0)
+        op = t.T if trans else t
+        if columns is None:  # a vector: scipy's interface (left side only)
+            if not left_side:
+                continue
+            b = rng.standard_normal(5)
+            got = jax.jit(
+                lambda t, b: jax.scipy.linalg.solve_triangular(t, b, lower=lower, trans=trans, unit_diagonal=unit)
+            )(t, b)
+            want = np.linalg.solve(op, b)
+        else:
+            b = rng.standard_normal((5, columns) if left_side else (columns, 5))
+            solve = lambda t, b: jax.lax.linalg.triangular_solve(
+                t, b, left_side=left_side, lower=lower, transpose_a=bool(trans), unit_diagonal=unit
+            )
+            got = jax.jit(solve)(jnp.asarray(t), jnp.asarray(b))
+            want = np.linalg.solve(op, b) if left_side else np.linalg.solve(op.T, b.T).T
+        np.testing.assert_allclose(np.asarray(got), want, rtol=0, atol=1e-12, err_msg=f"{lower=} {trans=} {unit=}")

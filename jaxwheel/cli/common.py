@@ -39,10 +39,15 @@ default_cache_dir = compilation_cache.default_directory
 
 def add_cache_options(parser) -> None:
     """--compilation-cache DIR / --no-compilation-cache for a subcommand that compiles."""
-    parser.add_argument("--compilation-cache", metavar="DIR",
-                        help="JAX persistent compilation cache directory (default: env JAXWHEEL_COMPILATION_CACHE, "
-                             f"else {default_cache_dir()}); a later run with the same structure skips XLA compilation")
-    parser.add_argument("--no-compilation-cache", action="store_true", help="do not read or write the compilation cache")
+    parser.add_argument(
+        "--compilation-cache",
+        metavar="DIR",
+        help="JAX persistent compilation cache directory (default: env JAXWHEEL_COMPILATION_CACHE, "
+        f"else {default_cache_dir()}); a later run with the same structure skips XLA compilation",
+    )
+    parser.add_argument(
+        "--no-compilation-cache", action="store_true", help="do not read or write the compilation cache"
+    )
 
 
 def setup_jax(cache_dir, enabled: bool = True):
@@ -51,8 +56,31 @@ def setup_jax(cache_dir, enabled: bool = True):
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    from ..runtime import apply_legacy_fixes, cpu_runtime
+
+    if cpu_runtime() == "legacy":
+        apply_legacy_fixes()
     if enabled:
         compilation_cache.use_compilation_cache(cache_dir)
+
+
+def prefetch(*modules: str) -> None:
+    """Import `modules` on a background thread, for a stage that comes later.
+
+    The writers' imports (xarray for NetCDF, matplotlib for figures) take seconds; started
+    once JAX is up, they overlap the compilation, during which XLA releases the GIL. A module
+    that fails to import here is imported again, and its error reported, where it is used.
+    """
+    import threading
+
+    def work():
+        for module in modules:
+            try:
+                importlib.import_module(module)
+            except Exception:  # noqa: S110 - reported by the import where the module is used
+                pass
+
+    threading.Thread(target=work, name="jaxwheel-prefetch", daemon=True).start()
 
 
 def runtime_line() -> str:
@@ -162,10 +190,15 @@ def check_result(path, command: str) -> None:
 
         kind = schema.kind_of(toml.loads(toml.read(path), str(path)))
         writer = schema.KIND_COMMAND[kind]
-        then = (f"jaxwheel {writer} {path} writes its own figures" if kind == "fit"
-                else f"run jaxwheel {writer} {path} to write one")
-        raise ValueError(f"{path} is a {kind} config, not a result: jaxwheel {command} reads a trajectory (.nc) "
-                         f"or a sweep store (.zarr); {then}")
+        then = (
+            f"jaxwheel {writer} {path} writes its own figures"
+            if kind == "fit"
+            else f"run jaxwheel {writer} {path} to write one"
+        )
+        raise ValueError(
+            f"{path} is a {kind} config, not a result: jaxwheel {command} reads a trajectory (.nc) "
+            f"or a sweep store (.zarr); {then}"
+        )
 
 
 # ----------------------------------------------------------------------------- stage lines
@@ -237,5 +270,9 @@ class Stages:
 
 
 def add_quiet_option(parser) -> None:
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no stage lines on stderr (what runs and how long it took); the summary is unchanged")
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no stage lines on stderr (what runs and how long it took); the summary is unchanged",
+    )

@@ -5,7 +5,7 @@ import time
 
 from ..config import schema
 from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,
-                     runtime_line, start_jax)
+                     prefetch, runtime_line, start_jax)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -60,6 +60,8 @@ def run(args):
     checked = schema.check(args.config, "simulate", overrides)
     outputs = _outputs(args, checked)
     start_jax(args, stages, "jaxwheel.vehicle" if checked.kind == "vehicle" else "jaxwheel.simulate")
+    figure = "jaxwheel.viz.vehicle" if checked.kind == "vehicle" else "jaxwheel.viz"
+    prefetch("jaxwheel.storage.netcdf", *((figure,) if outputs[2] else ()))
     if checked.kind == "vehicle":  # a [vehicle] or [quarter_car] config: jaxwheel.vehicle
         return run_vehicle(args, overrides, stages, outputs)
     import jax
@@ -68,7 +70,6 @@ def run(args):
     from ..config import load_config
     from ..simulate import simulate
     from ..storage.atomic import atomic_path
-    from ..storage.netcdf import save_trajectory, to_dataset
     from ..sweep import metrics
 
     cfg = load_config(args.config, overrides)
@@ -89,6 +90,8 @@ def run(args):
         t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
         speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
     files = []
+    from ..storage.netcdf import save_trajectory, to_dataset  # imported meanwhile by `prefetch`
+
     if cfg.write_trajectory:
         with stages(f"writing {nc}"):
             files.append(save_trajectory(nc, traj, cfg.wheel, config_text=cfg.source))
@@ -105,9 +108,9 @@ def run(args):
     print(f"  status          {traj.messages()[0]}")
     print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
           f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
-    print(runtime_line())
     if cache_line():
         print(cache_line())
+    print(runtime_line())
     print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
     print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
           f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")
@@ -178,9 +181,9 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     for line in description_lines(cfg.description, overrides):
         print(line)
     lines = vehicle_summary(traj, names, wall)
-    lines.insert(2, runtime_line())  # under the `simulated` line, as for a wheel
+    lines.insert(2, runtime_line())  # under the `simulated` line (and the cache's), as for a wheel
     if cache_line():
-        lines.insert(3, cache_line())
+        lines.insert(2, cache_line())
     for line in lines:
         print(line)
     for f in files:

@@ -34,6 +34,8 @@ import numpy as np
 import optax
 import optimistix as optx
 
+from ..runtime import fix_if_legacy
+
 OPTIMIZERS = ("lm", "gauss-newton", "adam", "lbfgs")
 """'lm' (Levenberg-Marquardt) and 'gauss-newton' (optimistix step logic) use Jacobians of the
 residuals; 'adam' and 'lbfgs' (optax) gradients of the loss."""
@@ -159,6 +161,7 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
     - `progress`: None or a callable(iteration, best loss) called after every iteration.
     - `abandon`: end a start stuck at more than twice a terminated start's loss (see the loop).
     """
+    fix_if_legacy()  # its linear solves meet a wrong result of the legacy runtime (jaxwheel.runtime)
     solver = _solver(method, float(rtol), float(atol))
     y0 = jnp.asarray(theta0s, dtype=float)
     abandoned = np.zeros(y0.shape[0], bool)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import parameters
 from ..batching import expected_cost, run_groups
-from ..simulate import simulate_batch
+from ..simulate import default_engine, simulate_batch
 from ..state import initial_state
 from . import metrics
 from .spec import SweepSpec
@@ -52,7 +52,9 @@ def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, bat
         perm = jnp.argsort(cost)
         values = values[perm]
     w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
-    tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size)
+    # one solve per element on a CPU (lax.map), lockstep groups of batch_size on a GPU
+    tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
+                        engine=default_engine())
     m = metrics.compute(tr, jnp.asarray(ts))
     out = {k: m[k] for k in metric_names}
     out.update({f"traj/{k}": getattr(tr, k) for k in trajectories})
