@@ -41,7 +41,7 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     - `directory`: where; default the environment variable `JAXWHEEL_COMPILATION_CACHE`, else
       `default_directory()` (`~/.cache/jaxwheel/xla`). "off" (or "none", "") turns the cache off.
 
-    Call it before the first solve. Programs that took at least 0.2 s to compile are stored.
+    Call it before the first solve. Every compiled program is stored.
     Equinox's runtime checks are host callbacks, which JAX cannot store: when equinox is not
     imported yet and `EQX_ON_ERROR` is unset, this sets `EQX_ON_ERROR=nan` (jaxwheel checks
     concrete inputs before it compiles, so no check fires on them; a failing check in your own
@@ -68,7 +68,10 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     import jax
 
     jax.config.update("jax_compilation_cache_dir", str(directory))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    # Every program, however quick to compile: many compile in about 0.2 s (the threshold once set here),
+    # so whether one was stored depended on the machine's load, and a cached run recompiled it;
+    # loading a small program from the cache is faster than compiling it.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     global _listening
     if not _listening:
