@@ -4,7 +4,8 @@
 that it contracts with the Butcher tableau at every stage. For the wheel's
 12-13 scalar states that loop, not arithmetic, dominates a step: under `vmap` it
 cost about 1 000 of 1 170 ns per element and step (see docs/performance.md).
-`UnrolledTsit5` takes the same step with the stages written out: no stage loop, no stage buffer, one small contraction per stage.
+`UnrolledTsit5` takes the same step with the stages written out: no stage loop, no stage buffer,
+one small contraction per stage.
 
 Everything else is diffrax's: the tableau (`diffrax.Tsit5.tableau`), the dense
 interpolation (`diffrax.Tsit5.interpolation_cls`), and `diffrax.diffeqsolve`
