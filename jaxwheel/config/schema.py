@@ -352,12 +352,9 @@ class Checked:
 
     path: Path
     raw: dict
+    """The TOML tables, with the overrides applied."""
     kind: str
-
-    def output_directory(self) -> Path:
-        """The [output] (a sweep: [outputs]) directory, relative to the working directory."""
-        section = "outputs" if self.kind == "sweep" else "output"
-        return Path(self.raw.get(section, {}).get("directory", "out"))
+    """'simulation', 'vehicle', 'sweep' or 'fit' (`kind_of`)."""
 
 
 def check(path, command: str, overrides: dict | None = None) -> Checked:
