@@ -55,19 +55,9 @@ def _perpendicular_basis(axis: np.ndarray, width_direction: Sequence[float]) -> 
     return w, np.cross(a, w)
 
 
-def cylinder_mesh(
-    r_shape: Sequence[float],
-    length_direction: Sequence[float],
-    length: float,
-    width: float,
-    height: float,
-    color: Sequence[float],
-    *,
-    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
-    specular: float = 0.0,
-    segments: int = 32,
-    name: str = "cylinder",
-) -> Mesh:
+def cylinder_mesh(r_shape: Sequence[float], length_direction: Sequence[float], length: float, width: float,
+                  height: float, color: Sequence[float], *, width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+                  specular: float = 0.0, segments: int = 32, name: str = "cylinder") -> Mesh:
     """A closed cylinder as Multibody.jl's `CylinderShape` describes it.
 
     It starts at `r_shape` and extends `length` along `length_direction`; its
@@ -93,18 +83,9 @@ def cylinder_mesh(
     return Mesh(verts, faces, tuple(float(c) for c in color[:3]), float(specular), name)
 
 
-def box_mesh(
-    r_shape: Sequence[float],
-    length_direction: Sequence[float],
-    length: float,
-    width: float,
-    height: float,
-    color: Sequence[float],
-    *,
-    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
-    specular: float = 0.0,
-    name: str = "box",
-) -> Mesh:
+def box_mesh(r_shape: Sequence[float], length_direction: Sequence[float], length: float, width: float,
+             height: float, color: Sequence[float], *, width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+             specular: float = 0.0, name: str = "box") -> Mesh:
     """A box as Multibody.jl's `BoxShape` (e.g. a chassis): from `r_shape` along
     `length_direction`, centred across, `width` along `width_direction`."""
     a = np.asarray(length_direction, float)
