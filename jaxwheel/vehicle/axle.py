@@ -105,8 +105,18 @@ def axle_wheel(joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0:
     v_along = v_0.dot(cp.e_long_0)
     denom = jnp.where(jnp.abs(v_along) < joint.v_small, joint.v_small, v_along)
     return AxleWheel(
-        cp=cp, tire=tire, e_axis_0=e_axis, e_s_0=road.heading(cp.s, cp.w, t), v_0=v_0, w_0=w_0, w_roll=w_roll,
-        pen=pen, pen_dot=pen_dot, tension=tension, f_n=f_n, f=f,
+        cp=cp,
+        tire=tire,
+        e_axis_0=e_axis,
+        e_s_0=road.heading(cp.s, cp.w, t),
+        v_0=v_0,
+        w_0=w_0,
+        w_roll=w_roll,
+        pen=pen,
+        pen_dot=pen_dot,
+        tension=tension,
+        f_n=f_n,
+        f=f,
         f_long=f * tire.v_slip_long / tire.v_slip,
         f_lat=f * tire.v_slip_lat / tire.v_slip,
         f_wheel_0=f_wheel,
