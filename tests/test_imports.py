@@ -28,28 +28,35 @@ def _imports(name: str):
     `from package import submodule` counts as importing the submodule."""
     tree = ast.parse(MODULES[name].read_text())
     for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for a in node.names:
-                if a.name in MODULES or a.name.startswith("jaxwheel."):
-                    yield a.name, (), node.lineno
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = _package(name)
-                for _ in range(node.level - 1):
-                    base = base.rpartition(".")[0]
-                target = f"{base}.{node.module}" if node.module else base
-            else:
-                target = node.module or ""
-            if not target.startswith("jaxwheel"):
-                continue
-            plain = []
-            for a in node.names:
-                if f"{target}.{a.name}" in MODULES:
-                    yield f"{target}.{a.name}", (), node.lineno
-                else:
-                    plain.append(a.name)
-            if plain:
-                yield target, tuple(plain), node.lineno
+        yield from _imports_of(name, node)
+
+
+def _imports_of(name: str, node):
+    """The (module, names, line) triples of one node of module `name` (none unless it imports jaxwheel)."""
+    if isinstance(node, ast.Import):
+        for a in node.names:
+            if a.name in MODULES or a.name.startswith("jaxwheel."):
+                yield a.name, (), node.lineno
+        return
+    if not isinstance(node, ast.ImportFrom):
+        return
+    if node.level:
+        base = _package(name)
+        for _ in range(node.level - 1):
+            base = base.rpartition(".")[0]
+        target = f"{base}.{node.module}" if node.module else base
+    else:
+        target = node.module or ""
+    if not target.startswith("jaxwheel"):
+        return
+    plain = []
+    for a in node.names:
+        if f"{target}.{a.name}" in MODULES:
+            yield f"{target}.{a.name}", (), node.lineno
+        else:
+            plain.append(a.name)
+    if plain:
+        yield target, tuple(plain), node.lineno
 
 
 def _graph() -> dict[str, set[str]]:
@@ -101,6 +108,38 @@ def test_no_private_name_is_imported_from_another_module():
     bad = []
     for m in MODULES:
         for target, names, line in _imports(m):
-            bad += [f"{MODULES[m].relative_to(ROOT.parent)}:{line}: {n} from {target}"
-                    for n in names if n.startswith("_") and not n.startswith("__")]
+            bad += [
+                f"{MODULES[m].relative_to(ROOT.parent)}:{line}: {n} from {target}"
+                for n in names
+                if n.startswith("_") and not n.startswith("__")
+            ]
+    assert bad == []
+
+
+def test_no_private_attribute_of_another_module_is_used():
+    """`module._name` where `module` is a jaxwheel module imported by name (`from . import simulate`,
+    `import jaxwheel.road as road`): the same rule for a private name reached through its module."""
+    bad = []
+    for m, path in MODULES.items():
+        tree = ast.parse(path.read_text())
+        aliases = {}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                for target, _, _ in _imports_of(m, node):
+                    for a in node.names:
+                        if target.endswith("." + a.name) and target in MODULES:
+                            aliases[a.asname or a.name] = target
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name in MODULES and a.asname:
+                        aliases[a.asname] = a.name
+        for node in ast.walk(tree):
+            if (
+                isinstance(node, ast.Attribute)
+                and isinstance(node.value, ast.Name)
+                and node.value.id in aliases
+                and node.attr.startswith("_")
+                and not node.attr.startswith("__")
+            ):
+                bad.append(f"{path.relative_to(ROOT.parent)}:{node.lineno}: {node.value.id}.{node.attr}")
     assert bad == []
