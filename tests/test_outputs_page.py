@@ -42,13 +42,18 @@ def _shape(cls, name) -> str:
 
 def _table(cls, units: dict) -> list[str]:
     # the unit as the parameter registry reads it from a docstring ('[m/s]'; none: dimensionless)
-    from jaxwheel.parameters import _UNIT, field_docs, field_unit
+    from jaxwheel.parameters import field_docs, field_unit
 
     docs = field_docs(cls)
     rows = ["| variable | unit | shape | meaning |", "|---|---|---|---|"]
     for name in cls.__dataclass_fields__:
         unit = units.get(name, (field_unit(cls, name) or "1",))[0]
-        meaning = re.sub(r"\s+([.,;:])", r"\1", _UNIT.sub("", docs.get(name, ""), count=1)).strip()
+        doc, found = docs.get(name, ""), field_unit(cls, name)
+        for text in (f"[{found}]", "[-]") if found else ():
+            if text in doc:
+                doc = doc.replace(text, "", 1)
+                break
+        meaning = re.sub(r"\s+([.,;:])", r"\1", doc).strip()
         rows.append(f"| `{name}` | {unit} | {_shape(cls, name)} | {meaning.replace('|', '/')} |")
     return rows
 
