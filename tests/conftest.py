@@ -2,9 +2,11 @@ import os
 
 from jaxwheel.runtime import use_fast_cpu_runtime
 
-# The suite runs on XLA:CPU's fast (legacy) runtime where this jaxlib has it (set before JAX
-# starts; a runtime named in the caller's XLA_FLAGS wins). On jaxlib >= 0.7.2 it is a no-op.
-use_fast_cpu_runtime()
+# The suite runs on XLA's default CPU runtime, the one that solves vehicles right. With
+# JAXWHEEL_TEST_RUNTIME=legacy it runs on the fast legacy runtime instead (set before JAX starts;
+# .ci/run does so for the wheel tests of .ci/legacy_tests; jaxlib >= 0.7.2 has no such runtime).
+if os.environ.get("JAXWHEEL_TEST_RUNTIME") == "legacy":
+    use_fast_cpu_runtime()
 
 import jax  # noqa: E402
 

@@ -32,8 +32,21 @@ def python(code, xla_flags=None):
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
 
 
-def test_the_suite_runs_on_the_fast_runtime_where_jaxlib_has_it():
-    assert jw.cpu_runtime() == ("legacy" if legacy_supported() else "thunk")
+def test_the_suite_runs_on_the_runtime_it_was_asked_for():
+    legacy = os.environ.get("JAXWHEEL_TEST_RUNTIME") == "legacy" and legacy_supported()
+    assert jw.cpu_runtime() == ("legacy" if legacy else "thunk")
+
+
+@pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy CPU runtime")
+def test_vehicles_refuse_the_legacy_runtime_with_a_clear_error():
+    code = (
+        "import jax\njax.config.update('jax_enable_x64', True)\nimport numpy as np, jaxwheel as jw\n"
+        "jw.use_fast_cpu_runtime()\ncar = jw.QuarterCar()\n"
+        "jw.simulate_vehicle(car, jw.vehicle_initial_state(car), np.linspace(0, 0.1, 5))"
+    )
+    done = python(code)
+    assert done.returncode == 1
+    assert "RuntimeError: vehicle solves are wrong on XLA:CPU's legacy runtime" in done.stderr
 
 
 def test_a_solve_on_the_thunk_runtime_notes_it_once_and_names_the_opt_in():

@@ -113,6 +113,10 @@ def test_traced_bounds_match_concrete_bounds():
 def test_require_float64():
     wheel = jw.SlippingWheel()
     s0 = jw.initial_state(wheel)
-    with jax.enable_x64(False):
+    try:  # the context manager of jax >= 0.7; jax 0.6 has it in jax.experimental
+        from jax import enable_x64
+    except ImportError:
+        from jax.experimental import enable_x64
+    with enable_x64(False):
         with pytest.raises(RuntimeError, match="float64"):
             jw.simulate(wheel, s0, np.linspace(0, 1, 3))

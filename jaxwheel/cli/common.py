@@ -64,6 +64,20 @@ def setup_jax(cache_dir, enabled: bool = True):
         compilation_cache.use_compilation_cache(cache_dir)
 
 
+def choose_runtime(kind: str) -> None:
+    """Before JAX starts: a wheel's work (a simulation or a sweep of wheels) runs on XLA:CPU's fast
+    legacy runtime where the installed jaxlib has it, unless the user's XLA_FLAGS names a runtime.
+    Vehicles and fits stay on the default runtime: jaxlib 0.6.2's legacy runtime gets a quarter
+    car's and a car's solves wrong (`jaxwheel.runtime.check_vehicle_runtime`)."""
+    from ..runtime import use_fast_cpu_runtime
+
+    if kind in ("simulation", "sweep"):
+        try:
+            use_fast_cpu_runtime()
+        except RuntimeError:  # called from Python after JAX started: keep the caller's runtime
+            pass
+
+
 def prefetch(*modules: str) -> None:
     """Import `modules` on a background thread, for a stage that comes later.
 

@@ -34,14 +34,6 @@ INTERRUPTED = 130
 
 
 def main(argv=None) -> int:
-    # Before JAX starts: every command runs on XLA:CPU's fast (legacy) runtime where the
-    # installed jaxlib has it, unless the user's own XLA_FLAGS names the runtime.
-    from ..runtime import use_fast_cpu_runtime
-
-    try:
-        use_fast_cpu_runtime()
-    except RuntimeError:  # called from Python after JAX started: keep the caller's runtime
-        pass
     # Before equinox is imported (the subcommands import it when they run): its runtime
     # checks become NaNs rather than host callbacks, which JAX's persistent compilation
     # cache cannot store. Inputs are validated before anything compiles, so no check fires.

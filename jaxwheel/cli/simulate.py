@@ -5,7 +5,7 @@ import time
 
 from ..config import schema
 from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,
-                     prefetch, runtime_line, start_jax)
+                     choose_runtime, prefetch, runtime_line, start_jax)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -59,6 +59,7 @@ def run(args):
     # the config (sections, keys, values, overrides) and the outputs, before JAX starts
     checked = schema.check(args.config, "simulate", overrides)
     outputs = _outputs(args, checked)
+    choose_runtime(checked.kind)
     start_jax(args, stages, "jaxwheel.vehicle" if checked.kind == "vehicle" else "jaxwheel.simulate")
     figure = "jaxwheel.viz.vehicle" if checked.kind == "vehicle" else "jaxwheel.viz"
     prefetch("jaxwheel.storage.netcdf", *((figure,) if outputs[2] else ()))

@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 from ..config import schema
-from .common import Stages, add_cache_options, check_outputs, normal, setup_jax
+from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, setup_jax
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -124,6 +124,7 @@ def run(args):
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
     if store.exists() and not (args.resume or args.overwrite) and shard is None and args.merge is None:
         raise ValueError(f"{store}: exists; use --resume to continue it or --overwrite to replace it")
+    choose_runtime("vehicle" if {"vehicle", "quarter_car"} & set(checked.raw) else "sweep")
     with stages.before_loading("starting JAX"):
         import jax
 

@@ -10,6 +10,7 @@ from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
 from ..solver import resolve_solver
+from ..runtime import check_vehicle_runtime
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import flatness, mechanics, state_size, vector_field
@@ -229,6 +230,7 @@ def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adj
     one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
     not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
+    check_vehicle_runtime()
     return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
                       dtmax=dtmax)
 
@@ -253,8 +255,10 @@ def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
 
 def check_inputs(model, ts, rtol, atol, max_steps, outputs):
     """(ts, outputs) checked before anything compiles: float64 on, a vehicle model, the solve
-    arguments, known output names and the model's own parameters (ValueError otherwise)."""
+    arguments, known output names and the model's own parameters (ValueError otherwise), and a
+    runtime that solves vehicles right (`jaxwheel.runtime.check_vehicle_runtime`)."""
     require_x64()
+    check_vehicle_runtime()
     if not isinstance(model, AbstractVehicle):
         raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
     ts = check_solve_args(ts, rtol, atol, max_steps)
