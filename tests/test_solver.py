@@ -14,7 +14,7 @@ import pytest
 
 import jaxwheel as jw
 from jaxwheel.dynamics import pack, vector_field
-from jaxwheel.runtime import cpu_runtime
+from jaxwheel.runtime import cpu_runtime, jaxlib_version
 from jaxwheel.solver import UnrolledTsit5
 
 from conftest import grid
@@ -23,12 +23,14 @@ from test_simulate import tilted_spinning_state
 TOL = 1e-10
 SOLVERS = {"unrolled": UnrolledTsit5(), "diffrax": diffrax.Tsit5()}
 
-FUSED = jax.default_backend() == "cpu" and cpu_runtime() == "legacy"
-"""On XLA:CPU's legacy runtime a whole step is one LLVM function, which contracts the two
-formulations' multiply-adds into fused ones differently: their round-off differs a few times
-more than on the thunk runtime (measured there: 3.4e-12 relative in the elastic contact's pen
-where a few-ulp nudge changes nothing, 2.8e-6 in the tilted roll's f_n, 1.7e-6 in the
-reference gradient's own spread; on the thunk runtime all stay below the floors 1e-12 and 1e-6)."""
+FUSED = jax.default_backend() == "cpu" and (cpu_runtime() == "legacy" or (jaxlib_version() or (0,)) < (0, 7, 2))
+"""Whether XLA compiles the two formulations into kernels that round differently. On the legacy
+runtime a whole step is one LLVM function, and jaxlib 0.6.2's thunk runtime fuses the stages'
+contractions too; either contracts the two formulations' multiply-adds into fused ones
+differently, so their round-off differs a few times more (measured on the legacy runtime:
+3.4e-12 relative in the elastic contact's pen where a few-ulp nudge changes nothing, 2.8e-6 in
+the tilted roll's f_n, 1.7e-6 in the reference gradient's own spread). The thunk runtime of
+jaxlib 0.7.2 and later runs each contraction as its own kernel: bitwise, below 1e-12 and 1e-6."""
 FLOOR = 1e-11 if FUSED else 1e-12
 """Relative agreement that round-off alone can spoil."""
 CAP = 1e-5 if FUSED else 1e-6
@@ -54,14 +56,13 @@ def scenarios(wheel):
 def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
     """From the same state, one step gives exactly diffrax.Tsit5's solution and error estimate.
 
-    Bitwise on XLA:CPU's thunk runtime, which runs each stage's contraction as its own kernel.
-    The legacy runtime compiles the whole step into one function, where LLVM contracts the two
+    Bitwise where each stage's contraction runs as its own kernel (the thunk runtime of jaxlib
+    0.7.2 and later). Where XLA fuses the step (`FUSED`: the legacy runtime, and jaxlib 0.6.2),
+    LLVM contracts the two
     formulations' multiply-adds differently: there the solution agrees to a few ulp and the
     error estimate (about 1e-20 here, against atol 1e-8) to 1e-15 |y|, far below anything the
     step-size controller can see (the next tests check that it takes the same steps)."""
-    from jaxwheel.runtime import cpu_runtime
-
-    bitwise = cpu_runtime() == "thunk" or jax.default_backend() != "cpu"
+    bitwise = not FUSED
     term = diffrax.ODETerm(vector_field)
     states = [pack(reference_wheel, s0) for s0 in scenarios(reference_wheel).values()]
 
