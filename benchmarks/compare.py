@@ -280,7 +280,8 @@ def measure(args):
     r["implicit"] = implicit_rows(args.repeat)
     if not args.skip_stiff:
         r["extreme"] = extreme_rows(args.stiff_n)
-        r["car"] = car_standstill_rows()
+        if jw.cpu_runtime() != "legacy":  # vehicles refuse the legacy runtime (jaxwheel.runtime)
+            r["car"] = car_standstill_rows()
     r["plot"], r["netcdf"] = cli_cost_rows(args.repeat)
     if not args.skip_cli:
         import tempfile
