@@ -255,7 +255,6 @@ def measure(args):
         return loss
 
     p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
-    _, r["loss"], _ = timed(lambda: jax.jit(loss_of(diffrax.RecursiveCheckpointAdjoint()))(p0), args.repeat)
     loss_fwd = jax.jit(loss_of(diffrax.RecursiveCheckpointAdjoint()))
     _, r["loss"], _ = timed(lambda: loss_fwd(p0), args.repeat)
     vals = {}

@@ -47,12 +47,18 @@ _COMPILED: dict = {}
 arguments takes JAX's C++ dispatch path."""
 
 
-def _compiled(fn, layout, static):
+def _compiled(fn, layout, static: tuple):
+    """The cached `jax.jit` of fn(**static): on the packed vector of `layout`, or (layout None)
+    on the arguments as they are."""
     key = (id(fn), layout, static)
     jitted = _COMPILED.get(key)
     if jitted is None:
         kwargs = dict(static)
-        jitted = _COMPILED[key] = jax.jit(lambda flat: fn(*_unpack(flat, layout), **kwargs))
+        if layout is None:
+            jitted = jax.jit(lambda *a: fn(*a, **kwargs))
+        else:
+            jitted = jax.jit(lambda flat: fn(*_unpack(flat, layout), **kwargs))
+        _COMPILED[key] = jitted
     return jitted
 
 
@@ -87,10 +93,4 @@ def packed_call(fn, args: tuple, static: dict):
 def jitted_call(fn, args: tuple, static: dict):
     """fn(*args, **static) through a plain `jax.jit` cached per (fn, static): for arguments
     already on a device (a solve's outputs), whose dispatch then stays on JAX's C++ path."""
-    static = tuple(sorted(static.items()))
-    key = (id(fn), "tree", static)
-    jitted = _COMPILED.get(key)
-    if jitted is None:
-        kwargs = dict(static)
-        jitted = _COMPILED[key] = jax.jit(lambda *a: fn(*a, **kwargs))
-    return jitted(*args)
+    return _compiled(fn, None, tuple(sorted(static.items())))(*args)
