@@ -8,7 +8,7 @@ import argparse
 import time
 
 from ..config import schema
-from .common import Stages, add_cache_options, check_outputs, normal, start_jax
+from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, start_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -39,9 +39,13 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config's sections and keys and the outputs, before JAX starts
-    output = schema.check(args.config, "fit").raw.get("output", {})
+    raw = schema.check(args.config, "fit").raw
+    output = raw.get("output", {})
     out_dir = normal(args.output_dir or output.get("directory", "out"))
     check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
+    runs = raw.get("runs")
+    vehicle = isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs)
+    choose_runtime("vehicle_fit" if vehicle else "wheel_fit")
     stages = Stages(args.quiet)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,

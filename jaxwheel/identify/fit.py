@@ -10,8 +10,9 @@ import numpy as np
 
 from . import optimisers as opt
 from .optimisers import OPTIMIZERS
-from .problem import (GRADIENTS, Problem, batch_value_and_grad, linearise_starts, n_data_sets, per_start,
-                      sample_losses, stack_data)
+from .problem import (GRADIENTS, Problem, batch_value_and_grad, group_size, linearise_active, linearise_starts,
+                      n_data_sets,
+                      per_start, sample_losses, stack_data)
 from .uncertainty import Uncertainty, uncertainty
 
 @dataclasses.dataclass
@@ -117,8 +118,9 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
     t0 = time.perf_counter()
     clock = CompileClock().__enter__()
     if optimizer in ("lm", "gauss-newton"):
-        path = opt.least_squares(lambda th: linearise_starts(problem, th), theta0s, method=optimizer, steps=steps,
-                                 rtol=rtol, atol=atol, progress=progress, abandon=abandon)
+        path = opt.least_squares(lambda th, active=None: linearise_active(problem, th, active), theta0s,
+                                 method=optimizer, steps=steps, rtol=rtol, atol=atol, progress=progress,
+                                 abandon=abandon, partial=True)
     else:
         vg = lambda th: batch_value_and_grad(problem, th, gradient)
         if optimizer == "adam":
@@ -272,7 +274,9 @@ def fit_global(problem: Problem, guesses=(), *, samples: int = 256, best: int = 
         t0 = time.perf_counter()
         with CompileClock() as clock:
             thetas = problem.param.sample(samples, seed)
-            losses = np.asarray(sample_losses(problem, jnp.asarray(thetas)))
+            # in groups of the local fits' size: one compiled program serves both phases
+            size = group_size((len(guesses) + best) * problem.n_runs)
+            losses = np.asarray(sample_losses(problem, thetas, size=size))
         losses = np.where(np.isfinite(losses), losses, np.inf)
         chosen = np.argsort(losses, kind="stable")[:best]
         phase = GlobalPhase(thetas, losses, chosen, time.perf_counter() - t0, clock.seconds)

@@ -147,7 +147,8 @@ def _solver(method: str, rtol: float, atol: float):
 
 
 def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: int = 40, rtol: float = 1e-8,
-                  atol: float = 1e-8, progress: Callable | None = None, abandon: bool = True) -> Path:
+                  atol: float = 1e-8, progress: Callable | None = None, abandon: bool = True,
+                  partial: bool = False) -> Path:
     """Levenberg-Marquardt ('lm') or Gauss-Newton ('gauss-newton') from every start at once.
 
     **Arguments:**
@@ -160,6 +161,9 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
       would change theta by less than atol + rtol |theta|.
     - `progress`: None or a callable(iteration, best loss) called after every iteration.
     - `abandon`: end a start stuck at more than twice a terminated start's loss (see the loop).
+    - `partial`: `linearise(thetas, active)` takes a bool (S,) of the starts still running and may
+      return anything finite for the others (whose state no longer changes): a terminated start
+      then costs no solve.
     """
     fix_if_legacy()  # its linear solves meet a wrong result of the legacy runtime (jaxwheel.runtime)
     solver = _solver(method, float(rtol), float(atol))
@@ -169,7 +173,7 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
     thetas, losses, trials = [np.asarray(y0)], [], []
     for k in range(steps):
         y_eval = y0 if state is None else state["y_eval"]
-        r, J = linearise(y_eval)
+        r, J = linearise(y_eval, ~np.asarray(state["done"])) if partial and state is not None else linearise(y_eval)
         trials.append(np.asarray(y_eval))
         if state is None:
             state = _lsq_init(solver, y0, jax.ShapeDtypeStruct(r.shape, r.dtype), jax.ShapeDtypeStruct(J.shape, J.dtype))

@@ -379,25 +379,214 @@ def _each(problem, fn, thetas):
     return jax.vmap(one)(thetas, _DATA(problem))
 
 
+def _jacfwd_residuals(pb, th):
+    both = lambda t: (lambda r: (r, r))(pb.residuals(t, "forward"))
+    J, r = jax.jacfwd(both, has_aux=True)(th)
+    return r, J
+
+
 @eqx.filter_jit
-@eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/test_identify_fit.py)
-def linearise_starts(problem, thetas):
-    """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start: all runs of all
-    starts in one vmapped solve (`problem` with one data set per start, `per_start`)."""
+@eqx.debug.assert_max_traces(max_traces=None)
+def linearise_vmapped(problem, thetas):
+    """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start, all runs of all starts in
+    one vmapped (lockstep) solve: the vehicle fits' program (`linearise_starts` takes it for them)."""
+    return _each(problem, _jacfwd_residuals, thetas)
+
+
+# ---------------------------------------------------------------------- the per-element engine
+# A wheel fit's work is (start, run) elements: one solve of one run at one parameter vector with its
+# forward-mode tangents. `linearise_group` solves a fixed-size group of elements one after another
+# (`jax.lax.map`, each with its own step count), and `_groups` spreads the groups over one thread per
+# core, so no element waits for a slower one in a batched while loop and every core is busy. Measured
+# on configs/fit_example.toml (16 elements, legacy runtime): 27 ms per evaluation against 214 ms for
+# the lockstep vmap of `linearise_vmapped`; jax.linearize + vmap over the 4 directions 34 ms, a
+# reverse-mode Jacobian (one vjp per residual row) 2.4 s per element (docs/performance.md).
+
+
+class _RunModel(eqx.Module):
+    """What the solve of one element needs besides its own data: the base wheel and the settings."""
+
+    wheel: SlippingWheel
+    rtol: np.ndarray
+    """The solver's relative tolerance (an array: the global phase's looser one shares the program)."""
+    atol: np.ndarray
+    param: Parametrisation = eqx.field(static=True)
+    signals: tuple = eqx.field(static=True)
+    max_steps: int = eqx.field(static=True)
+
+
+def _run_model(problem: "Problem", rtol: float | None = None) -> _RunModel:
+    rtol = problem.rtol if rtol is None else rtol
+    atol = problem.atol * rtol / problem.rtol
+    return _RunModel(problem.wheel, np.asarray(rtol, float), np.asarray(atol, float), problem.param, problem.signals,
+                     problem.max_steps)
+
+
+@eqx.filter_jit
+@eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/)
+def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, sqrtw):
+    """Weighted residuals (G, signals, samples) and their forward-mode Jacobian (G, signals, samples, P)
+    of G elements, each a run (its initial state, times, torque table, data and weights) at its own
+    parameter vector: solved one after another, each with its own steps (`jax.lax.map`)."""
+
+    def one(args):
+        th, s0, t, tt, tv, m, w = args
+
+        def res(theta):
+            wheel = eqx.tree_at(lambda x: x.tau, apply(model.wheel, model.param.physical(theta)),
+                                PiecewiseLinearTorque(tt, tv))
+            pred, ok = observe(wheel, s0, t, model.signals, rtol=model.rtol, atol=model.atol,
+                               max_steps=model.max_steps, mode="forward")
+            r = jnp.where(ok, w * (pred - m), _FAILED * w)
+            return r, r
+
+        J, r = jax.jacfwd(res, has_aux=True)(th)
+        return r, J
+
+    return jax.lax.map(one, (thetas, state0, ts, times, values, meas, sqrtw))
+
+
+@eqx.filter_jit
+def _linearise_curves(problem, thetas):
     def fn(pb, th):
-        both = lambda t: (lambda r: (r, r))(pb.residuals(t, "forward"))
+        both = lambda t: (lambda r: (r, r))(pb.curve_sqrtw * (pb.predict_curves(t) - pb.curve_meas))
         J, r = jax.jacfwd(both, has_aux=True)(th)
         return r, J
 
     return _each(problem, fn, thetas)
 
 
+_COMPILED_GROUPS: set = set()
+"""The argument shapes `linearise_group` has run with in this process (its first call is made alone:
+the compiled program is then shared by the threads instead of being compiled by each)."""
+
+
+def group_size(elements: int, workers: int | None = None) -> int:
+    """Elements per group: one group per core for a fit's `elements` (starts x runs)."""
+    return max(1, -(-elements // (workers or _workers())))
+
+
+def _workers() -> int:
+    from ..batching import default_workers
+
+    return default_workers()
+
+
+def _groups(fn, args: tuple, n: int, size: int, key) -> tuple:
+    """fn(*group) over n elements (leading axis of every leaf of `args`) in groups of `size` (the last
+    padded with its last element), one thread per core; NumPy outputs in element order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    leaves = [np.asarray(a) for a in leaves]
+    k = -(-n // size)
+    idx = np.minimum(np.arange(k * size), n - 1).reshape(k, size)
+    call = lambda g: jax.tree_util.tree_map(np.asarray, fn(*jax.tree_util.tree_unflatten(treedef, [a[idx[g]] for a in leaves])))
+    outs: list = [None] * k
+    todo = list(range(k))
+    if key not in _COMPILED_GROUPS:
+        outs[0] = call(0)
+        _COMPILED_GROUPS.add(key)
+        todo = todo[1:]
+    if len(todo) == 1:
+        outs[todo[0]] = call(todo[0])
+    elif todo:
+        with ThreadPoolExecutor(min(len(todo), _workers()), thread_name_prefix="jaxwheel-fit") as pool:
+            for g, out in zip(todo, pool.map(call, todo)):
+                outs[g] = out
+    return jax.tree_util.tree_map(lambda *parts: np.concatenate(parts)[:n], *outs)
+
+
+def _per_run(problem):
+    """(state0, ts, tau times, tau values) of every run, leading run axis, NumPy."""
+    assert problem.tau is not None
+    return jax.tree_util.tree_map(np.asarray, (problem.state0, problem.ts, problem.tau.times, problem.tau.values))
+
+
+def _run_linearisation(problem, thetas, size: int | None = None, rtol: float | None = None):
+    """(r (S, R, signals, samples), J (..., P)) of every start and run through `linearise_group`."""
+    S, R = thetas.shape[0], problem.n_runs
+    meas, sqrtw = np.asarray(problem.meas), np.asarray(problem.sqrtw)
+    if meas.ndim == 3:  # one data set for every start
+        meas, sqrtw = np.broadcast_to(meas, (S,) + meas.shape), np.broadcast_to(sqrtw, (S,) + sqrtw.shape)
+    run = jax.tree_util.tree_map(lambda a: np.tile(a, (S,) + (1,) * (a.ndim - 1)), _per_run(problem))
+    th = np.repeat(np.asarray(thetas, float), R, axis=0)
+    n = S * R
+    size = size or group_size(n)
+    model = _run_model(problem, rtol)
+    args = (th, *run, meas.reshape((n,) + meas.shape[2:]), sqrtw.reshape((n,) + sqrtw.shape[2:]))
+    key = (id(problem.param), problem.signals, size, tuple(np.shape(a) for a in jax.tree_util.tree_leaves(args)[1:]))
+    r, J = _groups(lambda *a: linearise_group(model, *a), args, n, size, key)
+    return r.reshape((S, R) + r.shape[1:]), J.reshape((S, R) + J.shape[1:])
+
+
+def linearise_starts(problem, thetas, size: int | None = None):
+    """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start (`problem` with one data set,
+    or one per start: `per_start`, `stack_data`). A wheel fit's runs go through the per-element engine
+    (`linearise_group`, groups of `size` elements, default one group per core); a car's through
+    `linearise_vmapped`."""
+    thetas = np.asarray(thetas, dtype=float)
+    if problem.vehicle is not None:
+        return linearise_vmapped(per_start(problem, thetas.shape[0]), thetas)
+    S, P = thetas.shape
+    rs, Js = [], []
+    if problem.n_runs:
+        r, J = _run_linearisation(problem, thetas, size)
+        rs.append(r.reshape(S, -1))
+        Js.append(J.reshape(S, -1, P))
+    if problem.curve_v.size:
+        r, J = _linearise_curves(per_start(problem, S), thetas)
+        rs.append(np.asarray(r))
+        Js.append(np.asarray(J))
+    return np.concatenate(rs, axis=1), np.concatenate(Js, axis=1)
+
+
+def linearise_active(problem, thetas, active=None):
+    """`linearise_starts` of the `active` starts only (bool (S,), None: all); the others' residuals and
+    Jacobians are zeros (a terminated start's are not used), so a converged start costs nothing. The
+    group size stays that of all starts: the same compiled program serves every iteration."""
+    thetas = np.asarray(thetas, dtype=float)
+    if active is None or problem.vehicle is not None or np.all(active):
+        return linearise_starts(problem, thetas)
+    S = thetas.shape[0]
+    size = group_size(S * problem.n_runs)
+    keep = np.flatnonzero(active)
+    sub = problem if n_data_sets(problem) is None else eqx.tree_at(
+        _DATA, problem, tuple(np.asarray(d)[keep] for d in _DATA(problem)))
+    r, J = linearise_starts(sub, thetas[keep], size=size)
+    R = np.zeros((S,) + r.shape[1:])
+    JJ = np.zeros((S,) + J.shape[1:])
+    R[keep], JJ[keep] = r, J
+    return R, JJ
+
+
+def sample_losses(problem, thetas, size: int | None = None, rtol: float | None = None):
+    """Loss (N,) at many parameter vectors (N, P) on one data set: the global phase. A wheel fit's
+    points go through `linearise_group`, the program the local fits use (its Jacobian costs about one
+    more solve per element, less than compiling a forward-only program: docs/performance.md), in
+    groups of the local fits' size; a car's through one vmapped forward solve."""
+    thetas = np.asarray(thetas, dtype=float)
+    if problem.vehicle is not None or not problem.n_runs:
+        return np.asarray(_vmapped_losses(problem, thetas))
+    r, _ = _run_linearisation(problem, thetas, size, rtol)
+    loss = 0.5 * np.sum(r.reshape(r.shape[0], -1) ** 2, axis=1)
+    if problem.curve_v.size:
+        loss = loss + np.asarray(_vmapped_curve_losses(problem, thetas))
+    return loss
+
+
 @eqx.filter_jit
-@eqx.debug.assert_max_traces(max_traces=None)
-def sample_losses(problem, thetas):
-    """Loss (N,) at many parameter vectors (N, P) on one data set: the global phase's batch, every
-    run of every point in one vmapped forward solve (no derivatives)."""
+def _vmapped_losses(problem, thetas):
     return jax.vmap(lambda th: problem.loss(th, "forward"))(thetas)
+
+
+@eqx.filter_jit
+def _vmapped_curve_losses(problem, thetas):
+    def one(th):
+        r = problem.curve_sqrtw * (problem.predict_curves(th) - problem.curve_meas)
+        return 0.5 * jnp.sum(r * r)
+
+    return jax.vmap(one)(thetas)
 
 
 @eqx.filter_jit
@@ -408,8 +597,7 @@ def value_and_grad_reverse_starts(problem, thetas):
 def batch_linearise(problem: Problem, thetas):
     """Residuals (S, N) and their forward-mode Jacobian (S, N, P) at thetas (S, P), in one pass
     (`problem` with one data set, or `stack_data` of S)."""
-    thetas = np.asarray(thetas, dtype=float)  # NumPy: see optimisers._HostLoss
-    return linearise_starts(per_start(problem, thetas.shape[0]), thetas)
+    return linearise_starts(problem, np.asarray(thetas, dtype=float))
 
 
 GRADIENTS = ("forward", "reverse")

@@ -19,7 +19,7 @@ import pytest
 from jaxwheel import identify as idf
 from jaxwheel.identify import synthetic as syn
 from jaxwheel.identify.fit import fit_global
-from jaxwheel.identify.problem import linearise_starts, sample_losses
+from jaxwheel.identify.problem import linearise_group
 
 NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 TRUTH = {k: syn.TRUTH[k] for k in NAMES}
@@ -60,13 +60,12 @@ def guesses():
 
 @pytest.fixture(scope="module")
 def traced_fit(problem, guesses):
-    """The fit, with the number of traces of its two compiled programs during it."""
+    """The fit, with the number of traces of its compiled program during it."""
     th = np.stack([PARAM.unconstrained(g, margin=idf.params.START_MARGIN) for g in guesses])
-    n0 = eqx.debug.get_num_traces(linearise_starts), eqx.debug.get_num_traces(sample_losses)
+    n0 = eqx.debug.get_num_traces(linearise_group)
     res = fit_global(problem, th, origins=[f"guess {i}" for i in range(len(guesses))], samples=SAMPLES,
                      best=BEST, seed=0, steps=40)
-    n1 = eqx.debug.get_num_traces(linearise_starts), eqx.debug.get_num_traces(sample_losses)
-    return res, (n1[0] - n0[0], n1[1] - n0[1])
+    return res, eqx.debug.get_num_traces(linearise_group) - n0
 
 
 def _default_fit_of(res, g):
@@ -106,19 +105,18 @@ def test_global_phase_finds_the_basin_from_a_guess_50_percent_off(traced_fit, gu
 
 
 def test_one_compiled_program_per_fit(traced_fit, problem):
-    """Every run, start and iteration of the fit goes through one trace of the residual-and-Jacobian
-    program and one of the batched loss; a second fit of the same shape (other data: noise) traces
-    neither again."""
+    """Every run, start, sample point and iteration of the fit goes through one trace of the
+    per-element residual-and-Jacobian program (global phase and local fits alike); a second fit of
+    the same shape (other data: noise) does not trace it again."""
     res, traces = traced_fit
-    assert traces == (1, 1), traces
+    assert traces == 1, traces
     assert res.evaluations >= 10 and res.compile_time > 0
     noisy = idf.Problem.build(BASE, syn.generate(noise=0.01, duration=1.0, n_samples=51, seed=3), PARAM)
-    n0 = eqx.debug.get_num_traces(linearise_starts), eqx.debug.get_num_traces(sample_losses)
-    # the same shapes: 13 guesses + 3 sample points; 2 iterations are enough to exercise the programs
+    n0 = eqx.debug.get_num_traces(linearise_group)
+    # the same shapes: 13 guesses + 3 sample points; 2 iterations are enough to exercise the program
     th = res.theta_history[: len(res.losses) - BEST, 0]
     again = fit_global(noisy, th, samples=SAMPLES, best=BEST, seed=1, steps=2, with_uncertainty=False)
-    n1 = eqx.debug.get_num_traces(linearise_starts), eqx.debug.get_num_traces(sample_losses)
-    assert (n1[0] - n0[0], n1[1] - n0[1]) == (0, 0)
+    assert eqx.debug.get_num_traces(linearise_group) == n0
     assert again.compile_time < 0.5 * res.compile_time
 
 
