@@ -30,6 +30,9 @@ def add_parser(sub):
     ft.add_argument("config", help="fit TOML, e.g. configs/fit_example.toml")
     ft.add_argument("--output-dir", help="write results here instead of [output] directory")
     ft.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ft.add_argument("--wait", action="store_true",
+                    help="draw the figures before the command ends (default: a background process draws them "
+                         "after the result is printed and written; they appear a few seconds later)")
     ft.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_options(ft)
     ft.set_defaults(func=run)
@@ -49,16 +52,18 @@ def run(args):
     stages = Stages(args.quiet)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-               stages=stages)
+               stages=stages, wait=args.wait)
 
 
-def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None) -> int:
+def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None,
+        wait: bool = False) -> int:
     """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
-    their times on stderr. The outputs are checked (`check_outputs`) before anything compiles."""
+    their times on stderr. The outputs are checked (`check_outputs`) before anything compiles. The
+    figures are drawn by a background process after the JSON result is written, unless `wait`."""
     import numpy as np
 
     from ..config.fit import load_fit_config
-    from ..identify.report import run_fit, summary, table, write_outputs
+    from ..identify.report import draw_in_background, figure_paths, run_fit, summary, table, write_outputs
 
     cfg = load_fit_config(config_path)
     out_dir = normal(output_dir or cfg.output_directory)
@@ -95,20 +100,25 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     plots = cfg.plots and not no_plot
     t = time.perf_counter()
     n_figures = len(cfg.runs) + len(cfg.curves) + 1
-    if plots:
+    if plots and wait:
         say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
     bar = None
-    if plots and progress:
+    if plots and wait and progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
     try:
-        files = write_outputs(cfg, problem, result, out_dir, plots=plots, on_file=bar.update if bar else None)
+        files = write_outputs(cfg, problem, result, out_dir, plots=plots and wait,
+                              on_file=bar.update if bar else None)
     finally:
         if bar is not None:
             bar.close()
     for f in files:
         say(f"  wrote {f}")
-    if plots:
+    if plots and wait:
         say(f"  outputs written in {time.perf_counter() - t:.1f} s")
+    elif plots:
+        job = draw_in_background(cfg, problem, result, out_dir)
+        say(f"  drawing {n_figures} figure(s) in the background (process {job.pid}; --wait draws them before the "
+            f"command ends): {', '.join(str(p) for p in figure_paths(cfg, out_dir))}")
     return 0

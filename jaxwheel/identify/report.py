@@ -200,6 +200,37 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     return files
 
 
+def figure_paths(cfg: FitConfig, out_dir: Path) -> list[Path]:
+    """The figures `write_outputs` (or `draw_in_background`) writes, in order."""
+    prefix = out_dir / cfg.output_name
+    return ([Path(f"{prefix}_{r.name}.png") for r in cfg.runs] + [Path(f"{prefix}_{c.name}.png") for c in cfg.curves]
+            + [Path(f"{prefix}_loss.png")])
+
+
+def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path):
+    """Start a process that draws the figures (`write_outputs`' figures; each file written whole or not
+    at all) and return it (a `subprocess.Popen`) without waiting: matplotlib takes seconds for them
+    (7 s for configs/fit_example.toml's five), the fit's result is complete without them. The
+    process reads what it draws from a pickle in `out_dir`, which it deletes first, and runs on after
+    this process ends."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+    import tempfile
+
+    import jax
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    host = jax.tree_util.tree_map(lambda a: np.asarray(a) if isinstance(a, jax.Array) else a, problem)
+    fd, job = tempfile.mkstemp(prefix=f".{cfg.output_name}.figures.", suffix=".pkl", dir=out_dir)
+    with os.fdopen(fd, "wb") as f:
+        pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0]), f)
+    code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r})"
+    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, start_new_session=True)
+
+
 def model_values(problem: Problem, result: FitResult):
     """(time-series model (runs, signals, samples), slip-curve model (K,)) at the best fit, from the
     residuals the optimiser returned (model = data + r / sqrt(w) where a sample is measured, NaN

@@ -115,3 +115,19 @@ def plot_curve_fit(curve: SlipCurve, fitted: dict, true: dict | None, path: Path
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
+
+
+def draw_job(job: str | Path) -> list[Path]:
+    """Draw the figures of a pickled fit (`jaxwheel.identify.report.draw_in_background`'s job file,
+    deleted first): what that background process runs."""
+    import pickle
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the slip curves are evaluated in float64, as in the fit
+    job = Path(job)
+    with open(job, "rb") as f:
+        cfg, problem, result, out_dir, model = pickle.load(f)
+    job.unlink()
+    return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model)
+

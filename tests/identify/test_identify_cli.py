@@ -7,6 +7,7 @@ Config errors must come before any compilation: those commands fail within the i
 
 import json
 import subprocess
+import time
 import sys
 from pathlib import Path
 
@@ -80,12 +81,19 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working
     out = p.stdout
     # progress lines before the slow parts, the summary with compile and run times
     assert "global phase: the loss at 64 points" in out and "local fits: lm from 5 start(s)" in out
-    assert "writing the JSON result and 2 figure(s)" in out
+    assert "drawing 2 figure(s) in the background" in out
     assert "starts reached it" in out and "time: " in out and "compile" in out and "run" in out
     # outputs in the working directory (directory = "results" is relative to it, as for every
     # command), none beside the config (whose data file is read relative to it)
     res_dir = elsewhere / "results"
-    assert (res_dir / "rig_fit.json").exists() and (res_dir / "rig_fit_rig.png").exists()
+    assert (res_dir / "rig_fit.json").exists()
+    # the figures come from a background process, after the command ended
+    for _ in range(600):
+        if (res_dir / "rig_fit_loss.png").exists():
+            break
+        time.sleep(0.1)
+    assert (res_dir / "rig_fit_rig.png").exists() and (res_dir / "rig_fit_loss.png").exists()
+    assert not list(res_dir.glob(".*.pkl"))  # the background job's file is gone
     assert not (tmp_path / "cfg" / "results").exists()
     assert "  wrote results/rig_fit.json\n" in out
     r = json.loads((res_dir / "rig_fit.json").read_text())
@@ -106,10 +114,13 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working
     assert r["wall_time_s"] == pytest.approx(r["compile_time_s"] + r["run_time_s"])
     assert r["global_phase"]["samples"] == 64 and len(r["global_phase"]["best_losses"]) == 3
     assert f"{r['starts_agreeing']} of 5 starts reached it" in out
-    # --output-dir overrides, relative to the working directory as command-line paths are
-    p = _run(cfg, elsewhere, "--output-dir", "mine", "--no-plot")
+    # --output-dir overrides, relative to the working directory as command-line paths are; --wait
+    # draws the figures before the command ends
+    p = _run(cfg, elsewhere, "--output-dir", "mine", "--wait")
     assert p.returncode == 0, p.stderr
-    assert (elsewhere / "mine" / "rig_fit.json").exists()
+    assert "writing the JSON result and 2 figure(s)" in p.stdout and "outputs written in" in p.stdout
+    mine = elsewhere / "mine"
+    assert {f.name for f in mine.iterdir()} == {"rig_fit.json", "rig_fit_rig.png", "rig_fit_loss.png"}
 
 
 def test_fit_stage_lines_come_in_order_and_an_early_end_completes_the_bar(tmp_path):
