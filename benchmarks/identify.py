@@ -37,6 +37,11 @@ import time
 
 import jax
 
+from jaxwheel.runtime import apply_legacy_fixes, use_fast_cpu_runtime
+
+# the runtime `jaxwheel fit` takes for wheel fits (jaxwheel.cli.common.choose_runtime)
+if use_fast_cpu_runtime() == "legacy":
+    apply_legacy_fixes()
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402

@@ -6,7 +6,9 @@
                adam and lbfgs differentiate), known_noise, rel_se_max,
                global_samples (points of the space-filling sample of the feasible set, 0: none),
                global_best (local fits start from this many of its best points),
-               starts = [{name = value, ...}, ...]   explicit starts (every fitted parameter)
+               starts = [{name = value, ...}, ...]   explicit starts (every fitted parameter),
+               continuation = [0.25] (LM first on these fractions of every run's time span, [] none),
+               continuation_steps (iterations on each)
     [fit.start]   {name = value}: the guess, a start of its own (default: the fixed sections'
                   values, when they are feasible); must satisfy every constraint
     [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
@@ -53,7 +55,7 @@ from .simulation import SCHEMA, check_value
 
 FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
-            "bounds": {}, "global_samples": 256, "global_best": 3}
+            "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
@@ -95,6 +97,9 @@ class FitConfig:
     """Slip-curve tables (`kind = "slip_curve"` runs)."""
     guess_from: str = "[fit.start]"
     """'[fit.start]', 'the fixed sections' or '' (no guess)."""
+    continuation: tuple = (0.25,)
+    """Fractions of every run's time span LM fits first (`jaxwheel.identify.fit.fit`)."""
+    continuation_steps: int = 15
 
 
 def _number(where, name, v) -> float:
@@ -148,7 +153,12 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [fit] optimizer = {fit['optimizer']!r}: choose one of {', '.join(OPTIMIZERS)}")
     if fit["gradient"] not in GRADIENTS:
         raise ValueError(f"{where}: [fit] gradient = {fit['gradient']!r}: choose one of {', '.join(GRADIENTS)}")
-    for k, least in (("steps", 1), ("seed", 0), ("global_samples", 0), ("global_best", 0)):
+    cont = fit["continuation"]
+    if not (isinstance(cont, list) and all(isinstance(f, (int, float)) and not isinstance(f, bool) and 0 < f < 1
+                                            for f in cont) and cont == sorted(cont)):
+        raise ValueError(f"{where}: [fit] continuation = {cont!r}: a list of increasing fractions of the runs' "
+                         "time span, each in (0, 1) (e.g. [0.25]; [] fits the whole runs at once)")
+    for k, least in (("steps", 1), ("seed", 0), ("global_samples", 0), ("global_best", 0), ("continuation_steps", 1)):
         toml.integer(where, f"[fit] {k}", fit[k], least)
     if fit["global_samples"] and fit["global_best"] > fit["global_samples"]:
         raise ValueError(f"{where}: [fit] global_best = {fit['global_best']} is more than global_samples = "
@@ -265,7 +275,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      output_directory=out_dir,  # relative to the working directory, as every command's outputs
                      output_name=str(out["name"]), plots=bool(out["plots"]), source=text,
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
-                     global_best=fit["global_best"], curves=curves, guess_from=guess_from)
+                     global_best=fit["global_best"], curves=curves, guess_from=guess_from,
+                     continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"])
 
 
 def vehicle_configs(where, runs_raw, base_dir):

@@ -11,8 +11,7 @@ import numpy as np
 from . import optimisers as opt
 from .optimisers import OPTIMIZERS
 from .problem import (GRADIENTS, Problem, batch_value_and_grad, group_size, linearise_active, linearise_starts,
-                      n_data_sets,
-                      per_start, sample_losses, stack_data)
+                      n_data_sets, per_start, sample_losses, stack_data, windowed)
 from .uncertainty import Uncertainty, uncertainty
 
 @dataclasses.dataclass
@@ -104,13 +103,54 @@ class CompileClock:
             self._active.remove(self)
 
 
-def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress, abandon=True):
+CONTINUATION = (0.25,)
+"""The default windows of `fit`'s continuation: LM first on the first quarter of every run, then on
+all of it. Measured from the 12 feasible corners of the box 35 % around the truth (noise-free data of
+the four synthetic manoeuvres, LM from each corner alone, no global phase): 3 of 12 starts reach the
+truth without continuation, 11 with windows (0.25,), 10 with (0.2,) or (0.3,), 4 with (0.4,), 9 with
+(0.2, 0.5), 8 with (0.3, 0.6) (docs/identification.md)."""
+CONTINUATION_STEPS = 15
+"""LM iterations on each window before the next (at most; a window ends early when every start has
+converged on it)."""
+
+
+def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon, continuation,
+               continuation_steps):
+    """LM on each window of `continuation` in turn (`windowed`), each from where the last ended, then on
+    the whole runs: a start far from the data first matches the runs' beginnings (the sliding phase of
+    a burnout, the first part of a ramp), whose loss has fewer local minima, and then the rest."""
+    lin = lambda pb: (lambda th, active=None: linearise_active(pb, th, active))
+    trials, evaluations, iterations = [], 0, 0
+    th = np.asarray(theta0s)
+    for f in continuation:
+        part = opt.least_squares(lin(windowed(problem, f)), th, method=optimizer, steps=continuation_steps,
+                                 rtol=rtol, atol=atol, abandon=abandon, partial=True)
+        th = part.thetas[:, -1]
+        trials.append(part.trials)
+        evaluations += part.evaluations
+        iterations = iterations + part.iterations
+    path = opt.least_squares(lin(problem), th, method=optimizer, steps=steps, rtol=rtol, atol=atol,
+                             progress=progress, abandon=abandon, partial=True)
+    path.trials = np.concatenate(trials + [path.trials], axis=1)
+    path.evaluations += evaluations
+    path.iterations = path.iterations + iterations
+    return path
+
+
+def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress, abandon=True,
+              continuation=(), continuation_steps=CONTINUATION_STEPS):
     if optimizer not in OPTIMIZERS:
         raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
     if gradient not in GRADIENTS:
         raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps = {steps!r}: must be an integer >= 1")
+    bad = [f for f in continuation if not (isinstance(f, (int, float)) and 0 < f < 1)]
+    if bad or list(continuation) != sorted(continuation):
+        raise ValueError(f"continuation = {list(continuation)!r}: increasing fractions of the runs' time span, "
+                         "each in (0, 1)")
+    if not (isinstance(continuation_steps, int) and continuation_steps >= 1):
+        raise ValueError(f"continuation_steps = {continuation_steps!r}: must be an integer >= 1")
     if theta0s.shape[1] != problem.param.size:
         raise ValueError(f"theta0s has {theta0s.shape[1]} columns, the problem fits {problem.param.size} "
                          f"parameters {list(problem.param.names)}")
@@ -118,9 +158,8 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
     t0 = time.perf_counter()
     clock = CompileClock().__enter__()
     if optimizer in ("lm", "gauss-newton"):
-        path = opt.least_squares(lambda th, active=None: linearise_active(problem, th, active), theta0s,
-                                 method=optimizer, steps=steps, rtol=rtol, atol=atol, progress=progress,
-                                 abandon=abandon, partial=True)
+        path = _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon,
+                          continuation if problem.vehicle is None else (), continuation_steps)
     else:
         vg = lambda th: batch_value_and_grad(problem, th, gradient)
         if optimizer == "adam":
@@ -173,7 +212,8 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
 
 def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
         gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5, known_noise: bool = False,
-        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None) -> FitResult:
+        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None, continuation=CONTINUATION,
+        continuation_steps: int = CONTINUATION_STEPS) -> FitResult:
     """Fit from many starts at once (vmapped, in lockstep), keep the best by final loss.
 
     **Arguments:**
@@ -189,6 +229,9 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
     - `learning_rate`: for adam; `gradient`: for adam and lbfgs, one of `GRADIENTS`.
     - `known_noise`: the weights are 1/sigma^2 of known noise (covariance not rescaled).
     - `progress`: None, or a callable(iteration, best loss) called after every iteration.
+    - `continuation`: LM and Gauss-Newton first fit the first fractions of every run's time span
+      (`CONTINUATION`: the first quarter), up to `continuation_steps` iterations each, then the whole;
+      () fits the whole runs at once. Wheel runs only (a car's runs are fitted whole).
 
     **Returns:**
 
@@ -197,7 +240,8 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
     theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
     if n_data_sets(problem) is not None:
         raise ValueError("fit: the problem holds several data sets (stack_data); use fit_datasets")
-    path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress)
+    path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress,
+                           continuation=tuple(continuation), continuation_steps=continuation_steps)
     return _result(problem, path, np.arange(theta0s.shape[0]), wall, theta0s, optimizer, gradient, known_noise,
                    rel_se_max, with_uncertainty)
 

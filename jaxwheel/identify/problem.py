@@ -356,6 +356,26 @@ def stack_data(problems: list[Problem]) -> Problem:
     return eqx.tree_at(_DATA, first, tuple(jnp.stack(d) for d in zip(*(_DATA(p) for p in problems))))
 
 
+def windowed(problem: Problem, fraction: float) -> Problem:
+    """The problem on the first `fraction` (0, 1] of every run's time span: the later samples get zero
+    weight and their times are moved to a microsecond apart after the last one kept, so the solve ends
+    there. The same shapes: the same compiled program serves every window (`fit`'s continuation)."""
+    if not 0 < fraction <= 1:
+        raise ValueError(f"window fraction = {fraction!r}: must be in (0, 1]")
+    if fraction == 1 or problem.n_runs == 0 or problem.vehicle is not None:
+        return problem
+    ts, sqrtw = np.array(problem.ts), np.array(problem.sqrtw)
+    for i in range(ts.shape[0]):
+        real = np.flatnonzero(np.diff(ts[i]) > 2e-6)  # padded samples sit 1e-6 apart
+        t_end = ts[i, real[-1] + 1] if real.size else ts[i, 0]
+        cut = ts[i, 0] + fraction * (t_end - ts[i, 0])
+        keep = int(np.searchsorted(ts[i], cut, side="right"))
+        keep = max(keep, 2)
+        ts[i, keep:] = ts[i, keep - 1] + 1e-6 * np.arange(1, ts.shape[1] - keep + 1)
+        sqrtw[..., i, :, keep:] = 0.0
+    return eqx.tree_at(lambda q: (q.ts, q.sqrtw), problem, (jnp.asarray(ts), jnp.asarray(sqrtw)))
+
+
 def n_data_sets(problem: Problem) -> int | None:
     """The number of stacked data sets (`stack_data`, `per_start`), None for a single one."""
     return None if problem.curve_meas.ndim == 1 else int(problem.curve_meas.shape[0])

@@ -95,7 +95,8 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
         result = fit_global(problem, theta0s, origins=names, samples=samples, best=cfg.global_best, seed=cfg.seed,
                             optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
                             gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
-                            progress=bar if progress else None, on_phase=on_phase)
+                            progress=bar if progress else None, on_phase=on_phase, continuation=cfg.continuation,
+                            continuation_steps=cfg.continuation_steps)
         bar.finish()
     finally:
         bar.close()

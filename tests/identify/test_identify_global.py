@@ -88,6 +88,15 @@ def test_recovery_from_every_box_corner(traced_fit, guesses):
     assert np.sum(ends < 1e-3) >= 2, ends
 
 
+def test_the_guess_alone_converges_from_most_corners(traced_fit, guesses):
+    """Continuation (LM on the first quarter of every run, then on all of it): the guess's own LM run
+    reaches the truth from at least 10 of the 12 corners (without it: 3 of 12, measured), so the fit
+    does not depend on the global sample for them."""
+    res, _ = traced_fit
+    own = np.abs(res.fitted_all[:12] / TRUE - 1).max(axis=1)
+    assert np.sum(own < 1e-3) >= 10, own
+
+
 def test_global_phase_finds_the_basin_from_a_guess_50_percent_off(traced_fit, guesses):
     res, _ = traced_fit
     g = len(guesses) - 1
