@@ -33,6 +33,10 @@ def add_parser(sub):
     ft.add_argument("--wait", action="store_true",
                     help="draw the figures before the command ends (default: a background process draws them "
                          "after the result is printed and written; they appear a few seconds later)")
+    ft.add_argument("--posterior", action="store_true",
+                    help="after the fit, sample the parameters' posterior by NUTS ([fit.posterior]: draws, warmup, "
+                         "chains, seed; defaults 1000, 1000, one chain per core, 0): OUTDIR/NAME.posterior.nc, a "
+                         "table, a corner plot and the summary in the JSON result")
     ft.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_options(ft)
     ft.set_defaults(func=run)
@@ -52,20 +56,27 @@ def run(args):
     stages = Stages(args.quiet)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-               stages=stages, wait=args.wait)
+               stages=stages, wait=args.wait, posterior=args.posterior)
 
 
 def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None,
-        wait: bool = False) -> int:
+        wait: bool = False, posterior: bool = False) -> int:
     """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
     their times on stderr. The outputs are checked (`check_outputs`) before anything compiles. The
-    figures are drawn by a background process after the JSON result is written, unless `wait`."""
+    figures are drawn by a background process after the JSON result is written, unless `wait`. With
+    `posterior` (or a [fit.posterior] table) NUTS samples the posterior after the fit's outputs are
+    written; its summary then joins the JSON result."""
     import numpy as np
 
     from ..config.fit import load_fit_config
-    from ..identify.report import draw_in_background, figure_paths, run_fit, summary, table, write_outputs
+    from ..identify.posterior import PosteriorSettings
+    from ..identify.report import (draw_in_background, figure_paths, run_fit, run_posterior, summary, table,
+                                   write_outputs, write_posterior)
 
     cfg = load_fit_config(config_path)
+    settings = cfg.posterior if cfg.posterior is not None else PosteriorSettings(priors=cfg.prior) if posterior else None
+    if settings is not None and cfg.runs and cfg.runs[0].vehicle is not None:
+        raise ValueError(f"{config_path}: the posterior is sampled for wheel fits only, not vehicle fits")
     out_dir = normal(output_dir or cfg.output_directory)
     check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
     if stages is not None:
@@ -100,25 +111,39 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     plots = cfg.plots and not no_plot
     t = time.perf_counter()
     n_figures = len(cfg.runs) + len(cfg.curves) + 1
-    if plots and wait:
+    draw_now = plots and wait and settings is None
+    if draw_now:
         say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
     bar = None
-    if plots and wait and progress:
+    if draw_now and progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
     try:
-        files = write_outputs(cfg, problem, result, out_dir, plots=plots and wait,
-                              on_file=bar.update if bar else None)
+        files = write_outputs(cfg, problem, result, out_dir, plots=draw_now, on_file=bar.update if bar else None)
     finally:
         if bar is not None:
             bar.close()
     for f in files:
         say(f"  wrote {f}")
-    if plots and wait:
+    if draw_now:
         say(f"  outputs written in {time.perf_counter() - t:.1f} s")
-    elif plots:
-        job = draw_in_background(cfg, problem, result, out_dir)
-        say(f"  drawing {n_figures} figure(s) in the background (process {job.pid}; --wait draws them before the "
-            f"command ends): {', '.join(str(p) for p in figure_paths(cfg, out_dir))}")
+    post = None
+    if settings is not None:
+        say(f"  posterior: NUTS from the optimum, {settings.n_chains()} chain(s) x {settings.draws} draws after "
+            f"{settings.warmup} warmup (compiling on first use) ...")
+        post = run_posterior(cfg, problem, result, settings, say=say)
+        say(post.table())
+        say(f"  posterior: {post.wall_time:.1f} s (compilation {post.compile_time:.1f} s)")
+        for f in [write_posterior(cfg, post, out_dir)] + write_outputs(cfg, problem, result, out_dir, plots=False,
+                                                                       posterior=post):
+            say(f"  wrote {f}")
+        if plots and wait:
+            for f in write_outputs(cfg, problem, result, out_dir, plots=True, posterior=post)[1:]:
+                say(f"  wrote {f}")
+    if plots and not wait:
+        job = draw_in_background(cfg, problem, result, out_dir, posterior=post)
+        names = figure_paths(cfg, out_dir, post is not None)
+        say(f"  drawing {len(names)} figure(s) in the background (process {job.pid}; --wait draws them before the "
+            f"command ends): {', '.join(str(p) for p in names)}")
     return 0

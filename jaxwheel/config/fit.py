@@ -12,6 +12,9 @@
     [fit.start]   {name = value}: the guess, a start of its own (default: the fixed sections'
                   values, when they are feasible); must satisfy every constraint
     [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
+    [fit.posterior]  draws, warmup, chains, seed: sample the posterior by NUTS after the fit
+                  (`jaxwheel.identify.posterior`; also `jaxwheel fit --posterior`)
+    [fit.prior]   {name = "uniform" | {normal = [mean, sd]} | {lognormal = [median, sigma_log]}}
     [truth]    {name = value}: true values, when known (shown in the report)
     [joint], [body], [world], [solver]   as in simulation configs (`jaxwheel.config`)
     [output]   directory (relative to the working directory, as for every command), name, plots
@@ -46,6 +49,7 @@ import numpy as np
 
 from ..identify.data import Run, read_measurements
 from ..identify.optimisers import OPTIMIZERS
+from ..identify.posterior import PosteriorSettings, parse_prior
 from ..identify.params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
 from ..identify.problem import GRADIENTS
 from ..torque import parse_torque
@@ -55,7 +59,8 @@ from .simulation import SCHEMA, check_value
 
 FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
-            "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15}
+            "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15,
+            "posterior": None, "prior": {}}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
@@ -97,6 +102,10 @@ class FitConfig:
     """Slip-curve tables (`kind = "slip_curve"` runs)."""
     guess_from: str = "[fit.start]"
     """'[fit.start]', 'the fixed sections' or '' (no guess)."""
+    posterior: PosteriorSettings | None = None
+    """`[fit.posterior]` (None: no posterior unless the command line asks for one)."""
+    prior: dict = dataclasses.field(default_factory=dict)
+    """{name: Prior} of `[fit.prior]`."""
     continuation: tuple = (0.25,)
     """Fractions of every run's time span LM fits first (`jaxwheel.identify.fit.fit`)."""
     continuation_steps: int = 15
@@ -174,6 +183,19 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     ratio = fit["mu_S_ratio"]
     if not (isinstance(ratio, list) and len(ratio) == 2):
         raise ValueError(f"{where}: [fit] mu_S_ratio = {ratio!r}: must be [lo, hi]")
+    prior = {k: parse_prior(where, k, v) for k, v in toml.table(where, "fit.prior", fit["prior"], params).items()}
+    posterior = None
+    if fit["posterior"] is not None:
+        post = toml.table(where, "fit.posterior", fit["posterior"], ("draws", "warmup", "chains", "seed"))
+        try:
+            posterior = PosteriorSettings(**post, priors=prior)
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"{where}: {e}") from None
+    elif prior:
+        try:
+            PosteriorSettings(priors=prior)
+        except ValueError as e:
+            raise ValueError(f"{where}: {e}") from None
     start = {k: _number(where, f"[fit.start] {k}", v) for k, v in toml.table(where, "fit.start", fit["start"], params).items()}
     starts = []
     for i, st in enumerate(fit["starts"], 1):
@@ -276,7 +298,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      output_name=str(out["name"]), plots=bool(out["plots"]), source=text,
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
-                     continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"])
+                     continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
+                     posterior=posterior, prior=prior)
 
 
 def vehicle_configs(where, runs_raw, base_dir):

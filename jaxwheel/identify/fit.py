@@ -122,7 +122,7 @@ def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon
     lin = lambda pb: (lambda th, active=None: linearise_active(pb, th, active))
     trials, evaluations, iterations = [], 0, 0
     th = np.asarray(theta0s)
-    for f in continuation:
+    for f in continuation if problem.n_runs else ():  # slip-curve tables alone have no time span
         part = opt.least_squares(lin(windowed(problem, f)), th, method=optimizer, steps=continuation_steps,
                                  rtol=rtol, atol=atol, abandon=abandon, partial=True)
         th = part.thetas[:, -1]

@@ -258,6 +258,19 @@ class Parametrisation:
             p[n] = jnp.exp(jnp.log(L) + (jnp.log(U) - jnp.log(L)) * u)
         return p
 
+    def from_unit(self, u) -> tuple[dict, object]:
+        """({name: value}, sum_k log(log U_k - log L_k)) at unit coordinates u (size,) in (0, 1)
+        (traceable): the values, and the log Jacobian of u -> log p (triangular: L_k and U_k depend
+        only on the parameters before k), for densities on the feasible set."""
+        p: dict = {}
+        log_span = 0.0
+        for i, n in enumerate(self.names):
+            L, U = self._limits(n, p, jnp)
+            span = jnp.log(U) - jnp.log(L)
+            p[n] = jnp.exp(jnp.log(L) + span * u[i])
+            log_span = log_span + jnp.log(span)
+        return p, log_span
+
     def physical_vector(self, theta):
         p = self.physical(theta)
         return jnp.stack([p[n] for n in self.names])

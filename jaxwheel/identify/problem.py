@@ -466,6 +466,25 @@ def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, s
     return jax.lax.map(one, (thetas, state0, ts, times, values, meas, sqrtw))
 
 
+def linearise_posterior(problem, theta):
+    """Residuals (N,) and forward-mode Jacobian (N, P) at one theta, traceable (inside the NUTS
+    kernel): the runs one after another (`linearise_group`'s `lax.map`), then the slip-curve entries."""
+    rs, Js = [], []
+    if problem.n_runs:
+        R = problem.n_runs
+        run = (problem.state0, problem.ts, problem.tau.times, problem.tau.values)
+        r, J = linearise_group(_run_model(problem), jnp.broadcast_to(theta, (R, theta.shape[0])), *run,
+                               problem.meas, problem.sqrtw)
+        rs.append(r.reshape(-1))
+        Js.append(J.reshape(-1, theta.shape[0]))
+    if problem.curve_v.size:
+        both = lambda t: (lambda r: (r, r))(problem.curve_sqrtw * (problem.predict_curves(t) - problem.curve_meas))
+        J, r = jax.jacfwd(both, has_aux=True)(theta)
+        rs.append(r)
+        Js.append(J)
+    return jnp.concatenate(rs), jnp.concatenate(Js)
+
+
 @eqx.filter_jit
 def _linearise_curves(problem, thetas):
     def fn(pb, th):

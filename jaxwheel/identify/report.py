@@ -15,6 +15,7 @@ from .problem import Problem
 
 if TYPE_CHECKING:
     from ..config.fit import FitConfig
+    from .posterior import Posterior
 
 
 class _Progress:
@@ -121,7 +122,41 @@ def table(result: FitResult, truth: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
+def parameter_units(names) -> dict:
+    """{name: unit} of fitted wheel parameters (the registry's `joint.` or `body.` path), '' if unknown."""
+    from .. import parameters
+    from .params import BODY_PARAMETERS
+
+    out = {}
+    for n in names:
+        try:
+            out[n] = parameters.unit(("body." if n in BODY_PARAMETERS else "joint.") + n)
+        except (KeyError, ValueError):
+            out[n] = ""
+    return out
+
+
+def run_posterior(cfg: FitConfig, problem: Problem, result: FitResult, settings, *, say=None) -> Posterior:
+    """NUTS from the fit's optimum (`jaxwheel.identify.posterior.sample_posterior`)."""
+    from .posterior import sample_posterior
+
+    done = (lambda c: say(f"  chain {c + 1} of {settings.n_chains()} done")) if say is not None else None
+    return sample_posterior(problem, result.theta, result.residuals, settings, known_noise=cfg.known_noise,
+                            jacobian=result.jacobian, progress=done)
+
+
+def write_posterior(cfg: FitConfig, posterior: Posterior, out_dir: Path) -> Path:
+    """OUTDIR/NAME.posterior.nc (`arviz.from_netcdf` reads it), written whole or not at all."""
+    from ..storage.atomic import atomic_path
+
+    path = out_dir / f"{cfg.output_name}.posterior.nc"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        posterior.inference_data(parameter_units(posterior.names)).to_netcdf(str(tmp))
+    return path
+
+
+def result_dict(cfg: FitConfig, problem: Problem, result: FitResult, posterior: Posterior | None = None) -> dict:
     u = result.uncertainty
     names = result.names
     gp = result.global_phase
@@ -171,6 +206,7 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult) -> dict:
         },
         "correlation": None if u is None else u.corr.tolist(),
         "relative_singular_values": None if u is None else u.singular_values.tolist(),
+        "posterior": None if posterior is None else posterior.summary(),
     }
 
 
@@ -180,16 +216,16 @@ def _agreeing(result: FitResult) -> set:
 
 
 def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, *, plots: bool = True,
-                  on_file=None) -> list:
-    """The JSON result and (with `plots`) the figures; each file is written whole or not at all
-    (`jaxwheel.storage.atomic`). `on_file()` is called after each file."""
+                  on_file=None, posterior: Posterior | None = None) -> list:
+    """The JSON result (with the posterior's summary when given) and (with `plots`) the figures; each
+    file is written whole or not at all (`jaxwheel.storage.atomic`). `on_file()` is called after each file."""
     from ..storage.atomic import atomic_path
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     path = out_dir / f"{cfg.output_name}.json"
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(result_dict(cfg, problem, result), indent=2))
+        tmp.write_text(json.dumps(result_dict(cfg, problem, result, posterior), indent=2))
     files.append(path)
     if on_file is not None:
         on_file()
@@ -197,18 +233,19 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
         from ..viz.fit import plot_fit_result
 
         files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
-                                 on_file=on_file)
+                                 on_file=on_file, posterior=posterior)
     return files
 
 
-def figure_paths(cfg: FitConfig, out_dir: Path) -> list[Path]:
+def figure_paths(cfg: FitConfig, out_dir: Path, posterior: bool = False) -> list[Path]:
     """The figures `write_outputs` (or `draw_in_background`) writes, in order."""
     prefix = out_dir / cfg.output_name
     return ([Path(f"{prefix}_{r.name}.png") for r in cfg.runs] + [Path(f"{prefix}_{c.name}.png") for c in cfg.curves]
-            + [Path(f"{prefix}_loss.png")])
+            + [Path(f"{prefix}_loss.png")] + ([Path(f"{prefix}_posterior.png")] if posterior else []))
 
 
-def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path):
+def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path,
+                       posterior: Posterior | None = None):
     """Start a process that draws the figures (`write_outputs`' figures; each file written whole or not
     at all) and return it (a `subprocess.Popen`) without waiting: matplotlib takes seconds for them
     (7 s for configs/fit_example.toml's five), the fit's result is complete without them. The
@@ -226,7 +263,7 @@ def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_
     host = jax.tree_util.tree_map(lambda a: np.asarray(a) if isinstance(a, jax.Array) else a, problem)
     fd, job = tempfile.mkstemp(prefix=f".{cfg.output_name}.figures.", suffix=".pkl", dir=out_dir)
     with os.fdopen(fd, "wb") as f:
-        pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0]), f)
+        pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0], posterior), f)
     code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r})"
     return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, start_new_session=True)

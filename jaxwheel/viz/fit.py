@@ -20,11 +20,12 @@ if TYPE_CHECKING:
     from ..config.fit import FitConfig
     from ..identify.curves import SlipCurve
     from ..identify.fit import FitResult
+    from ..identify.posterior import Posterior
     from ..identify.problem import Problem
 
 
 def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path, model: np.ndarray,
-                    on_file=None) -> list[Path]:
+                    on_file=None, posterior: Posterior | None = None) -> list[Path]:
     """Every figure of a fit, written to `{prefix}_{run name}.png`, `{prefix}_{table name}.png` and
     `{prefix}_loss.png`: per run, measured vs fitted signals (at most 4) with the slip curves
     (`plot_fit`); per slip-curve table, `plot_curve_fit`; the loss history (`plot_loss`). `model`:
@@ -72,7 +73,58 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
     for c in cfg.curves:
         files.append(written(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"))))
     files.append(written(plot_loss(result, Path(f"{prefix}_loss.png"))))
+    if posterior is not None:
+        files.append(written(plot_corner(posterior, Path(f"{prefix}_posterior.png"), fitted=result.fitted,
+                                         truth=cfg.truth or None)))
     return files
+
+
+def plot_corner(posterior: Posterior, path: Path, *, fitted: dict | None = None, truth: dict | None = None) -> Path:
+    """The corner plot of the posterior draws: histograms of each parameter on the diagonal (its 5 %
+    and 95 % quantiles dashed), the draws of every pair below it (divergent ones in red), the fitted
+    optimum (and the truth, when known) marked; written whole or not at all."""
+    plt = pyplot()
+    names = posterior.names
+    P = len(names)
+    x = posterior.draws.reshape(-1, P)
+    div = posterior.diverging.reshape(-1)
+    fig, ax = plt.subplots(P, P, figsize=(2.2 * P + 0.6, 2.2 * P + 0.4), squeeze=False)
+    for i in range(P):
+        for j in range(P):
+            a = ax[i, j]
+            if j > i:
+                a.axis("off")
+                continue
+            if i == j:
+                a.hist(x[:, i], bins=40, color="C0", alpha=0.8)
+                for q in np.quantile(x[:, i], [0.05, 0.95]):
+                    a.axvline(q, color="k", ls="--", lw=0.8)
+                a.set_yticks([])
+            else:
+                a.plot(x[:, j], x[:, i], ".", ms=1.0, color="C0", alpha=0.3)
+                if div.any():
+                    a.plot(x[div, j], x[div, i], ".", ms=3, color="C3")
+            for vals, style in ((fitted, dict(color="C1", lw=1.0)), (truth, dict(color="k", lw=0.8, ls=":"))):
+                if vals is not None and names[j] in vals:
+                    a.axvline(vals[names[j]], **style)
+                    if i != j and names[i] in vals:
+                        a.axhline(vals[names[i]], **style)
+            if i == P - 1:
+                a.set_xlabel(names[j])
+            else:
+                a.set_xticklabels([])
+            if j == 0 and i > 0:
+                a.set_ylabel(names[i])
+            elif j > 0:
+                a.set_yticklabels([])
+            a.tick_params(labelsize=7)
+    s = posterior.summary()
+    fig.suptitle(f"posterior: {s['sampler']}, {s['chains']} x {s['draws']} draws, {s['divergences']} divergences "
+                 "(orange: fitted optimum; dotted: truth)", fontsize=8)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def plot_loss(result: FitResult, path: Path) -> Path:
@@ -127,7 +179,7 @@ def draw_job(job: str | Path) -> list[Path]:
     jax.config.update("jax_enable_x64", True)  # the slip curves are evaluated in float64, as in the fit
     job = Path(job)
     with open(job, "rb") as f:
-        cfg, problem, result, out_dir, model = pickle.load(f)
+        cfg, problem, result, out_dir, model, posterior = pickle.load(f)
     job.unlink()
-    return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model)
+    return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
 

@@ -1,0 +1,407 @@
+"""The posterior of the fitted parameters by NUTS (blackjax), started at the fitted optimum.
+
+The model is the fit's own: the weighted residuals r = sqrt(w) (model - data) of every run, signal
+and sample (and slip-curve entry), with Gaussian noise. When the noise is known (`known_noise`: the
+weights are 1 / sigma^2 of the data's noise) the log likelihood is -0.5 sum r^2; otherwise every
+signal of every run (and every slip-curve table) gets its own noise scale, estimated at the optimum
+as the mean of its r^2 corrected for the fitted degrees of freedom (an empirical-Bayes plug-in, the
+per-signal version of the standard errors' sigma^2).
+
+The sampler moves in unbounded coordinates z: the parameters' unit coordinates u = sigmoid(z) of the
+feasible set (`Parametrisation`: log p_k = log L_k + (log U_k - log L_k) u_k, L_k and U_k narrowed
+by the partner fitted before it), so every draw is a valid wheel. The prior is uniform on the feasible
+set in physical units unless `[fit.prior]` names another (normal or lognormal, truncated to it); the
+log density includes the log Jacobian of z -> p, which is triangular (L_k, U_k depend only on the
+parameters before k).
+
+The gradient NUTS needs comes from the forward-mode Jacobian of the residuals (P tangents through the
+solve, `problem.linearise_group` and its per-element `lax.map` over the runs), not from reverse mode
+through the solve, which costs many times more for a few parameters (docs/identification.md).
+Every chain is one call of one compiled program (window adaptation of the step size and a diagonal
+mass matrix, then the draws); the chains run on one thread per core.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+PRIORS = ("uniform", "normal", "lognormal")
+"""The priors `[fit.prior]` names: uniform on the feasible set (the default), normal (mean, sd) and
+lognormal (median, sigma of log), both truncated to the feasible set."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Prior:
+    """The prior of one parameter (physical units)."""
+
+    kind: str = "uniform"
+    """One of `PRIORS`."""
+    a: float = 0.0
+    """normal: the mean; lognormal: the median (physical units)."""
+    b: float = 1.0
+    """normal: the standard deviation (physical units); lognormal: the standard deviation of log p."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PosteriorSettings:
+    """`[fit.posterior]` and `[fit.prior]`."""
+
+    draws: int = 1000
+    """Draws kept per chain."""
+    warmup: int = 1000
+    """Adaptation steps per chain (step size and diagonal mass matrix; discarded)."""
+    chains: int | None = None
+    """Chains; None: one per core."""
+    seed: int = 0
+    priors: dict = dataclasses.field(default_factory=dict)
+    """{name: Prior} (every other parameter: uniform)."""
+
+    def __post_init__(self):
+        for k, least in (("draws", 1), ("warmup", 1), ("seed", 0)):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, int) or v < least:
+                raise ValueError(f"[fit.posterior] {k} = {v!r}: must be an integer >= {least}")
+        if self.chains is not None and (
+            isinstance(self.chains, bool) or not isinstance(self.chains, int) or self.chains < 1
+        ):
+            raise ValueError(f"[fit.posterior] chains = {self.chains!r}: must be an integer >= 1")
+        for n, p in self.priors.items():
+            if p.kind not in PRIORS:
+                raise ValueError(f"[fit.prior] {n}: unknown prior {p.kind!r}; choose one of {', '.join(PRIORS)}")
+            if p.kind != "uniform" and not (
+                math.isfinite(p.a) and math.isfinite(p.b) and p.b > 0 and (p.kind == "normal" or p.a > 0)
+            ):
+                raise ValueError(
+                    f"[fit.prior] {n} = {p.kind}({p.a!r}, {p.b!r}): needs a finite "
+                    + ("mean and sd > 0" if p.kind == "normal" else "median > 0 and sigma > 0")
+                )
+
+    def n_chains(self) -> int:
+        from ..batching import default_workers
+
+        return self.chains if self.chains is not None else default_workers()
+
+
+def parse_prior(where: str, name: str, value) -> Prior:
+    """A `[fit.prior]` entry: "uniform", {normal = [mean, sd]} or {lognormal = [median, sigma_log]}."""
+    if value == "uniform":
+        return Prior()
+    if isinstance(value, dict) and len(value) == 1:
+        ((kind, args),) = value.items()
+        if (
+            kind in ("normal", "lognormal")
+            and isinstance(args, list)
+            and len(args) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in args)
+        ):
+            return Prior(kind, float(args[0]), float(args[1]))
+        if kind not in PRIORS:
+            raise ValueError(f"{where}: [fit.prior] {name}: unknown prior {kind!r}; choose one of {', '.join(PRIORS)}")
+    raise ValueError(
+        f'{where}: [fit.prior] {name} = {value!r}: give "uniform", {{normal = [mean, sd]}} or '
+        "{lognormal = [median, sigma_log]}"
+    )
+
+
+def noise_scales(problem, residuals, known_noise: bool) -> np.ndarray:
+    """The variance factor of every residual (N,): 1 with known noise, else per signal of each run
+    (and per slip-curve table) mean(r^2) N_g / (N_g - P N_g / N) at the optimum (0-weight entries: 1)."""
+    r = np.asarray(residuals, float)
+    if known_noise:
+        return np.ones_like(r)
+    group = np.zeros(r.size, int)
+    n_series = int(np.prod(problem.meas.shape[-3:])) if problem.n_runs else 0
+    if n_series:
+        R, S, L = problem.meas.shape[-3:]
+        group[:n_series] = (np.arange(R)[:, None, None] * S + np.arange(S)[None, :, None] + 0 * np.arange(L)).ravel()
+    group[n_series:] = group[:n_series].max(initial=-1) + 1
+    sqrtw = np.concatenate([np.asarray(problem.sqrtw).reshape(-1), np.asarray(problem.curve_sqrtw).reshape(-1)])
+    used = sqrtw > 0
+    N, P = int(used.sum()), problem.param.size
+    c = np.ones_like(r)
+    for g in np.unique(group[used]):
+        m = used & (group == g)
+        n_g = int(m.sum())
+        c[m] = max(float(np.sum(r[m] ** 2)) / max(n_g - P * n_g / N, 1.0), 1e-300)
+    return c
+
+
+def _loglik(theta, problem, inv_c):
+    from .problem import linearise_posterior
+
+    r, _ = linearise_posterior(problem, theta)
+    return -0.5 * (inv_c * r) @ r
+
+
+def _loglik_fwd(perturbed, theta, problem, inv_c):
+    from .problem import linearise_posterior
+
+    r, J = linearise_posterior(problem, theta)
+    return -0.5 * (inv_c * r) @ r, -(J.T @ (inv_c * r))
+
+
+def _loglik_bwd(grad, ct, perturbed, theta, problem, inv_c):
+    return ct * grad
+
+
+_LOGLIK = None
+
+
+def _loglik_vjp():
+    """The Gaussian log likelihood of theta, whose reverse-mode gradient is J^T C^-1 r from the
+    forward-mode Jacobian (made on first use: equinox is imported then, not with this module)."""
+    global _LOGLIK
+    if _LOGLIK is None:
+        import equinox as eqx
+
+        fn = eqx.filter_custom_vjp(_loglik)
+        fn.def_fwd(_loglik_fwd)
+        fn.def_bwd(_loglik_bwd)
+        _LOGLIK = fn
+    return _LOGLIK
+
+
+def _target_class():
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    class Target(eqx.Module):
+        """The log posterior density of the whitened coordinates x (z = z_opt + W x), up to a constant:
+        a pytree, so one compiled chain serves every data set of the same shapes."""
+
+        problem: object
+        inv_c: jax.Array
+        W: jax.Array
+        z_opt: jax.Array
+        priors: tuple = eqx.field(static=True)
+
+        def __call__(self, x):
+            z = self.z_opt + self.W @ x
+            u = jax.nn.sigmoid(z)
+            theta = jnp.arcsin(2.0 * u - 1.0)
+            p, log_span = self.problem.param.from_unit(u)
+            # d p_k / d z_k = p_k (log U_k - log L_k) u_k (1 - u_k): the uniform prior on the feasible set
+            logj = log_span + jnp.sum(jax.nn.log_sigmoid(z) + jax.nn.log_sigmoid(-z))
+            for n in self.problem.param.names:
+                logj = logj + jnp.log(p[n])
+            for n, pr in self.priors:
+                if pr.kind == "normal":
+                    logj = logj - 0.5 * ((p[n] - pr.a) / pr.b) ** 2
+                elif pr.kind == "lognormal":
+                    logj = logj - 0.5 * ((jnp.log(p[n]) - math.log(pr.a)) / pr.b) ** 2 - jnp.log(p[n])
+            return _loglik_vjp()(theta, self.problem, self.inv_c) + logj
+
+    return Target
+
+
+_TARGET: list = []
+
+
+def target(problem, scales, W, z_opt, priors: dict):
+    """The log density NUTS samples (see `_target_class`)."""
+    import jax.numpy as jnp
+
+    if not _TARGET:
+        _TARGET.append(_target_class())
+    pri = tuple(sorted((n, p) for n, p in priors.items() if p.kind != "uniform"))
+    return _TARGET[0](problem, jnp.asarray(1.0 / np.asarray(scales)), jnp.asarray(W), jnp.asarray(z_opt), pri)
+
+
+def z_of_theta(theta) -> np.ndarray:
+    """The sampler's coordinates z = logit(u) of the optimiser's theta (u = (1 + sin theta) / 2)."""
+    u = np.clip(0.5 * (1.0 + np.sin(np.asarray(theta, float))), 1e-12, 1 - 1e-12)
+    return np.log(u) - np.log1p(-u)
+
+
+@dataclasses.dataclass
+class Posterior:
+    """NUTS draws of the fitted parameters."""
+
+    names: tuple
+    draws: np.ndarray
+    """(chains, draws, P) physical values."""
+    diverging: np.ndarray
+    """(chains, draws) bool."""
+    acceptance: np.ndarray
+    """(chains, draws) mean acceptance probability of each transition."""
+    steps: np.ndarray
+    """(chains, draws) leapfrog steps of each transition."""
+    step_size: np.ndarray
+    """(chains,) adapted step sizes."""
+    wall_time: float
+    compile_time: float
+    settings: PosteriorSettings
+    library: str = "blackjax"
+
+    def inference_data(self, units: dict | None = None):
+        """An `arviz.InferenceData`: posterior (chain, draw, one variable per parameter) and
+        sample_stats (diverging, acceptance_rate, n_steps, step_size)."""
+        import arviz as az
+
+        post = {n: self.draws[:, :, k] for k, n in enumerate(self.names)}
+        stats = {
+            "diverging": self.diverging,
+            "acceptance_rate": self.acceptance,
+            "n_steps": self.steps,
+            "step_size": np.broadcast_to(self.step_size[:, None], self.diverging.shape),
+        }
+        idata = az.from_dict(posterior=post, sample_stats=stats)
+        for n in self.names:
+            idata.posterior[n].attrs["units"] = (units or {}).get(n, "")
+        idata.posterior.attrs.update(
+            sampler=f"NUTS ({self.library})", warmup=self.settings.warmup, seed=self.settings.seed
+        )
+        return idata
+
+    def summary(self) -> dict:
+        """{name: {mean, sd, q5, q95, r_hat, ess_bulk}} and the divergences."""
+        import arviz as az
+
+        idata = self.inference_data()
+        s = az.summary(idata, hdi_prob=0.9, kind="all", round_to="none")
+        q = {n: np.quantile(self.draws[:, :, k], [0.05, 0.95]) for k, n in enumerate(self.names)}
+        out = {
+            n: {
+                "mean": float(s.loc[n, "mean"]),
+                "sd": float(s.loc[n, "sd"]),
+                "q5": float(q[n][0]),
+                "q95": float(q[n][1]),
+                "r_hat": float(s.loc[n, "r_hat"]),
+                "ess_bulk": float(s.loc[n, "ess_bulk"]),
+            }
+            for n in self.names
+        }
+        return {
+            "parameters": out,
+            "divergences": int(self.diverging.sum()),
+            "chains": int(self.draws.shape[0]),
+            "draws": int(self.draws.shape[1]),
+            "warmup": self.settings.warmup,
+            "seed": self.settings.seed,
+            "sampler": f"NUTS ({self.library})",
+            "wall_time_s": self.wall_time,
+            "compile_time_s": self.compile_time,
+        }
+
+    def table(self) -> str:
+        s = self.summary()
+        wn = max([14] + [len(n) for n in self.names])
+        head = f"{'parameter':<{wn}} {'mean':>11} {'sd':>10} {'5 %':>11} {'95 %':>11} {'R-hat':>7} {'ESS bulk':>9}"
+        lines = [head, "-" * len(head)]
+        for n, v in s["parameters"].items():
+            lines.append(
+                f"{n:<{wn}} {v['mean']:>11.5g} {v['sd']:>10.3g} {v['q5']:>11.5g} {v['q95']:>11.5g} "
+                f"{v['r_hat']:>7.3f} {v['ess_bulk']:>9.0f}"
+            )
+        lines.append(
+            f"{s['chains']} chains x {s['draws']} draws (after {s['warmup']} warmup), {s['divergences']} divergences"
+        )
+        return "\n".join(lines)
+
+
+def whitening(theta, jacobian, scales) -> np.ndarray:
+    """A factor W (P, P) with W W^T the Gauss-Newton covariance of z at the optimum: (J_z^T C^-1 J_z)^-1,
+    J_z = d r / d z = J diag(sqrt(u (1 - u))) (theta = arcsin(2 u - 1), u = sigmoid(z)). NUTS then
+    samples x with z = z_opt + W x, where the posterior is close to a unit normal: the step size
+    stays near 1 with a few leapfrog steps per draw instead of tens in z (the fitted parameters are
+    correlated, and their standard errors span orders of magnitude). Directions the data do not
+    determine keep a unit scale."""
+    u = 0.5 * (1.0 + np.sin(np.asarray(theta, float)))
+    Jz = np.asarray(jacobian, float) * np.sqrt(u * (1 - u))[None, :]
+    H = Jz.T @ (Jz / np.asarray(scales)[:, None])
+    w, V = np.linalg.eigh(0.5 * (H + H.T))
+    w = np.where(w > 1e-12 * max(w.max(), 1e-300), w, 1.0)
+    return V @ np.diag(1.0 / np.sqrt(w))
+
+
+def sample_posterior(
+    problem, theta, residuals, settings: PosteriorSettings, *, known_noise: bool = False, jacobian=None, progress=None
+) -> Posterior:
+    """NUTS from the fitted optimum `theta` (the optimiser's coordinates) with its `residuals`.
+
+    Every chain starts at the optimum with its own key (`settings.seed`, chain index); warmup is
+    blackjax's window adaptation (step size to 0.8 acceptance, diagonal mass matrix), then
+    `settings.draws` draws. One compiled program serves every chain; the chains run on one thread
+    per core. `progress(chain)` is called as each chain ends."""
+    import jax
+    import jax.numpy as jnp
+
+    from ..batching import default_workers
+    from .fit import CompileClock
+
+    if problem.vehicle is not None:
+        raise ValueError("the posterior is sampled for wheel fits (time series and slip curves), not vehicle fits")
+    from .problem import linearise_starts
+
+    scales = noise_scales(problem, residuals, known_noise)
+    if jacobian is None:
+        jacobian = linearise_starts(problem, np.asarray(theta, float)[None])[1][0]
+    W = whitening(theta, jacobian, scales)
+    z_opt = z_of_theta(theta)
+    log_density = target(problem, scales, W, z_opt, settings.priors)
+    z0 = jnp.zeros(z_opt.shape)
+    run = _chain_program(settings.warmup, settings.draws)
+    C = settings.n_chains()
+    keys = jax.random.split(jax.random.PRNGKey(settings.seed), C)
+    t0 = time.perf_counter()
+    outs: list = [None] * C
+    with CompileClock() as clock:
+        call = lambda c: jax.tree_util.tree_map(np.asarray, run(log_density, keys[c], z0))
+        outs[0] = call(0)
+        if progress is not None:
+            progress(0)
+        if C > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(min(C - 1, default_workers()), thread_name_prefix="jaxwheel-nuts") as pool:
+                for c, out in zip(range(1, C), pool.map(call, range(1, C))):
+                    outs[c] = out
+                    if progress is not None:
+                        progress(c)
+    wall = time.perf_counter() - t0
+    zs = z_opt + np.stack([o[0] for o in outs]) @ W.T
+    draws = problem.param.physical_many(np.arcsin(2.0 / (1.0 + np.exp(-zs.reshape(-1, zs.shape[-1]))) - 1.0))
+    return Posterior(
+        names=problem.param.names,
+        draws=draws.reshape(zs.shape),
+        diverging=np.stack([o[1] for o in outs]),
+        acceptance=np.stack([o[2] for o in outs]),
+        steps=np.stack([o[3] for o in outs]),
+        step_size=np.array([float(o[4]) for o in outs]),
+        wall_time=wall,
+        compile_time=clock.seconds,
+        settings=settings,
+    )
+
+
+def _chain_program(warmup: int, draws: int):
+    import equinox as eqx
+
+    return _CHAIN_PROGRAMS.setdefault(
+        (warmup, draws), eqx.filter_jit(lambda log_density, key, z0: _chain(log_density, key, z0, warmup, draws))
+    )
+
+
+_CHAIN_PROGRAMS: dict = {}
+
+
+def _chain(log_density, key, z0, warmup: int, draws: int):
+    import blackjax
+    import jax
+
+    k_warm, k_draw = jax.random.split(key)
+    adapt = blackjax.window_adaptation(blackjax.nuts, log_density, target_acceptance_rate=0.8)
+    (state, params), _ = adapt.run(k_warm, z0, num_steps=warmup)
+    kernel = blackjax.nuts(log_density, **params)
+
+    def step(state, k):
+        state, info = kernel.step(k, state)
+        return state, (state.position, info.is_divergent, info.acceptance_rate, info.num_integration_steps)
+
+    _, (zs, div, acc, n) = jax.lax.scan(step, state, jax.random.split(k_draw, draws))
+    return zs, div, acc, n, params["step_size"]
