@@ -3,6 +3,7 @@
 Run on demand (not a test):
 
     python benchmarks/identify.py [--starts 4] [--samples 51] [--reverse] [--out FILE]
+    python benchmarks/identify.py --targets [--chains 4] [--out FILE]   # issue 21's rows, with verdicts
 
 The problem: the four synthetic manoeuvres of `jaxwheel.identify.synthetic` (1 s each,
 `--samples` samples, 1 % noise, seed 0), fitting mu_A, mu_S, sAdhesion, sSlide from
@@ -46,6 +47,8 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+
+import jaxwheel  # noqa: E402
 
 from jaxwheel import identify as idf  # noqa: E402
 from jaxwheel.identify import problem as lsq  # noqa: E402
@@ -147,7 +150,8 @@ def numba_comparison(samples, starts, seed=0):
     t = time.perf_counter()
     res = idf.fit(problem, theta0s, steps=40, with_uncertainty=False)
     wall = time.perf_counter() - t
-    rows.append(("jaxwheel LM (optimistix steps, forward-mode Jacobian), all starts in lockstep", wall, res.loss,
+    rows.append(("jaxwheel LM (optimistix steps, forward-mode Jacobian), per-element engine, a group per core", wall,
+                 res.loss,
                  100 * np.max(np.abs(res.fitted_all[res.best] / truth - 1)), int(np.sum(res.iterations)),
                  res.compile_time))
 
@@ -188,6 +192,152 @@ def numba_comparison(samples, starts, seed=0):
     return rows, agree
 
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def command_times():
+    """`jaxwheel fit configs/fit_example.toml` as a user runs it (figures in the background): wall time
+    with an empty compilation cache, then again with the cache it filled."""
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = []
+        for _ in range(2):
+            t = time.perf_counter()
+            p = subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", "configs/fit_example.toml", "--no-progress",
+                                "--compilation-cache", f"{tmp}/cache", "--output-dir", f"{tmp}/out"], cwd=ROOT,
+                               capture_output=True, text=True)
+            out.append(time.perf_counter() - t)
+            assert p.returncode == 0, p.stderr
+        time.sleep(15)  # the background figures, before the folder goes
+    return out
+
+
+def corner_rows():
+    """From each of the 12 feasible corners of the 35 % box (noise-free data of the four manoeuvres, 51
+    samples, the example's box): does LM from the corner alone reach the truth (0.1 %), and does the
+    default fit (global phase of 256 points, the corner and the 3 best points) reach it, and how long
+    each default fit takes (the compiled program warm after the first)."""
+    import itertools
+
+    names = NAMES
+    truth = {k: syn.TRUTH[k] for k in names}
+    true = np.array([truth[k] for k in names])
+    box = {"mu_A": (0.5, 1.5), "mu_S": (0.3, 1.2), "sAdhesion": (0.02, 0.1), "sSlide": (0.06, 0.3)}
+    base = syn.reference_wheel(mu_A=0.8, mu_S=0.6, sAdhesion=0.04, sSlide=0.12)
+    param = idf.Parametrisation(names, idf.base_values(base), bounds=box)
+    pb = idf.Problem.build(base, syn.generate(noise=0.0, duration=1.0, n_samples=51), param)
+    corners = [v for signs in itertools.product((-1, 1), repeat=4)
+               if param.feasible(v := {k: truth[k] * (1 + 0.35 * s) for k, s in zip(names, signs)})]
+    alone = default = 0
+    walls = []
+    for v in corners:
+        th = param.unconstrained(v, margin=idf.params.START_MARGIN)[None]
+        res = idf.fit(pb, th, steps=40, with_uncertainty=False)
+        alone += bool(np.abs(res.fitted_all[0] / true - 1).max() < 1e-3)
+        t = time.perf_counter()
+        res = idf.fit_global(pb, th, samples=256, best=3, seed=0, steps=40, with_uncertainty=False)
+        walls.append(time.perf_counter() - t)
+        default += bool(np.abs(res.fitted_all[res.best] / true - 1).max() < 1e-3)
+    return len(corners), alone, default, float(np.median(walls[1:]))
+
+
+def nuts_row(chains, draws=1000, warmup=1000):
+    """NUTS on configs/fit_example.toml from its fit's optimum: wall time (compilation included), the
+    worst R-hat and bulk ESS, the divergences."""
+    from jaxwheel.config.fit import load_fit_config
+    from jaxwheel.identify.posterior import PosteriorSettings, sample_posterior
+    from jaxwheel.identify.report import run_fit
+
+    cfg = load_fit_config(os.path.join(ROOT, "configs/fit_example.toml"))
+    pb, res = run_fit(cfg, progress=False)
+    t = time.perf_counter()
+    post = sample_posterior(pb, res.theta, res.residuals, PosteriorSettings(draws=draws, warmup=warmup, chains=chains),
+                            jacobian=res.jacobian)
+    wall = time.perf_counter() - t
+    s = post.summary()
+    return (wall, post.compile_time, max(v["r_hat"] for v in s["parameters"].values()),
+            min(v["ess_bulk"] for v in s["parameters"].values()), s["divergences"], float(post.steps.mean()))
+
+
+def library_rows(draws=500, warmup=500):
+    """blackjax against numpyro on the same log density (the example's, whitened), one chain each,
+    after compilation: wall time, leapfrog steps, worst bulk ESS per second."""
+    import arviz as az
+    import numpyro
+    from numpyro.infer import MCMC, NUTS
+
+    from jaxwheel.config.fit import load_fit_config
+    from jaxwheel.identify import posterior as post_mod
+    from jaxwheel.identify.report import run_fit
+
+    cfg = load_fit_config(os.path.join(ROOT, "configs/fit_example.toml"))
+    pb, res = run_fit(cfg, progress=False)
+    scales = post_mod.noise_scales(pb, res.residuals, False)
+    W = post_mod.whitening(res.theta, res.jacobian, scales)
+    tgt = post_mod.target(pb, scales, W, post_mod.z_of_theta(res.theta), {})
+    x0 = jnp.zeros(len(NAMES))
+    rows = []
+    run = post_mod._chain_program(warmup, draws)
+    for k in range(2):  # the first call compiles
+        t = time.perf_counter()
+        zs, div, acc, n, _ = jax.block_until_ready(run(tgt, jax.random.PRNGKey(k), x0))
+        wall = time.perf_counter() - t
+    ess = float(az.ess(np.asarray(zs)[None]).to_array().min()) if hasattr(az.ess(np.asarray(zs)[None]), "to_array") \
+        else float(np.min(az.ess(np.asarray(zs)[None])))
+    rows.append((f"blackjax {__import__('blackjax').__version__}", wall, float(np.mean(n)), ess / wall))
+    pot = jax.jit(lambda x: -tgt(x))
+    for k in range(2):
+        mcmc = MCMC(NUTS(potential_fn=pot, target_accept_prob=0.8), num_warmup=warmup, num_samples=draws,
+                    num_chains=1, progress_bar=False)
+        t = time.perf_counter()
+        mcmc.run(jax.random.PRNGKey(k), init_params=x0, extra_fields=("num_steps",))
+        zs = np.asarray(mcmc.get_samples())
+        wall = time.perf_counter() - t
+    n = np.asarray(mcmc.get_extra_fields()["num_steps"])
+    ess = float(np.min(az.ess(zs[None]))) if not hasattr(az.ess(zs[None]), "to_array") \
+        else float(az.ess(zs[None]).to_array().min())
+    rows.append((f"numpyro {numpyro.__version__}", wall, float(np.mean(n)), ess / wall))
+    return rows
+
+
+def targets(args):
+    load0 = os.getloadavg()[0]
+    verdict = lambda ok: "met" if ok else "MISSED"
+    cold, cached = command_times()
+    print(f"  command: {cold:.1f} s cold, {cached:.1f} s cached", flush=True)
+    rows, _ = numba_comparison(101, 4)
+    ratio = rows[0][1] / rows[1][1]
+    print(f"  LM {rows[0][1]:.2f} s, numba + scipy {rows[1][1]:.2f} s", flush=True)
+    n, alone, default, median = corner_rows()
+    print(f"  corners: {alone}/{n} alone, {default}/{n} default, median {median:.1f} s", flush=True)
+    nuts = nuts_row(args.chains)
+    print(f"  NUTS: {nuts}", flush=True)
+    lines = [f"jax {jax.__version__}, runtime {jaxwheel.cpu_runtime()}, {os.cpu_count()} cores, load average "
+             f"{load0:.1f} at the start", "",
+             "| what | measured | target | verdict |", "|---|---|---|---|",
+             f"| `jaxwheel fit configs/fit_example.toml`, whole command, cold | {cold:.1f} s | <= 10 s | {verdict(cold <= 10)} |",
+             f"| the same with the compilation cache | {cached:.1f} s | <= 3 s | {verdict(cached <= 3)} |",
+             f"| LM phase vs numba + scipy `least_squares` | {ratio:.2f}x ({rows[0][1]:.2f} s vs {rows[1][1]:.2f} s) "
+             f"| <= 2x | {verdict(ratio <= 2)} |",
+             f"| corners (every parameter +-35 %) where the guess's own start converges | {alone} of {n} "
+             f"| >= 10 of 12 | {verdict(alone >= 10)} |",
+             f"| every feasible corner recovered within 0.1 % by the default fit | {default}/{n}, median {median:.1f} s "
+             f"| 12/12, median <= 8 s | {verdict(default == n and median <= 8)} |",
+             f"| NUTS, {args.chains} chains x 1000 draws (1000 warmup) on fit_example | {nuts[0]:.0f} s (compile "
+             f"{nuts[1]:.0f} s; R-hat {nuts[2]:.3f}, ESS {nuts[3]:.0f}, {nuts[4]} divergences, {nuts[5]:.1f} leapfrog "
+             f"steps a draw) | <= 60 s | {verdict(nuts[0] <= 60)} |"]
+    if not args.no_libraries:
+        lines += ["", "| NUTS library (one chain, 500 + 500, the same whitened log density) | wall [s] "
+                  "| leapfrog steps a draw | worst bulk ESS / s |", "|---|---|---|---|"]
+        for name, wall, steps, ess_s in library_rows():
+            lines.append(f"| {name} | {wall:.1f} | {steps:.1f} | {ess_s:.1f} |")
+    lines.append(f"\nload average {os.getloadavg()[0]:.1f} at the end")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--starts", type=int, default=4)
@@ -196,7 +346,17 @@ def main():
     p.add_argument("--reverse", action="store_true", help="also Adam and L-BFGS with reverse-mode gradients")
     p.add_argument("--out", default=None, help="also write the tables (Markdown) to this file")
     p.add_argument("--numba", action="store_true", help="only table 3 (jaxwheel against numba + scipy)")
+    p.add_argument("--targets", action="store_true", help="issue 21's target rows with verdicts")
+    p.add_argument("--chains", type=int, default=4, help="chains of the NUTS row (--targets)")
+    p.add_argument("--no-libraries", action="store_true", help="--targets without blackjax against numpyro")
     args = p.parse_args()
+    if args.targets:
+        text = targets(args)
+        print(text)
+        if args.out:
+            with open(args.out, "w") as fh:
+                fh.write(text + "\n")
+        return
     if args.numba:
         rows, loss_truth = numba_comparison(args.samples, args.starts)
         text = numba_table(rows, loss_truth, args)

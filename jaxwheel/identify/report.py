@@ -250,7 +250,7 @@ def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_
     at all) and return it (a `subprocess.Popen`) without waiting: matplotlib takes seconds for them
     (7 s for configs/fit_example.toml's five), the fit's result is complete without them. The
     process reads what it draws from a pickle in `out_dir`, which it deletes first, and runs on after
-    this process ends."""
+    this process ends; if drawing fails, it writes the error to `out_dir/NAME_figures.log`."""
     import os
     import pickle
     import subprocess
@@ -265,8 +265,9 @@ def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_
     with os.fdopen(fd, "wb") as f:
         pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0], posterior), f)
     code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r})"
-    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, start_new_session=True)
+    # no pipe of ours stays open in it: a caller reading this command's output is not kept waiting
+    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 def model_values(problem: Problem, result: FitResult):

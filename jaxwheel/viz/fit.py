@@ -181,5 +181,11 @@ def draw_job(job: str | Path) -> list[Path]:
     with open(job, "rb") as f:
         cfg, problem, result, out_dir, model, posterior = pickle.load(f)
     job.unlink()
-    return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
+    try:
+        return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
+    except Exception:  # nobody watches this process: say why in the output folder
+        import traceback
+
+        (Path(out_dir) / f"{cfg.output_name}_figures.log").write_text(traceback.format_exc())
+        raise
 

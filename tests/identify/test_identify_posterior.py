@@ -94,7 +94,7 @@ def test_credible_intervals_cover_the_truth_90_percent_of_the_time():
     hits = []
     for seed in range(300, 350):
         pb, res = _fit(seed)
-        post = _sample(pb, res, chains=1, draws=800)
+        post = _sample(pb, res, chains=2, draws=1000)
         s = post.summary()["parameters"]
         hits += [s[n]["q5"] <= syn.TRUTH[n] <= s[n]["q95"] for n in NAMES]
     rate = float(np.mean(hits))
