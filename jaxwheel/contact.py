@@ -32,7 +32,8 @@ import jax
 import jax.numpy as jnp
 
 from ._vec import V3
-from .friction import limit_S_triple
+from .tire.base import AbstractSlipLaw, ContactSlip
+from .tire.triple_s import TripleS
 
 NEWTON_ITERATIONS = 4
 """Newton steps of the contact-point solve on a curved road."""
@@ -283,13 +284,6 @@ def elastic_lam_rate(road, cp: "ContactPoint", r_0: V3, e_axis: V3, t, v_0: V3, 
     return -n.dot(b) / n.dot(cp.d)
 
 
-def safe_norm2(a, b):
-    """sqrt(a^2 + b^2) with a zero (not NaN) gradient at the origin."""
-    sq = a * a + b * b
-    nz = sq > 0
-    return jnp.where(nz, jnp.sqrt(jnp.where(nz, sq, 1.0)), 0.0)
-
-
 class TireForce(NamedTuple):
     """The slip law's variables; the force on the wheel is f_wheel_0 = f_n * u."""
 
@@ -304,23 +298,39 @@ class TireForce(NamedTuple):
     vSlide: object
     mu: object
     """f / f_n [-]."""
+    long: object
+    """The law's direction (`SlipResponse`): f_long = f * long / norm [-]."""
+    lat: object
+    """f_lat = f * lat / norm [-]."""
+    norm: object
+    """The direction's length [-]."""
 
 
-def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0) -> TireForce:
-    """The spec's slip kinematics and friction law at a contact point.
+def slip_law(joint) -> AbstractSlipLaw:
+    """The joint's tangential force law: `joint.law`, or the spec's triple-S law on its own fields."""
+    law = getattr(joint, "law", None)
+    return TripleS.of_joint(joint) if law is None else law
+
+
+def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0, *, f_n=None,
+               e_axis: V3 | None = None) -> TireForce:
+    """The spec's slip kinematics at a contact point and the joint's slip law (`jaxwheel.tire`).
 
     `w_roll` is the rolling rate that sets the slip thresholds (der(angles[2]) for a
     free wheel, the spin about frame_a's z axis on an axle); only |w_roll| enters.
-    `mu_factor` scales mu_A and mu_S (a road's local friction).
+    `mu_factor` scales the law's friction coefficients (a road's local friction).
+    `f_n` is the normal force where it is known before the tangential force (elastic
+    contact; a load-sensitive law needs it), `e_axis` the wheel axis (for the camber).
     """
     v_contact = v_0 + w_0.cross(cp.delta_0)
     v_slip_long = v_contact.dot(cp.e_long_0)
     v_slip_lat = v_contact.dot(cp.e_lat_0)
-    v_slip = safe_norm2(v_slip_long, v_slip_lat) + joint.v_small
     rolling = jnp.abs(joint.radius * w_roll)
-    vAdhesion = jnp.maximum(joint.vAdhesion_min, joint.sAdhesion * rolling)
-    vSlide = jnp.maximum(joint.vSlide_min, joint.sSlide * rolling)
-    mu = limit_S_triple(vAdhesion, vSlide, joint.mu_A * mu_factor, joint.mu_S * mu_factor, v_slip)
-    mu_per_v = mu / v_slip
-    u = cp.e_n_0 - (cp.e_lat_0 * v_slip_lat + cp.e_long_0 * v_slip_long) * mu_per_v
-    return TireForce(u, v_contact, v_slip_long, v_slip_lat, v_slip, vAdhesion, vSlide, mu)
+    # unused outputs (the triple-S law reads neither) cost nothing: XLA drops them
+    camber = 0.0 if e_axis is None else jnp.arcsin(jnp.clip(-e_axis.dot(cp.e_n_0), -1.0, 1.0))
+    slip = ContactSlip(v_slip_long, v_slip_lat, rolling, v_0.dot(cp.e_long_0), f_n, camber, mu_factor)
+    r = slip_law(joint).response(slip)
+    mu_per_v = r.mu / r.norm
+    u = cp.e_n_0 - (cp.e_lat_0 * r.lat + cp.e_long_0 * r.long) * mu_per_v
+    return TireForce(u, v_contact, v_slip_long, v_slip_lat, r.v_slip, r.vAdhesion, r.vSlide, r.mu, r.long, r.lat,
+                     r.norm)

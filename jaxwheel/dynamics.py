@@ -167,14 +167,16 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     # Only |w_roll| enters the slip law, and it is the same on both Cardan
     # branches, so it is well defined from the quaternion.
     w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor)
+    # elastic contact knows f_n before the tangential force (a load-sensitive law reads it)
+    f_n_elastic = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot) if joint.elastic_contact else None
+    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor, f_n=f_n_elastic, e_axis=e_axis)
     u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
     v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
     vAdhesion, vSlide = tire.vAdhesion, tire.vSlide
 
     p = inv_inertia(delta.cross(u))  # angular acceleration per unit f_n
     if joint.elastic_contact:
-        f_n = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot)
+        f_n = f_n_elastic
     elif joint.surface:
         # ddot(y) = f_n u_y/m + g_y must equal the constraint's ddot(y) = Y0 + f_n Y1:
         # Y0 with the f_n-free accelerations (gravity; w_dot0, so
@@ -225,8 +227,8 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         r_road_0=vec(r_road),
         f_wheel_0=vec(f_wheel),
         f_n=f_n,
-        f_lat=f * v_slip_lat / v_slip,
-        f_long=f * v_slip_long / v_slip,
+        f_lat=f * tire.lat / tire.norm,
+        f_long=f * tire.long / tire.norm,
         e_axis_0=vec(e_axis),
         delta_0=vec(delta),
         pen=pen,

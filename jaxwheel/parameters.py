@@ -23,6 +23,7 @@ import numpy as np
 
 from .config.toml import suggest as suggest  # one spelling-suggestion rule for configs and paths
 from .road import ROAD_TYPES
+from .tire import DEFAULT as DEFAULT_LAW, LAWS, law_class
 from .torque import ConstantTorque
 from .wheel import BODY_BOUNDS, JOINT_BOUNDS, WORLD_BOUNDS, SlippingWheel, SlipWheelJoint, WheelBody
 
@@ -108,7 +109,7 @@ def numeric_fields(cls) -> tuple[str, ...]:
             continue
         if f.default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
             continue  # a nested module (SlippingWheel.joint, SplitMuRoad.base)
-        if f.name in ("joint", "body", "tau", "road"):
+        if f.name in ("joint", "body", "tau", "road", "law"):
             continue
         out.append(f.name)
     return tuple(out)
@@ -130,7 +131,7 @@ _BOUNDS = {"joint": (JOINT_BOUNDS,), "body": (BODY_BOUNDS,), "world": (WORLD_BOU
 
 @functools.cache
 def registry() -> dict[str, Parameter]:
-    """Every parameter path, in a fixed order: joint, body, world, initial, tau, road."""
+    """Every parameter path, in a fixed order: joint, body, world, initial, tau, tire, road."""
     out = {}
 
     def add(section, cls, name, bounds=(), fittable=False):
@@ -147,6 +148,12 @@ def registry() -> dict[str, Parameter]:
     for key, (unit, doc) in INITIAL.items():
         out[f"initial.{key}"] = Parameter(f"initial.{key}", unit, doc)
     add("tau", ConstantTorque, "value")
+    for law in LAWS:  # the slip laws' fields; the spec's triple-S law is the joint's own (joint.mu_A, ...)
+        if law != DEFAULT_LAW:
+            cls = law_class(law)
+            for name in numeric_fields(cls):
+                if f"tire.{name}" not in out:
+                    add("tire", cls, name, fittable=True)
     for cls in ROAD_TYPES.values():  # fields of the base config's [road], whichever its type has
         for name in numeric_fields(cls):
             if f"road.{name}" not in out:
@@ -207,7 +214,7 @@ def with_values(wheel: SlippingWheel, values: dict):
 
     for path, value in values.items():
         section, _, key = path.partition(".")
-        if section not in ("joint", "body", "world", "tau", "road"):
+        if section not in ("joint", "body", "world", "tau", "road", "tire"):
             raise ValueError(f"{path}: not a field of the wheel's modules")
         get = {
             "joint": lambda w, k=key: getattr(w.joint, k),
@@ -215,7 +222,10 @@ def with_values(wheel: SlippingWheel, values: dict):
             "world": lambda w, k=key: getattr(w, k),
             "tau": lambda w, k=key: getattr(w.tau, k),
             "road": lambda w, k=key: getattr(w.road, k),
+            "tire": lambda w, k=key: getattr(w.joint.law, k),
         }[section]
+        if section == "tire" and wheel.joint.law is None:
+            raise ValueError(f"{path}: the joint's law is the triple-S law (its fields are joint.*); set [tire] law")
         wheel = eqx.tree_at(get, wheel, value)
     return wheel
 
@@ -255,7 +265,9 @@ def flat_parameters(wheel: SlippingWheel) -> dict:
             v = getattr(module, f.name)
             if f.name in ("joint", "body"):
                 continue
-            if f.name == "road":
+            if f.name == "law":
+                out.update(_module_parameters(v, "tire"))
+            elif f.name == "road":
                 out.update(_module_parameters(v, "road"))
             elif f.name == "tau":
                 out.update(_module_parameters(v, "tau"))

@@ -17,6 +17,8 @@ from .bounds import WORLD_BOUNDS as WORLD_BOUNDS
 from .road import AbstractRoad
 from .torque import AbstractTorque, ConstantTorque
 from .rotations import check_sequence
+from .tire.base import AbstractSlipLaw
+from .tire.triple_s import TripleS
 
 
 class SlipWheelJoint(eqx.Module):
@@ -68,6 +70,9 @@ class SlipWheelJoint(eqx.Module):
     iscut: bool = eqx.field(default=False, static=True)
     """CutJoint switch: impose the orientation as a 3-residue cut. Always false for
     a free wheel: there is no kinematic loop to cut."""
+    law: AbstractSlipLaw | None = None
+    """The tangential force law (`jaxwheel.tire`, e.g. `MagicFormula`); None: the spec's triple-S
+    law on this joint's own fields (mu_A, mu_S, vAdhesion_min, ...)."""
 
     def __check_init__(self):
         if not isinstance(self.render, bool):
@@ -82,6 +87,17 @@ class SlipWheelJoint(eqx.Module):
                 "SlipWheelJoint.iscut = true: a free wheel has no kinematic loop to cut; "
                 "iscut must be false"
             )
+        if self.law is not None:
+            if not isinstance(self.law, AbstractSlipLaw):
+                raise ValueError(f"SlipWheelJoint.law must be a jaxwheel.tire slip law or None, got {type(self.law).__name__}")
+            if isinstance(self.law, TripleS):
+                raise ValueError(
+                    "SlipWheelJoint.law = TripleS(...): the triple-S law is the joint's own fields "
+                    "(mu_A, mu_S, ...); leave law = None and set those")
+            if not type(self.law).load_linear and not self.elastic_contact:
+                raise ValueError(
+                    f"SlipWheelJoint.law = {type(self.law).__name__}(...) is load-sensitive and needs "
+                    "elastic_contact = true: rigid contact's closed-form f_n needs a force linear in f_n")
         check_concrete("SlipWheelJoint", self, JOINT_BOUNDS, scalar_only=True)
 
 

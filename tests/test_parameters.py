@@ -61,7 +61,7 @@ def test_identify_fits_a_subset_of_the_registry():
 def test_unknown_names_suggest_the_nearest():
     with pytest.raises(ValueError, match=r"unknown parameter 'joint.muS'; did you mean 'joint.mu_S'") as e:
         P.lookup("joint.muS")
-    assert "joint.radius" not in str(e.value) and "43 in all" in str(e.value)
+    assert "joint.radius" not in str(e.value) and "114 in all" in str(e.value)  # 43 wheel paths + 71 Magic Formula (tire.*)
     assert P.suggest("BODY.M", P.names()) == ["body.m"]
 
 

@@ -99,7 +99,7 @@ def axle_wheel(joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0:
     tension = joint.c_z * pen + joint.d_z * pen_dot
     f_n = jnp.maximum(0.0, tension)
     mu_factor = road.mu_factor(cp.s, cp.w)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor)
+    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis)
     f_wheel = tire.u * f_n
     f = f_n * tire.mu
     v_along = v_0.dot(cp.e_long_0)
@@ -117,8 +117,8 @@ def axle_wheel(joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0:
         tension=tension,
         f_n=f_n,
         f=f,
-        f_long=f * tire.v_slip_long / tire.v_slip,
-        f_lat=f * tire.v_slip_lat / tire.v_slip,
+        f_long=f * tire.long / tire.norm,
+        f_lat=f * tire.lat / tire.norm,
         f_wheel_0=f_wheel,
         torque_0=cp.delta_0.cross(f_wheel),
         slip_ratio=tire.v_slip_long / denom,
