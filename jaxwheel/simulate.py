@@ -18,7 +18,7 @@ from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
 from ._validation import CORE_NDIM, all_finite, field_names, is_concrete
 from .batching import DEFAULT_GROUP_SIZE, default_workers, expected_cost, run_groups
-from .wheel import SlippingWheel, check_wheel, wheel_valid
+from .wheel import SlippingWheel, check_wheel, default_joint_leaves, wheel_valid
 from .status import Status, solve_status  # noqa: F401  (Status re-exported for callers of this module)
 from .trajectory import OUTPUTS, Trajectory
 
@@ -66,7 +66,7 @@ def _safe_inputs(wheel, state0, ts):
         lambda w: (w.joint, w.body, w.g, w.n, w.tau),
         wheel,
         (
-            jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(wheel.joint), jax.tree_util.tree_leaves(default.joint)),
+            jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(wheel.joint), default_joint_leaves(wheel.joint)),
             default.body,
             default.g,
             default.n,

@@ -169,14 +169,23 @@ class SlippingWheel(eqx.Module):
 def check_wheel(wheel: SlippingWheel) -> None:
     """Raise ValueError if any concrete value of `wheel` (batched or not) is out of range."""
     check_concrete("SlipWheelJoint", wheel.joint, JOINT_BOUNDS, scalar_only=False)
+    if wheel.joint.law is not None:
+        check_concrete(type(wheel.joint.law).__name__, wheel.joint.law, wheel.joint.law.BOUNDS, scalar_only=False)
     check_concrete("WheelBody", wheel.body, BODY_BOUNDS, scalar_only=False)
     check_concrete("SlippingWheel", wheel, WORLD_BOUNDS, scalar_only=False)
+
+
+def default_joint_leaves(joint: SlipWheelJoint) -> list:
+    """The leaves of a default joint with `joint`'s structure (its law's defaults too): a harmless stand-in."""
+    leaves = jax.tree_util.tree_leaves(SlipWheelJoint())
+    return leaves if joint.law is None else leaves + jax.tree_util.tree_leaves(type(joint.law)())
 
 
 def wheel_valid(wheel: SlippingWheel) -> jax.Array:
     """Scalar bool: every bound holds (for one unbatched wheel, traceable)."""
     ok = (
-        traced_valid(wheel.joint, JOINT_BOUNDS)
+        (wheel.joint.law is None or wheel.joint.law.valid())
+        & traced_valid(wheel.joint, JOINT_BOUNDS)
         & traced_valid(wheel.body, BODY_BOUNDS)
         & traced_valid(wheel, WORLD_BOUNDS)
     )

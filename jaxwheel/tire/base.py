@@ -23,6 +23,8 @@ from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 
+from .._validation import all_finite, traced_valid
+
 
 class ContactSlip(NamedTuple):
     """The contact's kinematics at one instant (scalars, any batch shape)."""
@@ -66,11 +68,18 @@ class SlipResponse(NamedTuple):
 
 class AbstractSlipLaw(eqx.Module):
     """A tire's tangential force law. Subclasses declare their numeric fields (each docstring with a
-    [unit]) and implement `response`; registering one in `jaxwheel.tire.LAWS` gives it a config name,
+    [unit], and a default: a default instance is the harmless stand-in for an invalid batch element)
+    and implement `response`; registering one in `jaxwheel.tire.LAWS` gives it a config name,
     parameter paths (`tire.<field>`) and fits."""
 
     load_linear: ClassVar[bool] = False
     """True when the force is f_n times a function of the kinematics alone (rigid contact allowed)."""
+    BOUNDS: ClassVar[tuple] = ()
+    """The law's parameter bounds (`jaxwheel.bounds.Bound`s); every field must also be finite."""
+
+    def valid(self):
+        """Traceable scalar bool: every field finite and within `BOUNDS`."""
+        return all_finite(self) & traced_valid(self, self.BOUNDS)
 
     @abc.abstractmethod
     def response(self, slip: ContactSlip) -> SlipResponse:

@@ -50,6 +50,7 @@ class MagicFormula(AbstractSlipLaw):
     """
 
     load_linear: ClassVar[bool] = False
+    BOUNDS: ClassVar[tuple] = BOUNDS
 
     VXLOW: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Speed below which the slip denominator blends from |v_long| to a C1 floor of VXLOW/2 at standstill [m/s]."""
