@@ -6,7 +6,6 @@ messages say what they mean. The runs are tiny (t1, n_save through --set) and sh
 compilation cache directory, so a program compiled by one test is loaded by the next.
 """
 
-import os
 import re
 import signal
 import subprocess
@@ -17,21 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from cli_run import ROOT, cli_env, jaxwheel
+
 SHORT = ["--set", "time.t1=0.3", "--set", "time.n_save=31"]
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory):
-    e = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAXWHEEL_COMPILATION_CACHE")}
-    e["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg"))
-    e["PYTHONPATH"] = str(ROOT)
-    return e
-
-
-def jaxwheel(env, *args, cwd=ROOT, timeout=600):
-    return subprocess.run([sys.executable, "-m", "jaxwheel", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return cli_env(tmp_path_factory.mktemp("xdg"))
 
 
 @pytest.fixture(scope="module")

@@ -5,29 +5,20 @@ config names the one to use, every command prints its stage lines, named as what
 paths are printed normalised. The runs are tiny and share one compilation cache directory.
 """
 
-import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from cli_run import ROOT, cli_env, jaxwheel
+
 SHORT = ["--set", "time.t1=0.3", "--set", "time.n_save=31"]
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory):
-    e = {k: v for k, v in os.environ.items() if k not in ("EQX_ON_ERROR", "JAXWHEEL_COMPILATION_CACHE")}
-    e["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg"))
-    e["PYTHONPATH"] = str(ROOT)
-    return e
-
-
-def jaxwheel(env, *args, cwd=ROOT, timeout=600):
-    return subprocess.run([sys.executable, "-m", "jaxwheel", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return cli_env(tmp_path_factory.mktemp("xdg"))
 
 
 # ----------------------------------------------------------------------------- config errors at once
