@@ -279,6 +279,25 @@ class MagicFormula(AbstractSlipLaw):
         return SlipResponse(long, lat, norm, mu, safe_norm2(slip.v_slip_long, slip.v_slip_lat), nan, nan)
 
 
+def from_tir(path, **overrides) -> MagicFormula:
+    """The law of a `.tir` file (`jaxwheel.tire.tir`), with coefficients overridden by keyword."""
+    from . import tir
+
+    return MagicFormula(**{**tir.coefficients(tir.read_tir(path)), **overrides})
+
+
+def to_tir(law: MagicFormula, path, template=None) -> None:
+    """Write `law` as a `.tir` file; with a template (`tir.read_tir`), its other lines are kept as they are."""
+    import numpy as np
+
+    from . import tir
+    from ..parameters import field_docs
+
+    values = {k: float(np.asarray(getattr(law, k))) for k in tir.SECTIONS}
+    docs = {k: v.rsplit(" [", 1)[0] for k, v in field_docs(MagicFormula).items()}
+    tir.write_tir(path, values, template, docs)
+
+
 def _magic(B, C, D, E, x):
     """The Magic Formula's sine: D sin(C atan(B x - E (B x - atan(B x))))."""
     Bx = B * x
