@@ -64,3 +64,12 @@ WORLD_BOUNDS = (
     Bound(("n",), lambda xp, n: xp.sum(n * n, axis=-1) > 0, "n != 0 (gravity direction)"),
 )
 """`SlippingWheel`'s own bounds (gravity)."""
+
+MF_BOUNDS = (
+    positive("FNOMIN"),
+    positive("VXLOW"),
+    positive("LFZO"),
+    positive("PCX1"),
+    positive("PCY1"),
+)
+"""`jaxwheel.tire.MagicFormula`'s bounds (every other coefficient must be finite)."""

@@ -23,7 +23,7 @@ def test_key_lists_are_the_modules_fields():
     from jaxwheel import road, solver
     from jaxwheel.wheel import SlipWheelJoint, WheelBody
 
-    assert schema.JOINT == fields(SlipWheelJoint)
+    assert schema.JOINT + ("law",) == fields(SlipWheelJoint)  # the law: the [tire] section (config/tire.py)
     assert schema.BODY == fields(WheelBody)
     bools = {f.name for f in dataclasses.fields(SlipWheelJoint) if isinstance(f.default, bool)}
     assert set(schema.JOINT_FLAGS) == bools

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import bounds
+from . import tire as tire_section
 from . import toml
 
 # ----------------------------------------------------------------------------- the modules' fields
@@ -50,6 +51,7 @@ SIMULATION: dict[str, dict[str, Any]] = {
     "world": {"g": None, "n": None},
     "tau": {"value": None, "times": None, "values": None},
     "road": {},  # keys depend on the road type: `check_road`
+    "tire": {k: None for k in tire_section.KEYS},  # the slip law: `jaxwheel.config.tire`
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
     "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
@@ -85,14 +87,18 @@ def check_value(where: str, key: str, value, section: str) -> None:
         toml.number(where, name, value)
 
 
-def check_simulation(raw: dict, where: str) -> None:
+def check_simulation(raw: dict, where: str, base_dir=None) -> None:
     """The sections, keys and value types of a wheel's config (parsed TOML, overrides applied),
-    its [road], its [tau], its time span and the bounds of the numbers it gives."""
+    its [road], its [tau], its [tire] (and the .tir file it names, beside the config or in
+    `base_dir`), its time span and the bounds of the numbers it gives."""
     toml.check_sections(where, raw, SIMULATION, TOP_LEVEL)
     for name, value in raw.items():
         if name in TOP_LEVEL or name == "road":
             continue
         toml.check_keys(where, name, value, SIMULATION[name])
+        if name == "tire":
+            tire_section.check_tire(value, where, Path(where).parent if base_dir is None else base_dir)
+            continue
         for key, v in value.items():
             check_value(where, key, v, name)
     if "road" in raw:
@@ -189,7 +195,7 @@ VEHICLE = {
                 "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
                 "rebound_clearance", "stop_stiffness", "stop_onset"),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
-    "tire": TIRE,
+    "tire": TIRE + tire_section.KEYS,
     "wheel": BODY,
     "road": None,
     "steering": ("value", "times", "values"),
@@ -238,7 +244,7 @@ def vehicle_values(where: str, section: str, table: dict) -> dict:
     return out
 
 
-def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE) -> None:
+def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE, base_dir=None) -> None:
     """The sections, keys, value types, [road], time span and tire bounds of a vehicle config."""
     toml.check_sections(where, raw, sections, TOP_LEVEL)
     for name, value in raw.items():
@@ -253,6 +259,9 @@ def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE) -> None:
                 toml.check_keys(where, f"controller.{sub}", table, CONTROLLER_KEYS[sub])
         elif name == "road":
             check_road(value, where)
+        elif name == "tire":
+            tire_section.check_tire(value, where, Path(where).parent if base_dir is None else base_dir)
+            vehicle_values(where, name, {k: v for k, v in value.items() if k not in tire_section.KEYS})
         elif sections[name] is not None:
             vehicle_values(where, name, value)
     if ("vehicle" in raw) == ("quarter_car" in raw):

@@ -6,6 +6,7 @@ Sections and keys (unknown ones are errors):
     [body]     m, I_axis, I_long
     [world]    g, n
     [tau]      value (constant axle torque, N*m)  or  times, values (a piecewise-linear table)
+    [tire]     law = "triple_s" (default) | "magic_formula", tir = "file.tir", coefficients (`config.tire`)
     [road]     type = "flat" | "incline" | "bumps" | "height_map" | "oscillating" | "split_mu",
                and that road's fields (`jaxwheel.config.road`); makes the joint's surface = true
     [initial]  x, z, angles, der_angles, vx, vz, y, vy   (see `initial_state`; y may be "static")
@@ -26,6 +27,7 @@ from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from . import schema, toml
 from .road import parse_road
+from .tire import tire_law
 
 SCHEMA = schema.SIMULATION
 """The sections of a single wheel's config, {key: default} (None: the module's default)."""
@@ -82,13 +84,13 @@ def parse_config(
     current directory).
     """
     raw = toml.apply_overrides(toml.loads(text, where), overrides)
-    schema.check_simulation(raw, where)  # what needs no modules: sections, keys, types, [road], bounds
+    schema.check_simulation(raw, where, Path(base_dir or "."))  # no modules: sections, keys, types, [road], bounds
     sec = {name: {**{k: v for k, v in SCHEMA[name].items() if v is not None}, **raw.get(name, {})} for name in SCHEMA}
     road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else None
     if road is not None:
         sec["joint"].setdefault("surface", True)  # a [road] is what surface = true rolls on
     try:
-        joint = SlipWheelJoint(**sec["joint"])
+        joint = SlipWheelJoint(**sec["joint"], law=tire_law(raw.get("tire", {}), where, Path(base_dir or ".")))
         body = WheelBody(**sec["body"])
         wheel = SlippingWheel(joint, body, **sec["world"], tau=parse_torque(sec["tau"], where), road=road)
         if sec["time"]["t1"] <= sec["time"]["t0"]:

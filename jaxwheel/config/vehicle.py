@@ -9,7 +9,8 @@ Sections and keys (unknown ones are errors):
                    bars [N*m/rad]), ackermann (0 parallel .. 1 full), bump_clearance,
                    rebound_clearance, stop_stiffness, stop_onset (the bump and rebound stops)
     [quarter_car]  sprung_mass, stiffness, damping, preload (default: the sprung weight), speed, g
-    [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...);
+    [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...), and the
+                   slip law: law, tir, its coefficients (`jaxwheel.config.tire`);
                    elastic_contact = true and angular_state = false are implied
     [wheel]        m (unsprung mass), I_axis, I_long
     [road]         the one [road] parser of `jaxwheel.config.road` (every road type, height_map
@@ -40,6 +41,7 @@ from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
 from ..vehicle.car import Vehicle
 from ..vehicle.control import ABS, Chain, PathDriver, YawControl
 from ..vehicle.parts import Suspension, vehicle_joint
+from .tire import KEYS as TIRE_LAW_KEYS, tire_law
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
 from ..wheel import WheelBody
@@ -131,12 +133,15 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
     """A `VehicleConfig` from the parsed TOML tables of a vehicle config (`text`: the source kept with it)."""
     raw = dict(raw)
     description = str(raw.pop("description", ""))
-    schema.check_vehicle(raw, where)  # what needs no modules: sections, keys, types, [road], tire bounds
+    base = Path(base_dir or ".")
+    schema.check_vehicle(raw, where, base_dir=base)  # no modules: sections, keys, types, [road], [tire] law, bounds
+    tire = raw.get("tire", {})
+    raw = {**raw, "tire": {k: v for k, v in tire.items() if k not in TIRE_LAW_KEYS}} if "tire" in raw else raw
     sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment", "controller")}
     time, solver, out = sec["time"], sec["solver"], sec["output"]
     controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None
     try:
-        joint = vehicle_joint(**sec["tire"])
+        joint = vehicle_joint(**sec["tire"], law=tire_law(tire, where, base))
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
         road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else FlatRoad()
         steering = parse_torque(sec["steering"], f"{where}: [steering]") if sec["steering"] else ConstantTorque(np.float64(0.0))

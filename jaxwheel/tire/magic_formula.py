@@ -24,22 +24,14 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .._types import Array, ArrayLike, Float
-from .._validation import Bound, as_real as _real, check_concrete, positive
+from .._validation import as_real as _real, check_concrete
+from ..bounds import MF_BOUNDS as BOUNDS
 from .base import AbstractSlipLaw, ContactSlip, SlipResponse
 from .triple_s import safe_norm2
 
 EPS = 1e-6
 """Added to C*D in the stiffness-to-slope ratios B = K / (C D + EPS) [N], as MFeval does, so an unloaded
 tire (D = 0) has a finite B."""
-
-BOUNDS = (
-    positive("FNOMIN"),
-    positive("VXLOW"),
-    positive("LFZO"),
-    Bound(("PCX1",), lambda xp, c: c > 0, "PCX1 > 0"),
-    Bound(("PCY1",), lambda xp, c: c > 0, "PCY1 > 0"),
-)
-"""`MagicFormula`'s bounds (every other coefficient must be finite)."""
 
 
 class MagicFormula(AbstractSlipLaw):

@@ -1,0 +1,61 @@
+"""The [tire] section: the slip law by name, its coefficients from a .tir file and inline, errors before JAX."""
+
+from pathlib import Path
+
+import pytest
+
+from jaxwheel.config import schema
+from jaxwheel.config.simulation import parse_config
+from jaxwheel.config.vehicle import parse_vehicle_config
+from jaxwheel.tire.magic_formula import MagicFormula
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+WHEEL = """
+[joint]
+elastic_contact = true
+[tire]
+law = "magic_formula"
+tir = "tires/passenger_mf52.tir"
+PDX1 = 1.1
+FNOMIN = 12.0
+"""
+
+
+def test_wheel_config_reads_the_tir_file_and_inline_coefficients():
+    cfg = parse_config(WHEEL, "wheel.toml", base_dir=CONFIGS)
+    law = cfg.wheel.joint.law
+    assert isinstance(law, MagicFormula)
+    assert float(law.PDX1) == 1.1 and float(law.FNOMIN) == 12.0 and float(law.PKY1) == -15.324
+    assert parse_config("[joint]\nmu_A = 0.9\n").wheel.joint.law is None  # the default: triple-S
+
+
+def test_vehicle_config_takes_the_law_in_tire():
+    text = (CONFIGS / "car_step_steer.toml").read_text()
+    assert "[tire]" in text
+    text = text.replace("[tire]", '[tire]\nlaw = "magic_formula"\ntir = "tires/passenger_mf52.tir"\nPKY1 = -14.0', 1)
+    cfg = parse_vehicle_config(text, "car.toml", base_dir=CONFIGS)
+    law = cfg.model.corners[0].joint.law
+    assert isinstance(law, MagicFormula) and float(law.PKY1) == -14.0
+
+
+@pytest.mark.parametrize(
+    "tire, match",
+    [
+        ('tir = "tires/passenger_mf52.tir"', r"\[tire\] tir: the law is 'triple_s'"),
+        ('law = "pacejka"', r"\[tire\] law = 'pacejka': must be one of 'triple_s', 'magic_formula'"),
+        ('law = "magic_formula"\nQBZ1 = 3.0', r"unknown key 'QBZ1' in \[tire\]"),
+        ('law = "magic_formula"\nFNOMIN = -5.0', r"\[tire\] FNOMIN = -5.0 violates FNOMIN > 0"),
+        ('law = "magic_formula"\ntir = "tires/none.tir"', r"none.tir: cannot read the .tir file"),
+    ],
+)
+def test_bad_tire_sections_fail_before_jax(tmp_path, tire, match):
+    p = tmp_path / "w.toml"
+    (tmp_path / "tires").mkdir()
+    p.write_text(f"[joint]\nelastic_contact = true\n[tire]\n{tire}\n")
+    with pytest.raises(ValueError, match=match):
+        schema.check(p, "simulate")
+
+
+def test_a_load_sensitive_law_needs_elastic_contact():
+    with pytest.raises(ValueError, match=r"MagicFormula\(...\) is load-sensitive and needs elastic_contact = true"):
+        parse_config('[tire]\nlaw = "magic_formula"\n', base_dir=CONFIGS)
