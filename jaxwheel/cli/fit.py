@@ -8,6 +8,7 @@ import argparse
 import time
 
 from ..config import schema
+from ..config.tire import is_law_fit
 from .common import Stages, add_cache_options, check_outputs, normal, start_jax
 
 HELP = """\
@@ -21,6 +22,11 @@ writes a JSON result and figures (measured vs fitted, slip curves, loss history)
 into [output] directory (relative to the working directory; the data files are
 read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
+With [fit] law = "magic_formula" the fit is one of Magic Formula coefficients (named
+by their .tir names in [fit] parameters) to tire-rig tables ([[runs]] file, signals
+f_long and f_lat, sigma, weight), the fixed coefficients from [tire] (tir = file,
+or inline); it writes OUTDIR/NAME.tir and NAME.json.
+Example: jaxwheel fit configs/fit_mf_rig.toml
 """
 
 
@@ -39,10 +45,16 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config's sections and keys and the outputs, before JAX starts
-    output = schema.check(args.config, "fit").raw.get("output", {})
+    checked = schema.check(args.config, "fit")
+    output = checked.raw.get("output", {})
     out_dir = normal(args.output_dir or output.get("directory", "out"))
     check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
     stages = Stages(args.quiet)
+    if is_law_fit(checked.raw):  # [fit] law = "magic_formula": rig tables, `jaxwheel.tire.fit`
+        start_jax(args, stages, "jaxwheel.tire.fit")
+        from ..tire.fit import run_config
+
+        return run_config(args.config, output_dir=out_dir, stages=stages)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
                stages=stages)

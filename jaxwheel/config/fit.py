@@ -59,8 +59,9 @@ VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sig
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
 KINDS = ("time_series", "slip_curve")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
-SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs")
-"""The sections of a fit config ([[runs]] is an array of tables; `description` is a top-level key)."""
+SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
+"""The sections of a fit config ([[runs]] is an array of tables; `description` is a top-level key; [tire]: the
+fixed coefficients of a rig fit with [fit] law = "magic_formula", `jaxwheel.config.tire`)."""
 
 
 @dataclasses.dataclass(frozen=True)

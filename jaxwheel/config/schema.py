@@ -280,7 +280,7 @@ SWEEP_OUTPUT_KEYS = ("directory", "name", "metrics", "trajectories")
 SWEEP_DEFAULTS = {"chunk_size": 1024, "batch_size": 64}
 WHEEL_SWEEP_BASE = tuple(k for k in SIMULATION if k != "output")
 VEHICLE_SWEEP_BASE = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
-FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs")
+FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
 """The sections of a fit config (`jaxwheel.config.fit`; [[runs]] an array of tables)."""
 FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", "learning_rate", "gradient",
             "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best")
@@ -320,6 +320,12 @@ def check_fit(raw: dict, where: str) -> None:
     """The sections of a fit config, the keys and types of its wheel sections and the [fit] and
     [output] keys (the runs and their data are read once the modules are built)."""
     toml.check_sections(where, raw, FIT_SECTIONS, top_level=("description", "runs"))
+    if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a rig fit (`jaxwheel.tire.fit`)
+        tire_section.check_law_fit(raw, where, Path(where).parent)
+        toml.table(where, "output", raw.get("output", {}), FIT_OUTPUT_KEYS)
+        return
+    if "tire" in raw:
+        raise ValueError(f"{where}: [tire] applies to a fit with [fit] law = 'magic_formula' (a rig fit)")
     runs = raw.get("runs")
     if isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs):
         for sec in ("joint", "body", "world"):

@@ -73,3 +73,85 @@ def tire_law(table: dict, where: str, base_dir=None, section: str = "tire"):
     from ..tire import law_class
 
     return law_class(law)(**values)
+
+
+FIT_KEYS = ("law", "parameters", "steps", "known_noise", "start")
+"""The [fit] keys of a rig fit of a law's coefficients (`jaxwheel.tire.fit`)."""
+RIG_RUN_KEYS = ("name", "kind", "file", "signals", "sigma", "weight")
+"""The [[runs]] keys of a rig fit (each run a rig table)."""
+RIG_SIGNALS = ("f_long", "f_lat")
+
+
+def is_law_fit(raw: dict) -> bool:
+    """A fit config whose [fit] names a law other than the spec's: a rig fit of its coefficients."""
+    fit = raw.get("fit")
+    return isinstance(fit, dict) and fit.get("law", DEFAULT) != DEFAULT
+
+
+def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
+    """The sections of a rig fit ([fit] law = "magic_formula"): the fitted coefficients by name, [tire] (the
+    fixed coefficients), [truth], [[runs]] rig tables, [output]; no JAX."""
+    fit = raw["fit"]
+    law = fit["law"]
+    if law not in COEFFICIENTS:
+        raise ValueError(
+            f"{where}: [fit] law = {law!r}: a rig fit takes law = 'magic_formula' (the spec's triple-S "
+            "law is fitted without [fit] law, from [joint])"
+        )
+    for sec in ("joint", "body", "world", "solver"):
+        if sec in raw:
+            raise ValueError(
+                f"{where}: [{sec}] does not apply to a rig fit of the {law!r} law (its fixed coefficients are [tire]'s)"
+            )
+    unknown = [k for k in fit if k not in FIT_KEYS]
+    if unknown:
+        raise ValueError(
+            f"{where}: [fit] {', '.join(unknown)}: not used by a rig fit of the {law!r} law; "
+            f"its keys: {', '.join(FIT_KEYS)}"
+        )
+    names = fit.get("parameters")
+    if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
+        raise ValueError(f"{where}: [fit] parameters: a list of coefficient names, e.g. ['PDX1', 'PKY1']")
+    for n in names:
+        if n not in COEFFICIENTS[law]:
+            near = toml.suggest(n, COEFFICIENTS[law])
+            hint = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""
+            raise ValueError(f"{where}: [fit] parameters: {n!r} is not a coefficient of the {law!r} law{hint}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{where}: [fit] parameters: a coefficient is named twice")
+    if "steps" in fit:
+        toml.integer(where, "[fit] steps", fit["steps"], 1)
+    if "known_noise" in fit:
+        toml.boolean(where, "[fit] known_noise", fit["known_noise"])
+    for sec, table in (("fit.start", fit.get("start", {})), ("truth", raw.get("truth", {}))):
+        for key, v in table.items():
+            if key not in names:
+                raise ValueError(f"{where}: [{sec}] {key}: not a fitted coefficient ({', '.join(names)})")
+            toml.number(where, f"[{sec}] {key}", v)
+    check_tire({**raw.get("tire", {}), "law": law}, where, base_dir)
+    runs = raw.get("runs")
+    if not (isinstance(runs, list) and runs):
+        raise ValueError(f"{where}: a rig fit needs [[runs]] tables (each a rig table: name, file, signals, sigma)")
+    for i, run in enumerate(runs, 1):
+        at = f"[[runs]] #{i}"
+        if not isinstance(run, dict):
+            raise ValueError(f"{where}: {at} must be a table")
+        bad = [k for k in run if k not in RIG_RUN_KEYS]
+        if bad:
+            raise ValueError(
+                f"{where}: {at}: unknown key(s) {', '.join(bad)}; a rig table takes {', '.join(RIG_RUN_KEYS)}"
+            )
+        if run.get("kind", "slip_curve") != "slip_curve":
+            raise ValueError(
+                f"{where}: {at} kind = {run['kind']!r}: a Magic Formula fit reads rig tables "
+                "(kind = 'slip_curve'); fits to time series take the triple-S law only so far"
+            )
+        toml.string(where, f"{at} file", run.get("file"))
+        for s in run.get("signals", []):
+            if s not in RIG_SIGNALS:
+                raise ValueError(f"{where}: {at} signals: {s!r} is not a rig force ({', '.join(RIG_SIGNALS)})")
+        for s, v in run.get("sigma", {}).items():
+            if s not in RIG_SIGNALS or not (toml.is_number(v) and v > 0):
+                raise ValueError(f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 [N] of f_long or f_lat")
+        if "weight" in run and not (toml.is_number(run["weight"]) and run["weight"] > 0):
+            raise ValueError(f"{where}: {at} weight = {run['weight']!r}: must be a number > 0")

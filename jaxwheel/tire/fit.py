@@ -225,3 +225,120 @@ def fit_rig(
     return RigFit(
         names, values, np.sqrt(np.diag(cov)), cov, p0, 0.5 * float(r @ r), m, int(steps), bool(ok), seconds, law
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class RigFitConfig:
+    """A parsed rig-fit config ([fit] law = "magic_formula")."""
+
+    base: MagicFormula
+    """The fixed coefficients ([tire]) and the default start."""
+    names: tuple
+    tables: list
+    start: dict
+    truth: dict
+    steps: int
+    known_noise: bool
+    template: "tir.TirFile | None"
+    """The [tire] tir file, the template of the written one."""
+    output_directory: Path
+    output_name: str
+    description: str
+
+
+def load_config(path) -> RigFitConfig:
+    """Read a rig-fit config (checked first by `jaxwheel.config.schema`; data files beside the config)."""
+    from ..config import schema
+    from ..config.tire import tire_law
+
+    path = Path(path)
+    raw = schema.check(path, "fit").raw
+    fit, tire = raw["fit"], raw.get("tire", {})
+    where = str(path)
+    base = tire_law({**tire, "law": fit["law"]}, where, path.parent)
+    template = None
+    if "tir" in tire:
+        p = Path(tire["tir"])
+        template = tir.read_tir(p if p.is_absolute() else path.parent / p)
+    tables = []
+    for i, run in enumerate(raw["runs"], 1):
+        f = Path(run["file"])
+        t = read_rig_table(
+            f if f.is_absolute() else path.parent / f,
+            run.get("name", f"rig{i}"),
+            run.get("signals"),
+            run.get("sigma"),
+            run.get("weight", 1.0),
+        )
+        tables.append(t)
+    out = raw.get("output", {})
+    return RigFitConfig(
+        base,
+        tuple(fit["parameters"]),
+        tables,
+        dict(fit.get("start", {})),
+        dict(raw.get("truth", {})),
+        int(fit.get("steps", 200)),
+        bool(fit.get("known_noise", False)),
+        template,
+        Path(out.get("directory", "out")),
+        str(out.get("name", "fit")),
+        str(raw.get("description", "")),
+    )
+
+
+def table(result: RigFit, truth: dict) -> str:
+    """The fitted coefficients: start, value, standard error (and the truth and the error in SEs when known)."""
+    head = f"  {'coefficient':<12}{'start':>14}{'fitted':>16}{'std error':>13}"
+    if truth:
+        head += f"{'truth':>14}{'(fit-truth)/se':>16}"
+    lines = [head]
+    for n, p0, v, se in zip(result.names, result.start, result.values, result.se):
+        line = f"  {n:<12}{p0:>14.6g}{v:>16.8g}{se:>13.3g}"
+        if n in truth:
+            line += f"{truth[n]:>14.6g}{(v - truth[n]) / se:>16.2f}"
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def run_config(config_path, *, output_dir=None, stages=None) -> int:
+    """`jaxwheel fit` of a rig-fit config: fit, print the table, write OUTDIR/NAME.tir and NAME.json."""
+    import json
+
+    from ..storage.atomic import atomic_path
+    from .magic_formula import to_tir
+
+    cfg = load_config(config_path)
+    out_dir = Path(output_dir or cfg.output_directory)
+    n_data = sum(int(np.isfinite(t.values[s]).sum()) for t in cfg.tables for s in t.signals)
+    print(f"jaxwheel fit {config_path}", flush=True)
+    if cfg.description:
+        print(f"  {cfg.description}")
+    print(
+        f"  fitting {len(cfg.names)} Magic Formula coefficients ({', '.join(cfg.names)}) to {len(cfg.tables)} rig "
+        f"table(s), {n_data} forces; Levenberg-Marquardt, at most {cfg.steps} iterations",
+        flush=True,
+    )
+    if stages is not None:
+        stages.done(f"loaded {config_path} and its data")
+    result = fit_rig(cfg.base, cfg.names, cfg.tables, cfg.start, max_steps=cfg.steps, known_noise=cfg.known_noise)
+    if stages is not None:
+        stages.say(f"fit: {result.seconds:.2f} s (compilation included)")
+    state = "converged" if result.converged else "NOT converged"
+    print(f"  {state} in {result.steps} iterations; cost {result.cost:.6g}")
+    print(table(result, cfg.truth))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tir_path, json_path = out_dir / f"{cfg.output_name}.tir", out_dir / f"{cfg.output_name}.json"
+    with atomic_path(tir_path) as tmp:
+        to_tir(result.law, tmp, template=cfg.template)
+    doc = {
+        "config": str(config_path),
+        "law": "magic_formula",
+        **result.as_dict(),
+        "truth": cfg.truth,
+        "tir": str(tir_path),
+    }
+    with atomic_path(json_path) as tmp:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"  wrote {tir_path}\n  wrote {json_path}")
+    return 0 if result.converged else 1
