@@ -1,55 +1,36 @@
-"""Vehicle speed table: compile time and cost per simulated second (on-demand, not a test).
+"""Vehicle speed tables: cost per simulated second, the targets of Vehicles III with verdicts, a compile profile.
 
-    python benchmarks/vehicle.py
+    python benchmarks/vehicle.py            # all tables (about 10 min on the 2-core development machine)
+    python benchmarks/vehicle.py --quick    # no `jaxwheel fit` and no experiments/tune_abs.py rows
 
-Each row: the first call (trace + XLA compile + run) and the best of 3 compiled runs,
-converted to microseconds per simulated second, with the solver's step count. All rows
-come from this one process (the same machine state), in a fresh JAX cache.
-
-The second table: one reverse-mode gradient of the distance travelled in a 3 s braking
-run (the mass centre's x at t = 3 s) with respect to the brake torques and the tire's
-mu_A (time inputs), and to the ABS / yaw-controller parameters (configs/car_abs_braking.toml),
-against the forward run of the same program: compile (first call) and compiled times.
-Forward mode (jax.jvp) does not go through `simulate_vehicle`: its diffrax solve uses
-the default RecursiveCheckpointAdjoint, which defines reverse mode only.
+Every "first call" (trace + lowering + XLA compile + run) is measured in a fresh Python
+process with no compilation cache, so no program or trace of an earlier row is reused;
+"run" is the best of 3 calls after compiling, and "gradient / forward" divides two runs
+of the same process. The profile table shows where a first call goes: the size of the
+car's vector field (jaxpr equations), and the program's trace, lowering and XLA compile.
 """
 
-import jax
-
-jax.config.update("jax_enable_x64", True)
-
-import os  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import equinox as eqx  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-
-import jaxwheel as jw  # noqa: E402
-from jaxwheel.config.vehicle import load_vehicle_config  # noqa: E402
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+TARGETS = dict(abs_rev_first=60.0, time_rev_first=45.0, fwd_first=10.0, ratio=5.0, fit=20.0, tune=300.0, stiff=2.0)
 
 
-def bench(label, model, state0, ts, rtol, atol):
-    ts = jnp.asarray(ts)
-    tic = time.perf_counter()
-    tr = jw.simulate_vehicle(model, state0, ts, rtol=rtol, atol=atol)
-    jax.block_until_ready(tr.f_n)
-    first = time.perf_counter() - tic
-    runs = []
-    for _ in range(3):
-        tic = time.perf_counter()
-        tr = jw.simulate_vehicle(model, state0, ts, rtol=rtol, atol=atol)
-        jax.block_until_ready(tr.f_n)
-        runs.append(time.perf_counter() - tic)
-    span = float(ts[-1] - ts[0])
-    best = min(runs)
-    print(f"| {label} | {span:g} | {first:.1f} | {best * 1e3:.0f} | {best / span * 1e6:,.0f} | {int(tr.num_steps)} ({int(tr.num_accepted_steps)}) | "
-          f"{best / int(tr.num_steps) * 1e6:.0f} |", flush=True)
+# ---------------------------------------------------------------------------- one measurement per child process
+def _setup():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    return jax
 
 
-def _best(fn, n=3):
+def _best(jax, fn, n=3):
     tic = time.perf_counter()
     jax.block_until_ready(fn())
     first = time.perf_counter() - tic
@@ -61,52 +42,344 @@ def _best(fn, n=3):
     return first, min(runs)
 
 
-def bench_gradient(label, model, state0, ts, rtol, atol, select):
-    """Forward and reverse-mode cost of x(t_end) of a run, differentiated w.r.t. the leaves `select(model)`."""
-    ts = jnp.asarray(ts)
+def _case(name):
+    """(model, state0, ts, rtol, atol, select): the 3 s braking runs of the gradient rows."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from jaxwheel.config.vehicle import load_vehicle_config
+
+    abs_cfg = load_vehicle_config(ROOT / "configs/car_abs_braking.toml")
+    ts = jnp.linspace(0.0, 3.0, 301)
+    if name == "abs":
+        ctl = lambda m: m.controller.controllers  # noqa: E731
+        select = lambda m: (
+            ctl(m)[1].slip_target,
+            ctl(m)[1].sharpness,
+            ctl(m)[1].authority,
+            ctl(m)[0].gain,  # noqa: E731
+            ctl(m)[0].release,
+        )
+        return abs_cfg.model, abs_cfg.state0(), ts, abs_cfg.rtol, abs_cfg.atol, select
+    plain = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
+    model = eqx.tree_at(
+        lambda m: tuple(c.brake for c in m.corners), plain.model, tuple(c.brake for c in abs_cfg.model.corners)
+    )
+    select = lambda m: tuple(c.brake.values for c in m.corners) + (m.corners[0].joint.mu_A,)  # noqa: E731
+    return model, plain.state0(), ts, plain.rtol, plain.atol, select
+
+
+def child_gradient(case, mode):
+    """First call and run of `mode` (fwd, rev: value_and_grad, jvp: jacfwd with ForwardMode), then the
+    forward run in the same process; with the split of the first call into trace, lower, compile."""
+    jax = _setup()
+    import diffrax
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    import jaxwheel as jw
+
+    model, s0, ts, rtol, atol, select = _case(case)
     params = tuple(jnp.asarray(x, dtype=float) for x in select(model))
 
-    def distance(params):
+    def distance(params, adjoint=None):
         car = eqx.tree_at(select, model, params)
-        return jw.simulate_vehicle(car, state0, ts, rtol=rtol, atol=atol, outputs=("r",)).r[-1, 0]
+        return jw.simulate_vehicle(car, s0, ts, rtol=rtol, atol=atol, outputs=("r",), adjoint=adjoint).r[-1, 0]
 
-    fwd = jax.jit(distance)
-    grad = jax.jit(jax.value_and_grad(distance))
-    f_first, f_best = _best(lambda: fwd(params))
-    g_first, g_best = _best(lambda: grad(params))
-    n = sum(int(p.size) for p in params)
-    print(f"| {label} | {n} | {f_first:.1f} | {f_best * 1e3:.0f} | {g_first:.1f} | {g_best * 1e3:.0f} | {g_best / f_best:.1f} |", flush=True)
+    fn = {
+        "fwd": distance,
+        "rev": jax.value_and_grad(distance),
+        "jvp": jax.jacfwd(lambda p: distance(p, diffrax.ForwardMode())),
+    }[mode]
+    tic = time.perf_counter()
+    traced = jax.jit(fn).trace(params)
+    t_trace = time.perf_counter() - tic
+    lowered = traced.lower()
+    t_lower = time.perf_counter() - tic - t_trace
+    compiled = lowered.compile()
+    t_compile = time.perf_counter() - tic - t_trace - t_lower
+    first, run = _best(jax, lambda: compiled(params))
+    first += t_trace + t_lower + t_compile
+    fwd = run if mode == "fwd" else _best(jax, lambda: jax.jit(distance)(params))[1]
+    return dict(
+        first=first,
+        run=run,
+        fwd_run=fwd,
+        trace=t_trace,
+        lower=t_lower,
+        compile=t_compile,
+        n=sum(int(p.size) for p in params),
+        hlo_lines=lowered.as_text().count("\n"),
+    )
 
 
-def main():
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores, jax {jax.__version__}")
-    print("| scenario | simulated [s] | first call [s] | compiled run [ms] | us per simulated s | steps (accepted) | us per step |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+def child_vector_field():
+    """jaxpr equations of the car's vector field (plain and with ABS + yaw control) and its reverse pass."""
+    jax = _setup()
+    import jax.numpy as jnp
+
+    from jaxwheel.config.vehicle import load_vehicle_config
+    from jaxwheel.vehicle.dynamics import mechanics
+    from jaxwheel.vehicle.simulate import initial_array
+
+    def count(jaxpr):
+        n = 0
+        for e in jaxpr.eqns:
+            n += 1
+            for p in e.params.values():
+                for sub in p if isinstance(p, (list, tuple)) else [p]:
+                    inner = getattr(sub, "jaxpr", sub)
+                    if hasattr(inner, "eqns"):
+                        n += count(inner)
+        return n
+
+    out = {}
+    for name in ("car_split_mu_braking", "car_abs_braking"):
+        cfg = load_vehicle_config(ROOT / f"configs/{name}.toml")
+        y0 = initial_array(cfg.model, cfg.state0())
+        f = lambda y: mechanics(cfg.model, y, jnp.asarray(0.1), observe=False)["deriv"]  # noqa: E731
+        out[name] = dict(
+            vf=count(jax.make_jaxpr(f)(y0).jaxpr),
+            vjp=count(jax.make_jaxpr(lambda y, c: jax.vjp(f, y)[1](c))(y0, y0).jaxpr),
+        )
+    return out
+
+
+def child_scenarios():
+    """Cost per simulated second of the example cars (one process: the first row's compile is shared by the
+    second; each config is a structure of its own)."""
+    jax = _setup()
+    import jax.numpy as jnp
+
+    import jaxwheel as jw
+    from jaxwheel.config.vehicle import load_vehicle_config
+
+    rows = []
+
+    def bench(label, model, state0, ts, rtol, atol):
+        ts = jnp.asarray(ts)
+        tr = None
+
+        def f():
+            nonlocal tr
+            tr = jw.simulate_vehicle(model, state0, ts, rtol=rtol, atol=atol)
+            return tr.f_n
+
+        first, best = _best(jax, f)
+        rows.append(
+            dict(
+                label=label,
+                span=float(ts[-1] - ts[0]),
+                first=first,
+                run=best,
+                steps=int(tr.num_steps),
+                accepted=int(tr.num_accepted_steps),
+            )
+        )
+
     cfg = load_vehicle_config(ROOT / "configs/car_step_steer.toml")
     bench("car step steer, 20 m/s (configs/car_step_steer.toml)", cfg.model, cfg.state0(), cfg.ts, cfg.rtol, cfg.atol)
-    rest = jw.vehicle_initial_state(cfg.model)  # same model structure: no new compilation
-    bench("same car at rest (stiff slip law at zero speed)", cfg.model, rest, jnp.linspace(0.0, 1.0, len(cfg.ts)), cfg.rtol, cfg.atol)
+    rest = jw.vehicle_initial_state(cfg.model)
+    bench(
+        "same car at rest (stiff slip law at zero speed)",
+        cfg.model,
+        rest,
+        jnp.linspace(0.0, 1.0, len(cfg.ts)),
+        cfg.rtol,
+        cfg.atol,
+    )
     cfg = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
-    bench("car split-mu braking, 25 m/s (configs/car_split_mu_braking.toml)", cfg.model, cfg.state0(), cfg.ts, cfg.rtol, cfg.atol)
+    bench(
+        "car split-mu braking, 25 m/s (configs/car_split_mu_braking.toml)",
+        cfg.model,
+        cfg.state0(),
+        cfg.ts,
+        cfg.rtol,
+        cfg.atol,
+    )
     cfg = load_vehicle_config(ROOT / "configs/quarter_car_shaker.toml")
     bench("quarter car on the shaker, 1 mm at 1.2 Hz (rtol 1e-8)", cfg.model, cfg.state0(), cfg.ts, cfg.rtol, cfg.atol)
     cfg = load_vehicle_config(ROOT / "configs/car_abs_braking.toml")
-    ts3 = jnp.linspace(0.0, 3.0, 301)
-    bench("car ABS + yaw control, split mu, 25 m/s (configs/car_abs_braking.toml)", cfg.model, cfg.state0(), ts3, cfg.rtol, cfg.atol)
+    bench(
+        "car ABS + yaw control, split mu, 25 m/s, 3 s (configs/car_abs_braking.toml)",
+        cfg.model,
+        cfg.state0(),
+        jnp.linspace(0.0, 3.0, 301),
+        cfg.rtol,
+        cfg.atol,
+    )
+    return rows
 
-    print()
-    print("| gradient of x(3 s), 3 s braking from 25 m/s | parameters | forward: first call [s] | forward run [ms] | "
-          "gradient: first call [s] | gradient run [ms] | gradient / forward |")
+
+def child_stiff():
+    """Braking to standstill on split mu (configs/car_split_mu_braking.toml, 6 s): each solver's run against
+    Tsit5 on the first 3 s (still moving)."""
+    jax = _setup()
+    import jax.numpy as jnp
+
+    import jaxwheel as jw
+    from jaxwheel.config.vehicle import load_vehicle_config
+    from jaxwheel.solver import SOLVER_NAMES
+
+    cfg = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
+    s0 = cfg.state0()
+    rows = {}
+
+    def run(t1, solver):
+        ts = jnp.linspace(0.0, t1, 61)
+        tr = None
+
+        def f():
+            nonlocal tr
+            tr = jw.simulate_vehicle(cfg.model, s0, ts, rtol=cfg.rtol, atol=cfg.atol, solver=solver, outputs=("v",))
+            return tr.v
+
+        first, best = _best(jax, f, n=2)
+        return dict(
+            first=first,
+            run=best,
+            steps=int(tr.num_steps),
+            status=int(tr.status),
+            speed=float(jnp.linalg.norm(tr.v[-1])),
+        )
+
+    rows["tsit5 3 s"] = run(3.0, "tsit5")
+    for name in ("tsit5", "kvaerno5") + tuple(n for n in ("kencarp", "imex") if n in SOLVER_NAMES):
+        rows[f"{name} 6 s"] = run(6.0, name)
+    return rows
+
+
+def _run_child(*args, timeout=1800):
+    env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE="off")
+    cmd = [sys.executable, __file__, "--child", json.dumps(args)]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT)
+    if out.returncode != 0:
+        raise RuntimeError(f"{args}: {out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _wall(cmd, env=None, timeout=3600):
+    tic = time.perf_counter()
+    out = subprocess.run(
+        cmd, capture_output=True, text=True, env=dict(os.environ, **(env or {})), timeout=timeout, cwd=ROOT
+    )
+    wall = time.perf_counter() - tic
+    if out.returncode != 0:
+        raise RuntimeError(f"{cmd}: {out.stderr[-2000:]}")
+    return wall, out.stdout
+
+
+def verdict(value, target):
+    return "met" if value <= target else "missed"
+
+
+def main(quick):
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(
+        "\n| scenario | simulated [s] | first call [s] | compiled run [ms] | us per simulated s | steps (accepted) | us per step |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|")
-    plain = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
-    plain_model = eqx.tree_at(lambda m: tuple(c.brake for c in m.corners), plain.model, tuple(c.brake for c in cfg.model.corners))
-    bench_gradient("time inputs, split mu (brake tables of car_abs_braking, no controller)", plain_model, plain.state0(), ts3,
-                   plain.rtol, plain.atol, lambda m: tuple(c.brake.values for c in m.corners) + (m.corners[0].joint.mu_A,))
-    bench_gradient("ABS + yaw control (car_abs_braking.toml), w.r.t. the 5 controller gains", cfg.model, cfg.state0(), ts3,
-                   cfg.rtol, cfg.atol, lambda m: (m.controller.controllers[1].slip_target, m.controller.controllers[1].sharpness,
-                                                  m.controller.controllers[1].authority, m.controller.controllers[0].gain,
-                                                  m.controller.controllers[0].release))
+    for r in _run_child("scenarios"):
+        print(
+            f"| {r['label']} | {r['span']:g} | {r['first']:.1f} | {r['run'] * 1e3:.0f} | {r['run'] / r['span'] * 1e6:,.0f} | "
+            f"{r['steps']} ({r['accepted']}) | {r['run'] / r['steps'] * 1e6:.0f} |",
+            flush=True,
+        )
+    g = {(case, mode): _run_child("gradient", case, mode) for case in ("abs", "time") for mode in ("fwd", "rev", "jvp")}
+    print(
+        "\n| x(3 s) of a 3 s braking run from 25 m/s | parameters | mode | first call [s] | trace / lower / compile [s] | "
+        "run [ms] | forward run [ms] | run / forward |"
+    )
+    print("|---|---:|---|---:|---|---:|---:|---:|")
+    names = {
+        "abs": "ABS + yaw control (car_abs_braking.toml), the 5 controller gains",
+        "time": "time inputs, split mu (the brake tables of car_abs_braking, no controller), 8 + 1",
+    }
+    modes = {"fwd": "forward solve", "rev": "reverse gradient", "jvp": "forward-mode Jacobian"}
+    for (case, mode), r in g.items():
+        print(
+            f"| {names[case]} | {r['n']} | {modes[mode]} | {r['first']:.1f} | {r['trace']:.1f} / {r['lower']:.1f} / "
+            f"{r['compile']:.1f} | {r['run'] * 1e3:.0f} | {r['fwd_run'] * 1e3:.0f} | {r['run'] / r['fwd_run']:.1f} |",
+            flush=True,
+        )
+
+    rows = [
+        (
+            "ABS + yaw car, reverse gradient of 5 gains, first call [s]",
+            g["abs", "rev"]["first"],
+            TARGETS["abs_rev_first"],
+        ),
+        (
+            "time-input car, reverse gradient of 9 parameters, first call [s]",
+            g["time", "rev"]["first"],
+            TARGETS["time_rev_first"],
+        ),
+        (
+            "car forward, first call [s] (the slower of the two cars)",
+            max(g["abs", "fwd"]["first"], g["time", "fwd"]["first"]),
+            TARGETS["fwd_first"],
+        ),
+        (
+            "gradient vs forward run, reverse (the larger of the two cars)",
+            max(g[c, "rev"]["run"] / g[c, "rev"]["fwd_run"] for c in ("abs", "time")),
+            TARGETS["ratio"],
+        ),
+        (
+            "gradient vs forward run, the faster mode per car (the larger of the two)",
+            max(min(g[c, m]["run"] / g[c, m]["fwd_run"] for m in ("rev", "jvp")) for c in ("abs", "time")),
+            TARGETS["ratio"],
+        ),
+    ]
+    s = _run_child("stiff")
+    best = min((v["run"], k) for k, v in s.items() if k.endswith("6 s") and v["status"] == 0)
+    rows.append(
+        (
+            f"split-mu stop to standstill, 6 s, best solver ({best[1].split()[0]}) vs Tsit5 on the first 3 s",
+            best[0] / s["tsit5 3 s"]["run"],
+            TARGETS["stiff"],
+        )
+    )
+    if not quick:
+        env = dict(JAXWHEEL_COMPILATION_CACHE=str(ROOT / "out/bench_cache"))
+        _wall(["jaxwheel", "fit", "configs/fit_car.toml"], env)  # fills the cache
+        fit, _ = _wall(["jaxwheel", "fit", "configs/fit_car.toml"], env)
+        rows.append(("`jaxwheel fit configs/fit_car.toml`, whole command, warm cache [s]", fit, TARGETS["fit"]))
+        tune, _ = _wall([sys.executable, "experiments/tune_abs.py"], dict(JAXWHEEL_COMPILATION_CACHE="off"))
+        rows.append(("`experiments/tune_abs.py`, whole script [s]", tune, TARGETS["tune"]))
+
+    print(
+        "\n| solver (split-mu stop, configs/car_split_mu_braking.toml) | first call [s] | run [ms] | steps | status | final speed [m/s] |"
+    )
+    print("|---|---:|---:|---:|---:|---:|")
+    for k, v in s.items():
+        print(f"| {k} | {v['first']:.1f} | {v['run'] * 1e3:.0f} | {v['steps']} | {v['status']} | {v['speed']:.3f} |")
+
+    vf = _run_child("vector_field")
+    print("\n| vector field | jaxpr equations | its reverse pass |")
+    print("|---|---:|---:|")
+    for k, v in vf.items():
+        print(f"| {k} | {v['vf']} | {v['vjp']} |")
+
+    print("\n| target (Vehicles III) | measured | target | verdict |")
+    print("|---|---:|---:|---|")
+    for label, value, target in rows:
+        print(f"| {label} | {value:.1f} | <= {target:g} | {verdict(value, target)} |")
+    print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="leave out the fit command and experiments/tune_abs.py")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        kind, *rest = json.loads(a.child)
+        result = {
+            "gradient": child_gradient,
+            "vector_field": child_vector_field,
+            "stiff": child_stiff,
+            "scenarios": child_scenarios,
+        }[kind](*rest)
+        print(json.dumps(result))
+    else:
+        main(a.quick)

@@ -34,6 +34,7 @@ Anti-roll bars: the front and rear bars store 0.5 anti_roll (travel_L - travel_R
 and push the two travels of their axle toward each other.
 """
 
+import dataclasses
 from typing import ClassVar
 
 import equinox as eqx
@@ -94,6 +95,51 @@ class VehicleState(eqx.Module):
     """d(travel)/dt [m/s]."""
     spin_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel spin rate relative to the carrier, about e_axis_0 [rad/s] (negative when rolling forward)."""
+
+
+class CornerArrays(eqx.Module):
+    """The four corners' parameters stacked: numeric fields of shape (4,) (FL, FR, RL, RR)."""
+
+    suspension: Suspension
+    """The suspensions, fields of shape (4,)."""
+    wheel: WheelBody
+    """The unsprung bodies, fields of shape (4,)."""
+    joint: SlipWheelJoint
+    """The tires, fields of shape (4,)."""
+    position: V3
+    """Wheel centres at zero travel, chassis frame [m], components of shape (4,)."""
+    axis: V3
+    """Unit suspension directions, chassis frame [1], components of shape (4,)."""
+    steer_ratio: Float[ArrayLike, "4"]
+    """Steering ratios [1]."""
+    torques: object
+    """(drive, brake) torques stacked into one module each when the four share a structure, else None."""
+
+    def inputs(self, corners, t):
+        """(drive, brake) commands at time t, shape (4,) each [N*m]: one vmapped evaluation when stacked."""
+        if self.torques is not None:
+            return jax.vmap(lambda f: f(t))(self.torques[0]), jax.vmap(lambda f: f(t))(self.torques[1])
+        drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in corners])
+        brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in corners])
+        return drive, brake
+
+
+def _stack_torques(torques):
+    try:
+        return stack_modules(torques)
+    except (ValueError, TypeError):  # different kinds of torque (a constant and a table): evaluated one by one
+        return None
+
+
+def stack_corners(corners) -> CornerArrays:
+    """`CornerArrays` of four `Corner`s."""
+    sus, wheel, joint = stack_modules((c.suspension, c.wheel, c.joint) for c in corners)
+    position = jnp.stack([jnp.asarray(x.position, dtype=float) for x in corners])
+    axis = jnp.stack([jnp.asarray(x.axis, dtype=float) for x in corners])
+    ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in corners])
+    drive, brake = _stack_torques([c.drive for c in corners]), _stack_torques([c.brake for c in corners])
+    torques = None if drive is None or brake is None else (drive, brake)
+    return CornerArrays(sus, wheel, joint, V3.of(position), _unit(axis), ratio, torques)
 
 
 class Vehicle(AbstractVehicle):
@@ -254,17 +300,31 @@ class Vehicle(AbstractVehicle):
         )
 
     # ------------------------------------------------------------------ interface
+    def prepare(self) -> "Vehicle":
+        """This car with its four corners' parameters stacked once (`CornerArrays`).
+
+        Every method below reads the corners as arrays of shape (4,). Stacked on each
+        call, the four corners' parameters were traced again in every method and inside
+        every derivative of the velocity maps (Kane's jacfwd and jvp): measured, 2 900 of
+        the 7 545 operations of the car's vector field. `jaxwheel.vehicle.dynamics` prepares
+        the model once per evaluation; the result is the same car, numerically identical.
+        """
+        if isinstance(self, PreparedVehicle):
+            return self
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(Vehicle)}
+        return PreparedVehicle(**fields, arrays=stack_corners(self.corners))
+
+    def _arrays(self) -> "CornerArrays":
+        return stack_corners(self.corners)
+
     def wheel_joints(self) -> SlipWheelJoint:
         """The four joints stacked into one SlipWheelJoint whose numeric fields have shape (4,)."""
-        return stack_modules(c.joint for c in self.corners)
+        return self._arrays().joint
 
     def _corners(self):
         """Per-corner parameters as arrays of shape (4,) (vectors as V3 of (4,))."""
-        c = stack_modules((c.suspension, c.wheel) for c in self.corners)
-        position = jnp.stack([jnp.asarray(x.position, dtype=float) for x in self.corners])
-        axis = jnp.stack([jnp.asarray(x.axis, dtype=float) for x in self.corners])
-        ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in self.corners])
-        return c[0], c[1], V3.of(position), _unit(axis), ratio
+        a = self._arrays()
+        return a.suspension, a.wheel, a.position, a.axis, a.steer_ratio
 
     def _steers(self):
         return self.controller is not None and self.controller.steers
@@ -350,27 +410,36 @@ class Vehicle(AbstractVehicle):
         bars = jnp.repeat(self.anti_roll * diff, 2) * jnp.array([-1.0, 1.0, -1.0, 1.0])
         return suspension_force(self._corners()[0], travel, u[6:10]) + bars
 
-    def _axle_torques(self, q, u, t):
-        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m], after the controller."""
-        drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
-        brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
+    def _axle_torques(self, q, u, t, sensors=None):
+        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m], after the controller.
+
+        `sensors`: the controller's `Sensors` if the caller has them (the vector field builds
+        them from its own tire quantities), else computed here."""
+        drive, brake = self._arrays().inputs(self.corners, t)
         if self.controller is not None:
-            drive, brake = self.controller.torques(_sensors(self, q, u, t, self.steering_input(q, t)), drive, brake)
+            if sensors is None:
+                sensors = _sensors(self, q, u, t, self.steering_input(q, t))
+            drive, brake = self.controller.torques(sensors, drive, brake)
         return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
 
-    def generalized_forces(self, q, u, t):
+    def generalized_forces(self, q, u, t, sensors=None):
         zero = jnp.zeros((6,), dtype=u.dtype)
-        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t)[2]])
+        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t, sensors)[2]])
+
+    def controller_sensors(self, q, u, t, v_w, w_w, e_axis, cp):
+        if self.controller is None:
+            return None
+        return _sensors(self, q, u, t, self.steering_input(q, t), (v_w, w_w, e_axis, cp))
 
     def spring_energy(self, q):
         travel = q[7:11]
         diff = travel[jnp.array([0, 2])] - travel[jnp.array([1, 3])]
         return jnp.sum(suspension_energy(self._corners()[0], travel)) + jnp.sum(0.5 * self.anti_roll * diff**2)
 
-    def observe(self, q, u, t):
+    def observe(self, q, u, t, sensors=None):
         R = quat_columns(q[3:7])
         w = _rot(R, V3(u[3], u[4], u[5]))
-        drive, brake, torque = self._axle_torques(q, u, t)
+        drive, brake, torque = self._axle_torques(q, u, t, sensors)
         return dict(
             r=q[0:3],
             quat=q[3:7] / jnp.sqrt(jnp.sum(q[3:7] ** 2)),
@@ -444,3 +513,13 @@ class Vehicle(AbstractVehicle):
         pen = (susp.preload + wheel.m * self.g) / joint.c_z
         y = self.road.height(x, z, t) + jnp.mean(joint.radius - pen - position.y)
         return jnp.concatenate([jnp.stack([y, jnp.zeros_like(y), jnp.zeros_like(y)]), jnp.zeros(4, dtype=y.dtype)])
+
+
+class PreparedVehicle(Vehicle):
+    """A `Vehicle` with its corners stacked once (`Vehicle.prepare`): what the vector field evaluates."""
+
+    arrays: CornerArrays | None = None
+    """`stack_corners(corners)`, computed once."""
+
+    def _arrays(self) -> CornerArrays:
+        return stack_corners(self.corners) if self.arrays is None else self.arrays

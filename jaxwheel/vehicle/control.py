@@ -310,17 +310,23 @@ def pose(q, t) -> Pose:
     return Pose(t=t, x=q[0], z=q[2], heading=jnp.arctan2(-R[0].z, R[0].x))
 
 
-def sensors(model, q, u, t, steer) -> Sensors:
-    """The `Sensors` of a `Vehicle` at (q, u, t) with steering input `steer` (after steering control)."""
+def sensors(model, q, u, t, steer, wheels=None) -> Sensors:
+    """The `Sensors` of a `Vehicle` at (q, u, t) with steering input `steer` (after steering control).
+
+    `wheels`: (v_w, w_w, e_axis, cp), the wheels' centre velocities, angular velocities, axes and
+    contact points, when the caller has them (the vector field); else computed here."""
     from .._vec import V3, quat_columns
     from .axle import contact_point
 
     R = quat_columns(q[3:7])
     v = V3(u[0], u[1], u[2])
     omega = R[0] * u[3] + R[1] * u[4] + R[2] * u[5]
-    _, (v_w, w_w) = model.velocities(q, u, t)
-    r_0, e_axis = model.wheel_frames(q, t)
-    cp = contact_point(model.road, r_0, e_axis, t)
+    if wheels is None:
+        _, (v_w, w_w) = model.velocities(q, u, t)
+        r_0, e_axis = model.wheel_frames(q, t)
+        cp = contact_point(model.road, r_0, e_axis, t)
+    else:
+        v_w, w_w, e_axis, cp = wheels
     joint = model.wheel_joints()
     w_roll = w_w.dot(e_axis)
     v_contact = v_w + w_w.cross(cp.delta_0)

@@ -19,12 +19,13 @@ One evaluation of the vector field:
    (M is symmetric positive definite; n_u x n_u).
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 
 from .._vec import V3
 from .axle import axle_wheel, contact_point
-from .kane import active_forces, kane, kinetic_energy
+from .kane import active_forces, kane, kinetic_energy, motion
 
 
 def state_size(model) -> int:
@@ -38,6 +39,7 @@ def _gravity(model, body):
 
 def mechanics(model, y, t, *, observe: bool = True) -> dict:
     """`deriv` = dy/dt and `flatness` = max |e_n_0 . e_axis_0|; with `observe`, every output too."""
+    model = model.prepare()
     n_q, n_u = model.n_q, model.n_u
     q, u = y[:n_q], y[n_q : n_q + n_u]
     t = jnp.asarray(t, dtype=y.dtype)
@@ -50,14 +52,16 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
 
     # der(pen) = -d(lam)/dt along the motion, exactly, from one forward-mode pass
     (e_axis, cp), (_, d_cp) = jax.jvp(geometry, (q, t), (q_dot, jnp.ones_like(t)))
-    (v_c, w_c), (v_w, w_w) = model.velocities(q, u, t)
+    mot = motion(model.velocities, q, q_dot, u, t)
+    (v_c, w_c), (v_w, w_w) = mot.vw
     chassis, wheels = model.bodies(q, t)
     wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
     zero = V3(*(jnp.zeros_like(t),) * 3)
     forces = (_gravity(model, chassis), _gravity(model, wheels) + wheel.f_wheel_0)
     torques = (zero, wheel.torque_0)
-    Q = model.generalized_forces(q, u, t)
-    M, rhs = kane(model.velocities, (chassis, wheels), q, q_dot, u, t, forces, torques, Q)
+    sensors = model.controller_sensors(q, u, t, v_w, w_w, e_axis, cp)
+    Q = model.generalized_forces(q, u, t, sensors)
+    M, rhs = kane(mot, (chassis, wheels), forces, torques, Q)
     u_dot = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(M), rhs)  # M is symmetric positive definite
     liftoff = jnp.maximum(0.0, -wheel.tension)
     deriv = jnp.concatenate([q_dot, u_dot, liftoff])
@@ -75,7 +79,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     energy = kinetic_energy(((v_c, w_c), (v_w, w_w)), (chassis, wheels)) + gravity + model.spring_energy(q) + tire
     return dict(
         out,
-        **model.observe(q, u, t),
+        **model.observe(q, u, t, sensors),
         liftoff_integral=y[n_q + n_u :],
         u_dot=u_dot,
         accel=model.chassis_acceleration(u_dot),
@@ -118,6 +122,7 @@ def static_forces(model, q, t):
     The tire damping and friction carry no load at rest (der(pen) = 0 and zero slip
     velocity; a moving road is taken as standing still at time t).
     """
+    model = model.prepare()
     t = jnp.asarray(t, dtype=q.dtype)
     u = jnp.zeros((model.n_u,), dtype=q.dtype)
     joint = model.wheel_joints()
@@ -133,6 +138,7 @@ def static_forces(model, q, t):
 
 def flatness(model, y, t):
     """max |e_n_0 . e_axis_0| over the wheels (the spec's assert is < 0.99), from the geometry alone."""
+    model = model.prepare()
     q = y[: model.n_q]
     t = jnp.asarray(t, dtype=y.dtype)
     r_0, e_axis = model.wheel_frames(q, t)
@@ -140,8 +146,17 @@ def flatness(model, y, t):
     return jnp.max(jnp.abs(cp.e_n_0.dot(e_axis)))
 
 
+@eqx.filter_jit
+def _deriv(model, y, t):
+    return mechanics(model, y, t, observe=False)["deriv"]
+
+
 def vector_field(t, y, args):
-    """diffrax vector field; args = (model, valid): an invalid model's state is frozen (no NaNs)."""
+    """diffrax vector field; args = (model, valid): an invalid model's state is frozen (no NaNs).
+
+    The derivative is a jitted function of its own: diffrax traces the vector field six times
+    for one solve (shape inference, the first step, the stages, the adjoint's loops), and each
+    Python trace of the car's equations took about half a second; a jitted function is traced
+    once and its program reused (also under vmap, jvp and the adjoints' transposes)."""
     model, valid = args
-    d = mechanics(model, y, t, observe=False)["deriv"]
-    return jnp.where(valid, d, 0.0)
+    return jnp.where(valid, _deriv(model, y, t), 0.0)

@@ -17,8 +17,9 @@ principle of virtual power) gives M(q, t) u' = rhs with
     M   = sum_b m_b Jv_b^T Jv_b + Jw_b^T I_b Jw_b
     rhs = Q + sum_b Jv_b^T (F_b - m_b cv_b) + Jw_b^T (T_b - I_b cw_b - w_b x I_b w_b).
 
-Everything is formed by JAX autodiff of `velocities`: J by `jacfwd` in u (exact,
-the map is linear in u), c by one `jvp` in (q, t) along (q', 1). Constraint
+Everything is formed by JAX autodiff of `velocities`, in one batched forward-mode
+pass (`motion`): J along the n_u unit directions in u (exact, the map is linear in
+u) and c along (q', 0, 1) in (q, u, t), with the primal traced once. Constraint
 forces of the joints never appear: they do no virtual work. Forces that act
 between bodies along a joint coordinate (springs, dampers, axle torques) enter as
 generalized forces Q directly.
@@ -68,16 +69,44 @@ def _partial_velocities(velocities, q, u, t):
     return t, vw, shapes, jac
 
 
-def kane(velocities, bodies, q, q_dot, u, t, forces, torques, Q):
+class Motion(NamedTuple):
+    """The velocity maps at (q, u, t) and their derivatives, from one trace of `velocities`."""
+
+    vw: tuple
+    """(v, w) of every body group."""
+    shapes: list
+    """Each component's per-body shape."""
+    jac: tuple
+    """Partial velocities d(v, w)/du, u axis first."""
+    bias: tuple
+    """c = d/dt[v, w](q, u, t) at fixed u, along q' = q_dot."""
+
+
+def motion(velocities, q, q_dot, u, t) -> Motion:
+    """The velocities, the partial velocities (n_u directions in u) and the velocity terms (the
+    direction (q_dot, 0, 1) in (q, u, t)) as one batched forward-mode derivative: the primal is traced
+    and computed once, where a jacfwd in u and a jvp in (q, t) traced the velocity maps twice more."""
+    n_u = u.shape[0]
+    t = jnp.asarray(t, dtype=u.dtype)
+    eye = jnp.eye(n_u, dtype=u.dtype)
+    tq = jnp.concatenate([jnp.zeros((n_u, q.shape[0]), dtype=q.dtype), q_dot[None]])
+    tu = jnp.concatenate([eye, jnp.zeros((1, n_u), dtype=u.dtype)])
+    tt = jnp.concatenate([jnp.zeros((n_u,), dtype=u.dtype), jnp.ones((1,), dtype=u.dtype)])
+    vw, d = jax.vmap(lambda a, b, c: jax.jvp(velocities, (q, u, t), (a, b, c)), out_axes=(None, 0))(tq, tu, tt)
+    shapes = [jnp.shape(v.x + v.y + v.z + w.x + w.y + w.z) for v, w in vw]
+    d = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_u + 1,) + jnp.shape(a)[1:]), d)
+    jac = jax.tree_util.tree_map(lambda a: a[:n_u], d)
+    bias = jax.tree_util.tree_map(lambda a: a[n_u], d)
+    return Motion(vw, shapes, jac, bias)
+
+
+def kane(mot: Motion, bodies, forces, torques, Q):
     """Mass matrix M and right-hand side rhs of M u' = rhs.
 
     **Arguments:**
 
-    - `velocities`: (q, u, t) -> tuple of (v, w) per body group (`V3`, world frame).
+    - `mot`: the velocity maps and their derivatives at (q, u, t) (`motion`).
     - `bodies`: tuple of `Body`, one per group, at configuration q.
-    - `q`, `q_dot`: generalized coordinates and their rates (q_dot = N(q) u).
-    - `u`: generalized speeds, shape (n_u,).
-    - `t`: time [s] (prescribed motions may depend on it).
     - `forces`, `torques`: applied force at each mass centre and torque on each body (`V3`, world).
     - `Q`: generalized forces applied directly to the speeds, shape (n_u,).
 
@@ -85,9 +114,8 @@ def kane(velocities, bodies, q, q_dot, u, t, forces, torques, Q):
 
     `(M, rhs)`: shapes (n_u, n_u) and (n_u,).
     """
-    n_u = u.shape[0]
-    t, vw, shapes, jac = _partial_velocities(velocities, q, u, t)
-    _, bias = jax.jvp(lambda qq, tt: velocities(qq, u, tt), (q, t), (q_dot, jnp.ones_like(t)))
+    n_u = Q.shape[0]
+    vw, shapes, jac, bias = mot
     Jv = _columns([J for J, _ in jac], n_u)
     Jw = _columns([J for _, J in jac], n_u)
     IJw = _columns([b.inertia(J) for (_, J), b in zip(jac, bodies)], n_u)

@@ -69,15 +69,26 @@ class AbstractVehicle(eqx.Module):
         """(r_0, e_axis_0): the wheels' centres (frame_a origins) and frame_a z axes."""
 
     @abc.abstractmethod
-    def generalized_forces(self, q, u, t):
-        """Forces along the generalized speeds from springs, dampers and axle torques, shape (n_u,)."""
+    def generalized_forces(self, q, u, t, sensors=None):
+        """Forces along the generalized speeds from springs, dampers and axle torques, shape (n_u,);
+        `sensors`: what `controller_sensors` returned (a controller's view of the state), or None."""
+
+    def prepare(self) -> "AbstractVehicle":
+        """The model as its vector field evaluates it: parameters that every method reads arranged once
+        (a `Vehicle` stacks its corners); numerically the same model. Default: itself."""
+        return self
+
+    def controller_sensors(self, q, u, t, v_w, w_w, e_axis, cp):
+        """What the model's controller sees, built from the vector field's own wheel quantities (wheel
+        velocities, axes and contact points), so they are not computed twice; None without a controller."""
+        return None
 
     @abc.abstractmethod
     def spring_energy(self, q):
         """Potential energy stored in the suspension springs [J]."""
 
     @abc.abstractmethod
-    def observe(self, q, u, t) -> dict:
+    def observe(self, q, u, t, sensors=None) -> dict:
         """Model-specific outputs (chassis pose and twist, joint coordinates, inputs) at one instant."""
 
     @abc.abstractmethod

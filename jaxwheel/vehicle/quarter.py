@@ -131,14 +131,14 @@ class QuarterCar(AbstractVehicle):
     def _spring(self, q, u):
         return suspension_force(self.suspension, q[1], u[1])
 
-    def generalized_forces(self, q, u, t):
+    def generalized_forces(self, q, u, t, sensors=None):
         zero = jnp.zeros((), dtype=u.dtype)
         return jnp.stack([zero, self._spring(q, u) + zero, -jnp.asarray(self.drive(t), dtype=u.dtype)])
 
     def spring_energy(self, q):
         return suspension_energy(self.suspension, q[1])
 
-    def observe(self, q, u, t):
+    def observe(self, q, u, t, sensors=None):
         x = self.speed * t + jnp.zeros_like(q[0])
         zero = jnp.zeros_like(x)
         drive = jnp.asarray(self.drive(t), dtype=u.dtype) + zero

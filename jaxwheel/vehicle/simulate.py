@@ -247,10 +247,16 @@ def _chassis_angles(R):
 
 
 @eqx.filter_jit
-def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched):
-    fn = lambda m, y: _solve_one(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs)
+def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched, adjoint):
+    fn = lambda m, y: _solve_one(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint)
     out = eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
     return VehicleTrajectory(ts=ts, **out)
+
+
+def check_adjoint(adjoint):
+    """ValueError unless `adjoint` is None or a diffrax adjoint."""
+    if adjoint is not None and not isinstance(adjoint, diffrax.AbstractAdjoint):
+        raise ValueError(f"adjoint = {adjoint!r}: must be a diffrax adjoint, e.g. diffrax.ForwardMode()")
 
 
 def check_inputs(model, ts, rtol, atol, max_steps, outputs):
@@ -294,6 +300,7 @@ def simulate_vehicle(
     max_steps: int = 262144,
     solver: diffrax.AbstractSolver | None = None,
     outputs: tuple[str, ...] | None = None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
 ) -> VehicleTrajectory:
     """Simulate a `Vehicle` or `QuarterCar` from `state0`, saving every wheel's spec variables at `ts`.
 
@@ -308,6 +315,10 @@ def simulate_vehicle(
       "tsit5" (`diffrax.Tsit5()`); "stiff" (Kvaerno5) takes fewer steps to a standstill but
       each costs far more (benchmarks/compare.py).
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps all.
+    - `adjoint`: how the solve is differentiated. None: `diffrax.RecursiveCheckpointAdjoint()`
+      (reverse mode: `jax.grad`, `jax.vjp`). `diffrax.ForwardMode()`: forward mode (`jax.jvp`,
+      `jax.jacfwd`), the cheaper one for the derivatives with respect to a few parameters
+      (docs/vehicles.md, "Speed"); reverse mode then fails (JAX cannot transpose the solve's loop).
 
     **Returns:**
 
@@ -317,9 +328,10 @@ def simulate_vehicle(
     checked inside, status `invalid_parameters`).
     """
     ts, outputs = check_inputs(model, ts, rtol, atol, max_steps, outputs)
+    check_adjoint(adjoint)
     y0 = _initial_array(model, state0, state_size(model))
     return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=False)
+                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=False, adjoint=adjoint)
 
 
 def simulate_vehicle_batch(
@@ -332,16 +344,18 @@ def simulate_vehicle_batch(
     max_steps: int = 262144,
     solver: diffrax.AbstractSolver | None = None,
     outputs: tuple[str, ...] | None = None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
 ) -> VehicleTrajectory:
     """Simulate a batch of vehicles in one vmapped solve.
 
     Every array leaf of `models` and `states0` carries one leading batch axis of the same
     size (build them with `jax.vmap`, e.g. `jax.vmap(lambda mu: eqx.tree_at(f, car, mu))(mus)`,
     or stack single models with `jax.tree.map(lambda *x: jnp.stack(x), *cars)`). Each element
-    gets its own status. See `simulate_vehicle` for the other arguments.
+    gets its own status. See `simulate_vehicle` for the other arguments (`adjoint` included).
     """
     ts, outputs = check_inputs(models, ts, rtol, atol, max_steps, outputs)
+    check_adjoint(adjoint)
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
     return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=True)
+                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=True, adjoint=adjoint)

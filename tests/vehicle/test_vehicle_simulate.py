@@ -1,5 +1,6 @@
 """Solving vehicles (jaxwheel.vehicle.simulate): lift-off status, gradients, batches, bad inputs, compile reuse."""
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -26,19 +27,60 @@ def test_gradient_matches_central_differences():
     s0 = jw.vehicle_initial_state(qc)
     ts = jnp.linspace(0, 1, N)
 
-    def loss(p):  # suspension damping and tire stiffness
+    def loss(p, adjoint=None):  # suspension damping and tire stiffness
         m = eqx.tree_at(lambda m: (m.suspension.damping, m.joint.c_z), qc, (p[0], p[1]))
-        tr = jw.simulate_vehicle(m, s0, ts, rtol=1e-10, atol=1e-12, outputs=("r", "f_n"))
+        tr = jw.simulate_vehicle(m, s0, ts, rtol=1e-10, atol=1e-12, outputs=("r", "f_n"), adjoint=adjoint)
         return jnp.mean((tr.r[:, 1] - s0.y) ** 2) * 1e6 + jnp.mean(tr.f_n) * 1e-3
 
     p0 = jnp.array([1800.0, 250000.0])
     grad = np.asarray(jax.grad(loss)(p0))
+    # forward mode through the same solve (diffrax.ForwardMode): the same derivative, to roundoff
+    forward = np.asarray(jax.jacfwd(lambda p: loss(p, diffrax.ForwardMode()))(p0))
+    np.testing.assert_allclose(forward, grad, rtol=1e-9)
     for i in range(2):
         h = float(p0[i]) * 1e-4
         e = jnp.zeros(2).at[i].set(h)
         cd = lambda h: (float(loss(p0 + e * h)) - float(loss(p0 - e * h))) / (2 * h * float(p0[i]) * 1e-4)
         richardson = (4 * cd(1.0) - cd(2.0)) / 3  # central differences with their h^2 error removed
         np.testing.assert_allclose(grad[i], richardson, rtol=1e-7)
+
+
+def _braking_distance(car, s0, adjoint=None):
+    """x(0.6 s) of the test car braking from 10 m/s (front wheels locked by 1500 N m each) as a
+    function of (the tires' sliding friction mu_S, the rear brake torque [N m])."""
+    ts = jnp.linspace(0.0, 0.6, 7)
+
+    def distance(p):
+        m = eqx.tree_at(lambda c: tuple(k.joint.mu_S for k in c.corners) + tuple(k.brake.value for k in c.corners),
+                        car, (p[0],) * 4 + (A(1500.0),) * 2 + (p[1],) * 2)
+        return jw.simulate_vehicle(m, s0, ts, rtol=1e-10, atol=1e-12, outputs=("r",), adjoint=adjoint).r[-1, 0]
+
+    return distance
+
+
+P_BRAKE = (0.6, 400.0)  # the front wheels slide (the slip law's sliding branch, the brake's tanh), the rear ones roll
+
+
+def test_car_forward_mode_matches_central_differences(car, rolling):
+    """The car's forward-mode Jacobian (diffrax.ForwardMode through the solve: stacked corners, Kane's
+    equations, tires, brakes) against Richardson-extrapolated central differences."""
+    distance = _braking_distance(car, rolling, diffrax.ForwardMode())
+    p0 = A(P_BRAKE)
+    jac = np.asarray(jax.jit(jax.jacfwd(distance))(p0))
+    f = jax.jit(_braking_distance(car, rolling))
+    for i, h in ((0, 1e-3), (1, 1.0)):
+        e = jnp.zeros(2).at[i].set(h)
+        cd = lambda k: (float(f(p0 + k * e)) - float(f(p0 - k * e))) / (2 * k * h)
+        np.testing.assert_allclose(jac[i], (4 * cd(1.0) - cd(2.0)) / 3, rtol=1e-5)
+    assert jac[0] < 0 and jac[1] < 0  # more grip or more brake: a shorter run
+
+
+@pytest.mark.slow  # the car's reverse-mode program: about a minute of compilation
+def test_car_forward_and_reverse_mode_agree(car, rolling):
+    p0 = A(P_BRAKE)
+    forward = np.asarray(jax.jit(jax.jacfwd(_braking_distance(car, rolling, diffrax.ForwardMode())))(p0))
+    reverse = np.asarray(jax.jit(jax.grad(_braking_distance(car, rolling)))(p0))
+    np.testing.assert_allclose(forward, reverse, rtol=1e-9)
 
 
 def test_vmapped_batch_equals_single_runs():
@@ -86,6 +128,8 @@ def test_bad_inputs_to_the_solver(car, rest):
         jw.simulate_vehicle(jw.QuarterCar(), rest, ts)
     with pytest.raises(ValueError, match="unknown variable"):
         jw.simulate_vehicle(car, rest, ts, outputs=("f_n", "nonsense"))
+    with pytest.raises(ValueError, match="adjoint = 'forward': must be a diffrax adjoint"):
+        jw.simulate_vehicle(car, rest, ts, adjoint="forward")
     bad = eqx.tree_at(lambda c: c.corners[1].suspension.stiffness, car, np.array(-1.0))
     with pytest.raises(ValueError, match=r"Suspension: stiffness = -1.0 violates stiffness > 0"):
         jw.simulate_vehicle(bad, rest, ts)
