@@ -30,6 +30,9 @@ _API = {
                 "VehicleStatus", "VehicleTrajectory", "simulate_vehicle", "simulate_vehicle_batch",
                 "vehicle_initial_state", "vehicle_joint"),
     "wheel": ("SlippingWheel", "SlipWheelJoint", "WheelBody"),
+    "tire.base": ("AbstractSlipLaw", "ContactSlip", "SlipResponse"),
+    "tire.magic_formula": ("MagicFormula",),
+    "tire.triple_s": ("TripleS",),
     "vehicle.control": ("ABS", "AbstractController", "Chain", "PathDriver", "YawControl"),
 }
 """module -> the public names it defines (or, for `vehicle`, re-exports)."""
@@ -56,6 +59,11 @@ if TYPE_CHECKING:  # what type checkers and editors see: the same names, importe
     from .solver import UnrolledTsit5 as UnrolledTsit5
     from .state import WheelState as WheelState
     from .state import initial_state as initial_state
+    from .tire.base import AbstractSlipLaw as AbstractSlipLaw
+    from .tire.base import ContactSlip as ContactSlip
+    from .tire.base import SlipResponse as SlipResponse
+    from .tire.magic_formula import MagicFormula as MagicFormula
+    from .tire.triple_s import TripleS as TripleS
     from .torque import AbstractTorque as AbstractTorque
     from .torque import ConstantTorque as ConstantTorque
     from .torque import FunctionTorque as FunctionTorque
