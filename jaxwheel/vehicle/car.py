@@ -206,7 +206,7 @@ class Vehicle(AbstractVehicle):
         track_front: float = 1.56,
         track_rear: float = 1.56,
         cg_height: float = 0.55,
-        joint: SlipWheelJoint | None = None,
+        joint: SlipWheelJoint | tuple[SlipWheelJoint, SlipWheelJoint] | None = None,
         wheel: WheelBody | None = None,
         stiffness=(32000.0, 28000.0),
         damping=(3200.0, 3000.0),
@@ -232,7 +232,8 @@ class Vehicle(AbstractVehicle):
         - `m`, `inertia`: sprung mass [kg] and its principal moments (roll, yaw, pitch) [kg*m^2].
         - `wheelbase` L [m], `cg_to_front` a [m] (the mass centre is b = L - a ahead of the rear axle).
         - `track_front`, `track_rear` [m]; `cg_height`: mass-centre height above the ground at rest [m].
-        - `joint`: the tire (default `vehicle_joint()`: the spec's defaults, elastic contact, on an axle).
+        - `joint`: the tire (default `vehicle_joint()`: the spec's defaults, elastic contact, on an axle),
+          or a (front, rear) pair: a slip law per axle (`SlipWheelJoint.law`, one kind on both axles).
         - `wheel`: unsprung mass and wheel inertia (default m 40 kg, I_axis 1.0, I_long 0.6 kg*m^2).
         - `stiffness`, `damping`: (front, rear) suspension rates at the wheel [N/m], [N*s/m].
         - `steer_ratio`: (front, rear) steering ratio; `steering`: the steering input delta(t) [rad].
@@ -249,6 +250,15 @@ class Vehicle(AbstractVehicle):
         (level, zero travel) is the static equilibrium on flat ground.
         """
         joint = vehicle_joint() if joint is None else joint
+        # one tire for all four wheels, or (front, rear): a slip law per axle (of one kind: the corners stack)
+        joints = tuple(joint) if isinstance(joint, (tuple, list)) else (joint, joint)
+        if len(joints) != 2:
+            raise ValueError("Vehicle.from_geometry: joint takes one SlipWheelJoint or a (front, rear) pair")
+        if type(joints[0].law) is not type(joints[1].law):
+            raise ValueError(
+                f"Vehicle.from_geometry: the front tires' law ({type(joints[0].law).__name__}) and the rear's "
+                f"({type(joints[1].law).__name__}) differ; the four corners are one batch, so the axles take "
+                "one kind of law (with coefficients of their own)")
         wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
         L, a = float(wheelbase), float(cg_to_front)
         if not (L > 0 and 0 < a < L):
@@ -271,10 +281,11 @@ class Vehicle(AbstractVehicle):
         for i in range(4):
             front, left = i < 2, i % 2 == 0
             preload = m * g * (b if front else a) / (2 * L)
+            axle = 0 if front else 1
+            joint = joints[axle]
             pen = (preload + float(wheel.m) * g) / float(joint.c_z)
             x = a if front else -b
             zc = (-0.5 if left else 0.5) * (track_front if front else track_rear)
-            axle = 0 if front else 1
             corners.append(
                 Corner(
                     joint=joint,
@@ -491,6 +502,8 @@ class Vehicle(AbstractVehicle):
             self.controller.check()
         for c in self.corners:
             check_concrete("SlipWheelJoint", c.joint, JOINT_BOUNDS, scalar_only=False)
+            if c.joint.law is not None:
+                check_concrete(type(c.joint.law).__name__, c.joint.law, c.joint.law.BOUNDS, scalar_only=False)
             check_concrete("WheelBody", c.wheel, BODY_BOUNDS, scalar_only=False)
             check_concrete("Suspension", c.suspension, SUSPENSION_BOUNDS, scalar_only=False)
             check_concrete("Corner", c, CORNER_BOUNDS, scalar_only=False)
