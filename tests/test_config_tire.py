@@ -59,3 +59,18 @@ def test_bad_tire_sections_fail_before_jax(tmp_path, tire, match):
 def test_a_load_sensitive_law_needs_elastic_contact():
     with pytest.raises(ValueError, match=r"MagicFormula\(...\) is load-sensitive and needs elastic_contact = true"):
         parse_config('[tire]\nlaw = "magic_formula"\n', base_dir=CONFIGS)
+
+
+def test_the_law_keys_are_the_law_fields_and_need_no_jax(tmp_path):
+    import subprocess
+    import sys
+
+    from jaxwheel.config.tire import COEFFICIENTS
+    from jaxwheel.parameters import numeric_fields
+
+    assert COEFFICIENTS["magic_formula"] == numeric_fields(MagicFormula)
+    p = tmp_path / "w.toml"
+    p.write_text(WHEEL.replace("tires/", f"{CONFIGS}/tires/"))
+    code = f"import sys; from jaxwheel.config import schema; schema.check({str(p)!r}, 'simulate'); print('jax' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

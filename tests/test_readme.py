@@ -229,6 +229,7 @@ def load(path):
 @pytest.mark.parametrize("index", range(len(blocks("toml", CLI_PAGE))))
 def test_cli_page_toml_blocks_are_configs_their_command_loads(index, tmp_path):
     (tmp_path / "fit_example_data").symlink_to(ROOT / "configs" / "fit_example_data")
+    (tmp_path / "tires").symlink_to(ROOT / "configs" / "tires")  # the .tir files the [tire] blocks name
     path = tmp_path / "block.toml"
     path.write_text(blocks("toml", CLI_PAGE)[index])
     kind, cfg = load(path)

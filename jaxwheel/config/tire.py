@@ -11,14 +11,15 @@ In a vehicle config the same keys sit in [tire] beside the joint's fields.
 
 from pathlib import Path
 
-from ..tire import DEFAULT, LAWS
+from ..tire import DEFAULT, LAWS, law_fields
 from ..tire import tir as tirfile
 from . import toml
 
 LAW_KEYS = ("law", "tir")
 """The [tire] keys that choose the law (the others are its coefficients)."""
-COEFFICIENTS = {"magic_formula": tuple(tirfile.SECTIONS)}
-"""Each law's inline coefficient keys (the spec's triple-S law has none here: its fields are [joint]'s)."""
+COEFFICIENTS = {name: law_fields(name) for name in LAWS if name != DEFAULT}
+"""Each law's inline coefficient keys, its fields (the spec's triple-S law has none here: its fields are
+[joint]'s)."""
 KEYS = LAW_KEYS + tuple(k for keys in COEFFICIENTS.values() for k in keys)
 """Every law key of [tire]."""
 

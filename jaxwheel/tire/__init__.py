@@ -5,7 +5,11 @@ subclass of `base.AbstractSlipLaw` with documented numeric fields and `response`
 `LAWS`. Importing this package imports no JAX (configs read `.tir` files before JAX starts).
 """
 
+import ast
+import functools
 import importlib
+import importlib.util
+from pathlib import Path
 
 LAWS = {
     "triple_s": "jaxwheel.tire.triple_s:TripleS",
@@ -34,3 +38,25 @@ def law_name(law) -> str:
         if type(law).__module__ == module and type(law).__name__ == cls:
             return name
     raise ValueError(f"{type(law).__name__} is not a registered tire law (jaxwheel.tire.LAWS)")
+
+
+@functools.cache
+def law_fields(name: str) -> tuple[str, ...]:
+    """The field names of a law's class, read from its source file (no import of the law, no JAX: configs
+    check their [tire] keys with it before JAX starts)."""
+    if name not in LAWS:
+        raise ValueError(f"unknown tire law {name!r}; one of {', '.join(LAWS)}")
+    module, _, cls = LAWS[name].partition(":")
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        raise ValueError(f"tire law {name!r}: module {module} not found")
+    for node in ast.parse(Path(spec.origin).read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.ClassDef) and node.name == cls:
+            return tuple(
+                stmt.target.id
+                for stmt in node.body
+                if isinstance(stmt, ast.AnnAssign)
+                and isinstance(stmt.target, ast.Name)
+                and "ClassVar" not in ast.unparse(stmt.annotation)
+            )
+    raise ValueError(f"tire law {name!r}: no class {cls} in {spec.origin}")
