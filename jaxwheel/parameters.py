@@ -153,7 +153,7 @@ def registry() -> dict[str, Parameter]:
             cls = law_class(law)
             for name in numeric_fields(cls):
                 if f"tire.{name}" not in out:
-                    add("tire", cls, name, fittable=True)
+                    add("tire", cls, name, _bounds_of(name, (cls.BOUNDS,)), fittable=True)
     for cls in ROAD_TYPES.values():  # fields of the base config's [road], whichever its type has
         for name in numeric_fields(cls):
             if f"road.{name}" not in out:

@@ -21,3 +21,20 @@ def test_triple_s_through_the_interface_is_bitwise_unchanged(name):
     for key in keys:
         want = golden[f"{name}|{key}"]
         np.testing.assert_array_equal(got[key], want, err_msg=f"{name}: {key}", strict=True)
+
+
+def test_the_registry_names_every_law_field_with_its_unit():
+    import jaxwheel as jw
+    from jaxwheel import parameters as P
+    from jaxwheel.tire.magic_formula import MagicFormula
+
+    assert P.lookup("tire.FNOMIN").unit == "N" and P.lookup("tire.VXLOW").unit == "m/s"
+    assert P.lookup("tire.PDX3").unit == "rad^-2" and P.lookup("tire.PKY1").unit == "1"
+    assert P.lookup("tire.PDX1").fittable and "FNOMIN > 0" in P.lookup("tire.FNOMIN").bounds[0]
+    assert len(P.names("tire")) == len(P.numeric_fields(MagicFormula)) == 71
+    wheel = jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula()))
+    w = P.with_values(wheel, {"tire.PDX1": np.array([0.9, 1.1]), "joint.c_z": 2e5})
+    np.testing.assert_array_equal(w.joint.law.PDX1, [0.9, 1.1])
+    assert P.flat_parameters(wheel)["tire.type"] == "MagicFormula"
+    with pytest.raises(ValueError, match="the joint's law is the triple-S law"):
+        P.with_values(jw.SlippingWheel(), {"tire.PDX1": 1.0})
