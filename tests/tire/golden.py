@@ -2,7 +2,9 @@
 
 `python tests/tire/golden.py` wrote tests/tire/golden_triple_s.npz with the code before the
 interface existed (commit 9815f4b, jax 0.6.2, default XLA:CPU runtime); test_tire_interface.py
-reruns the same cases and compares with ==.
+reruns the same cases and compares with ==. The car's arrays were written again with the restructured
+vehicle (Vehicles III, commit 052b2fe, still without the interface), which rounds differently (3e-12
+relative): the interface leaves that car bitwise unchanged too.
 """
 
 from pathlib import Path
