@@ -426,6 +426,12 @@ class Vehicle(AbstractVehicle):
         zero = jnp.zeros((6,), dtype=u.dtype)
         return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t, sensors)[2]])
 
+    def axle_torque(self, q, u, t, sensors=None):
+        return self._axle_torques(q, u, t, sensors)[2]
+
+    def spin_inertia(self):
+        return self._corners()[1].I_axis
+
     def controller_sensors(self, q, u, t, v_w, w_w, e_axis, cp):
         if self.controller is None:
             return None

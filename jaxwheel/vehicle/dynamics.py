@@ -160,3 +160,44 @@ def vector_field(t, y, args):
     once and its program reused (also under vmap, jvp and the adjoints' transposes)."""
     model, valid = args
     return jnp.where(valid, _deriv(model, y, t), 0.0)
+
+
+@eqx.filter_jit
+def _stiff_deriv(model, y, t):
+    model = model.prepare()
+    n_q, n_u, n_w = model.n_q, model.n_u, model.n_wheels
+    q, u = y[:n_q], y[n_q : n_q + n_u]
+    t = jnp.asarray(t, dtype=y.dtype)
+    q_dot = model.q_dot(q, u)
+    road, joint = model.road, model.wheel_joints()
+
+    def geometry(q, t):
+        r_0, e_axis = model.wheel_frames(q, t)
+        return e_axis, contact_point(road, r_0, e_axis, t)
+
+    (e_axis, cp), (_, d_cp) = jax.jvp(geometry, (q, t), (q_dot, jnp.ones_like(t)))
+    _, (v_w, w_w) = model.velocities(q, u, t)
+    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
+    sensors = model.controller_sensors(q, u, t, v_w, w_w, e_axis, cp)
+    spin_dot = (model.axle_torque(q, u, t, sensors) + e_axis.dot(wheel.torque_0)) / model.spin_inertia()
+    return jnp.concatenate([jnp.zeros(n_q + n_u - n_w, dtype=y.dtype), spin_dot, jnp.zeros(n_w, dtype=y.dtype)])
+
+
+def stiff_field(t, y, args):
+    """The stiff part of the vector field, for an IMEX solver's implicit term (diffrax.KenCarp*).
+
+    Each wheel's spin rate driven by its axle torque (the regularised brake, -brake tanh(spin_rate /
+    brake_w_eps), and the drive) and by the moment of its tire force about the axle, divided by the
+    wheel's own I_axis: the fast modes of a locked or rolling-to-rest wheel (the brake's 1/(brake_w_eps
+    I_axis) per N m and the slip law's f_n (1.5 mu_A / vAdhesion) r^2 / I_axis, ~8 600/s at rest).
+    No Kane's equations and no mass matrix, so its Jacobian (the implicit stages' Newton matrix) is
+    cheap. `explicit_field` is the rest, so the two sum to `vector_field` exactly.
+    """
+    model, valid = args
+    return jnp.where(valid, _stiff_deriv(model, y, t), 0.0)
+
+
+def explicit_field(t, y, args):
+    """`vector_field` minus `stiff_field`: the IMEX solver's explicit term."""
+    model, valid = args
+    return jnp.where(valid, _deriv(model, y, t) - _stiff_deriv(model, y, t), 0.0)

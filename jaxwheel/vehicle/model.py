@@ -73,6 +73,15 @@ class AbstractVehicle(eqx.Module):
         """Forces along the generalized speeds from springs, dampers and axle torques, shape (n_u,);
         `sensors`: what `controller_sensors` returned (a controller's view of the state), or None."""
 
+    @abc.abstractmethod
+    def axle_torque(self, q, u, t, sensors=None):
+        """Torque on each wheel about its axle from drive and brake, shape (n_wheels,) [N*m]; the wheels'
+        spin rates are the last n_wheels generalized speeds."""
+
+    @abc.abstractmethod
+    def spin_inertia(self):
+        """Each wheel's moment of inertia about its axle, shape (n_wheels,) [kg*m^2]."""
+
     def prepare(self) -> "AbstractVehicle":
         """The model as its vector field evaluates it: parameters that every method reads arranged once
         (a `Vehicle` stacks its corners); numerically the same model. Default: itself."""

@@ -135,6 +135,12 @@ class QuarterCar(AbstractVehicle):
         zero = jnp.zeros((), dtype=u.dtype)
         return jnp.stack([zero, self._spring(q, u) + zero, -jnp.asarray(self.drive(t), dtype=u.dtype)])
 
+    def axle_torque(self, q, u, t, sensors=None):
+        return -jnp.asarray(self.drive(t), dtype=u.dtype) * jnp.ones((1,), dtype=u.dtype)
+
+    def spin_inertia(self):
+        return self.wheel.I_axis * jnp.ones((1,))
+
     def spring_energy(self, q):
         return suspension_energy(self.suspension, q[1])
 

@@ -5,6 +5,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
@@ -13,7 +14,7 @@ from ..solver import resolve_solver
 from ..runtime import check_vehicle_runtime
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
-from .dynamics import flatness, mechanics, state_size, vector_field
+from .dynamics import explicit_field, flatness, mechanics, state_size, stiff_field, vector_field
 from .model import AbstractVehicle
 
 
@@ -164,8 +165,16 @@ OUTPUTS = tuple(name for name in VehicleTrajectory.__dataclass_fields__ if name 
 """Names of the per-time variables a VehicleTrajectory can carry (the `outputs` choices)."""
 
 
-def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None):
-    n_w = model.n_wheels
+def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, dtmax=None, v_stop=None) -> dict:
+    """The vehicle's one `diffrax.diffeqsolve`: the states at `ts` and the solve's outcome, no outputs.
+
+    Events: a wheel lying flat (the spec's assert) and invalid inputs end the solve; with
+    `v_stop` [m/s] also the chassis speed falling to v_stop, located by root finding (so the
+    time of the stop is differentiable: `stopping.stop`). Returns `ys` (times, n), `y_end`,
+    `t_end`, `valid`, the diffrax `result`, `lying_flat`, `slowed` (the v_stop event fired),
+    `liftoff_impulse` and the step counts.
+    """
+    n_w, n_q = model.n_wheels, model.n_q
     valid = model.valid() & all_finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
     jump_ts = model.jump_times()
     if jump_ts is not None:
@@ -178,8 +187,18 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint
     def invalid(t, y, args, **kwargs):
         return ~valid
 
+    def slow(t, y, args, **kwargs):
+        v = y[n_q : n_q + 3]
+        return jnp.sqrt(v @ v) - v_stop
+
+    conds = [flat, invalid] + ([slow] if v_stop is not None else [])
+    root_finder = optx.Newton(rtol=1e-8, atol=1e-8) if v_stop is not None else None
+    if is_imex(solver):  # the stiff wheel spin in the implicit term, the rest explicit (they sum to vector_field)
+        terms = diffrax.MultiTerm(diffrax.ODETerm(explicit_field), diffrax.ODETerm(stiff_field))
+    else:
+        terms = diffrax.ODETerm(vector_field)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field),
+        terms,
         solver,
         ts[0],
         ts[-1],
@@ -188,13 +207,32 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint
         args=(model, valid),
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts, dtmax=dtmax),
-        event=diffrax.Event(cond_fn=[flat, invalid]),
+        event=diffrax.Event(cond_fn=conds, root_finder=root_finder),
         max_steps=max_steps,
         throw=False,
         # ForwardMode for jax.jacfwd (identification's Jacobians); the checkpointed default for jax.grad
         adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
     )
-    ys, y_end, t_end = sol.ys[0], sol.ys[1][0], sol.ts[1][0]
+    mask = sol.event_mask if sol.event_mask is not None else (False,) * len(conds)
+    y_end = sol.ys[1][0]
+    return dict(
+        ys=sol.ys[0],
+        y_end=y_end,
+        t_end=sol.ts[1][0],
+        valid=valid,
+        result=sol.result,
+        lying_flat=mask[0],
+        slowed=valid & mask[2] if v_stop is not None else jnp.array(False),
+        liftoff_impulse=jnp.where(valid, y_end[-n_w:], 0.0),
+        num_steps=sol.stats["num_steps"],
+        num_accepted_steps=sol.stats["num_accepted_steps"],
+    )
+
+
+def _observe_states(model, solved, y0, ts, outputs) -> dict:
+    """Every output variable at `ts` from `solve_states`' result (NaN where not simulated), the status
+    and the lift-off report: a program apart from the solve's, as the wheel's (`jaxwheel.simulate`)."""
+    ys, t_end, valid = solved["ys"], solved["t_end"], solved["valid"]
     simulated = valid & (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
     ys_safe = jnp.where(simulated[:, None], ys, y0)
     obs = jax.vmap(lambda t, y: mechanics(model, y, t))(ts, ys_safe)
@@ -204,23 +242,26 @@ def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint
     obs["angles"] = _chassis_angles(obs["R"])
     lifted = ((impulse_ts > 0) | (obs["f_n"] <= 0)) & simulated[:, None]
     liftoff_time = jnp.where(jnp.any(lifted, axis=0), ts[jnp.argmax(lifted, axis=0)], jnp.nan)
-    impulse = jnp.where(valid, y_end[-n_w:], 0.0)
+    impulse = solved["liftoff_impulse"]
     obs = {k: jnp.where(simulated.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items()}
-
-    event_flat = sol.event_mask[0] if sol.event_mask is not None else False
     lifted_off = jnp.any(impulse > 0) | jnp.any(jnp.isfinite(liftoff_time))
-    status = solve_status(sol.result, lying_flat=event_flat, contact_lost=lifted_off, valid=valid)
+    status = solve_status(solved["result"], lying_flat=solved["lying_flat"], contact_lost=lifted_off, valid=valid)
     if outputs is not None:
         obs = {k: obs[k] for k in outputs}
     return dict(
         obs,
         status=status.astype(jnp.int32),
         t_end=jnp.where(valid, t_end, ts[0]),
-        num_steps=sol.stats["num_steps"],
-        num_accepted_steps=sol.stats["num_accepted_steps"],
+        num_steps=solved["num_steps"],
+        num_accepted_steps=solved["num_accepted_steps"],
         liftoff_impulse=impulse,
         liftoff_time=liftoff_time,
     )
+
+
+def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None):
+    solved = solve_states(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint, dtmax=dtmax)
+    return _observe_states(model, solved, y0, ts, outputs)
 
 
 def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None, dtmax=None) -> dict:
@@ -247,10 +288,40 @@ def _chassis_angles(R):
 
 
 @eqx.filter_jit
+def _solve_program(model, y0, ts, rtol, atol, *, max_steps, solver, batched, adjoint):
+    fn = lambda m, y: solve_states(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
+    return eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
+
+
+@eqx.filter_jit
+def _observe_program(model, solved, y0, ts, *, outputs, batched):
+    fn = lambda m, s, y: _observe_states(m, s, y, ts, outputs)
+    return eqx.filter_vmap(fn)(model, solved, y0) if batched else fn(model, solved, y0)
+
+
 def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched, adjoint):
-    fn = lambda m, y: _solve_one(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint)
-    out = eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
+    """The solve and the outputs as two programs (as the wheel's): the solve compiles the same
+    whichever `outputs` are kept, and neither waits for the other's compilation when cached."""
+    solved = _solve_program(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, batched=batched, adjoint=adjoint)
+    out = _observe_program(model, solved, y0, ts, outputs=outputs, batched=batched)
     return VehicleTrajectory(ts=ts, **out)
+
+
+IMEX_SOLVERS = {"imex": diffrax.KenCarp4, "kencarp3": diffrax.KenCarp3, "kencarp4": diffrax.KenCarp4,
+                "kencarp5": diffrax.KenCarp5}
+"""Vehicle solver names beyond `jaxwheel.solver.SOLVER_NAMES`: diffrax's IMEX methods, with the wheels'
+spin rates under their axle and tire torques (`dynamics.stiff_field`) as the implicit term."""
+
+
+def is_imex(solver) -> bool:
+    return isinstance(solver, (diffrax.KenCarp3, diffrax.KenCarp4, diffrax.KenCarp5))
+
+
+def vehicle_solver(solver) -> diffrax.AbstractSolver:
+    """The diffrax solver of a vehicle's `solver=`: an IMEX name of `IMEX_SOLVERS`, else `resolve_solver`'s."""
+    if isinstance(solver, str) and solver in IMEX_SOLVERS:
+        return IMEX_SOLVERS[solver]()
+    return resolve_solver(solver)
 
 
 def check_adjoint(adjoint):
@@ -331,7 +402,7 @@ def simulate_vehicle(
     check_adjoint(adjoint)
     y0 = _initial_array(model, state0, state_size(model))
     return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=False, adjoint=adjoint)
+                  max_steps=max_steps, solver=vehicle_solver(solver), outputs=outputs, batched=False, adjoint=adjoint)
 
 
 def simulate_vehicle_batch(
@@ -358,4 +429,4 @@ def simulate_vehicle_batch(
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
     return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=resolve_solver(solver), outputs=outputs, batched=True, adjoint=adjoint)
+                  max_steps=max_steps, solver=vehicle_solver(solver), outputs=outputs, batched=True, adjoint=adjoint)

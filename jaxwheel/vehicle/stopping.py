@@ -13,15 +13,13 @@ import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
 from .._types import Array, Float
-from .._validation import all_finite
 from .._vec import quat_columns
+from ..status import solve_status
 from .car import Vehicle
 from .control import sensors
-from .dynamics import vector_field
-from .simulate import check_inputs, initial_array
+from .simulate import check_adjoint, check_inputs, initial_array, solve_states, vehicle_solver
 
 
 class Stop(NamedTuple):
@@ -49,6 +47,9 @@ class Stop(NamedTuple):
     """The save times [s]."""
     num_steps: object
     """Solver steps."""
+    status: object
+    """A `VehicleStatus` code: success (stopped, or reached t1 still moving: see `stopped`),
+    wheel_lifted_off, wheel_lying_flat, max_steps_reached, invalid_parameters or solver_failed."""
 
 
 def _heading(y):
@@ -57,37 +58,16 @@ def _heading(y):
 
 
 @eqx.filter_jit
-def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps):
-    valid = model.valid() & all_finite(model) & jnp.all(jnp.isfinite(y0))
-    jump_ts = model.jump_times()
-    n_q = model.n_q
-
-    def slow(t, y, args, **kwargs):
-        v = y[n_q : n_q + 3]
-        return jnp.sqrt(v @ v) - v_stop
-
+def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps, solver, adjoint):
+    n_q, n_u = model.n_q, model.n_u
     ts = jnp.linspace(t0, t1, n_save)
-    sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(vector_field),
-        diffrax.Tsit5(),
-        t0,
-        t1,
-        None,
-        y0,
-        args=(model, valid),
-        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
-        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=jump_ts),
-        event=diffrax.Event(slow, root_finder=optx.Newton(rtol=1e-8, atol=1e-8)),
-        max_steps=max_steps,
-        throw=False,
-    )
-    y_end, t_end = sol.ys[1][0], sol.ts[1][0]
-    ys = sol.ys[0]
+    solved = solve_states(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint, v_stop=v_stop)
+    y_end, t_end, valid = solved["y_end"], solved["t_end"], solved["valid"]
+    ys = solved["ys"]
     done = jnp.all(jnp.isfinite(ys), axis=-1) & (ts <= t_end)
     ys = jnp.where(done[:, None], ys, y_end)
     heading = jax.vmap(_heading)(ys)
     speed = jnp.sqrt(jnp.sum(ys[:, n_q : n_q + 3] ** 2, axis=-1))
-    n_u = model.n_u
 
     def look(t, y):
         q, u = y[:n_q], y[n_q : n_q + n_u]
@@ -96,8 +76,13 @@ def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps):
 
     yaw_rate, slip = jax.vmap(look)(jnp.where(done, ts, t_end), ys)
     dr = y_end[jnp.array([0, 2])] - y0[jnp.array([0, 2])]
-    stopped = valid & (sol.event_mask if sol.event_mask is not None else False) & (t_end < t1)
-    return Stop(jnp.sqrt(dr @ dr), t_end, stopped, heading, speed, yaw_rate, ys[:, 0], ys[:, 2], slip, ts, sol.stats["num_steps"])
+    stopped = solved["slowed"] & (t_end < t1)
+    # reaching v_stop is what the solve is for: a success (or a lift-off, reported as such)
+    result = diffrax.RESULTS.where(stopped, diffrax.RESULTS.successful, solved["result"])
+    status = solve_status(result, lying_flat=solved["lying_flat"], contact_lost=jnp.any(solved["liftoff_impulse"] > 0),
+                          valid=valid)
+    return Stop(jnp.sqrt(dr @ dr), t_end, stopped, heading, speed, yaw_rate, ys[:, 0], ys[:, 2], slip, ts,
+                solved["num_steps"], status)
 
 
 def stop(
@@ -110,18 +95,25 @@ def stop(
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int = 65536,
+    solver=None,
+    adjoint: diffrax.AbstractAdjoint | None = None,
 ) -> Stop:
     """Integrate a `Vehicle` from `state0` until its speed falls to `v_stop` [m/s] (or until t1 [s]).
 
     The state's time is t0 = 0 (state0 from `vehicle_initial_state`); `rtol`, `atol`:
-    the PID step-size controller's tolerances (Tsit5). Parameters out of range raise
-    `ValueError` before anything compiles. Traceable and differentiable (reverse mode).
+    the PID step-size controller's tolerances. The solve is `simulate_vehicle`'s
+    (`jaxwheel.vehicle.simulate.solve_states`, with the v_stop event), so `solver` and
+    `adjoint` are its arguments (`diffrax.ForwardMode()` for `jax.jacfwd`), and the result
+    has its `status`. Parameters out of range raise `ValueError` before anything compiles.
+    Traceable and differentiable (reverse mode by default).
     """
     if not isinstance(model, Vehicle):
         raise ValueError(f"stop: model must be a Vehicle, got {type(model).__name__}")
     check_inputs(model, [0.0, t1], rtol, atol, max_steps, None)
+    check_adjoint(adjoint)
     if not v_stop > 0:
         raise ValueError(f"stop: v_stop = {v_stop} violates v_stop > 0")
     y0 = initial_array(model, state0)
     f = lambda x: jnp.asarray(x, dtype=float)
-    return _stop(model, y0, f(0.0), f(t1), f(v_stop), f(rtol), f(atol), int(n_save), int(max_steps))
+    return _stop(model, y0, f(0.0), f(t1), f(v_stop), f(rtol), f(atol), int(n_save), int(max_steps), vehicle_solver(solver),
+                 adjoint)

@@ -147,8 +147,8 @@ def test_new_values_reuse_the_compiled_vehicle_solver(monkeypatch):
 
     from jaxwheel.vehicle import simulate as vsim
 
-    counted = eqx.debug.assert_max_traces(vsim._solve_one, max_traces=1)
-    monkeypatch.setattr(vsim, "_solve_one", counted)
+    counted = eqx.debug.assert_max_traces(vsim.solve_states, max_traces=1)
+    monkeypatch.setattr(vsim, "solve_states", counted)
     qc = jw.QuarterCar()
     ts = jnp.linspace(0.0, 0.05, 3)
     outputs = ("travel", "f_n", "r")  # an outputs tuple no other test uses: a fresh compile
