@@ -192,7 +192,8 @@ def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, 
         return jnp.sqrt(v @ v) - v_stop
 
     conds = [flat, invalid] + ([slow] if v_stop is not None else [])
-    root_finder = optx.Newton(rtol=1e-8, atol=1e-8) if v_stop is not None else None
+    root_finder: optx.AbstractRootFinder | None = optx.Newton(rtol=1e-8, atol=1e-8) if v_stop is not None else None
+    terms: diffrax.AbstractTerm
     if is_imex(solver):  # the stiff wheel spin in the implicit term, the rest explicit (they sum to vector_field)
         terms = diffrax.MultiTerm(diffrax.ODETerm(explicit_field), diffrax.ODETerm(stiff_field))
     else:
