@@ -68,6 +68,10 @@ def registry() -> dict[str, tuple[str, str]]:
         p = wheel_reg.get(f"joint.{key}")
         if p is not None:
             out[f"tire.{key}"] = (p.unit, f"[tire] {key}, all four tires")
+    for path in parameters.names("tire"):  # a slip law's coefficients: the base config's [tire] law must have them
+        if path not in out:
+            out[path] = (wheel_reg[path].unit, f"[tire] {path.partition('.')[2]}, all four tires (a coefficient of "
+                                               "the [tire] law)")
     for key in SCHEMA["wheel"]:
         out[f"wheel.{key}"] = (wheel_reg[f"body.{key}"].unit, f"[wheel] {key}, all four wheels")
     for path in parameters.names("road"):
@@ -238,6 +242,13 @@ def check_names(spec_names, base_tables, where) -> None:
         if section in ("brake", "drive", "steering") and key == "value" and "times" in base_tables.get(section, {}):
             raise ValueError(f"{where}: {name} can be swept only with a constant {section} "
                              f"([{section}] value = ..., not times/values)")
+        if section == "tire" and key not in TIRE_KEYS:
+            from ..config.tire import COEFFICIENTS
+
+            law = base_tables.get("tire", {}).get("law", "triple_s")
+            if key not in COEFFICIENTS.get(law, ()):
+                raise ValueError(f"{where}: {name} can be swept only when the base config's [tire] law has it "
+                                 f"(its law is {law!r})")
         if section == "road":
             road = base_tables.get("road")
             field = key

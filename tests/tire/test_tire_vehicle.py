@@ -38,3 +38,20 @@ def test_front_roll_stiffness_understeers_in_the_linear_range_with_load_sensitiv
         K[name] = understeer(tr, 0.03)[0]
     assert K["front"] - K["rear"] > 5e-5
     assert 0.5e-3 < K["rear"] < K["front"] < 2e-3  # a slightly understeering car either way
+
+
+def test_vehicle_sweeps_name_the_law_coefficients():
+    import tomllib
+
+    from jaxwheel.config.vehicle import vehicle_config_from_tables
+    from jaxwheel.sweep import vehicle as sv
+
+    assert sv.registry()["tire.PDY1"][0] == "1" and sv.registry()["tire.FNOMIN"][0] == "N"
+    tables = tomllib.loads((ROOT / "configs" / "car_step_steer.toml").read_text())
+    with pytest.raises(ValueError, match=r"tire.PDY1 can be swept only when the base config's \[tire\] law has it"):
+        sv.check_names(("tire.PDY1",), tables, "car.toml")
+    tables["tire"] = {**tables.get("tire", {}), "law": "magic_formula", "tir": "tires/passenger_mf52.tir"}
+    sv.check_names(("tire.PDY1", "tire.mu_A"), tables, "car.toml")
+    sv.set_value(tables, "tire.PDY1", 0.95)
+    cfg = vehicle_config_from_tables(tables, "car.toml", ROOT / "configs")
+    assert all(float(c.joint.law.PDY1) == 0.95 for c in cfg.model.corners)
