@@ -74,3 +74,21 @@ def test_the_law_keys_are_the_law_fields_and_need_no_jax(tmp_path):
     code = f"import sys; from jaxwheel.config import schema; schema.check({str(p)!r}, 'simulate'); print('jax' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_vehicle_config_takes_a_law_per_axle(tmp_path):
+    text = (CONFIGS / "car_step_steer.toml").read_text()
+    per_axle = '[tire]\nlaw = "magic_formula"\ntir = "tires/passenger_mf52.tir"\nPKY1 = -14.0\n'
+    text = text.replace("[tire]", per_axle, 1) + "\n[tire.rear]\nPKY1 = -11.0\nPDY1 = 0.8\n"
+    cfg = parse_vehicle_config(text, "car.toml", base_dir=CONFIGS)
+    pky1 = [float(c.joint.law.PKY1) for c in cfg.model.corners]
+    pdy1 = [float(c.joint.law.PDY1) for c in cfg.model.corners]
+    assert pky1 == [-14.0, -14.0, -11.0, -11.0] and pdy1 == [0.8785, 0.8785, 0.8, 0.8]
+    p = tmp_path / "car.toml"
+    (tmp_path / "tires").symlink_to(CONFIGS / "tires")
+    p.write_text(text.replace("[tire.rear]", '[tire.rear]\nlaw = "triple_s"'))
+    with pytest.raises(ValueError, match=r"\[tire.front\] law = 'magic_formula' and \[tire.rear\] law = 'triple_s'"):
+        schema.check(p, "simulate")
+    p.write_text(text.replace("[tire.rear]", "[tire.rear]\nmu_A = 0.9"))
+    with pytest.raises(ValueError, match=r"\[tire.rear\] mu_A: an axle's table takes the law keys only"):
+        schema.check(p, "simulate")

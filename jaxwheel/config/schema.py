@@ -195,7 +195,7 @@ VEHICLE = {
                 "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
                 "rebound_clearance", "stop_stiffness", "stop_onset"),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
-    "tire": TIRE + tire_section.KEYS,
+    "tire": TIRE + tire_section.KEYS + tire_section.AXLES,
     "wheel": BODY,
     "road": None,
     "steering": ("value", "times", "values"),
@@ -260,8 +260,9 @@ def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE, base_dir=None
         elif name == "road":
             check_road(value, where)
         elif name == "tire":
-            tire_section.check_tire(value, where, Path(where).parent if base_dir is None else base_dir)
-            vehicle_values(where, name, {k: v for k, v in value.items() if k not in tire_section.KEYS})
+            tire_section.check_axles(value, where, Path(where).parent if base_dir is None else base_dir)
+            law_keys = tire_section.KEYS + tire_section.AXLES
+            vehicle_values(where, name, {k: v for k, v in value.items() if k not in law_keys})
         elif sections[name] is not None:
             vehicle_values(where, name, value)
     if ("vehicle" in raw) == ("quarter_car" in raw):

@@ -22,6 +22,37 @@ COEFFICIENTS = {name: law_fields(name) for name in LAWS if name != DEFAULT}
 [joint]'s)."""
 KEYS = LAW_KEYS + tuple(k for keys in COEFFICIENTS.values() for k in keys)
 """Every law key of [tire]."""
+AXLES = ("front", "rear")
+"""A vehicle config's [tire.front] and [tire.rear]: law keys for one axle, replacing [tire]'s there."""
+
+
+def axle_tables(table: dict) -> tuple[dict, dict]:
+    """The law keys of the front and the rear axle: [tire]'s, with [tire.front] / [tire.rear] replacing them."""
+    base = {k: v for k, v in table.items() if k in KEYS}
+    return tuple({**base, **table.get(axle, {})} for axle in AXLES)  # type: ignore[return-value]
+
+
+def check_axles(table: dict, where: str, base_dir=None) -> None:
+    """[tire.front] and [tire.rear] of a vehicle config: tables of law keys, each axle's law checked (no JAX)."""
+    for axle in AXLES:
+        sub = table.get(axle, {})
+        if not isinstance(sub, dict):
+            raise ValueError(f"{where}: [tire] {axle} must be a [tire.{axle}] table")
+        bad = [k for k in sub if k not in KEYS]
+        if bad:
+            raise ValueError(
+                f"{where}: [tire.{axle}] {', '.join(bad)}: an axle's table takes the law keys only "
+                "(law, tir, coefficients); the tire's joint fields are [tire]'s"
+            )
+    if any(axle in table for axle in AXLES):
+        laws = [t.get("law", DEFAULT) for t in axle_tables(table)]
+        if laws[0] != laws[1]:
+            raise ValueError(
+                f"{where}: [tire.front] law = {laws[0]!r} and [tire.rear] law = {laws[1]!r}: both axles "
+                "take one kind of law (the four corners are one batch)"
+            )
+    for axle, t in zip(AXLES, axle_tables(table)):
+        check_tire(t, where, base_dir, f"tire.{axle}" if axle in table else "tire")
 
 
 def law_values(table: dict, where: str, base_dir, section: str = "tire") -> tuple[str, dict]:

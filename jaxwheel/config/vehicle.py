@@ -10,7 +10,8 @@ Sections and keys (unknown ones are errors):
                    rebound_clearance, stop_stiffness, stop_onset (the bump and rebound stops)
     [quarter_car]  sprung_mass, stiffness, damping, preload (default: the sprung weight), speed, g
     [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...), and the
-                   slip law: law, tir, its coefficients (`jaxwheel.config.tire`);
+                   slip law: law, tir, its coefficients (`jaxwheel.config.tire`); [tire.front] and
+                   [tire.rear]: law keys of one axle;
                    elastic_contact = true and angular_state = false are implied
     [wheel]        m (unsprung mass), I_axis, I_long
     [road]         the one [road] parser of `jaxwheel.config.road` (every road type, height_map
@@ -41,7 +42,7 @@ from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
 from ..vehicle.car import Vehicle
 from ..vehicle.control import ABS, Chain, PathDriver, YawControl
 from ..vehicle.parts import Suspension, vehicle_joint
-from .tire import KEYS as TIRE_LAW_KEYS, tire_law
+from .tire import AXLES, KEYS as TIRE_LAW_KEYS, axle_tables, tire_law
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
 from ..wheel import WheelBody
@@ -136,12 +137,15 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
     base = Path(base_dir or ".")
     schema.check_vehicle(raw, where, base_dir=base)  # no modules: sections, keys, types, [road], [tire] law, bounds
     tire = raw.get("tire", {})
-    raw = {**raw, "tire": {k: v for k, v in tire.items() if k not in TIRE_LAW_KEYS}} if "tire" in raw else raw
+    law_keys = TIRE_LAW_KEYS + AXLES
+    raw = {**raw, "tire": {k: v for k, v in tire.items() if k not in law_keys}} if "tire" in raw else raw
     sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment", "controller")}
     time, solver, out = sec["time"], sec["solver"], sec["output"]
     controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None
     try:
-        joint = vehicle_joint(**sec["tire"], law=tire_law(tire, where, base))
+        front, rear = (vehicle_joint(**sec["tire"], law=tire_law(t, where, base)) for t in axle_tables(tire))
+        per_axle = any(axle in tire for axle in AXLES)
+        joint = front
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
         road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else FlatRoad()
         steering = parse_torque(sec["steering"], f"{where}: [steering]") if sec["steering"] else ConstantTorque(np.float64(0.0))
@@ -149,7 +153,7 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
             drive = _torques(sec["drive"], where, "drive", 4, (0.0, 0.0, 1.0, 1.0))
             brake = _torques(sec["brake"], where, "brake", 4, (1.0, 1.0, 1.0, 1.0))
             geometry = dict(sec["vehicle"])
-            model = Vehicle.from_geometry(joint=joint, wheel=wheel, drive=drive, brake=brake, steering=steering, road=road,
+            model = Vehicle.from_geometry(joint=(front, rear) if per_axle else joint, wheel=wheel, drive=drive, brake=brake, steering=steering, road=road,
                                           controller=controller,
                                           **{k: (tuple(v) if k in VECTORS else v) for k, v in geometry.items()})
             initial = sec["initial"]
@@ -157,6 +161,8 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
             for name in ("steering", "brake", "initial", "controller"):
                 if raw.get(name):
                     raise ValueError(f"[{name}] does not apply to a quarter car")
+            if per_axle:
+                raise ValueError("[tire.front] and [tire.rear] do not apply to a quarter car (one wheel)")
             qc = dict(sec["quarter_car"])
             sprung = qc.pop("sprung_mass", np.float64(400.0))
             g = qc.pop("g", np.float64(9.80665))
