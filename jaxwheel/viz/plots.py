@@ -238,6 +238,10 @@ def slip_parameters(p=None) -> dict:
         p = _stored_parameters(p)
     if hasattr(p, "joint") and not isinstance(p, Mapping):
         p = p.joint
+    law = p.get("tire.type") if isinstance(p, Mapping) else type(getattr(p, "law", None)).__name__
+    if law not in (None, "NoneType"):
+        # the figure draws limit_S_triple from the joint's fields: another law's curve would be wrong
+        raise ValueError(f"the slip-curve figure draws the spec's triple-S law; this tire's law is {law}")
     for k in SLIP_PARAMETERS:
         if isinstance(p, Mapping):
             for name in (k, f"joint.{k}"):

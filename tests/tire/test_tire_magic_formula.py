@@ -286,3 +286,14 @@ def test_bounds_are_checked_at_construction():
 
     with pytest.raises(ValueError, match="elastic_contact = true"):
         jw.SlipWheelJoint(law=MagicFormula())
+
+
+def test_the_triple_s_slip_curve_figure_refuses_another_law():
+    import jaxwheel as jw
+    from jaxwheel.viz.plots import slip_parameters
+
+    with pytest.raises(ValueError, match="this tire's law is MagicFormula"):
+        slip_parameters({"tire.type": "MagicFormula", "joint.mu_A": 1.0})  # a stored run's parameters
+    with pytest.raises(ValueError, match="this tire's law is MagicFormula"):
+        slip_parameters(jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula()))
+    assert slip_parameters({"joint.mu_A": 0.9})["mu_A"] == 0.9
