@@ -219,33 +219,37 @@ def child_stiff():
 
     import jaxwheel as jw
     from jaxwheel.config.vehicle import load_vehicle_config
-    from jaxwheel.solver import SOLVER_NAMES
 
     cfg = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
     s0 = cfg.state0()
     rows = {}
 
-    def run(t1, solver):
+    def run(t1, solver, max_steps=262144, n=2):
         ts = jnp.linspace(0.0, t1, 61)
         tr = None
 
         def f():
             nonlocal tr
-            tr = jw.simulate_vehicle(cfg.model, s0, ts, rtol=cfg.rtol, atol=cfg.atol, solver=solver, outputs=("v",))
+            tr = jw.simulate_vehicle(
+                cfg.model, s0, ts, rtol=cfg.rtol, atol=cfg.atol, solver=solver, outputs=("v",), max_steps=max_steps
+            )
             return tr.v
 
-        first, best = _best(jax, f, n=2)
+        first, best = _best(jax, f, n=n)
         return dict(
             first=first,
             run=best,
             steps=int(tr.num_steps),
+            accepted=int(tr.num_accepted_steps),
             status=int(tr.status),
             speed=float(jnp.linalg.norm(tr.v[-1])),
         )
 
     rows["tsit5 3 s"] = run(3.0, "tsit5")
-    for name in ("tsit5", "kvaerno5") + tuple(n for n in ("kencarp", "imex") if n in SOLVER_NAMES):
-        rows[f"{name} 6 s"] = run(6.0, name)
+    rows["tsit5 6 s"] = run(6.0, "tsit5")
+    rows["kvaerno5 6 s"] = run(6.0, "kvaerno5", n=1)
+    # the IMEX split (wheel spin implicit): it does not reach the stop in thousands of steps, so capped
+    rows["kencarp3 6 s, max_steps 2000"] = run(6.0, "kencarp3", max_steps=2000, n=1)
     return rows
 
 
@@ -341,8 +345,8 @@ def main(quick):
     )
     if not quick:
         env = dict(JAXWHEEL_COMPILATION_CACHE=str(ROOT / "out/bench_cache"))
-        _wall(["jaxwheel", "fit", "configs/fit_car.toml"], env)  # fills the cache
-        fit, _ = _wall(["jaxwheel", "fit", "configs/fit_car.toml"], env)
+        _wall([sys.executable, "-m", "jaxwheel", "fit", "configs/fit_car.toml"], env)  # fills the cache
+        fit, _ = _wall([sys.executable, "-m", "jaxwheel", "fit", "configs/fit_car.toml"], env)
         rows.append(("`jaxwheel fit configs/fit_car.toml`, whole command, warm cache [s]", fit, TARGETS["fit"]))
         tune, _ = _wall([sys.executable, "experiments/tune_abs.py"], dict(JAXWHEEL_COMPILATION_CACHE="off"))
         rows.append(("`experiments/tune_abs.py`, whole script [s]", tune, TARGETS["tune"]))

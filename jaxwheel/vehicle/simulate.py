@@ -319,9 +319,16 @@ def is_imex(solver) -> bool:
 
 
 def vehicle_solver(solver) -> diffrax.AbstractSolver:
-    """The diffrax solver of a vehicle's `solver=`: an IMEX name of `IMEX_SOLVERS`, else `resolve_solver`'s."""
+    """The diffrax solver of a vehicle's `solver=`: an IMEX name of `IMEX_SOLVERS`, "auto", else
+    `resolve_solver`'s.
+
+    "auto" is Tsit5 for a vehicle: measured on the car braking to a standstill on split mu
+    (benchmarks/vehicle.py, docs/vehicles.md "Speed"), Kvaerno5 and the IMEX methods cost more than
+    Tsit5's thousands of small steps at rest, on the default CPU runtime the vehicles run on."""
     if isinstance(solver, str) and solver in IMEX_SOLVERS:
         return IMEX_SOLVERS[solver]()
+    if solver == "auto":
+        return resolve_solver(None)
     return resolve_solver(solver)
 
 
@@ -385,7 +392,9 @@ def simulate_vehicle(
     - `max_steps`: solver step budget.
     - `solver`: a diffrax solver or a name (`jaxwheel.solver.named_solver`): default
       "tsit5" (`diffrax.Tsit5()`); "stiff" (Kvaerno5) takes fewer steps to a standstill but
-      each costs far more (benchmarks/compare.py).
+      each costs far more (benchmarks/vehicle.py); "imex" (KenCarp4; "kencarp3", "kencarp5")
+      treats each wheel's spin under its brake and tire torques implicitly (`IMEX_SOLVERS`);
+      "auto": `vehicle_solver`'s measured choice.
     - `outputs`: names of the per-time variables to keep (see `OUTPUTS`); None keeps all.
     - `adjoint`: how the solve is differentiated. None: `diffrax.RecursiveCheckpointAdjoint()`
       (reverse mode: `jax.grad`, `jax.vjp`). `diffrax.ForwardMode()`: forward mode (`jax.jvp`,

@@ -83,3 +83,23 @@ def test_anti_roll_bars_and_bump_stops_conserve_energy():
     # the bars do act (90 to 400 N), and they do no net work
     assert np.abs(np.asarray(force) - np.asarray(force0)).min() > 50.0
     assert abs(float(power)) < 1e-9 and abs(float(de)) < 1e-9 * float(e)
+
+
+def test_imex_split_sums_to_the_vector_field():
+    """The IMEX solver's two terms: the implicit one is each wheel's spin driven by its axle torque and
+    the moment of its tire force about the axle over I_axis (nothing else), and the two sum to the field."""
+    from jaxwheel.vehicle.dynamics import explicit_field, stiff_field, vector_field
+
+    car = make_car()
+    car = eqx.tree_at(lambda c: tuple(k.brake.value for k in c.corners), car, (A(1500.0), A(1500.0), A(300.0), A(300.0)))
+    s0 = jw.vehicle_initial_state(car, speed=10.0)
+    s1 = eqx.tree_at(lambda s: s.spin_rate, s0, s0.spin_rate * A([0.2, 0.5, 0.97, 1.0]))  # front wheels near lock
+    y = jnp.concatenate([car.pack(s1), jnp.zeros(4)])
+    args = (car, jnp.array(True))
+    full, stiff, rest = (np.asarray(jax.jit(f)(0.0, y, args)) for f in (vector_field, stiff_field, explicit_field))
+    np.testing.assert_allclose(stiff + rest, full, rtol=0, atol=1e-12 * np.abs(full).max())
+    assert np.all(stiff[:25] == 0) and np.all(stiff[29:] == 0)  # only the four spin rates
+    o = mechanics(car, y, 0.0)
+    tire = np.sum(np.cross(np.asarray(o["delta_0"]), np.asarray(o["f_wheel_0"])) * np.asarray(o["e_axis_0"]), axis=-1)
+    np.testing.assert_allclose(stiff[25:29], (np.asarray(o["axle_torque"]) + tire) / 1.0, rtol=1e-12)  # I_axis = 1 kg m^2
+    assert np.all(np.abs(stiff[25:27]) > 100.0)  # [rad/s^2]: the locking front wheels are what is stiff
