@@ -8,7 +8,8 @@ import argparse
 import time
 
 from ..config import schema
-from .common import Stages, add_cache_options, check_outputs, normal, start_jax
+from ..config.tire import is_law_fit
+from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, start_jax
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -21,6 +22,11 @@ writes a JSON result and figures (measured vs fitted, slip curves, loss history)
 into [output] directory (relative to the working directory; the data files are
 read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
+With [fit] law = "magic_formula" the fit is one of Magic Formula coefficients (named
+by their .tir names in [fit] parameters) to tire-rig tables ([[runs]] file, signals
+f_long and f_lat, sigma, weight), the fixed coefficients from [tire] (tir = file,
+or inline); it writes OUTDIR/NAME.tir and NAME.json.
+Example: jaxwheel fit configs/fit_mf_rig.toml
 """
 
 
@@ -30,6 +36,9 @@ def add_parser(sub):
     ft.add_argument("config", help="fit TOML, e.g. configs/fit_example.toml")
     ft.add_argument("--output-dir", help="write results here instead of [output] directory")
     ft.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ft.add_argument("--wait", action="store_true",
+                    help="draw the figures before the command ends (default: a background process draws them "
+                         "after the result is printed and written; they appear a few seconds later)")
     ft.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_options(ft)
     ft.set_defaults(func=run)
@@ -39,22 +48,34 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config's sections and keys and the outputs, before JAX starts
-    output = schema.check(args.config, "fit").raw.get("output", {})
+    raw = schema.check(args.config, "fit").raw
+    output = raw.get("output", {})
     out_dir = normal(args.output_dir or output.get("directory", "out"))
     check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
+    runs = raw.get("runs")
+    vehicle = isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs)
+    # a rig fit (no ODE) stays on the default runtime, where its results are tested
+    choose_runtime("rig_fit" if is_law_fit(raw) else "vehicle_fit" if vehicle else "wheel_fit")
     stages = Stages(args.quiet)
+    if is_law_fit(raw):  # [fit] law = "magic_formula": rig tables, `jaxwheel.tire.fit`
+        start_jax(args, stages, "jaxwheel.tire.fit")
+        from ..tire.fit import run_config
+
+        return run_config(args.config, output_dir=out_dir, stages=stages)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-               stages=stages)
+               stages=stages, wait=args.wait)
 
 
-def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None) -> int:
+def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None,
+        wait: bool = False) -> int:
     """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
-    their times on stderr. The outputs are checked (`check_outputs`) before anything compiles."""
+    their times on stderr. The outputs are checked (`check_outputs`) before anything compiles. The
+    figures are drawn by a background process after the JSON result is written, unless `wait`."""
     import numpy as np
 
     from ..config.fit import load_fit_config
-    from ..identify.report import run_fit, summary, table, write_outputs
+    from ..identify.report import draw_in_background, figure_paths, run_fit, summary, table, write_outputs
 
     cfg = load_fit_config(config_path)
     out_dir = normal(output_dir or cfg.output_directory)
@@ -91,20 +112,25 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     plots = cfg.plots and not no_plot
     t = time.perf_counter()
     n_figures = len(cfg.runs) + len(cfg.curves) + 1
-    if plots:
+    if plots and wait:
         say(f"  writing the JSON result and {n_figures} figure(s) to {out_dir} ...")
     bar = None
-    if plots and progress:
+    if plots and wait and progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_figures + 1, desc="writing", unit="file", leave=False)
     try:
-        files = write_outputs(cfg, problem, result, out_dir, plots=plots, on_file=bar.update if bar else None)
+        files = write_outputs(cfg, problem, result, out_dir, plots=plots and wait,
+                              on_file=bar.update if bar else None)
     finally:
         if bar is not None:
             bar.close()
     for f in files:
         say(f"  wrote {f}")
-    if plots:
+    if plots and wait:
         say(f"  outputs written in {time.perf_counter() - t:.1f} s")
+    elif plots:
+        job = draw_in_background(cfg, problem, result, out_dir)
+        say(f"  drawing {n_figures} figure(s) in the background (process {job.pid}; --wait draws them before the "
+            f"command ends): {', '.join(str(p) for p in figure_paths(cfg, out_dir))}")
     return 0

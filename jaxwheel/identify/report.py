@@ -95,7 +95,8 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
         result = fit_global(problem, theta0s, origins=names, samples=samples, best=cfg.global_best, seed=cfg.seed,
                             optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
                             gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
-                            progress=bar if progress else None, on_phase=on_phase)
+                            progress=bar if progress else None, on_phase=on_phase, continuation=cfg.continuation,
+                            continuation_steps=cfg.continuation_steps)
         bar.finish()
     finally:
         bar.close()
@@ -198,6 +199,37 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
         files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
                                  on_file=on_file)
     return files
+
+
+def figure_paths(cfg: FitConfig, out_dir: Path) -> list[Path]:
+    """The figures `write_outputs` (or `draw_in_background`) writes, in order."""
+    prefix = out_dir / cfg.output_name
+    return ([Path(f"{prefix}_{r.name}.png") for r in cfg.runs] + [Path(f"{prefix}_{c.name}.png") for c in cfg.curves]
+            + [Path(f"{prefix}_loss.png")])
+
+
+def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path):
+    """Start a process that draws the figures (`write_outputs`' figures; each file written whole or not
+    at all) and return it (a `subprocess.Popen`) without waiting: matplotlib takes seconds for them
+    (7 s for configs/fit_example.toml's five), the fit's result is complete without them. The
+    process reads what it draws from a pickle in `out_dir`, which it deletes first, and runs on after
+    this process ends."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+    import tempfile
+
+    import jax
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    host = jax.tree_util.tree_map(lambda a: np.asarray(a) if isinstance(a, jax.Array) else a, problem)
+    fd, job = tempfile.mkstemp(prefix=f".{cfg.output_name}.figures.", suffix=".pkl", dir=out_dir)
+    with os.fdopen(fd, "wb") as f:
+        pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0]), f)
+    code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r})"
+    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, start_new_session=True)
 
 
 def model_values(problem: Problem, result: FitResult):
