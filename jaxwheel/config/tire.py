@@ -1,0 +1,189 @@
+"""The [tire] section: which slip law, and its coefficients from a `.tir` file and/or inline.
+
+    [tire]
+    law = "magic_formula"      # or "triple_s" (the default: the spec's law on the joint's fields)
+    tir = "tires/car.tir"      # a TYDEX property file, relative to the config (optional)
+    PDX1 = 1.05                # any coefficient inline (overrides the file's)
+
+`check_tire` needs no JAX (it reads the `.tir` file); `tire_law` builds the law module.
+In a vehicle config the same keys sit in [tire] beside the joint's fields.
+"""
+
+from pathlib import Path
+
+from ..tire import DEFAULT, LAWS, law_fields
+from ..tire import tir as tirfile
+from . import toml
+
+LAW_KEYS = ("law", "tir")
+"""The [tire] keys that choose the law (the others are its coefficients)."""
+COEFFICIENTS = {name: law_fields(name) for name in LAWS if name != DEFAULT}
+"""Each law's inline coefficient keys, its fields (the spec's triple-S law has none here: its fields are
+[joint]'s)."""
+KEYS = LAW_KEYS + tuple(k for keys in COEFFICIENTS.values() for k in keys)
+"""Every law key of [tire]."""
+AXLES = ("front", "rear")
+"""A vehicle config's [tire.front] and [tire.rear]: law keys for one axle, replacing [tire]'s there."""
+
+
+def axle_tables(table: dict) -> tuple[dict, dict]:
+    """The law keys of the front and the rear axle: [tire]'s, with [tire.front] / [tire.rear] replacing them."""
+    base = {k: v for k, v in table.items() if k in KEYS}
+    return tuple({**base, **table.get(axle, {})} for axle in AXLES)  # type: ignore[return-value]
+
+
+def check_axles(table: dict, where: str, base_dir=None) -> None:
+    """[tire.front] and [tire.rear] of a vehicle config: tables of law keys, each axle's law checked (no JAX)."""
+    for axle in AXLES:
+        sub = table.get(axle, {})
+        if not isinstance(sub, dict):
+            raise ValueError(f"{where}: [tire] {axle} must be a [tire.{axle}] table")
+        bad = [k for k in sub if k not in KEYS]
+        if bad:
+            raise ValueError(
+                f"{where}: [tire.{axle}] {', '.join(bad)}: an axle's table takes the law keys only "
+                "(law, tir, coefficients); the tire's joint fields are [tire]'s"
+            )
+    if any(axle in table for axle in AXLES):
+        laws = [t.get("law", DEFAULT) for t in axle_tables(table)]
+        if laws[0] != laws[1]:
+            raise ValueError(
+                f"{where}: [tire.front] law = {laws[0]!r} and [tire.rear] law = {laws[1]!r}: both axles "
+                "take one kind of law (the four corners are one batch)"
+            )
+    for axle, t in zip(AXLES, axle_tables(table)):
+        check_tire(t, where, base_dir, f"tire.{axle}" if axle in table else "tire")
+
+
+def law_values(table: dict, where: str, base_dir, section: str = "tire") -> tuple[str, dict]:
+    """(law name, {coefficient: float}) of a [tire] table's law keys; ValueError naming the config (and the
+    .tir file's line) for an unknown law, a file of another model or a coefficient the law lacks."""
+    law = table.get("law", DEFAULT)
+    if law not in LAWS:
+        raise ValueError(f"{where}: [{section}] law = {law!r}: must be one of {', '.join(map(repr, LAWS))}")
+    given = [k for k in table if k in KEYS and k != "law"]
+    if law == DEFAULT:
+        if given:
+            raise ValueError(
+                f"{where}: [{section}] {', '.join(given)}: the law is 'triple_s' (the spec's, whose coefficients are "
+                "the joint's mu_A, mu_S, ...); a .tir file or Magic Formula coefficients need law = 'magic_formula'"
+            )
+        return law, {}
+    values: dict = {}
+    if "tir" in table:
+        name = toml.string(where, f"[{section}] tir", table["tir"])
+        path = Path(name) if Path(name).is_absolute() else Path(base_dir or ".") / name
+        values.update(tirfile.coefficients(tirfile.read_tir(path)))
+    for key in given:
+        if key == "tir":
+            continue
+        if key not in COEFFICIENTS[law]:
+            raise ValueError(f"{where}: [{section}] {key}: not a coefficient of the law {law!r}")
+        values[key] = float(toml.number(where, f"[{section}] {key}", table[key]))
+    return law, values
+
+
+def check_tire(table: dict, where: str, base_dir=None, section: str = "tire") -> None:
+    """The law keys of [tire], the .tir file they name and the coefficients' bounds (no JAX)."""
+    import numpy as np
+
+    from .. import bounds
+
+    law, values = law_values(table, where, base_dir, section)
+    if law == "magic_formula":
+        for rule in bounds.MF_BOUNDS:
+            if all(f in values for f in rule.fields) and not rule.test(np, *(values[f] for f in rule.fields)):
+                shown = ", ".join(f"{f} = {values[f]!r}" for f in rule.fields)
+                raise ValueError(f"{where}: [{section}] {shown} violates {rule.allowed}")
+
+
+def tire_law(table: dict, where: str, base_dir=None, section: str = "tire"):
+    """The law module of a [tire] table, or None for the joint's own triple-S law."""
+    law, values = law_values(table, where, base_dir, section)
+    if law == DEFAULT:
+        return None
+    from ..tire import law_class
+
+    return law_class(law)(**values)
+
+
+FIT_KEYS = ("law", "parameters", "steps", "known_noise", "start")
+"""The [fit] keys of a rig fit of a law's coefficients (`jaxwheel.tire.fit`)."""
+RIG_RUN_KEYS = ("name", "kind", "file", "signals", "sigma", "weight")
+"""The [[runs]] keys of a rig fit (each run a rig table)."""
+RIG_SIGNALS = ("f_long", "f_lat")
+
+
+def is_law_fit(raw: dict) -> bool:
+    """A fit config whose [fit] names a law other than the spec's: a rig fit of its coefficients."""
+    fit = raw.get("fit")
+    return isinstance(fit, dict) and fit.get("law", DEFAULT) != DEFAULT
+
+
+def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
+    """The sections of a rig fit ([fit] law = "magic_formula"): the fitted coefficients by name, [tire] (the
+    fixed coefficients), [truth], [[runs]] rig tables, [output]; no JAX."""
+    fit = raw["fit"]
+    law = fit["law"]
+    if law not in COEFFICIENTS:
+        raise ValueError(
+            f"{where}: [fit] law = {law!r}: a rig fit takes law = 'magic_formula' (the spec's triple-S "
+            "law is fitted without [fit] law, from [joint])"
+        )
+    for sec in ("joint", "body", "world", "solver"):
+        if sec in raw:
+            raise ValueError(
+                f"{where}: [{sec}] does not apply to a rig fit of the {law!r} law (its fixed coefficients are [tire]'s)"
+            )
+    unknown = [k for k in fit if k not in FIT_KEYS]
+    if unknown:
+        raise ValueError(
+            f"{where}: [fit] {', '.join(unknown)}: not used by a rig fit of the {law!r} law; "
+            f"its keys: {', '.join(FIT_KEYS)}"
+        )
+    names = fit.get("parameters")
+    if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
+        raise ValueError(f"{where}: [fit] parameters: a list of coefficient names, e.g. ['PDX1', 'PKY1']")
+    for n in names:
+        if n not in COEFFICIENTS[law]:
+            near = toml.suggest(n, COEFFICIENTS[law])
+            hint = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""
+            raise ValueError(f"{where}: [fit] parameters: {n!r} is not a coefficient of the {law!r} law{hint}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{where}: [fit] parameters: a coefficient is named twice")
+    if "steps" in fit:
+        toml.integer(where, "[fit] steps", fit["steps"], 1)
+    if "known_noise" in fit:
+        toml.boolean(where, "[fit] known_noise", fit["known_noise"])
+    for sec, table in (("fit.start", fit.get("start", {})), ("truth", raw.get("truth", {}))):
+        for key, v in table.items():
+            if key not in names:
+                raise ValueError(f"{where}: [{sec}] {key}: not a fitted coefficient ({', '.join(names)})")
+            toml.number(where, f"[{sec}] {key}", v)
+    check_tire({**raw.get("tire", {}), "law": law}, where, base_dir)
+    runs = raw.get("runs")
+    if not (isinstance(runs, list) and runs):
+        raise ValueError(f"{where}: a rig fit needs [[runs]] tables (each a rig table: name, file, signals, sigma)")
+    for i, run in enumerate(runs, 1):
+        at = f"[[runs]] #{i}"
+        if not isinstance(run, dict):
+            raise ValueError(f"{where}: {at} must be a table")
+        bad = [k for k in run if k not in RIG_RUN_KEYS]
+        if bad:
+            raise ValueError(
+                f"{where}: {at}: unknown key(s) {', '.join(bad)}; a rig table takes {', '.join(RIG_RUN_KEYS)}"
+            )
+        if run.get("kind", "slip_curve") != "slip_curve":
+            raise ValueError(
+                f"{where}: {at} kind = {run['kind']!r}: a Magic Formula fit reads rig tables "
+                "(kind = 'slip_curve'); fits to time series take the triple-S law only so far"
+            )
+        toml.string(where, f"{at} file", run.get("file"))
+        for s in run.get("signals", []):
+            if s not in RIG_SIGNALS:
+                raise ValueError(f"{where}: {at} signals: {s!r} is not a rig force ({', '.join(RIG_SIGNALS)})")
+        for s, v in run.get("sigma", {}).items():
+            if s not in RIG_SIGNALS or not (toml.is_number(v) and v > 0):
+                raise ValueError(f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 [N] of f_long or f_lat")
+        if "weight" in run and not (toml.is_number(run["weight"]) and run["weight"] > 0):
+            raise ValueError(f"{where}: {at} weight = {run['weight']!r}: must be a number > 0")
