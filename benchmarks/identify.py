@@ -262,7 +262,7 @@ def nuts_row(chains, draws=1000, warmup=1000):
             min(v["ess_bulk"] for v in s["parameters"].values()), s["divergences"], float(post.steps.mean()))
 
 
-def library_rows(draws=500, warmup=500):
+def library_rows(draws=300, warmup=300):
     """blackjax against numpyro on the same log density (the example's, whitened), one chain each,
     after compilation: wall time, leapfrog steps, worst bulk ESS per second."""
     import arviz as az
@@ -285,9 +285,8 @@ def library_rows(draws=500, warmup=500):
         t = time.perf_counter()
         zs, div, acc, n, _ = jax.block_until_ready(run(tgt, jax.random.PRNGKey(k), x0))
         wall = time.perf_counter() - t
-    ess = float(az.ess(np.asarray(zs)[None]).to_array().min()) if hasattr(az.ess(np.asarray(zs)[None]), "to_array") \
-        else float(np.min(az.ess(np.asarray(zs)[None])))
-    rows.append((f"blackjax {__import__('blackjax').__version__}", wall, float(np.mean(n)), ess / wall))
+    min_ess = lambda x: float(az.ess(az.convert_to_dataset(np.asarray(x)[None])).to_array().min())
+    rows.append((f"blackjax {__import__('blackjax').__version__}", wall, float(np.mean(n)), min_ess(zs) / wall))
     pot = jax.jit(lambda x: -tgt(x))
     for k in range(2):
         mcmc = MCMC(NUTS(potential_fn=pot, target_accept_prob=0.8), num_warmup=warmup, num_samples=draws,
@@ -297,9 +296,7 @@ def library_rows(draws=500, warmup=500):
         zs = np.asarray(mcmc.get_samples())
         wall = time.perf_counter() - t
     n = np.asarray(mcmc.get_extra_fields()["num_steps"])
-    ess = float(np.min(az.ess(zs[None]))) if not hasattr(az.ess(zs[None]), "to_array") \
-        else float(az.ess(zs[None]).to_array().min())
-    rows.append((f"numpyro {numpyro.__version__}", wall, float(np.mean(n)), ess / wall))
+    rows.append((f"numpyro {numpyro.__version__}", wall, float(np.mean(n)), min_ess(zs) / wall))
     return rows
 
 
@@ -330,7 +327,7 @@ def targets(args):
              f"{nuts[1]:.0f} s; R-hat {nuts[2]:.3f}, ESS {nuts[3]:.0f}, {nuts[4]} divergences, {nuts[5]:.1f} leapfrog "
              f"steps a draw) | <= 60 s | {verdict(nuts[0] <= 60)} |"]
     if not args.no_libraries:
-        lines += ["", "| NUTS library (one chain, 500 + 500, the same whitened log density) | wall [s] "
+        lines += ["", "| NUTS library (one chain, 300 warmup + 300 draws, the same whitened log density) | wall [s] "
                   "| leapfrog steps a draw | worst bulk ESS / s |", "|---|---|---|---|"]
         for name, wall, steps, ess_s in library_rows():
             lines.append(f"| {name} | {wall:.1f} | {steps:.1f} | {ess_s:.1f} |")

@@ -351,15 +351,22 @@ def sample_posterior(
     t0 = time.perf_counter()
     outs: list = [None] * C
     with CompileClock() as clock:
-        call = lambda c: jax.tree_util.tree_map(np.asarray, run(log_density, keys[c], z0))
-        outs[0] = call(0)
-        if progress is not None:
-            progress(0)
-        if C > 1:
+        # compiled ahead of the chains, which then all run at once (one thread per core)
+        leaves, tree = jax.tree_util.tree_flatten(log_density)
+        key = (settings.warmup, settings.draws, tree, tuple((np.shape(a), np.result_type(a)) for a in leaves))
+        if key not in _COMPILED:
+            _COMPILED[key] = run.lower(log_density, keys[0], z0).compile()
+        compiled = _COMPILED[key]
+        call = lambda c: jax.tree_util.tree_map(np.asarray, compiled(log_density, keys[c], z0))
+        if C == 1:
+            outs[0] = call(0)
+            if progress is not None:
+                progress(0)
+        else:
             from concurrent.futures import ThreadPoolExecutor
 
-            with ThreadPoolExecutor(min(C - 1, default_workers()), thread_name_prefix="jaxwheel-nuts") as pool:
-                for c, out in zip(range(1, C), pool.map(call, range(1, C))):
+            with ThreadPoolExecutor(min(C, default_workers()), thread_name_prefix="jaxwheel-nuts") as pool:
+                for c, out in zip(range(C), pool.map(call, range(C))):
                     outs[c] = out
                     if progress is not None:
                         progress(c)
@@ -388,6 +395,9 @@ def _chain_program(warmup: int, draws: int):
 
 
 _CHAIN_PROGRAMS: dict = {}
+_COMPILED: dict = {}
+"""The compiled chains, by (warmup, draws, the target's structure and shapes): a posterior of other data
+of the same shapes (another noise seed) reuses one."""
 
 
 def _chain(log_density, key, z0, warmup: int, draws: int):
