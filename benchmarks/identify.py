@@ -222,6 +222,8 @@ def corner_rows():
     each default fit takes (the compiled program warm after the first)."""
     import itertools
 
+    from jaxwheel.identify.fit import CONTINUATION
+
     names = NAMES
     truth = {k: syn.TRUTH[k] for k in names}
     true = np.array([truth[k] for k in names])
@@ -235,10 +237,11 @@ def corner_rows():
     walls = []
     for v in corners:
         th = param.unconstrained(v, margin=idf.params.START_MARGIN)[None]
-        res = idf.fit(pb, th, steps=40, with_uncertainty=False)
+        res = idf.fit(pb, th, steps=40, with_uncertainty=False, continuation=CONTINUATION)
         alone += bool(np.abs(res.fitted_all[0] / true - 1).max() < 1e-3)
         t = time.perf_counter()
-        res = idf.fit_global(pb, th, samples=256, best=3, seed=0, steps=40, with_uncertainty=False)
+        res = idf.fit_global(pb, th, samples=256, best=3, seed=0, steps=40, with_uncertainty=False,
+                             continuation=CONTINUATION)
         walls.append(time.perf_counter() - t)
         default += bool(np.abs(res.fitted_all[res.best] / true - 1).max() < 1e-3)
     return len(corners), alone, default, float(np.median(walls[1:]))

@@ -45,3 +45,7 @@ from .observe import observe_vehicle as observe_vehicle
 from .signals import SIGNALS as SIGNALS
 from .signals import VEHICLE_SIGNALS as VEHICLE_SIGNALS
 from .signals import WHEEL_SIGNALS as WHEEL_SIGNALS
+from .posterior import Posterior as Posterior
+from .posterior import PosteriorSettings as PosteriorSettings
+from .posterior import Prior as Prior
+from .posterior import sample_posterior as sample_posterior

@@ -104,11 +104,14 @@ class CompileClock:
 
 
 CONTINUATION = (0.25,)
-"""The default windows of `fit`'s continuation: LM first on the first quarter of every run, then on
+"""The windows of `jaxwheel fit`'s continuation (`[fit] continuation`; `fit` and `fit_global` take
+`continuation=CONTINUATION`, their default is none): LM first on the first quarter of every run, then on
 all of it. Measured from the 12 feasible corners of the box 35 % around the truth (noise-free data of
 the four synthetic manoeuvres, LM from each corner alone, no global phase): 3 of 12 starts reach the
 truth without continuation, 11 with windows (0.25,), 10 with (0.2,) or (0.3,), 4 with (0.4,), 9 with
-(0.2, 0.5), 8 with (0.3, 0.6) (docs/identification.md)."""
+(0.2, 0.5), 8 with (0.3, 0.6) (docs/identification.md). Not the library's default: in the wide
+default box (mu_A 0.1-2, ...) both starts 30 % off of tests/identify/test_identify_fit.py reach the
+truth without it and end at mu_A = 1.61 with it."""
 CONTINUATION_STEPS = 15
 """LM iterations on each window before the next (at most; a window ends early when every start has
 converged on it)."""
@@ -129,8 +132,18 @@ def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon
         trials.append(part.trials)
         evaluations += part.evaluations
         iterations = iterations + part.iterations
+    if len(trials):
+        # a window's optimum can lie farther from the data than the start (a wide box, a parameter the
+        # window barely sees): each start goes on from whichever of the two fits all of the runs better
+        loss = lambda t: 0.5 * np.sum(np.asarray(linearise_starts(problem, t)[0]) ** 2, axis=1)
+        th0 = np.asarray(theta0s)
+        loss0 = loss(th0)
+        worse = ~(loss(th) <= loss0)
+        th = np.where(worse[:, None], th0, th)
     path = opt.least_squares(lin(problem), th, method=optimizer, steps=steps, rtol=rtol, atol=atol,
                              progress=progress, abandon=abandon, partial=True)
+    if len(trials):  # the history starts at the starts and their loss on the whole runs
+        path.thetas[:, 0], path.losses[:, 0] = th0, loss0
     path.trials = np.concatenate(trials + [path.trials], axis=1)
     path.evaluations += evaluations
     path.iterations = path.iterations + iterations
@@ -212,7 +225,7 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
 
 def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
         gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5, known_noise: bool = False,
-        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None, continuation=CONTINUATION,
+        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None, continuation=(),
         continuation_steps: int = CONTINUATION_STEPS) -> FitResult:
     """Fit from many starts at once (vmapped, in lockstep), keep the best by final loss.
 
@@ -229,9 +242,10 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
     - `learning_rate`: for adam; `gradient`: for adam and lbfgs, one of `GRADIENTS`.
     - `known_noise`: the weights are 1/sigma^2 of known noise (covariance not rescaled).
     - `progress`: None, or a callable(iteration, best loss) called after every iteration.
-    - `continuation`: LM and Gauss-Newton first fit the first fractions of every run's time span
-      (`CONTINUATION`: the first quarter), up to `continuation_steps` iterations each, then the whole;
-      () fits the whole runs at once. Wheel runs only (a car's runs are fitted whole).
+    - `continuation`: LM and Gauss-Newton first fit these fractions of every run's time span
+      (`CONTINUATION`, what `jaxwheel fit` does: the first quarter), up to `continuation_steps`
+      iterations each, then the whole, each start from whichever of its start and its window's end fits
+      the whole runs better; () (the default) fits the whole runs at once. Wheel runs only.
 
     **Returns:**
 

@@ -79,7 +79,7 @@ def test_a_prior_moves_the_posterior(one):
     posterior mean half-way (the product of two equal Gaussians) and shrinks its sd by sqrt(2)."""
     pb, res, _ = one
     se = res.uncertainty.se[0]
-    prior = idf.posterior.Prior("normal", res.fitted["mu_A"] + 5 * se, se)
+    prior = idf.Prior("normal", res.fitted["mu_A"] + 5 * se, se)
     post = _sample(pb, res, priors={"mu_A": prior})
     v = post.summary()["parameters"]["mu_A"]
     assert abs((v["mean"] - res.fitted["mu_A"]) / se - 2.5) < 0.5, v
