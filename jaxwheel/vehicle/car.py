@@ -34,6 +34,7 @@ Anti-roll bars: the front and rear bars store 0.5 anti_roll (travel_L - travel_R
 and push the two travels of their axle toward each other.
 """
 
+import dataclasses
 from typing import ClassVar
 
 import equinox as eqx
@@ -94,6 +95,51 @@ class VehicleState(eqx.Module):
     """d(travel)/dt [m/s]."""
     spin_rate: Float[ArrayLike, "*b 4"] = eqx.field(converter=_real)
     """Wheel spin rate relative to the carrier, about e_axis_0 [rad/s] (negative when rolling forward)."""
+
+
+class CornerArrays(eqx.Module):
+    """The four corners' parameters stacked: numeric fields of shape (4,) (FL, FR, RL, RR)."""
+
+    suspension: Suspension
+    """The suspensions, fields of shape (4,)."""
+    wheel: WheelBody
+    """The unsprung bodies, fields of shape (4,)."""
+    joint: SlipWheelJoint
+    """The tires, fields of shape (4,)."""
+    position: V3
+    """Wheel centres at zero travel, chassis frame [m], components of shape (4,)."""
+    axis: V3
+    """Unit suspension directions, chassis frame [1], components of shape (4,)."""
+    steer_ratio: Float[ArrayLike, "4"]
+    """Steering ratios [1]."""
+    torques: object
+    """(drive, brake) torques stacked into one module each when the four share a structure, else None."""
+
+    def inputs(self, corners, t):
+        """(drive, brake) commands at time t, shape (4,) each [N*m]: one vmapped evaluation when stacked."""
+        if self.torques is not None:
+            return jax.vmap(lambda f: f(t))(self.torques[0]), jax.vmap(lambda f: f(t))(self.torques[1])
+        drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in corners])
+        brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in corners])
+        return drive, brake
+
+
+def _stack_torques(torques):
+    try:
+        return stack_modules(torques)
+    except (ValueError, TypeError):  # different kinds of torque (a constant and a table): evaluated one by one
+        return None
+
+
+def stack_corners(corners) -> CornerArrays:
+    """`CornerArrays` of four `Corner`s."""
+    sus, wheel, joint = stack_modules((c.suspension, c.wheel, c.joint) for c in corners)
+    position = jnp.stack([jnp.asarray(x.position, dtype=float) for x in corners])
+    axis = jnp.stack([jnp.asarray(x.axis, dtype=float) for x in corners])
+    ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in corners])
+    drive, brake = _stack_torques([c.drive for c in corners]), _stack_torques([c.brake for c in corners])
+    torques = None if drive is None or brake is None else (drive, brake)
+    return CornerArrays(sus, wheel, joint, V3.of(position), _unit(axis), ratio, torques)
 
 
 class Vehicle(AbstractVehicle):
@@ -160,7 +206,7 @@ class Vehicle(AbstractVehicle):
         track_front: float = 1.56,
         track_rear: float = 1.56,
         cg_height: float = 0.55,
-        joint: SlipWheelJoint | None = None,
+        joint: SlipWheelJoint | tuple[SlipWheelJoint, SlipWheelJoint] | None = None,
         wheel: WheelBody | None = None,
         stiffness=(32000.0, 28000.0),
         damping=(3200.0, 3000.0),
@@ -186,7 +232,8 @@ class Vehicle(AbstractVehicle):
         - `m`, `inertia`: sprung mass [kg] and its principal moments (roll, yaw, pitch) [kg*m^2].
         - `wheelbase` L [m], `cg_to_front` a [m] (the mass centre is b = L - a ahead of the rear axle).
         - `track_front`, `track_rear` [m]; `cg_height`: mass-centre height above the ground at rest [m].
-        - `joint`: the tire (default `vehicle_joint()`: the spec's defaults, elastic contact, on an axle).
+        - `joint`: the tire (default `vehicle_joint()`: the spec's defaults, elastic contact, on an axle),
+          or a (front, rear) pair: a slip law per axle (`SlipWheelJoint.law`, one kind on both axles).
         - `wheel`: unsprung mass and wheel inertia (default m 40 kg, I_axis 1.0, I_long 0.6 kg*m^2).
         - `stiffness`, `damping`: (front, rear) suspension rates at the wheel [N/m], [N*s/m].
         - `steer_ratio`: (front, rear) steering ratio; `steering`: the steering input delta(t) [rad].
@@ -203,6 +250,15 @@ class Vehicle(AbstractVehicle):
         (level, zero travel) is the static equilibrium on flat ground.
         """
         joint = vehicle_joint() if joint is None else joint
+        # one tire for all four wheels, or (front, rear): a slip law per axle (of one kind: the corners stack)
+        joints = tuple(joint) if isinstance(joint, (tuple, list)) else (joint, joint)
+        if len(joints) != 2:
+            raise ValueError("Vehicle.from_geometry: joint takes one SlipWheelJoint or a (front, rear) pair")
+        if type(joints[0].law) is not type(joints[1].law):
+            raise ValueError(
+                f"Vehicle.from_geometry: the front tires' law ({type(joints[0].law).__name__}) and the rear's "
+                f"({type(joints[1].law).__name__}) differ; the four corners are one batch, so the axles take "
+                "one kind of law (with coefficients of their own)")
         wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
         L, a = float(wheelbase), float(cg_to_front)
         if not (L > 0 and 0 < a < L):
@@ -225,10 +281,11 @@ class Vehicle(AbstractVehicle):
         for i in range(4):
             front, left = i < 2, i % 2 == 0
             preload = m * g * (b if front else a) / (2 * L)
+            axle = 0 if front else 1
+            joint = joints[axle]
             pen = (preload + float(wheel.m) * g) / float(joint.c_z)
             x = a if front else -b
             zc = (-0.5 if left else 0.5) * (track_front if front else track_rear)
-            axle = 0 if front else 1
             corners.append(
                 Corner(
                     joint=joint,
@@ -254,17 +311,31 @@ class Vehicle(AbstractVehicle):
         )
 
     # ------------------------------------------------------------------ interface
+    def prepare(self) -> "Vehicle":
+        """This car with its four corners' parameters stacked once (`CornerArrays`).
+
+        Every method below reads the corners as arrays of shape (4,). Stacked on each
+        call, the four corners' parameters were traced again in every method and inside
+        every derivative of the velocity maps (Kane's jacfwd and jvp): measured, 2 900 of
+        the 7 545 operations of the car's vector field. `jaxwheel.vehicle.dynamics` prepares
+        the model once per evaluation; the result is the same car, numerically identical.
+        """
+        if isinstance(self, PreparedVehicle):
+            return self
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(Vehicle)}
+        return PreparedVehicle(**fields, arrays=stack_corners(self.corners))
+
+    def _arrays(self) -> "CornerArrays":
+        return stack_corners(self.corners)
+
     def wheel_joints(self) -> SlipWheelJoint:
         """The four joints stacked into one SlipWheelJoint whose numeric fields have shape (4,)."""
-        return stack_modules(c.joint for c in self.corners)
+        return self._arrays().joint
 
     def _corners(self):
         """Per-corner parameters as arrays of shape (4,) (vectors as V3 of (4,))."""
-        c = stack_modules((c.suspension, c.wheel) for c in self.corners)
-        position = jnp.stack([jnp.asarray(x.position, dtype=float) for x in self.corners])
-        axis = jnp.stack([jnp.asarray(x.axis, dtype=float) for x in self.corners])
-        ratio = jnp.stack([jnp.asarray(x.steer_ratio, dtype=float) for x in self.corners])
-        return c[0], c[1], V3.of(position), _unit(axis), ratio
+        a = self._arrays()
+        return a.suspension, a.wheel, a.position, a.axis, a.steer_ratio
 
     def _steers(self):
         return self.controller is not None and self.controller.steers
@@ -350,27 +421,42 @@ class Vehicle(AbstractVehicle):
         bars = jnp.repeat(self.anti_roll * diff, 2) * jnp.array([-1.0, 1.0, -1.0, 1.0])
         return suspension_force(self._corners()[0], travel, u[6:10]) + bars
 
-    def _axle_torques(self, q, u, t):
-        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m], after the controller."""
-        drive = jnp.stack([jnp.asarray(c.drive(t), dtype=float) for c in self.corners])
-        brake = jnp.stack([jnp.asarray(c.brake(t), dtype=float) for c in self.corners])
+    def _axle_torques(self, q, u, t, sensors=None):
+        """(drive, brake, torque on the wheel about e_axis_0), each shape (4,) [N*m], after the controller.
+
+        `sensors`: the controller's `Sensors` if the caller has them (the vector field builds
+        them from its own tire quantities), else computed here."""
+        drive, brake = self._arrays().inputs(self.corners, t)
         if self.controller is not None:
-            drive, brake = self.controller.torques(_sensors(self, q, u, t, self.steering_input(q, t)), drive, brake)
+            if sensors is None:
+                sensors = _sensors(self, q, u, t, self.steering_input(q, t))
+            drive, brake = self.controller.torques(sensors, drive, brake)
         return drive, brake, -drive - brake * jnp.tanh(u[10:14] / self.brake_w_eps)
 
-    def generalized_forces(self, q, u, t):
+    def generalized_forces(self, q, u, t, sensors=None):
         zero = jnp.zeros((6,), dtype=u.dtype)
-        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t)[2]])
+        return jnp.concatenate([zero, self._spring(q, u), self._axle_torques(q, u, t, sensors)[2]])
+
+    def axle_torque(self, q, u, t, sensors=None):
+        return self._axle_torques(q, u, t, sensors)[2]
+
+    def spin_inertia(self):
+        return self._corners()[1].I_axis
+
+    def controller_sensors(self, q, u, t, v_w, w_w, e_axis, cp):
+        if self.controller is None:
+            return None
+        return _sensors(self, q, u, t, self.steering_input(q, t), (v_w, w_w, e_axis, cp))
 
     def spring_energy(self, q):
         travel = q[7:11]
         diff = travel[jnp.array([0, 2])] - travel[jnp.array([1, 3])]
         return jnp.sum(suspension_energy(self._corners()[0], travel)) + jnp.sum(0.5 * self.anti_roll * diff**2)
 
-    def observe(self, q, u, t):
+    def observe(self, q, u, t, sensors=None):
         R = quat_columns(q[3:7])
         w = _rot(R, V3(u[3], u[4], u[5]))
-        drive, brake, torque = self._axle_torques(q, u, t)
+        drive, brake, torque = self._axle_torques(q, u, t, sensors)
         return dict(
             r=q[0:3],
             quat=q[3:7] / jnp.sqrt(jnp.sum(q[3:7] ** 2)),
@@ -422,6 +508,8 @@ class Vehicle(AbstractVehicle):
             self.controller.check()
         for c in self.corners:
             check_concrete("SlipWheelJoint", c.joint, JOINT_BOUNDS, scalar_only=False)
+            if c.joint.law is not None:
+                check_concrete(type(c.joint.law).__name__, c.joint.law, c.joint.law.BOUNDS, scalar_only=False)
             check_concrete("WheelBody", c.wheel, BODY_BOUNDS, scalar_only=False)
             check_concrete("Suspension", c.suspension, SUSPENSION_BOUNDS, scalar_only=False)
             check_concrete("Corner", c, CORNER_BOUNDS, scalar_only=False)
@@ -444,3 +532,13 @@ class Vehicle(AbstractVehicle):
         pen = (susp.preload + wheel.m * self.g) / joint.c_z
         y = self.road.height(x, z, t) + jnp.mean(joint.radius - pen - position.y)
         return jnp.concatenate([jnp.stack([y, jnp.zeros_like(y), jnp.zeros_like(y)]), jnp.zeros(4, dtype=y.dtype)])
+
+
+class PreparedVehicle(Vehicle):
+    """A `Vehicle` with its corners stacked once (`Vehicle.prepare`): what the vector field evaluates."""
+
+    arrays: CornerArrays | None = None
+    """`stack_corners(corners)`, computed once."""
+
+    def _arrays(self) -> CornerArrays:
+        return stack_corners(self.corners) if self.arrays is None else self.arrays
