@@ -265,29 +265,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             curves.append(_slip_curve(where, name, r, base_dir))
             continue
         toml.table(where, f"[runs] #{i}", r, RUN_KEYS)
-        rw = f"{where}: run {name!r}"
-        if "file" not in r or "signals" not in r:
-            raise ValueError(f"{rw}: needs 'file' and 'signals'")
-        init = toml.table(where, f"runs.initial ({name})", r.get("initial", {}), SCHEMA["initial"])
-        for k, v in init.items():
-            check_value(rw, k, v, "initial")
-        tau_t = toml.table(where, f"runs.tau ({name})", r.get("tau", {}), SCHEMA["tau"])
-        for k, v in tau_t.items():
-            check_value(rw, k, v, "tau")
-        window = _window(rw, r.get("window"))
-        path = Path(r["file"])
-        path = path if path.is_absolute() else base_dir / path
-        try:
-            data = read_measurements(path)
-            runs.append(Run(name=name, data=data, initial=init, tau=parse_torque(tau_t, rw), signals=tuple(r["signals"]),
-                            window=window, t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0)),
-                            **_weights(rw, r)))
-        except ValueError as e:
-            msg = str(e)
-            if not (msg.startswith(str(path)) or msg.startswith(where)):
-                # a Run's own message already names the run (and its file): add only the config
-                msg = f"{where}: {msg}" if msg.startswith(f"run {name!r}") else f"{rw}: {msg}"
-            raise ValueError(msg) from None
+        runs.append(series_run(where, name, r, base_dir))
     out_dir = Path(out["directory"])
     return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
                      starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
@@ -301,6 +279,32 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
                      continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
                      posterior=posterior, prior=prior)
+
+
+def series_run(where: str, name: str, r: dict, base_dir: Path) -> Run:
+    """A wheel's measured time series from its [[runs]] table (its data file read and checked now)."""
+    rw = f"{where}: run {name!r}"
+    if "file" not in r or "signals" not in r:
+        raise ValueError(f"{rw}: needs 'file' and 'signals'")
+    init = toml.table(where, f"runs.initial ({name})", r.get("initial", {}), SCHEMA["initial"])
+    for k, v in init.items():
+        check_value(rw, k, v, "initial")
+    tau_t = toml.table(where, f"runs.tau ({name})", r.get("tau", {}), SCHEMA["tau"])
+    for k, v in tau_t.items():
+        check_value(rw, k, v, "tau")
+    window = _window(rw, r.get("window"))
+    path = Path(r["file"])
+    path = path if path.is_absolute() else base_dir / path
+    try:
+        data = read_measurements(path)
+        return Run(name=name, data=data, initial=init, tau=parse_torque(tau_t, rw), signals=tuple(r["signals"]),
+                   window=window, t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0)), **_weights(rw, r))
+    except ValueError as e:
+        msg = str(e)
+        if not (msg.startswith(str(path)) or msg.startswith(where)):
+            # a Run's own message already names the run (and its file): add only the config
+            msg = f"{where}: {msg}" if msg.startswith(f"run {name!r}") else f"{rw}: {msg}"
+        raise ValueError(msg) from None
 
 
 def vehicle_configs(where, runs_raw, base_dir):

@@ -324,6 +324,9 @@ def check_fit(raw: dict, where: str) -> None:
     toml.check_sections(where, raw, FIT_SECTIONS, top_level=("description", "runs"))
     if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a rig fit (`jaxwheel.tire.fit`)
         tire_section.check_law_fit(raw, where, Path(where).parent)
+        for sec in tire_section.WHEEL_SECTIONS:  # the fixed wheel of time-series runs
+            for k, v in toml.table(where, sec, raw.get(sec, {}), SIMULATION[sec]).items():
+                check_value(where, k, v, sec)
         toml.table(where, "output", raw.get("output", {}), FIT_OUTPUT_KEYS)
         return
     if "tire" in raw:

@@ -108,9 +108,26 @@ def tire_law(table: dict, where: str, base_dir=None, section: str = "tire"):
 
 
 FIT_KEYS = ("law", "parameters", "steps", "known_noise", "start")
-"""The [fit] keys of a rig fit of a law's coefficients (`jaxwheel.tire.fit`)."""
+"""The [fit] keys of a fit of a law's coefficients (`jaxwheel.tire.fit`)."""
 RIG_RUN_KEYS = ("name", "kind", "file", "signals", "sigma", "weight")
-"""The [[runs]] keys of a rig fit (each run a rig table)."""
+"""The [[runs]] keys of a rig table (kind = "slip_curve", the default)."""
+SERIES_RUN_KEYS = (
+    "name",
+    "kind",
+    "file",
+    "signals",
+    "weights",
+    "sigma",
+    "window",
+    "t_initial",
+    "initial",
+    "tau",
+    "weight",
+)
+"""The [[runs]] keys of a wheel's measured time series (kind = "time_series"): a wheel fit's run keys
+(`jaxwheel.config.fit.RUN_KEYS`) and `weight`, the run's weight against the other runs."""
+WHEEL_SECTIONS = ("joint", "body", "world", "solver")
+"""The sections of the fixed wheel, which time-series runs need."""
 RIG_SIGNALS = ("f_long", "f_lat")
 
 
@@ -130,11 +147,19 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
             f"{where}: [fit] law = {law!r}: a rig fit takes law = 'magic_formula' (the spec's triple-S "
             "law is fitted without [fit] law, from [joint])"
         )
-    for sec in ("joint", "body", "world", "solver"):
-        if sec in raw:
+    runs = raw.get("runs")
+    series = isinstance(runs, list) and any(isinstance(r, dict) and r.get("kind") == "time_series" for r in runs)
+    for sec in WHEEL_SECTIONS:
+        if sec in raw and not series:
             raise ValueError(
-                f"{where}: [{sec}] does not apply to a rig fit of the {law!r} law (its fixed coefficients are [tire]'s)"
+                f"{where}: [{sec}] does not apply to a rig fit of the {law!r} law (its fixed coefficients are "
+                "[tire]'s; the wheel's sections are for time-series runs, kind = 'time_series')"
             )
+    if series and not raw.get("joint", {}).get("elastic_contact", False):
+        raise ValueError(
+            f"{where}: time-series runs of a {law!r} fit need [joint] elastic_contact = true (a load-sensitive "
+            "slip law needs the normal force from the tire's stiffness)"
+        )
     unknown = [k for k in fit if k not in FIT_KEYS]
     if unknown:
         raise ValueError(
@@ -161,23 +186,30 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
                 raise ValueError(f"{where}: [{sec}] {key}: not a fitted coefficient ({', '.join(names)})")
             toml.number(where, f"[{sec}] {key}", v)
     check_tire({**raw.get("tire", {}), "law": law}, where, base_dir)
-    runs = raw.get("runs")
     if not (isinstance(runs, list) and runs):
-        raise ValueError(f"{where}: a rig fit needs [[runs]] tables (each a rig table: name, file, signals, sigma)")
+        raise ValueError(
+            f"{where}: a fit of the {law!r} law needs [[runs]] tables (rig tables: name, file, signals, sigma; "
+            "or measured time series of a wheel: kind = 'time_series')"
+        )
     for i, run in enumerate(runs, 1):
         at = f"[[runs]] #{i}"
         if not isinstance(run, dict):
             raise ValueError(f"{where}: {at} must be a table")
-        bad = [k for k in run if k not in RIG_RUN_KEYS]
+        kind = run.get("kind", "slip_curve")
+        if kind not in ("slip_curve", "time_series"):
+            raise ValueError(
+                f"{where}: {at} kind = {kind!r}: a {law!r} fit reads rig tables (kind = 'slip_curve', the "
+                "default) and a wheel's measured time series (kind = 'time_series')"
+            )
+        keys = RIG_RUN_KEYS if kind == "slip_curve" else SERIES_RUN_KEYS
+        bad = [k for k in run if k not in keys]
         if bad:
-            raise ValueError(
-                f"{where}: {at}: unknown key(s) {', '.join(bad)}; a rig table takes {', '.join(RIG_RUN_KEYS)}"
-            )
-        if run.get("kind", "slip_curve") != "slip_curve":
-            raise ValueError(
-                f"{where}: {at} kind = {run['kind']!r}: a Magic Formula fit reads rig tables "
-                "(kind = 'slip_curve'); fits to time series take the triple-S law only so far"
-            )
+            what = "a rig table" if kind == "slip_curve" else "a time-series run"
+            raise ValueError(f"{where}: {at}: unknown key(s) {', '.join(bad)}; {what} takes {', '.join(keys)}")
+        if "weight" in run and not (toml.is_number(run["weight"]) and run["weight"] > 0):
+            raise ValueError(f"{where}: {at} weight = {run['weight']!r}: must be a number > 0")
+        if kind == "time_series":
+            continue  # its signals, initial state and torque are checked as a wheel fit's runs, when read
         toml.string(where, f"{at} file", run.get("file"))
         for s in run.get("signals", []):
             if s not in RIG_SIGNALS:
@@ -185,5 +217,3 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
         for s, v in run.get("sigma", {}).items():
             if s not in RIG_SIGNALS or not (toml.is_number(v) and v > 0):
                 raise ValueError(f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 [N] of f_long or f_lat")
-        if "weight" in run and not (toml.is_number(run["weight"]) and run["weight"] > 0):
-            raise ValueError(f"{where}: {at} weight = {run['weight']!r}: must be a number > 0")

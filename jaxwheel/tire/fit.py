@@ -1,11 +1,17 @@
-"""Magic Formula coefficients from tire-rig tables: Fx against slip ratio and Fy against slip angle at several
-loads, all tables and both forces in one weighted least-squares problem.
+"""Magic Formula coefficients from tire-rig tables (Fx against slip ratio and Fy against slip angle at several
+loads) and from a wheel's measured time series, all tables, runs and signals in one weighted least-squares
+problem.
 
 A rig table (CSV, one row per operating point) has the columns
 
 - `slip_ratio` [1] and `slip_angle` [rad] (the TYDEX signs of `MagicFormula.slip`), `f_n` [N] (> 0),
   and optionally `camber` [rad];
 - the measured forces `f_long` (Fx) and/or `f_lat` (Fy) [N] (an empty cell: not measured there).
+
+A time-series run (`jaxwheel.identify.data.Run`: a data file of wheel signals, the initial state and the
+applied torque) is simulated with the fitted law on the fixed elastic wheel; its residuals are those of a
+wheel fit, (simulated - measured) * sqrt(w) per sample (w = 1 / sigma^2, given or from the signal's
+variance), times the square root of the run's weight.
 
 The residuals are (model - measured) / sigma per signal (sigma given, or the signal's standard deviation
 over the table) times the table's weight. Levenberg-Marquardt (optimistix) solves for the coefficients,
@@ -16,7 +22,6 @@ residual variance otherwise.
 
 import csv
 import dataclasses
-import functools
 import time
 from pathlib import Path
 
@@ -28,6 +33,8 @@ import optimistix as optx
 
 from ..identify.data import read_csv_table
 from . import tir
+from ..state import WheelState, initial_state
+from ..wheel import SlippingWheel
 from .magic_formula import MagicFormula
 
 SIGNALS = ("f_long", "f_lat")
@@ -166,7 +173,7 @@ class RigFit:
 
 def _arrays(tables):
     """The stacked operating points, measurements and residual scales of every (table, signal)."""
-    k, a, fz, g, meas, scale, which = [], [], [], [], [], [], []
+    k, a, fz, g, meas, scale, which = ([np.zeros(0)] for _ in range(7))
     for t in tables:
         for s in t.signals:
             v = np.asarray(t.values[s], float)
@@ -180,41 +187,120 @@ def _arrays(tables):
     return tuple(np.concatenate(x) for x in (k, a, fz, g, meas, scale, which))
 
 
+FAILED_RESIDUAL = 1e3
+"""The residual of every sample of a run whose simulation fails (the solver's max_steps, an invalid state):
+large, so Levenberg-Marquardt rejects the step that led there, and finite, so its Jacobian is."""
+
+
+class SeriesRun(eqx.Module):
+    """One measured time series of a wheel, ready to simulate with a trial law (`series_runs`)."""
+
+    wheel: SlippingWheel
+    """The fixed wheel with this run's torque (its law is replaced by the trial one)."""
+    state0: WheelState
+    """The run's initial state."""
+    ts: jax.Array
+    """Output times [s]: the initial time, then the run's sample times after it."""
+    meas: jax.Array
+    """(signals, samples) measured values (0 where not measured)."""
+    sqrtw: jax.Array
+    """(signals, samples) square roots of the residual weights [1/unit] (0 where not measured)."""
+    signals: tuple = eqx.field(static=True)
+    first: int = eqx.field(static=True)
+    """1 when `ts` starts with the initial time before the first sample, else 0."""
+
+
+def series_runs(wheel: SlippingWheel, runs, weights=None) -> tuple[SeriesRun, ...]:
+    """The time-series runs (`jaxwheel.identify.data.Run`) of the fixed `wheel` (elastic contact, its law the
+    base of the fit), each with its run weight (`weights`, default 1) folded into its residual weights."""
+    if not runs:
+        return ()
+    if not wheel.joint.elastic_contact:
+        raise ValueError("time-series fits of a load-sensitive slip law need an elastic wheel (elastic_contact=True)")
+    out = []
+    for r, weight in zip(runs, weights or [1.0] * len(runs)):
+        t = r.sample_times()
+        first = int(t[0] > r.t_initial)
+        ts = np.concatenate([[r.t_initial], t]) if first else t
+        meas = np.zeros((len(r.signals), t.size))
+        sqrtw = np.zeros_like(meas)
+        for j, s in enumerate(r.signals):
+            v = r.values(s)
+            ok = np.isfinite(v)
+            meas[j, ok] = v[ok]
+            sqrtw[j, ok] = np.sqrt(r.weight(s) * float(weight))
+        w = eqx.tree_at(lambda m: m.tau, wheel, r.tau) if r.tau is not None else wheel
+        state0 = initial_state(w, **r.initial)
+        out.append(
+            SeriesRun(w, state0, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), tuple(r.signals), first)
+        )
+    return tuple(out)
+
+
+def _series_residual(law, run: SeriesRun, rtol: float, atol: float, max_steps: int):
+    from ..identify.observe import observe
+
+    wheel = eqx.tree_at(lambda w: w.joint.law, run.wheel, law)
+    # forward mode: the fit's Jacobian is jacfwd (few coefficients, many samples)
+    vals, ok = observe(
+        wheel, run.state0, run.ts, run.signals, rtol=rtol, atol=atol, max_steps=max_steps, mode="forward"
+    )
+    r = (vals[:, run.first :] - run.meas) * run.sqrtw
+    return jnp.where(ok & jnp.isfinite(r), r, FAILED_RESIDUAL * (run.sqrtw > 0)).ravel()
+
+
 def _residual(x, args):
-    base, names, scale, (k, a, fz, g, meas, w, which) = args
+    base, names, scale, (k, a, fz, g, meas, w, which), series, tol = args
     values = tuple(x[i] * scale[i] for i in range(len(names)))
     law = eqx.tree_at(lambda m: tuple(getattr(m, n) for n in names), base, values)
     fx, fy = law.forces(k, a, fz, g)
-    return (jnp.where(which == 0, fx, fy) - meas) * w
+    parts = [(jnp.where(which == 0, fx, fy) - meas) * w]
+    parts += [_series_residual(law, run, *tol) for run in series]
+    return jnp.concatenate(parts)
 
 
-@functools.partial(jax.jit, static_argnames=("names", "max_steps"))
-def _solve(x0, base, scale, data, names, max_steps):
+@eqx.filter_jit
+def _solve(x0, base, scale, data, series, names, max_steps, tol):
     """LM from x0 (scaled coefficients), and the residual and its Jacobian at the solution: one program."""
-    args = (base, names, scale, data)
+    args = (base, names, scale, data, series, tol)
     solver = optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12)
-    sol = optx.least_squares(_residual, solver, x0, args, max_steps=max_steps, throw=False)
+    # the Jacobian by forward mode, as the time-series runs' ForwardMode adjoint requires
+    sol = optx.least_squares(_residual, solver, x0, args, max_steps=max_steps, throw=False, options={"jac": "fwd"})
     r = _residual(sol.value, args)
     J = jax.jacfwd(_residual)(sol.value, args)
     return sol.value, r, J, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
 
 
 def fit_rig(
-    base: MagicFormula, names, tables, start: dict | None = None, *, max_steps: int = 200, known_noise: bool = False
+    base: MagicFormula,
+    names,
+    tables,
+    start: dict | None = None,
+    *,
+    series: tuple[SeriesRun, ...] = (),
+    max_steps: int = 200,
+    known_noise: bool = False,
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+    solver_max_steps: int = 65536,
 ) -> RigFit:
-    """Fit the coefficients `names` of `base` to rig tables (all at once); `start` overrides base's values.
+    """Fit the coefficients `names` of `base` to rig tables and time-series runs (`series_runs`), all at once;
+    `start` overrides base's values. `rtol`, `atol`, `solver_max_steps`: the runs' ODE solver settings.
 
     Compiled once per (names, max_steps, data size): a refit of new data or a new start reuses the program."""
     names = tuple(names)
     unknown = [n for n in names if n not in tir.SECTIONS]
     if unknown:
         raise ValueError(f"fit_rig: {', '.join(unknown)}: not Magic Formula coefficients")
+    if not tables and not series:
+        raise ValueError("fit_rig: no data: give rig tables, time-series runs or both")
     p0 = np.array([float((start or {}).get(n, np.asarray(getattr(base, n)))) for n in names])
     scale = np.where(p0 != 0, np.abs(p0), 1.0)
     data = tuple(jnp.asarray(x) for x in _arrays(tables))
     base = jax.tree_util.tree_map(jnp.asarray, base)
+    tol = (float(rtol), float(atol), int(solver_max_steps))
     t0 = time.perf_counter()
-    x, r, J, steps, ok = _solve(jnp.asarray(p0 / scale), base, jnp.asarray(scale), data, names, max_steps)
+    x, r, J, steps, ok = _solve(jnp.asarray(p0 / scale), base, jnp.asarray(scale), data, series, names, max_steps, tol)
     x, r, J = np.asarray(x), np.asarray(r), np.asarray(J) / scale
     seconds = time.perf_counter() - t0
     m, n = r.size, len(names)
@@ -241,6 +327,10 @@ class RigFitConfig:
     known_noise: bool
     template: "tir.TirFile | None"
     """The [tire] tir file, the template of the written one."""
+    series: tuple
+    """The time-series runs (`SeriesRun`), simulated on the fixed wheel of [joint], [body] and [world]."""
+    solver: dict
+    """The runs' ODE solver settings: rtol, atol, max_steps ([solver])."""
     output_directory: Path
     output_name: str
     description: str
@@ -260,8 +350,14 @@ def load_config(path) -> RigFitConfig:
     if "tir" in tire:
         p = Path(tire["tir"])
         template = tir.read_tir(p if p.is_absolute() else path.parent / p)
-    tables = []
+    tables, runs, weights = [], [], []
     for i, run in enumerate(raw["runs"], 1):
+        if run.get("kind") == "time_series":
+            from ..config.fit import series_run
+
+            runs.append(series_run(where, run.get("name", f"run{i}"), run, path.parent))
+            weights.append(float(run.get("weight", 1.0)))
+            continue
         f = Path(run["file"])
         t = read_rig_table(
             f if f.is_absolute() else path.parent / f,
@@ -271,6 +367,17 @@ def load_config(path) -> RigFitConfig:
             run.get("weight", 1.0),
         )
         tables.append(t)
+    solver = {"rtol": 1e-8, "atol": 1e-8, "max_steps": 65536, **raw.get("solver", {})}
+    series = ()
+    if runs:
+        from ..wheel import SlipWheelJoint, WheelBody
+
+        try:
+            joint = SlipWheelJoint(**{**raw.get("joint", {}), "law": base})
+            wheel = SlippingWheel(joint, WheelBody(**raw.get("body", {})), **raw.get("world", {}))
+            series = series_runs(wheel, runs, weights)
+        except ValueError as e:
+            raise ValueError(f"{where}: {e}") from None
     out = raw.get("output", {})
     return RigFitConfig(
         base,
@@ -281,6 +388,8 @@ def load_config(path) -> RigFitConfig:
         int(fit.get("steps", 200)),
         bool(fit.get("known_noise", False)),
         template,
+        series,
+        solver,
         Path(out.get("directory", "out")),
         str(out.get("name", "fit")),
         str(raw.get("description", "")),
@@ -311,17 +420,32 @@ def run_config(config_path, *, output_dir=None, stages=None) -> int:
     cfg = load_config(config_path)
     out_dir = Path(output_dir or cfg.output_directory)
     n_data = sum(int(np.isfinite(t.values[s]).sum()) for t in cfg.tables for s in t.signals)
+    n_samples = sum(int(np.count_nonzero(np.asarray(r.sqrtw))) for r in cfg.series)
     print(f"jaxwheel fit {config_path}", flush=True)
     if cfg.description:
         print(f"  {cfg.description}")
+    data = [f"{len(cfg.tables)} rig table(s), {n_data} forces"] if cfg.tables else []
+    if cfg.series:
+        data.append(f"{len(cfg.series)} time-series run(s), {n_samples} samples")
     print(
-        f"  fitting {len(cfg.names)} Magic Formula coefficients ({', '.join(cfg.names)}) to {len(cfg.tables)} rig "
-        f"table(s), {n_data} forces; Levenberg-Marquardt, at most {cfg.steps} iterations",
+        f"  fitting {len(cfg.names)} Magic Formula coefficients ({', '.join(cfg.names)}) to {' and '.join(data)}; "
+        f"Levenberg-Marquardt, at most {cfg.steps} iterations",
         flush=True,
     )
     if stages is not None:
         stages.done(f"loaded {config_path} and its data")
-    result = fit_rig(cfg.base, cfg.names, cfg.tables, cfg.start, max_steps=cfg.steps, known_noise=cfg.known_noise)
+    result = fit_rig(
+        cfg.base,
+        cfg.names,
+        cfg.tables,
+        cfg.start,
+        series=cfg.series,
+        max_steps=cfg.steps,
+        known_noise=cfg.known_noise,
+        rtol=float(cfg.solver["rtol"]),
+        atol=float(cfg.solver["atol"]),
+        solver_max_steps=int(cfg.solver["max_steps"]),
+    )
     if stages is not None:
         stages.say(f"fit: {result.seconds:.2f} s (compilation included)")
     state = "converged" if result.converged else "NOT converged"

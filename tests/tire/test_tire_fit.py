@@ -73,7 +73,12 @@ def test_the_command_writes_the_tir_file_and_the_json(tmp_path):
     "edit, match",
     [
         (('"PKY2"]', '"PKY9"]'), r"\[fit\] parameters: 'PKY9' is not a coefficient of the 'magic_formula' law"),
-        (('name = "rig"', 'name = "rig"\nkind = "time_series"'), r"kind = 'time_series': a Magic Formula fit reads"),
+        (('name = "rig"', 'name = "rig"\nkind = "bogus"'), r"kind = 'bogus': a 'magic_formula' fit reads rig tables"),
+        (
+            ('name = "rig"', 'name = "rig"\nkind = "time_series"'),
+            r"time-series runs of a 'magic_formula' fit need \[joint\] elastic_contact = true",
+        ),
+        (('name = "rig"', 'name = "rig"\nwindow = [0.0, 1.0]'), r"unknown key\(s\) window; a rig table takes"),
         (("steps = 200", "steps = 200\noptimizer = 'adam'"), r"\[fit\] optimizer: not used by a rig fit"),
         (('law = "magic_formula"', 'law = "pacejka"'), r"\[fit\] law = 'pacejka': a rig fit takes"),
         (("[tire]", "[joint]\nmu_A = 0.9\n[tire]"), r"\[joint\] does not apply to a rig fit"),
