@@ -352,11 +352,13 @@ def main(quick):
         rows.append(("`experiments/tune_abs.py`, whole script [s]", tune, TARGETS["tune"]))
 
     print(
-        "\n| solver (split-mu stop, configs/car_split_mu_braking.toml) | first call [s] | run [ms] | steps | status | final speed [m/s] |"
+        "\n| solver (split-mu stop, configs/car_split_mu_braking.toml) | first call [s] | run [ms] | steps (accepted) | status | final speed [m/s] |"
     )
     print("|---|---:|---:|---:|---:|---:|")
     for k, v in s.items():
-        print(f"| {k} | {v['first']:.1f} | {v['run'] * 1e3:.0f} | {v['steps']} | {v['status']} | {v['speed']:.3f} |")
+        print(
+            f"| {k} | {v['first']:.1f} | {v['run'] * 1e3:.0f} | {v['steps']} ({v['accepted']}) | {v['status']} | {v['speed']:.3f} |"
+        )
 
     vf = _run_child("vector_field")
     print("\n| vector field | jaxpr equations | its reverse pass |")
