@@ -16,14 +16,30 @@ from sweeps import full_run, grid_spec, table_sweep  # noqa: F401  (fixtures)
 def test_every_sweepable_parameter_applies(grid_spec):
     from jaxwheel.sweep.chunk import batched_inputs
 
-    # initial.y, initial.vy: elastic contact only; road.*: fields of a base road, which this base wheel lacks
-    names = tuple(n for n in names_all() if n not in ("initial.y", "initial.vy") and not n.startswith("road."))
+    # initial.y, initial.vy: elastic contact only; road.*: fields of a base road, tire.*: of a slip law other
+    # than the spec's (the joint's own fields), which this base wheel lacks
+    names = tuple(n for n in names_all() if n not in ("initial.y", "initial.vy") and not n.startswith(("road.", "tire.")))
     values = np.full((2, len(names)), 0.25)
     values[:, names.index("joint.vSlide_min")] = 0.5
     wheel, s0 = batched_inputs(names, grid_spec.base.wheel, {}, jax.numpy.asarray(values))
     assert float(wheel.joint.mu_A[0]) == 0.25 and float(wheel.body.I_long[1]) == 0.25 and float(wheel.g[0]) == 0.25
     np.testing.assert_allclose(s0.angles, 0.25)
     np.testing.assert_allclose(s0.r_0[:, [0, 2]], 0.25)
+
+
+def test_every_coefficient_of_a_slip_law_applies(grid_spec):
+    """A base wheel with the Magic Formula: every tire.<coefficient> path sets that field of its law."""
+    from jaxwheel.sweep.chunk import batched_inputs
+    from jaxwheel.tire.magic_formula import MagicFormula
+
+    base = grid_spec.base.wheel
+    base = jw.SlippingWheel(jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula()), base.body, tau=base.tau)
+    names = tuple(n for n in names_all() if n.startswith("tire."))
+    assert "tire.PDX1" in names and "tire.FNOMIN" in names
+    values = 1.0 + np.arange(2 * len(names), dtype=float).reshape(2, len(names)) / 100
+    wheel, _ = batched_inputs(names, base, {}, jax.numpy.asarray(values))
+    for j, n in enumerate(names):
+        np.testing.assert_array_equal(np.asarray(getattr(wheel.joint.law, n.removeprefix("tire."))), values[:, j])
 
 
 def test_each_case_equals_an_unbatched_simulation(grid_spec, full_run):
