@@ -5,16 +5,17 @@ which has been wrong before. The same MF run (an elastic wheel braked and skewed
 process and in a subprocess on the other runtime; the trajectories must agree to the solver's tolerance.
 Runs in the default suite and in `.ci/legacy_tests` (this process on the legacy runtime)."""
 
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jaxwheel.runtime import LEGACY_FLAG, cpu_runtime, legacy_supported
+from jaxwheel.runtime import cpu_runtime, legacy_supported
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from runtimes import on_the_other_runtime  # noqa: E402
 
 
 def run_numbers() -> dict:
@@ -40,23 +41,7 @@ def run_numbers() -> dict:
 @pytest.fixture(scope="module")
 def both():
     here = run_numbers()
-    env = dict(os.environ)
-    other = "thunk" if here["runtime"] == "legacy" else "legacy"
-    flags = env.get("XLA_FLAGS", "").replace(LEGACY_FLAG, "")
-    env["XLA_FLAGS"] = flags + (" " + LEGACY_FLAG if other == "legacy" else " --xla_cpu_use_thunk_runtime=true")
-    env.pop("JAXWHEEL_TEST_RUNTIME", None)
-    code = (
-        "import jax, json, sys; jax.config.update('jax_enable_x64', True)\n"
-        "from jaxwheel.runtime import apply_legacy_fixes, cpu_runtime\n"
-        "cpu_runtime() == 'legacy' and apply_legacy_fixes()\n"
-        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
-        "from test_tire_runtime import run_numbers\n"
-        "print(json.dumps(run_numbers()))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    there = json.loads(out.stdout.strip().splitlines()[-1])
-    assert there["runtime"] == other, (there["runtime"], out.stderr[-2000:])
-    return here, there
+    return here, on_the_other_runtime(__file__, "run_numbers", here["runtime"])
 
 
 @pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy runtime")
