@@ -37,21 +37,28 @@ def _gravity(model, body):
     return V3(zero, -body.m * model.g, zero)
 
 
-def mechanics(model, y, t, *, observe: bool = True) -> dict:
-    """`deriv` = dy/dt and `flatness` = max |e_n_0 . e_axis_0|; with `observe`, every output too."""
+def _contact_geometry(model, y, t):
+    """The prepared model, (q, u, t, q_dot), and each wheel's axle direction, contact point and the contact
+    point's rate along the motion (der(pen) = -d(lam)/dt exactly, from one forward-mode pass)."""
     model = model.prepare()
-    n_q, n_u = model.n_q, model.n_u
-    q, u = y[:n_q], y[n_q : n_q + n_u]
+    q, u = y[: model.n_q], y[model.n_q : model.n_q + model.n_u]
     t = jnp.asarray(t, dtype=y.dtype)
     q_dot = model.q_dot(q, u)
-    road, joint = model.road, model.wheel_joints()
+    road = model.road
 
     def geometry(q, t):
         r_0, e_axis = model.wheel_frames(q, t)
         return e_axis, contact_point(road, r_0, e_axis, t)
 
-    # der(pen) = -d(lam)/dt along the motion, exactly, from one forward-mode pass
     (e_axis, cp), (_, d_cp) = jax.jvp(geometry, (q, t), (q_dot, jnp.ones_like(t)))
+    return model, (q, u, t, q_dot), (e_axis, cp, d_cp)
+
+
+def mechanics(model, y, t, *, observe: bool = True) -> dict:
+    """`deriv` = dy/dt and `flatness` = max |e_n_0 . e_axis_0|; with `observe`, every output too."""
+    model, (q, u, t, q_dot), (e_axis, cp, d_cp) = _contact_geometry(model, y, t)
+    n_q, n_u = model.n_q, model.n_u
+    road, joint = model.road, model.wheel_joints()
     mot = motion(model.velocities, q, q_dot, u, t)
     (v_c, w_c), (v_w, w_w) = mot.vw
     chassis, wheels = model.bodies(q, t)
@@ -164,18 +171,9 @@ def vector_field(t, y, args):
 
 @eqx.filter_jit
 def _stiff_deriv(model, y, t):
-    model = model.prepare()
+    model, (q, u, t, q_dot), (e_axis, cp, d_cp) = _contact_geometry(model, y, t)
     n_q, n_u, n_w = model.n_q, model.n_u, model.n_wheels
-    q, u = y[:n_q], y[n_q : n_q + n_u]
-    t = jnp.asarray(t, dtype=y.dtype)
-    q_dot = model.q_dot(q, u)
     road, joint = model.road, model.wheel_joints()
-
-    def geometry(q, t):
-        r_0, e_axis = model.wheel_frames(q, t)
-        return e_axis, contact_point(road, r_0, e_axis, t)
-
-    (e_axis, cp), (_, d_cp) = jax.jvp(geometry, (q, t), (q_dot, jnp.ones_like(t)))
     _, (v_w, w_w) = model.velocities(q, u, t)
     wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
     sensors = model.controller_sensors(q, u, t, v_w, w_w, e_axis, cp)
