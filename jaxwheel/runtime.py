@@ -124,6 +124,39 @@ def use_fast_cpu_runtime(*, force: bool = False) -> str:
     return cpu_runtime()
 
 
+THUNK_FLAG = "--xla_cpu_use_thunk_runtime=true"
+"""The XLA flag that selects the thunk (default) CPU runtime, where jaxlib still has the choice."""
+
+
+def use_runtime(runtime: str) -> str:
+    """Make this process's CPU programs run on `runtime` ("legacy" or "thunk"), before JAX starts its backend.
+
+    For a process that must compute as another one does (a Dask worker as the sweep's driver, a
+    child process as its parent): unlike `use_fast_cpu_runtime` the request wins over a runtime
+    already named in `XLA_FLAGS`. After the backend has started it changes nothing (XLA has read
+    its flags); nor on a jaxlib without the legacy runtime, where every process is on "thunk".
+
+    **Returns:** the runtime now in force (`cpu_runtime`); the caller compares it with `runtime`.
+    """
+    if runtime not in ("legacy", "thunk"):
+        raise ValueError(f"runtime = {runtime!r}: must be 'legacy' or 'thunk'")
+    if not legacy_supported() or _backend_started() or cpu_runtime() == runtime:
+        return cpu_runtime()
+    flags = _FLAG_RE.sub("", os.environ.get("XLA_FLAGS", "")).strip()
+    os.environ["XLA_FLAGS"] = (flags + " " + (LEGACY_FLAG if runtime == "legacy" else THUNK_FLAG)).strip()
+    return cpu_runtime()
+
+
+def runtime_env(env=None) -> dict:
+    """`env` (default `os.environ`) for a child process that is to compute on this process's runtime:
+    its `XLA_FLAGS` name this process's runtime (where jaxlib has the choice), whatever they named."""
+    env = dict(os.environ if env is None else env)
+    if legacy_supported():
+        flags = _FLAG_RE.sub("", env.get("XLA_FLAGS", "")).strip()
+        env["XLA_FLAGS"] = (flags + " " + (LEGACY_FLAG if cpu_runtime() == "legacy" else THUNK_FLAG)).strip()
+    return env
+
+
 def apply_legacy_fixes() -> None:
     """Work around a wrong result of jaxlib 0.6.2's legacy runtime (idempotent; needs JAX).
 

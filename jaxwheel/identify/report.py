@@ -259,15 +259,18 @@ def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_
 
     import jax
 
+    from ..runtime import cpu_runtime, runtime_env
+
     out_dir.mkdir(parents=True, exist_ok=True)
     host = jax.tree_util.tree_map(lambda a: np.asarray(a) if isinstance(a, jax.Array) else a, problem)
     fd, job = tempfile.mkstemp(prefix=f".{cfg.output_name}.figures.", suffix=".pkl", dir=out_dir)
     with os.fdopen(fd, "wb") as f:
         pickle.dump((cfg, host, result, out_dir, model_values(problem, result)[0], posterior), f)
-    code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r})"
-    # no pipe of ours stays open in it: a caller reading this command's output is not kept waiting
+    code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r}, {cpu_runtime()!r})"
+    # no pipe of ours stays open in it: a caller reading this command's output is not kept waiting;
+    # it computes (the slip curves) on this process's XLA:CPU runtime
     return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+                            stderr=subprocess.DEVNULL, start_new_session=True, env=runtime_env())
 
 
 def model_values(problem: Problem, result: FitResult):

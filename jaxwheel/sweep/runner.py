@@ -15,7 +15,8 @@ independent tasks:
   `jax.config.update("jax_num_cpu_devices", os.cpu_count())` (the CLI does
   this; see `--devices`).
 - with a Dask scheduler, each chunk is a task; workers compute and write their
-  own chunks of the same store (it must be on a file system they all see).
+  own chunks of the same store (it must be on a file system they all see), on
+  this process's XLA:CPU runtime (`jaxwheel.cluster`: checked before any chunk).
 - with `shard=(i, n)`, this process does chunks i, i + n, ... into its own
   shard store; `merge_shards` assembles the final store.
 
@@ -212,10 +213,13 @@ class ChunkFailed(ValueError):
         self.chunk = i
 
 
-def _dask_task(spec, store, i):
+def _dask_task(spec, store, i, here):
     import jax
 
+    from ..cluster import check_this_worker
+
     jax.config.update("jax_enable_x64", True)
+    check_this_worker(here)  # before its chunk is solved: a worker that joined after the check
     out = solve_chunk(spec, i)
     write_chunk(spec, Path(store), i, out)
     return i, len(out["status"])
@@ -228,11 +232,17 @@ def _run_dask(spec, store, todo, scheduler, progress, interrupt_after):
     client = Client(scheduler) if own else scheduler
     futures = []
     try:
-        n_workers = len(client.scheduler_info().get("workers", {}))
-        print(f"  workers         {n_workers} Dask worker(s); the first chunk on each compiles the solver",
-              file=sys.stderr, flush=True)
+        from ..cluster import RuntimePlugin, check_workers, describe
+
+        # The workers compute as this process does, or nothing is submitted: this process's runtime in
+        # every worker whose JAX has not started yet, then every worker asked what it computes on.
+        here = describe()
+        client.register_plugin(RuntimePlugin(here["runtime"]))
+        n_workers = check_workers(client, here)
+        print(f"  workers         {n_workers} Dask worker(s) on the XLA:CPU {here['runtime']} runtime, as here; "
+              "the first chunk on each compiles the solver", file=sys.stderr, flush=True)
         spec_f = client.scatter(spec, broadcast=True)
-        futures = {client.submit(_dask_task, spec_f, str(store), i, pure=False,
+        futures = {client.submit(_dask_task, spec_f, str(store), i, here, pure=False,
                                  key=f"jaxwheel-chunk-{spec.fingerprint}-{i}"): i for i in todo}
         done = 0
         for fut in as_completed(list(futures)):

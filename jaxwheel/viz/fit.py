@@ -169,12 +169,15 @@ def plot_curve_fit(curve: SlipCurve, fitted: dict, true: dict | None, path: Path
     return path
 
 
-def draw_job(job: str | Path) -> list[Path]:
+def draw_job(job: str | Path, runtime: str | None = None) -> list[Path]:
     """Draw the figures of a pickled fit (`jaxwheel.identify.report.draw_in_background`'s job file,
-    deleted first): what that background process runs."""
+    deleted first): what that background process runs. `runtime`: the fitting process's XLA:CPU
+    runtime, which this process must compute on too (its environment names it); a ValueError otherwise."""
     import pickle
 
     import jax
+
+    from ..runtime import cpu_runtime, fix_if_legacy
 
     jax.config.update("jax_enable_x64", True)  # the slip curves are evaluated in float64, as in the fit
     job = Path(job)
@@ -182,6 +185,10 @@ def draw_job(job: str | Path) -> list[Path]:
         cfg, problem, result, out_dir, model, posterior = pickle.load(f)
     job.unlink()
     try:
+        if runtime is not None and cpu_runtime() != runtime:
+            raise ValueError(f"draw_job: this process computes on XLA:CPU's {cpu_runtime()} runtime, the fit on "
+                             f"{runtime}; start it with the environment jaxwheel.runtime.runtime_env() gives")
+        fix_if_legacy()
         return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
     except Exception:  # nobody watches this process: say why in the output folder
         import traceback

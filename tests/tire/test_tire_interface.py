@@ -1,26 +1,83 @@
 """The slip-law interface: the spec's triple-S law through it gives the results of the code before it, bitwise."""
 
+from typing import ClassVar
+
 import jax
 import numpy as np
 import pytest
 
-from golden import GOLDEN, cases, run
+import jaxwheel.dynamics
+import jaxwheel.vehicle.axle
+from jaxwheel.tire.base import AbstractSlipLaw
+from golden import GOLDEN, cases, direct_tire_force, run
 
-pytestmark = pytest.mark.skipif(
-    not jax.__version__.startswith("0.6.2"),
-    reason="the golden arrays were written on the pinned stack (jax 0.6.2); another XLA may round differently",
-)
+TIGHT = dict(rtol=1e-9, atol=1e-11)
+"""Tolerances 1000 times tighter than `simulate`'s defaults (rtol 1e-6, atol 1e-8), the golden runs'."""
+
+
+class DirectPath(AbstractSlipLaw):
+    """Stands in `joint.law` on the direct path, whose tire force never asks a law. Its type keys the
+    compiled programs apart from the interface's, so that path is traced anew, never served from the
+    interface's cached programs."""
+
+    load_linear: ClassVar[bool] = True
+
+    def response(self, slip):
+        raise AssertionError("the direct path went through the slip-law interface")
+
+
+@pytest.fixture(scope="module")
+def interface_runs():
+    """{name: outputs} of every case through the interface, in this process."""
+    return {name: run(*case) for name, case in cases().items()}
 
 
 @pytest.mark.parametrize("name", ["rigid", "elastic", "car"])
-def test_triple_s_through_the_interface_is_bitwise_unchanged(name):
+def test_triple_s_through_the_interface_is_bitwise_the_direct_path(name, interface_runs, monkeypatch):
+    # Both paths in this process, so on any CPU: the same XLA code for the same arithmetic.
+    traced = []
+
+    def counted(*args, **kwargs):
+        traced.append(1)
+        return direct_tire_force(*args, **kwargs)
+
+    monkeypatch.setattr(jaxwheel.dynamics, "tire_force", counted)  # the free wheel
+    monkeypatch.setattr(jaxwheel.vehicle.axle, "tire_force", counted)  # the vehicles' axles
+    direct = run(*cases(law=DirectPath())[name])
+    assert traced, "the direct path was not traced (a cached program of the interface served it)"
+    got = interface_runs[name]
+    assert sorted(got) == sorted(direct) and len(got) > 30
+    for key in got:
+        np.testing.assert_array_equal(got[key], direct[key], err_msg=f"{name}: {key}", strict=True)
+
+
+@pytest.mark.skipif(
+    not jax.__version__.startswith("0.6.2"),
+    reason="the golden arrays were written on the pinned stack (jax 0.6.2); another diffrax may step differently",
+)
+@pytest.mark.parametrize("name", ["rigid", "elastic", "car"])
+def test_the_golden_runs_of_the_code_before_the_interface_hold_within_the_solvers_error(name, interface_runs):
+    """The stored arrays (the code before the interface, on an AVX-512 machine) against this machine's run.
+
+    Another instruction set rounds each step differently in the last bits; the step-size controller may
+    then accept or reject a step differently, after which the two runs are two solutions, each within the
+    solver's error of the exact one. So they agree within the sum of those errors: per array, twice this
+    run's own error (against a solve 1000 times tighter, in this process), plus round-off (64 ulp of the
+    array's largest value). Where the instruction set is the golden's, they agree bitwise."""
     golden = np.load(GOLDEN)
-    got = run(*cases()[name])
+    got = interface_runs[name]
     keys = sorted(k.partition("|")[2] for k in golden if k.startswith(name + "|"))
     assert sorted(got) == keys
+    kind, model, state0, ts = cases()[name]
+    fine = run(kind, model, state0, ts, **TIGHT)
     for key in keys:
         want = golden[f"{name}|{key}"]
-        np.testing.assert_array_equal(got[key], want, err_msg=f"{name}: {key}", strict=True)
+        assert want.shape == got[key].shape and want.dtype == got[key].dtype, key
+        np.testing.assert_array_equal(np.isnan(got[key]), np.isnan(want), err_msg=f"{name}: {key}")
+        scale = np.nanmax(np.abs(want), initial=0.0)
+        own = np.nanmax(np.abs(got[key] - fine[key]), initial=0.0)
+        diff = np.nanmax(np.abs(got[key] - want), initial=0.0)
+        assert diff <= 2 * own + 64 * np.finfo(float).eps * scale, (name, key, diff, own, scale)
 
 
 def test_the_registry_names_every_law_field_with_its_unit():

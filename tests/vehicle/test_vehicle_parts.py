@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import jaxwheel as jw
+from jaxwheel.vehicle.dynamics import mechanics
 from jaxwheel.vehicle.parts import stop_energy, stop_force, suspension_force
 
 from cars import G, N, A, shaker
@@ -90,6 +91,29 @@ def test_bump_stop_carries_a_sagging_quarter_car_at_the_closed_form_travel():
     np.testing.assert_allclose(-float(s0.travel), c + e, rtol=1e-12)
 
 
+def _energy_drift_and_its_bound(qc, s1, ts, rtol, atol):
+    """max |E(t) - E(0)| of one undamped run and the bound the solver's tolerances put on it [J].
+
+    The exact flow conserves E, so E(y_N) - E(y_0) is the sum over the accepted steps of each step's
+    local error in E, grad E . err. The step-size controller accepts a step when the RMS over the n state
+    components of err_i / (atol + rtol |y_i|) is at most 1, so |grad E . err| <= sqrt(n) || grad E * w ||_2
+    with w_i = atol + rtol |y_i| (Cauchy-Schwarz): the bound is the number of accepted steps times the
+    largest of those along the run (at the saved states), with no cancellation between steps assumed.
+    """
+    tr = jw.simulate_vehicle(qc, s1, ts, rtol=rtol, atol=atol)
+    e = np.asarray(tr.energy)
+    col = lambda a: np.asarray(a).reshape(len(ts), -1)[:, 0]
+    # the packed state (QuarterCar.pack, then the lift-off integral, which E does not depend on)
+    ys = np.stack([np.asarray(tr.r)[:, 1], col(tr.travel), col(tr.spin_angle), np.asarray(tr.v)[:, 1],
+                   col(tr.travel_rate), col(tr.spin_rate), np.zeros(len(ts))], axis=1)
+    energy = lambda y, t: mechanics(qc, y, t)["energy"]
+    np.testing.assert_allclose(jax.jit(jax.vmap(energy))(ys, ts), e, rtol=1e-14)  # the state is the run's
+    grad = np.asarray(jax.jit(jax.vmap(jax.grad(energy)))(ys, ts))
+    w = atol + rtol * np.abs(ys)
+    per_step = np.sqrt(ys.shape[1]) * np.sqrt(np.sum((grad * w) ** 2, axis=1)).max()
+    return tr, float(np.abs(e - e[0]).max()), int(tr.num_accepted_steps) * per_step
+
+
 def test_drop_onto_the_bump_stop_conserves_energy_and_limits_the_travel():
     # Undamped, on a stiff tire (c_z = 1e7 N/m, 400 k), the sprung mass hits at 1.5 m/s with
     # the spring preloaded by its weight. Its kinetic energy goes into the spring and the
@@ -101,13 +125,19 @@ def test_drop_onto_the_bump_stop_conserves_energy_and_limits_the_travel():
     qc = _stopped_quarter_car(m * G, c, k_b, h, damping=0.0, d_z=0.0, c_z=1e7)
     s0 = jw.vehicle_initial_state(qc)
     s1 = eqx.tree_at(lambda s: (s.vy, s.travel_rate), s0, (A(-v), A(-v)))
-    tr = jw.simulate_vehicle(qc, s1, ts, rtol=1e-10, atol=1e-12)
-    # undamped, the rebound may throw the wheel off the road (still conservative)
-    assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
-    e = np.asarray(tr.energy)
-    # measured 1.3e-8: the integrator loses order where the force laws (stop onset, tire
-    # lift-off) are only C1; it shrinks with rtol
-    assert np.abs(e - e[0]).max() < 5e-8 * 0.5 * m * v**2
+    # Energy is conserved up to the integration error, which the tolerances bound and which vanishes as
+    # they tighten (the same compiled solver: tolerances are traced). Measured on an AVX2 machine: drift
+    # 8.5e-4, 2.4e-4 and 1.5e-7 J against bounds of 0.45, 0.010 and 2.5e-4 J (the drift does not fall
+    # monotonically: the rebound throws the wheel off the road, and the tire force is only C0 at lift-off).
+    drifts = {}
+    for rtol in (1e-8, 1e-10, 1e-12):
+        tr_r, drifts[rtol], bound = _energy_drift_and_its_bound(qc, s1, ts, rtol, rtol / 100)
+        # undamped, the rebound may throw the wheel off the road (still conservative)
+        assert int(tr_r.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
+        assert drifts[rtol] <= bound, (rtol, drifts[rtol], bound)
+        if rtol == 1e-10:
+            tr = tr_r
+    assert drifts[1e-12] < 1e-2 * drifts[1e-8]  # it converges: measured 1.8e-4
     E = 0.5 * m * v**2
     qa, qb, qc_ = (k + k_b) / 2, k * c - k_b * h / 2, 0.5 * k * c**2 + k_b * h**2 / 6 - E
     e_max = (-qb + np.sqrt(qb * qb - 4 * qa * qc_)) / (2 * qa)
