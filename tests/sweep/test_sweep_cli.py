@@ -61,7 +61,7 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
     distributed = pytest.importorskip("distributed")
     from cli_run import cli_env, jaxwheel
 
-    from jaxwheel.cluster import describe
+    from jaxwheel.cluster import RuntimePlugin, describe
     from jaxwheel.runtime import legacy_supported
 
     cfg = tmp_path / "grid.toml"
@@ -93,7 +93,9 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
                                         open_sweep(tmp_path / "local" / "t.zarr").load())
             if not legacy_supported():
                 return
-            # a worker started without the preload, whose JAX runs already on the default runtime: refused
+            # a worker started without the preload that ran JAX before the next sweep (the sweep's plugin, which
+            # would have given a new worker the sweep's runtime, taken off first): on the default runtime, refused
+            client.unregister_worker_plugin(RuntimePlugin.name)
             procs.append(subprocess.Popen(_dask_command(*worker), env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL))
             client.wait_for_workers(2, timeout=120)
