@@ -82,11 +82,16 @@ def test_resume_after_sigkill_of_the_cli(grid_spec, full_run, tmp_path):
     import sys
     import time
 
+    from jaxwheel.runtime import runtime_env
+
     cfg = tmp_path / "grid.toml"
     cfg.write_text(GRID)
     store = tmp_path / "t.zarr"
+    # on this process's runtime (named in its XLA_FLAGS, which the command keeps): the chunks it writes are
+    # bitwise those this process writes when it resumes
     proc = subprocess.Popen([sys.executable, "-m", "jaxwheel.cli", "sweep", str(cfg), "--output-dir", str(tmp_path),
-                             "--no-progress", "--devices", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--no-progress", "--devices", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=runtime_env())
     try:
         deadline = time.time() + 240
         while time.time() < deadline and proc.poll() is None:
