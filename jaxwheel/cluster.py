@@ -58,11 +58,14 @@ def mismatch(found: dict, here: dict, where: str) -> str | None:
     diff = [f"{k} {found.get(k)} (here {v})" for k, v in here.items() if found.get(k) != v]
     if not diff:
         return None
-    if set(k for k, v in here.items() if found.get(k) != v) <= {"runtime", "engine", "backend"}:
+    keys = {k for k, v in here.items() if found.get(k) != v}
+    if keys <= {"runtime"}:
         fix = (
             f"restart the workers as `{PRELOAD}` (a worker that ran JAX before the sweep keeps the runtime "
             "it started on)"
         )
+    elif keys <= {"runtime", "engine", "backend"}:
+        fix = "run the workers on this process's JAX backend (JAX_PLATFORMS)"
     else:
         fix = "install the same versions on the workers as here"
     return f"{where} computes on {', '.join(diff)}: its chunks would differ from this process's at round-off; {fix}"
