@@ -90,3 +90,23 @@ def test_use_runtime_names_its_choices():
 
     with pytest.raises(ValueError, match="runtime = 'fast': must be 'legacy' or 'thunk'"):
         use_runtime("fast")
+
+
+def test_the_figure_process_refuses_another_runtime_than_the_fits_and_says_so_in_its_log(tmp_path):
+    # `jaxwheel fit`'s background figures start with the fitting process's runtime in their environment
+    # (runtime_env) and its name as an argument; a process on another runtime draws nothing and writes why
+    import pickle
+    import types
+
+    from jaxwheel.viz.fit import draw_job
+
+    job = tmp_path / "job.pkl"
+    job.write_bytes(pickle.dumps((types.SimpleNamespace(output_name="f"), None, None, tmp_path, None, None)))
+    other = "thunk" if cpu_runtime() == "legacy" else "legacy"
+    with pytest.raises(
+        ValueError,
+        match=f"this process computes on XLA:CPU's {cpu_runtime()} runtime, the fit on "
+        f"{other}; start it with the environment jaxwheel.runtime.runtime_env",
+    ):
+        draw_job(job, other)
+    assert not job.exists() and "runtime_env() gives" in (tmp_path / "f_figures.log").read_text()
