@@ -105,7 +105,7 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
                                "--no-progress")
             assert refused.returncode == 2, refused.stderr
             other = next(a for a, d in started.items() if d["runtime"] == "thunk")
-            assert refused.stderr.startswith(
+            assert refused.stderr.splitlines()[-1].startswith(  # one line, after the stage lines
                 f"jaxwheel: error: Dask worker {other} computes on runtime thunk (here legacy): its chunks would "
                 "differ from this process's at round-off; restart the workers as `dask worker ADDRESS --preload "
                 "jaxwheel.cluster`"), refused.stderr
