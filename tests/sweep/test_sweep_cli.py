@@ -63,6 +63,7 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
 
     from jaxwheel.cluster import RuntimePlugin, describe
     from jaxwheel.runtime import legacy_supported
+    from jaxwheel.storage.zarr import completed_chunks
 
     cfg = tmp_path / "grid.toml"
     cfg.write_text(GRID)
@@ -109,8 +110,7 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
                 f"jaxwheel: error: Dask worker {other} computes on runtime thunk (here legacy): its chunks would "
                 "differ from this process's at round-off; restart the workers as `dask worker ADDRESS --preload "
                 "jaxwheel.cluster`"), refused.stderr
-            assert not (tmp_path / "dask2" / "t.zarr").exists() or not open_sweep(tmp_path / "dask2" / "t.zarr").sizes[
-                "case"]
+            assert not completed_chunks(tmp_path / "dask2" / "t.zarr").any()  # nothing submitted, nothing written
     finally:
         for p in reversed(procs):
             p.terminate()
