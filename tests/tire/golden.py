@@ -5,11 +5,13 @@ spec's triple-S law written inline on the joint's fields. test_tire_interface.py
 through the interface and through that direct path in one process and compares with ==.
 
 `python tests/tire/golden.py` wrote tests/tire/golden_triple_s.npz with the code before the
-interface existed (commit 9815f4b, jax 0.6.2, default XLA:CPU runtime, an AVX-512 machine). The
+interface existed (commit 9815f4b, jax 0.6.2, default XLA:CPU runtime, a machine with AVX-512: issue 30). The
 car's arrays were written again with the restructured vehicle (Vehicles III, commit 052b2fe, still
 without the interface), which rounds differently (3e-12 relative). XLA's code for another
 instruction set rounds differently again (AVX2: 162 of the car's 234 values of R differ, by up to
 2.4e-16), so on other machines the stored arrays hold within the solver's tolerance, not bitwise.
+`python tests/tire/golden.py --compare` says how far this machine's runs are from them (on one machine,
+before and after a refactor: bitwise or not).
 """
 
 from pathlib import Path
@@ -92,9 +94,19 @@ def direct_tire_force(joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e
 
 
 if __name__ == "__main__":
+    import sys
+
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    if sys.argv[1:] == ["--compare"]:  # this machine's runs against the stored ones (a refactor, before and after)
+        golden = np.load(GOLDEN)
+        for name, case in cases().items():
+            got = run(*case)
+            differ = [k for k in got if not np.array_equal(got[k], golden[f"{name}|{k}"], equal_nan=True)]
+            worst = max((np.nanmax(np.abs(got[k] - golden[f"{name}|{k}"])) for k in differ), default=0.0)
+            print(f"{name}: {len(differ)} of {len(got)} arrays differ from the stored ones, by up to {worst:.3g}")
+        sys.exit()
     arrays = {}
     for name, case in cases().items():
         for key, a in run(*case).items():
