@@ -18,6 +18,37 @@ class Bound:
     allowed: str
 
 
+@dataclass(frozen=True)
+class Order:
+    """A law's ordering of two of its positive fields, `small * (1 + gap) <= large` (the triple-S law's
+    sAdhesion < sSlide): the fits' parametrisation keeps it in every iterate (`jaxwheel.identify.params`)."""
+
+    small: str
+    large: str
+    gap: float = 1e-3
+    """Relative room kept between the two (the model requires small < large strictly) [1]."""
+
+    @property
+    def fields(self) -> tuple[str, str]:
+        return (self.small, self.large)
+
+
+@dataclass(frozen=True)
+class Ratio:
+    """A law's range of one positive field against another, `lo * base <= other <= hi * base` (the triple-S
+    law's mu_S against mu_A); a fit may narrow or widen [lo, hi] with its config key `key`."""
+
+    base: str
+    other: str
+    key: str
+    """The fit config's key of the range ([fit] mu_S_ratio = [lo, hi])."""
+    default: tuple[float, float] = (0.0, 1.0)
+
+    @property
+    def fields(self) -> tuple[str, str]:
+        return (self.base, self.other)
+
+
 def positive(name: str) -> Bound:
     return Bound((name,), lambda xp, v: v > 0, f"{name} > 0")
 

@@ -52,10 +52,23 @@ def test_units_and_bounds_come_from_the_modules():
 
 
 def test_identify_fits_a_subset_of_the_registry():
-    from jaxwheel.identify.params import BODY_PARAMETERS, JOINT_PARAMETERS
+    from jaxwheel.identify.params import wheel_fittable
 
     fittable = set(P.fittable())
-    assert {f"joint.{n}" for n in JOINT_PARAMETERS} | {f"body.{n}" for n in BODY_PARAMETERS} <= fittable
+    assert all(f"joint.{n}" in fittable or f"body.{n}" in fittable for n in wheel_fittable())
+
+
+def test_identify_fits_exactly_the_registry():
+    """A wheel's fittable parameters are the registry's fittable joint and body paths (its law's tire.* too),
+    a car's every prefix with the law's fields: no list of its own."""
+    from jaxwheel.identify.params import AXLES, vehicle_fittable, wheel_fittable
+
+    fittable = set(P.fittable())
+    joint_body = {p.partition(".")[2] for p in fittable if p.split(".")[0] in ("joint", "body")}
+    assert set(wheel_fittable()) == joint_body
+    mf = {p.partition(".")[2] for p in fittable if p.startswith("tire.")}
+    assert set(wheel_fittable("magic_formula")) == joint_body | mf and {"PKY1", "PEX1", "PDX1"} <= mf
+    assert set(vehicle_fittable("magic_formula")) == {a + n for a in AXLES for n in mf}
 
 
 def test_unknown_names_suggest_the_nearest():

@@ -50,7 +50,7 @@ import numpy as np
 from ..identify.data import Run, read_measurements
 from ..identify.optimisers import OPTIMIZERS
 from ..identify.posterior import PosteriorSettings, parse_prior
-from ..identify.params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
+from ..identify.params import Parametrisation, base_values, canonical, model_law
 from ..identify.problem import GRADIENTS
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
@@ -143,7 +143,6 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             if sec in raw:
                 raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
                                  "which hold the car and its tires)")
-    fittable = VEHICLE_FITTABLE if vehicle_mode else FITTABLE
     for sec in ("joint", "body", "world", "solver"):
         for k, v in toml.table(where, sec, raw.get(sec, {}), SCHEMA[sec]).items():
             check_value(where, k, v, sec)
@@ -153,8 +152,19 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     toml.table(where, "fit", fit, FIT_KEYS)
     fit = {**FIT_KEYS, **fit}
     params = fit["parameters"]
+    cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
+    wheel = None if vehicle_mode else _wheel(where, raw)
+    model = cars[0][1].model if cars else wheel
+    fittable = list(base_values(model))
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
         raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(fittable)}")
+    # a wheel's registry paths (joint.mu_A, body.m, tire.PDX1) are its fields' names
+    params = [canonical(p, vehicle_mode) for p in params]
+    fit = {**fit, **{k: {canonical(n, vehicle_mode): v for n, v in fit[k].items()}
+                     for k in ("start", "bounds", "prior") if isinstance(fit[k], dict)}}
+    if isinstance(fit["starts"], list):
+        fit["starts"] = [{canonical(n, vehicle_mode): v for n, v in st.items()} if isinstance(st, dict) else st
+                         for st in fit["starts"]]
     bad = [p for p in params if p not in fittable]
     if bad:
         kind = "a vehicle fit (its runs name vehicle configs)" if vehicle_mode else "a wheel fit"
@@ -207,10 +217,11 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         starts.append(st)
     bounds = {}
     for k, v in toml.table(where, "fit.bounds", fit["bounds"], params).items():
-        if not (isinstance(v, list) and len(v) == 2) or not 0 < _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
-            raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with 0 < lo < hi")
+        if not (isinstance(v, list) and len(v) == 2) or not _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
+            raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with lo < hi")
         bounds[k] = (float(v[0]), float(v[1]))
-    truth = {k: _number(where, f"[truth] {k}", v) for k, v in toml.table(where, "truth", raw.get("truth", {}), fittable).items()}
+    truth_raw = {canonical(k, vehicle_mode): v for k, v in raw.get("truth", {}).items()}
+    truth = {k: _number(where, f"[truth] {k}", v) for k, v in toml.table(where, "truth", truth_raw, fittable).items()}
     out = raw.get("output", {})
     toml.table(where, "output", out, OUTPUT_KEYS)
     out = {**OUTPUT_KEYS, **out}
@@ -220,10 +231,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
     if not (isinstance(runs_raw, list) and runs_raw):
         raise ValueError(f"{where}: no [[runs]]: give at least one run with a data file")
-    cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
     try:
         if vehicle_mode:
-            wheel = None
             fixed = base_values(cars[0][1].model)
             if "rtol" not in raw.get("solver", {}):
                 solver["rtol"] = cars[0][1].rtol
@@ -232,9 +241,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             if "max_steps" not in raw.get("solver", {}):
                 solver["max_steps"] = cars[0][1].max_steps
         else:
-            wheel = SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
             fixed = base_values(wheel)
-        param = Parametrisation(tuple(params), fixed, tuple(float(x) for x in ratio), bounds)
+        param = Parametrisation(tuple(params), fixed, tuple(float(x) for x in ratio), bounds, model_law(model))
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
     # the guess and the explicit starts must be feasible: an error naming the constraint, before any solve
@@ -279,6 +287,15 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
                      continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
                      posterior=posterior, prior=prior)
+
+
+def _wheel(where: str, raw: dict) -> SlippingWheel:
+    """The fixed wheel of a wheel fit: [joint], [body], [world] (and its [tire] law, when one is set)."""
+    try:
+        return SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})),
+                             **raw.get("world", {}))
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
 
 
 def series_run(where: str, name: str, r: dict, base_dir: Path) -> Run:

@@ -40,6 +40,8 @@ from .params import FITTABLE as FITTABLE
 from .params import Parametrisation as Parametrisation
 from .params import apply as apply
 from .params import base_values as base_values
+from .params import wheel_fittable as wheel_fittable
+from .params import vehicle_fittable as vehicle_fittable
 from .observe import observe as observe
 from .observe import observe_vehicle as observe_vehicle
 from .signals import SIGNALS as SIGNALS

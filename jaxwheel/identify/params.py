@@ -1,29 +1,33 @@
 """Fitted parameters: every iterate stays in the feasible set by reparametrisation.
 
-The feasible set is a box [lo, hi] per fitted parameter (`[fit.bounds]`, or
-`DEFAULT_BOUNDS`) intersected with the constraints between parameters:
+Any fittable path of the parameter registry (`jaxwheel.parameters`) can be fitted: a wheel's joint
+and body fields (`mu_A`, `c_z`, `m`, ...) and its law's coefficients (`PDX1`, ...: the registry's
+`tire.<field>`), and a car's tire paths (`tire.mu_A` for all four tires, `front.tire.PKY1` and
+`rear.tire.PKY1` per axle; `AXLES`). The feasible set is a box [lo, hi] per fitted parameter
+(`[fit.bounds]`, else the law's `FIT_BOUNDS`, else a factor `DEFAULT_FACTOR` around the base value:
+`default_box`), within the registry's admissible range (its one-field rules: `mu_A >= 0`,
+`FNOMIN > 0`, ...), intersected with the constraints the laws declare between their fields
+(`AbstractSlipLaw.CONSTRAINTS`; the triple-S law's:
 
     mu_S_ratio[0] * mu_A <= mu_S <= mu_S_ratio[1] * mu_A
-    sAdhesion * (1 + GAP) <= sSlide,   vAdhesion_min * (1 + GAP) <= vSlide_min
+    sAdhesion * (1 + gap) <= sSlide,   vAdhesion_min * (1 + gap) <= vSlide_min ).
 
-The optimiser works on an unconstrained vector theta. Parameter k lies in an
-interval [L_k, U_k]: its box, narrowed by the constraint against its partner
-(a fixed partner's value, or the partner fitted before it: mu_A before mu_S,
-sAdhesion before sSlide, vAdhesion_min before vSlide_min; the partner fitted
-first has its box narrowed to the values for which the second one has room).
-In log space it is
+The optimiser works on an unconstrained vector theta. Parameter k lies in an interval [L_k, U_k]:
+its box, narrowed by each constraint against its partner (a fixed partner's value, or the partner
+evaluated before it: a constraint's first field comes first; the first one has its box narrowed to
+the values for which the second one has room). With u_k = (1 + sin theta_k) / 2 (MINUIT's
+transformation for bounded parameters) it is
 
-    log p_k = log L_k + (log U_k - log L_k) * u_k,   u_k = (1 + sin theta_k) / 2
+    log p_k = log L_k + (log U_k - log L_k) u_k     where the box is positive (lo > 0),
+        p_k =     L_k + (    U_k -     L_k) u_k     where it reaches zero or below (PKY1 < 0, PEX1).
 
-(MINUIT's transformation for bounded parameters). Why not exp, logit and
-log-differences, as before: those saturate inside the feasible set (a flat slip
-curve, mu_S -> mu_A and sSlide -> sAdhesion, sent the logit to 14 and
-log(sSlide - sAdhesion) to -7, where their Jacobian columns vanish and
-Levenberg-Marquardt cannot leave). The sine is periodic: its derivative vanishes
-only on the box's faces, and a step of order one crosses any face back into the
-box instead of creeping toward it. The unit coordinates u cover the feasible
-set once, so a space-filling sample of the unit cube (`halton`) is a
-space-filling sample of the feasible set (`Parametrisation.sample`).
+Why not exp, logit and log-differences, as before: those saturate inside the feasible set (a flat
+slip curve, mu_S -> mu_A and sSlide -> sAdhesion, sent the logit to 14 and log(sSlide - sAdhesion)
+to -7, where their Jacobian columns vanish and Levenberg-Marquardt cannot leave). The sine is
+periodic: its derivative vanishes only on the box's faces, and a step of order one crosses any face
+back into the box instead of creeping toward it. The unit coordinates u cover the feasible set once,
+so a space-filling sample of the unit cube (`halton`) is a space-filling sample of the feasible set
+(`Parametrisation.sample`).
 """
 
 import dataclasses
@@ -34,39 +38,58 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import parameters as registry
+from ..bounds import BODY_BOUNDS, JOINT_BOUNDS, Order, Ratio
+from ..tire import DEFAULT as TRIPLE_S, law_class, law_name
+from ..tire.triple_s import FIELDS as TRIPLE_S_FIELDS
 from ..vehicle.car import Vehicle
 from ..wheel import SlippingWheel
 
-# The single place where the fittable parameter paths are listed: when
-# jaxwheel/parameters.py's registry lands, JOINT_PARAMETERS, BODY_PARAMETERS and
-# DEFAULT_BOUNDS come from it here.
-JOINT_PARAMETERS = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min", "radius", "c_z", "d_z")
-BODY_PARAMETERS = ("m", "I_axis", "I_long")
-FITTABLE = JOINT_PARAMETERS + BODY_PARAMETERS
-"""Parameters of a wheel that can be fitted, in the order they are reported."""
-TIRE_PARAMETERS = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
-"""The slip law's parameters: what a vehicle fit identifies of its tires."""
 AXLES = {"tire.": (0, 1, 2, 3), "front.tire.": (0, 1), "rear.tire.": (2, 3)}
 """Parameter-path prefixes of a vehicle's tires and the wheels (FL, FR, RL, RR) each one sets:
 `tire.mu_A` is shared by all four tires, `front.tire.mu_A` and `rear.tire.mu_A` set one axle."""
-VEHICLE_FITTABLE = tuple(a + n for a in AXLES for n in TIRE_PARAMETERS)
-"""Parameters of a vehicle that can be fitted (the paths of `AXLES` and `TIRE_PARAMETERS`)."""
-
-DEFAULT_BOUNDS = {"mu_A": (0.1, 2.0), "mu_S": (0.05, 2.0), "sAdhesion": (0.005, 0.5), "sSlide": (0.01, 1.0),
-                  "vAdhesion_min": (0.005, 0.5), "vSlide_min": (0.01, 1.0)}
-"""Feasible box of the slip-law parameters when `[fit.bounds]` does not give one: friction
-coefficients of tires on roads (0.1 .. 2), slip thresholds as fractions of the rolling speed
-and minimum threshold speeds in m/s. Other parameters: a factor `DEFAULT_FACTOR` around the
-base wheel's value."""
 DEFAULT_FACTOR = 2.0
-GAP = 1e-3
-"""sSlide >= (1 + GAP) sAdhesion (and likewise the minimum speeds): the wheel requires
-sSlide > sAdhesion strictly."""
+"""A fitted parameter without `[fit.bounds]` or a law's `FIT_BOUNDS` lies within this factor of its base
+value (its sign kept), clipped to the registry's admissible range (`default_box`)."""
 START_MARGIN = 1e-3
 """Starts are kept this far (in unit coordinates) inside the box's faces, where the
 transformation's derivative vanishes."""
 
-_PAIRS = (("mu_A", "mu_S"), ("sAdhesion", "sSlide"), ("vAdhesion_min", "vSlide_min"))
+
+def _joint_fields() -> tuple[str, ...]:
+    return tuple(p.field for p in registry.registry().values() if p.section == "joint" and p.fittable)
+
+
+def _body_fields() -> tuple[str, ...]:
+    return tuple(p.field for p in registry.registry().values() if p.section == "body" and p.fittable)
+
+
+def _law_fields(law: str) -> tuple[str, ...]:
+    """The fittable fields of a law other than the joint's own triple-S law (its registry paths tire.*)."""
+    if law == TRIPLE_S:
+        return ()
+    return tuple(n for n in registry.numeric_fields(law_class(law)) if registry.registry().get(f"tire.{n}")
+                 and registry.registry()[f"tire.{n}"].fittable)
+
+
+def wheel_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
+    """A wheel's fittable parameters, in the order they are reported: the joint's fields (the triple-S
+    law's among them), the body's, then its law's coefficients."""
+    return _joint_fields() + _body_fields() + _law_fields(law)
+
+
+def tire_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
+    """The slip law's parameters of a car's tires: the triple-S fields of the joints, or the law's."""
+    return tuple(n for n in TRIPLE_S_FIELDS if n != "v_small") if law == TRIPLE_S else _law_fields(law)
+
+
+def vehicle_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
+    """A car's fittable tire paths (every prefix of `AXLES` with every field of `tire_fittable`)."""
+    return tuple(a + n for a in AXLES for n in tire_fittable(law))
+
+
+FITTABLE = wheel_fittable()
+"""Parameters of a triple-S wheel that can be fitted, in the order they are reported."""
 
 
 def split_path(name: str) -> tuple[str, str]:
@@ -81,39 +104,82 @@ def prefixes(names) -> tuple[str, ...]:
     return tuple(dict.fromkeys(split_path(n)[0] for n in names))
 
 
+def model_law(model: SlippingWheel | Vehicle) -> str:
+    """The config name of a wheel's or a car's slip law ('triple_s' for the joints' own)."""
+    joint = model.corners[0].joint if isinstance(model, Vehicle) else model.joint
+    return law_name(joint.law)
+
+
+def canonical(name: str, vehicle: bool = False) -> str:
+    """A wheel's parameter by its registry path or its field: 'joint.mu_A' and 'body.m' and 'tire.PDX1' are
+    'mu_A', 'm' and 'PDX1' (the names a wheel fit reports); a car's tire paths stay as they are."""
+    if vehicle:
+        return name
+    section, dot, field = name.partition(".")
+    return field if dot and section in ("joint", "body", "tire") else name
+
+
 def base_values(model: SlippingWheel | Vehicle) -> dict[str, float]:
-    """The fittable parameters of an unbatched wheel (`FITTABLE`) or car (`VEHICLE_FITTABLE`), as
+    """The fittable parameters of an unbatched wheel (`wheel_fittable`) or car (`vehicle_fittable`), as
     floats; a car's per axle from the axle's first wheel (FL, RL), shared from the front-left wheel."""
+    law = model_law(model)
     if isinstance(model, Vehicle):
         out = {}
         for prefix, wheels in AXLES.items():
             joint = model.corners[wheels[0]].joint
-            out.update({prefix + k: float(np.asarray(getattr(joint, k))) for k in TIRE_PARAMETERS})
+            src = joint if law == TRIPLE_S else joint.law
+            out.update({prefix + k: float(np.asarray(getattr(src, k))) for k in tire_fittable(law)})
         return out
-    out = {k: float(np.asarray(getattr(model.joint, k))) for k in JOINT_PARAMETERS}
-    out.update({k: float(np.asarray(getattr(model.body, k))) for k in BODY_PARAMETERS})
+    out = {k: float(np.asarray(getattr(model.joint, k))) for k in _joint_fields()}
+    out.update({k: float(np.asarray(getattr(model.body, k))) for k in _body_fields()})
+    out.update({k: float(np.asarray(getattr(model.joint.law, k))) for k in _law_fields(law)})
     return out
 
 
-def halton(n: int, d: int, seed: int = 0) -> np.ndarray:
-    """n points of the d-dimensional Halton sequence in [0, 1)^d (radical inverses in the first
-    d primes), randomly shifted modulo 1 by `seed` (a Cranley-Patterson rotation: every seed gives
-    an equally space-filling sample)."""
-    primes: list[int] = []
-    k = 2
-    while len(primes) < d:
-        if all(k % p for p in primes):
-            primes.append(k)
-        k += 1
-    out = np.zeros((n, d))
-    for j, b in enumerate(primes):
-        i = np.arange(1, n + 1)
-        f = 1.0 / b
-        while np.any(i > 0):
-            out[:, j] += f * (i % b)
-            i //= b
-            f /= b
-    return (out + np.random.default_rng(seed).random(d)) % 1.0
+@functools.cache
+def _rules(law: str, field: str) -> tuple:
+    """The registry's one-field rules (`jaxwheel.bounds.Bound`) of a fitted field."""
+    tables = []
+    if field in _joint_fields():
+        tables.append(JOINT_BOUNDS)
+    if field in _body_fields():
+        tables.append(BODY_BOUNDS)
+    if field in _law_fields(law):
+        tables.append(law_class(law).BOUNDS)
+    return tuple(b for t in tables for b in t if b.fields == (field,))
+
+
+def _admissible(law: str, field: str, x: float) -> bool:
+    return all(bool(b.test(np, np.float64(x))) for b in _rules(law, field))
+
+
+def law_bounds(law: str) -> dict:
+    """{field: (lo, hi)}: the boxes the laws declare (`FIT_BOUNDS`) for the fields of a wheel or car of `law`."""
+    out = dict(law_class(TRIPLE_S).FIT_BOUNDS)
+    if law != TRIPLE_S:
+        out.update(law_class(law).FIT_BOUNDS)
+    return out
+
+
+def law_constraints(law: str) -> tuple:
+    """The constraints (`Order`, `Ratio`) between the fields of a wheel or car of `law`: the joint's own
+    triple-S law's (its fields are joint fields whatever the law) and the law's."""
+    out = tuple(law_class(TRIPLE_S).CONSTRAINTS)
+    return out if law == TRIPLE_S else out + tuple(law_class(law).CONSTRAINTS)
+
+
+def default_box(law: str, field: str, value: float) -> tuple[float, float]:
+    """The feasible box of a field no `[fit.bounds]` names: the law's `FIT_BOUNDS`, else the factor
+    `DEFAULT_FACTOR` around its value (sign kept; [-1, 1] around 0), the face below kept in the registry's
+    admissible range (a field that must be >= 0 starts at 0)."""
+    box = law_bounds(law).get(field)
+    if box is not None:
+        return (float(box[0]), float(box[1]))
+    v, f = float(value), DEFAULT_FACTOR
+    lo, hi = (v / f, v * f) if v > 0 else (v * f, v / f) if v < 0 else (-1.0, 1.0)
+    if not _admissible(law, field, lo):
+        lo = 0.0 if _admissible(law, field, 0.0) and _admissible(law, field, hi) else lo
+    return lo, hi
 
 
 def _fmt(x):
@@ -126,18 +192,26 @@ class Parametrisation:
 
     **Arguments:**
 
-    - `names`: the fitted parameters (any subset of `FITTABLE`), in the order of theta.
-    - `fixed`: values of every fittable parameter (the base wheel's); used for
-      the ones not fitted, and for the constraints that involve them.
-    - `mu_S_ratio`: (lo, hi), the allowed range of mu_S / mu_A, 0 <= lo < hi.
-    - `bounds`: {name: (lo, hi)}, 0 < lo < hi, the feasible box of fitted parameters
-      (`DEFAULT_BOUNDS` or a factor `DEFAULT_FACTOR` around `fixed` for the others).
+    - `names`: the fitted parameters (any of `base_values(model)`: `wheel_fittable(law)` or
+      `vehicle_fittable(law)`), in the order of theta.
+    - `fixed`: values of every fittable parameter (the base model's, `base_values`); used for the ones
+      not fitted, and for the constraints that involve them.
+    - `mu_S_ratio`: (lo, hi), 0 <= lo < hi: the range of the laws' `Ratio` constraints (the triple-S
+      law's mu_S / mu_A; `[fit] mu_S_ratio`).
+    - `bounds`: {name: (lo, hi)}, lo < hi, the feasible box of fitted parameters (default `default_box`);
+      within the registry's admissible range of the field.
+    - `law`: the config name of the model's slip law (`model_law`), whose bounds and constraints apply.
     """
 
     names: tuple[str, ...]
     fixed: dict
     mu_S_ratio: tuple[float, float] = (0.2, 1.0)
     bounds: dict = dataclasses.field(default_factory=dict)
+    law: str = TRIPLE_S
+    _pairs: tuple = dataclasses.field(default=(), init=False, repr=False, compare=False)
+    """(constraint, first, second) of every law constraint a fitted parameter takes part in."""
+    _order: tuple = dataclasses.field(default=(), init=False, repr=False, compare=False)
+    """Indices of `names` in evaluation order (a constraint's second parameter after its first)."""
 
     def __post_init__(self):
         # hashable (a static field of jitted problems): dicts become sorted pairs
@@ -145,11 +219,13 @@ class Parametrisation:
         object.__setattr__(self, "mu_S_ratio", tuple(float(x) for x in self.mu_S_ratio))
         items = self.fixed.items() if isinstance(self.fixed, dict) else self.fixed
         object.__setattr__(self, "fixed", tuple(sorted((k, float(v)) for k, v in items)))
-        vehicle = any(n in VEHICLE_FITTABLE for n in self.names)
-        allowed = VEHICLE_FITTABLE if vehicle else FITTABLE
-        unknown = [n for n in self.names if n not in allowed]
+        fixed = dict(self.fixed)
+        unknown = [n for n in self.names if n not in fixed]
         if unknown:
-            raise ValueError(f"cannot fit {unknown}: fittable parameters are {', '.join(allowed)}")
+            near = [registry.suggest(n, list(fixed)) for n in unknown]
+            hint = "; ".join(f"{n}: did you mean {' or '.join(x)}?" for n, x in zip(unknown, near) if x)
+            raise ValueError(f"cannot fit {unknown}: not a fittable parameter of the model ({len(fixed)} in all, "
+                             f"e.g. {', '.join(list(fixed)[:8])}, ...)" + (f"; {hint}" if hint else ""))
         if len(set(self.names)) != len(self.names) or not self.names:
             raise ValueError(f"parameters = {list(self.names)}: give each fitted parameter once, at least one")
         for n in self.names:
@@ -157,9 +233,6 @@ class Parametrisation:
             if pre == "tire." and ({"front.tire." + base, "rear.tire." + base} & set(self.names)):
                 raise ValueError(f"parameters: {n} (shared by all four tires) with a per-axle {base}: fit it "
                                  f"either shared ({n}) or per axle (front.{n}, rear.{n})")
-        missing = [n for n in self.names if n not in dict(self.fixed)]
-        if missing:
-            raise ValueError(f"fixed values lack {missing}")
         lo, hi = self.mu_S_ratio
         if not (0.0 <= lo < hi):
             raise ValueError(f"mu_S_ratio = {list(self.mu_S_ratio)}: need 0 <= lo < hi")
@@ -167,18 +240,38 @@ class Parametrisation:
         for k, v in given.items():
             if k not in self.names:
                 raise ValueError(f"bounds for {k!r}, which is not fitted (fitted: {', '.join(self.names)})")
-            if not (len(v) == 2 and 0 < float(v[0]) < float(v[1]) and np.isfinite(float(v[1]))):
-                raise ValueError(f"bounds {k} = {list(v)}: must be [lo, hi] with 0 < lo < hi")
-        fixed = dict(self.fixed)
+            if not (len(v) == 2 and np.isfinite(float(v[0])) and np.isfinite(float(v[1]))
+                    and float(v[0]) < float(v[1])):
+                raise ValueError(f"bounds {k} = {list(v)}: must be [lo, hi] with lo < hi, both finite")
         box = {}
         for n in self.names:
-            if n in given:
-                box[n] = (float(given[n][0]), float(given[n][1]))
-            elif split_path(n)[1] in DEFAULT_BOUNDS:
-                box[n] = DEFAULT_BOUNDS[split_path(n)[1]]
-            else:
-                box[n] = (fixed[n] / DEFAULT_FACTOR, fixed[n] * DEFAULT_FACTOR)
+            field = split_path(n)[1]
+            box[n] = ((float(given[n][0]), float(given[n][1])) if n in given
+                      else default_box(self.law, field, fixed[n]))
+            for face in box[n]:
+                bad = [b.allowed for b in _rules(self.law, field) if not bool(b.test(np, np.float64(face)))]
+                if bad:
+                    what = "bounds" if n in given else "default bounds (set [fit.bounds])"
+                    raise ValueError(f"{what} {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: {_fmt(face)} breaks "
+                                     f"{bad[0]} (the parameter registry's range of {field})")
         object.__setattr__(self, "bounds", tuple((n, box[n]) for n in self.names))
+        pairs = []  # the constraints of the fitted parameters, per prefix: (kind, first, second)
+        for pre in prefixes(self.names):
+            for c in law_constraints(self.law):
+                a, b = pre + c.fields[0], pre + c.fields[1]
+                if (a in self.names or b in self.names) and a in fixed and b in fixed:
+                    pairs.append((c, a, b))
+        for c, a, b in pairs:
+            for n in (a, b):
+                if n in self.names and box[n][0] <= 0:
+                    raise ValueError(f"bounds {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: the constraint between "
+                                     f"{a} and {b} needs a positive box")
+        object.__setattr__(self, "_pairs", tuple(pairs))
+        # evaluation order: a constraint's second parameter after its first
+        seconds = {b for _, a, b in pairs if a in self.names}
+        order = [i for i, n in enumerate(self.names) if n not in seconds]
+        order += [i for i, n in enumerate(self.names) if n in seconds]
+        object.__setattr__(self, "_order", tuple(order))
         self._check_room()
 
     # ------------------------------------------------------------------ the feasible set
@@ -195,81 +288,92 @@ class Parametrisation:
     def size(self) -> int:
         return len(self.names)
 
+    @property
+    def logarithmic(self) -> tuple[bool, ...]:
+        """Per fitted parameter: True where its box is positive (log-scaled), False where it reaches zero
+        or below (linear)."""
+        return tuple(self.box[n][0] > 0 for n in self.names)
+
+    def scale(self, values) -> np.ndarray:
+        """A typical magnitude per fitted parameter at `values` (size,): |value| where the parameter is
+        log-scaled, the larger of |value| and a tenth of its box's width where it is linear (a value
+        that may cross zero)."""
+        v = np.abs(np.asarray(values, float))
+        width = np.array([self.box[n][1] - self.box[n][0] for n in self.names])
+        return np.where(self.logarithmic, v, np.maximum(v, 0.1 * width))
+
+    def _rule(self, c, a, b) -> str:
+        if isinstance(c, Ratio):
+            r_lo, r_hi = self.mu_S_ratio
+            return f"{r_lo:g} {a} <= {b} <= {r_hi:g} {a} ({c.key})"
+        return f"{a} < {b}"
+
     def _limits(self, n, values, xp):
         """(L, U) of parameter n given the values of the parameters before it (fitted or fixed)."""
         lo, hi = self.box[n]
         r_lo, r_hi = self.mu_S_ratio
         fit = set(self.names)
         f = self.fixed_values
-        pre, base = split_path(n)
         mx, mn = (xp.maximum, xp.minimum) if xp is jnp else (max, min)
-        if base == "mu_A":
-            # the first of its pair: room for mu_S (fitted: its box, else its value) above r_lo mu_A, below r_hi mu_A
-            s = pre + "mu_S"
-            s_lo, s_hi = self.box[s] if s in fit else (f[s], f[s])
-            lo = max(lo, s_lo / r_hi)
-            hi = min(hi, s_hi / r_lo) if r_lo > 0 else hi
-        elif base == "mu_S":
-            a = values[pre + "mu_A"] if pre + "mu_A" in fit else f[pre + "mu_A"]
-            lo, hi = mx(lo, r_lo * a), mn(hi, r_hi * a)
-        for small, large in _PAIRS[1:]:
-            small, large = pre + small, pre + large
-            if n == small and large in f:
-                l_hi = self.box[large][1] if large in fit else f[large]
-                hi = min(hi, l_hi / (1 + GAP))
-            elif n == large and small in f:
-                a = values[small] if small in fit else f[small]
-                lo = mx(lo, a * (1 + GAP))
+        for c, a, b in self._pairs:
+            if isinstance(c, Ratio):
+                if n == a:  # room for the second (fitted: its box, else its value) within [r_lo a, r_hi a]
+                    s_lo, s_hi = self.box[b] if b in fit else (f[b], f[b])
+                    lo = max(lo, s_lo / r_hi)
+                    hi = min(hi, s_hi / r_lo) if r_lo > 0 else hi
+                elif n == b:
+                    x = values[a] if a in fit else f[a]
+                    lo, hi = mx(lo, r_lo * x), mn(hi, r_hi * x)
+            elif isinstance(c, Order):
+                if n == a:
+                    hi = min(hi, (self.box[b][1] if b in fit else f[b]) / (1 + c.gap))
+                elif n == b:
+                    x = values[a] if a in fit else f[a]
+                    lo = mx(lo, x * (1 + c.gap))
         return lo, hi
 
     def _check_room(self):
         """The feasible set is not empty: every parameter has room whatever its partner's value."""
         fit = set(self.names)
-        r_lo, r_hi = self.mu_S_ratio
         f = self.fixed_values
-        for n in self.names:
-            lo, hi = self.box[n]
-            pre, base = split_path(n)
-            if base in ("mu_A", "sAdhesion", "vAdhesion_min"):
+        for c, a, b in self._pairs:
+            for n, partner in ((a, b), (b, a)):
+                if n not in fit or (n == b and a in fit):
+                    continue  # the second of a fitted pair has room by the first one's narrowed box
+                lo, hi = self.box[n]
                 L, U = self._limits(n, {}, np)
                 if not L < U:
-                    partner = pre + dict(_PAIRS)[base]
                     what = (f"[fit.bounds] {partner} = {list(self.box[partner])}" if partner in fit
-                            else f"{partner} = {_fmt(f[partner])}")
-                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if base == "mu_A"
-                            else f"{n} < {partner}")
-                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies {rule}")
-            elif base in ("mu_S", "sSlide", "vSlide_min") and pre + dict((b, a) for a, b in _PAIRS)[base] not in fit:
-                partner = pre + dict((b, a) for a, b in _PAIRS)[base]
-                L, U = self._limits(n, {}, np)
-                if not L < U:
-                    rule = (f"{r_lo:g} mu_A <= mu_S <= {r_hi:g} mu_A (mu_S_ratio)" if base == "mu_S"
-                            else f"{partner} < {n}")
-                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {partner} = {_fmt(f[partner])}: "
-                                     f"no value satisfies {rule}")
+                            else f"{partner} = {_fmt(f[partner])} (fixed)")
+                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies "
+                                     f"{self._rule(c, a, b)}")
 
     # ------------------------------------------------------------------ maps
+    def _map(self, u, xp):
+        """({name: value}, sum_k log |d p_k / d u_k|) at unit coordinates u."""
+        p: dict = {}
+        log_jac = 0.0
+        for i in self._order:
+            n = self.names[i]
+            L, U = self._limits(n, p, xp)
+            if self.box[n][0] > 0:
+                span = xp.log(U) - xp.log(L)
+                p[n] = xp.exp(xp.log(L) + span * u[i])
+                log_jac = log_jac + xp.log(span) + xp.log(p[n])
+            else:
+                p[n] = L + (U - L) * u[i]
+                log_jac = log_jac + xp.log(U - L)
+        return {n: p[n] for n in self.names}, log_jac
+
     def physical(self, theta) -> dict:
         """{name: value} of the fitted parameters (traceable; theta has shape (size,))."""
-        p: dict[str, float] = {}
-        for i, n in enumerate(self.names):
-            L, U = self._limits(n, p, jnp)
-            u = 0.5 * (1.0 + jnp.sin(theta[i]))
-            p[n] = jnp.exp(jnp.log(L) + (jnp.log(U) - jnp.log(L)) * u)
-        return p
+        return self._map([0.5 * (1.0 + jnp.sin(theta[i])) for i in range(self.size)], jnp)[0]
 
     def from_unit(self, u) -> tuple[dict, object]:
-        """({name: value}, sum_k log(log U_k - log L_k)) at unit coordinates u (size,) in (0, 1)
-        (traceable): the values, and the log Jacobian of u -> log p (triangular: L_k and U_k depend
-        only on the parameters before k), for densities on the feasible set."""
-        p: dict = {}
-        log_span = 0.0
-        for i, n in enumerate(self.names):
-            L, U = self._limits(n, p, jnp)
-            span = jnp.log(U) - jnp.log(L)
-            p[n] = jnp.exp(jnp.log(L) + span * u[i])
-            log_span = log_span + jnp.log(span)
-        return p, log_span
+        """({name: value}, sum_k log |d p_k / d u_k|) at unit coordinates u (size,) in (0, 1) (traceable):
+        the values, and the log Jacobian of u -> p (triangular: L_k and U_k depend only on the
+        parameters before k), for densities on the feasible set."""
+        return self._map(u, jnp)
 
     def physical_vector(self, theta):
         p = self.physical(theta)
@@ -294,24 +398,21 @@ class Parametrisation:
         v = {n: float(values[n]) for n in self.names}
         r_lo, r_hi = self.mu_S_ratio
         f = {**self.fixed_values, **v}
-        for n in self.names:
-            if not np.isfinite(v[n]) or v[n] <= 0:
-                return f"{n} = {_fmt(v[n])} must be > 0"
+        for n, log in zip(self.names, self.logarithmic):
+            if not np.isfinite(v[n]) or (log and v[n] <= 0):
+                return f"{n} = {_fmt(v[n])} must be > 0" if np.isfinite(v[n]) else f"{n} = {_fmt(v[n])} is not finite"
             lo, hi = self.box[n]
             if not lo <= v[n] <= hi:
                 return f"{n} = {_fmt(v[n])} is outside its bounds [{_fmt(lo)}, {_fmt(hi)}]"
-        for pre in prefixes(self.names):
-            a, s = pre + "mu_A", pre + "mu_S"
-            if (a in v or s in v) and not r_lo * f[a] <= f[s] <= r_hi * f[a]:
-                return (f"{s} = {_fmt(f[s])}, {a} = {_fmt(f[a])} break {r_lo:g} {a} <= {s} <= "
-                        f"{r_hi:g} {a} (mu_S_ratio)")
-            for small, large in _PAIRS[1:]:
-                small, large = pre + small, pre + large
-                if (small in v or large in v) and not f[large] >= f[small] * (1 + GAP) * (1 - 1e-12):
-                    return f"{small} = {_fmt(f[small])}, {large} = {_fmt(f[large])} break {small} < {large}"
+        for c, a, b in self._pairs:
+            if isinstance(c, Ratio) and not r_lo * f[a] <= f[b] <= r_hi * f[a]:
+                return f"{b} = {_fmt(f[b])}, {a} = {_fmt(f[a])} break {self._rule(c, a, b)}"
+            if isinstance(c, Order) and not f[b] >= f[a] * (1 + c.gap) * (1 - 1e-12):
+                return f"{a} = {_fmt(f[a])}, {b} = {_fmt(f[b])} break {self._rule(c, a, b)}"
         for n in self.names:  # the narrowed box of the first of a pair (room for the second)
             L, U = self._limits(n, v, np)
-            if not L * (1 - 1e-12) <= v[n] <= U * (1 + 1e-12):
+            tol = 1e-12 * max(abs(L), abs(U), 1e-300)
+            if not L - tol <= v[n] <= U + tol:
                 return (f"{n} = {_fmt(v[n])} is outside [{_fmt(L)}, {_fmt(U)}], the values of its bounds that "
                         f"leave its partner room within the partner's bounds")
         return None
@@ -323,36 +424,64 @@ class Parametrisation:
         if why is not None:
             raise ValueError(f"breaks a constraint: {why}")
         v = {n: float(values[n]) for n in self.names}
-        th = []
-        for n in self.names:
+        th = np.zeros(self.size)
+        for i in self._order:
+            n = self.names[i]
             L, U = self._limits(n, v, np)
-            u = float(np.clip((np.log(v[n]) - np.log(L)) / (np.log(U) - np.log(L)), margin, 1.0 - margin))
-            th.append(float(np.arcsin(2.0 * u - 1.0)))
-        return np.array(th)
+            if self.box[n][0] > 0:
+                u = (np.log(v[n]) - np.log(L)) / (np.log(U) - np.log(L))
+            else:
+                u = (v[n] - L) / (U - L)
+            th[i] = float(np.arcsin(2.0 * float(np.clip(u, margin, 1.0 - margin)) - 1.0))
+        return th
 
     def feasible(self, values: dict) -> bool:
         return self.violation(values) is None
 
     def constraint_violation(self, values: dict) -> float:
-        """max(0, worst violation) of the constraints between parameters and of positivity, for
-        physical values (arrays allowed; for tests and checks)."""
+        """max(0, worst violation) of the constraints between parameters, of positivity (the log-scaled
+        ones) and of the boxes, for physical values (arrays allowed; for tests and checks)."""
         lo, hi = self.mu_S_ratio
         f = {**self.fixed_values, **{k: np.asarray(v, float) for k, v in values.items()}}
-        checks = [-f[n] for n in values]
-        for pre in prefixes(list(values) + list(self.names)):
-            checks += [f[pre + "sAdhesion"] - f[pre + "sSlide"], f[pre + "vAdhesion_min"] - f[pre + "vSlide_min"]]
-            if pre + "mu_S" in values or pre + "mu_A" in values:
-                checks += [lo * f[pre + "mu_A"] - f[pre + "mu_S"], f[pre + "mu_S"] - hi * f[pre + "mu_A"]]
+        checks = [-f[n] for n, log in zip(self.names, self.logarithmic) if log and n in values]
+        for c, a, b in self._pairs:
+            if a not in values and b not in values:
+                continue
+            if isinstance(c, Ratio):
+                checks += [lo * f[a] - f[b], f[b] - hi * f[a]]
+            else:
+                checks.append(f[a] - f[b])
         for n in values:
             if n in self.box:
                 checks += [self.box[n][0] - f[n], f[n] - self.box[n][1]]
-        return float(max(0.0, max(np.max(c) for c in checks)))
+        return float(max(0.0, max((np.max(c) for c in checks), default=0.0)))
 
     def sample(self, n: int, seed: int = 0) -> np.ndarray:
         """theta (n, size) of a space-filling sample of the feasible set: a shifted Halton sample
         of the unit coordinates (kept `START_MARGIN` inside the faces)."""
         u = np.clip(halton(n, self.size, seed), START_MARGIN, 1.0 - START_MARGIN)
         return np.arcsin(2.0 * u - 1.0)
+
+
+def halton(n: int, d: int, seed: int = 0) -> np.ndarray:
+    """n points of the d-dimensional Halton sequence in [0, 1)^d (radical inverses in the first
+    d primes), randomly shifted modulo 1 by `seed` (a Cranley-Patterson rotation: every seed gives
+    an equally space-filling sample)."""
+    primes: list[int] = []
+    k = 2
+    while len(primes) < d:
+        if all(k % p for p in primes):
+            primes.append(k)
+        k += 1
+    out = np.zeros((n, d))
+    for j, b in enumerate(primes):
+        i = np.arange(1, n + 1)
+        f = 1.0 / b
+        while np.any(i > 0):
+            out[:, j] += f * (i % b)
+            i //= b
+            f /= b
+    return (out + np.random.default_rng(seed).random(d)) % 1.0
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -365,20 +494,37 @@ def _physical_jacobian(param, theta):
     return jax.jacfwd(param.physical_vector)(theta)
 
 
+def _setter(model: SlippingWheel, name: str):
+    """Where a wheel's parameter lives: its joint, its body or its law."""
+    if name in _joint_fields():
+        return lambda w: getattr(w.joint, name)
+    if name in _body_fields():
+        return lambda w: getattr(w.body, name)
+    if model.joint.law is not None and hasattr(model.joint.law, name):
+        return lambda w: getattr(w.joint.law, name)
+    raise ValueError(f"cannot set {name!r} on the wheel: fittable are {', '.join(wheel_fittable(model_law(model)))}")
+
+
 def apply(model: SlippingWheel | Vehicle, values: dict):
     """The wheel or car with the named parameters replaced (traced values pass through); a car's tire
-    paths (`VEHICLE_FITTABLE`) set the wheels their prefix names (`AXLES`)."""
+    paths (`vehicle_fittable`) set the wheels their prefix names (`AXLES`), on the joints (triple-S) or
+    their law."""
     if isinstance(model, Vehicle):
+        law = model_law(model)
         targets = []
         for name, value in values.items():
-            if name not in VEHICLE_FITTABLE:
-                raise ValueError(f"cannot set {name!r} on a vehicle; fittable: {', '.join(VEHICLE_FITTABLE)}")
             prefix, base = split_path(name)
+            if prefix not in AXLES or base not in tire_fittable(law):
+                raise ValueError(f"cannot set {name!r} on a vehicle; fittable: {', '.join(vehicle_fittable(law))}")
             targets += [(i, base, value) for i in AXLES[prefix]]
         if not targets:
             return model
-        where = lambda c: tuple(getattr(c.corners[i].joint, k) for i, k, _ in targets)
+        src = (lambda c, i: c.corners[i].joint) if law == TRIPLE_S else (lambda c, i: c.corners[i].joint.law)
+        where = lambda c: tuple(getattr(src(c, i), k) for i, k, _ in targets)
         return eqx.tree_at(where, model, tuple(jnp.asarray(v, dtype=float) for _, _, v in targets))
     names = list(values)
-    where = lambda w: tuple(getattr(w.joint if n in JOINT_PARAMETERS else w.body, n) for n in names)
+    if not names:
+        return model
+    getters = [_setter(model, n) for n in names]
+    where = lambda w: tuple(g(w) for g in getters)
     return eqx.tree_at(where, model, tuple(jnp.asarray(values[n], dtype=float) for n in names))

@@ -185,10 +185,8 @@ def _target_class():
             u = jax.nn.sigmoid(z)
             theta = jnp.arcsin(2.0 * u - 1.0)
             p, log_span = self.problem.param.from_unit(u)
-            # d p_k / d z_k = p_k (log U_k - log L_k) u_k (1 - u_k): the uniform prior on the feasible set
+            # d p_k / d z_k = |d p_k / d u_k| u_k (1 - u_k): the uniform prior on the feasible set
             logj = log_span + jnp.sum(jax.nn.log_sigmoid(z) + jax.nn.log_sigmoid(-z))
-            for n in self.problem.param.names:
-                logj = logj + jnp.log(p[n])
             for n, pr in self.priors:
                 if pr.kind == "normal":
                     logj = logj - 0.5 * ((p[n] - pr.a) / pr.b) ** 2

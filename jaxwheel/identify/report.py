@@ -123,16 +123,15 @@ def table(result: FitResult, truth: dict | None = None) -> str:
 
 
 def parameter_units(names) -> dict:
-    """{name: unit} of fitted wheel parameters (the registry's `joint.` or `body.` path), '' if unknown."""
+    """{name: unit} of fitted parameters (the registry's `joint.`, `body.` or `tire.` path; a car's
+    `front.tire.mu_A` that of its field), '' if unknown."""
     from .. import parameters
-    from .params import BODY_PARAMETERS
 
     out = {}
     for n in names:
-        try:
-            out[n] = parameters.unit(("body." if n in BODY_PARAMETERS else "joint.") + n)
-        except (KeyError, ValueError):
-            out[n] = ""
+        field = n.rpartition(".")[2]
+        out[n] = next((parameters.registry()[p].unit for p in (f"joint.{field}", f"body.{field}", f"tire.{field}")
+                       if p in parameters.registry()), "")
     return out
 
 

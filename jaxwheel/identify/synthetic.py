@@ -211,14 +211,15 @@ def vehicle_example_runs(config_path, times: dict, **kwargs) -> tuple[list[Run],
     from pathlib import Path
 
     from ..config import fit as fitconfig
-    from .params import Parametrisation, base_values
+    from .params import Parametrisation, base_values, model_law
 
     path = Path(config_path)
     raw = tomllib.loads(path.read_text())
     cars = fitconfig.vehicle_configs(str(path), raw["runs"], path.parent)
     fit = raw["fit"]
     param = Parametrisation(tuple(fit["parameters"]), base_values(cars[0][1].model),
-                            tuple(fit.get("mu_S_ratio", (0.2, 1.0))), {k: tuple(v) for k, v in fit.get("bounds", {}).items()})
+                            tuple(fit.get("mu_S_ratio", (0.2, 1.0))), {k: tuple(v) for k, v in fit.get("bounds", {}).items()},
+                            model_law(cars[0][1].model))
     runs = []
     for r, (name, vcfg) in zip(raw["runs"], cars):
         t = np.asarray(times[name], float)

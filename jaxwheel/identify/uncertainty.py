@@ -54,7 +54,8 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
         reasons[k].append(f"at a bound of the feasible set ({names[k]} = {p[k]:.6g}; box [{lo:.6g}, {hi:.6g}])")
     # sensitivities per relative change of each physical parameter: J_p = J G^-1, scaled by p
     Jp = J @ np.linalg.pinv(G)
-    Js = Jp * p[None, :]
+    sc = problem.param.scale(p)  # |p|, or a tenth of the box's width for a linear parameter near 0
+    Js = Jp * sc[None, :]
     u, s, vt = np.linalg.svd(Js, full_matrices=False)
     smax = s[0] if s.size and s[0] > 0 else 1.0
     weak = s < rel_sv_min * smax
@@ -70,14 +71,14 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
     keep = ~weak
     inv = (vt[keep].T / s[keep] ** 2) @ vt[keep]
     cov_rel = sigma2 * inv
-    cov = cov_rel * np.outer(p, p)
+    cov = cov_rel * np.outer(sc, sc)
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
     d = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
     corr = cov / np.outer(d, d)
     for k in range(P):
         if reasons[k]:
             continue
-        rel = se[k] / abs(p[k])
+        rel = se[k] / sc[k]
         if rel > rel_se_max:
             reasons[k].append(f"relative standard error {rel:.2g} > {rel_se_max:g}")
         others = [j for j in range(P) if j != k and abs(corr[k, j]) > corr_max]

@@ -76,6 +76,12 @@ class AbstractSlipLaw(eqx.Module):
     """True when the force is f_n times a function of the kinematics alone (rigid contact allowed)."""
     BOUNDS: ClassVar[tuple] = ()
     """The law's parameter bounds (`jaxwheel.bounds.Bound`s); every field must also be finite."""
+    CONSTRAINTS: ClassVar[tuple] = ()
+    """Constraints between the law's fields that a fit keeps in every iterate (`jaxwheel.bounds.Order`,
+    `jaxwheel.bounds.Ratio`); a fitted field's first partner comes first."""
+    FIT_BOUNDS: ClassVar[dict] = {}
+    """{field: (lo, hi)}: the feasible box a fit takes for a field when `[fit.bounds]` gives none (a field not
+    named: a factor 2 around its value, `jaxwheel.identify.params.default_box`)."""
 
     def valid(self):
         """Traceable scalar bool: every field finite and within `BOUNDS`."""

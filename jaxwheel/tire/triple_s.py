@@ -18,6 +18,7 @@ import jax.numpy as jnp
 
 from .._types import ArrayLike, Float
 from .._validation import as_real as _real
+from ..bounds import Order, Ratio
 from ..friction import limit_S_triple
 from .base import AbstractSlipLaw, ContactSlip, SlipResponse
 
@@ -37,6 +38,21 @@ class TripleS(AbstractSlipLaw):
     """The SlipWheelJoint's friction law (Multibody.jl); defaults are the spec's."""
 
     load_linear: ClassVar[bool] = True
+    CONSTRAINTS: ClassVar[tuple] = (
+        Ratio("mu_A", "mu_S", "mu_S_ratio", (0.2, 1.0)),
+        Order("sAdhesion", "sSlide"),
+        Order("vAdhesion_min", "vSlide_min"),
+    )
+    FIT_BOUNDS: ClassVar[dict] = {
+        "mu_A": (0.1, 2.0),
+        "mu_S": (0.05, 2.0),
+        "sAdhesion": (0.005, 0.5),
+        "sSlide": (0.01, 1.0),
+        "vAdhesion_min": (0.005, 0.5),
+        "vSlide_min": (0.01, 1.0),
+    }
+    """Friction coefficients of tires on roads (0.1 .. 2), slip thresholds as fractions of the rolling speed
+    and minimum threshold speeds in m/s."""
 
     vAdhesion_min: Float[ArrayLike, "*b"] = eqx.field(default=0.05, converter=_real)
     """Minimum velocity for the peak of the adhesion curve (regularization) [m/s]."""
