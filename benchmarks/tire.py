@@ -49,7 +49,10 @@ def main():
     args = ap.parse_args()
     import jaxwheel as jw
     from car_anti_roll_mf import car
-    from jaxwheel.tire.fit import fit_rig, load_config
+    from jaxwheel.config.fit import load_fit_config
+    from jaxwheel.identify import Problem
+    from jaxwheel.identify import fit as engine_fit
+    from jaxwheel.identify.params import START_MARGIN
     from jaxwheel.tire.magic_formula import from_tir
 
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average), {os.cpu_count()} cores, {jax.devices()[0]}")
@@ -68,10 +71,12 @@ def main():
     ratio = times["magic_formula"] / times["triple_s"]
     print(f"| MF / triple-S | | {ratio:.2f}x | target <= 1.3x: {'met' if ratio <= 1.3 else 'MISSED'} |")
 
-    cfg = load_config(ROOT / "configs/fit_mf_rig.toml")
-    fit = lambda: fit_rig(cfg.base, cfg.names, cfg.tables, cfg.start, max_steps=cfg.steps, known_noise=True)
-    first = fit().seconds
-    warm = min(fit().seconds for _ in range(args.repeats))
+    cfg = load_fit_config(ROOT / "configs/fit_mf_rig.toml")
+    pb = Problem.build(cfg.wheel, [], cfg.param, curves=cfg.curves)
+    th0 = cfg.param.unconstrained(cfg.start, margin=START_MARGIN)[None]
+    fit = lambda: engine_fit(pb, th0, optimizer="lm", steps=cfg.steps, known_noise=True)
+    first = fit().wall_time
+    warm = min(fit().wall_time for _ in range(args.repeats))
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "XDG_CACHE_HOME": tmp}
         env.pop("JAXWHEEL_COMPILATION_CACHE", None)

@@ -3,7 +3,7 @@
 The tire is configs/tires/passenger_mf52.tir (its coefficients are the fit's [truth]); the table has
 an Fx sweep over slip ratio -0.3..0.3 and an Fy sweep over slip angle -0.25..0.25 rad (31 points each)
 at 2, 4 and 6 kN, with Gaussian noise of 1 % of the nominal load (40 N) on every force (seed 0).
-tests/tire/test_tire_fit.py regenerates it and compares.
+tests/identify/test_identify_rig.py regenerates it and compares.
 
     python experiments/fit_mf_rig_data.py
 """
@@ -21,7 +21,7 @@ NOISE, SEED = 0.01, 0
 
 
 def rig(noise=NOISE):
-    from jaxwheel.tire.fit import synthetic_rig
+    from jaxwheel.identify.rig import synthetic_rig
     from jaxwheel.tire.magic_formula import from_tir
 
     truth = from_tir(ROOT / "configs" / "tires" / "passenger_mf52.tir")
@@ -30,7 +30,7 @@ def rig(noise=NOISE):
 
 if __name__ == "__main__":
     jax.config.update("jax_enable_x64", True)
-    from jaxwheel.tire.fit import write_rig_csv
+    from jaxwheel.identify.rig import write_rig_csv
 
     out = ROOT / "configs" / "fit_mf_rig_data" / "rig.csv"
     out.parent.mkdir(exist_ok=True)

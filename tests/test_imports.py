@@ -104,6 +104,18 @@ def test_no_import_cycle_inside_jaxwheel():
     assert _cycles(_graph()) == []
 
 
+def test_tire_imports_no_layer_above_it():
+    """`jaxwheel.tire` holds the slip laws and the .tir files: none of its modules imports the fits
+    (identify/), the configs (config/) or the storage (storage/), which sit above it (inside functions
+    neither)."""
+    above = ("jaxwheel.identify", "jaxwheel.config", "jaxwheel.storage")
+    tire = [m for m in MODULES if m == "jaxwheel.tire" or m.startswith("jaxwheel.tire.")]
+    assert "jaxwheel.tire.magic_formula" in tire
+    bad = [f"{m} imports {t} (line {line})" for m in tire for t, _, line in _imports(m)
+           if any(t == a or t.startswith(a + ".") for a in above)]
+    assert bad == []
+
+
 def test_no_private_name_is_imported_from_another_module():
     bad = []
     for m in MODULES:

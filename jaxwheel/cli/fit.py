@@ -24,8 +24,8 @@ read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
 With [fit] law = "magic_formula" the fit is one of Magic Formula coefficients (named
 by their .tir names in [fit] parameters) to tire-rig tables ([[runs]] file, signals
-f_long and f_lat, sigma, weight), the fixed coefficients from [tire] (tir = file,
-or inline); it writes OUTDIR/NAME.tir and NAME.json.
+f_long and f_lat, sigma, weight) and time series, the fixed coefficients from [tire]
+(tir = file, or inline), by the same engine; it also writes OUTDIR/NAME.tir.
 Example: jaxwheel fit configs/fit_mf_rig.toml
 """
 
@@ -61,11 +61,6 @@ def run(args):
     # a rig fit (no ODE) stays on the default runtime, where its results are tested
     choose_runtime("rig_fit" if is_law_fit(raw) else "vehicle_fit" if vehicle else "wheel_fit")
     stages = Stages(args.quiet)
-    if is_law_fit(raw):  # [fit] law = "magic_formula": rig tables, `jaxwheel.tire.fit`
-        start_jax(args, stages, "jaxwheel.tire.fit")
-        from ..tire.fit import run_config
-
-        return run_config(args.config, output_dir=out_dir, stages=stages)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
                stages=stages, wait=args.wait, posterior=args.posterior)
@@ -99,7 +94,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     say(f"jaxwheel fit {config_path}")
     if cfg.description:
         say(f"  {cfg.description}")
-    what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} slip-curve table(s)"] if cfg.curves else [])
+    what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} steady-state table(s)"] if cfg.curves else [])
     n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
     say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
         f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
@@ -117,7 +112,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
 
     problem, result = run_fit(cfg, progress=progress, say=say_phase)
     say_phase("")  # closes the last phase
-    for line in summary(result):
+    for line in summary(result, cfg.steps):
         say(line)
     say(table(result, cfg.truth))
     plots = cfg.plots and not no_plot

@@ -60,10 +60,10 @@ from .simulation import SCHEMA, check_value
 FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
             "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15,
-            "posterior": None, "prior": {}}
-RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
+            "posterior": None, "prior": {}, "law": "triple_s"}
+RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau", "weight")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
-CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
+CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "weight")
 KINDS = ("time_series", "slip_curve")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
 SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
@@ -110,6 +110,10 @@ class FitConfig:
     continuation: tuple = (0.25,)
     """Fractions of every run's time span LM fits first (`jaxwheel.identify.fit.fit`)."""
     continuation_steps: int = 15
+    law: str = "triple_s"
+    """The wheel's slip law ([fit] law; [tire] its fixed coefficients)."""
+    template: object = None
+    """The [tire] .tir file (`jaxwheel.tire.tir.TirFile`) of a law fit: the template of OUTDIR/NAME.tir."""
 
 
 def _number(where, name, v) -> float:
@@ -153,7 +157,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     fit = {**FIT_KEYS, **fit}
     params = fit["parameters"]
     cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
-    wheel = None if vehicle_mode else _wheel(where, raw)
+    law = fit.get("law", "triple_s")
+    wheel = None if vehicle_mode else _wheel(where, raw, law, base_dir)
     model = cars[0][1].model if cars else wheel
     fittable = list(base_values(model))
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
@@ -264,7 +269,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         if vehicle_mode:
             runs.append(_vehicle_run(where, i, r, cars[i - 1], base_dir))
             continue
-        kind = r.get("kind", "time_series")
+        kind = r.get("kind", "time_series" if law == "triple_s" else "slip_curve")  # a law fit's: rig tables
         if kind not in KINDS:
             raise ValueError(f"{where}: [[runs]] #{i}: kind = {kind!r}: choose one of {', '.join(KINDS)}")
         name = r.get("name", f"run{i}")
@@ -273,7 +278,13 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             curves.append(_slip_curve(where, name, r, base_dir))
             continue
         toml.table(where, f"[runs] #{i}", r, RUN_KEYS)
-        runs.append(series_run(where, name, r, base_dir))
+        run = series_run(where, name, r, base_dir)
+        weight = _number(where, f"[runs] #{i} weight", r.get("weight", 1.0))
+        if not weight > 0:
+            raise ValueError(f"{where}: [[runs]] #{i} weight = {weight!r}: must be a number > 0")
+        if weight != 1.0:
+            run = dataclasses.replace(run, weights={s: weight * run.weight(s) for s in run.signals}, sigma={})
+        runs.append(run)
     out_dir = Path(out["directory"])
     return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
                      starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
@@ -286,16 +297,33 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
                      continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
-                     posterior=posterior, prior=prior)
+                     posterior=posterior, prior=prior, law=law, template=_template(raw, law, base_dir))
 
 
-def _wheel(where: str, raw: dict) -> SlippingWheel:
-    """The fixed wheel of a wheel fit: [joint], [body], [world] (and its [tire] law, when one is set)."""
+def _wheel(where: str, raw: dict, law: str = "triple_s", base_dir: Path | None = None) -> SlippingWheel:
+    """The fixed wheel of a wheel fit: [joint], [body], [world], and with [fit] law its slip law of [tire]
+    (elastic contact unless [joint] says otherwise: a load-sensitive law needs it)."""
+    joint = dict(raw.get("joint", {}))
+    if law != "triple_s":
+        from .tire import tire_law
+
+        joint = {"elastic_contact": True, **joint, "law": tire_law({**raw.get("tire", {}), "law": law}, where,
+                                                                     base_dir)}
     try:
-        return SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})),
-                             **raw.get("world", {}))
+        return SlippingWheel(SlipWheelJoint(**joint), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
+
+
+def _template(raw: dict, law: str, base_dir: Path):
+    """The [tire] .tir file of a law fit (the template of the written one), None without one."""
+    tire = raw.get("tire", {})
+    if law == "triple_s" or "tir" not in tire:
+        return None
+    from ..tire import tir
+
+    p = Path(tire["tir"])
+    return tir.read_tir(p if p.is_absolute() else base_dir / p)
 
 
 def series_run(where: str, name: str, r: dict, base_dir: Path) -> Run:
@@ -382,17 +410,33 @@ def _vehicle_run(where, i, r, named, base_dir):
 
 
 def _slip_curve(where, name, r, base_dir):
-    """A `kind = "slip_curve"` run: a steady-state table read now (`jaxwheel.identify.curves`)."""
+    """A `kind = "slip_curve"` run, read now: a rig table (columns slip_ratio, slip_angle, f_n, f_long, f_lat:
+    `jaxwheel.identify.rig`) or a slip curve (v_slip_long or slip_ratio with v_0_x, w_roll, f_n, f_long, mu:
+    `jaxwheel.identify.curves`), told apart by their columns; `weight` multiplies its weights."""
     from ..identify.curves import read_slip_curve
+    from ..identify.rig import read_rig_table
 
     rw = f"{where}: run {name!r}"
     if "file" not in r:
         raise ValueError(f"{rw}: needs 'file'")
     path = Path(r["file"])
     path = path if path.is_absolute() else base_dir / path
+    weight = _number(rw, "weight", r.get("weight", 1.0))
+    if not weight > 0:
+        raise ValueError(f"{rw}: weight = {weight!r}: must be a number > 0")
     try:
-        return read_slip_curve(path, name=name, signals=tuple(r["signals"]) if "signals" in r else None,
-                               **_weights(rw, r))
+        with path.open(encoding="utf-8") as fh:
+            header = fh.readline()
+    except OSError as e:
+        raise ValueError(f"{rw}: cannot read {path}: {e.strerror}") from None
+    signals = tuple(r["signals"]) if "signals" in r else None
+    try:
+        if "slip_angle" in [h.strip() for h in header.split(",")]:
+            if r.get("weights"):
+                raise ValueError("a rig table takes sigma = {signal = N} and weight (a factor), not weights")
+            return read_rig_table(path, name, signals, _weights(rw, r)["sigma"], weight)
+        c = read_slip_curve(path, name=name, signals=signals, **_weights(rw, r))
+        return c if weight == 1.0 else dataclasses.replace(c, weights={s: weight * c.weight(s) for s in c.signals})
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) else f"{rw}: {msg}") from None

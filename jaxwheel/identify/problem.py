@@ -24,10 +24,12 @@ from ..vehicle.parts import stack_modules
 from ..vehicle.simulate import initial_array
 from ..vehicle.state import vehicle_initial_state
 from ..wheel import SlippingWheel
-from .curves import steady_f_long
+from ..contact import slip_law
+from ..tire.base import ContactSlip
 from .data import Run
 from .observe import observe, observe_vehicle
 from .params import Parametrisation, apply
+from .rig import RigTable
 
 _FAILED = 1e6
 """Residual scale of a run whose solve failed (the step is then rejected)."""
@@ -164,13 +166,25 @@ class Problem(eqx.Module):
     tau: PiecewiseLinearTorque | None
     """Torque table per run (leading run axis); None without runs."""
     curve_v: jax.Array
-    """(K,) slip velocity v_slip_long of every slip-curve entry (row x measured column) [m/s]."""
+    """(K,) longitudinal slip velocity v_slip_long of every steady-state entry (row x measured column) [m/s]."""
+    curve_vlat: jax.Array
+    """(K,) lateral slip velocity v_slip_lat [m/s] (0 for a slip curve)."""
     curve_w: jax.Array
-    """(K,) rolling rate of every entry [rad/s]."""
+    """(K,) rolling rate [rad/s] of a slip-curve entry: its rolling speed is |radius w| (radius as fitted); 0 for
+    a rig entry."""
+    curve_vroll: jax.Array
+    """(K,) rolling speed [m/s] of a rig entry (0 for a slip-curve entry)."""
+    curve_vx: jax.Array
+    """(K,) wheel-centre speed along the heading, v_long [m/s]."""
     curve_fn: jax.Array
     """(K,) normal force of every entry [N]."""
-    curve_mu: jax.Array
-    """(K,) 1 where the entry measures mu = f_long / f_n, 0 where it measures f_long."""
+    curve_camber: jax.Array
+    """(K,) inclination angle [rad]."""
+    curve_lat: jax.Array
+    """(K,) 1 where the entry measures the lateral force, 0 the longitudinal one."""
+    curve_scale: jax.Array
+    """(K,) the measured value per simulator force (`Trajectory.f_long`, f_lat): 1 for a slip curve's f_long,
+    1 / f_n for its mu, -1 for a rig table's forces on the tire (TYDEX Fx, Fy)."""
     curve_meas: jax.Array
     """(K,) measured values (0 where missing)."""
     curve_sqrtw: jax.Array
@@ -187,8 +201,9 @@ class Problem(eqx.Module):
     @classmethod
     def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),
               rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 65536) -> "Problem":
-        """**Arguments:** the base `wheel`, the time-series `runs` and the slip-curve tables
-        `curves` (`jaxwheel.identify.curves.SlipCurve`) fitted jointly with one parameter set,
+        """**Arguments:** the base `wheel`, the time-series `runs` and the steady-state tables `curves`
+        (slip curves, `jaxwheel.identify.curves.SlipCurve`, and rig tables, `jaxwheel.identify.rig.RigTable`,
+        of any slip law) fitted jointly with one parameter set,
         the `Parametrisation` of the fitted parameters, and ODE solver settings. Vehicle runs
         (`Run.vehicle` set; `wheel` None, no curves) fit a car's tires."""
         runs, curves = list(runs), list(curves)
@@ -220,17 +235,28 @@ class Problem(eqx.Module):
                 meas[i, j, idx[ok]] = v[ok]
                 sqrtw[i, j, idx[ok]] = np.sqrt(r.weight(s))
                 count += int(ok.sum())
-        cv, cw, cfn, cmu, cmeas, csqrtw = ([] for _ in range(6))
+        cols = {k: [] for k in ("v", "vlat", "w", "vroll", "vx", "fn", "camber", "lat", "scale", "meas", "sqrtw")}
+        radius = float(np.asarray(wheel.joint.radius)) if wheel is not None else 1.0
         for c in curves:
+            if isinstance(c, RigTable):
+                kin = c.kinematics()
+                row = {"v": kin["v_slip_long"], "vlat": kin["v_slip_lat"], "w": np.zeros(kin["f_n"].size),
+                       "vroll": kin["v_roll"], "vx": kin["v_long"], "fn": kin["f_n"], "camber": kin["camber"]}
+            else:
+                v, w = np.asarray(c.v_slip_long, float), np.asarray(c.w_roll, float)
+                zero = np.zeros(v.size)
+                row = {"v": v, "vlat": zero, "w": w, "vroll": zero, "vx": np.abs(radius * w) + v,
+                       "fn": np.asarray(c.f_n, float), "camber": zero}
             for s in c.signals:
                 v = np.asarray(c.values[s], float)
                 ok = np.isfinite(v)
-                cv.append(c.v_slip_long)
-                cw.append(c.w_roll)
-                cfn.append(c.f_n)
-                cmu.append(np.full(v.size, 1.0 if s == "mu" else 0.0))
-                cmeas.append(np.where(ok, v, 0.0))
-                csqrtw.append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
+                for k, x in row.items():
+                    cols[k].append(x)
+                cols["lat"].append(np.full(v.size, 1.0 if s == "f_lat" else 0.0))
+                cols["scale"].append(-np.ones(v.size) if isinstance(c, RigTable)
+                                     else 1.0 / row["fn"] if s == "mu" else np.ones(v.size))
+                cols["meas"].append(np.where(ok, v, 0.0))
+                cols["sqrtw"].append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
                 count += int(ok.sum())
         if count <= param.size:
             raise ValueError(f"{count} measured samples for {param.size} parameters: not enough data")
@@ -247,9 +273,10 @@ class Problem(eqx.Module):
             state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
         else:
             tau = state0 = None
-        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, flat(cv), flat(cw),
-                   flat(cfn), flat(cmu), flat(cmeas), flat(csqrtw), param, signals, float(rtol), float(atol),
-                   int(max_steps), vehicle)
+        c = {k: flat(v) for k, v in cols.items()}
+        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, c["v"], c["vlat"],
+                   c["w"], c["vroll"], c["vx"], c["fn"], c["camber"], c["lat"], c["scale"], c["meas"], c["sqrtw"],
+                   param, signals, float(rtol), float(atol), int(max_steps), vehicle)
 
     @property
     def n_residuals(self) -> int:
@@ -283,12 +310,14 @@ class Problem(eqx.Module):
         return jax.vmap(one)(self.state0, self.ts, self.tau.times, self.tau.values)
 
     def predict_curves(self, theta):
-        """(K,) model values of the slip-curve entries (f_long, or mu where `curve_mu`)."""
-        j = self.wheel_at(theta).joint
-        joint = {k: getattr(j, k) for k in ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min",
-                                             "radius", "v_small")}
-        f = steady_f_long(joint, self.curve_v, self.curve_w, self.curve_fn)
-        return jnp.where(self.curve_mu > 0, f / self.curve_fn, f)
+        """(K,) model values of the steady-state entries (slip curves' f_long or mu, rig tables' Fx or Fy):
+        the wheel's slip law (`AbstractSlipLaw.response`) at each entry's contact kinematics."""
+        joint = self.wheel_at(theta).joint
+        slip = ContactSlip(self.curve_v, self.curve_vlat, jnp.abs(joint.radius * self.curve_w) + self.curve_vroll,
+                           self.curve_vx, self.curve_fn, self.curve_camber, jnp.ones_like(self.curve_fn))
+        r = slip_law(joint).response(slip)
+        f = self.curve_fn * r.mu * jnp.where(self.curve_lat > 0, r.lat, r.long) / r.norm
+        return self.curve_scale * f
 
     def residuals(self, theta, mode: str = "reverse"):
         parts = []

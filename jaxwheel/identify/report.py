@@ -228,12 +228,32 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     files.append(path)
     if on_file is not None:
         on_file()
+    if cfg.law == "magic_formula":
+        files.append(write_tir(cfg, result, out_dir))
     if plots:
         from ..viz.fit import plot_fit_result
 
         files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
                                  on_file=on_file, posterior=posterior)
     return files
+
+
+def write_tir(cfg: FitConfig, result: FitResult, out_dir: Path) -> Path:
+    """OUTDIR/NAME.tir: the Magic Formula of a law fit with its fitted coefficients (the [tire] file the
+    template: its other lines kept as they are)."""
+    import equinox as eqx
+
+    from ..storage.atomic import atomic_path
+    from ..tire.magic_formula import to_tir
+
+    law = cfg.wheel.joint.law
+    names = tuple(result.fitted)
+    law = eqx.tree_at(lambda m: tuple(getattr(m, n) for n in names), law,
+                      tuple(np.float64(result.fitted[n]) for n in names))
+    path = out_dir / f"{cfg.output_name}.tir"
+    with atomic_path(path) as tmp:
+        to_tir(law, tmp, template=cfg.template)
+    return path
 
 
 def figure_paths(cfg: FitConfig, out_dir: Path, posterior: bool = False) -> list[Path]:
@@ -282,11 +302,17 @@ def model_values(problem: Problem, result: FitResult):
     return series, curve
 
 
-def summary(result: FitResult) -> list[str]:
-    """The summary lines: best loss, how many starts reached it (a warning when only one did), times."""
+def summary(result: FitResult, steps: int | None = None) -> list[str]:
+    """The summary lines: best loss, how many starts reached it (a warning when only one did), whether the
+    best start converged within `steps` iterations (when given), times."""
     n = len(result.losses)
     lines = [f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
              f"{result.agree} of {n} starts reached it"]
+    if steps is not None and result.iterations is not None and result.optimizer != "adam":
+        k = int(result.iterations[result.best])
+        lines.append(f"  converged after {k} iterations (at most {steps})" if k < steps else
+                     f"  WARNING: not converged: the best start used all {steps} iterations; raise [fit] steps "
+                     "(or give a better [fit.start]) and fit again")
     if result.agree == 1 and n > 1:
         lines.append("  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
                      "([fit] global_best, global_samples or starts) and check that more of them agree")

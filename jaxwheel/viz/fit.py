@@ -70,8 +70,19 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
             plot_fit(measured, fit, tmp, variables=list(run.signals)[:4], true_params=true, fitted_params=fitted,
                      title=title, **extra)
         files.append(written(path))
+    from ..identify.rig import RigTable
+
+    curve_model = None
+    at = 0
     for c in cfg.curves:
-        files.append(written(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"))))
+        n = np.size(c.f_n) * len(c.signals)
+        if isinstance(c, RigTable):
+            if curve_model is None:  # the steady-state entries at the optimum: closed form, evaluated eagerly
+                curve_model = np.asarray(problem.predict_curves(np.asarray(result.theta)))
+            files.append(written(plot_rig_fit(c, curve_model[at:at + n], Path(f"{prefix}_{c.name}.png"))))
+        else:
+            files.append(written(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"))))
+        at += n
     files.append(written(plot_loss(result, Path(f"{prefix}_loss.png"))))
     if posterior is not None:
         files.append(written(plot_corner(posterior, Path(f"{prefix}_posterior.png"), fitted=result.fitted,
@@ -163,6 +174,39 @@ def plot_curve_fit(curve: SlipCurve, fitted: dict, true: dict | None, path: Path
             a.plot(grid, f, style, color=color, lw=1.2, label=label if k == 0 else None)
     a.set(xlabel="v_slip_long [m/s]", ylabel="mu = f_long / f_n [1]", title=f"{curve.name}: slip curve, measured vs fitted")
     a.legend(fontsize=7)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_rig_fit(table, model, path: Path) -> Path:
+    """A rig table's measured forces and the fitted law's at the same rows: Fx against slip ratio and Fy
+    against slip angle (one panel per measured force), one colour per load (and camber); `model` the fitted
+    values of the table's entries (signal by signal, row by row). Written whole or not at all."""
+    plt = pyplot()
+    sigs = list(table.signals)
+    fig, axes = plt.subplots(1, len(sigs), figsize=(5.6 * len(sigs), 4.2), constrained_layout=True, squeeze=False)
+    model = np.asarray(model).reshape(len(sigs), -1)
+    loads = np.round(np.asarray(table.f_n, float), 6)
+    camber = np.round(np.asarray(table.camber, float), 9)
+    for j, (s, a) in enumerate(zip(sigs, axes[0])):
+        x = np.asarray(table.slip_ratio if s == "f_long" else table.slip_angle, float)
+        other = np.asarray(table.slip_angle if s == "f_long" else table.slip_ratio, float)
+        v = np.asarray(table.values[s], float)
+        for k, (fz, g) in enumerate(sorted(set(zip(loads, camber)))):
+            rows = (loads == fz) & (camber == g) & np.isfinite(v)
+            pure = rows & (other == 0) if np.any(rows & (other == 0)) else rows
+            order = np.flatnonzero(pure)[np.argsort(x[pure])]
+            if order.size == 0:
+                continue
+            color = f"C{k % 10}"
+            label = f"f_n = {fz:g} N" + (f", camber {g:g} rad" if g else "")
+            a.plot(x[rows], v[rows], "o", ms=3, color=color, label=f"measured, {label}")
+            a.plot(x[order], model[j, order], "-", color=color, lw=1.2, label="fitted" if k == 0 else None)
+        a.set(xlabel="slip ratio [1]" if s == "f_long" else "slip angle [rad]",
+              ylabel=f"{'Fx' if s == 'f_long' else 'Fy'} [N]", title=f"{table.name}: {s}, measured vs fitted")
+        a.legend(fontsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)

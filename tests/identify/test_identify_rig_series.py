@@ -40,7 +40,7 @@ def config(tmp_path_factory):
 
     import jaxwheel as jw
     from jaxwheel.identify.data import write_csv
-    from jaxwheel.tire.fit import synthetic_rig, write_rig_csv
+    from jaxwheel.identify.rig import synthetic_rig, write_rig_csv
     from jaxwheel.tire.magic_formula import MagicFormula
 
     d = tmp_path_factory.mktemp("mf_series")
@@ -82,14 +82,14 @@ def fitted(config, tmp_path_factory):
 def test_the_command_fits_rig_table_and_time_series_together(fitted):
     r, out = fitted
     assert r.returncode == 0, r.stderr
-    assert "1 rig table(s), 39 forces and 2 time-series run(s), 186 samples" in r.stdout
+    assert "2 run(s) and 1 steady-state table(s), 225 samples" in r.stdout  # 39 forces, 2 x 31 x 3 signals
     doc = json.loads((out / "mf_series.json").read_text())
     for k, v in TRUTH.items():
-        assert doc["parameters"][k] == pytest.approx(v, rel=1e-3), k
+        assert doc["parameters"][k]["fitted"] == pytest.approx(v, rel=1e-3), k
     from jaxwheel.tire import tir
 
     written = tir.coefficients(tir.read_tir(out / "mf_series.tir"))
-    assert written["FNOMIN"] == FNOMIN and all(written[k] == doc["parameters"][k] for k in TRUTH)
+    assert written["FNOMIN"] == FNOMIN and all(written[k] == doc["parameters"][k]["fitted"] for k in TRUTH)
 
 
 def test_the_lateral_coefficients_come_from_the_time_series(fitted):
@@ -97,7 +97,7 @@ def test_the_lateral_coefficients_come_from_the_time_series(fitted):
     errors are finite and small against their values."""
     doc = json.loads((fitted[1] / "mf_series.json").read_text())
     for k in ("PDY1", "PKY1"):
-        assert 0 < doc["standard_errors"][k] < 1e-2 * abs(TRUTH[k])
+        assert 0 < doc["parameters"][k]["std_err"] < 1e-2 * abs(TRUTH[k])
 
 
 @pytest.mark.parametrize(
@@ -110,7 +110,7 @@ def test_the_lateral_coefficients_come_from_the_time_series(fitted):
     ],
 )
 def test_bad_time_series_runs_fail_before_the_fit(config, tmp_path, edit, match):
-    from jaxwheel.tire.fit import load_config
+    from jaxwheel.config.fit import load_fit_config as load_config
 
     p = tmp_path / "fit.toml"
     text = config.read_text().replace(*edit, 1)
