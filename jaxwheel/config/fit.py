@@ -202,7 +202,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     prior = {k: parse_prior(where, k, v) for k, v in toml.table(where, "fit.prior", fit["prior"], params).items()}
     posterior = None
     if fit["posterior"] is not None:
-        post = toml.table(where, "fit.posterior", fit["posterior"], ("draws", "warmup", "chains", "seed"))
+        post = toml.table(where, "fit.posterior", fit["posterior"], ("draws", "warmup", "chains", "seed", "method"))
         try:
             posterior = PosteriorSettings(**post, priors=prior)
         except (ValueError, TypeError) as e:

@@ -107,8 +107,23 @@ def tire_law(table: dict, where: str, base_dir=None, section: str = "tire"):
     return law_class(law)(**values)
 
 
-FIT_KEYS = ("law", "parameters", "steps", "known_noise", "start", "starts", "bounds", "seed", "rel_se_max",
-            "global_samples", "global_best", "continuation", "continuation_steps", "posterior", "prior")
+FIT_KEYS = (
+    "law",
+    "parameters",
+    "steps",
+    "known_noise",
+    "start",
+    "starts",
+    "bounds",
+    "seed",
+    "rel_se_max",
+    "global_samples",
+    "global_best",
+    "continuation",
+    "continuation_steps",
+    "posterior",
+    "prior",
+)
 """The [fit] keys of a fit of a law's coefficients (`jaxwheel.config.fit`: the engine's, Levenberg-Marquardt
 the optimiser)."""
 RIG_RUN_KEYS = ("name", "kind", "file", "signals", "sigma", "weight")

@@ -23,12 +23,16 @@ mass matrix, then the draws); the chains run on one thread per core.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
+import warnings
 
 import numpy as np
 
+METHODS = ("nuts", "laplace")
+"""`[fit.posterior] method`: NUTS, or the Laplace approximation at the optimum."""
 PRIORS = ("uniform", "normal", "lognormal")
 """The priors `[fit.prior]` names: uniform on the feasible set (the default), normal (mean, sd) and
 lognormal (median, sigma of log), both truncated to the feasible set."""
@@ -59,8 +63,14 @@ class PosteriorSettings:
     seed: int = 0
     priors: dict = dataclasses.field(default_factory=dict)
     """{name: Prior} (every other parameter: uniform)."""
+    method: str = "nuts"
+    """'nuts' (the default), or 'laplace': independent draws of the Gaussian at the optimum (the
+    Gauss-Newton covariance in the sampler's coordinates z, mapped onto the feasible set; priors not
+    applied): a first look in seconds, not a posterior."""
 
     def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"[fit.posterior] method = {self.method!r}: choose one of {', '.join(METHODS)}")
         for k, least in (("draws", 1), ("warmup", 1), ("seed", 0)):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int) or v < least:
@@ -239,8 +249,7 @@ class Posterior:
     def inference_data(self, units: dict | None = None):
         """An `arviz.InferenceData`: posterior (chain, draw, one variable per parameter) and
         sample_stats (diverging, acceptance_rate, n_steps, step_size)."""
-        import arviz as az
-
+        az = _arviz()
         post = {n: self.draws[:, :, k] for k, n in enumerate(self.names)}
         stats = {
             "diverging": self.diverging,
@@ -248,20 +257,19 @@ class Posterior:
             "n_steps": self.steps,
             "step_size": np.broadcast_to(self.step_size[:, None], self.diverging.shape),
         }
-        idata = az.from_dict(posterior=post, sample_stats=stats)
+        with _quiet():
+            idata = az.from_dict(posterior=post, sample_stats=stats)
         for n in self.names:
             idata.posterior[n].attrs["units"] = (units or {}).get(n, "")
-        idata.posterior.attrs.update(
-            sampler=f"NUTS ({self.library})", warmup=self.settings.warmup, seed=self.settings.seed
-        )
+        idata.posterior.attrs.update(sampler=self.sampler, warmup=self.settings.warmup, seed=self.settings.seed)
         return idata
 
     def summary(self) -> dict:
         """{name: {mean, sd, q5, q95, r_hat, ess_bulk}} and the divergences."""
-        import arviz as az
-
+        az = _arviz()
         idata = self.inference_data()
-        s = az.summary(idata, hdi_prob=0.9, kind="all", round_to="none")
+        with _quiet():
+            s = az.summary(idata, hdi_prob=0.9, kind="all", round_to="none")
         q = {n: np.quantile(self.draws[:, :, k], [0.05, 0.95]) for k, n in enumerate(self.names)}
         out = {
             n: {
@@ -281,10 +289,14 @@ class Posterior:
             "draws": int(self.draws.shape[1]),
             "warmup": self.settings.warmup,
             "seed": self.settings.seed,
-            "sampler": f"NUTS ({self.library})",
+            "sampler": self.sampler,
             "wall_time_s": self.wall_time,
             "compile_time_s": self.compile_time,
         }
+
+    @property
+    def sampler(self) -> str:
+        return "Laplace (Gaussian at the optimum)" if self.library == "laplace" else f"NUTS ({self.library})"
 
     def table(self) -> str:
         s = self.summary()
@@ -300,6 +312,21 @@ class Posterior:
             f"{s['chains']} chains x {s['draws']} draws (after {s['warmup']} warmup), {s['divergences']} divergences"
         )
         return "\n".join(lines)
+
+
+@contextlib.contextmanager
+def _quiet():
+    """The libraries' FutureWarnings and DeprecationWarnings (ArviZ's migration notice) kept off the console."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        yield
+
+
+def _arviz():
+    with _quiet():
+        import arviz as az
+    return az
 
 
 def whitening(theta, jacobian, scales) -> np.ndarray:
@@ -318,14 +345,24 @@ def whitening(theta, jacobian, scales) -> np.ndarray:
 
 
 def sample_posterior(
-    problem, theta, residuals, settings: PosteriorSettings, *, known_noise: bool = False, jacobian=None, progress=None
+    problem,
+    theta,
+    residuals,
+    settings: PosteriorSettings,
+    *,
+    known_noise: bool = False,
+    jacobian=None,
+    progress=None,
+    on_draws=None,
 ) -> Posterior:
     """NUTS from the fitted optimum `theta` (the optimiser's coordinates) with its `residuals`.
 
     Every chain starts at the optimum with its own key (`settings.seed`, chain index); warmup is
     blackjax's window adaptation (step size to 0.8 acceptance, diagonal mass matrix), then
     `settings.draws` draws. One compiled program serves every chain; the chains run on one thread
-    per core. `progress(chain)` is called as each chain ends."""
+    per core. `progress(chain)` is called as each chain ends, `on_draws(chain, done, draws, divergences,
+    step_size)` after its warmup and at every quarter of its draws (from inside the compiled chain).
+    `settings.method = "laplace"` draws from the Gaussian at the optimum instead (no chain, no compile)."""
     import jax
     import jax.numpy as jnp
 
@@ -341,21 +378,24 @@ def sample_posterior(
         jacobian = linearise_starts(problem, np.asarray(theta, float)[None])[1][0]
     W = whitening(theta, jacobian, scales)
     z_opt = z_of_theta(theta)
+    C = settings.n_chains()
+    if settings.method == "laplace":
+        return _laplace(problem, W, z_opt, settings, C)
     log_density = target(problem, scales, W, z_opt, settings.priors)
     z0 = jnp.zeros(z_opt.shape)
     run = _chain_program(settings.warmup, settings.draws)
-    C = settings.n_chains()
     keys = jax.random.split(jax.random.PRNGKey(settings.seed), C)
     t0 = time.perf_counter()
     outs: list = [None] * C
+    _PROGRESS[:] = [on_draws]
     with CompileClock() as clock:
         # compiled ahead of the chains, which then all run at once (one thread per core)
         leaves, tree = jax.tree_util.tree_flatten(log_density)
         key = (settings.warmup, settings.draws, tree, tuple((np.shape(a), np.result_type(a)) for a in leaves))
         if key not in _COMPILED:
-            _COMPILED[key] = run.lower(log_density, keys[0], z0).compile()
+            _COMPILED[key] = run.lower(log_density, keys[0], z0, jnp.int32(0)).compile()
         compiled = _COMPILED[key]
-        call = lambda c: jax.tree_util.tree_map(np.asarray, compiled(log_density, keys[c], z0))
+        call = lambda c: jax.tree_util.tree_map(np.asarray, compiled(log_density, keys[c], z0, jnp.int32(c)))
         if C == 1:
             outs[0] = call(0)
             if progress is not None:
@@ -368,6 +408,7 @@ def sample_posterior(
                     outs[c] = out
                     if progress is not None:
                         progress(c)
+    _PROGRESS[:] = [None]
     wall = time.perf_counter() - t0
     zs = z_opt + np.stack([o[0] for o in outs]) @ W.T
     draws = problem.param.physical_many(np.arcsin(2.0 / (1.0 + np.exp(-zs.reshape(-1, zs.shape[-1]))) - 1.0))
@@ -384,11 +425,44 @@ def sample_posterior(
     )
 
 
+def _laplace(problem, W, z_opt, settings: PosteriorSettings, chains: int) -> Posterior:
+    """Independent draws z = z_opt + W x, x ~ N(0, I), mapped onto the feasible set (the priors unused)."""
+    t0 = time.perf_counter()
+    x = np.random.default_rng(settings.seed).standard_normal((chains, settings.draws, z_opt.size))
+    zs = z_opt + x @ W.T
+    draws = problem.param.physical_many(np.arcsin(2.0 / (1.0 + np.exp(-zs.reshape(-1, zs.shape[-1]))) - 1.0))
+    shape = (chains, settings.draws)
+    return Posterior(
+        names=problem.param.names,
+        draws=draws.reshape(zs.shape),
+        diverging=np.zeros(shape, bool),
+        acceptance=np.ones(shape),
+        steps=np.zeros(shape, int),
+        step_size=np.full(chains, np.nan),
+        wall_time=time.perf_counter() - t0,
+        compile_time=0.0,
+        settings=settings,
+        library="laplace",
+    )
+
+
+_PROGRESS: list = [None]
+"""The sink of the chains' progress reports while `sample_posterior` runs: on_draws(chain, draws done,
+draws, divergences so far, step size) (None: silent)."""
+
+
+def _report(chain, done, total, divergences, step_size):
+    sink = _PROGRESS[0]
+    if sink is not None:
+        sink(int(chain), int(done), int(total), int(divergences), float(step_size))
+
+
 def _chain_program(warmup: int, draws: int):
     import equinox as eqx
 
     return _CHAIN_PROGRAMS.setdefault(
-        (warmup, draws), eqx.filter_jit(lambda log_density, key, z0: _chain(log_density, key, z0, warmup, draws))
+        (warmup, draws),
+        eqx.filter_jit(lambda log_density, key, z0, chain: _chain(log_density, key, z0, chain, warmup, draws)),
     )
 
 
@@ -398,18 +472,31 @@ _COMPILED: dict = {}
 of the same shapes (another noise seed) reuses one."""
 
 
-def _chain(log_density, key, z0, warmup: int, draws: int):
+def _chain(log_density, key, z0, chain, warmup: int, draws: int):
     import blackjax
     import jax
+    import jax.numpy as jnp
 
     k_warm, k_draw = jax.random.split(key)
     adapt = blackjax.window_adaptation(blackjax.nuts, log_density, target_acceptance_rate=0.8)
     (state, params), _ = adapt.run(k_warm, z0, num_steps=warmup)
     kernel = blackjax.nuts(log_density, **params)
+    every = max(draws // 4, 1)
+    jax.debug.callback(_report, chain, 0, draws, 0, params["step_size"])
 
-    def step(state, k):
+    def step(carry, args):
+        state, n_div = carry
+        k, i = args
         state, info = kernel.step(k, state)
-        return state, (state.position, info.is_divergent, info.acceptance_rate, info.num_integration_steps)
+        n_div = n_div + info.is_divergent.astype(jnp.int32)
+        jax.lax.cond(
+            (i + 1) % every == 0,
+            lambda: jax.debug.callback(_report, chain, i + 1, draws, n_div, params["step_size"]),
+            lambda: None,
+        )
+        return (state, n_div), (state.position, info.is_divergent, info.acceptance_rate, info.num_integration_steps)
 
-    _, (zs, div, acc, n) = jax.lax.scan(step, state, jax.random.split(k_draw, draws))
+    _, (zs, div, acc, n) = jax.lax.scan(
+        step, (state, jnp.int32(0)), (jax.random.split(k_draw, draws), jnp.arange(draws))
+    )
     return zs, div, acc, n, params["step_size"]

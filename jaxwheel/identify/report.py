@@ -140,8 +140,13 @@ def run_posterior(cfg: FitConfig, problem: Problem, result: FitResult, settings,
     from .posterior import sample_posterior
 
     done = (lambda c: say(f"  chain {c + 1} of {settings.n_chains()} done")) if say is not None else None
+
+    def draws(chain, k, n, divergences, step_size):
+        what = "warmup done" if k == 0 else f"{k}/{n} draws"
+        say(f"  chain {chain + 1}: {what}, {divergences} divergences, step size {step_size:.3g}")
+
     return sample_posterior(problem, result.theta, result.residuals, settings, known_noise=cfg.known_noise,
-                            jacobian=result.jacobian, progress=done)
+                            jacobian=result.jacobian, progress=done, on_draws=draws if say is not None else None)
 
 
 def write_posterior(cfg: FitConfig, posterior: Posterior, out_dir: Path) -> Path:

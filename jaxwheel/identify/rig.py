@@ -60,17 +60,24 @@ class RigTable:
         v = np.asarray(self.values[signal], float)
         sd = self.sigma.get(signal) or float(np.std(v[np.isfinite(v)]))
         if not sd > 0:
-            raise ValueError(f"rig table {self.name!r} ({self.source}): {signal!r} is constant, so its default "
-                             "weight (1 / its variance) is undefined: give sigma for it")
+            raise ValueError(
+                f"rig table {self.name!r} ({self.source}): {signal!r} is constant, so its default "
+                "weight (1 / its variance) is undefined: give sigma for it"
+            )
         return self.weight_factor / sd**2
 
     def kinematics(self) -> dict:
         """The contact kinematics of every row at `RIG_SPEED` (the inverse of the TYDEX slip definitions)."""
         k, a = np.asarray(self.slip_ratio, float), np.asarray(self.slip_angle, float)
         V = RIG_SPEED
-        return {"v_slip_long": -k * V, "v_slip_lat": V * np.tan(a), "v_roll": V * (1.0 + k),
-                "v_long": np.full(k.shape, V), "f_n": np.asarray(self.f_n, float),
-                "camber": np.asarray(self.camber, float)}
+        return {
+            "v_slip_long": -k * V,
+            "v_slip_lat": V * np.tan(a),
+            "v_roll": V * (1.0 + k),
+            "v_long": np.full(k.shape, V),
+            "f_n": np.asarray(self.f_n, float),
+            "camber": np.asarray(self.camber, float),
+        }
 
 
 def read_rig_table(path, name: str = "", signals=None, sigma=None, weight: float = 1.0) -> RigTable:
@@ -101,8 +108,18 @@ def read_rig_table(path, name: str = "", signals=None, sigma=None, weight: float
         if s not in present:
             raise ValueError(f"{path}: signal {s!r} is not a column (the table has {', '.join(present)})")
     camber = col.get("camber", np.zeros_like(col["f_n"]))
-    return RigTable(name or path.stem, col["slip_ratio"], col["slip_angle"], col["f_n"], np.nan_to_num(camber),
-                    {s: col[s] for s in present}, signals, dict(sigma or {}), float(weight), str(path))
+    return RigTable(
+        name or path.stem,
+        col["slip_ratio"],
+        col["slip_angle"],
+        col["f_n"],
+        np.nan_to_num(camber),
+        {s: col[s] for s in present},
+        signals,
+        dict(sigma or {}),
+        float(weight),
+        str(path),
+    )
 
 
 def synthetic_rig(law, loads, slip_ratios, slip_angles, noise: float = 0.0, seed: int = 0) -> RigTable:
@@ -122,8 +139,9 @@ def synthetic_rig(law, loads, slip_ratios, slip_angles, noise: float = 0.0, seed
     f_long = np.where(is_x, fx + sd * rng.standard_normal(fx.size), np.nan)
     f_lat = np.where(is_x, np.nan, fy + sd * rng.standard_normal(fy.size))
     sigma = {"f_long": sd, "f_lat": sd} if noise > 0 else {}
-    return RigTable("synthetic", kappa, alpha, fz, np.zeros_like(fz), {"f_long": f_long, "f_lat": f_lat}, SIGNALS,
-                    sigma)
+    return RigTable(
+        "synthetic", kappa, alpha, fz, np.zeros_like(fz), {"f_long": f_long, "f_lat": f_lat}, SIGNALS, sigma
+    )
 
 
 def write_rig_csv(table: RigTable, path) -> None:

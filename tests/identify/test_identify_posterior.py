@@ -58,6 +58,43 @@ def test_posterior_sd_agrees_with_the_lm_standard_errors(one):
     assert PARAM.constraint_violation({n: x[:, k] for k, n in enumerate(NAMES)}) == 0.0
 
 
+def test_the_laplace_approximation_and_the_chains_progress(one):
+    """`method = "laplace"`: independent draws of the Gaussian at the optimum, mapped onto the feasible set.
+    At 1 % noise it agrees with NUTS (sd within 15 %, means within 0.3 sd) and with the Gauss-Newton
+    standard errors, costs no chain, and keeps every draw a valid wheel. NUTS reports each chain's progress
+    (after warmup, then every quarter of its draws) from inside the compiled chain."""
+    pb, res, post = one
+    lap = _sample(pb, res, method="laplace")
+    s, t = lap.summary(), post.summary()
+    assert s["sampler"].startswith("Laplace") and s["divergences"] == 0 and lap.draws.shape == (2, 500, 4)
+    for k, n in enumerate(NAMES):
+        a, b = s["parameters"][n], t["parameters"][n]
+        assert abs(a["sd"] / b["sd"] - 1) < 0.15, (n, a["sd"], b["sd"])
+        assert abs(a["mean"] - b["mean"]) < 0.3 * b["sd"], (n, a["mean"], b["mean"])
+        assert abs(a["sd"] / res.uncertainty.se[k] - 1) < 0.1, (n, a["sd"], res.uncertainty.se[k])
+    x = lap.draws.reshape(-1, len(NAMES))
+    assert PARAM.constraint_violation({n: x[:, k] for k, n in enumerate(NAMES)}) == 0.0
+    with pytest.raises(ValueError, match="method = 'mcmc': choose one of nuts, laplace"):
+        PosteriorSettings(method="mcmc")
+    seen = []
+    settings = PosteriorSettings(draws=500, warmup=300, chains=2)
+    again = sample_posterior(
+        pb,
+        res.theta,
+        res.residuals,
+        settings,
+        known_noise=True,
+        jacobian=res.jacobian,
+        on_draws=lambda *a: seen.append(a),
+    )
+    for c in range(2):
+        mine = sorted(a[1] for a in seen if a[0] == c)
+        assert mine == [0, 125, 250, 375, 500], seen
+    last = [a for a in seen if a[1] == 500]
+    assert sorted(a[3] for a in last) == sorted(int(again.diverging[c].sum()) for c in range(2))
+    np.testing.assert_array_equal(again.draws, post.draws)  # the reports change nothing
+
+
 def test_posterior_file_reads_back_with_arviz(one, tmp_path):
     import arviz as az
 

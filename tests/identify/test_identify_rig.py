@@ -53,8 +53,9 @@ def test_rig_entries_are_the_laws_closed_form(cfg):
     model = np.asarray(pb.predict_curves(jnp.asarray(theta)))
     law = cfg.wheel.joint.law
     fx, fy = (np.asarray(f) for f in law.forces(table.slip_ratio, table.slip_angle, table.f_n))
-    want = np.concatenate([np.where(np.isfinite(table.values[s]), f, np.nan) for s, f in
-                           (("f_long", fx), ("f_lat", fy))])
+    want = np.concatenate(
+        [np.where(np.isfinite(table.values[s]), f, np.nan) for s, f in (("f_long", fx), ("f_lat", fy))]
+    )
     ok = np.isfinite(want)
     np.testing.assert_allclose(model[ok], want[ok], rtol=1e-9, atol=1e-9 * float(law.FNOMIN))
     assert np.ptp(want[ok]) > 5000.0  # forces of several kN, both signs
