@@ -8,7 +8,9 @@
                global_best (local fits start from this many of its best points),
                starts = [{name = value, ...}, ...]   explicit starts (every fitted parameter),
                continuation = [0.25] (LM first on these fractions of every run's time span, [] none),
-               continuation_steps (iterations on each)
+               continuation_steps (iterations on each), tolerance (LM's termination test, default
+               1e-5: tighten it for noise-free data, whose residuals are far below 1), law (with [tire]:
+               a fit of that law's coefficients)
     [fit.start]   {name = value}: the guess, a start of its own (default: the fixed sections'
                   values, when they are feasible); must satisfy every constraint
     [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
@@ -60,7 +62,7 @@ from .simulation import SCHEMA, check_value
 FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
             "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15,
-            "posterior": None, "prior": {}, "law": "triple_s"}
+            "posterior": None, "prior": {}, "law": "triple_s", "tolerance": 1e-5}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau", "weight")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "weight")
@@ -110,6 +112,9 @@ class FitConfig:
     continuation: tuple = (0.25,)
     """Fractions of every run's time span LM fits first (`jaxwheel.identify.fit.fit`)."""
     continuation_steps: int = 15
+    tolerance: float = 1e-5
+    """LM's termination test ([fit] tolerance): theta and every weighted residual moved by less than
+    tolerance (1 + |value|) in a step (`jaxwheel.identify.fit.fit`'s rtol and atol)."""
     law: str = "triple_s"
     """The wheel's slip law ([fit] law; [tire] its fixed coefficients)."""
     template: object = None
@@ -192,7 +197,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [fit] starts = {fit['starts']!r}: must be a list of tables "
                          "[{mu_A = ..., ...}, ...] (explicit starts); the number of starts taken from the global "
                          "sample is [fit] global_best")
-    for k in ("learning_rate", "rel_se_max"):
+    for k in ("learning_rate", "rel_se_max", "tolerance"):
         if _number(where, f"[fit] {k}", fit[k]) <= 0:
             raise ValueError(f"{where}: [fit] {k} = {fit[k]!r}: must be > 0")
     toml.boolean(where, "[fit] known_noise", fit["known_noise"])
@@ -290,6 +295,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
                      gradient=fit["gradient"],
                      known_noise=fit["known_noise"], rel_se_max=float(fit["rel_se_max"]), start=guess,
+                     tolerance=float(fit["tolerance"]),
                      bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
                      max_steps=int(solver["max_steps"]),
                      output_directory=out_dir,  # relative to the working directory, as every command's outputs

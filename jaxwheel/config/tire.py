@@ -123,6 +123,7 @@ FIT_KEYS = (
     "continuation_steps",
     "posterior",
     "prior",
+    "tolerance",
 )
 """The [fit] keys of a fit of a law's coefficients (`jaxwheel.config.fit`: the engine's, Levenberg-Marquardt
 the optimiser)."""

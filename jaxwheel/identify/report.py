@@ -97,7 +97,7 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
                             optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
                             gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
                             progress=bar if progress else None, on_phase=on_phase, continuation=cfg.continuation,
-                            continuation_steps=cfg.continuation_steps)
+                            continuation_steps=cfg.continuation_steps, rtol=cfg.tolerance, atol=cfg.tolerance)
         bar.finish()
     finally:
         bar.close()

@@ -31,7 +31,7 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
     (`plot_fit`); per slip-curve table, `plot_curve_fit`; the loss history (`plot_loss`). `model`:
     (runs, signals, samples) model values at the best fit. Each figure is written whole or not at
     all; `on_file()` is called after each."""
-    from ..identify.params import base_values
+    from ..identify.params import base_values, model_law
     from ..identify.signals import VEHICLE_SIGNALS
 
     def written(path):
@@ -52,6 +52,10 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
     else:
         base = {**base_values(cfg.wheel), "v_small": float(np.asarray(cfg.wheel.joint.v_small))}
         fitted, true = {**base, **result.fitted}, {**base, **cfg.truth} if cfg.truth else None
+    triple_s = model_law(cfg.wheel if cfg.wheel is not None else cfg.runs[0].vehicle) == "triple_s"
+    curve_fitted, curve_true = fitted, true
+    if not triple_s:
+        fitted = true = None  # the slip-curve panel draws the triple-S law; another law's forces are its runs'
     files = []
     ts = np.asarray(problem.ts)
     for i, run in enumerate(cfg.runs):
@@ -76,12 +80,13 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
     at = 0
     for c in cfg.curves:
         n = np.size(c.f_n) * len(c.signals)
-        if isinstance(c, RigTable):
+        if isinstance(c, RigTable) or not triple_s:
             if curve_model is None:  # the steady-state entries at the optimum: closed form, evaluated eagerly
                 curve_model = np.asarray(problem.predict_curves(np.asarray(result.theta)))
-            files.append(written(plot_rig_fit(c, curve_model[at:at + n], Path(f"{prefix}_{c.name}.png"))))
+            plot = plot_rig_fit if isinstance(c, RigTable) else plot_curve_model
+            files.append(written(plot(c, curve_model[at : at + n], Path(f"{prefix}_{c.name}.png"))))
         else:
-            files.append(written(plot_curve_fit(c, fitted, true, Path(f"{prefix}_{c.name}.png"))))
+            files.append(written(plot_curve_fit(c, curve_fitted, curve_true, Path(f"{prefix}_{c.name}.png"))))
         at += n
     files.append(written(plot_loss(result, Path(f"{prefix}_loss.png"))))
     if posterior is not None:
@@ -174,6 +179,30 @@ def plot_curve_fit(curve: SlipCurve, fitted: dict, true: dict | None, path: Path
             a.plot(grid, f, style, color=color, lw=1.2, label=label if k == 0 else None)
     a.set(xlabel="v_slip_long [m/s]", ylabel="mu = f_long / f_n [1]", title=f"{curve.name}: slip curve, measured vs fitted")
     a.legend(fontsize=7)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_curve_model(curve: SlipCurve, model, path: Path) -> Path:
+    """A slip-curve table's measured values and the fitted law's at the same rows (a law other than the
+    triple-S law, which `plot_curve_fit` draws as curves), against v_slip_long, one colour per wheel speed."""
+    plt = pyplot()
+    sigs = list(curve.signals)
+    fig, axes = plt.subplots(1, len(sigs), figsize=(5.6 * len(sigs), 4.2), constrained_layout=True, squeeze=False)
+    model = np.asarray(model).reshape(len(sigs), -1)
+    v = np.asarray(curve.v_slip_long, float)
+    speeds = np.round(np.abs(np.asarray(curve.w_roll, float)), 6)
+    for j, (s, a) in enumerate(zip(sigs, axes[0])):
+        y = np.asarray(curve.values[s], float)
+        for k, w in enumerate(np.unique(speeds)):
+            rows = speeds == w
+            order = np.flatnonzero(rows)[np.argsort(v[rows])]
+            a.plot(v[rows], y[rows], "o", ms=3, color=f"C{k % 10}", label=f"measured, |w_roll| = {w:g} rad/s")
+            a.plot(v[order], model[j, order], "-", color=f"C{k % 10}", lw=1.2, label="fitted" if k == 0 else None)
+        a.set(xlabel="v_slip_long [m/s]", ylabel=s, title=f"{curve.name}: {s}, measured vs fitted")
+        a.legend(fontsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)

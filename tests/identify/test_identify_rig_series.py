@@ -62,6 +62,9 @@ def config(tmp_path_factory):
     text = (
         '[fit]\nlaw = "magic_formula"\n'
         f"parameters = {_toml(list(TRUTH))}\nsteps = 60\n"
+        # noise-free data: LM's termination test far below the residuals (~1e-4), and the guess alone (the
+        # global phase would cost 256 pairs of solves)
+        "tolerance = 1e-11\nglobal_samples = 0\nglobal_best = 0\n"
         "[fit.start]\n"
         + "".join(f"{k} = {v}\n" for k, v in START.items())
         + f"[tire]\nFNOMIN = {FNOMIN}\n[joint]\nelastic_contact = true\n[solver]\nrtol = 1e-9\natol = 1e-9\n"
