@@ -147,6 +147,10 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     toml.check_sections(where, raw, SECTIONS, top_level=("description", "runs"))
     runs_raw = raw.get("runs")
     vehicle_mode = isinstance(runs_raw, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs_raw)
+    from .tire import check_law_fit, is_law_fit
+
+    if is_law_fit(raw):  # its sections as the schema reads them ([tire], rig tables, the wheel for time series)
+        check_law_fit(raw, where, base_dir)
     if vehicle_mode:
         for sec in ("joint", "body", "world"):
             if sec in raw:

@@ -95,3 +95,92 @@ def test_halton_is_the_radical_inverse():
     shift = np.random.default_rng(0).random(2)
     h = (halton(4, 2, 0) - shift) % 1.0
     np.testing.assert_allclose(h, [[1 / 2, 1 / 3], [1 / 4, 2 / 3], [3 / 4, 1 / 9], [1 / 8, 4 / 9]], atol=1e-12)
+
+
+# ---------------------------------------------------------------------- the registry and the laws
+
+
+def _mf_wheel():
+    import jaxwheel as jw
+
+    return jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=jw.MagicFormula(PHX1=0.002)))
+
+
+def test_a_box_that_reaches_zero_is_searched_linearly():
+    """PKY1 < 0 and PHX1 around 0 (Magic Formula coefficients, from the registry's tire.* paths): their
+    boxes are not positive, so p = L + (U - L) u with u = (1 + sin theta) / 2, and d p / d theta =
+    (U - L) cos(theta) / 2; PDX1's box is positive: log-scaled. Values map back."""
+    base = idf.base_values(_mf_wheel())
+    names = ("PKY1", "PHX1", "PDX1")
+    p = idf.Parametrisation(names, base, bounds={"PHX1": (-0.01, 0.01)}, law="magic_formula")
+    assert p.logarithmic == (False, False, True)
+    assert p.box["PKY1"] == (2 * base["PKY1"], base["PKY1"] / 2) and base["PKY1"] < 0  # a factor 2, sign kept
+    th = np.array([0.3, -1.1, 0.4])
+    v = p.physical_many(th[None])[0]
+    u = (1 + np.sin(th)) / 2
+    for k, n in enumerate(names[:2]):
+        lo, hi = p.box[n]
+        assert v[k] == pytest.approx(lo + (hi - lo) * u[k], rel=1e-12)
+        assert p.physical_jacobian(th)[k, k] == pytest.approx((hi - lo) * np.cos(th[k]) / 2, rel=1e-9)
+    lo, hi = p.box["PDX1"]
+    assert v[2] == pytest.approx(np.exp(np.log(lo) + (np.log(hi) - np.log(lo)) * u[2]), rel=1e-12)
+    np.testing.assert_allclose(p.unconstrained(dict(zip(names, v))), th, atol=1e-9)
+    assert p.violation({"PKY1": 1.0, "PHX1": 0.0, "PDX1": 1.0}) == "PKY1 = 1 is outside its bounds [-30, -7.5]"
+
+
+def test_boxes_stay_in_the_registrys_range():
+    """A [fit.bounds] box outside the registry's admissible range of the field is an error naming the
+    rule (FNOMIN > 0, d_z >= 0, mu_A >= 0); a default box is clipped to it (d_z = 0: [0, 1], linear)."""
+    mf = idf.base_values(_mf_wheel())
+    with pytest.raises(ValueError, match=r"bounds FNOMIN = \[-1, 5000\]: -1 breaks FNOMIN > 0"):
+        idf.Parametrisation(("FNOMIN",), mf, bounds={"FNOMIN": (-1.0, 5000.0)}, law="magic_formula")
+    with pytest.raises(ValueError, match=r"bounds mu_A = \[-0.5, 1\]: -0.5 breaks mu_A >= 0"):
+        idf.Parametrisation(("mu_A",), idf.base_values(BASE), bounds={"mu_A": (-0.5, 1.0)})
+    zero = {**idf.base_values(BASE), "d_z": 0.0}
+    p = idf.Parametrisation(("d_z",), zero)
+    assert p.box["d_z"] == (0.0, 1.0) and p.logarithmic == (False,)
+    with pytest.raises(ValueError, match="cannot fit"):
+        idf.Parametrisation(("PDX1",), idf.base_values(BASE))  # a triple-S wheel has no Magic Formula
+
+
+def test_the_constraints_are_the_laws():
+    """The triple-S constraints are `TripleS.CONSTRAINTS` (the engine has none of its own): a wheel of
+    another law with no constraints of its own keeps the triple-S ones on the joint fields only."""
+    from jaxwheel.bounds import Order, Ratio
+    from jaxwheel.identify.params import law_constraints
+    from jaxwheel.tire.magic_formula import MagicFormula
+    from jaxwheel.tire.triple_s import TripleS
+
+    assert law_constraints("triple_s") == TripleS.CONSTRAINTS
+    assert {type(c) for c in TripleS.CONSTRAINTS} == {Order, Ratio} and MagicFormula.CONSTRAINTS == ()
+    assert law_constraints("magic_formula") == TripleS.CONSTRAINTS
+    p = idf.Parametrisation(("PDX1", "PKX1"), idf.base_values(_mf_wheel()), law="magic_formula")
+    th = p.sample(32, 0)
+    assert np.all(np.isfinite(p.physical_many(th)))
+    q = idf.Parametrisation(("sAdhesion", "sSlide"), idf.base_values(BASE))
+    assert (
+        q.violation({"sAdhesion": 0.08, "sSlide": 0.07}) == "sAdhesion = 0.08, sSlide = 0.07 break sAdhesion < sSlide"
+    )
+
+
+def test_a_cars_magic_formula_paths_set_the_axles_law():
+    """front.tire.PKY1 and rear.tire.PDX1 of a car on Magic Formula tires set the law of the front and
+    the rear corners (and nothing else); base_values reads them back."""
+    import jax.numpy as jnp
+
+    import jaxwheel as jw
+    from jaxwheel.identify.params import apply, vehicle_fittable
+
+    c = lambda v: jw.ConstantTorque(jnp.asarray(v, dtype=float))
+    car = jw.Vehicle.from_geometry(
+        joint=jw.vehicle_joint(law=jw.MagicFormula()), drive=[c(0.0)] * 4, brake=[c(0.0)] * 4, steering=c(0.0)
+    )
+    assert {"front.tire.PKY1", "rear.tire.PDX1", "tire.PEX1"} <= set(vehicle_fittable("magic_formula"))
+    out = apply(car, {"front.tire.PKY1": -11.0, "rear.tire.PDX1": 1.2})
+    rear = float(car.corners[2].joint.law.PKY1)
+    assert [float(k.joint.law.PKY1) for k in out.corners] == [-11.0, -11.0, rear, rear] and rear != -11.0
+    assert [float(k.joint.law.PDX1) for k in out.corners][2:] == [1.2, 1.2]
+    base = idf.base_values(out)
+    assert base["front.tire.PKY1"] == -11.0 and base["rear.tire.PDX1"] == 1.2 and "tire.mu_A" not in base
+    with pytest.raises(ValueError, match="cannot set 'front.tire.mu_A' on a vehicle"):
+        apply(car, {"front.tire.mu_A": 1.0})
