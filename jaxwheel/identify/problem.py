@@ -614,7 +614,8 @@ def linearise_active(problem, thetas, active=None):
     Jacobians are zeros (a terminated start's are not used), so a converged start costs nothing. The
     group size stays that of all starts: the same compiled program serves every iteration."""
     thetas = np.asarray(thetas, dtype=float)
-    if active is None or problem.vehicle is not None or np.all(active):
+    if active is None or problem.vehicle is not None or np.all(active) or not problem.n_runs:
+        # steady-state tables alone cost microseconds: every start, one compiled shape
         return linearise_starts(problem, thetas)
     S = thetas.shape[0]
     size = group_size(S * problem.n_runs)
