@@ -285,7 +285,7 @@ FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "r
 """The sections of a fit config (`jaxwheel.config.fit`; [[runs]] an array of tables)."""
 FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", "learning_rate", "gradient",
             "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best", "continuation",
-            "continuation_steps", "posterior", "prior", "tolerance")
+            "continuation_steps", "posterior", "prior", "law", "tolerance")
 """The [fit] keys."""
 FIT_OUTPUT_KEYS = ("directory", "name", "plots")
 

@@ -351,7 +351,7 @@ class Parametrisation:
     # ------------------------------------------------------------------ maps
     def _map(self, u, xp):
         """({name: value}, sum_k log |d p_k / d u_k|) at unit coordinates u."""
-        p: dict = {}
+        p = {}
         log_jac = 0.0
         for i in self._order:
             n = self.names[i]

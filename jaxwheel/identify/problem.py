@@ -235,7 +235,9 @@ class Problem(eqx.Module):
                 meas[i, j, idx[ok]] = v[ok]
                 sqrtw[i, j, idx[ok]] = np.sqrt(r.weight(s))
                 count += int(ok.sum())
-        cols = {k: [] for k in ("v", "vlat", "w", "vroll", "vx", "fn", "camber", "lat", "scale", "meas", "sqrtw")}
+        cols: dict[str, list] = {
+            k: [] for k in ("v", "vlat", "w", "vroll", "vx", "fn", "camber", "lat", "scale", "meas", "sqrtw")
+        }
         radius = float(np.asarray(wheel.joint.radius)) if wheel is not None else 1.0
         for c in curves:
             if isinstance(c, RigTable):
