@@ -13,7 +13,7 @@
                a fit of that law's coefficients)
     [fit.start]   {name = value}: the guess, a start of its own (default: the fixed sections'
                   values, when they are feasible); must satisfy every constraint
-    [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
+    [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.default_box`: the law's FIT_BOUNDS, else a factor 2)
     [fit.posterior]  draws, warmup, chains, seed: sample the posterior by NUTS after the fit
                   (`jaxwheel.identify.posterior`; also `jaxwheel fit --posterior`)
     [fit.prior]   {name = "uniform" | {normal = [mean, sd]} | {lognormal = [median, sigma_log]}}
@@ -33,7 +33,7 @@ A vehicle fit (a car's tires from vehicle tests) is one whose runs name a vehicl
                value} (overrides of that config, as `--set`), file, signals (`jaxwheel.identify.signals.VEHICLE_SIGNALS`:
                speed, v_body_x, v_body_z, accel_body_x, accel_body_z, omega_body_y, heading,
                spin_rate_FL, ...), weights, sigma, window
-    [fit] parameters   tire paths (`params.VEHICLE_FITTABLE`): tire.mu_A (all four tires) or
+    [fit] parameters   tire paths (`params.vehicle_fittable`): tire.mu_A (all four tires) or
                front.tire.mu_A and rear.tire.mu_A (per axle), likewise mu_S, sAdhesion, sSlide,
                vAdhesion_min, vSlide_min; [fit.start], [fit.bounds], [truth] use the same paths
     The runs' cars must have the same tires (the values of the parameters not fitted); [joint],

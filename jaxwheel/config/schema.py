@@ -322,7 +322,7 @@ def check_fit(raw: dict, where: str) -> None:
     """The sections of a fit config, the keys and types of its wheel sections and the [fit] and
     [output] keys (the runs and their data are read once the modules are built)."""
     toml.check_sections(where, raw, FIT_SECTIONS, top_level=("description", "runs"))
-    if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a rig fit (`jaxwheel.tire.fit`)
+    if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a law fit (`jaxwheel.config.fit`, the same engine)
         tire_section.check_law_fit(raw, where, Path(where).parent)
         for sec in tire_section.WHEEL_SECTIONS:  # the fixed wheel of time-series runs
             for k, v in toml.table(where, sec, raw.get(sec, {}), SIMULATION[sec]).items():

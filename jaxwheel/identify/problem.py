@@ -8,7 +8,7 @@ vmapped solve serves every run, every start and every optimiser iteration.
 A car's runs (`VehicleRuns`) are stacked the same way: their steering, drive and brake inputs
 become piecewise-linear tables of one length, and a flat road beside a split-mu road becomes a
 split-mu road with factor 1 on both sides (the same friction, bit for bit), so the runs' models
-stack into one pytree; the fitted parameters are then tire paths (`params.VEHICLE_FITTABLE`).
+stack into one pytree; the fitted parameters are then tire paths (`params.vehicle_fittable`).
 """
 
 import equinox as eqx
@@ -196,7 +196,7 @@ class Problem(eqx.Module):
     max_steps: int = eqx.field(static=True)
     vehicle: VehicleRuns | None = None
     """The runs' cars when the runs are vehicle runs (`Run.vehicle`): the fitted parameters are then
-    tire paths (`params.VEHICLE_FITTABLE`) and the signals `signals.VEHICLE_SIGNALS`."""
+    tire paths (`params.vehicle_fittable`) and the signals `signals.VEHICLE_SIGNALS`."""
 
     @classmethod
     def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),
