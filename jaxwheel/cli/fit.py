@@ -112,7 +112,8 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
 
     problem, result = run_fit(cfg, progress=progress, say=say_phase)
     say_phase("")  # closes the last phase
-    for line in summary(result, cfg.steps):
+    windows = len(cfg.continuation) * cfg.continuation_steps if cfg.runs and cfg.wheel is not None else 0
+    for line in summary(result, cfg.steps, windows):
         say(line)
     say(table(result, cfg.truth))
     plots = cfg.plots and not no_plot

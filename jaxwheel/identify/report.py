@@ -307,17 +307,24 @@ def model_values(problem: Problem, result: FitResult):
     return series, curve
 
 
-def summary(result: FitResult, steps: int | None = None) -> list[str]:
+def summary(result: FitResult, steps: int | None = None, windows: int = 0) -> list[str]:
     """The summary lines: best loss, how many starts reached it (a warning when only one did), whether the
-    best start converged within `steps` iterations (when given), times."""
+    best start converged within `steps` iterations (when given; `windows`: the most iterations the
+    continuation windows may add), times."""
     n = len(result.losses)
     lines = [f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
              f"{result.agree} of {n} starts reached it"]
     if steps is not None and result.iterations is not None and result.optimizer != "adam":
         k = int(result.iterations[result.best])
-        lines.append(f"  converged after {k} iterations (at most {steps})" if k < steps else
-                     f"  WARNING: not converged: the best start used all {steps} iterations; raise [fit] steps "
-                     "(or give a better [fit.start]) and fit again")
+        if k < steps:  # the last phase alone stopped before its cap
+            lines.append(f"  converged after {k} iterations (at most {steps}" + (f" + {windows} in the windows)"
+                                                                                    if windows else ")"))
+        elif k < steps + windows:
+            lines.append(f"  stopped after {k} iterations, the continuation windows' included (at most {steps} + "
+                         f"{windows})")
+        else:
+            lines.append(f"  WARNING: not converged: the best start used all {steps + windows} iterations; raise "
+                         "[fit] steps (or give a better [fit.start]) and fit again")
     if result.agree == 1 and n > 1:
         lines.append("  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
                      "([fit] global_best, global_samples or starts) and check that more of them agree")
