@@ -1,13 +1,15 @@
-"""Gradient-based tire identification: fit slip-curve (and other) parameters to measured runs of a
-wheel or a car, and to steady-state slip-curve tables (`curves`).
+"""Gradient-based tire identification: fit any slip law's parameters (and any other fittable path of the
+parameter registry) to measured runs of a wheel or a car, and to steady-state tables: slip curves
+(`curves`) and tire-rig tables (`rig`).
 
 The modules are stages, each importing only the ones before it; a car's signals, parameters and
 inputs live in the same stage as a wheel's:
 
     signals  what can be measured: a wheel's and a car's signals, with units
-    data     measurement files (CSV, Parquet, NetCDF) -> `Run`;  curves: slip-curve tables
+    data     measurement files (CSV, Parquet, NetCDF) -> `Run`;  curves, rig: steady-state tables
     observe  the signals of one wheel or car from its ODE solve (`observe`, `observe_vehicle`)
-    params   the fitted parameters of a wheel or a car (`Parametrisation`, `apply`, `base_values`)
+    params   the fitted parameters of a wheel or a car, from the registry and the laws' constraints
+             (`Parametrisation`, `apply`, `base_values`)
     problem  weighted residuals of every run through one vmapped solve (`Problem`, `VehicleRuns`)
     optimisers, fit   optax or optimistix, multi-start from Python; `fit_global` adds the global phase
     uncertainty       Gauss-Newton covariance, identifiability
@@ -20,6 +22,8 @@ are `jaxwheel.viz.fit`'s.
 
 from .curves import SlipCurve as SlipCurve
 from .curves import read_slip_curve as read_slip_curve
+from .rig import RigTable as RigTable
+from .rig import read_rig_table as read_rig_table
 from .data import Measurements as Measurements
 from .data import Run as Run
 from .data import read_measurements as read_measurements
