@@ -147,7 +147,8 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
                                                                        posterior=post):
             say(f"  wrote {f}")
         if plots and wait:
-            for f in write_outputs(cfg, problem, result, out_dir, plots=True, posterior=post)[1:]:
+            figures = write_outputs(cfg, problem, result, out_dir, plots=True, posterior=post)
+            for f in [p for p in figures if p.suffix == ".png"]:
                 say(f"  wrote {f}")
     if plots and not wait:
         job = draw_in_background(cfg, problem, result, out_dir, posterior=post)
