@@ -285,7 +285,7 @@ FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "r
 """The sections of a fit config (`jaxwheel.config.fit`; [[runs]] an array of tables)."""
 FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", "learning_rate", "gradient",
             "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best", "continuation",
-            "continuation_steps", "posterior", "prior")
+            "continuation_steps", "posterior", "prior", "law", "tolerance")
 """The [fit] keys."""
 FIT_OUTPUT_KEYS = ("directory", "name", "plots")
 
@@ -322,7 +322,7 @@ def check_fit(raw: dict, where: str) -> None:
     """The sections of a fit config, the keys and types of its wheel sections and the [fit] and
     [output] keys (the runs and their data are read once the modules are built)."""
     toml.check_sections(where, raw, FIT_SECTIONS, top_level=("description", "runs"))
-    if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a rig fit (`jaxwheel.tire.fit`)
+    if tire_section.is_law_fit(raw):  # [fit] law = "magic_formula": a law fit (`jaxwheel.config.fit`, the same engine)
         tire_section.check_law_fit(raw, where, Path(where).parent)
         for sec in tire_section.WHEEL_SECTIONS:  # the fixed wheel of time-series runs
             for k, v in toml.table(where, sec, raw.get(sec, {}), SIMULATION[sec]).items():
