@@ -51,7 +51,7 @@ sort = {str(sort).lower()}
 "joint.mu_A" = {{uniform = [0.5, 1.2]}}
 "joint.mu_S" = {{uniform = [0.3, 0.7]}}
 "initial.der_angles[2]" = {{uniform = [5.0, 40.0]}}
-[outputs]
+[output]
 metrics = "all"
 """
 

@@ -35,6 +35,14 @@ LAST_LEGACY_JAXLIB = (0, 7, 1)
 OPT_IN = "jaxwheel.use_fast_cpu_runtime()"
 """The line a Python program runs, before its first JAX computation, to take the fast runtime."""
 
+LEGACY_REFUSED = {
+    "vehicle": "vehicle solves come out wrong (jaxlib 0.6.2; `check_vehicle_runtime`)",
+    "vehicle_fit": "vehicle solves come out wrong (jaxlib 0.6.2; `check_vehicle_runtime`)",
+}
+"""The kinds of work (as the command line names them) that refuse the legacy runtime, and why: the
+command keeps them on the default runtime, and a user's XLA_FLAGS that selects the legacy one is an
+error before JAX starts. Empty once every kind runs right on it."""
+
 _FLAG_RE = re.compile(r"--xla_cpu_use_thunk_runtime(?:=(\S*))?")
 
 
@@ -200,7 +208,9 @@ _noted = False
 
 def note_if_slow(platform: str) -> None:
     """Before a solve: on the legacy runtime, `apply_legacy_fixes`; on the thunk runtime, warn once
-    per process (`RuntimeNote`) that a faster runtime exists."""
+    per process (`RuntimeNote`) that a faster runtime exists, unless the advice could not be followed:
+    the user's XLA_FLAGS named the runtime (it wins over the opt-in). The command line shows no note
+    where it chose the runtime itself (`jaxwheel.cli.common.console_warnings`)."""
     global _noted
     if platform == "cpu" and cpu_runtime() == "legacy":
         apply_legacy_fixes()
@@ -208,6 +218,8 @@ def note_if_slow(platform: str) -> None:
     if _noted or platform != "cpu":
         return
     _noted = True
+    if legacy_supported() and _flag_in(os.environ.get("XLA_FLAGS", "")) is not None:
+        return  # the user's XLA_FLAGS chose the thunk runtime: the opt-in would not override it
     if legacy_supported():
         how = f"call {OPT_IN} before the first JAX computation (or set XLA_FLAGS={LEGACY_FLAG}) for 3-12x faster solves"
     else:

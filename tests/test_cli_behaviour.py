@@ -209,7 +209,7 @@ m = 2.0
 [time]
 t1 = 0.2
 n_save = 11
-[outputs]
+[output]
 name = "s"
 metrics = ["distance", "final_speed"]
 trajectories = ["x"]

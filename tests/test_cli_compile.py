@@ -27,7 +27,7 @@ n_save = {N_SAVE}
 plot = false
 """
 SWEEP = CONFIG.replace("[output]\nplot = false\n", "") + """
-[outputs]
+[output]
 name = "s"
 metrics = ["distance"]
 [sweep]

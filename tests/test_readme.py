@@ -153,7 +153,7 @@ def test_toml_blocks_parse(page):
 
 
 def test_toml_blocks_are_accepted_by_the_sweep_reader(tmp_path):
-    # the block of docs/sweeps.md documents [sweep] and [outputs]; joined to a base case it must load
+    # the block of docs/sweeps.md documents [sweep] and [output]; joined to a base case it must load
     from jaxwheel.sweep.spec import load_sweep
 
     (block,) = blocks("toml", SWEEPS_PAGE)
@@ -192,7 +192,7 @@ def test_cli_page_documents_every_subcommand_and_section():
     text = CLI_PAGE.read_text()
     for command in build_parser()._subparsers._group_actions[0].choices:
         assert f"## `jaxwheel {command}`" in text, command
-    sections = (set(schema.SIMULATION) | set(schema.VEHICLE) | {"sweep", "sweep.parameters", "sweep.table", "outputs"}
+    sections = (set(schema.SIMULATION) | set(schema.VEHICLE) | {"sweep", "sweep.parameters", "sweep.table"}
                 | {"fit", "fit.start", "fit.bounds", "truth"} | {f"controller.{c}" for c in schema.CONTROLLER_KEYS})
     for section in sections - {"controller"}:
         assert f"**`[{section}]`**" in text, section

@@ -355,7 +355,7 @@ def test_road_sweep_parameters():
     from jaxwheel.sweep.chunk import batched_inputs
     from jaxwheel.sweep.spec import parse_sweep
 
-    base = open("configs/bumps.toml").read().replace("[output]", "[outputs]").replace("\nname = \"bumps\"", "")
+    base = open("configs/bumps.toml").read().replace("\nname = \"bumps\"", "")
     spec = parse_sweep(base + '\n[sweep.parameters]\n"road.amplitude" = {values = [0.0, 0.01, 0.02]}\n')
     assert spec.names == ("road.amplitude",) and spec.n_cases == 3
     wheel, s0 = batched_inputs(spec.names, spec.base.wheel, spec.base.initial, jnp.asarray(spec.cases))

@@ -1,17 +1,20 @@
 """Helpers every subcommand shares: `--set`-style assignments, checking outputs before any work,
-stage lines on stderr, and setting JAX up in an entry point."""
+stage lines on stderr, the one door for Python warnings, and setting JAX up in an entry point."""
 
 import contextlib
 import importlib
 import os
+import re
 import sys
 import tempfile
 import time
 import tomllib
 import types
+import warnings
 from pathlib import Path
 
-from .. import compilation_cache
+from .. import compilation_cache, runtime
+from ..config import toml
 
 
 def parse_assignments(items, flag: str, form: str) -> dict:
@@ -26,6 +29,26 @@ def parse_assignments(items, flag: str, form: str) -> dict:
         except tomllib.TOMLDecodeError:
             out[key.strip()] = value
     return out
+
+
+def add_set_option(parser) -> None:
+    """--set SECTION.KEY=VALUE, for every subcommand that reads a config."""
+    parser.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                        help="override a config value (repeatable; the value is read as TOML)")
+
+
+def overrides_of(args) -> dict:
+    """The --set options as {section.key: value}."""
+    return parse_assignments(args.set, "--set", "section.key=value")
+
+
+def description_lines(description: str, overrides: dict) -> list[str]:
+    """The config's description and, under it, the `--set` overrides that change what it describes."""
+    lines = [f"  {description}"] if description else []
+    if overrides:
+        lines.append("  overrides       " + ", ".join(f"{k} = {toml.dumps_value(v)}" for k, v in overrides.items())
+                     + (" (the description above is the config's, without them)" if description else ""))
+    return lines
 
 
 EQX_CHECKS_CACHEABLE = True
@@ -67,17 +90,48 @@ def setup_jax(cache_dir, enabled: bool = True):
 def choose_runtime(kind: str) -> None:
     """Before JAX starts: a wheel's work (a simulation, a sweep of wheels or a wheel fit: `kind`
     "simulation", "sweep", "wheel_fit") runs on XLA:CPU's fast legacy runtime where the installed
-    jaxlib has it, unless the user's XLA_FLAGS names a runtime. Vehicles and vehicle fits stay on
-    the default runtime: jaxlib 0.6.2's legacy runtime gets a quarter car's and a car's solves wrong
-    (`jaxwheel.runtime.check_vehicle_runtime`). A wheel fit gives the default runtime's result there
-    (tests/identify/test_identify_runtime.py)."""
-    from ..runtime import use_fast_cpu_runtime
-
+    jaxlib has it, unless the user's XLA_FLAGS names a runtime. Work that refuses the legacy runtime
+    (`jaxwheel.runtime.LEGACY_REFUSED`) stays on the default one, and a user's XLA_FLAGS that asks
+    for the legacy runtime there is bad input (`check_xla_flags`). A wheel fit gives the default
+    runtime's result there (tests/identify/test_identify_runtime.py)."""
+    check_xla_flags(kind)
     if kind in ("simulation", "sweep", "wheel_fit"):
         try:
-            use_fast_cpu_runtime()
+            runtime.use_fast_cpu_runtime()
         except RuntimeError:  # called from Python after JAX started: keep the caller's runtime
             pass
+
+
+_DEVICES_RE = re.compile(r"--xla_force_host_platform_device_count=(\S*)")
+
+
+def xla_device_count() -> int | None:
+    """The CPU device count the user's XLA_FLAGS asks for (--xla_force_host_platform_device_count), or None."""
+    found = _DEVICES_RE.findall(os.environ.get("XLA_FLAGS", ""))
+    if not found:
+        return None
+    try:
+        return int(found[-1])
+    except ValueError:
+        raise ValueError(f"XLA_FLAGS: --xla_force_host_platform_device_count={found[-1]}: must be an integer") from None
+
+
+def check_xla_flags(kind: str, devices: int | None = None) -> None:
+    """A ValueError (one line, exit 2) when the user's XLA_FLAGS conflicts with what the command does:
+    the legacy runtime for work that refuses it (`jaxwheel.runtime.LEGACY_REFUSED`), or a CPU device
+    count other than `--devices`. Checked before JAX starts, which reads XLA_FLAGS once."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if kind in runtime.LEGACY_REFUSED and runtime.cpu_runtime() == "legacy":
+        raise ValueError(
+            f"XLA_FLAGS ({flags.strip()}) selects XLA:CPU's legacy runtime, on which "
+            f"{runtime.LEGACY_REFUSED[kind]}; run this command without {runtime.LEGACY_FLAG} in XLA_FLAGS"
+        )
+    count = xla_device_count()
+    if devices is not None and count is not None and count != devices:
+        raise ValueError(
+            f"--devices {devices} conflicts with XLA_FLAGS --xla_force_host_platform_device_count={count}; "
+            "give one of them"
+        )
 
 
 def prefetch(*modules: str) -> None:
@@ -119,15 +173,9 @@ def start_jax(args, stages, *modules: str) -> None:
             importlib.import_module(module)
 
 
-def cache_note() -> str:
-    """What the compilation cache did so far, for the end of a compiling stage's line ('' when it is off):
-    whether the programs were compiled or loaded."""
-    hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]
-    if hits == misses == 0:
-        return ""
-    if misses == 0:
-        return f"nothing compiled: {hits} compiled program(s) loaded from the cache"
-    return f"{misses} program(s) compiled and stored in the cache" + (f", {hits} loaded from it" if hits else "")
+def cache_counts(hits: int, misses: int) -> str:
+    """The compilation cache's counts, in the words of both the stage lines and the summary."""
+    return f"{hits} program(s) loaded from the cache, {misses} compiled and stored"
 
 
 def normal(path) -> Path:
@@ -137,11 +185,12 @@ def normal(path) -> Path:
 
 
 def cache_line() -> str | None:
-    """The summary line on the compilation cache, or None when it is off."""
+    """The summary line on the compilation cache (the whole command's counts: the sums of the stage
+    lines' counts), or None when it is off or nothing compiled."""
     hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]
     if hits == misses == 0:
         return None
-    return f"  compile cache   {hits} program(s) loaded from the cache, {misses} compiled and stored"
+    return f"  compile cache   {cache_counts(hits, misses)}"
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -232,7 +281,9 @@ class Stages:
     A phase with its own output inside (a progress bar) passes `inner=True`: its start
     and its end then get lines of their own. What the phase turned out to be can be added to
     its end line: `with stages("compiling and solving") as stage: ...; stage.note = "..."`
-    prints `... 3.2 s (NOTE)`. `quiet` prints nothing.
+    prints `... 3.2 s (NOTE)`. A line whose phase compiled or loaded programs ends with the
+    compilation cache's counts since the line before (`cache_counts`): the lines' counts add up to
+    the summary's `compile cache` line. `quiet` prints nothing.
     """
 
     def __init__(self, quiet: bool = False):
@@ -241,6 +292,18 @@ class Stages:
         """Where the next `done` phase began: the command's start, or the last `mark`."""
         self.pending: list[str] = []
         """Lines of `before_loading` phases, printed by the next `done`."""
+        self.seen = dict(CACHE_STATS)
+        """The cache counts the lines so far have reported."""
+
+    def _counted(self, note: str = "") -> str:
+        """` (NOTE; N program(s) loaded from the cache, M compiled and stored)` for the programs since
+        the last line, or ` (NOTE)`, or ''."""
+        hits, misses = CACHE_STATS["hits"] - self.seen["hits"], CACHE_STATS["misses"] - self.seen["misses"]
+        self.seen = dict(CACHE_STATS)
+        parts = [note] if note else []
+        if hits or misses:
+            parts.append(cache_counts(hits, misses))
+        return f" ({'; '.join(parts)})" if parts else ""
 
     @contextlib.contextmanager
     def before_loading(self, what: str):
@@ -248,7 +311,7 @@ class Stages:
         next `done`: until the input has loaded, an error stays the only line a bad input prints."""
         t = time.perf_counter()
         yield
-        self.pending.append(f"{what}: {time.perf_counter() - t:.1f} s")
+        self.pending.append(f"{what}: {time.perf_counter() - t:.1f} s{self._counted()}")
         self.mark()
 
     def mark(self) -> None:
@@ -265,7 +328,8 @@ class Stages:
         for line in self.pending:
             self.say(line)
         self.pending.clear()
-        self.say(f"{what}: {time.perf_counter() - (self.since if since is None else since):.1f} s")
+        took = time.perf_counter() - (self.since if since is None else since)
+        self.say(f"{what}: {took:.1f} s{self._counted()}")
 
     @contextlib.contextmanager
     def __call__(self, what: str, inner: bool = False):
@@ -274,15 +338,75 @@ class Stages:
             yield stage
             return
         print(f"jaxwheel: {what} ...", end="\n" if inner else "", file=sys.stderr, flush=True)
+        _CONSOLE.line_open = not inner
         t = time.perf_counter()
         try:
             yield stage
         except BaseException:
             if not inner:  # the error or interruption line starts on a line of its own
                 print(file=sys.stderr, flush=True)
+            _CONSOLE.close_line()
             raise
-        took = f"{time.perf_counter() - t:.1f} s" + (f" ({stage.note})" if stage.note else "")
+        took = f"{time.perf_counter() - t:.1f} s" + self._counted(stage.note)
         print(f"jaxwheel: {what}: {took}" if inner else f" {took}", file=sys.stderr, flush=True)
+        _CONSOLE.close_line()
+
+
+# ----------------------------------------------------------------------------- warnings
+
+
+class _Console:
+    """Where the command line's warnings go: one line each on stderr, held while a stage line is open
+    (`jaxwheel: compiling and solving ...` waits for its time) and printed after it."""
+
+    def __init__(self):
+        self.line_open = False
+        self.held: list[str] = []
+
+    def show(self, message, category, filename, lineno, file=None, line=None) -> None:
+        text = " ".join(str(message).split())  # one line, whatever the library wrapped
+        if not text.startswith("jaxwheel"):
+            text = f"{category.__name__}: {text}"
+        text = f"jaxwheel: warning: {text.removeprefix('jaxwheel: ')}"
+        if self.line_open:
+            self.held.append(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def close_line(self) -> None:
+        self.line_open = False
+        for text in self.held:
+            print(text, file=sys.stderr, flush=True)
+        self.held.clear()
+
+
+_CONSOLE = _Console()
+
+
+@contextlib.contextmanager
+def console_warnings():
+    """The command line's one door for Python warnings (`jaxwheel.cli.main` runs every subcommand in it).
+
+    - A warning is one line, `jaxwheel: warning: ...`, never Python's `file:line: Category` with the
+      source line under it, and never inside a stage line.
+    - Libraries' FutureWarnings and DeprecationWarnings (ArviZ, xarray, ...) are notices to the
+      developers who call those libraries (jaxwheel), not to the command's user: not shown. A config's
+      old spelling (`jaxwheel.config.toml.ConfigDeprecation`) is the user's to fix: shown once.
+    - `jaxwheel.runtime.RuntimeNote` advises a Python program how to take the fast CPU runtime; the
+      command takes the runtime itself (its summary names it), so where this jaxlib has the fast
+      runtime the note's advice does not apply to the command and it is not shown.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=FutureWarning)
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("default", category=toml.ConfigDeprecation)
+        if runtime.legacy_supported():
+            warnings.filterwarnings("ignore", category=runtime.RuntimeNote)
+        warnings.showwarning = _CONSOLE.show
+        try:
+            yield
+        finally:
+            _CONSOLE.close_line()
 
 
 def add_quiet_option(parser) -> None:

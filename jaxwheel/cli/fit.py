@@ -9,7 +9,8 @@ import time
 
 from ..config import schema
 from ..config.tire import is_law_fit
-from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, start_jax
+from .common import (Stages, add_cache_options, add_set_option, check_outputs, choose_runtime, description_lines,
+                     normal, overrides_of, start_jax)
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -34,6 +35,7 @@ def add_parser(sub):
     ft = sub.add_parser("fit", help="identify tire parameters from measured runs (TOML fit config)",
                         description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     ft.add_argument("config", help="fit TOML, e.g. configs/fit_example.toml")
+    add_set_option(ft)
     ft.add_argument("--output-dir", help="write results here instead of [output] directory")
     ft.add_argument("--no-plot", action="store_true", help="skip the figures")
     ft.add_argument("--wait", action="store_true",
@@ -52,7 +54,8 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config's sections and keys and the outputs, before JAX starts
-    raw = schema.check(args.config, "fit").raw
+    overrides = overrides_of(args)
+    raw = schema.check(args.config, "fit", overrides).raw
     output = raw.get("output", {})
     out_dir = normal(args.output_dir or output.get("directory", "out"))
     check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
@@ -65,14 +68,14 @@ def run(args):
         start_jax(args, stages, "jaxwheel.tire.fit")
         from ..tire.fit import run_config
 
-        return run_config(args.config, output_dir=out_dir, stages=stages)
+        return run_config(args.config, output_dir=out_dir, stages=stages, overrides=overrides)
     start_jax(args, stages, "jaxwheel.identify.report")
     return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-               stages=stages, wait=args.wait, posterior=args.posterior)
+               stages=stages, wait=args.wait, posterior=args.posterior, overrides=overrides)
 
 
 def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None,
-        wait: bool = False, posterior: bool = False) -> int:
+        wait: bool = False, posterior: bool = False, overrides: dict | None = None) -> int:
     """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
     their times on stderr. The outputs are checked (`check_outputs`) before anything compiles. The
     figures are drawn by a background process after the JSON result is written, unless `wait`. With
@@ -85,7 +88,7 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     from ..identify.report import (draw_in_background, figure_paths, run_fit, run_posterior, summary, table,
                                    write_outputs, write_posterior)
 
-    cfg = load_fit_config(config_path)
+    cfg = load_fit_config(config_path, overrides)
     settings = cfg.posterior if cfg.posterior is not None else PosteriorSettings(priors=cfg.prior) if posterior else None
     if settings is not None and cfg.runs and cfg.runs[0].vehicle is not None:
         raise ValueError(f"{config_path}: the posterior is sampled for wheel fits only, not vehicle fits")
@@ -97,8 +100,8 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     n_data += sum(int(np.isfinite(np.asarray(c.values[s], float)).sum()) for c in cfg.curves for s in c.signals)
     say = lambda text: print(text, flush=True)
     say(f"jaxwheel fit {config_path}")
-    if cfg.description:
-        say(f"  {cfg.description}")
+    for line in description_lines(cfg.description, overrides or {}):
+        say(line)
     what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} slip-curve table(s)"] if cfg.curves else [])
     n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
     say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "

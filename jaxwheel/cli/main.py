@@ -46,7 +46,8 @@ def main(argv=None) -> int:
     if argv is None:  # the process's own command line
         sys.unraisablehook = _redeliver_interrupt
     try:
-        rc = args.func(args)
+        with common.console_warnings():
+            rc = args.func(args)
     except ValueError as e:
         print(f"jaxwheel: error: {e}", file=sys.stderr)
         return 2

@@ -4,8 +4,8 @@ import argparse
 import time
 
 from ..config import schema
-from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,
-                     choose_runtime, prefetch, runtime_line, start_jax)
+from .common import (Stages, add_cache_options, add_set_option, cache_line, check_outputs, choose_runtime,
+                     description_lines, normal, overrides_of, prefetch, runtime_line, start_jax)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -32,7 +32,7 @@ def add_parser(sub):
     s = sub.add_parser("simulate", help="simulate one wheel (or a vehicle) from a TOML config", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("config", help="TOML config, e.g. configs/default.toml")
-    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
+    add_set_option(s)
     s.add_argument("--output-dir", help="write results here instead of [output] directory")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG")
     add_cache_options(s)
@@ -53,7 +53,7 @@ def _outputs(args, checked):
 
 def run(args):
     stages = Stages(args.quiet)
-    overrides = parse_assignments(args.set, "--set", "section.key=value")
+    overrides = overrides_of(args)
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config (sections, keys, values, overrides) and the outputs, before JAX starts
@@ -78,11 +78,10 @@ def run(args):
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     t = time.perf_counter()
-    with stages("compiling and solving") as stage:
+    with stages("compiling and solving"):
         traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
                         solver=cfg.solver())
         jax.block_until_ready(traj.x)
-        stage.note = cache_note()
     wall = time.perf_counter() - t
     with stages("summarising"):
         ok = np.asarray(traj.ts) <= float(traj.t_end)
@@ -130,23 +129,6 @@ W_LINE = ("                  (w_roll = der(angles[2]), its sign set by the Carda
 upright wheel and may differ in sign, which looks contradictory without it."""
 
 
-def description_lines(description: str, overrides: dict) -> list[str]:
-    """The config's description and, under it, the `--set` overrides that change what it describes."""
-    lines = [f"  {description}"] if description else []
-    if overrides:
-        lines.append("  overrides       " + ", ".join(f"{k} = {_toml(v)}" for k, v in overrides.items())
-                     + (" (the description above is the config's, without them)" if description else ""))
-    return lines
-
-
-def _toml(v) -> str:
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, str):
-        return f'"{v}"'
-    return repr(v)
-
-
 def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     """`jaxwheel simulate` of a vehicle config (`outputs`: what `_outputs` gave)."""
     import jax
@@ -162,10 +144,9 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     tic = time.perf_counter()
-    with stages("compiling and solving") as stage:
+    with stages("compiling and solving"):
         traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
         jax.block_until_ready(traj.f_n)
-        stage.note = cache_note()
     wall = time.perf_counter() - tic
     names = cfg.model.wheel_names
     files = []

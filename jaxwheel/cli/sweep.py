@@ -6,7 +6,8 @@ import os
 from pathlib import Path
 
 from ..config import schema
-from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, setup_jax
+from .common import (Stages, add_cache_options, add_set_option, check_outputs, check_xla_flags, choose_runtime,
+                     description_lines, normal, overrides_of, setup_jax, xla_device_count)
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -14,13 +15,16 @@ Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world]
 [vehicle], [tire], [road], [brake], ...), the swept parameters
 ([sweep.parameters]: values, linspace, logspace, geomspace, arange grids;
 uniform, loguniform, normal, integers random draws with [sweep] samples, seed;
-[sweep.table] explicit cases) and the outputs ([outputs] directory, name,
-metrics, trajectories). Results go to a zarr store written chunk by chunk;
+[sweep.table] explicit cases) and the outputs ([output] directory, name,
+metrics, trajectories; the old spelling [outputs] is read, with a warning). Results go to a zarr store written chunk by chunk;
 an interrupted sweep continues with --resume. docs/cli.md describes every
 section, with an example of each.
 Examples: jaxwheel sweep configs/sweep_small.toml        (50 cases: a first sweep)
           jaxwheel sweep configs/sweep_braking.toml
           jaxwheel sweep configs/sweep_car_braking.toml
+          jaxwheel sweep configs/sweep_small.toml --set sweep.samples=20 --set output.name=small20
+Exit status: 0 complete, 1 not complete (a chunk failed: --resume continues it), 2 bad input,
+130 interrupted (--resume continues it).
 """
 
 
@@ -32,7 +36,8 @@ def add_parser(sub):
                     help="list every sweepable parameter with its unit and range, and exit")
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep (keeps completed chunks)")
     sw.add_argument("--overwrite", action="store_true", help="replace an existing store")
-    sw.add_argument("--output-dir", help="write the store here instead of [outputs] directory")
+    add_set_option(sw)
+    sw.add_argument("--output-dir", help="write the store here instead of [output] directory")
     sw.add_argument("--devices", type=int, metavar="N", help="XLA CPU devices, one thread each (default: all cores)")
     sw.add_argument("--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size (cases written to the "
                     "store at a time)")
@@ -114,36 +119,42 @@ def run(args):
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     stages = Stages(args.quiet)
+    overrides = overrides_of(args)
     # the config, the chunking and the store, before JAX starts
-    checked = schema.check(args.config, "sweep")
+    checked = schema.check(args.config, "sweep", overrides)
     chunk_size, batch_size, note = chunking(args, checked.raw["sweep"])
-    outputs = checked.raw.get("outputs", {})
+    outputs = checked.raw.get("output", {})
     store = normal(Path(args.output_dir or outputs.get("directory", "out")) / f"{outputs.get('name', 'sweep')}.zarr")
     check_outputs(dirs=[store.parent])
     if store.exists() and not store.is_dir():
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
     if store.exists() and not (args.resume or args.overwrite) and shard is None and args.merge is None:
         raise ValueError(f"{store}: exists; use --resume to continue it or --overwrite to replace it")
-    choose_runtime("vehicle" if {"vehicle", "quarter_car"} & set(checked.raw) else "sweep")
+    kind = "vehicle" if {"vehicle", "quarter_car"} & set(checked.raw) else "sweep"
+    check_xla_flags(kind, args.devices)
+    choose_runtime(kind)
     with stages.before_loading("starting JAX"):
         import jax
 
-        # One XLA CPU device per core: must be set before JAX initialises its backend, which
-        # parsing the config already does (when main() is called from a process whose JAX is
-        # running, keep its devices).
+        # One XLA CPU device per core (or as many as --devices, or the user's XLA_FLAGS, says): must be
+        # set before JAX initialises its backend, which parsing the config already does (when main() is
+        # called from a process whose JAX is running, keep its devices).
         try:
-            jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
+            if args.devices or xla_device_count() is None:
+                jax.config.update("jax_num_cpu_devices", args.devices or os.cpu_count() or 1)
         except RuntimeError:
             note += f"\n  note            JAX is already initialised: using its {len(jax.devices('cpu'))} CPU device(s)"
         setup_jax(args.compilation_cache, not args.no_compilation_cache)
         from ..sweep.spec import load_sweep
-    spec = load_sweep(args.config)  # every other config error is raised here, before any compilation
+    spec = load_sweep(args.config, overrides)  # every other config error is raised here, before any compilation
     spec = dataclasses.replace(spec, chunk_size=chunk_size, batch_size=batch_size)
     stages.done(f"loaded {args.config}")
     from .. import sweep
 
     print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
           f"swept {', '.join(spec.names)}", flush=True)
+    for line in description_lines("", overrides):
+        print(line, flush=True)
     if note:
         print(note.lstrip("\n"), flush=True)
     if args.merge is not None:

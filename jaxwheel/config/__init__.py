@@ -8,7 +8,7 @@
 - `vehicle`: a car's or a quarter car's config (`load_vehicle_config`, `VehicleConfig`).
 - `fit`: a fit config (`load_fit_config`, `FitConfig`; `jaxwheel fit`), on the same helpers.
 
-The sweep sections ([sweep], [outputs]) are read by `jaxwheel.sweep.spec` on these helpers (the sweep
+The sweep sections ([sweep], [output]) are read by `jaxwheel.sweep.spec` on these helpers (the sweep
 depends on config, never the reverse).
 
 The names below are imported on first use, so `jaxwheel.config.schema` and `jaxwheel.config.toml`

@@ -17,7 +17,7 @@
     [fit.prior]   {name = "uniform" | {normal = [mean, sd]} | {lognormal = [median, sigma_log]}}
     [truth]    {name = value}: true values, when known (shown in the report)
     [joint], [body], [world], [solver]   as in simulation configs (`jaxwheel.config`)
-    [output]   directory (relative to the working directory, as for every command), name, plots
+    [output]   directory (relative to the working directory, as for every command), name, plot
     [[runs]]   name, kind ('time_series', the default, or 'slip_curve'), file (relative to the
                config file), signals, weights = {signal = w}, sigma = {signal = noise std},
                and for time series: window = [t0, t1], t_initial, [runs.initial], [runs.tau]
@@ -65,7 +65,7 @@ RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
 KINDS = ("time_series", "slip_curve")
-OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
+OUTPUT_KEYS = {"directory": "out", "name": "fit", "plot": True}
 SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
 """The sections of a fit config ([[runs]] is an array of tables; `description` is a top-level key; [tire]: the
 fixed coefficients of a rig fit with [fit] law = "magic_formula", `jaxwheel.config.tire`)."""
@@ -131,10 +131,11 @@ def _weights(rw, r) -> dict:
     return {key: {k: _number(rw, f"{key}.{k}", v) for k, v in r.get(key, {}).items()} for key in ("weights", "sigma")}
 
 
-def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | None = None) -> FitConfig:
-    """Parse a fit config; data files are read (and checked) now."""
+def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | None = None,
+                     overrides: dict | None = None) -> FitConfig:
+    """Parse a fit config; data files are read (and checked) now; `overrides` maps 'section.key' to values."""
     base_dir = Path(base_dir or ".")
-    raw = toml.loads(text, where)
+    raw = toml.apply_overrides(toml.loads(text, where), overrides, "fit.steps")
     toml.check_sections(where, raw, SECTIONS, top_level=("description", "runs"))
     runs_raw = raw.get("runs")
     vehicle_mode = isinstance(runs_raw, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs_raw)
@@ -274,7 +275,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
                      max_steps=int(solver["max_steps"]),
                      output_directory=out_dir,  # relative to the working directory, as every command's outputs
-                     output_name=str(out["name"]), plots=bool(out["plots"]), source=text,
+                     output_name=str(out["name"]), plots=bool(out["plot"]), source=text,
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
                      continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
@@ -381,7 +382,7 @@ def _slip_curve(where, name, r, base_dir):
         raise ValueError(msg if msg.startswith(str(path)) else f"{rw}: {msg}") from None
 
 
-def load_fit_config(path: str | Path) -> FitConfig:
+def load_fit_config(path: str | Path, overrides: dict | None = None) -> FitConfig:
     """Read and parse a fit config file; its relative paths are relative to its folder."""
     path = Path(path)
-    return parse_fit_config(toml.read(path), str(path), path.parent)
+    return parse_fit_config(toml.read(path), str(path), path.parent, overrides)

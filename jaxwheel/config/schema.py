@@ -277,7 +277,7 @@ def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE, base_dir=None
 SWEEP_KEYS = ("chunk_size", "batch_size", "samples", "seed", "sort", "parameters", "table")
 """The [sweep] keys (`jaxwheel.sweep.spec`)."""
 SWEEP_OUTPUT_KEYS = ("directory", "name", "metrics", "trajectories")
-"""The [outputs] keys of a sweep."""
+"""The [output] keys of a sweep."""
 SWEEP_DEFAULTS = {"chunk_size": 1024, "batch_size": 64}
 WHEEL_SWEEP_BASE = tuple(k for k in SIMULATION if k != "output")
 VEHICLE_SWEEP_BASE = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
@@ -287,7 +287,7 @@ FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", 
             "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best", "continuation",
             "continuation_steps", "posterior", "prior")
 """The [fit] keys."""
-FIT_OUTPUT_KEYS = ("directory", "name", "plots")
+FIT_OUTPUT_KEYS = ("directory", "name", "plot")
 
 
 def check_sweep(raw: dict, where: str) -> None:
@@ -296,11 +296,10 @@ def check_sweep(raw: dict, where: str) -> None:
     if "quarter_car" in raw:
         raise ValueError(f"{where}: a quarter car cannot be swept (sweeps take a wheel or a four-wheel [vehicle] base)")
     base = VEHICLE_SWEEP_BASE if "vehicle" in raw else WHEEL_SWEEP_BASE
-    allowed = ("description",) + base + ("sweep", "outputs")
+    allowed = ("description",) + base + ("sweep", "output")
     for key in raw:
         if key not in allowed:
-            hint = " (a sweep writes [outputs], not [output])" if key == "output" else ""
-            raise ValueError(f"{where}: unknown section or key {key!r}{hint}; allowed: {', '.join(allowed)}")
+            raise ValueError(f"{where}: unknown section or key {key!r}; allowed: {', '.join(allowed)}")
     sweep = raw["sweep"]
     if not isinstance(sweep, dict):
         raise ValueError(f"{where}: sweep must be a [sweep] table")
@@ -308,10 +307,10 @@ def check_sweep(raw: dict, where: str) -> None:
     for key in ("chunk_size", "batch_size", "samples"):
         if key in sweep:
             toml.integer(where, f"[sweep] {key}", sweep[key], 1)
-    if not isinstance(raw.get("outputs", {}), dict):
-        raise ValueError(f"{where}: outputs must be an [outputs] table")
-    toml.check_keys(where, "outputs", raw.get("outputs", {}), SWEEP_OUTPUT_KEYS)
-    tables = {k: v for k, v in raw.items() if k not in ("sweep", "outputs")}
+    if not isinstance(raw.get("output", {}), dict):
+        raise ValueError(f"{where}: output must be an [output] table")
+    toml.check_keys(where, "output", raw.get("output", {}), SWEEP_OUTPUT_KEYS)
+    tables = {k: v for k, v in raw.items() if k not in ("sweep", "output")}
     if "vehicle" in raw:
         check_vehicle(tables, where, {k: VEHICLE[k] for k in base})
     else:

@@ -8,7 +8,48 @@ a number` points at the line to fix.
 import difflib
 import math
 import tomllib
+import warnings
 from pathlib import Path
+
+
+class ConfigDeprecation(FutureWarning):
+    """A config uses a spelling that is accepted for one more release (`RESPELT`); the message names
+    the new one. A FutureWarning, the category Python shows a program's users."""
+
+
+RESPELT = {"outputs": "output", "output.plots": "output.plot"}
+"""Old spellings (a section, or section.key) and the one spelling every command now takes: a sweep's
+[outputs] is the [output] of every other config, a fit's `plots` the `plot` of `simulate`. The old ones
+are read as the new ones, with a `ConfigDeprecation`, until the next release."""
+
+
+def _respell(name: str, where: str) -> str:
+    """The current spelling of `name` (a section, or "section.key"), warning when it is an old one."""
+    new = RESPELT.get(name)
+    if new is None:
+        return name
+    show = lambda n: f"[{n}]" if "." not in n else "[{}] {}".format(*n.split("."))  # noqa: E731
+    warnings.warn(f"{where}: {show(name)} is now spelt {show(new)} (the same in every command); "
+                  f"{show(name)} is read as {show(new)} until the next release", ConfigDeprecation, stacklevel=3)
+    return new
+
+
+def respell(raw: dict, where: str) -> dict:
+    """`raw` with the old spellings of `RESPELT` renamed to the current ones (a `ConfigDeprecation` each);
+    both spellings at once are an error."""
+    for old in [k for k in raw if k in RESPELT]:
+        new = _respell(old, where)
+        if new in raw:
+            raise ValueError(f"{where}: give [{new}] only, not both [{new}] and [{old}]")
+        raw[new] = raw.pop(old)
+    out = raw.get("output")
+    if isinstance(out, dict):
+        for key in [k for k in out if f"output.{k}" in RESPELT]:
+            new_key = _respell(f"output.{key}", where).partition(".")[2]
+            if new_key in out:
+                raise ValueError(f"{where}: give [output] {new_key} only, not both {new_key} and {key}")
+            out[new_key] = out.pop(key)
+    return raw
 
 
 def read(path: str | Path, what: str = "config") -> str:
@@ -25,10 +66,12 @@ def read(path: str | Path, what: str = "config") -> str:
 
 
 def loads(text: str, where: str) -> dict:
+    """The tables of a config's text, old spellings renamed (`respell`)."""
     try:
-        return tomllib.loads(text)
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{where}: not valid TOML: {e}") from None
+    return respell(raw, where)
 
 
 def apply_overrides(raw: dict, overrides: dict | None, example: str = "joint.mu_A") -> dict:
@@ -37,8 +80,25 @@ def apply_overrides(raw: dict, overrides: dict | None, example: str = "joint.mu_
         section, _, key = dotted.partition(".")
         if not key:
             raise ValueError(f"override {dotted!r}: must be section.key, e.g. {example}")
-        raw.setdefault(section, {})[key] = value
+        section = _respell(section, f"override {dotted!r}")
+        if f"{section}.{key}" in RESPELT:
+            key = _respell(f"{section}.{key}", f"override {dotted!r}").partition(".")[2]
+        table = raw.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise ValueError(f"override {dotted!r}: {section} is a value, not a [{section}] table")
+        table[key] = value
     return raw
+
+
+def dumps_value(v) -> str:
+    """A value as TOML writes it (`true`, `"text"`, `1.5`, `[0.0, 1.0]`): how an override is shown."""
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(map(dumps_value, v)) + "]"
+    return repr(v)
 
 
 def suggest(name: str, allowed, n: int = 3) -> list[str]:

@@ -269,7 +269,7 @@ def run_sweep(
     **Arguments:**
 
     - `spec`: from `load_sweep` / `parse_sweep`.
-    - `store`: store path; default `[outputs] directory/name.zarr`.
+    - `store`: store path; default `[output] directory/name.zarr`.
     - `resume`: continue an existing store of the same sweep (completed chunks
       are kept); `overwrite`: replace an existing store. Neither: an existing
       store is an error.

@@ -14,7 +14,7 @@ A sweep TOML has the sections of a simulation config ([joint], [body], [world],
                        "initial.vx" = {uniform = [1.0, 10.0]}       (random)
                        "initial.der_angles[2]" = {loguniform = [1, 50]}
     [sweep.table]      explicit cases: equal-length columns, or file = "cases.csv"
-    [outputs]          directory, name, metrics, trajectories
+    [output]           directory, name, metrics, trajectories
 
 A sweep whose base has a [vehicle] section is a vehicle sweep: the base case is a
 four-wheel car's config (the sections of `jaxwheel.config.vehicle`), the parameters are
@@ -219,18 +219,21 @@ def _positive_int(where, section, key, value):
     return toml.integer(where, f"[{section}] {key}", value, 1)
 
 
-def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -> SweepSpec:
-    """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here)."""
-    raw = toml.loads(text, where)
+def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", overrides: dict | None = None) -> SweepSpec:
+    """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here); `overrides` maps
+    'section.key' to values (the command line's --set), recorded under the text in the store."""
+    raw = toml.apply_overrides(toml.loads(text, where), overrides)
+    if overrides:
+        text += "\n# jaxwheel sweep --set (applied to the config above)\n" + "".join(
+            f"# {k} = {toml.dumps_value(v)}\n" for k, v in overrides.items())
     if "quarter_car" in raw:
         raise _err(where, "a quarter car cannot be swept (sweeps take a wheel or a four-wheel [vehicle] base)")
     sweep_kind = "vehicle" if "vehicle" in raw else "wheel"
     sections = _VEHICLE_SECTIONS if sweep_kind == "vehicle" else _BASE_SECTIONS
-    allowed = ("description",) + sections + ("sweep", "outputs")
+    allowed = ("description",) + sections + ("sweep", "output")
     for key in raw:
         if key not in allowed:
-            hint = " (a sweep writes [outputs], not [output])" if key == "output" else ""
-            raise _err(where, f"unknown section or key {key!r}{hint}; allowed: {', '.join(allowed)}")
+            raise _err(where, f"unknown section or key {key!r}; allowed: {', '.join(allowed)}")
     base_tables = None
     if sweep_kind == "vehicle":
         from ..config.vehicle import vehicle_config_from_tables
@@ -325,31 +328,31 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     cases = np.concatenate([b[1][i] for b, i in zip(blocks, idx)], axis=1)
     pure_grid = not random and "table" not in sweep
 
-    outputs = raw.get("outputs", {})
+    outputs = raw.get("output", {})
     if not isinstance(outputs, dict):
-        raise _err(where, "outputs must be an [outputs] table")
+        raise _err(where, "output must be an [output] table")
     for key in outputs:
         if key not in OUTPUT_KEYS:
-            raise _err(where, f"unknown key {key!r} in [outputs]; allowed: {', '.join(OUTPUT_KEYS)}")
+            raise _err(where, f"unknown key {key!r} in [output]; allowed: {', '.join(OUTPUT_KEYS)}")
     out = {**OUTPUT_KEYS, **outputs}
     catalogue = _vehicle.METRICS if sweep_kind == "vehicle" else METRICS
     if "metrics" not in outputs or out["metrics"] == "all":
         out["metrics"] = list(catalogue)
     metrics = out["metrics"]
     if sweep_kind == "vehicle" and out["trajectories"]:
-        raise _err(where, "[outputs] trajectories: a vehicle sweep stores metrics only (simulate single cases "
+        raise _err(where, "[output] trajectories: a vehicle sweep stores metrics only (simulate single cases "
                           "with jaxwheel simulate for their trajectories)")
     for key, value, allowed_names in (("metrics", metrics, catalogue), ("trajectories", out["trajectories"], VARIABLES)):
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise _err(where, f"[outputs] {key} = {value!r}: must be a list of names")
+            raise _err(where, f"[output] {key} = {value!r}: must be a list of names")
         for v in value:
             if v not in allowed_names:
-                raise _err(where, f"[outputs] {key}: unknown name {v!r}; allowed: {', '.join(allowed_names)}")
+                raise _err(where, f"[output] {key}: unknown name {v!r}; allowed: {', '.join(allowed_names)}")
     if "status" not in metrics:  # the status is always kept: it says which results mean anything
         metrics = ["status"] + list(metrics)
     for key in ("directory", "name"):
         if not isinstance(out[key], str) or not out[key]:
-            raise _err(where, f"[outputs] {key} = {out[key]!r}: must be a non-empty string")
+            raise _err(where, f"[output] {key} = {out[key]!r}: must be a non-empty string")
     return SweepSpec(
         base=base,
         names=names,
@@ -370,7 +373,8 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".") -
     )
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep TOML file (relative table files resolve beside it)."""
+def load_sweep(path: str | Path, overrides: dict | None = None) -> SweepSpec:
+    """Read and validate a sweep TOML file (relative table files resolve beside it); `overrides` as
+    `parse_sweep`'s."""
     path = Path(path)
-    return parse_sweep(toml.read(path, "sweep config"), str(path), path.parent)
+    return parse_sweep(toml.read(path, "sweep config"), str(path), path.parent, overrides)

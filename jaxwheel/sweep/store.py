@@ -173,7 +173,7 @@ def create_store(spec: SweepSpec, path: Path, *, resume: bool = False, overwrite
                 raise ValueError(
                     f"{path}: --resume: the store was written for a different sweep definition "
                     f"(fingerprint {attrs.get('fingerprint')!r}, this config {spec.fingerprint!r}); "
-                    "use --overwrite to start again, or another [outputs] name"
+                    "use --overwrite to start again, or another [output] name"
                 )
             return path
         if not overwrite:

@@ -336,13 +336,14 @@ class RigFitConfig:
     description: str
 
 
-def load_config(path) -> RigFitConfig:
-    """Read a rig-fit config (checked first by `jaxwheel.config.schema`; data files beside the config)."""
+def load_config(path, overrides: dict | None = None) -> RigFitConfig:
+    """Read a rig-fit config (checked first by `jaxwheel.config.schema`; data files beside the config);
+    `overrides` maps 'section.key' to values (the command line's --set)."""
     from ..config import schema
     from ..config.tire import tire_law
 
     path = Path(path)
-    raw = schema.check(path, "fit").raw
+    raw = schema.check(path, "fit", overrides).raw
     fit, tire = raw["fit"], raw.get("tire", {})
     where = str(path)
     base = tire_law({**tire, "law": fit["law"]}, where, path.parent)
@@ -396,6 +397,20 @@ def load_config(path) -> RigFitConfig:
     )
 
 
+def stopped_short(steps: int, max_steps: int, config_path) -> list[str]:
+    """What to try when a rig fit ends without converging (the command then exits 1)."""
+    if steps >= max_steps:
+        why = f"it used all {max_steps} iterations ([fit] steps)"
+        tries = [f"more iterations: jaxwheel fit {config_path} --set fit.steps={2 * max_steps}",
+                 "starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)"]
+    else:
+        why = f"Levenberg-Marquardt stopped after {steps} of {max_steps} iterations without meeting its tolerance"
+        tries = ["starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)",
+                 "fewer coefficients in [fit] parameters (the data may not determine them all)"]
+    return [f"  not converged: {why}; the coefficients below are where it stopped",
+            f"  try {tries[0]}; or {tries[1]}"]
+
+
 def table(result: RigFit, truth: dict) -> str:
     """The fitted coefficients: start, value, standard error (and the truth and the error in SEs when known)."""
     head = f"  {'coefficient':<12}{'start':>14}{'fitted':>16}{'std error':>13}"
@@ -410,20 +425,24 @@ def table(result: RigFit, truth: dict) -> str:
     return "\n".join(lines)
 
 
-def run_config(config_path, *, output_dir=None, stages=None) -> int:
+def run_config(config_path, *, output_dir=None, stages=None, overrides: dict | None = None) -> int:
     """`jaxwheel fit` of a rig-fit config: fit, print the table, write OUTDIR/NAME.tir and NAME.json."""
     import json
 
     from ..storage.atomic import atomic_path
     from .magic_formula import to_tir
 
-    cfg = load_config(config_path)
+    cfg = load_config(config_path, overrides)
     out_dir = Path(output_dir or cfg.output_directory)
     n_data = sum(int(np.isfinite(t.values[s]).sum()) for t in cfg.tables for s in t.signals)
     n_samples = sum(int(np.count_nonzero(np.asarray(r.sqrtw))) for r in cfg.series)
     print(f"jaxwheel fit {config_path}", flush=True)
     if cfg.description:
         print(f"  {cfg.description}")
+    if overrides:
+        from ..config import toml
+
+        print("  overrides       " + ", ".join(f"{k} = {toml.dumps_value(v)}" for k, v in overrides.items()))
     data = [f"{len(cfg.tables)} rig table(s), {n_data} forces"] if cfg.tables else []
     if cfg.series:
         data.append(f"{len(cfg.series)} time-series run(s), {n_samples} samples")
@@ -449,7 +468,9 @@ def run_config(config_path, *, output_dir=None, stages=None) -> int:
     if stages is not None:
         stages.say(f"fit: {result.seconds:.2f} s (compilation included)")
     state = "converged" if result.converged else "NOT converged"
-    print(f"  {state} in {result.steps} iterations; cost {result.cost:.6g}")
+    print(f"  {state} in {result.steps} iterations (at most {cfg.steps}); cost {result.cost:.6g}")
+    if not result.converged:
+        print("\n".join(stopped_short(result.steps, cfg.steps, config_path)))
     print(table(result, cfg.truth))
     out_dir.mkdir(parents=True, exist_ok=True)
     tir_path, json_path = out_dir / f"{cfg.output_name}.tir", out_dir / f"{cfg.output_name}.json"

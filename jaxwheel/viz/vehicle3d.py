@@ -226,5 +226,5 @@ def scene_of(ds, *, forces: bool = True) -> Scene:
     if "x" not in ds.variables and "r" not in ds.variables:
         raise ValueError(f"not a wheel trajectory (x, y, z, R) nor a vehicle trajectory (r, R, r_0 per wheel): "
                          f"it has {sorted(map(str, ds.data_vars))[:12]}; a sweep store holds trajectories only "
-                         f"for the variables its [outputs] trajectories names")
+                         f"for the variables its [output] trajectories names")
     return wheel_scene(ds, forces=forces)

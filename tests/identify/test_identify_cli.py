@@ -46,7 +46,7 @@ vSlide_min = 0.15
 [output]
 directory = "results"
 name = "rig_fit"
-plots = {plots}
+plot = {plots}
 [[runs]]
 kind = "slip_curve"
 name = "rig"

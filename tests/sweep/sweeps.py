@@ -28,7 +28,7 @@ t1 = 0.6
 n_save = {N_SAVE}
 [solver]
 max_steps = 3000
-[outputs]
+[output]
 directory = "out"
 name = "t"
 metrics = "all"

@@ -59,9 +59,9 @@ seed = 7
         (("geomspace = [1.0, 4.0, 3]", "uniform = [1.0, 4.0]"), "samples = N is needed"),
         (("geomspace = [1.0, 4.0, 3]", "between = [1.0, 4.0]"), "must be one of {values = [...]}"),
         (('metrics = "all"', 'metrics = ["top_speed"]'), "unknown name 'top_speed'; allowed: status"),
-        (('["x", "f_long", "v_0"]', '["xx"]'), "[outputs] trajectories: unknown name 'xx'"),
+        (('["x", "f_long", "v_0"]', '["xx"]'), "[output] trajectories: unknown name 'xx'"),
         (("[joint]", "[joint]\nmu = 1.0"), "unknown key 'mu' in [joint]; allowed: radius"),
-        (("[outputs]", "[output]\n[outputs]"), "unknown section or key 'output' (a sweep writes [outputs]"),
+        (("[output]", "[outputs]\nname = 'old'\n[output]"), "give [output] only, not both [output] and [outputs]"),
         (("batch_size = 4", "batch_size = 3"), "chunk_size = 8 must be a multiple of batch_size = 3"),
     ],
 )

@@ -49,7 +49,7 @@ batch_size = 2
 [sweep.parameters]
 "road.factor_high" = { values = [1.0, 0.3] }
 "brake.value" = { values = [800.0, 3000.0] }
-[outputs]
+[output]
 directory = "out"
 name = "car"
 """
