@@ -24,6 +24,7 @@ _API = {
     "trajectory": ("Trajectory",),
     "simulate": ("simulate", "simulate_batch"),
     "solver": ("UnrolledTsit5",),
+    "stages": ("stage",),
     "state": ("WheelState", "initial_state"),
     "torque": ("AbstractTorque", "ConstantTorque", "FunctionTorque", "PiecewiseLinearTorque"),
     "vehicle": ("Chassis", "Corner", "QuarterCar", "QuarterCarState", "Suspension", "Vehicle", "VehicleState",
@@ -57,6 +58,7 @@ if TYPE_CHECKING:  # what type checkers and editors see: the same names, importe
     from .simulate import simulate as simulate
     from .simulate import simulate_batch as simulate_batch
     from .solver import UnrolledTsit5 as UnrolledTsit5
+    from .stages import stage as stage
     from .state import WheelState as WheelState
     from .state import initial_state as initial_state
     from .tire.base import AbstractSlipLaw as AbstractSlipLaw

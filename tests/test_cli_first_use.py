@@ -5,6 +5,7 @@ config names the one to use, every command prints its stage lines, named as what
 paths are printed normalised. The runs are tiny and share one compilation cache directory.
 """
 
+import re
 import subprocess
 import sys
 import time
@@ -137,14 +138,16 @@ def test_simulate_names_its_stages_as_what_they_are(simulated, env):
     assert names == ["starting JAX", "loaded configs/default.toml", "compiling and solving", "summarising",
                      f"writing {out / 'default.nc'}", f"plotting {out / 'default.png'}"], p.stderr
     solve = p.stderr.splitlines()[2]  # the first run compiles (a fresh cache)
-    assert solve.startswith("jaxwheel: compiling and solving ... ") and "compiled and stored in the cache)" in solve
+    assert solve.startswith("jaxwheel: compiling and solving ... ")
+    assert re.search(r" \(0 program\(s\) loaded from the cache, [1-9]\d* compiled and stored\)$", solve), solve
     # normalised output paths
     assert f"  wrote           {out / 'default.nc'}\n" in p.stdout and "/./" not in p.stdout + p.stderr
 
     # the same run again: its programs come from the cache, and the line says so
     p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", out, *SHORT, "--no-plot")
     solve = p.stderr.splitlines()[2]
-    assert p.returncode == 0 and "(nothing compiled: " in solve and "compiled program(s) loaded from the cache)" in solve
+    assert p.returncode == 0 and re.search(r" \([1-9]\d* program\(s\) loaded from the cache, 0 compiled and stored\)$",
+                                           solve), solve
 
 
 def test_plot_prints_its_stage_lines(simulated, env):

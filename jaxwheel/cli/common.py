@@ -362,12 +362,16 @@ class _Console:
     def __init__(self):
         self.line_open = False
         self.held: list[str] = []
+        self.shown: set[str] = set()
 
     def show(self, message, category, filename, lineno, file=None, line=None) -> None:
-        text = " ".join(str(message).split())  # one line, whatever the library wrapped
-        if not text.startswith("jaxwheel"):
+        text = " ".join(str(message).split()).removeprefix("jaxwheel: ")  # one line, whatever the library wrapped
+        if not category.__module__.startswith("jaxwheel"):  # a library's: say which kind
             text = f"{category.__name__}: {text}"
-        text = f"jaxwheel: warning: {text.removeprefix('jaxwheel: ')}"
+        text = f"jaxwheel: warning: {text}"
+        if text in self.shown:  # once per command (a config is read more than once)
+            return
+        self.shown.add(text)
         if self.line_open:
             self.held.append(text)
         else:

@@ -89,6 +89,7 @@ def run(args):
         e = np.asarray(traj.energy)
         t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
         speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
+        h = jax.device_get(traj)  # the summary's values on the host: nothing compiles after the stage lines
     files = []
     from ..storage.netcdf import save_trajectory, to_dataset  # imported meanwhile by `prefetch`
 
@@ -105,17 +106,17 @@ def run(args):
     print(f"jaxwheel simulate {args.config}")
     for line in description_lines(cfg.description, overrides):
         print(line)
-    print(f"  status          {traj.messages()[0]}")
-    print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
-          f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    print(f"  status          {h.messages()[0]}")
+    print(f"  simulated       {float(h.ts[0]):.3g} .. {float(h.t_end):.4g} s in {int(h.num_steps)} steps "
+          f"({int(h.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
     if cache_line():
         print(cache_line())
     print(runtime_line())
-    print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
-    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
-          f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")
+    print(f"  final centre    x = {float(h.x[last]):+.4f} m, y = {float(h.y[last]):.4f} m, z = {float(h.z[last]):+.4f} m")
+    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(h.w_roll[last]):+.4f} rad/s, "
+          f"w_axis = {float(h.w_axis[last]):+.4f} rad/s")
     print(W_LINE)
-    print(f"  normal force    f_n in [{float(np.min(np.asarray(traj.f_n)[ok])):.4g}, {float(np.max(np.asarray(traj.f_n)[ok])):.4g}] N")
+    print(f"  normal force    f_n in [{float(np.min(np.asarray(h.f_n)[ok])):.4g}, {float(np.max(np.asarray(h.f_n)[ok])):.4g}] N")
     print(f"  energy          {e[0]:.4g} J -> {e[last]:.4g} J (dissipated {e[0] - e[last]:.4g} J)")
     print(f"  rolling from    {'t = %.3f s' % t_roll if np.isfinite(t_roll) else 'not reached'} (v_slip < vAdhesion)")
     for f in files:
@@ -149,6 +150,8 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
         jax.block_until_ready(traj.f_n)
     wall = time.perf_counter() - tic
     names = cfg.model.wheel_names
+    with stages("summarising"):  # all that compiles inside a stage line: its counts add up to the summary's
+        lines = vehicle_summary(traj, names, wall)
     files = []
     if cfg.write_trajectory:
         with stages(f"writing {nc}"):
@@ -162,7 +165,6 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     print(f"jaxwheel simulate {args.config} ({type(cfg.model).__name__})")
     for line in description_lines(cfg.description, overrides):
         print(line)
-    lines = vehicle_summary(traj, names, wall)
     lines.insert(2, runtime_line())  # under the `simulated` line (and the cache's), as for a wheel
     if cache_line():
         lines.insert(2, cache_line())

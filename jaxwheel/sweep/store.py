@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import uuid
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -182,7 +183,12 @@ def create_store(spec: SweepSpec, path: Path, *, resume: bool = False, overwrite
     check_writable(path, bytes_per_case(spec) * spec.n_cases)
     ds = template(spec)
     tmp = path.with_name(f"{path.name}.creating-{uuid.uuid4().hex[:8]}")
-    ds.to_zarr(tmp, mode="w-", compute=False, encoding=_encoding(ds), consolidated=False, zarr_format=3)
+    # Consolidated metadata (the layout in one document) lets `xarray.open_zarr(path)` open the store
+    # without its warning that it has none. The layout never changes after this (chunks are written into
+    # existing arrays), so it stays true; zarr-python warns that Zarr 3 has no spec for it yet.
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+        ds.to_zarr(tmp, mode="w-", compute=False, encoding=_encoding(ds), consolidated=True, zarr_format=3)
     os.replace(tmp, path)  # the store appears complete (layout + coordinates) or not at all
     return path
 

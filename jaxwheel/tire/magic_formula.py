@@ -44,6 +44,12 @@ class MagicFormula(AbstractSlipLaw):
     load_linear: ClassVar[bool] = False
     BOUNDS: ClassVar[tuple] = BOUNDS
 
+    @classmethod
+    def from_tir(cls, path, **overrides) -> "MagicFormula":
+        """The law of a TYDEX `.tir` file (a path), coefficients overridden by keyword:
+        `jw.MagicFormula.from_tir("configs/tires/passenger_mf52.tir", LMUX=0.8)`."""
+        return from_tir(path, **overrides)
+
     VXLOW: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
     """Speed below which the slip denominator blends from |v_long| to a C1 floor of VXLOW/2 at standstill [m/s]."""
     FNOMIN: Float[ArrayLike, "*b"] = eqx.field(default=4000.0, converter=_real)

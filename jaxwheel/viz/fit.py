@@ -119,8 +119,16 @@ def plot_corner(posterior: Posterior, path: Path, *, fitted: dict | None = None,
                 a.set_yticklabels([])
             a.tick_params(labelsize=7)
     s = posterior.summary()
-    fig.suptitle(f"posterior: {s['sampler']}, {s['chains']} x {s['draws']} draws, {s['divergences']} divergences "
-                 "(orange: fitted optimum; dotted: truth)", fontsize=8)
+    # every line style drawn, and only those, explained
+    styles = ["dashed: 5 % and 95 % quantiles"]
+    if fitted is not None and any(n in fitted for n in names):
+        styles.append("orange: fitted optimum")
+    if truth is not None and any(n in truth for n in names):
+        styles.append("dotted: truth")
+    if div.any():
+        styles.append("red: divergent draws")
+    fig.suptitle(f"posterior: {s['sampler']}, {s['chains']} x {s['draws']} draws, {s['divergences']} divergences\n"
+                 f"({'; '.join(styles)})", fontsize=8)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)

@@ -11,6 +11,7 @@ from .load import select_members as select_members
 from .wheel3d import wheel_parameters
 from .style import STYLE as _STYLE
 from .style import finish as _finish
+from .style import legend as _legend
 from .style import pyplot as pyplot
 
 
@@ -72,7 +73,8 @@ def contact_events(ds) -> dict:
     with np.errstate(invalid="ignore"):
         regime = np.where(v > vs, "sliding", np.where(v > va, "transition", "adhesion"))
         adh = v <= va
-    valid = np.isfinite(v)
+    # a slip law without the thresholds (the Magic Formula: vAdhesion, vSlide are NaN) has no regimes
+    valid = np.isfinite(v) & np.isfinite(va) & np.isfinite(vs)
     rolling_from = None
     if valid.any() and adh[valid][-1]:
         last = np.flatnonzero(valid)[-1]
@@ -129,7 +131,7 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
             a.plot(ds["x"][k], ds["z"][k], "*", ms=10, color="tab:orange", label=f"rolling from t = {ev['rolling_from']:.3g} s")
         a.set(xlabel="x [m]", ylabel="z [m]", title="path in the ground plane (x-z)")
         a.set_aspect("equal", adjustable="datalim")
-        a.legend(loc="best")
+        _legend(a, loc="best")
 
         speed = np.linalg.norm(ds["v_0"].values[:, [0, 2]], axis=-1)
         a = ax[0, 1]
@@ -144,7 +146,7 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         else:
             a.plot(t, radius * np.abs(ds["w_roll"].values), "--", label="radius·|w_roll| (Cardan rate)")
         a.set(ylabel="speed [m/s]", title="centre speed and rolling speed")
-        a.legend(loc="center right")
+        _legend(a, loc="center right")
 
         a = ax[0, 2]
         a.plot(t, ds["v_slip_long"], label="v_slip_long")
@@ -152,7 +154,7 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         a.plot(t, ds["vAdhesion"], "k:", lw=0.9, label="vAdhesion")
         a.plot(t, ds["vSlide"], "k--", lw=0.9, label="vSlide")
         a.set(ylabel="slip velocity [m/s]", title="slip velocities")
-        a.legend(loc="best")
+        _legend(a, loc="best")
 
         a = ax[1, 0]
         for name in ("f_n", "f_long", "f_lat"):
@@ -160,7 +162,7 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         if len(ev["negative_f_n"]):
             a.plot(ev["negative_f_n"], np.zeros(len(ev["negative_f_n"])), "rx", label="f_n < 0")
         a.set(ylabel="force [N]", title="contact forces")
-        a.legend(loc="best")
+        _legend(a, loc="best")
 
         a = ax[1, 1]
         sr = ds["slip_ratio"].values
@@ -202,10 +204,13 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
                 handles.append(Patch(color=c, alpha=2 * _REGIME_ALPHA[n], label=f"{n} (v_slip {where}): {took:.3g} s"))
         from matplotlib.lines import Line2D
 
-        handles.append(Line2D([], [], color="tab:orange", ls="-.", label="rolling reached (v_slip <= vAdhesion from here)"))
+        if ev["rolling_from"] is not None:  # drawn only then (never under a law without vAdhesion)
+            handles.append(Line2D([], [], color="tab:orange", ls="-.",
+                                  label="rolling reached (v_slip <= vAdhesion from here)"))
         if ev["status_code"] != 0:
             handles.append(Line2D([], [], color="r", label=f"integration ended: {ev['status']}"))
-        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
+        if handles:
+            fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
         fig.suptitle(title or f"jaxwheel trajectory: {ev['status']}")
     return _finish(fig, path, dpi)
 
@@ -433,7 +438,7 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
             a.plot(tm, ym, "o", ms=2.5, color="0.35", label="measured")
             a.plot(tf, yf, "-", color="C3", lw=1.4, label="fit")
             a.set(ylabel=lab, title=n)
-            a.legend(loc="best")
+            _legend(a, loc="best")
             r = ax[1, i]
             res = ym - np.interp(tm, tf, yf)
             r.plot(tm, res, ".", ms=2.5, color="C0")

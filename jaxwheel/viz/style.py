@@ -53,3 +53,23 @@ def fmt(value) -> str:
         return f"{float(value):.4g}"
     except (TypeError, ValueError):
         return str(value)
+
+
+def legend(ax, **kw):
+    """`ax.legend(**kw)` with an entry only for what is drawn: a line whose points are all NaN (a
+    threshold a slip law leaves undefined, say vAdhesion under the Magic Formula) gets none, and
+    an axes with nothing drawn gets no legend (None)."""
+    import numpy as np
+    from matplotlib.lines import Line2D
+
+    def drawn(h):
+        if not isinstance(h, Line2D):
+            return True
+        xy = np.asarray(h.get_xydata(), dtype=float).reshape(-1, 2)
+        return bool(np.isfinite(xy).all(axis=1).any())
+
+    pairs = [(h, lab) for h, lab in zip(*ax.get_legend_handles_labels()) if drawn(h)]
+    if not pairs:
+        return None
+    handles, labels = zip(*pairs)
+    return ax.legend(handles, labels, **kw)
