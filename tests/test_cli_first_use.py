@@ -132,6 +132,20 @@ def stage_names(stderr):
     return [line.removeprefix("jaxwheel: ").split(" ...")[0].split(":")[0] for line in stderr.splitlines()]
 
 
+def stage_counts(stderr):
+    """The compile counts of every stage line, summed: (loaded from the cache, compiled and stored)."""
+    hits = misses = 0
+    for m in re.finditer(r"(\d+) program\(s\) loaded from the cache, (\d+) compiled and stored\)", stderr):
+        hits, misses = hits + int(m.group(1)), misses + int(m.group(2))
+    return hits, misses
+
+
+def summary_counts(stdout):
+    m = re.search(r"compile cache\s+(\d+) program\(s\) loaded from the cache, (\d+) compiled and stored", stdout)
+    assert m, stdout
+    return int(m.group(1)), int(m.group(2))
+
+
 def test_simulate_names_its_stages_as_what_they_are(simulated, env):
     out, p = simulated
     names = stage_names(p.stderr)
@@ -143,8 +157,12 @@ def test_simulate_names_its_stages_as_what_they_are(simulated, env):
     # normalised output paths
     assert f"  wrote           {out / 'default.nc'}\n" in p.stdout and "/./" not in p.stdout + p.stderr
 
+    # the stage lines' counts add up to the summary's (issue 33: they disagreed)
+    assert stage_counts(p.stderr) == summary_counts(p.stdout), p.stderr + p.stdout
+
     # the same run again: its programs come from the cache, and the line says so
     p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", out, *SHORT, "--no-plot")
+    assert stage_counts(p.stderr) == summary_counts(p.stdout), p.stderr + p.stdout
     solve = p.stderr.splitlines()[2]
     assert p.returncode == 0 and re.search(r" \([1-9]\d* program\(s\) loaded from the cache, 0 compiled and stored\)$",
                                            solve), solve
@@ -176,6 +194,13 @@ def test_the_vehicle_summary_has_the_compile_cache_line(env, tmp_path):
     lines = p.stdout.splitlines()
     i = next(k for k, s in enumerate(lines) if s.startswith("  simulated"))
     assert lines[i + 1].startswith("  compile cache   "), p.stdout
+    assert stage_counts(p.stderr) == summary_counts(p.stdout), p.stderr + p.stdout
+    # the command keeps a vehicle on the default runtime by itself: no note whose advice it cannot take,
+    # and no warning's source line; every stderr line is a whole stage line (issue 33)
+    assert "RuntimeNote" not in p.stderr and "use_fast_cpu_runtime" not in p.stderr
+    assert "warnings.warn" not in p.stderr and "sys.exit(main())" not in p.stderr
+    for line in p.stderr.splitlines():
+        assert re.fullmatch(r"jaxwheel: .+(: \d+\.\d s|\.\.\. \d+\.\d s)( \(.*\))?", line), line
 
 
 def test_the_first_sweep_runs_with_a_chunk_size_its_batch_size_does_not_divide(env, tmp_path):

@@ -42,48 +42,8 @@ def python(code, env, cwd=ROOT):
 # ----------------------------------------------------------------------------- 1 and 2: notes, warnings, counts
 
 
-@pytest.fixture(scope="module")
-def quarter_car(env, tmp_path_factory):
-    """A vehicle run, which the command keeps on the default (thunk) runtime."""
-    out = tmp_path_factory.mktemp("qc")
-    p = jaxwheel(env, "simulate", "configs/quarter_car_shaker.toml", "--output-dir", out, *SHORT, "--no-plot")
-    assert p.returncode == 0, p.stderr
-    return p
-
-
-def test_a_vehicle_run_shows_no_note_and_no_warning_source_line(quarter_car):
-    err = quarter_car.stderr
-    assert "RuntimeNote" not in err and "use_fast_cpu_runtime" not in err
-    assert "warnings.warn" not in err and "sys.exit(main())" not in err and ".py:" not in err, err
-    # every line is a whole stage line: nothing printed into the middle of one
-    for line in err.splitlines():
-        assert re.fullmatch(r"jaxwheel: .+(: \d+\.\d s|\.\.\. \d+\.\d s)( \(.*\))?", line), line
-
-
-def stage_counts(stderr):
-    hits = misses = 0
-    for m in re.finditer(r"(\d+) program\(s\) loaded from the cache, (\d+) compiled and stored\)", stderr):
-        hits, misses = hits + int(m.group(1)), misses + int(m.group(2))
-    return hits, misses
-
-
-def summary_counts(stdout):
-    m = re.search(r"compile cache\s+(\d+) program\(s\) loaded from the cache, (\d+) compiled and stored", stdout)
-    assert m, stdout
-    return int(m.group(1)), int(m.group(2))
-
-
-def test_the_stage_lines_counts_add_up_to_the_summarys(quarter_car, env, tmp_path):
-    first = quarter_car
-    assert stage_counts(first.stderr) == summary_counts(first.stdout), first.stderr + first.stdout
-    assert summary_counts(first.stdout)[1] > 0  # a fresh cache: it compiled
-    # a wheel, with its plot, twice: the second run loads what the first stored
-    for run in range(2):
-        p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", tmp_path, *SHORT)
-        assert p.returncode == 0, p.stderr
-        assert stage_counts(p.stderr) == summary_counts(p.stdout), p.stderr + p.stdout
-    hits, misses = summary_counts(p.stdout)
-    assert hits > 0 and misses == 0, p.stdout
+# A vehicle run shows no note and no warning source line, and the stage lines' compile counts add up
+# to the summary's: tests/test_cli_first_use.py asserts both on the runs it makes anyway.
 
 
 def test_a_warning_in_a_stage_is_one_line_after_it_and_library_notices_are_not_shown(env):
@@ -127,9 +87,9 @@ def test_a_python_solve_on_a_runtime_the_user_named_gets_no_note(env):
             "w = jw.SlippingWheel()\njw.simulate(w, jw.initial_state(w, vx=1.0), np.linspace(0, 0.05, 3))\n")
     p = python(code, {**env, "XLA_FLAGS": "--xla_cpu_use_thunk_runtime=true"})
     assert p.returncode == 0, p.stderr
-    assert "RuntimeNote" not in p.stderr  # the opt-in would not override the user's flag: no advice
-    p = python(code, env)
-    assert p.returncode == 0 and "RuntimeNote" in p.stderr  # without a flag the advice holds
+    # the opt-in would not override the user's flag: no advice (without a flag the note comes:
+    # tests/test_runtime.py, and the script of the last test below)
+    assert "RuntimeNote" not in p.stderr
 
 
 # ----------------------------------------------------------------------------- 3: the clone's folder
@@ -222,9 +182,10 @@ def test_every_config_reading_command_takes_set_and_spells_the_shared_keys_alike
     assert figures == {"simulate": True, "simulate (vehicle)": True, "sweep": False, "fit": True,
                        "fit (its loader)": True, "fit (a rig fit)": True}
     # the old spellings are read as the new ones
-    raw = toml.respell({"outputs": {"name": "x"}}, "old.toml")
-    assert raw == {"output": {"name": "x"}}
-    assert toml.respell({"output": {"plots": False}}, "old.toml") == {"output": {"plot": False}}
+    with pytest.warns(toml.ConfigDeprecation, match=r"old.toml: \[outputs\] is now spelt \[output\]"):
+        assert toml.respell({"outputs": {"name": "x"}}, "old.toml") == {"output": {"name": "x"}}
+    with pytest.warns(toml.ConfigDeprecation, match=r"\[output\] plots is now spelt \[output\] plot"):
+        assert toml.respell({"output": {"plots": False}}, "old.toml") == {"output": {"plot": False}}
 
 
 # ----------------------------------------------------------------------------- 5: a fit that stops short
