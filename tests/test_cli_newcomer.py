@@ -62,8 +62,9 @@ def test_a_warning_in_a_stage_is_one_line_after_it_and_library_notices_are_not_s
     assert lines[1] == "jaxwheel: warning: UserWarning: a thing the user should know"
 
 
-@pytest.mark.skipif("vehicle" not in LEGACY_REFUSED or not legacy_supported(),
-                    reason="vehicles run on the legacy runtime: no conflict")
+@pytest.mark.skipif(
+    "vehicle" not in LEGACY_REFUSED or not legacy_supported(), reason="vehicles run on the legacy runtime: no conflict"
+)
 def test_xla_flags_selecting_a_runtime_the_vehicle_refuses_is_a_one_line_error(env):
     t = time.perf_counter()
     p = jaxwheel({**env, "XLA_FLAGS": LEGACY_FLAG}, "simulate", "configs/car_step_steer.toml")
@@ -74,17 +75,28 @@ def test_xla_flags_selecting_a_runtime_the_vehicle_refuses_is_a_one_line_error(e
 
 
 def test_xla_flags_with_another_device_count_than_devices_is_a_one_line_error(env, tmp_path):
-    p = jaxwheel({**env, "XLA_FLAGS": "--xla_force_host_platform_device_count=3"}, "sweep",
-                 "configs/sweep_small.toml", "--devices", "2", "--output-dir", tmp_path)
+    p = jaxwheel(
+        {**env, "XLA_FLAGS": "--xla_force_host_platform_device_count=3"},
+        "sweep",
+        "configs/sweep_small.toml",
+        "--devices",
+        "2",
+        "--output-dir",
+        tmp_path,
+    )
     assert (p.returncode, p.stdout) == (2, "")
-    assert p.stderr == ("jaxwheel: error: --devices 2 conflicts with XLA_FLAGS "
-                        "--xla_force_host_platform_device_count=3; give one of them\n")
+    assert p.stderr == (
+        "jaxwheel: error: --devices 2 conflicts with XLA_FLAGS "
+        "--xla_force_host_platform_device_count=3; give one of them\n"
+    )
 
 
 @pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy runtime")
 def test_a_python_solve_on_a_runtime_the_user_named_gets_no_note(env):
-    code = ("import jax\njax.config.update('jax_enable_x64', True)\nimport numpy as np, jaxwheel as jw\n"
-            "w = jw.SlippingWheel()\njw.simulate(w, jw.initial_state(w, vx=1.0), np.linspace(0, 0.05, 3))\n")
+    code = (
+        "import jax\njax.config.update('jax_enable_x64', True)\nimport numpy as np, jaxwheel as jw\n"
+        "w = jw.SlippingWheel()\njw.simulate(w, jw.initial_state(w, vx=1.0), np.linspace(0, 0.05, 3))\n"
+    )
     p = python(code, {**env, "XLA_FLAGS": "--xla_cpu_use_thunk_runtime=true"})
     assert p.returncode == 0, p.stderr
     # the opt-in would not override the user's flag: no advice (without a flag the note comes:
@@ -124,14 +136,28 @@ batch_size = 2
 def test_a_sweep_in_the_old_spelling_runs_with_one_warning_and_takes_set(env, tmp_path):
     cfg = tmp_path / "old_sweep.toml"
     cfg.write_text(OLD_SWEEP)
-    p = jaxwheel(env, "sweep", cfg, "--output-dir", tmp_path, "--no-progress", "--set", "output.name=new",
-                 "--set", "sweep.chunk_size=1", "--set", "sweep.batch_size=1")
+    p = jaxwheel(
+        env,
+        "sweep",
+        cfg,
+        "--output-dir",
+        tmp_path,
+        "--no-progress",
+        "--set",
+        "output.name=new",
+        "--set",
+        "sweep.chunk_size=1",
+        "--set",
+        "sweep.batch_size=1",
+    )
     assert p.returncode == 0, p.stderr
     warned = [line for line in p.stderr.splitlines() if "warning" in line]
-    assert warned == [f"jaxwheel: warning: {cfg}: [outputs] is now spelt [output] (the same in every command); "
-                      "[outputs] is read as [output] until the next release"], p.stderr
+    assert warned == [
+        f"jaxwheel: warning: {cfg}: [outputs] is now spelt [output] (the same in every command); "
+        "[outputs] is read as [output] until the next release"
+    ], p.stderr
     assert "2 cases in 2 chunks of 1" in p.stdout
-    assert "  overrides       output.name = \"new\", sweep.chunk_size = 1, sweep.batch_size = 1" in p.stdout
+    assert '  overrides       output.name = "new", sweep.chunk_size = 1, sweep.batch_size = 1' in p.stdout
     store = tmp_path / "new.zarr"
     assert store.is_dir() and not (tmp_path / "old.zarr").exists()
     # the store opens as docs/sweeps.md shows it, without a warning (consolidated metadata)
@@ -179,8 +205,14 @@ def test_every_config_reading_command_takes_set_and_spells_the_shared_keys_alike
     for sch in schemas.values():  # every command writes to [output] directory / name
         assert {"directory", "name"} <= sch["output"]
     figures = {name: "plot" in sch["output"] for name, sch in schemas.items()}
-    assert figures == {"simulate": True, "simulate (vehicle)": True, "sweep": False, "fit": True,
-                       "fit (its loader)": True, "fit (a rig fit)": True}
+    assert figures == {
+        "simulate": True,
+        "simulate (vehicle)": True,
+        "sweep": False,
+        "fit": True,
+        "fit (its loader)": True,
+        "fit (a rig fit)": True,
+    }
     # the old spellings are read as the new ones
     with pytest.warns(toml.ConfigDeprecation, match=r"old.toml: \[outputs\] is now spelt \[output\]"):
         assert toml.respell({"outputs": {"name": "x"}}, "old.toml") == {"output": {"name": "x"}}
@@ -197,10 +229,13 @@ def test_a_rig_fit_that_stops_short_exits_1_and_says_what_to_try(env, tmp_path):
     lines = p.stdout.splitlines()
     assert "  overrides       fit.steps = 1" in lines
     assert any(s.startswith("  NOT converged in 1 iterations (at most 1)") for s in lines), p.stdout
-    assert ("  not converged: it used all 1 iterations ([fit] steps); the coefficients below are where it stopped"
-            in lines)
-    assert any(s.startswith("  try more iterations: jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=2; or ")
-               for s in lines), p.stdout
+    assert (
+        "  not converged: it used all 1 iterations ([fit] steps); the coefficients below are where it stopped" in lines
+    )
+    assert any(
+        s.startswith("  try more iterations: jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=2; or ")
+        for s in lines
+    ), p.stdout
     assert (tmp_path / "fit_mf_rig.tir").exists() or any(tmp_path.glob("*.tir"))
 
 

@@ -52,7 +52,7 @@ def test_the_pages_mention_names_at_all():
 
 def test_every_name_of_the_python_pages_api_list_is_public():
     text = (ROOT / "docs" / "python.md").read_text()
-    listing = text[text.index("Public API (`jaxwheel/__init__.py`)"):]
+    listing = text[text.index("Public API (`jaxwheel/__init__.py`)") :]
     listing = listing[: listing.index("\n\n")]
     bare = set(re.findall(r"`([A-Za-z_]\w*)`", listing))
     assert len(bare) >= 30

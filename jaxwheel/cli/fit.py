@@ -28,6 +28,9 @@ by their .tir names in [fit] parameters) to tire-rig tables ([[runs]] file, sign
 f_long and f_lat, sigma, weight), the fixed coefficients from [tire] (tir = file,
 or inline); it writes OUTDIR/NAME.tir and NAME.json.
 Example: jaxwheel fit configs/fit_mf_rig.toml
+         jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=400
+Exit status: 0 done (a wheel or vehicle fit, converged or not: its bar says where it stopped),
+1 a Magic Formula rig fit that did not converge (it says what to try), 2 bad input, 130 interrupted.
 """
 
 

@@ -2,8 +2,11 @@
 
 Building the parser imports no JAX: a subcommand imports what it needs when it runs.
 
-Exit status: 0 done, 1 a result that is not complete, 2 bad input (`jaxwheel: error: ...`),
-3 a solve that ended early, 130 interrupted (Ctrl-C: one line, `jaxwheel: interrupted`).
+Exit status: 0 done, 1 a result that is not complete (a sweep with a failed chunk, a Magic Formula rig
+fit that did not converge), 2 bad input (`jaxwheel: error: ...`, a conflicting XLA_FLAGS included),
+3 a solve that ended early, 130 interrupted (Ctrl-C: one line, `jaxwheel: interrupted`); docs/cli.md
+has the table by subcommand. Every subcommand runs inside `common.console_warnings`, the one door for
+Python warnings.
 """
 
 import argparse

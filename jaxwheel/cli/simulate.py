@@ -25,6 +25,8 @@ Output paths are relative to the working directory.
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
          jaxwheel simulate configs/default.toml --set tau.value=-2.0
          jaxwheel simulate configs/car_step_steer.toml --set initial.speed=25
+Exit status: 0 done, 2 bad input, 3 the solve ended early (its status says why),
+130 interrupted.
 """
 
 

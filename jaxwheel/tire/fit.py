@@ -401,14 +401,17 @@ def stopped_short(steps: int, max_steps: int, config_path) -> list[str]:
     """What to try when a rig fit ends without converging (the command then exits 1)."""
     if steps >= max_steps:
         why = f"it used all {max_steps} iterations ([fit] steps)"
-        tries = [f"more iterations: jaxwheel fit {config_path} --set fit.steps={2 * max_steps}",
-                 "starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)"]
+        tries = [
+            f"more iterations: jaxwheel fit {config_path} --set fit.steps={2 * max_steps}",
+            "starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)",
+        ]
     else:
         why = f"Levenberg-Marquardt stopped after {steps} of {max_steps} iterations without meeting its tolerance"
-        tries = ["starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)",
-                 "fewer coefficients in [fit] parameters (the data may not determine them all)"]
-    return [f"  not converged: {why}; the coefficients below are where it stopped",
-            f"  try {tries[0]}; or {tries[1]}"]
+        tries = [
+            "starting values nearer the optimum ([fit.start], or [tire] tir = a closer .tir)",
+            "fewer coefficients in [fit] parameters (the data may not determine them all)",
+        ]
+    return [f"  not converged: {why}; the coefficients below are where it stopped", f"  try {tries[0]}; or {tries[1]}"]
 
 
 def table(result: RigFit, truth: dict) -> str:

@@ -26,8 +26,19 @@ def runs(tmp_path_factory):
     out = {}
     for name, extra in (("triple_s", []), ("magic_formula", MF)):
         d = tmp_path_factory.mktemp(name)
-        p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", d, "--no-plot",
-                     "--set", "time.t1=1.5", "--set", "time.n_save=151", *extra)
+        p = jaxwheel(
+            env,
+            "simulate",
+            "configs/default.toml",
+            "--output-dir",
+            d,
+            "--no-plot",
+            "--set",
+            "time.t1=1.5",
+            "--set",
+            "time.n_save=151",
+            *extra,
+        )
         assert p.returncode == 0, p.stderr
         out[name] = load_trajectory(d / "default.nc")
     return out
@@ -44,9 +55,11 @@ def drawn_like(fig, handle) -> bool:
     for ax in fig.axes:
         if isinstance(handle, Line2D):
             for line in ax.lines:
-                same = (mcolors.same_color(line.get_color(), handle.get_color())
-                        and line.get_linestyle() == handle.get_linestyle()
-                        and line.get_marker() == handle.get_marker())
+                same = (
+                    mcolors.same_color(line.get_color(), handle.get_color())
+                    and line.get_linestyle() == handle.get_linestyle()
+                    and line.get_marker() == handle.get_marker()
+                )
                 if same and finite(line):
                     return True
         elif isinstance(handle, Patch):
@@ -94,8 +107,9 @@ def test_the_corner_plot_names_every_line_style_it_draws_and_no_other(tmp_path, 
 
     figures = []
     monkeypatch.setattr(plt, "close", figures.append)  # keep the figure to look at it
-    plot_corner(fake_posterior(diverging=diverging), tmp_path / "corner.png", fitted={"mu_A": 1.0, "mu_S": 0.5},
-                truth=truth)
+    plot_corner(
+        fake_posterior(diverging=diverging), tmp_path / "corner.png", fitted={"mu_A": 1.0, "mu_S": 0.5}, truth=truth
+    )
     (fig,) = figures
     title = fig._suptitle.get_text()
     styles = {ls for ax in fig.axes for line in ax.lines for ls in [line.get_linestyle()] if ls not in ("None", "")}
