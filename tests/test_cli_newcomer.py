@@ -112,6 +112,8 @@ def test_a_script_beside_the_clone_imports_the_package(tmp_path):
     (tmp_path / "jaxwheel").symlink_to(ROOT)
     e = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     p = python("import jaxwheel as jw\nprint(jw.__file__)\nprint(jw.simulate.__module__)", e, cwd=tmp_path)
+    # an install made before pyproject.toml's package-dir (a finder after Python's own search) fails
+    # here: `pip install -e .` again
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == [str(ROOT / "jaxwheel" / "__init__.py"), "jaxwheel.simulate"], p.stdout
 
