@@ -95,9 +95,9 @@ def test_vehicle_sweep_errors_name_the_parameter(tmp_path):
         parse_sweep(TINY.replace("value = 800.0", "times = [0.0, 0.2]\nvalues = [0.0, 800.0]"))
     with pytest.raises(ValueError, match=r"road.amplitude can be swept only when the base config's \[road\] has it"):
         parse_sweep(TINY.replace('"brake.value"', '"road.amplitude"'))
-    with pytest.raises(ValueError, match=r"\[outputs\] trajectories: a vehicle sweep stores metrics only"):
+    with pytest.raises(ValueError, match=r"\[output\] trajectories: a vehicle sweep stores metrics only"):
         parse_sweep(TINY + 'trajectories = ["x"]\n')
-    with pytest.raises(ValueError, match=r"\[outputs\] metrics: unknown name 'braking_distance'"):
+    with pytest.raises(ValueError, match=r"\[output\] metrics: unknown name 'braking_distance'"):
         parse_sweep(TINY + 'metrics = ["braking_distance"]\n')
     res = jaxwheel_cli("sweep", "--list-parameters")
     assert res.returncode == 0
