@@ -8,7 +8,7 @@ or a Python script, in a subprocess.
 - a script run from the folder that holds the clone imports the package, not the clone's folder;
 - one spelling ([output], plot) and `--set` in every config-reading command, the old spellings read
   with one warning line; a store opens with `xarray.open_zarr(path)` without a warning;
-- a fit that stops short says what to try;
+- a fit that stops short says so and prints the command to try;
 - `jw.stage` prints what a Python program waits on, as the command does.
 """
 
@@ -225,20 +225,14 @@ def test_every_config_reading_command_takes_set_and_spells_the_shared_keys_alike
 # ----------------------------------------------------------------------------- 5: a fit that stops short
 
 
-def test_a_rig_fit_that_stops_short_exits_1_and_says_what_to_try(env, tmp_path):
-    p = jaxwheel(env, "fit", "configs/fit_mf_rig.toml", "--output-dir", tmp_path, "--set", "fit.steps=1")
-    assert p.returncode == 1, p.stderr
+def test_a_fit_that_stops_short_says_so_and_prints_the_command_to_try(env, tmp_path):
+    p = jaxwheel(env, "fit", "configs/fit_mf_rig.toml", "--output-dir", tmp_path, "--set", "fit.steps=1", "--no-plot")
+    assert p.returncode == 0, p.stderr  # docs/cli.md: a fit exits 0 converged or not; its summary says which
     lines = p.stdout.splitlines()
-    assert "  overrides       fit.steps = 1" in lines
-    assert any(s.startswith("  NOT converged in 1 iterations (at most 1)") for s in lines), p.stdout
-    assert (
-        "  not converged: it used all 1 iterations ([fit] steps); the coefficients below are where it stopped" in lines
-    )
-    assert any(
-        s.startswith("  try more iterations: jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=2; or ")
-        for s in lines
-    ), p.stdout
-    assert (tmp_path / "fit_mf_rig.tir").exists() or any(tmp_path.glob("*.tir"))
+    assert any(s.startswith("  overrides       fit.steps = 1") for s in lines), p.stdout
+    i = next(k for k, s in enumerate(lines) if s.startswith("  WARNING: not converged: the best start used all 1 "))
+    assert lines[i + 1] == "  try             jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=2"
+    assert (tmp_path / "fit_mf_rig.tir").exists() and (tmp_path / "fit_mf_rig.json").exists()
 
 
 # ----------------------------------------------------------------------------- 7 and 9: the Python side
