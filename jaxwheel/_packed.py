@@ -14,6 +14,8 @@ import math
 import jax
 import numpy as np
 
+from .exported import Program
+
 
 def _float_leaf(leaf) -> bool:
     if isinstance(leaf, (float, np.floating)):
@@ -44,7 +46,8 @@ def _unpack(flat, layout):
 
 _COMPILED: dict = {}
 """One jitted function per (fn, layout, static): a call with one array argument and no static
-arguments takes JAX's C++ dispatch path."""
+arguments takes JAX's C++ dispatch path. Each is an exported `Program` (`jaxwheel.exported`): with
+the compilation cache on, a later process loads it instead of tracing it."""
 
 
 def _compiled(fn, layout, static: tuple):
@@ -54,10 +57,11 @@ def _compiled(fn, layout, static: tuple):
     jitted = _COMPILED.get(key)
     if jitted is None:
         kwargs = dict(static)
+        ident = (fn.__module__, fn.__qualname__, layout, static)
         if layout is None:
-            jitted = jax.jit(lambda *a: fn(*a, **kwargs))
+            jitted = Program(lambda *a: fn(*a, **kwargs), ident)
         else:
-            jitted = jax.jit(lambda flat: fn(*_unpack(flat, layout), **kwargs))
+            jitted = Program(lambda flat: fn(*_unpack(flat, layout), **kwargs), ident)
         _COMPILED[key] = jitted
     return jitted
 

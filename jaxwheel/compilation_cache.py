@@ -19,6 +19,12 @@ STATS = {"hits": 0, "misses": 0}
 once `use_compilation_cache` has turned the cache on."""
 
 _listening = False
+_directory: Path | None = None
+
+
+def active_directory() -> Path | None:
+    """The cache directory that `use_compilation_cache` turned on in this process, or None."""
+    return _directory
 
 
 def default_directory() -> Path:
@@ -51,8 +57,10 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     **Returns:** the cache directory, or None when the cache is off or the directory cannot be
     created (a note on stderr says why).
     """
+    global _directory, _listening
     directory = directory if directory is not None else os.environ.get(ENV) or default_directory()
     if str(directory).lower() in ("off", "none", ""):
+        _directory = None
         return None
     if "equinox" not in sys.modules:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
@@ -64,6 +72,7 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     except OSError as e:
         print(f"jaxwheel: note: compilation cache {directory} not usable ({e.strerror}); compiling without it",
               file=sys.stderr)
+        _directory = None
         return None
     import jax
 
@@ -73,11 +82,11 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     # loading a small program from the cache is faster than compiling it.
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    global _listening
     if not _listening:
         jax.monitoring.register_event_listener(_count)
         _listening = True
-    return Path(directory)
+    _directory = Path(directory)
+    return _directory
 
 
 def _count(event, **kwargs):
