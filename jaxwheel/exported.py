@@ -252,3 +252,53 @@ class Program:
         return jax.jit(exported.call), box["tree"]
 
 
+
+
+def program(fn: Callable, ident) -> Program:
+    """A `Program` of `fn` (a `functools.partial` of a module-level function, or any function that
+    `ident` describes): what a module keeps in place of `jax.jit(fn)`."""
+    return Program(fn, ident)
+
+
+def partial_ident(fn: functools.partial):
+    """The `ident` of a `functools.partial` of a module-level function with keyword arguments."""
+    return (fn.func.__module__, fn.func.__qualname__, fn.args, tuple(sorted(fn.keywords.items())))
+
+
+def filter_jit(fn: Callable) -> Callable:
+    """`equinox.filter_jit(fn)` whose programs are exported `Program`s when the compilation cache is on:
+    the arrays of the arguments are the program's inputs, everything else (static fields, numbers,
+    functions) is part of its key. Arguments that cannot be pickled, or that the caller's trace holds,
+    take `equinox.filter_jit`."""
+    import equinox as eqx
+
+    jitted = eqx.filter_jit(fn)
+    programs: dict[bytes, Program] = {}
+    lock = threading.Lock()
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        if directory() is None:
+            return jitted(*args, **kwargs)
+        dynamic, static = eqx.partition((args, kwargs), eqx.is_array)
+        if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(dynamic)):
+            return jitted(*args, **kwargs)
+        try:
+            key = _dumps(static)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return jitted(*args, **kwargs)
+        prog = programs.get(key)
+        if prog is None:
+            with lock:
+                prog = programs.get(key)
+                if prog is None:
+
+                    def call(dyn, static=static):
+                        a, kw = eqx.combine(dyn, static)
+                        return jitted(*a, **kw)
+
+                    prog = programs[key] = Program(call, (fn.__module__, fn.__qualname__, key))
+        return prog(dynamic)
+
+    wrapper.jitted = jitted  # type: ignore[attr-defined]
+    return wrapper

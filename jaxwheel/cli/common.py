@@ -141,7 +141,12 @@ def cache_line() -> str | None:
     hits, misses = CACHE_STATS["hits"], CACHE_STATS["misses"]
     if hits == misses == 0:
         return None
-    return f"  compile cache   {hits} program(s) loaded from the cache, {misses} compiled and stored"
+    line = f"  compile cache   {hits} program(s) loaded from the cache, {misses} compiled and stored"
+    exported = sys.modules.get("jaxwheel.exported")  # imported with the solvers
+    if exported is not None:
+        stats = exported.STATS
+        line += f"; {stats['loaded']} exported program(s) loaded, {stats['traced']} traced"
+    return line
 
 
 # ----------------------------------------------------------------------------- outputs

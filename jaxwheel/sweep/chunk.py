@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import parameters
+from .. import exported, parameters
 from ..batching import expected_cost, run_groups
 from ..simulate import default_engine, simulate_batch
 from ..state import initial_state
@@ -92,9 +92,10 @@ def make_chunk_solver(spec: SweepSpec, *, batch_size: int | None | str = "spec",
     with _SOLVERS_LOCK:
         fn = _SOLVERS.get(key)
         if fn is None:
-            fn = _SOLVERS[key] = jax.jit(functools.partial(
+            impl = functools.partial(
                 _solve_impl, names=spec.names, ts=ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
-                batch_size=bs, sort=sort, metric_names=spec.metrics, trajectories=spec.trajectories))
+                batch_size=bs, sort=sort, metric_names=spec.metrics, trajectories=spec.trajectories)
+            fn = _SOLVERS[key] = exported.program(impl, exported.partial_ident(impl))
     wheel, initial = _base_args(spec)
     return lambda values: fn(values, wheel, initial)
 

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import parameters
+from .. import exported, parameters
 from ..config.vehicle import SCHEMA, TIRE_KEYS, VECTORS, vehicle_config_from_tables
 from ..road import ROAD_TYPES
 from ..status import VehicleStatus
@@ -221,9 +221,10 @@ def make_solver(spec, *, batch_size: int | str = "spec"):
     with _SOLVERS_LOCK:
         fn = _SOLVERS.get(key)
         if fn is None:
-            fn = _SOLVERS[key] = jax.jit(functools.partial(
+            impl = functools.partial(
                 _solve_impl, ts=ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, batch_size=bs,
-                metric_names=spec.metrics))
+                metric_names=spec.metrics)
+            fn = _SOLVERS[key] = exported.program(impl, exported.partial_ident(impl))
 
     def solve(values):
         devices = getattr(values, "devices", lambda: set())()

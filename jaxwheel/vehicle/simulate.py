@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from .. import exported
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
@@ -288,13 +289,13 @@ def _chassis_angles(R):
     return ang.at[:, 0].set(jnp.unwrap(ang[:, 0]))
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def _solve_program(model, y0, ts, rtol, atol, *, max_steps, solver, batched, adjoint):
     fn = lambda m, y: solve_states(m, y, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint)
     return eqx.filter_vmap(fn)(model, y0) if batched else fn(model, y0)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def _observe_program(model, solved, y0, ts, *, outputs, batched):
     fn = lambda m, s, y: _observe_states(m, s, y, ts, outputs)
     return eqx.filter_vmap(fn)(model, solved, y0) if batched else fn(model, solved, y0)
