@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import exported
 from ..road import FlatRoad, SplitMuRoad
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
@@ -306,24 +307,24 @@ class Problem(eqx.Module):
         return 0.5 * jnp.sum(r * r)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def residuals(problem: Problem, theta):
     """Jitted residual vector (reverse-mode differentiable solve)."""
     return problem.residuals(theta, "reverse")
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def predict(problem: Problem, theta):
     return problem.predict(theta, "reverse")
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def jacobian(problem: Problem, theta):
     """Jitted forward-mode Jacobian d residuals / d theta, (N, P)."""
     return jax.jacfwd(lambda th: problem.residuals(th, "forward"))(theta)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def loss_and_grad(problem: Problem, theta):
     """Jitted loss and its reverse-mode gradient."""
     return jax.value_and_grad(lambda th: problem.loss(th, "reverse"))(theta)
@@ -405,7 +406,7 @@ def _jacfwd_residuals(pb, th):
     return r, J
 
 
-@eqx.filter_jit
+@exported.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)
 def linearise_vmapped(problem, thetas):
     """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start, all runs of all starts in
@@ -442,7 +443,7 @@ def _run_model(problem: "Problem", rtol: float | None = None) -> _RunModel:
                      problem.max_steps)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/)
 def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, sqrtw):
     """Weighted residuals (G, signals, samples) and their forward-mode Jacobian (G, signals, samples, P)
@@ -485,7 +486,7 @@ def linearise_posterior(problem, theta):
     return jnp.concatenate(rs), jnp.concatenate(Js)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def _linearise_curves(problem, thetas):
     def fn(pb, th):
         both = lambda t: (lambda r: (r, r))(pb.curve_sqrtw * (pb.predict_curves(t) - pb.curve_meas))
@@ -614,12 +615,12 @@ def sample_losses(problem, thetas, size: int | None = None, rtol: float | None =
     return loss
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def _vmapped_losses(problem, thetas):
     return jax.vmap(lambda th: problem.loss(th, "forward"))(thetas)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def _vmapped_curve_losses(problem, thetas):
     def one(th):
         r = problem.curve_sqrtw * (problem.predict_curves(th) - problem.curve_meas)
@@ -628,7 +629,7 @@ def _vmapped_curve_losses(problem, thetas):
     return jax.vmap(one)(thetas)
 
 
-@eqx.filter_jit
+@exported.filter_jit
 def value_and_grad_reverse_starts(problem, thetas):
     return _each(problem, lambda pb, th: jax.value_and_grad(lambda t: pb.loss(t, "reverse"))(th), thetas)
 
