@@ -41,3 +41,16 @@ def grid(t1: float, t0: float = 0.0):
 def reference_wheel():
     """The reference's body: radius 0.3, m 2, I_axis 0.06, I_long 0.12."""
     return jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def shared_compilation_cache(tmp_path_factory):
+    """One compilation-cache directory for the commands of the whole test run (tests/cli_run.py's
+    `cli_env`), under pytest's temporary directory, never the user's: a structure that one test's
+    command compiled and exported, the next test's command loads without tracing or compiling it."""
+    from cli_run import SHARED_CACHE
+
+    path = tmp_path_factory.mktemp("compilation-cache")
+    os.environ[SHARED_CACHE] = str(path)
+    yield path
+    os.environ.pop(SHARED_CACHE, None)

@@ -119,20 +119,22 @@ def test_help_points_to_the_command_line_page(command, env):
 
 
 @pytest.fixture(scope="module")
-def simulated(env, tmp_path_factory):
-    """A short run into an output directory given as a/./b/../c: its outputs and the process."""
+def simulated(tmp_path_factory):
+    """A short run into an output directory given as a/./b/../c, with a fresh compilation cache of its
+    own: its outputs, the process and that environment."""
     top = tmp_path_factory.mktemp("sim")
-    p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", f"{top}/a/./b/../c", *SHORT)
+    fresh = cli_env(tmp_path_factory.mktemp("xdg-fresh"), shared=False)
+    p = jaxwheel(fresh, "simulate", "configs/default.toml", "--output-dir", f"{top}/a/./b/../c", *SHORT)
     assert p.returncode == 0, p.stderr
-    return top / "a" / "c", p
+    return top / "a" / "c", p, fresh
 
 
 def stage_names(stderr):
     return [line.removeprefix("jaxwheel: ").split(" ...")[0].split(":")[0] for line in stderr.splitlines()]
 
 
-def test_simulate_names_its_stages_as_what_they_are(simulated, env):
-    out, p = simulated
+def test_simulate_names_its_stages_as_what_they_are(simulated):
+    out, p, env = simulated
     names = stage_names(p.stderr)
     assert names == ["starting JAX", "loaded configs/default.toml", "compiling and solving", "summarising",
                      f"writing {out / 'default.nc'}", f"plotting {out / 'default.png'}"], p.stderr
@@ -148,7 +150,7 @@ def test_simulate_names_its_stages_as_what_they_are(simulated, env):
 
 
 def test_plot_prints_its_stage_lines(simulated, env):
-    out, _ = simulated
+    out, _, _ = simulated
     p = jaxwheel(env, "plot", out / "default.nc", "-o", out / "." / "again.png")
     assert p.returncode == 0, p.stderr
     assert stage_names(p.stderr) == [f"read {out / 'default.nc'}", f"plotting {out / 'again.png'}"], p.stderr
@@ -156,7 +158,7 @@ def test_plot_prints_its_stage_lines(simulated, env):
 
 
 def test_render_says_the_window_was_clipped(simulated, env):
-    out, _ = simulated
+    out, _, _ = simulated
     p = jaxwheel(env, "render", out / "default.nc", "-o", out / "frame.png", "--t0", "-1", "--t1", "99")
     assert p.returncode == 0, p.stderr
     lines = p.stdout.splitlines()

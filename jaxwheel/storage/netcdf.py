@@ -1,4 +1,4 @@
-"""Self-describing trajectory files: NetCDF (via xarray and h5netcdf) with units and parameters.
+"""Self-describing trajectory files: NetCDF (written by h5netcdf, read by xarray) with units and parameters.
 
 One wheel (`save_trajectory`, `to_dataset`) and one vehicle (`save_vehicle_trajectory`,
 `vehicle_dataset`); both are written to a temporary name and renamed, never half a file.
@@ -7,9 +7,9 @@ One wheel (`save_trajectory`, `to_dataset`) and one vehicle (`save_vehicle_traje
 import datetime
 import json
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
-import xarray as xr
 
 from ..parameters import flat_parameters
 from .atomic import atomic_path
@@ -27,28 +27,44 @@ def variable_dims(name: str, ndim_extra: int) -> tuple[str, ...]:
     return ("component",) * ndim_extra
 
 
-def to_dataset(traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None) -> xr.Dataset:
-    """An xarray Dataset of one unbatched trajectory with units and full metadata."""
+class Table(NamedTuple):
+    """What a NetCDF file holds, before any xarray: {name: (dims, values, attributes)} of the data
+    variables and of the coordinates, and the file's attributes."""
+
+    variables: dict
+    coords: dict
+    attrs: dict
+
+    def dataset(self):
+        """The xarray Dataset of the table."""
+        import xarray as xr
+
+        return xr.Dataset(
+            {k: xr.Variable(*v) for k, v in self.variables.items()},
+            coords={k: xr.Variable(*v) for k, v in self.coords.items()},
+            attrs=self.attrs,
+        )
+
+
+def wheel_table(traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None) -> Table:
+    """The `Table` of one unbatched wheel trajectory with units and full metadata."""
     from .. import __version__
 
     data = {}
     for name, (unit, long_name) in VARIABLES.items():
         v = np.asarray(getattr(traj, name))
         dims = ("time",) + variable_dims(name, v.ndim - 1)
-        data[name] = xr.Variable(dims, v, attrs={"units": unit, "long_name": long_name})
+        data[name] = (dims, v, {"units": unit, "long_name": long_name})
     for name, (unit, long_name) in PER_RUN.items():
-        data[name] = xr.Variable((), np.asarray(getattr(traj, name)), attrs={"units": unit, "long_name": long_name})
-    ds = xr.Dataset(
-        data,
-        coords={
-            "time": ("time", np.asarray(traj.ts), {"units": "s"}),
-            "component": ["x", "y", "z"],
-            "angle": [1, 2, 3],
-            "row": [1, 2, 3],
-            "col": [1, 2, 3],
-        },
-    )
-    ds.attrs.update(
+        data[name] = ((), np.asarray(getattr(traj, name)), {"units": unit, "long_name": long_name})
+    coords = {
+        "time": (("time",), np.asarray(traj.ts), {"units": "s"}),
+        "component": (("component",), np.array(["x", "y", "z"]), {}),
+        "angle": (("angle",), np.array([1, 2, 3]), {}),
+        "row": (("row",), np.array([1, 2, 3]), {}),
+        "col": (("col",), np.array([1, 2, 3]), {}),
+    }
+    attrs = dict(
         title="jaxwheel SlippingWheel trajectory",
         jaxwheel_version=__version__,
         created=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -56,25 +72,59 @@ def to_dataset(traj: Trajectory, wheel: SlippingWheel, *, config_text: str | Non
         parameters=json.dumps(flat_parameters(wheel)),
         config=config_text or "",
     )
-    return ds
+    return Table(data, coords, attrs)
 
 
-def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a Dataset to NetCDF (to a temporary name, then renamed: never half a file, and no
-    temporary left behind when the write or the rename fails)."""
+def to_dataset(traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None):
+    """An xarray Dataset of one unbatched trajectory with units and full metadata (`wheel_table`)."""
+    return wheel_table(traj, wheel, config_text=config_text).dataset()
+
+
+def write_netcdf(table, path: str | Path) -> Path:
+    """Write a `Table` (or an xarray Dataset) to NetCDF (to a temporary name, then renamed: never
+    half a file, and no temporary left behind when the write or the rename fails).
+
+    A table is written by h5netcdf itself: xarray's writer imports xarray (about 1 s) and, to ask
+    for a dask scheduler, dask."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+        if isinstance(table, Table):
+            _write_table(table, tmp)
+        else:
+            table.to_netcdf(tmp, engine="h5netcdf")
     return path
+
+
+def _write_table(table: Table, path) -> None:
+    import h5netcdf
+    import h5py
+
+    items = {**table.coords, **table.variables}
+    sizes: dict[str, int] = {}
+    for dims, values, _ in items.values():
+        sizes.update(zip(dims, np.shape(values)))
+    with h5netcdf.File(path, "w") as f:
+        f.dimensions.update(sizes)
+        for name, (dims, values, attrs) in items.items():
+            values = np.asarray(values)
+            if values.dtype.kind == "U":  # text: variable-length UTF-8, as xarray writes it
+                var = f.create_variable(name, dims, dtype=h5py.string_dtype())
+                var[...] = values.astype(object)
+            else:
+                var = f.create_variable(name, dims, data=values)
+            var.attrs.update(attrs)
+        f.attrs.update(table.attrs)
 
 
 def save_trajectory(path: str | Path, traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None) -> Path:
     """Write one wheel's trajectory as a NetCDF file."""
-    return write_netcdf(to_dataset(traj, wheel, config_text=config_text), path)
+    return write_netcdf(wheel_table(traj, wheel, config_text=config_text), path)
 
 
-def load_trajectory(path: str | Path) -> xr.Dataset:
-    """Read a trajectory written by `save_trajectory` (loaded into memory)."""
+def load_trajectory(path: str | Path):
+    """Read a trajectory written by `save_trajectory` (loaded into memory): an xarray Dataset."""
+    import xarray as xr
+
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         return ds.load()
 
@@ -84,8 +134,8 @@ def load_trajectory(path: str | Path) -> xr.Dataset:
 _XYZ = {"r", "v", "accel", "omega", "omega_body", "angles"}
 
 
-def vehicle_dataset(traj, wheel_names, *, config_text: str | None = None) -> xr.Dataset:
-    """An xarray Dataset of one unbatched trajectory: dims time, wheel, and xyz / quat / row, col."""
+def vehicle_table(traj, wheel_names, *, config_text: str | None = None) -> Table:
+    """The `Table` of one unbatched vehicle trajectory: dims time, wheel, and xyz / quat / row, col."""
     from .. import __version__
     from ..vehicle.simulate import OUTPUTS as VEHICLE_OUTPUTS
 
@@ -105,18 +155,23 @@ def vehicle_dataset(traj, wheel_names, *, config_text: str | None = None) -> xr.
             dims = ("time",)
         else:
             dims = ("time", "wheel") + (("xyz",) if v.ndim == 3 else ())
-        data[name] = xr.Variable(dims, v)
+        data[name] = (dims, v, {})
     for name in ("status", "t_end", "num_steps", "num_accepted_steps"):
-        data[name] = xr.Variable((), np.asarray(getattr(traj, name)))
+        data[name] = ((), np.asarray(getattr(traj, name)), {})
     for name in ("liftoff_impulse", "liftoff_time"):
-        data[name] = xr.Variable(("wheel",), np.asarray(getattr(traj, name)))
-    ds = xr.Dataset(data, coords={"time": np.asarray(traj.ts), "wheel": list(wheel_names)})
-    ds.attrs.update(jaxwheel_version=__version__, model="vehicle", status_message=traj.messages(tuple(wheel_names))[0])
+        data[name] = (("wheel",), np.asarray(getattr(traj, name)), {})
+    coords = {"time": (("time",), np.asarray(traj.ts), {}), "wheel": (("wheel",), np.array(list(wheel_names)), {})}
+    attrs = dict(jaxwheel_version=__version__, model="vehicle", status_message=traj.messages(tuple(wheel_names))[0])
     if config_text is not None:
-        ds.attrs["config"] = config_text
-    return ds
+        attrs["config"] = config_text
+    return Table(data, coords, attrs)
+
+
+def vehicle_dataset(traj, wheel_names, *, config_text: str | None = None):
+    """An xarray Dataset of one unbatched vehicle trajectory (`vehicle_table`)."""
+    return vehicle_table(traj, wheel_names, config_text=config_text).dataset()
 
 
 def save_vehicle_trajectory(path, traj, wheel_names, *, config_text=None) -> Path:
     """Write one vehicle's trajectory as a NetCDF file."""
-    return write_netcdf(vehicle_dataset(traj, wheel_names, config_text=config_text), path)
+    return write_netcdf(vehicle_table(traj, wheel_names, config_text=config_text), path)
