@@ -16,10 +16,18 @@ and the XLA:CPU runtime it ran on. With --both-runtimes each runtime runs in a f
 process of its own (XLA reads its flags once) and the table shows both columns.
 
     python benchmarks/compare.py [--repeat N] [--skip-cli] [--skip-stiff] [--stiff-n N] [--json FILE]
+    python benchmarks/compare.py --warm-start      # only the warm-start rows (benchmarks/warm_start.py)
 """
 
 import os
 import sys
+
+if "--warm-start" in sys.argv:  # fresh processes only: nothing of this process's JAX set-up below
+    sys.path.insert(0, os.path.dirname(__file__))
+    import warm_start
+
+    warm_start.main()
+    sys.exit(0)
 
 # Before JAX starts: the runtime asked for (the parent of --both-runtimes sets XLA_FLAGS for
 # each child) or else the fast one, and one XLA CPU device per core, as the command line does.
@@ -387,6 +395,9 @@ def main():
                    help="run the legacy and the thunk runtime, each in a fresh process, and print both columns")
     p.add_argument("--thunk", action="store_true", help="run on the thunk runtime (set before JAX starts)")
     p.add_argument("--json", metavar="FILE", help="also write the measured figures to FILE")
+    p.add_argument("--warm-start", action="store_true",
+                   help="only the warm-start rows: the commands cold and cached against JAX's start-up, the first call, "
+                        "the imports (benchmarks/warm_start.py; handled before anything else)")
     args = p.parse_args()
     if args.both_runtimes:
         import tempfile

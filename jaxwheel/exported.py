@@ -234,7 +234,9 @@ class Program:
         box: dict = {}
 
         def flat(*leaves):
-            out_leaves, box["tree"] = jax.tree_util.tree_flatten(self.fn(*jax.tree_util.tree_unflatten(in_tree, leaves)))
+            out_leaves, box["tree"] = jax.tree_util.tree_flatten(
+                self.fn(*jax.tree_util.tree_unflatten(in_tree, leaves))
+            )
             return out_leaves
 
         STATS["traced"] += 1
@@ -250,8 +252,6 @@ class Program:
         else:
             STATS["stored"] += 1
         return jax.jit(exported.call), box["tree"]
-
-
 
 
 def program(fn: Callable, ident) -> Program:

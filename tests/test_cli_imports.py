@@ -42,18 +42,31 @@ def env(tmp_path_factory):
 
 def heavy_imports(env, cwd, *args) -> set[str]:
     """The heavy top-level packages that `jaxwheel ARGS...` imported (it must succeed)."""
-    p = subprocess.run([sys.executable, "-X", "importtime", "-m", "jaxwheel", *map(str, args)], cwd=cwd, env=env,
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "jaxwheel", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
-    names = {line.rsplit("|", 1)[1].strip().split(".")[0] for line in p.stderr.splitlines()
-             if line.startswith("import time:") and "|" in line}
+    names = {
+        line.rsplit("|", 1)[1].strip().split(".")[0]
+        for line in p.stderr.splitlines()
+        if line.startswith("import time:") and "|" in line
+    }
     assert "jax" in names  # the log is complete: the solver's own stack is in it
     return names & HEAVY
 
 
 def test_simulate_without_a_plot_imports_none(env, tmp_path):
-    assert heavy_imports(env, ROOT, "simulate", "configs/default.toml", "--output-dir", tmp_path, *SHORT,
-                         "--no-plot", "--quiet") == set()
+    assert (
+        heavy_imports(
+            env, ROOT, "simulate", "configs/default.toml", "--output-dir", tmp_path, *SHORT, "--no-plot", "--quiet"
+        )
+        == set()
+    )
     assert (tmp_path / "default.nc").stat().st_size > 0
 
 
@@ -75,6 +88,7 @@ def test_a_fit_imports_no_posterior_sampler(env, tmp_path):
 
 
 def test_a_sweep_imports_its_store_and_no_plotting_or_sampling(env, tmp_path):
-    heavy = heavy_imports(env, ROOT, "sweep", "configs/sweep_small.toml", "--output-dir", tmp_path, "--no-progress",
-                          "--quiet")
+    heavy = heavy_imports(
+        env, ROOT, "sweep", "configs/sweep_small.toml", "--output-dir", tmp_path, "--no-progress", "--quiet"
+    )
     assert "zarr" in heavy and not heavy & {"matplotlib", "arviz", "blackjax"}, heavy
