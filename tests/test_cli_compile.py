@@ -73,7 +73,12 @@ def test_second_process_loads_the_solver_from_the_default_cache(tmp_path, env):
     second = run(["simulate", str(cfg), "--output-dir", str(tmp_path / "out")], tmp_path, env)
     assert second.returncode == 0, second.stderr
     hits2, stored2 = cache_counts(second.stdout)
-    assert hits2 >= stored and stored2 == 0  # every program compiled the first time is loaded, none recompiled
+    # none recompiled: every program the second run needs is loaded (the solve and the observables at
+    # least). It needs fewer than the first compiled: it traces nothing, so the small programs that
+    # tracing itself ran are not run again; the exported solve and observables are loaded instead.
+    assert hits2 >= 2 and stored2 == 0
+    exported = re.search(r"(\d+) exported program\(s\) loaded, (\d+) traced", second.stdout)
+    assert exported and int(exported.group(1)) >= 2 and exported.group(2) == "0", second.stdout
     x1 = re.search(r"final centre\s+x = (\S+) m", first.stdout).group(1)
     assert x1 == re.search(r"final centre\s+x = (\S+) m", second.stdout).group(1)
 
