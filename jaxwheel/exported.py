@@ -96,7 +96,7 @@ def _environment() -> tuple:
         cpu_runtime(),
         os.environ.get("XLA_FLAGS", ""),
         os.environ.get("EQX_ON_ERROR", ""),
-        bool(jax.config.jax_enable_x64),
+        bool(jax.config.read("jax_enable_x64")),
     )
 
 

@@ -139,7 +139,7 @@ def vehicle_table(traj, wheel_names, *, config_text: str | None = None) -> Table
     from .. import __version__
     from ..vehicle.simulate import OUTPUTS as VEHICLE_OUTPUTS
 
-    data = {}
+    data: dict[str, tuple] = {}
     for name in VEHICLE_OUTPUTS:
         v = getattr(traj, name)
         if v is None:
@@ -160,7 +160,10 @@ def vehicle_table(traj, wheel_names, *, config_text: str | None = None) -> Table
         data[name] = ((), np.asarray(getattr(traj, name)), {})
     for name in ("liftoff_impulse", "liftoff_time"):
         data[name] = (("wheel",), np.asarray(getattr(traj, name)), {})
-    coords = {"time": (("time",), np.asarray(traj.ts), {}), "wheel": (("wheel",), np.array(list(wheel_names)), {})}
+    coords: dict[str, tuple] = {
+        "time": (("time",), np.asarray(traj.ts), {}),
+        "wheel": (("wheel",), np.array(list(wheel_names)), {}),
+    }
     attrs = dict(jaxwheel_version=__version__, model="vehicle", status_message=traj.messages(tuple(wheel_names))[0])
     if config_text is not None:
         attrs["config"] = config_text
