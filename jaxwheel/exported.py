@@ -96,7 +96,7 @@ def _environment() -> tuple:
         cpu_runtime(),
         os.environ.get("XLA_FLAGS", ""),
         os.environ.get("EQX_ON_ERROR", ""),
-        bool(jax.config.read("jax_enable_x64")),
+        jax.dtypes.canonicalize_dtype(np.float64) == np.float64,  # float64 on
     )
 
 
