@@ -26,6 +26,7 @@ import dataclasses
 import functools
 from collections.abc import Callable
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import lineax as lx
@@ -33,7 +34,6 @@ import numpy as np
 import optax
 import optimistix as optx
 
-from .. import exported
 from ..runtime import fix_if_legacy
 
 OPTIMIZERS = ("lm", "gauss-newton", "adam", "lbfgs")
@@ -88,7 +88,7 @@ def _info(r, J):
     return optx.FunctionInfo.ResidualJac(r, lx.MatrixLinearOperator(J))
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def _lsq_init(solver, y0, r_struct, J_struct):
     def one(y):
         info = _info(jnp.zeros(r_struct.shape[1:]), jnp.zeros(J_struct.shape[1:]))
@@ -99,7 +99,7 @@ def _lsq_init(solver, y0, r_struct, J_struct):
     return jax.vmap(one)(y0)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def _lsq_update(solver, state, r_eval, J_eval):
     """optimistix's Gauss-Newton-family step (`AbstractGaussNewton.step`), given the residuals and
     Jacobian at the trial point state['y_eval']; every start at once."""

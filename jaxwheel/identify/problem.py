@@ -307,24 +307,24 @@ class Problem(eqx.Module):
         return 0.5 * jnp.sum(r * r)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def residuals(problem: Problem, theta):
     """Jitted residual vector (reverse-mode differentiable solve)."""
     return problem.residuals(theta, "reverse")
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def predict(problem: Problem, theta):
     return problem.predict(theta, "reverse")
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def jacobian(problem: Problem, theta):
     """Jitted forward-mode Jacobian d residuals / d theta, (N, P)."""
     return jax.jacfwd(lambda th: problem.residuals(th, "forward"))(theta)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def loss_and_grad(problem: Problem, theta):
     """Jitted loss and its reverse-mode gradient."""
     return jax.value_and_grad(lambda th: problem.loss(th, "reverse"))(theta)
@@ -406,7 +406,7 @@ def _jacfwd_residuals(pb, th):
     return r, J
 
 
-@exported.filter_jit
+@eqx.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)
 def linearise_vmapped(problem, thetas):
     """Residuals (S, N) and forward-mode Jacobian (S, N, P) of every start, all runs of all starts in
@@ -443,6 +443,10 @@ def _run_model(problem: "Problem", rtol: float | None = None) -> _RunModel:
                      problem.max_steps)
 
 
+# Exported (jaxwheel.exported): a wheel fit's program, the one whose tracing costs seconds. The
+# optimiser's steps stay plain jits: loaded from an exported entry, the Levenberg-Marquardt step
+# (optimistix's state in its inputs) crashed XLA:CPU's legacy runtime (a segmentation fault, measured
+# 2026-12-22 with jaxlib 0.6.2, not yet understood), and they trace in well under a second.
 @exported.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/)
 def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, sqrtw):
@@ -486,7 +490,7 @@ def linearise_posterior(problem, theta):
     return jnp.concatenate(rs), jnp.concatenate(Js)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def _linearise_curves(problem, thetas):
     def fn(pb, th):
         both = lambda t: (lambda r: (r, r))(pb.curve_sqrtw * (pb.predict_curves(t) - pb.curve_meas))
@@ -615,12 +619,12 @@ def sample_losses(problem, thetas, size: int | None = None, rtol: float | None =
     return loss
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def _vmapped_losses(problem, thetas):
     return jax.vmap(lambda th: problem.loss(th, "forward"))(thetas)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def _vmapped_curve_losses(problem, thetas):
     def one(th):
         r = problem.curve_sqrtw * (problem.predict_curves(th) - problem.curve_meas)
@@ -629,7 +633,7 @@ def _vmapped_curve_losses(problem, thetas):
     return jax.vmap(one)(thetas)
 
 
-@exported.filter_jit
+@eqx.filter_jit
 def value_and_grad_reverse_starts(problem, thetas):
     return _each(problem, lambda pb, th: jax.value_and_grad(lambda t: pb.loss(t, "reverse"))(th), thetas)
 
