@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import exported
 from ..road import FlatRoad, SplitMuRoad
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
@@ -473,7 +474,11 @@ def _run_model(problem: "Problem", rtol: float | None = None) -> _RunModel:
                      problem.max_steps)
 
 
-@eqx.filter_jit
+# Exported (jaxwheel.exported): a wheel fit's program, the one whose tracing costs seconds. The
+# optimiser's steps stay plain jits: loaded from an exported entry, the Levenberg-Marquardt step
+# (optimistix's state in its inputs) crashed XLA:CPU's legacy runtime (a segmentation fault, measured
+# 2026-12-22 with jaxlib 0.6.2, not yet understood), and they trace in well under a second.
+@exported.filter_jit
 @eqx.debug.assert_max_traces(max_traces=None)  # counted: one trace per fit shape (tests/identify/)
 def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, sqrtw):
     """Weighted residuals (G, signals, samples) and their forward-mode Jacobian (G, signals, samples, P)
