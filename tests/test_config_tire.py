@@ -43,7 +43,7 @@ def test_vehicle_config_takes_the_law_in_tire():
     [
         ('tir = "tires/passenger_mf52.tir"', r"\[tire\] tir: the law is 'triple_s'"),
         ('law = "pacejka"', r"\[tire\] law = 'pacejka': must be one of 'triple_s', 'magic_formula'"),
-        ('law = "magic_formula"\nQBZ1 = 3.0', r"unknown key 'QBZ1' in \[tire\]"),
+        ('law = "magic_formula"\nPDXP1 = 3.0', r"unknown key 'PDXP1' in \[tire\]"),  # turn slip: not a coefficient
         ('law = "magic_formula"\nFNOMIN = -5.0', r"\[tire\] FNOMIN = -5.0 violates FNOMIN > 0"),
         ('law = "magic_formula"\ntir = "tires/none.tir"', r"none.tir: cannot read the .tir file"),
     ],

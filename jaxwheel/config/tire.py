@@ -11,7 +11,7 @@ In a vehicle config the same keys sit in [tire] beside the joint's fields.
 
 from pathlib import Path
 
-from ..tire import DEFAULT, LAWS, law_fields
+from ..tire import DEFAULT, LAWS, law_fields, law_switches
 from ..tire import tir as tirfile
 from . import toml
 
@@ -20,7 +20,9 @@ LAW_KEYS = ("law", "tir")
 COEFFICIENTS = {name: law_fields(name) for name in LAWS if name != DEFAULT}
 """Each law's inline coefficient keys, its fields (the spec's triple-S law has none here: its fields are
 [joint]'s)."""
-KEYS = LAW_KEYS + tuple(k for keys in COEFFICIENTS.values() for k in keys)
+SWITCHES = {name: law_switches(name) for name in LAWS if name != DEFAULT}
+"""Each law's inline switch keys, its static fields (the Magic Formula's FITTYP)."""
+KEYS = LAW_KEYS + tuple(dict.fromkeys(k for law in COEFFICIENTS for k in COEFFICIENTS[law] + SWITCHES[law]))
 """Every law key of [tire]."""
 AXLES = ("front", "rear")
 """A vehicle config's [tire.front] and [tire.rear]: law keys for one axle, replacing [tire]'s there."""
@@ -73,13 +75,20 @@ def law_values(table: dict, where: str, base_dir, section: str = "tire") -> tupl
     if "tir" in table:
         name = toml.string(where, f"[{section}] tir", table["tir"])
         path = Path(name) if Path(name).is_absolute() else Path(base_dir or ".") / name
-        values.update(tirfile.coefficients(tirfile.read_tir(path)))
+        values.update(tirfile.law_coefficients(tirfile.read_tir(path)))
     for key in given:
         if key == "tir":
             continue
-        if key not in COEFFICIENTS[law]:
+        if key not in COEFFICIENTS[law] + SWITCHES[law]:
             raise ValueError(f"{where}: [{section}] {key}: not a coefficient of the law {law!r}")
         values[key] = float(toml.number(where, f"[{section}] {key}", table[key]))
+        if key == "FITTYP":
+            if values[key] not in tirfile.FITTYP:
+                raise ValueError(
+                    f"{where}: [{section}] FITTYP = {table[key]!r}: must be one of "
+                    + ", ".join(f"{k} ({v})" for k, v in tirfile.FITTYP.items())
+                )
+            values[key] = int(values[key])
     return law, values
 
 

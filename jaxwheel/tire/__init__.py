@@ -40,10 +40,17 @@ def law_name(law) -> str:
     raise ValueError(f"{type(law).__name__} is not a registered tire law (jaxwheel.tire.LAWS)")
 
 
+def _is_static(stmt) -> bool:
+    """An `eqx.field(static=True, ...)` declaration (a switch such as MagicFormula.FITTYP, not a number)."""
+    value = stmt.value
+    return isinstance(value, ast.Call) and any(
+        k.arg == "static" and isinstance(k.value, ast.Constant) and k.value.value is True for k in value.keywords
+    )
+
+
 @functools.cache
-def law_fields(name: str) -> tuple[str, ...]:
-    """The field names of a law's class, read from its source file (no import of the law, no JAX: configs
-    check their [tire] keys with it before JAX starts)."""
+def _declared(name: str) -> tuple[tuple[str, bool], ...]:
+    """(field, static) of a law's class, read from its source file (no import of the law, no JAX)."""
     if name not in LAWS:
         raise ValueError(f"unknown tire law {name!r}; one of {', '.join(LAWS)}")
     module, _, cls = LAWS[name].partition(":")
@@ -53,10 +60,21 @@ def law_fields(name: str) -> tuple[str, ...]:
     for node in ast.parse(Path(spec.origin).read_text(encoding="utf-8")).body:
         if isinstance(node, ast.ClassDef) and node.name == cls:
             return tuple(
-                stmt.target.id
+                (stmt.target.id, _is_static(stmt))
                 for stmt in node.body
                 if isinstance(stmt, ast.AnnAssign)
                 and isinstance(stmt.target, ast.Name)
                 and "ClassVar" not in ast.unparse(stmt.annotation)
             )
     raise ValueError(f"tire law {name!r}: no class {cls} in {spec.origin}")
+
+
+def law_fields(name: str) -> tuple[str, ...]:
+    """The numeric field names of a law's class, read from its source file (no import of the law, no JAX:
+    configs check their [tire] keys with it before JAX starts)."""
+    return tuple(f for f, static in _declared(name) if not static)
+
+
+def law_switches(name: str) -> tuple[str, ...]:
+    """The law's static fields (switches such as MagicFormula.FITTYP): config keys, not parameters."""
+    return tuple(f for f, static in _declared(name) if static)

@@ -18,7 +18,7 @@ the relaxation-length transients; `jaxwheel.tire.tir` warns when a file sets any
 its neutral value.
 """
 
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -26,6 +26,7 @@ import jax.numpy as jnp
 from .._types import Array, ArrayLike, Float
 from .._validation import as_real as _real, check_concrete
 from ..bounds import MF_BOUNDS as BOUNDS
+from .tir import FITTYP as VERSIONS
 from .base import AbstractSlipLaw, ContactSlip, SlipResponse
 from .triple_s import safe_norm2
 
@@ -186,9 +187,192 @@ class MagicFormula(AbstractSlipLaw):
     """Variation of Svyk/(mu_y Fz) with kappa [1]."""
     RVY6: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
     """Variation of Svyk/(mu_y Fz) with atan(kappa) [1]."""
+    LONGVL: Float[ArrayLike, "*b"] = eqx.field(default=16.7, converter=_real)
+    """Reference speed V0 of the rolling resistance and of LMUV [m/s]."""
+    UNLOADED_RADIUS: Float[ArrayLike, "*b"] = eqx.field(default=0.3, converter=_real)
+    """Free tyre radius R0, the lever of the moments [m]."""
+    INFLPRES: Float[ArrayLike, "*b"] = eqx.field(default=220000.0, converter=_real)
+    """Inflation pressure p [Pa]."""
+    NOMPRES: Float[ArrayLike, "*b"] = eqx.field(default=220000.0, converter=_real)
+    """Nominal inflation pressure pi0 (dpi = (p - pi0) / pi0) [Pa]."""
+    LMUV: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Decay of the friction coefficients with the slip speed (lambda_muV) [1]."""
+    LKYC: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the camber force stiffness [1]."""
+    LKZC: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the camber torque stiffness [1]."""
+    LTR: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the pneumatic trail [1]."""
+    LRES: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the residual torque offset [1]."""
+    LS: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the moment arm of Fx [1]."""
+    LMX: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the overturning couple [1]."""
+    LVMX: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the Mx vertical shift [1]."""
+    LMY: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Scale factor of the rolling resistance moment [1]."""
+    PPX1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Linear influence of the pressure on the slip stiffness Kxk [1]."""
+    PPX2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Quadratic influence of the pressure on the slip stiffness Kxk [1]."""
+    PPX3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Linear influence of the pressure on mu_x [1]."""
+    PPX4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Quadratic influence of the pressure on mu_x [1]."""
+    RBX3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of camber squared on the slope factor of G_xa [rad^-2]."""
+    PKY4: Float[ArrayLike, "*b"] = eqx.field(default=2.0, converter=_real)
+    """Curvature of the cornering stiffness Kya against load [1]."""
+    PKY5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of the load of peak Kya with camber squared [rad^-2]."""
+    PKY6: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Camber stiffness Kyg0/Fz at Fz0 (MF 6.1) [rad^-1]."""
+    PKY7: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of the camber stiffness Kyg0/Fz with load (MF 6.1) [rad^-1]."""
+    PEY5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Efy with camber squared [rad^-2]."""
+    PPY1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the cornering stiffness Kya [1]."""
+    PPY2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the load of peak Kya [1]."""
+    PPY3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Linear influence of the pressure on mu_y [1]."""
+    PPY4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Quadratic influence of the pressure on mu_y [1]."""
+    PPY5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the camber stiffness Kyg0 [1]."""
+    RBY4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of camber squared on the slope factor of G_yk [rad^-2]."""
+    QBZ1: Float[ArrayLike, "*b"] = eqx.field(default=10.0, converter=_real)
+    """Trail slope factor Bt at Fz0 [1]."""
+    QBZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Bt with load [1]."""
+    QBZ3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Bt with load squared [1]."""
+    QBZ4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Bt with camber [rad^-1]."""
+    QBZ5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Bt with |camber| [rad^-1]."""
+    QBZ9: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Slope factor Br of the residual torque [1]."""
+    QBZ10: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Slope factor Br of the residual torque per By Cy [1]."""
+    QCZ1: Float[ArrayLike, "*b"] = eqx.field(default=1.2, converter=_real)
+    """Shape factor Ct of the pneumatic trail [1]."""
+    QDZ1: Float[ArrayLike, "*b"] = eqx.field(default=0.1, converter=_real)
+    """Peak trail Dt/R0 at Fz0 [1]."""
+    QDZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of the peak trail with load [1]."""
+    QDZ3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of the peak trail with camber [rad^-1]."""
+    QDZ4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of the peak trail with camber squared [rad^-2]."""
+    QDZ6: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Residual torque Dr/(Fz R0) at Fz0 [1]."""
+    QDZ7: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Dr/(Fz R0) with load [1]."""
+    QDZ8: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Dr/(Fz R0) with camber [rad^-1]."""
+    QDZ9: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Dr/(Fz R0) with camber and load [rad^-1]."""
+    QDZ10: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Dr/(Fz R0) with camber squared [rad^-2]."""
+    QDZ11: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Dr/(Fz R0) with camber squared and load [rad^-2]."""
+    QEZ1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Trail curvature Et at Fz0 [1]."""
+    QEZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Et with load [1]."""
+    QEZ3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Et with load squared [1]."""
+    QEZ4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Et with the sign of the trail slip angle [1]."""
+    QEZ5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of Et with camber and the sign of the trail slip angle [rad^-1]."""
+    QHZ1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Trail slip-angle shift SHt at Fz0 [rad]."""
+    QHZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of SHt with load [rad]."""
+    QHZ3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of SHt with camber [1]."""
+    QHZ4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of SHt with camber and load [1]."""
+    SSZ1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Moment arm of Fx, s/R0, at zero Fy and camber [1]."""
+    SSZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of s/R0 with Fy/Fz0 [1]."""
+    SSZ3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of s/R0 with camber [rad^-1]."""
+    SSZ4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of s/R0 with camber and load [rad^-1]."""
+    PPZ1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the pneumatic trail [1]."""
+    PPZ2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the camber residual torque [1]."""
+    QSX1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Overturning moment offset Mx/(Fz R0) [1]."""
+    QSX2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Camber-induced overturning couple [rad^-1]."""
+    QSX3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Fy-induced overturning couple [1]."""
+    QSX4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Mixed load, lateral force and camber term of Mx [1]."""
+    QSX5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Load effect on Mx with lateral force and camber [1]."""
+    QSX6: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """B-factor of the load in that term [1]."""
+    QSX7: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Camber in that term [rad^-1]."""
+    QSX8: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Lateral force in that term [1]."""
+    QSX9: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """B-factor of the lateral force in that term [1]."""
+    QSX10: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Vertical force with camber in Mx [rad^-1]."""
+    QSX11: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """B-factor of the vertical force with camber [1]."""
+    QSX12: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Camber squared induced overturning moment [rad^-2]."""
+    QSX13: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Lateral-force induced overturning moment [1]."""
+    QSX14: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Lateral-force induced overturning moment with |camber| [rad^-1]."""
+    PPMX1: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Influence of the pressure on the camber overturning couple [1]."""
+    QSY1: Float[ArrayLike, "*b"] = eqx.field(default=0.01, converter=_real)
+    """Rolling resistance moment My/(Fz R0) [1]."""
+    QSY2: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of My with Fx/Fz0 [1]."""
+    QSY3: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of My with |V/V0| [1]."""
+    QSY4: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of My with (V/V0)^4 [1]."""
+    QSY5: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of My with camber squared (MF 6.1) [rad^-2]."""
+    QSY6: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Variation of My with camber squared and load (MF 6.1) [rad^-2]."""
+    QSY7: Float[ArrayLike, "*b"] = eqx.field(default=1.0, converter=_real)
+    """Exponent of the load, (Fz/Fz0)^QSY7, in My (MF 6.1) [1]."""
+    QSY8: Float[ArrayLike, "*b"] = eqx.field(default=0.0, converter=_real)
+    """Exponent of the pressure, (p/pi0)^QSY8, in My (MF 6.1) [1]."""
+    FITTYP: int = eqx.field(default=6, static=True, converter=int)
+    """The Magic Formula version of the coefficients ([MODEL] FITTYP: 6 or 21 for MF 5.2, 61 or 62 for MF 6.1/6.2):
+    it selects the camber shift of Fy, the aligning moment's lateral force and the rolling resistance's form [1]."""
 
     def __check_init__(self):
+        if self.FITTYP not in VERSIONS:
+            raise ValueError(
+                f"MagicFormula.FITTYP = {self.FITTYP}: must be one of "
+                + ", ".join(f"{k} ({v})" for k, v in VERSIONS.items())
+            )
         check_concrete("MagicFormula", self, BOUNDS, scalar_only=True)
+
+    @property
+    def mf61(self) -> bool:
+        """True for MF 6.1/6.2 semantics (FITTYP 61, 62), False for MF 5.2 (6, 21)."""
+        return self.FITTYP >= 61
 
     def slip(self, slip: ContactSlip):
         """(kappa, alpha) from the contact kinematics, with the low-speed denominator."""
@@ -204,65 +388,197 @@ class MagicFormula(AbstractSlipLaw):
         Fz: Float[ArrayLike, "*b"],
         gamma: Float[ArrayLike, "*b"] = 0.0,
         mu_factor: Float[ArrayLike, "*b"] = 1.0,
+        v_x: Float[ArrayLike, "*b"] | None = None,
     ) -> tuple[Float[Array, "*b"], Float[Array, "*b"]]:
         """(Fx, Fy) [N] at slip ratio `kappa` [1], slip angle `alpha` [rad], load `Fz` [N] > 0 and
-        inclination `gamma` [rad]; `mu_factor` scales LMUX and LMUY (a road's friction)."""
+        inclination `gamma` [rad]; `mu_factor` scales LMUX and LMUY (a road's friction); `v_x` [m/s] is the
+        wheel's longitudinal speed (only LMUV's slip-speed decay and the moments read it; default LONGVL)."""
+        out = self.evaluate(kappa, alpha, Fz, gamma, mu_factor, v_x)
+        return out.Fx, out.Fy
+
+    def evaluate(
+        self,
+        kappa: Float[ArrayLike, "*b"],
+        alpha: Float[ArrayLike, "*b"],
+        Fz: Float[ArrayLike, "*b"],
+        gamma: Float[ArrayLike, "*b"] = 0.0,
+        mu_factor: Float[ArrayLike, "*b"] = 1.0,
+        v_x: Float[ArrayLike, "*b"] | None = None,
+    ) -> "MFOutput":
+        """The forces and moments (`MFOutput`) at the operating point of `forces`; under jit the moments cost
+        nothing where only the forces are used."""
         kappa, alpha, Fz, gamma = (jnp.asarray(v, dtype=float) for v in (kappa, alpha, Fz, gamma))
+        v_x = jnp.asarray(self.LONGVL if v_x is None else v_x, dtype=float)
         Fz0 = self.FNOMIN * self.LFZO
         dfz = (Fz - Fz0) / Fz0
-        lmux, lmuy = self.LMUX * mu_factor, self.LMUY * mu_factor
+        dpi = (self.INFLPRES - self.NOMPRES) / self.NOMPRES
+        # the friction scales with the road's factor and the slip-speed decay (A_mu = 1: lambda' = lambda*)
+        decay = 1.0 + self.LMUV * jnp.abs(v_x) * safe_norm2(kappa, jnp.tan(alpha)) / self.LONGVL
+        lmux, lmuy = self.LMUX * mu_factor / decay, self.LMUY * mu_factor / decay
 
         # longitudinal, pure slip
         SHx = (self.PHX1 + self.PHX2 * dfz) * self.LHX
         kx = kappa + SHx
         Cx = self.PCX1 * self.LCX
-        mux = (self.PDX1 + self.PDX2 * dfz) * (1.0 - self.PDX3 * gamma**2) * lmux
+        mux = (
+            (self.PDX1 + self.PDX2 * dfz)
+            * (1.0 + self.PPX3 * dpi + self.PPX4 * dpi**2)
+            * (1.0 - self.PDX3 * gamma**2)
+            * lmux
+        )
         Dx = mux * Fz
         Ex = (self.PEX1 + self.PEX2 * dfz + self.PEX3 * dfz**2) * (1.0 - self.PEX4 * jnp.sign(kx)) * self.LEX
         Ex = jnp.minimum(Ex, 1.0)
-        Kxk = Fz * (self.PKX1 + self.PKX2 * dfz) * jnp.exp(self.PKX3 * dfz) * self.LKX
+        Kxk = (
+            Fz
+            * (self.PKX1 + self.PKX2 * dfz)
+            * jnp.exp(self.PKX3 * dfz)
+            * (1.0 + self.PPX1 * dpi + self.PPX2 * dpi**2)
+            * self.LKX
+        )
         Bx = Kxk / (Cx * Dx + EPS)
         SVx = Fz * (self.PVX1 + self.PVX2 * dfz) * self.LVX * lmux
         Fx0 = _magic(Bx, Cx, Dx, Ex, kx) + SVx
 
         # lateral, pure slip
-        SHy = (self.PHY1 + self.PHY2 * dfz) * self.LHY + self.PHY3 * gamma
-        ay = alpha + SHy
-        Cy = self.PCY1 * self.LCY
-        muy = (self.PDY1 + self.PDY2 * dfz) * (1.0 - self.PDY3 * gamma**2) * lmuy
-        Dy = muy * Fz
-        Ey = (self.PEY1 + self.PEY2 * dfz) * (1.0 - (self.PEY3 + self.PEY4 * gamma) * jnp.sign(ay)) * self.LEY
-        Ey = jnp.minimum(Ey, 1.0)
-        Kya = (
-            self.PKY1
-            * Fz0
-            * jnp.sin(2.0 * jnp.arctan(Fz / (self.PKY2 * Fz0)))
-            * (1.0 - self.PKY3 * jnp.abs(gamma))
-            * self.LKY
-        )
-        By = Kya / (Cy * Dy + EPS)
-        SVy = Fz * ((self.PVY1 + self.PVY2 * dfz) * self.LVY + (self.PVY3 + self.PVY4 * dfz) * gamma) * lmuy
-        Fy0 = _magic(By, Cy, Dy, Ey, ay) + SVy
+        lat = self._lateral(alpha, Fz, gamma, dfz, dpi, lmuy)
 
         # combined slip: the weighting functions G_xa (alpha's effect on Fx) and G_yk (kappa's on Fy)
         SHxa = self.RHX1
-        Bxa = self.RBX1 * jnp.cos(jnp.arctan(self.RBX2 * kappa)) * self.LXAL
+        Bxa = (self.RBX1 + self.RBX3 * gamma**2) * jnp.cos(jnp.arctan(self.RBX2 * kappa)) * self.LXAL
         Cxa, Exa = self.RCX1, jnp.minimum(self.REX1 + self.REX2 * dfz, 1.0)
         Gxa = _weight(Bxa, Cxa, Exa, alpha + SHxa) / _weight(Bxa, Cxa, Exa, SHxa)
         SHyk = self.RHY1 + self.RHY2 * dfz
-        Byk = self.RBY1 * jnp.cos(jnp.arctan(self.RBY2 * (alpha - self.RBY3))) * self.LYKA
+        Byk = (self.RBY1 + self.RBY4 * gamma**2) * jnp.cos(jnp.arctan(self.RBY2 * (alpha - self.RBY3))) * self.LYKA
         Cyk, Eyk = self.RCY1, jnp.minimum(self.REY1 + self.REY2 * dfz, 1.0)
         Gyk = _weight(Byk, Cyk, Eyk, kappa + SHyk) / _weight(Byk, Cyk, Eyk, SHyk)
-        DVyk = muy * Fz * (self.RVY1 + self.RVY2 * dfz + self.RVY3 * gamma) * jnp.cos(jnp.arctan(self.RVY4 * alpha))
+        DVyk = lat.muy * Fz * (self.RVY1 + self.RVY2 * dfz + self.RVY3 * gamma) * jnp.cos(jnp.arctan(self.RVY4 * alpha))
         SVyk = DVyk * jnp.sin(self.RVY5 * jnp.arctan(self.RVY6 * kappa)) * self.LVYKA
-        return Gxa * Fx0, Gyk * Fy0 + SVyk
+        Fx, Fy = Gxa * Fx0, Gyk * lat.Fy0 + SVyk
+
+        # aligning moment: pneumatic trail t times a lateral force, the residual torque Mzr, and Fx's arm s
+        R0, FN = self.UNLOADED_RADIUS, self.FNOMIN
+        Kya_p = lat.Kya + EPS * jnp.where(lat.Kya >= 0, 1.0, -1.0)
+        alpha_r = alpha + lat.SHy + lat.SVy / Kya_p
+        alpha_t = alpha + self.QHZ1 + self.QHZ2 * dfz + (self.QHZ3 + self.QHZ4 * dfz) * gamma
+        Bt = (
+            (self.QBZ1 + self.QBZ2 * dfz + self.QBZ3 * dfz**2)
+            * (1.0 + self.QBZ4 * gamma + self.QBZ5 * jnp.abs(gamma))
+            * self.LKY
+            / lmuy
+        )
+        Ct = self.QCZ1
+        Dt = (
+            (self.QDZ1 + self.QDZ2 * dfz)
+            * (1.0 - self.PPZ1 * dpi)
+            * (1.0 + self.QDZ3 * gamma + self.QDZ4 * gamma**2)
+            * Fz
+            * (R0 / Fz0)
+            * self.LTR
+        )
+        Et = (self.QEZ1 + self.QEZ2 * dfz + self.QEZ3 * dfz**2) * (
+            1.0 + (self.QEZ4 + self.QEZ5 * gamma) * (2.0 / jnp.pi) * jnp.arctan(Bt * Ct * alpha_t)
+        )
+        Et = jnp.minimum(Et, 1.0)
+        Br = self.QBZ9 * self.LKY / lmuy + self.QBZ10 * lat.By * lat.Cy
+        camber_r = (self.QDZ8 + self.QDZ9 * dfz) * (1.0 + self.PPZ2 * dpi) + (self.QDZ10 + self.QDZ11 * dfz) * jnp.abs(
+            gamma
+        )
+        Dr = (
+            Fz
+            * R0
+            * ((self.QDZ6 + self.QDZ7 * dfz) * self.LRES + camber_r * gamma * self.LKZC)
+            * lmuy
+            * jnp.sign(v_x)
+            * jnp.cos(alpha)
+        )
+        # combined slip: the slip angles grow by the longitudinal slip, in cornering-stiffness units
+        k_eq = Kxk / Kya_p * kappa
+        alpha_t_eq = safe_norm2(alpha_t, k_eq) * jnp.sign(alpha_t)
+        alpha_r_eq = safe_norm2(alpha_r, k_eq) * jnp.sign(alpha_r)
+        trail = _magic(Bt, Ct, Dt, Et, alpha_t_eq, jnp.cos) * jnp.cos(alpha)
+        Mzr = Dr * jnp.cos(jnp.arctan(Br * alpha_r_eq))
+        s = R0 * (self.SSZ1 + self.SSZ2 * Fy / Fz0 + (self.SSZ3 + self.SSZ4 * dfz) * gamma) * self.LS
+        if self.mf61:  # the trail acts on the side force without camber (MF 6.1's camber torque is Mzr's)
+            Fy_t = Gyk * self._lateral(alpha, Fz, jnp.zeros_like(gamma), dfz, dpi, lmuy).Fy0
+        else:
+            Fy_t = Fy - SVyk
+        Mz = -trail * Fy_t + Mzr + s * Fx
+
+        # overturning moment
+        fy, fz = Fy / FN, Fz / FN
+        Mx = R0 * Fz * self.LMX * (
+            self.QSX1 * self.LVMX
+            - self.QSX2 * gamma * (1.0 + self.PPMX1 * dpi)
+            + self.QSX3 * fy
+            + self.QSX4
+            * jnp.cos(self.QSX5 * jnp.arctan((self.QSX6 * fz) ** 2))
+            * jnp.sin(self.QSX7 * gamma + self.QSX8 * jnp.arctan(self.QSX9 * fy))
+            + self.QSX10 * jnp.arctan(self.QSX11 * fz) * gamma
+        ) + R0 * self.LMX * (Fy * (self.QSX13 + self.QSX14 * jnp.abs(gamma)) - Fz * self.QSX12 * gamma * jnp.abs(gamma))
+
+        # rolling resistance moment (ISO sign: < 0 rolling forward, against the spin)
+        vr = v_x / self.LONGVL
+        rr = self.QSY1 + self.QSY2 * Fx / FN + self.QSY3 * jnp.abs(vr) + self.QSY4 * vr**4
+        if self.mf61:
+            rr = (rr + (self.QSY5 + self.QSY6 * fz) * gamma**2) * (
+                fz**self.QSY7 * (self.INFLPRES / self.NOMPRES) ** self.QSY8
+            )
+            My = -R0 * FN * rr * self.LMY * jnp.sign(v_x)
+        else:
+            My = -R0 * Fz * rr * self.LMY * jnp.sign(v_x)
+        return MFOutput(Fx, Fy, Mx, My, Mz, trail, Mzr, s)
+
+    def _lateral(self, alpha, Fz, gamma, dfz, dpi, lmuy) -> "_Lateral":
+        """Fy0 and its factors at slip angle alpha and camber gamma (pure side slip)."""
+        Fz0 = self.FNOMIN * self.LFZO
+        Kya = (
+            self.PKY1
+            * Fz0
+            * (1.0 + self.PPY1 * dpi)
+            * jnp.sin(self.PKY4 * jnp.arctan(Fz / ((self.PKY2 + self.PKY5 * gamma**2) * (1.0 + self.PPY2 * dpi) * Fz0)))
+            * (1.0 - self.PKY3 * jnp.abs(gamma))
+            * self.LKY
+        )
+        if self.mf61:
+            # camber: a side force of stiffness Kyg0, part of it as the vertical shift SVyg, the rest as a
+            # horizontal shift of the curve in slip-angle units
+            SVyg = Fz * (self.PVY3 + self.PVY4 * dfz) * gamma * self.LKYC * lmuy
+            Kyg0 = Fz * (self.PKY6 + self.PKY7 * dfz) * (1.0 + self.PPY5 * dpi) * self.LKYC
+            Kya_p = Kya + EPS * jnp.where(Kya >= 0, 1.0, -1.0)
+            SHy = (self.PHY1 + self.PHY2 * dfz) * self.LHY + (Kyg0 * gamma - SVyg) / Kya_p
+            SVy = Fz * (self.PVY1 + self.PVY2 * dfz) * self.LVY * lmuy + SVyg
+        else:
+            SHy = (self.PHY1 + self.PHY2 * dfz) * self.LHY + self.PHY3 * gamma * self.LKYC
+            SVy = (
+                Fz
+                * ((self.PVY1 + self.PVY2 * dfz) * self.LVY + (self.PVY3 + self.PVY4 * dfz) * gamma * self.LKYC)
+                * lmuy
+            )
+        ay = alpha + SHy
+        Cy = self.PCY1 * self.LCY
+        muy = (
+            (self.PDY1 + self.PDY2 * dfz)
+            * (1.0 + self.PPY3 * dpi + self.PPY4 * dpi**2)
+            * (1.0 - self.PDY3 * gamma**2)
+            * lmuy
+        )
+        Dy = muy * Fz
+        Ey = (
+            (self.PEY1 + self.PEY2 * dfz)
+            * (1.0 + self.PEY5 * gamma**2 - (self.PEY3 + self.PEY4 * gamma) * jnp.sign(ay))
+            * self.LEY
+        )
+        Ey = jnp.minimum(Ey, 1.0)
+        By = Kya / (Cy * Dy + EPS)
+        return _Lateral(_magic(By, Cy, Dy, Ey, ay) + SVy, muy, Kya, SHy, SVy, By, Cy)
 
     def response(self, slip: ContactSlip) -> SlipResponse:
         if slip.f_n is None:
             raise ValueError("MagicFormula: the load-sensitive law needs the normal force (elastic contact)")
         kappa, alpha = self.slip(slip)
         Fz = jnp.maximum(slip.f_n, 1e-9 * self.FNOMIN)
-        Fx, Fy = self.forces(kappa, alpha, Fz, slip.camber, slip.mu_factor)
+        Fx, Fy = self.forces(kappa, alpha, Fz, slip.camber, slip.mu_factor, slip.v_long)
         long, lat = -Fx / Fz, -Fy / Fz
         mu = safe_norm2(long, lat)
         # norm = mu: the direction is the force's own; where the force vanishes so does (long, lat)
@@ -270,12 +586,49 @@ class MagicFormula(AbstractSlipLaw):
         nan = jnp.full_like(mu, jnp.nan)
         return SlipResponse(long, lat, norm, mu, safe_norm2(slip.v_slip_long, slip.v_slip_lat), nan, nan)
 
+    def moments(self, slip: ContactSlip) -> "MFOutput":
+        """The forces and moments at the contact kinematics `slip` (elastic contact), as `response` sees them."""
+        kappa, alpha = self.slip(slip)
+        Fz = jnp.maximum(slip.f_n, 1e-9 * self.FNOMIN)
+        return self.evaluate(kappa, alpha, Fz, slip.camber, slip.mu_factor, slip.v_long)
+
+
+class MFOutput(NamedTuple):
+    """What the Magic Formula gives at one operating point (TYDEX/ISO-W axes at the contact point)."""
+
+    Fx: object
+    """Longitudinal force [N]."""
+    Fy: object
+    """Lateral force [N]."""
+    Mx: object
+    """Overturning moment [N m]."""
+    My: object
+    """Rolling resistance moment [N m] (< 0 rolling forward: it opposes the spin)."""
+    Mz: object
+    """Aligning moment [N m]."""
+    trail: object
+    """Pneumatic trail t [m] (Mz = -t Fy' + Mzr + s Fx)."""
+    Mzr: object
+    """Residual torque [N m]."""
+    s: object
+    """Moment arm of Fx [m]."""
+
+
+class _Lateral(NamedTuple):
+    Fy0: object
+    muy: object
+    Kya: object
+    SHy: object
+    SVy: object
+    By: object
+    Cy: object
+
 
 def from_tir(path, **overrides) -> MagicFormula:
     """The law of a `.tir` file (`jaxwheel.tire.tir`), with coefficients overridden by keyword."""
     from . import tir
 
-    return MagicFormula(**{**tir.coefficients(tir.read_tir(path)), **overrides})
+    return MagicFormula(**{**tir.law_coefficients(tir.read_tir(path)), **overrides})
 
 
 def to_tir(law: MagicFormula, path, template=None) -> None:
@@ -287,13 +640,13 @@ def to_tir(law: MagicFormula, path, template=None) -> None:
 
     values = {k: float(np.asarray(getattr(law, k))) for k in tir.SECTIONS}
     docs = {k: v.rsplit(" [", 1)[0] for k, v in field_docs(MagicFormula).items()}
-    tir.write_tir(path, values, template, docs)
+    tir.write_tir(path, values, template, docs, law.FITTYP)
 
 
-def _magic(B, C, D, E, x):
-    """The Magic Formula's sine: D sin(C atan(B x - E (B x - atan(B x))))."""
+def _magic(B, C, D, E, x, f=jnp.sin):
+    """The Magic Formula: D sin(C atan(B x - E (B x - atan(B x)))) (the trail's with f = cos)."""
     Bx = B * x
-    return D * jnp.sin(C * jnp.arctan(Bx - E * (Bx - jnp.arctan(Bx))))
+    return D * f(C * jnp.arctan(Bx - E * (Bx - jnp.arctan(Bx))))
 
 
 def _weight(B, C, E, x):

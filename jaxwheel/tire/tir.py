@@ -8,8 +8,10 @@ coefficients live in the sections of `SECTIONS`.
 
 Errors name the file, the line and the key: a missing section or a required coefficient, a value
 that is not a number, a duplicated key, units other than SI, and a file of another model (FITTYP).
-Keys that `jaxwheel.tire.magic_formula` does not implement but that would change Fx or Fy when
-set away from their neutral value (`UNSUPPORTED`) give a `TirWarning` naming them.
+[MODEL] FITTYP (`fittyp`) selects the MF 5.2 or MF 6.1 semantics of the law. Keys that
+`jaxwheel.tire.magic_formula` does not implement but that would change the forces when set away from
+their neutral value (`UNSUPPORTED`: turn slip, the PAC2002 camber scaling factors) give a `TirWarning`
+naming them.
 """
 
 import dataclasses
@@ -105,6 +107,92 @@ SECTIONS = {
             "RVY6",
         )
     },
+    # MF 6.1: pressure, the camber stiffness and the moments
+    "LONGVL": "MODEL",
+    "UNLOADED_RADIUS": "DIMENSION",
+    "INFLPRES": "OPERATING_CONDITIONS",
+    "NOMPRES": "OPERATING_CONDITIONS",
+    "LMUV": "SCALING_COEFFICIENTS",
+    "LKYC": "SCALING_COEFFICIENTS",
+    "LKZC": "SCALING_COEFFICIENTS",
+    "LTR": "SCALING_COEFFICIENTS",
+    "LRES": "SCALING_COEFFICIENTS",
+    "LS": "SCALING_COEFFICIENTS",
+    "LMX": "SCALING_COEFFICIENTS",
+    "LVMX": "SCALING_COEFFICIENTS",
+    "LMY": "SCALING_COEFFICIENTS",
+    "PPX1": "LONGITUDINAL_COEFFICIENTS",
+    "PPX2": "LONGITUDINAL_COEFFICIENTS",
+    "PPX3": "LONGITUDINAL_COEFFICIENTS",
+    "PPX4": "LONGITUDINAL_COEFFICIENTS",
+    "RBX3": "LONGITUDINAL_COEFFICIENTS",
+    "PKY4": "LATERAL_COEFFICIENTS",
+    "PKY5": "LATERAL_COEFFICIENTS",
+    "PKY6": "LATERAL_COEFFICIENTS",
+    "PKY7": "LATERAL_COEFFICIENTS",
+    "PEY5": "LATERAL_COEFFICIENTS",
+    "PPY1": "LATERAL_COEFFICIENTS",
+    "PPY2": "LATERAL_COEFFICIENTS",
+    "PPY3": "LATERAL_COEFFICIENTS",
+    "PPY4": "LATERAL_COEFFICIENTS",
+    "PPY5": "LATERAL_COEFFICIENTS",
+    "RBY4": "LATERAL_COEFFICIENTS",
+    "QBZ1": "ALIGNING_COEFFICIENTS",
+    "QBZ2": "ALIGNING_COEFFICIENTS",
+    "QBZ3": "ALIGNING_COEFFICIENTS",
+    "QBZ4": "ALIGNING_COEFFICIENTS",
+    "QBZ5": "ALIGNING_COEFFICIENTS",
+    "QBZ9": "ALIGNING_COEFFICIENTS",
+    "QBZ10": "ALIGNING_COEFFICIENTS",
+    "QCZ1": "ALIGNING_COEFFICIENTS",
+    "QDZ1": "ALIGNING_COEFFICIENTS",
+    "QDZ2": "ALIGNING_COEFFICIENTS",
+    "QDZ3": "ALIGNING_COEFFICIENTS",
+    "QDZ4": "ALIGNING_COEFFICIENTS",
+    "QDZ6": "ALIGNING_COEFFICIENTS",
+    "QDZ7": "ALIGNING_COEFFICIENTS",
+    "QDZ8": "ALIGNING_COEFFICIENTS",
+    "QDZ9": "ALIGNING_COEFFICIENTS",
+    "QDZ10": "ALIGNING_COEFFICIENTS",
+    "QDZ11": "ALIGNING_COEFFICIENTS",
+    "QEZ1": "ALIGNING_COEFFICIENTS",
+    "QEZ2": "ALIGNING_COEFFICIENTS",
+    "QEZ3": "ALIGNING_COEFFICIENTS",
+    "QEZ4": "ALIGNING_COEFFICIENTS",
+    "QEZ5": "ALIGNING_COEFFICIENTS",
+    "QHZ1": "ALIGNING_COEFFICIENTS",
+    "QHZ2": "ALIGNING_COEFFICIENTS",
+    "QHZ3": "ALIGNING_COEFFICIENTS",
+    "QHZ4": "ALIGNING_COEFFICIENTS",
+    "SSZ1": "ALIGNING_COEFFICIENTS",
+    "SSZ2": "ALIGNING_COEFFICIENTS",
+    "SSZ3": "ALIGNING_COEFFICIENTS",
+    "SSZ4": "ALIGNING_COEFFICIENTS",
+    "PPZ1": "ALIGNING_COEFFICIENTS",
+    "PPZ2": "ALIGNING_COEFFICIENTS",
+    "QSX1": "OVERTURNING_COEFFICIENTS",
+    "QSX2": "OVERTURNING_COEFFICIENTS",
+    "QSX3": "OVERTURNING_COEFFICIENTS",
+    "QSX4": "OVERTURNING_COEFFICIENTS",
+    "QSX5": "OVERTURNING_COEFFICIENTS",
+    "QSX6": "OVERTURNING_COEFFICIENTS",
+    "QSX7": "OVERTURNING_COEFFICIENTS",
+    "QSX8": "OVERTURNING_COEFFICIENTS",
+    "QSX9": "OVERTURNING_COEFFICIENTS",
+    "QSX10": "OVERTURNING_COEFFICIENTS",
+    "QSX11": "OVERTURNING_COEFFICIENTS",
+    "QSX12": "OVERTURNING_COEFFICIENTS",
+    "QSX13": "OVERTURNING_COEFFICIENTS",
+    "QSX14": "OVERTURNING_COEFFICIENTS",
+    "PPMX1": "OVERTURNING_COEFFICIENTS",
+    "QSY1": "ROLLING_COEFFICIENTS",
+    "QSY2": "ROLLING_COEFFICIENTS",
+    "QSY3": "ROLLING_COEFFICIENTS",
+    "QSY4": "ROLLING_COEFFICIENTS",
+    "QSY5": "ROLLING_COEFFICIENTS",
+    "QSY6": "ROLLING_COEFFICIENTS",
+    "QSY7": "ROLLING_COEFFICIENTS",
+    "QSY8": "ROLLING_COEFFICIENTS",
 }
 """Every `MagicFormula` coefficient and the section of a `.tir` file that holds it (its fields, in order;
 tests/tire/test_tire_tir.py keeps the two equal)."""
@@ -125,27 +213,37 @@ UNITS = {
 """[UNITS] the coefficients assume (SI, radians)."""
 
 UNSUPPORTED = {
-    "PKY4": 2.0,
-    "PKY5": 0.0,
-    "PKY6": 0.0,
-    "PKY7": 0.0,
-    "PEY5": 0.0,
-    "PHY3_61": 0.0,
-    "PPX1": 0.0,
-    "PPX2": 0.0,
-    "PPX3": 0.0,
-    "PPX4": 0.0,
-    "PPY1": 0.0,
-    "PPY2": 0.0,
-    "PPY3": 0.0,
-    "PPY4": 0.0,
-    "PPY5": 0.0,
+    # MF 5.2 (PAC2002) camber scaling factors, and one MF 6.1 scaling factor
     "LGAX": 1.0,
     "LGAY": 1.0,
-    "LMUV": 0.0,
-    "LKYC": 1.0,
-    "LKZC": 1.0,
+    "LGAZ": 1.0,
     "LCXA": 1.0,
+    # turn slip (path curvature and spin): not modelled
+    **{
+        k: 0.0
+        for k in (
+            "PDXP1",
+            "PDXP2",
+            "PDXP3",
+            "PKYP1",
+            "PDYP1",
+            "PDYP2",
+            "PDYP3",
+            "PDYP4",
+            "PHYP1",
+            "PHYP2",
+            "PHYP3",
+            "PHYP4",
+            "PECP1",
+            "PECP2",
+            "QDTP1",
+            "QCRP1",
+            "QCRP2",
+            "QBRP1",
+            "QDRP1",
+            "QDRP2",
+        )
+    },
 }
 """Keys this law does not evaluate, and the value at which leaving them out changes nothing."""
 
@@ -157,9 +255,24 @@ class TirWarning(UserWarning):
     """A `.tir` key the Magic Formula here ignores but that would change the forces."""
 
 
+DEFAULTS = {
+    "VXLOW": 1.0,
+    "LMUV": 0.0,
+    "PKY4": 2.0,
+    "QSY7": 1.0,
+    "LONGVL": 16.7,
+    "UNLOADED_RADIUS": 0.3,
+    "NOMPRES": 220000.0,
+}
+"""The values a missing coefficient takes where `neutral` is not 0 or 1 (INFLPRES: the file's NOMPRES)."""
+
+
 def neutral(key: str) -> float:
-    """The value of a coefficient that switches its term off: 1 for the scaling factors, else 0."""
-    return 1.0 if SECTIONS.get(key) == "SCALING_COEFFICIENTS" else (1.0 if key == "VXLOW" else 0.0)
+    """The value of a missing coefficient: the one that switches its term off (1 for the scaling factors,
+    else 0; `DEFAULTS` where that is another value or where the key is an operating condition)."""
+    if key in DEFAULTS:
+        return DEFAULTS[key]
+    return 1.0 if SECTIONS.get(key) == "SCALING_COEFFICIENTS" else 0.0
 
 
 @dataclasses.dataclass
@@ -283,6 +396,18 @@ def check_model(tir: TirFile) -> None:
             )
 
 
+def fittyp(tir: TirFile) -> int:
+    """The file's [MODEL] FITTYP (checked: a Magic Formula version of `FITTYP`)."""
+    check_model(tir)
+    e = tir.sections["MODEL"]["FITTYP"]
+    return int(_number(tir, e, "MODEL"))
+
+
+def law_coefficients(tir: TirFile) -> dict[str, float]:
+    """`coefficients` and the file's FITTYP: the keyword arguments of `MagicFormula`."""
+    return {**coefficients(tir), "FITTYP": fittyp(tir)}
+
+
 def coefficients(tir: TirFile) -> dict[str, float]:
     """{coefficient: value} of every `SECTIONS` key, neutral values for the missing optional ones; warns
     (`TirWarning`) about `UNSUPPORTED` keys set away from their neutral value."""
@@ -297,6 +422,8 @@ def coefficients(tir: TirFile) -> dict[str, float]:
             line = tir.section_lines[section]
             raise ValueError(f"{tir.where(line)}: [{section}] has no {key} (the Magic Formula needs it)")
         out[key] = neutral(key) if e is None else _number(tir, e, section)
+    if tir.entry("OPERATING_CONDITIONS", "INFLPRES") is None:
+        out["INFLPRES"] = out["NOMPRES"]  # no operating pressure given: the nominal one (dpi = 0)
     ignored = []
     for section, entries in tir.sections.items():
         for key, e in entries.items():
@@ -309,8 +436,8 @@ def coefficients(tir: TirFile) -> dict[str, float]:
                     ignored.append(f"{tir.where(e.line)}: [{section}] {key} = {e.value}")
     if ignored:
         warnings.warn(
-            "the Magic Formula of jaxwheel does not evaluate these keys, which would change the forces: "
-            + "; ".join(ignored),
+            "the Magic Formula of jaxwheel does not evaluate these keys (turn slip, PAC2002 camber scaling), "
+            "which would change the forces: " + "; ".join(ignored),
             TirWarning,
             stacklevel=2,
         )
@@ -333,19 +460,33 @@ ANGLE                    = 'radians'
 MASS                     = 'kg'
 TIME                     = 'second'
 [MODEL]
-FITTYP                   = 6                $ Magic Formula 5.2
+FITTYP                   = 6                $ Magic Formula version
 """
 
 
-def render_tir(values: dict[str, float], template: TirFile | None = None, docs: dict[str, str] | None = None) -> str:
+def render_tir(
+    values: dict[str, float],
+    template: TirFile | None = None,
+    docs: dict[str, str] | None = None,
+    fittyp: int | None = None,
+) -> str:
     """The text of a `.tir` file with `values` ({coefficient: value}); with a template, every other line as
-    the template has it (its unknown sections and keys kept), else a minimal MF 5.2 file."""
+    the template has it (its unknown sections and keys kept), else a minimal file; `fittyp` sets [MODEL]
+    FITTYP (the template's, or 6: MF 5.2, when None)."""
     unknown = sorted(set(values) - set(SECTIONS))
     if unknown:
         raise ValueError(f"render_tir: {', '.join(unknown)}: not Magic Formula coefficients")
     docs = docs or {}
     tir = template or parse_tir(TEMPLATE_HEAD, "<template>")
     lines = list(tir.lines)
+    if fittyp is not None:
+        if fittyp not in FITTYP:
+            raise ValueError(f"render_tir: FITTYP = {fittyp}: must be one of {', '.join(map(str, FITTYP))}")
+        e = tir.entry("MODEL", "FITTYP")
+        if e is None:
+            raise ValueError(f"render_tir: the template {tir.path} has no [MODEL] FITTYP to set")
+        if _number(tir, e, "MODEL") != fittyp:
+            lines[e.line - 1] = f"{'FITTYP':<25}= {fittyp:<19}$ {FITTYP[fittyp]}"
     pending: dict[str, list[str]] = {}
     for key, v in values.items():
         section = SECTIONS[key]
@@ -374,6 +515,12 @@ def render_tir(values: dict[str, float], template: TirFile | None = None, docs: 
     return "\n".join(lines) + "\n"
 
 
-def write_tir(path, values: dict[str, float], template: TirFile | None = None, docs: dict[str, str] | None = None):
-    """Write `render_tir(values, template, docs)` to `path`."""
-    Path(path).write_text(render_tir(values, template, docs), encoding="utf-8")
+def write_tir(
+    path,
+    values: dict[str, float],
+    template: TirFile | None = None,
+    docs: dict[str, str] | None = None,
+    fittyp: int | None = None,
+):
+    """Write `render_tir(values, template, docs, fittyp)` to `path`."""
+    Path(path).write_text(render_tir(values, template, docs, fittyp), encoding="utf-8")

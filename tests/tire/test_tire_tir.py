@@ -167,13 +167,16 @@ def test_unsupported_keys_that_change_the_forces_are_named(tmp_path, sample):
         tir.coefficients(tir.read_tir(sample))  # PKY4 = 2 and LGAY = 1 are neutral: silent
     p = tmp_path / "w.tir"
     p.write_text(
-        SAMPLE.replace("PKY4                     = 2 ", "PKY4                     = 1.8").replace(
-            "LGAY                     = 1", "LGAY                     = 0.8"
-        )
+        SAMPLE.replace("PKY4                     = 2 ", "PKY4                     = 1.8")
+        .replace("LGAY                     = 1", "LGAY                     = 0.8")
+        .replace("RBY1                     = 10.622", "RBY1                     = 10.622\nPDYP1 = 0.4")
     )
+    # PKY4 (the MF 6.1 curvature of the cornering stiffness) is evaluated now: only LGAY (a PAC2002 camber
+    # scale) and the turn-slip PDYP1 are named
     with pytest.warns(
         tir.TirWarning,
-        match=r"w.tir:\d+: \[SCALING_COEFFICIENTS\] LGAY = 0.8.*w.tir:\d+: "
-        r"\[LATERAL_COEFFICIENTS\] PKY4 = 1.8",
-    ):
-        tir.coefficients(tir.read_tir(p))
+        match=r"w.tir:\d+: \[SCALING_COEFFICIENTS\] LGAY = 0.8; .*w.tir:\d+: \[LATERAL_COEFFICIENTS\] PDYP1 = 0.4$",
+    ) as record:
+        c = tir.coefficients(tir.read_tir(p))
+    assert len(record) == 1 and "PKY4" not in str(record[0].message)
+    assert c["PKY4"] == 1.8
