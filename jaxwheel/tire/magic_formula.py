@@ -1,7 +1,9 @@
-"""The Magic Formula (Pacejka MF 5.2 with the MF 6.1 load sensitivity of the slip stiffness): pure and combined slip.
+"""The Magic Formula (Pacejka MF 5.2 and MF 6.1/6.2): pure and combined slip, pressure, camber, the moments.
 
 The equations, in the notation of the TYDEX `.tir` property files (and of MFeval), are written out
-in docs/model.md ("The Magic Formula"). Inputs from the contact (`ContactSlip`):
+in docs/model.md ("The Magic Formula"). `FITTYP` (static) selects the MF 5.2 or MF 6.1 semantics where
+they differ: the camber shift of Fy (PHY3 or the camber stiffness Kyg0), the side force the pneumatic
+trail acts on, and the form of the rolling resistance. Inputs from the contact (`ContactSlip`):
 
     V     = |v_long|                           where |v_long| >= VXLOW,
             (v_long^2 + VXLOW^2) / (2 VXLOW)   below (C1, at least VXLOW/2 at standstill)
@@ -11,11 +13,10 @@ in docs/model.md ("The Magic Formula"). Inputs from the contact (`ContactSlip`):
     Fz    = max(f_n, 1e-9 FNOMIN)
 
 and the force (Fx along e_long_0, Fy along e_lat_0) is returned as its ratio to Fz, so f_wheel_0 =
-f_n u is the formula's force whenever the wheel touches the road. Not implemented: the aligning
-moment Mz (no model of jaxwheel has a steering compliance it could act on), turn slip, inflation
-pressure (MF 6.1's PPX*, PPY*), the MF 6.1 camber stiffness (PKY4..PKY7; PKY4 = 2 is built in) and
-the relaxation-length transients; `jaxwheel.tire.tir` warns when a file sets any of them away from
-its neutral value.
+f_n u is the formula's force whenever the wheel touches the road. `evaluate` also gives the moments Mx,
+My, Mz (`MFOutput`), which no model applies to the wheel (docs/model.md). Not implemented: turn slip,
+the PAC2002 camber scaling factors (LGAX, LGAY, LGAZ) and the relaxation-length transients;
+`jaxwheel.tire.tir` warns when a file sets any of them away from its neutral value.
 """
 
 from typing import ClassVar, NamedTuple

@@ -151,6 +151,13 @@ def reference(p, kappa, alpha, Fz, gamma, v_x, mf61=True):
     return Fx, Fy, Mx, My, Mz
 
 
+_fx = jax.jit(lambda law, k, fz, g=0.0: law.forces(k, 0.0, fz, g)[0])
+_fy = jax.jit(lambda law, a, fz, g=0.0: law.forces(0.0, a, fz, g)[1])
+_dfx = jax.jit(jax.grad(_fx, argnums=1))
+_dfy = jax.jit(jax.grad(_fy, argnums=1))
+_dfy_dg = jax.jit(jax.grad(lambda law, g, fz: law.forces(0.0, 0.0, fz, g)[1], argnums=1))
+
+
 @pytest.fixture(scope="module")
 def evaluate():
     return jax.jit(lambda law, k, a, fz, g, v: law.evaluate(k, a, fz, g, 1.0, v))
@@ -233,10 +240,9 @@ def test_mf61_reduces_to_mf52_with_its_own_terms_neutral(evaluate):
 def test_pressure_at_nominal_is_neutral_and_scales_peak_and_stiffness():
     p = {**BASE61, "INFLPRES": BASE61["NOMPRES"]}
     a = jnp.linspace(-0.3, 0.3, 61)
-    on = MagicFormula(**p, FITTYP=61).evaluate(0.02, a, 5000.0, 0.02, 1.0, 20.0)
-    off = MagicFormula(**{**p, **{k: 0.0 for k in p if k.startswith("PP")}}, FITTYP=61).evaluate(
-        0.02, a, 5000.0, 0.02, 1.0, 20.0
-    )
+    run = jax.jit(lambda law: law.evaluate(0.02, a, 5000.0, 0.02, 1.0, 20.0))
+    on = run(MagicFormula(**p, FITTYP=61))
+    off = run(MagicFormula(**{**p, **{k: 0.0 for k in p if k.startswith("PP")}}, FITTYP=61))
     for name in on._fields:  # dpi = 0 makes every pressure factor exactly 1
         np.testing.assert_array_equal(getattr(on, name), getattr(off, name), err_msg=name)
     # off nominal, on a curve without shifts: the peak of Fy0 is mu_y Fz and its slope at zero is K_ya
@@ -250,10 +256,10 @@ def test_pressure_at_nominal_is_neutral_and_scales_peak_and_stiffness():
     for dpi in (-0.15, 0.2):
         law = MagicFormula(**{**pure, "INFLPRES": p["NOMPRES"] * (1 + dpi)}, FITTYP=61)
         aa = jnp.linspace(-0.6, 0.0, 300001)
-        peak = float(jnp.max(law.forces(0.0, aa, Fz)[1]))
+        peak = float(jnp.max(_fy(law, aa, Fz)))
         muy = (p["PDY1"] + p["PDY2"] * dfz) * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2)
         assert peak == pytest.approx(muy * Fz, rel=1e-9)
-        slope = float(jax.grad(lambda x, law=law: law.forces(0.0, x, Fz)[1])(0.0))
+        slope = float(_dfy(law, 0.0, Fz))
         Ky = (
             p["PKY1"]
             * Fz0
@@ -261,7 +267,7 @@ def test_pressure_at_nominal_is_neutral_and_scales_peak_and_stiffness():
             * math.sin(2 * math.atan(Fz / Fz0 / (p["PKY2"] * (1 + p["PPY2"] * dpi))))
         )
         assert slope == pytest.approx(Ky, rel=1e-9)
-        Kx = float(jax.grad(lambda x, law=law: law.forces(x, 0.0, Fz)[0])(-law.PHX1 - law.PHX2 * dfz))
+        Kx = float(_dfx(law, -law.PHX1 - law.PHX2 * dfz, Fz))
         Kx_want = (
             Fz * (p["PKX1"] + p["PKX2"] * dfz) * math.exp(p["PKX3"] * dfz) * (1 + p["PPX1"] * dpi + p["PPX2"] * dpi**2)
         )
@@ -275,7 +281,7 @@ def test_camber_stiffness_is_kyg0():
     for Fz in (2500.0, 4000.0, 6500.0):
         dfz = (Fz - 4000.0) / 4000.0
         dpi = (p["INFLPRES"] - p["NOMPRES"]) / p["NOMPRES"]
-        slope = float(jax.grad(lambda g, Fz=Fz: law.forces(0.0, 0.0, Fz, g)[1])(0.0))
+        slope = float(_dfy_dg(law, 0.0, Fz))
         Kyg0 = Fz * (p["PKY6"] + p["PKY7"] * dfz) * (1 + p["PPY5"] * dpi)
         assert slope == pytest.approx(Kyg0, rel=1e-6)
 
@@ -311,7 +317,9 @@ def test_rolling_resistance_opposes_the_spin():
 def test_a_62_file_with_every_section_round_trips(tmp_path):
     src = tmp_path / "mf62.tir"
     src.write_text(
-        Path(EXAMPLE.path).read_text().replace("= 61                 $Magic Formula 6.1", "= 62                 $MF 6.2")
+        Path(EXAMPLE.path)
+        .read_text()
+        .replace("= 61                 $Magic Formula 6.1", "= 62                 $MF 6.2")
     )
     law = from_tir(src)
     assert law.FITTYP == 62 and float(law.INFLPRES) == 230000.0 and float(law.QSX14) == 0.02
@@ -386,7 +394,8 @@ def test_gradients_wrt_the_new_coefficients_match_finite_differences():
         return o.Fx + 0.7 * o.Fy + 30.0 * o.Mz + 10.0 * o.Mx + 40.0 * o.My
 
     x0 = jnp.asarray([p[n] for n in names])
-    g = jax.grad(total)(x0)
+    g = jax.jit(jax.grad(total))(x0)
+    total = jax.jit(total)
     for i, n in enumerate(names):
         h = 1e-6 * max(1.0, abs(float(x0[i])))
         e = jnp.zeros_like(x0).at[i].set(h)
