@@ -55,3 +55,47 @@ def test_vehicle_sweeps_name_the_law_coefficients():
     sv.set_value(tables, "tire.PDY1", 0.95)
     cfg = vehicle_config_from_tables(tables, "car.toml", ROOT / "configs")
     assert all(float(c.joint.law.PDY1) == 0.95 for c in cfg.model.corners)
+
+
+@pytest.mark.slow  # two 3 s car runs on the full MF 6.1 law (about 2 min at load 9 on 2 cores)
+def test_a_car_on_mf61_tires_sweeps_the_rear_pressure_and_understeers_as_its_cornering_stiffness_says():
+    """The 6.1 example tire (FITTYP 61) from a car config whose sweep sets tire.INFLPRES; the swept tire goes
+    on the rear axle, the nominal one on the front: at +20 % the example's PPY1 < 0 lowers the rear
+    cornering stiffness, so the understeer gradient of the steady turn falls (the linear bicycle model:
+    K = W_f / C_f - W_r / C_r falls with the rear axle's stiffness C_r)."""
+    import tomllib
+
+    import jax
+
+    from jaxwheel.config.vehicle import vehicle_config_from_tables
+    from jaxwheel.sweep import vehicle as sv
+
+    tables = tomllib.loads((ROOT / "configs" / "car_step_steer.toml").read_text())
+    tables["tire"] = {**tables.get("tire", {}), "law": "magic_formula", "tir": "tires/passenger_mf61.tir"}
+    sv.check_names(("tire.INFLPRES", "tire.PKY6", "tire.QDZ1"), tables, "car.toml")
+    nominal = from_tir(ROOT / "configs" / "tires" / "passenger_mf61.tir", INFLPRES=220000.0)
+    laws = {}
+    for p in (220000.0, 264000.0):
+        sv.set_value(tables, "tire.INFLPRES", p)
+        cfg = vehicle_config_from_tables(tables, "car.toml", ROOT / "configs")
+        law = cfg.model.corners[2].joint.law
+        assert law.FITTYP == 61 and float(law.INFLPRES) == p and float(law.PKY6) == -0.9
+        laws[p] = law
+    # the rear tire's cornering stiffness at its static load, per the law itself
+    Fz = 3500.0  # about a rear corner's static load
+    stiffness = {p: float(jax.grad(lambda a, law=law: law.forces(0.0, a, Fz)[1])(0.0)) for p, law in laws.items()}
+    assert stiffness[264000.0] / stiffness[220000.0] < 0.95
+    K = {}
+    for p, law in laws.items():
+        c = lambda v: jw.ConstantTorque(jnp.asarray(v, dtype=jnp.float64))
+        model = jw.Vehicle.from_geometry(
+            joint=(jw.vehicle_joint(law=nominal), jw.vehicle_joint(law=law)),
+            drive=[c(0.0)] * 4,
+            brake=[c(0.0)] * 4,
+            steering=c(0.03),
+            roll_stiffness=(0.0, 0.0),
+        )
+        tr = jw.simulate_vehicle(model, jw.vehicle_initial_state(model, speed=10.0), jnp.linspace(0.0, 3.0, 4))
+        assert tr.messages() == ["success"]
+        K[p] = understeer(tr, 0.03)[0]
+    assert K[220000.0] - K[264000.0] > 1e-3 and 0 < K[264000.0] < K[220000.0] < 3e-3
