@@ -304,6 +304,12 @@ class TireForce(NamedTuple):
     """f_lat = f * lat / norm [-]."""
     norm: object
     """The direction's length [-]."""
+    Mx: object = float("nan")
+    """The law's overturning moment at the contact [N*m] (TYDEX/ISO-W; NaN for a law without moments)."""
+    My: object = float("nan")
+    """The law's rolling resistance moment [N*m] (< 0 rolling forward; NaN for a law without moments)."""
+    Mz: object = float("nan")
+    """The law's aligning moment about the contact normal [N*m] (NaN for a law without moments)."""
 
 
 def slip_law(joint) -> AbstractSlipLaw:
@@ -329,8 +335,16 @@ def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0,
     # unused outputs (the triple-S law reads neither) cost nothing: XLA drops them
     camber = 0.0 if e_axis is None else jnp.arcsin(jnp.clip(-e_axis.dot(cp.e_n_0), -1.0, 1.0))
     slip = ContactSlip(v_slip_long, v_slip_lat, rolling, v_0.dot(cp.e_long_0), f_n, camber, mu_factor)
-    r = slip_law(joint).response(slip)
+    law = slip_law(joint)
+    r = law.response(slip)
     mu_per_v = r.mu / r.norm
     u = cp.e_n_0 - (cp.e_lat_0 * r.lat + cp.e_long_0 * r.long) * mu_per_v
+    # the law's moments (outputs only: no model applies them; unused, they cost nothing under jit)
+    moments = getattr(law, "moments", None)
+    if moments is not None and f_n is not None:
+        m = moments(slip)
+        Mx, My, Mz = m.Mx, m.My, m.Mz
+    else:
+        Mx = My = Mz = jnp.full_like(r.mu, jnp.nan)
     return TireForce(u, v_contact, v_slip_long, v_slip_lat, r.v_slip, r.vAdhesion, r.vSlide, r.mu, r.long, r.lat,
-                     r.norm)
+                     r.norm, Mx, My, Mz)

@@ -57,6 +57,12 @@ class Trajectory(eqx.Module):
     """Lateral contact force [N]."""
     f_long: Float[Array, "*b times"] | None = None
     """Longitudinal contact force [N]."""
+    Mx: Float[Array, "*b times"] | None = None
+    """The slip law's overturning moment at the contact (TYDEX/ISO-W) [N*m]; NaN for a law without moments."""
+    My: Float[Array, "*b times"] | None = None
+    """The slip law's rolling resistance moment (< 0 rolling forward) [N*m]; NaN for a law without moments."""
+    Mz: Float[Array, "*b times"] | None = None
+    """The slip law's aligning moment about the contact normal [N*m]; NaN for a law without moments."""
     e_axis_0: Float[Array, "*b times 3"] | None = None
     """Unit vector along the wheel axis."""
     delta_0: Float[Array, "*b times 3"] | None = None
@@ -174,6 +180,9 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "f_n": ("N", "normal contact force"),
     "f_lat": ("N", "lateral contact force"),
     "f_long": ("N", "longitudinal contact force"),
+    "Mx": ("N*m", "the slip law's overturning moment (NaN without one)"),
+    "My": ("N*m", "the slip law's rolling resistance moment, < 0 rolling forward (NaN without one)"),
+    "Mz": ("N*m", "the slip law's aligning moment (NaN without one)"),
     "e_axis_0": ("1", "unit vector along the wheel axis"),
     "delta_0": ("m", "wheel centre to contact point"),
     "pen": ("m", "tire penetration depth"),

@@ -122,6 +122,12 @@ class VehicleTrajectory(eqx.Module):
     """Longitudinal contact force [N]."""
     f_lat: Float[Array, "*b times wheels"] | None = None
     """Lateral contact force [N]."""
+    Mx: Float[Array, "*b times wheels"] | None = None
+    """The slip law's overturning moment at the contact (TYDEX/ISO-W) [N*m]; NaN for a law without moments."""
+    My: Float[Array, "*b times wheels"] | None = None
+    """The slip law's rolling resistance moment (< 0 rolling forward) [N*m]; NaN for a law without moments."""
+    Mz: Float[Array, "*b times wheels"] | None = None
+    """The slip law's aligning moment about the contact normal [N*m] (no steering compliance: an output)."""
     f_wheel_0: Float[Array, "*b times wheels 3"] | None = None
     """Force on the wheel at the contact point [N]."""
     vContact_0: Float[Array, "*b times wheels 3"] | None = None

@@ -49,3 +49,38 @@ def test_run_gradients_match_finite_differences(run, x0):
         fd = (f(x0 + e) - f(x0 - e)) / (2 * h)
         assert abs(float(g[i] * x0[i])) > 1e-3  # a real sensitivity: > 1 mm/s or 1 N per 100 % change
         assert float(g[i]) == pytest.approx(float(fd), rel=2e-4)
+
+
+def test_a_wheel_reports_the_laws_moments_at_its_contact():
+    """The free wheel's Mx, My, Mz outputs are the MF 6.1 law's moments at the run's own contact kinematics
+    (slips from the slip velocities, load f_n, camber from the axis), beside its forces f_long = -Fx,
+    f_lat = -Fy; the triple-S law has no moments (NaN)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from jaxwheel.tire.magic_formula import from_tir
+
+    law = from_tir(Path(__file__).resolve().parents[2] / "configs" / "tires" / "passenger_mf61.tir", FNOMIN=A(12.0))
+    wheel = jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=law), tau=C(0.3))
+    s0 = jw.initial_state(wheel, y="static", der_angles=(0.0, 19.0, 0.0), vx=0.5, vz=-6.0, angles=(0.0, 0.05, 0.0))
+    tr = jw.simulate(wheel, s0, jnp.linspace(0.0, 0.2, 5))
+    assert tr.messages() == ["success"]
+    v_long = np.einsum("ti,ti->t", tr.v_0, tr.e_long_0)
+    V = np.where(np.abs(v_long) >= 1.0, np.abs(v_long), (v_long**2 + 1.0) / 2.0)
+    kappa, alpha = -tr.v_slip_long / V, np.arctan(tr.v_slip_lat / V)
+    gamma = np.arcsin(np.clip(-np.einsum("ti,ti->t", tr.e_axis_0, tr.e_n_0), -1, 1))
+    want = law.evaluate(kappa, alpha, tr.f_n, gamma, 1.0, v_long)
+    assert np.ptp(gamma) > 0 or abs(gamma[0]) > 0.01  # the wheel leans: camber terms are exercised
+    np.testing.assert_allclose(tr.f_long, -want.Fx, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(tr.f_lat, -want.Fy, rtol=1e-9, atol=1e-9)
+    for name in ("Mx", "My", "Mz"):
+        got = np.asarray(getattr(tr, name))
+        np.testing.assert_allclose(got, getattr(want, name), rtol=1e-9, atol=1e-12, err_msg=name)
+        assert np.all(np.abs(got[1:]) > 1e-6), name  # a loaded, slipping wheel has every moment
+    # the rolling resistance moment has the sign of -v_long (MF's: < 0 rolling forward); this wheel, driven and
+    # sliding sideways, goes from forward to backward travel along its heading during the run
+    assert np.all(tr.My * v_long < 0) and v_long[0] > 0 > v_long[-1]
+    spec = jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True), tau=C(0.3))
+    tr = jw.simulate(spec, jw.initial_state(spec, y="static", vx=0.5), jnp.linspace(0.0, 0.05, 2))
+    assert np.all(np.isnan(tr.Mz)) and np.all(np.isnan(tr.My))
