@@ -161,6 +161,14 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
             a.plot(ev["negative_f_n"], np.zeros(len(ev["negative_f_n"])), "rx", label="f_n < 0")
         a.set(ylabel="force [N]", title="contact forces")
         a.legend(loc="best")
+        if all(k in ds.variables for k in ("Mx", "My", "Mz")) and np.isfinite(ds["Mz"].values).any():
+            # the slip law's moments (the Magic Formula's; NaN for the triple-S law, which has none)
+            a2 = a.twinx()
+            for i, name in enumerate(("Mz", "Mx", "My")):
+                a2.plot(t, ds[name], ":", color=f"C{i + 3}", label=name)
+            a2.set_ylabel("tire moment [N m]")
+            a2.legend(loc="lower right", fontsize=8)
+            a.set_title("contact forces and tire moments")
 
         a = ax[1, 1]
         sr = ds["slip_ratio"].values

@@ -604,3 +604,21 @@ def test_a_stored_car_trajectory_gets_the_car_dashboard():
     np.testing.assert_allclose(fig.axes[2].get_lines()[3].get_ydata(), 4.0 * t)  # f_n of the rear-right wheel
     with pytest.raises(ValueError, match="kind slip-curve is drawn for a wheel trajectory"):
         viz.plot(ds, None, kind="slip-curve")
+
+
+def test_the_car_dashboard_draws_the_tire_moments_where_the_law_gives_them():
+    t = np.linspace(0.0, 1.0, 11)
+    wheels = ["front-left", "front-right", "rear-left", "rear-right"]
+    per_wheel = {k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
+                 for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat", "Mx", "My")}
+    per_wheel["Mz"] = (("time", "wheel"), np.outer(t, [5.0, 6.0, 7.0, 8.0]))
+    xyz = {k: (("time", "xyz"), np.stack([t, 0 * t, -t], 1)) for k in ("r", "v", "omega", "angles")}
+    ds = xr.Dataset({**per_wheel, **xyz}, coords={"time": t, "wheel": wheels}, attrs={"model": "vehicle"})
+    titles = [a.get_title() for a in viz.plot(ds, None).axes]
+    assert titles[6:] == ["aligning moments (outputs: no steering compliance)", "overturning moments",
+                          "rolling resistance moments"]
+    fig = viz.plot(ds, None)
+    np.testing.assert_allclose(fig.axes[6].get_lines()[1].get_ydata(), 6.0 * t)  # Mz of the front-right wheel
+    # the triple-S law has no moments (NaN): no moment row
+    ds["Mz"] = ds["Mz"] * np.nan
+    assert len(viz.plot(ds, None).axes) == 6
