@@ -92,3 +92,16 @@ def test_vehicle_config_takes_a_law_per_axle(tmp_path):
     p.write_text(text.replace("[tire.rear]", "[tire.rear]\nmu_A = 0.9"))
     with pytest.raises(ValueError, match=r"\[tire.rear\] mu_A: an axle's table takes the law keys only"):
         schema.check(p, "simulate")
+
+
+def test_the_file_sets_the_magic_formula_version_and_fittyp_can_be_given_inline(tmp_path):
+    mf61 = WHEEL.replace("passenger_mf52.tir", "passenger_mf61.tir")
+    law = parse_config(mf61, "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61 and float(law.INFLPRES) == 230000.0 and float(law.PKY6) == -0.9
+    law = parse_config(mf61 + "FITTYP = 6\nINFLPRES = 250000.0\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 6 and float(law.INFLPRES) == 250000.0
+    assert parse_config(WHEEL, "wheel.toml", base_dir=CONFIGS).wheel.joint.law.FITTYP == 6
+    p = tmp_path / "w.toml"
+    p.write_text(mf61.replace("tires/", f"{CONFIGS}/tires/") + "FITTYP = 52\n")
+    with pytest.raises(ValueError, match=r"\[tire\] FITTYP = 52: must be one of 6 \(MF 5.2\), 21"):
+        schema.check(p, "simulate")

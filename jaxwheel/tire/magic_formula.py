@@ -597,21 +597,21 @@ class MagicFormula(AbstractSlipLaw):
 class MFOutput(NamedTuple):
     """What the Magic Formula gives at one operating point (TYDEX/ISO-W axes at the contact point)."""
 
-    Fx: object
+    Fx: Float[Array, "*b"]
     """Longitudinal force [N]."""
-    Fy: object
+    Fy: Float[Array, "*b"]
     """Lateral force [N]."""
-    Mx: object
+    Mx: Float[Array, "*b"]
     """Overturning moment [N m]."""
-    My: object
+    My: Float[Array, "*b"]
     """Rolling resistance moment [N m] (< 0 rolling forward: it opposes the spin)."""
-    Mz: object
+    Mz: Float[Array, "*b"]
     """Aligning moment [N m]."""
-    trail: object
+    trail: Float[Array, "*b"]
     """Pneumatic trail t [m] (Mz = -t Fy' + Mzr + s Fx)."""
-    Mzr: object
+    Mzr: Float[Array, "*b"]
     """Residual torque [N m]."""
-    s: object
+    s: Float[Array, "*b"]
     """Moment arm of Fx [m]."""
 
 

@@ -259,6 +259,12 @@ class Vehicle(AbstractVehicle):
                 f"Vehicle.from_geometry: the front tires' law ({type(joints[0].law).__name__}) and the rear's "
                 f"({type(joints[1].law).__name__}) differ; the four corners are one batch, so the axles take "
                 "one kind of law (with coefficients of their own)")
+        switches = [getattr(j.law, "FITTYP", None) for j in joints]
+        if switches[0] != switches[1]:
+            raise ValueError(
+                f"Vehicle.from_geometry: the front tires' law has FITTYP = {switches[0]} and the rear's "
+                f"FITTYP = {switches[1]}; the four corners are one batch, so the axles take one Magic Formula "
+                "version (FITTYP is a static field; the coefficients may differ)")
         wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
         L, a = float(wheelbase), float(cg_to_front)
         if not (L > 0 and 0 < a < L):

@@ -22,6 +22,8 @@ def test_a_law_per_axle():
     np.testing.assert_array_equal(np.asarray(model.wheel_joints().law.PKY1), [-16.0, -16.0, -12.0, -12.0])
     with pytest.raises(ValueError, match=r"the front tires' law \(MagicFormula\) and the rear's \(NoneType\) differ"):
         jw.Vehicle.from_geometry(joint=(jw.vehicle_joint(law=front), jw.vehicle_joint()))
+    with pytest.raises(ValueError, match=r"the front tires' law has FITTYP = 61 and the rear's FITTYP = 6"):
+        jw.Vehicle.from_geometry(joint=(jw.vehicle_joint(law=MagicFormula(FITTYP=61)), jw.vehicle_joint(law=rear)))
 
 
 def test_front_roll_stiffness_understeers_in_the_linear_range_with_load_sensitive_tires():
