@@ -98,8 +98,13 @@ def test_the_file_sets_the_magic_formula_version_and_fittyp_can_be_given_inline(
     mf61 = WHEEL.replace("passenger_mf52.tir", "passenger_mf61.tir")
     law = parse_config(mf61, "wheel.toml", base_dir=CONFIGS).wheel.joint.law
     assert law.FITTYP == 61 and float(law.INFLPRES) == 230000.0 and float(law.PKY6) == -0.9
-    law = parse_config(mf61 + "FITTYP = 6\nINFLPRES = 250000.0\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
-    assert law.FITTYP == 6 and float(law.INFLPRES) == 250000.0
+    law = parse_config(mf61 + "INFLPRES = 250000.0\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61 and float(law.INFLPRES) == 250000.0
+    law = parse_config(WHEEL + "FITTYP = 61\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61  # a 5.2 file read as 6.1 (its coefficients are valid MF 6.1 ones)
+    # the 6.1 file declared MF 5.2: its pressure terms would be left out, so that is an error naming one
+    with pytest.raises(ValueError, match=r"MagicFormula.PPX1 = -0.35: an MF 6.1 coefficient, which FITTYP = 6"):
+        parse_config(mf61 + "FITTYP = 6\n", "wheel.toml", base_dir=CONFIGS)
     assert parse_config(WHEEL, "wheel.toml", base_dir=CONFIGS).wheel.joint.law.FITTYP == 6
     p = tmp_path / "w.toml"
     p.write_text(mf61.replace("tires/", f"{CONFIGS}/tires/") + "FITTYP = 52\n")

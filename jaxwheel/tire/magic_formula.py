@@ -23,13 +23,21 @@ from typing import ClassVar, NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
 from .._types import Array, ArrayLike, Float
-from .._validation import as_real as _real, check_concrete
+from .._validation import as_real as _real, check_concrete, is_concrete
 from ..bounds import MF_BOUNDS as BOUNDS
 from .tir import FITTYP as VERSIONS
 from .base import AbstractSlipLaw, ContactSlip, SlipResponse
 from .triple_s import safe_norm2
+
+ONLY61 = {
+    **dict.fromkeys(("PPX1", "PPX2", "PPX3", "PPX4", "PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2"), 0.0),
+    **dict.fromkeys(("PPMX1", "PKY5", "PKY6", "PKY7", "PEY5", "RBX3", "RBY4", "LMUV", "QSY5", "QSY6", "QSY8"), 0.0),
+    "QSY7": 1.0,
+}
+"""The coefficients only MF 6.1/6.2 has, and their neutral value (an MF 5.2 law, FITTYP 6 or 21, requires it)."""
 
 EPS = 1e-6
 """Added to C*D in the stiffness-to-slope ratios B = K / (C D + EPS) [N], as MFeval does, so an unloaded
@@ -369,6 +377,14 @@ class MagicFormula(AbstractSlipLaw):
                 + ", ".join(f"{k} ({v})" for k, v in VERSIONS.items())
             )
         check_concrete("MagicFormula", self, BOUNDS, scalar_only=True)
+        if not self.mf61:
+            for name, neutral in ONLY61.items():
+                v = getattr(self, name)
+                if is_concrete(v) and np.any(np.asarray(v) != neutral):
+                    raise ValueError(
+                        f"MagicFormula.{name} = {_shown(v)}: an MF 6.1 coefficient, which FITTYP = {self.FITTYP} "
+                        f"(MF 5.2) does not evaluate; set FITTYP = 61 (or {name} = {neutral})"
+                    )
 
     @property
     def mf61(self) -> bool:
@@ -414,8 +430,13 @@ class MagicFormula(AbstractSlipLaw):
         dfz = (Fz - Fz0) / Fz0
         dpi = (self.INFLPRES - self.NOMPRES) / self.NOMPRES
         # the friction scales with the road's factor and the slip-speed decay (A_mu = 1: lambda' = lambda*)
-        decay = 1.0 + self.LMUV * jnp.abs(v_x) * safe_norm2(kappa, jnp.tan(alpha)) / self.LONGVL
-        lmux, lmuy = self.LMUX * mu_factor / decay, self.LMUY * mu_factor / decay
+        # (MF 5.2 has neither: its terms are left out, not multiplied by 1)
+        if self.mf61:
+            decay = 1.0 + self.LMUV * jnp.abs(v_x) * safe_norm2(kappa, jnp.tan(alpha)) / self.LONGVL
+            lmux, lmuy = self.LMUX * mu_factor / decay, self.LMUY * mu_factor / decay
+        else:
+            lmux, lmuy = self.LMUX * mu_factor, self.LMUY * mu_factor
+        on = self._mf61_term
 
         # longitudinal, pure slip
         SHx = (self.PHX1 + self.PHX2 * dfz) * self.LHX
@@ -423,7 +444,7 @@ class MagicFormula(AbstractSlipLaw):
         Cx = self.PCX1 * self.LCX
         mux = (
             (self.PDX1 + self.PDX2 * dfz)
-            * (1.0 + self.PPX3 * dpi + self.PPX4 * dpi**2)
+            * (1.0 + on(lambda: self.PPX3 * dpi + self.PPX4 * dpi**2))
             * (1.0 - self.PDX3 * gamma**2)
             * lmux
         )
@@ -434,7 +455,7 @@ class MagicFormula(AbstractSlipLaw):
             Fz
             * (self.PKX1 + self.PKX2 * dfz)
             * jnp.exp(self.PKX3 * dfz)
-            * (1.0 + self.PPX1 * dpi + self.PPX2 * dpi**2)
+            * (1.0 + on(lambda: self.PPX1 * dpi + self.PPX2 * dpi**2))
             * self.LKX
         )
         Bx = Kxk / (Cx * Dx + EPS)
@@ -446,11 +467,15 @@ class MagicFormula(AbstractSlipLaw):
 
         # combined slip: the weighting functions G_xa (alpha's effect on Fx) and G_yk (kappa's on Fy)
         SHxa = self.RHX1
-        Bxa = (self.RBX1 + self.RBX3 * gamma**2) * jnp.cos(jnp.arctan(self.RBX2 * kappa)) * self.LXAL
+        Bxa = (self.RBX1 + on(lambda: self.RBX3 * gamma**2)) * jnp.cos(jnp.arctan(self.RBX2 * kappa)) * self.LXAL
         Cxa, Exa = self.RCX1, jnp.minimum(self.REX1 + self.REX2 * dfz, 1.0)
         Gxa = _weight(Bxa, Cxa, Exa, alpha + SHxa) / _weight(Bxa, Cxa, Exa, SHxa)
         SHyk = self.RHY1 + self.RHY2 * dfz
-        Byk = (self.RBY1 + self.RBY4 * gamma**2) * jnp.cos(jnp.arctan(self.RBY2 * (alpha - self.RBY3))) * self.LYKA
+        Byk = (
+            (self.RBY1 + on(lambda: self.RBY4 * gamma**2))
+            * jnp.cos(jnp.arctan(self.RBY2 * (alpha - self.RBY3)))
+            * self.LYKA
+        )
         Cyk, Eyk = self.RCY1, jnp.minimum(self.REY1 + self.REY2 * dfz, 1.0)
         Gyk = _weight(Byk, Cyk, Eyk, kappa + SHyk) / _weight(Byk, Cyk, Eyk, SHyk)
         DVyk = lat.muy * Fz * (self.RVY1 + self.RVY2 * dfz + self.RVY3 * gamma) * jnp.cos(jnp.arctan(self.RVY4 * alpha))
@@ -471,7 +496,7 @@ class MagicFormula(AbstractSlipLaw):
         Ct = self.QCZ1
         Dt = (
             (self.QDZ1 + self.QDZ2 * dfz)
-            * (1.0 - self.PPZ1 * dpi)
+            * (1.0 - on(lambda: self.PPZ1 * dpi))
             * (1.0 + self.QDZ3 * gamma + self.QDZ4 * gamma**2)
             * Fz
             * (R0 / Fz0)
@@ -482,9 +507,9 @@ class MagicFormula(AbstractSlipLaw):
         )
         Et = jnp.minimum(Et, 1.0)
         Br = self.QBZ9 * self.LKY / lmuy + self.QBZ10 * lat.By * lat.Cy
-        camber_r = (self.QDZ8 + self.QDZ9 * dfz) * (1.0 + self.PPZ2 * dpi) + (self.QDZ10 + self.QDZ11 * dfz) * jnp.abs(
-            gamma
-        )
+        camber_r = (self.QDZ8 + self.QDZ9 * dfz) * (1.0 + on(lambda: self.PPZ2 * dpi)) + (
+            self.QDZ10 + self.QDZ11 * dfz
+        ) * jnp.abs(gamma)
         Dr = (
             Fz
             * R0
@@ -510,7 +535,7 @@ class MagicFormula(AbstractSlipLaw):
         fy, fz = Fy / FN, Fz / FN
         Mx = R0 * Fz * self.LMX * (
             self.QSX1 * self.LVMX
-            - self.QSX2 * gamma * (1.0 + self.PPMX1 * dpi)
+            - self.QSX2 * gamma * (1.0 + on(lambda: self.PPMX1 * dpi))
             + self.QSX3 * fy
             + self.QSX4
             * jnp.cos(self.QSX5 * jnp.arctan((self.QSX6 * fz) ** 2))
@@ -530,14 +555,24 @@ class MagicFormula(AbstractSlipLaw):
             My = -R0 * Fz * rr * self.LMY * jnp.sign(v_x)
         return MFOutput(Fx, Fy, Mx, My, Mz, trail, Mzr, s)
 
+    def _mf61_term(self, term):
+        """`term()`, an MF 6.1-only term, under MF 6.1; 0 (not traced) under MF 5.2."""
+        return term() if self.mf61 else 0.0
+
     def _lateral(self, alpha, Fz, gamma, dfz, dpi, lmuy) -> "_Lateral":
         """Fy0 and its factors at slip angle alpha and camber gamma (pure side slip)."""
         Fz0 = self.FNOMIN * self.LFZO
+        on = self._mf61_term
         Kya = (
             self.PKY1
             * Fz0
-            * (1.0 + self.PPY1 * dpi)
-            * jnp.sin(self.PKY4 * jnp.arctan(Fz / ((self.PKY2 + self.PKY5 * gamma**2) * (1.0 + self.PPY2 * dpi) * Fz0)))
+            * (1.0 + on(lambda: self.PPY1 * dpi))
+            * jnp.sin(
+                self.PKY4
+                * jnp.arctan(
+                    Fz / ((self.PKY2 + on(lambda: self.PKY5 * gamma**2)) * (1.0 + on(lambda: self.PPY2 * dpi)) * Fz0)
+                )
+            )
             * (1.0 - self.PKY3 * jnp.abs(gamma))
             * self.LKY
         )
@@ -560,14 +595,14 @@ class MagicFormula(AbstractSlipLaw):
         Cy = self.PCY1 * self.LCY
         muy = (
             (self.PDY1 + self.PDY2 * dfz)
-            * (1.0 + self.PPY3 * dpi + self.PPY4 * dpi**2)
+            * (1.0 + on(lambda: self.PPY3 * dpi + self.PPY4 * dpi**2))
             * (1.0 - self.PDY3 * gamma**2)
             * lmuy
         )
         Dy = muy * Fz
         Ey = (
             (self.PEY1 + self.PEY2 * dfz)
-            * (1.0 + self.PEY5 * gamma**2 - (self.PEY3 + self.PEY4 * gamma) * jnp.sign(ay))
+            * (1.0 + on(lambda: self.PEY5 * gamma**2) - (self.PEY3 + self.PEY4 * gamma) * jnp.sign(ay))
             * self.LEY
         )
         Ey = jnp.minimum(Ey, 1.0)
@@ -642,6 +677,11 @@ def to_tir(law: MagicFormula, path, template=None) -> None:
     values = {k: float(np.asarray(getattr(law, k))) for k in tir.SECTIONS}
     docs = {k: v.rsplit(" [", 1)[0] for k, v in field_docs(MagicFormula).items()}
     tir.write_tir(path, values, template, docs, law.FITTYP)
+
+
+def _shown(v) -> str:
+    a = np.asarray(v)
+    return repr(a.item()) if a.ndim == 0 else f"array of shape {a.shape}"
 
 
 def _magic(B, C, D, E, x, f=jnp.sin):

@@ -212,7 +212,7 @@ def test_mf61_matches_the_published_equations_at_random_coefficients(evaluate, s
 
 def test_mf52_moments_match_the_published_equations(evaluate):
     rng = np.random.default_rng(7)
-    p = random_coefficients(rng, {**BASE61, "PHY3": 0.01})
+    p = {**random_coefficients(rng, {**BASE61, "PHY3": 0.01}), **ONLY61, "LMUV": 0.0}  # MF 5.2 has none of them
     law = MagicFormula(**p, FITTYP=6)
     pts = operating_points(rng, 32)
     want = np.array([reference(p, *map(float, a), mf61=False) for a in zip(*pts)])
@@ -354,6 +354,11 @@ def test_the_example_file_reads_silently_and_a_bad_version_is_named(tmp_path):
     assert law.FITTYP == 61 and law.mf61
     with pytest.raises(ValueError, match=r"MagicFormula.FITTYP = 52: must be one of 6 \(MF 5.2\)"):
         MagicFormula(FITTYP=52)
+    # an MF 5.2 law leaves the MF 6.1 terms out: one set away from neutral is an error, not ignored
+    with pytest.raises(ValueError, match=r"MagicFormula.PPY3 = -0.08: an MF 6.1 coefficient, which FITTYP = 6"):
+        MagicFormula(PPY3=-0.08)
+    with pytest.raises(ValueError, match=r"MagicFormula.PPX1 = -0.35: .* set FITTYP = 61 \(or PPX1 = 0.0\)"):
+        MagicFormula(**tir.coefficients(EXAMPLE), FITTYP=6)
 
 
 def test_gradients_wrt_the_new_coefficients_match_finite_differences():
