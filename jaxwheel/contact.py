@@ -319,7 +319,7 @@ def slip_law(joint) -> AbstractSlipLaw:
 
 
 def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0, *, f_n=None,
-               e_axis: V3 | None = None) -> TireForce:
+               e_axis: V3 | None = None, moments: bool = False) -> TireForce:
     """The spec's slip kinematics at a contact point and the joint's slip law (`jaxwheel.tire`).
 
     `w_roll` is the rolling rate that sets the slip thresholds (der(angles[2]) for a
@@ -327,6 +327,8 @@ def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0,
     `mu_factor` scales the law's friction coefficients (a road's local friction).
     `f_n` is the normal force where it is known before the tangential force (elastic
     contact; a load-sensitive law needs it), `e_axis` the wheel axis (for the camber).
+    With `moments` (the outputs, not the vector field: nothing applies them), the law's
+    moments Mx, My, Mz where it gives them; NaN otherwise.
     """
     v_contact = v_0 + w_0.cross(cp.delta_0)
     v_slip_long = v_contact.dot(cp.e_long_0)
@@ -339,10 +341,10 @@ def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0,
     r = law.response(slip)
     mu_per_v = r.mu / r.norm
     u = cp.e_n_0 - (cp.e_lat_0 * r.lat + cp.e_long_0 * r.long) * mu_per_v
-    # the law's moments (outputs only: no model applies them; unused, they cost nothing under jit)
-    moments = getattr(law, "moments", None)
-    if moments is not None and f_n is not None:
-        m = moments(slip)
+    # the law's moments (outputs only: no model applies them, so the vector field does not trace them)
+    law_moments = getattr(law, "moments", None) if moments else None
+    if law_moments is not None and f_n is not None:
+        m = law_moments(slip)
         Mx, My, Mz = m.Mx, m.My, m.Mz
     else:
         Mx = My = Mz = jnp.full_like(r.mu, jnp.nan)

@@ -169,7 +169,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
     # elastic contact knows f_n before the tangential force (a load-sensitive law reads it)
     f_n_elastic = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot) if joint.elastic_contact else None
-    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor, f_n=f_n_elastic, e_axis=e_axis)
+    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor, f_n=f_n_elastic, e_axis=e_axis, moments=observe)
     u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
     v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
     vAdhesion, vSlide = tire.vAdhesion, tire.vSlide

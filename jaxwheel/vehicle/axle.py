@@ -84,7 +84,9 @@ class AxleWheel(NamedTuple):
     """The road's friction factor at the contact point [1]."""
 
 
-def axle_wheel(joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0: V3, t) -> AxleWheel:
+def axle_wheel(
+    joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0: V3, t, *, moments: bool = False
+) -> AxleWheel:
     """The spec's relations of an elastic-contact SlipWheelJoint whose frame_a moves with (v_0, w_0).
 
     **Arguments:**
@@ -93,13 +95,14 @@ def axle_wheel(joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0:
     - `road`: the road surface; `cp` its contact point (`contact_point`), `pen_dot` = der(pen).
     - `e_axis`: frame_a z; `v_0`, `w_0`: velocity of the wheel centre and angular velocity of the wheel.
     - `t`: time [s] (for the road heading of a moving road).
+    - `moments`: also the slip law's moments (`TireForce.Mx`, ...; for the outputs only).
     """
     w_roll = w_0.dot(e_axis)
     pen = joint.radius - cp.lam
     tension = joint.c_z * pen + joint.d_z * pen_dot
     f_n = jnp.maximum(0.0, tension)
     mu_factor = road.mu_factor(cp.s, cp.w)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis)
+    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments)
     f_wheel = tire.u * f_n
     f = f_n * tire.mu
     v_along = v_0.dot(cp.e_long_0)

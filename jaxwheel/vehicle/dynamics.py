@@ -62,7 +62,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     mot = motion(model.velocities, q, q_dot, u, t)
     (v_c, w_c), (v_w, w_w) = mot.vw
     chassis, wheels = model.bodies(q, t)
-    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
+    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t, moments=observe)
     zero = V3(*(jnp.zeros_like(t),) * 3)
     forces = (_gravity(model, chassis), _gravity(model, wheels) + wheel.f_wheel_0)
     torques = (zero, wheel.torque_0)
