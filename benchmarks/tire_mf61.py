@@ -2,7 +2,7 @@
 
 Run on demand (not a test):
 
-    python benchmarks/tire_mf61.py [--n 100000] [--repeats 20]
+    python benchmarks/tire_mf61.py [--n 10000] [--repeats 200]
 
 Each row evaluates the law's forces (Fx, Fy) at `--n` random operating points (slip ratio, slip angle,
 load, camber) in one jitted call, the best of `--repeats` interleaved rounds once compiled, per point:
@@ -21,7 +21,6 @@ import argparse
 import importlib.util
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -33,7 +32,6 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 BEFORE = "e425c04"
 """The commit before issue 34's Magic Formula (MF 5.2 forces only)."""
 
@@ -59,11 +57,9 @@ def law_before(coefficients):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--n", type=int, default=100000)
-    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--n", type=int, default=10000)
+    ap.add_argument("--repeats", type=int, default=200)
     args = ap.parse_args()
-    from timing import timed
-
     from jaxwheel.tire import tir
     from jaxwheel.tire.magic_formula import MagicFormula
 
@@ -85,7 +81,11 @@ def main():
         ("MF 6.1 (FITTYP 61), forces", forces, MagicFormula(**c61)),
         ("MF 6.1, forces and moments", everything, MagicFormula(**c61)),
     ]
-    first = {name: timed(lambda fn=fn, law=law: fn(law), 0)[0] for name, fn, law in rows}
+    first = {}
+    for name, fn, law in rows:
+        t = time.perf_counter()
+        jax.block_until_ready(fn(law))
+        first[name] = time.perf_counter() - t
     # interleaved rounds, the best of each row: the machine's load changes alike for every row
     best = dict.fromkeys(first, float("inf"))
     for _ in range(args.repeats):
