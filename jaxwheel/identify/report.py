@@ -97,7 +97,7 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
                             optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
                             gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
                             progress=bar if progress else None, on_phase=on_phase, continuation=cfg.continuation,
-                            continuation_steps=cfg.continuation_steps)
+                            continuation_steps=cfg.continuation_steps, rtol=cfg.tolerance, atol=cfg.tolerance)
         bar.finish()
     finally:
         bar.close()
@@ -123,16 +123,15 @@ def table(result: FitResult, truth: dict | None = None) -> str:
 
 
 def parameter_units(names) -> dict:
-    """{name: unit} of fitted wheel parameters (the registry's `joint.` or `body.` path), '' if unknown."""
+    """{name: unit} of fitted parameters (the registry's `joint.`, `body.` or `tire.` path; a car's
+    `front.tire.mu_A` that of its field), '' if unknown."""
     from .. import parameters
-    from .params import BODY_PARAMETERS
 
     out = {}
     for n in names:
-        try:
-            out[n] = parameters.unit(("body." if n in BODY_PARAMETERS else "joint.") + n)
-        except (KeyError, ValueError):
-            out[n] = ""
+        field = n.rpartition(".")[2]
+        out[n] = next((parameters.registry()[p].unit for p in (f"joint.{field}", f"body.{field}", f"tire.{field}")
+                       if p in parameters.registry()), "")
     return out
 
 
@@ -141,8 +140,13 @@ def run_posterior(cfg: FitConfig, problem: Problem, result: FitResult, settings,
     from .posterior import sample_posterior
 
     done = (lambda c: say(f"  chain {c + 1} of {settings.n_chains()} done")) if say is not None else None
+
+    def draws(chain, k, n, divergences, step_size):
+        what = "warmup done" if k == 0 else f"{k}/{n} draws"
+        say(f"  chain {chain + 1}: {what}, {divergences} divergences, step size {step_size:.3g}")
+
     return sample_posterior(problem, result.theta, result.residuals, settings, known_noise=cfg.known_noise,
-                            jacobian=result.jacobian, progress=done)
+                            jacobian=result.jacobian, progress=done, on_draws=draws if say is not None else None)
 
 
 def write_posterior(cfg: FitConfig, posterior: Posterior, out_dir: Path) -> Path:
@@ -229,12 +233,32 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     files.append(path)
     if on_file is not None:
         on_file()
+    if cfg.law == "magic_formula":
+        files.append(write_tir(cfg, result, out_dir))
     if plots:
         from ..viz.fit import plot_fit_result
 
         files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
                                  on_file=on_file, posterior=posterior)
     return files
+
+
+def write_tir(cfg: FitConfig, result: FitResult, out_dir: Path) -> Path:
+    """OUTDIR/NAME.tir: the Magic Formula of a law fit with its fitted coefficients (the [tire] file the
+    template: its other lines kept as they are)."""
+    import equinox as eqx
+
+    from ..storage.atomic import atomic_path
+    from ..tire.magic_formula import to_tir
+
+    law = cfg.wheel.joint.law
+    names = tuple(result.fitted)
+    law = eqx.tree_at(lambda m: tuple(getattr(m, n) for n in names), law,
+                      tuple(np.float64(result.fitted[n]) for n in names))
+    path = out_dir / f"{cfg.output_name}.tir"
+    with atomic_path(path) as tmp:
+        to_tir(law, tmp, template=cfg.template)
+    return path
 
 
 def figure_paths(cfg: FitConfig, out_dir: Path, posterior: bool = False) -> list[Path]:
@@ -283,11 +307,24 @@ def model_values(problem: Problem, result: FitResult):
     return series, curve
 
 
-def summary(result: FitResult) -> list[str]:
-    """The summary lines: best loss, how many starts reached it (a warning when only one did), times."""
+def summary(result: FitResult, steps: int | None = None, windows: int = 0) -> list[str]:
+    """The summary lines: best loss, how many starts reached it (a warning when only one did), whether the
+    best start converged within `steps` iterations (when given; `windows`: the most iterations the
+    continuation windows may add), times."""
     n = len(result.losses)
     lines = [f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
              f"{result.agree} of {n} starts reached it"]
+    if steps is not None and result.iterations is not None and result.optimizer != "adam":
+        k = int(result.iterations[result.best])
+        if k < steps:  # the last phase alone stopped before its cap
+            lines.append(f"  converged after {k} iterations (at most {steps}" + (f" + {windows} in the windows)"
+                                                                                    if windows else ")"))
+        elif k < steps + windows:
+            lines.append(f"  stopped after {k} iterations, the continuation windows' included (at most {steps} + "
+                         f"{windows})")
+        else:
+            lines.append(f"  WARNING: not converged: the best start used all {steps + windows} iterations; raise "
+                         "[fit] steps (or give a better [fit.start]) and fit again")
     if result.agree == 1 and n > 1:
         lines.append("  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
                      "([fit] global_best, global_samples or starts) and check that more of them agree")
