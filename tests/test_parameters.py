@@ -74,7 +74,7 @@ def test_identify_fits_exactly_the_registry():
 def test_unknown_names_suggest_the_nearest():
     with pytest.raises(ValueError, match=r"unknown parameter 'joint.muS'; did you mean 'joint.mu_S'") as e:
         P.lookup("joint.muS")
-    assert "joint.radius" not in str(e.value) and "114 in all" in str(e.value)  # 43 wheel paths + 71 Magic Formula (tire.*)
+    assert "joint.radius" not in str(e.value) and "199 in all" in str(e.value)  # 43 wheel paths + 156 Magic Formula (tire.*: MF 5.2 and 6.1)
     assert P.suggest("BODY.M", P.names()) == ["body.m"]
 
 
