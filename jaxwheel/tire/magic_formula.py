@@ -639,7 +639,7 @@ class MFOutput(NamedTuple):
     Mx: Float[Array, "*b"]
     """Overturning moment [N m]."""
     My: Float[Array, "*b"]
-    """Rolling resistance moment [N m] (< 0 rolling forward: it opposes the spin)."""
+    """Rolling resistance moment [N m] (sign of -v_x: < 0 rolling forward, against the rolling)."""
     Mz: Float[Array, "*b"]
     """Aligning moment [N m]."""
     trail: Float[Array, "*b"]
