@@ -16,6 +16,10 @@ and the XLA:CPU runtime it ran on. With --both-runtimes each runtime runs in a f
 process of its own (XLA reads its flags once) and the table shows both columns.
 
     python benchmarks/compare.py [--repeat N] [--skip-cli] [--skip-stiff] [--stiff-n N] [--json FILE]
+    python benchmarks/compare.py --both-runtimes --engines-only [--engine-n N]   # the engines alone
+
+The engine rows time `simulate_batch` with each engine and group size beside
+`jaxwheel.simulate.default_engine()`, which follows the runtime (issue 32).
 """
 
 import os
@@ -218,10 +222,47 @@ def cli_cost_rows(repeat):
     return t_plot, t_nc
 
 
+# --- the engines on this runtime (issue 32, item 1) ----------------------------------------------
+ENGINE_GROUPS = (("map", DEFAULT_GROUP_SIZE), ("vmap", 64), ("vmap", DEFAULT_GROUP_SIZE), ("vmap", 1024))
+"""(engine, group size) pairs that `engine_rows` measures beside `default_engine()`."""
+
+
+def engine_rows(n, repeat):
+    """sims/s of `simulate_batch` on `n` random wheels (final state only) for each of `ENGINE_GROUPS`,
+    and numba's, in this process: {"default": name, "numba": sims/s, "map 256": sims/s, ...}."""
+    from jaxwheel.simulate import default_engine
+
+    reps = max(1, min(repeat, 20000 // n))
+    out = {"default": default_engine(), "n": n, "numba": n / median_time(numba_batch(n), reps)}
+    for engine, size in ENGINE_GROUPS:
+        out[f"{engine} {size}"] = n / median_time(jax_batch(n, batch_size=size, engine=engine), reps)
+    return out
+
+
+def engine_table(results):
+    """Rows (what, one cell per runtime): each engine and group size against numba, the default marked."""
+    rows = []
+    for engine, size in ENGINE_GROUPS:
+        key = f"{engine} {size}"
+
+        def cell(r, key=key, engine=engine, size=size):
+            e = r["engines"]
+            mark = " (default)" if e["default"] == engine and size == DEFAULT_GROUP_SIZE else ""
+            return f"{e[key]:.0f} sims/s = {e[key] / e['numba']:.2f}x numba{mark}"
+
+        rows.append((f"{results[0]['engines']['n']} random wheels, engine {engine}, groups of {size}",
+                     *[cell(r) for r in results]))
+    rows.append(("numba, 2 threads", *[f"{r['engines']['numba']:.0f} sims/s" for r in results]))
+    return rows
+
+
 def measure(args):
     """Every figure of the table, in this process: a dict (JSON-able)."""
     r = {"jax": jax.__version__, "runtime": jw.cpu_runtime(), "devices": len(jax.devices("cpu")),
          "cores": os.cpu_count(), "numba_threads": ref.numba_threads()}
+    if args.engines_only:
+        r["engines"] = engine_rows(args.engine_n, args.repeat)
+        return r
     # --- single run and compile -----------------------------------------------------
     t = time.perf_counter()
     tr = jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL)
@@ -271,11 +312,13 @@ def measure(args):
     for n in (1000, 10000):
         reps = max(1, min(args.repeat, 20000 // n))
         r[f"batch_{n}"] = {
-            "map": n / median_time(jax_batch(n), reps),
+            "default": n / median_time(jax_batch(n), reps),
+            "map": n / median_time(jax_batch(n, engine="map"), reps),
             "vmap": n / median_time(jax_batch(n, engine="vmap"), reps),
-            "map_unrolled": n / median_time(jax_batch(n, solver="unrolled_tsit5"), reps),
+            "default_unrolled": n / median_time(jax_batch(n, solver="unrolled_tsit5"), reps),
             "numba": n / median_time(numba_batch(n), reps),
         }
+    r["engines"] = engine_rows(args.engine_n, args.repeat)
     r["implicit"] = implicit_rows(args.repeat)
     if not args.skip_stiff:
         r["extreme"] = extreme_rows(args.stiff_n)
@@ -299,10 +342,13 @@ def table(results):
         v = check(results[0]) if check else ""
         rows.append((what, *cells, target, v))
 
-    row("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), per-element engine vs numba, 2 threads",
-        lambda r: f"{r['batch_10000']['map']:.0f} sims/s = {r['batch_10000']['map'] / r['batch_10000']['numba']:.2f}x "
-                  f"numba ({r['batch_10000']['numba']:.0f})",
-        ">= 1.0x (stretch 1.5x)", lambda r: verdict(r["batch_10000"]["map"] / r["batch_10000"]["numba"], 1.0, True))
+    row("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), the default engine vs numba, 2 threads",
+        lambda r: f"{r['batch_10000']['default']:.0f} sims/s = "
+                  f"{r['batch_10000']['default'] / r['batch_10000']['numba']:.2f}x numba ({r['batch_10000']['numba']:.0f}; "
+                  f"{r['engines']['default']})",
+        ">= 1.0x (stretch 1.5x)", lambda r: verdict(r["batch_10000"]["default"] / r["batch_10000"]["numba"], 1.0, True))
+    row("the same batch, per-element engine (map) vs numba",
+        lambda r: f"{r['batch_10000']['map']:.0f} sims/s = {r['batch_10000']['map'] / r['batch_10000']['numba']:.2f}x")
     row("the same batch, lockstep vmap engine vs numba",
         lambda r: f"{r['batch_10000']['vmap']:.0f} sims/s = {r['batch_10000']['vmap'] / r['batch_10000']['numba']:.2f}x")
     row("one simulate vs numba (201 points)",
@@ -340,8 +386,8 @@ def table(results):
         row("the same: success or a physical status", lambda r: f"{100 * r['extreme'][1]:.2f} %", ">= 99.5 %",
             lambda r: verdict(r["extreme"][1], 0.995, True))
     row("UnrolledTsit5 / Tsit5: one simulate", lambda r: f"{r['simulate_unrolled'] / r['simulate']:.2f}x")
-    row("UnrolledTsit5 / Tsit5: batch of 10 000 (per-element engine)",
-        lambda r: f"{r['batch_10000']['map'] / r['batch_10000']['map_unrolled']:.2f}x")
+    row("UnrolledTsit5 / Tsit5: batch of 10 000 (the default engine)",
+        lambda r: f"{r['batch_10000']['default'] / r['batch_10000']['default_unrolled']:.2f}x")
     row("UnrolledTsit5 / Tsit5: forward / reverse gradient",
         lambda r: f"{r['grad_forward_unrolled'] / r['grad_forward']:.2f}x / {r['grad_reverse_unrolled'] / r['grad_reverse']:.2f}x")
     row("UnrolledTsit5 / Tsit5: compile forward / fwd grad / rev grad",
@@ -349,6 +395,16 @@ def table(results):
                   f"{r['grad_forward_compile_unrolled'] / r['grad_forward_compile']:.2f}x / "
                   f"{r['grad_reverse_compile_unrolled'] / r['grad_reverse_compile']:.2f}x")
     return rows
+
+
+def print_engines(results):
+    heads = [f"jax {r['jax']}, {r['runtime']} runtime" for r in results]
+    print("Engines (`simulate_batch`, final state only; `jaxwheel.simulate.default_engine` per runtime):")
+    print()
+    print("| what | " + " | ".join(heads) + " |")
+    print("|---|" + "---|" * len(heads))
+    for row in engine_table(results):
+        print("| " + " | ".join(row) + " |")
 
 
 def print_report(results):
@@ -361,12 +417,14 @@ def print_report(results):
     print("|---|" + "---|" * len(heads) + "---|---|")
     for row in table(results):
         print("| " + " | ".join(row) + " |")
+    print()
+    print_engines(results)
     for r, head in zip(results, heads):
         print()
-        print(f"{head}: batches [sims/s]: n, per-element engine, lockstep vmap, numba")
+        print(f"{head}: batches [sims/s]: n, default engine, per-element engine, lockstep vmap, numba")
         for n in (1000, 10000):
             b = r[f"batch_{n}"]
-            print(f"  {n:6d} {b['map']:9.0f} {b['vmap']:9.0f} {b['numba']:9.0f}")
+            print(f"  {n:6d} {b['default']:9.0f} {b['map']:9.0f} {b['vmap']:9.0f} {b['numba']:9.0f}")
         acc, steps, nacc, nfev = r["steps"]
         print(f"single run: {acc} accepted / {steps} steps; numba {nacc} accepted, {nfev} evaluations")
         print(f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
@@ -383,6 +441,8 @@ def main():
     p.add_argument("--skip-cli", action="store_true", help="skip the command-line rows (fresh processes, ~3 min)")
     p.add_argument("--skip-stiff", action="store_true", help="skip the extreme-wheel and car rows")
     p.add_argument("--stiff-n", type=int, default=10000, help="wheels in the extreme-wheel row")
+    p.add_argument("--engine-n", type=int, default=2000, help="wheels in the engine and group-size rows")
+    p.add_argument("--engines-only", action="store_true", help="only the engine and group-size rows")
     p.add_argument("--both-runtimes", action="store_true",
                    help="run the legacy and the thunk runtime, each in a fresh process, and print both columns")
     p.add_argument("--thunk", action="store_true", help="run on the thunk runtime (set before JAX starts)")
@@ -408,7 +468,7 @@ def main():
         if args.json:
             with open(args.json, "w") as f:
                 json.dump(r, f)
-    print_report(results)
+    print_engines(results) if args.engines_only else print_report(results)
 
 
 if __name__ == "__main__":

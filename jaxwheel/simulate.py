@@ -12,7 +12,7 @@ import numpy as np
 from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
 from .solver import STIFF_SOLVER, auto_stiff_steps, check_solver, resolve_solver
-from .runtime import note_if_slow
+from .runtime import cpu_runtime, note_if_slow
 from ._packed import jitted_call, packed_call
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
@@ -179,13 +179,21 @@ ENGINES = ("map", "vmap")
 """How a batch is solved inside one compiled program: "map" solves its elements one after
 another (`jax.lax.map`), each with its own step count; "vmap" solves them in lockstep (one
 batched while loop, which runs until the slowest element is done and pays the batched
-bookkeeping on every step). On a CPU one solve per element per core is the faster engine
-(docs/performance.md); on a GPU lockstep is."""
+bookkeeping on every step). Which is faster depends on where the loop runs (`default_engine`)."""
 
 
 def default_engine() -> str:
-    """The engine for concrete batches on the default backend: "map" on a CPU, else "vmap"."""
-    return "map" if jax.default_backend() == "cpu" else "vmap"
+    """The faster engine for concrete batches on this process's backend and XLA:CPU runtime.
+
+    "map" on XLA:CPU's legacy runtime, which compiles a whole scalar solve into one function;
+    "vmap" on its thunk runtime, which dispatches every kernel of the loop body on its own, so
+    one element per loop pays that dispatch alone (measured there with 2 000 random wheels:
+    lockstep groups of 256 about 5x faster than one element after another, docs/performance.md),
+    and "vmap" on a GPU.
+    """
+    if jax.default_backend() != "cpu":
+        return "vmap"
+    return "map" if cpu_runtime() == "legacy" else "vmap"
 
 
 def _map_batch(fn, args, batch, batch_size, engine="vmap"):
@@ -359,8 +367,8 @@ def simulate_batch(
       of similar cost finish together); the results come back in input order.
     - `engine`: how a group of a concrete batch is solved (`ENGINES`): "map", one
       solve per element after another on each core, each with its own step count;
-      "vmap", the group in lockstep. None: "map" on a CPU, "vmap" on a GPU
-      (`default_engine`). A batch traced by the caller's jit, grad or vmap is always
+      "vmap", the group in lockstep. None: `default_engine()`, "map" on XLA:CPU's legacy
+      runtime, "vmap" on its thunk runtime and on a GPU. A batch traced by the caller's jit, grad or vmap is always
       vmapped. Both give the same trajectories (on a CPU bitwise, tests/test_simulate.py).
 
     **Returns:**

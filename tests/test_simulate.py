@@ -312,3 +312,31 @@ def test_both_batch_engines_take_the_same_steps_and_agree_to_roundoff(reference_
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.max(np.abs(b)))
     with pytest.raises(ValueError, match="engine = 'lockstep': must be None or one of 'map', 'vmap'"):
         jw.simulate_batch(wheel, s0, grid(1.0), engine="lockstep")
+
+
+def engine_numbers() -> dict:
+    """This process's runtime and `default_engine()` (JSON-able, for `runtimes.on_the_other_runtime`)."""
+    from jaxwheel.runtime import cpu_runtime
+    from jaxwheel.simulate import default_engine
+
+    return {"runtime": cpu_runtime(), "engine": default_engine()}
+
+
+def test_default_engine_follows_the_runtime():
+    """One element after another on the legacy runtime, lockstep on the thunk runtime, whose
+    per-kernel dispatch a lone scalar solve pays on every step (docs/performance.md): checked in
+    this process and in a fresh one on the other runtime."""
+    import sys
+    from pathlib import Path
+
+    from jaxwheel.runtime import legacy_supported
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from runtimes import on_the_other_runtime
+
+    expected = {"legacy": "map", "thunk": "vmap"}
+    here = engine_numbers()
+    assert here["engine"] == expected[here["runtime"]]
+    if legacy_supported():
+        there = on_the_other_runtime(__file__, "engine_numbers", here["runtime"])
+        assert there["engine"] == expected[there["runtime"]]
