@@ -99,8 +99,18 @@ def solver_fn(saveat, solver=diffrax.Tsit5(), max_steps=65536, read=lambda sol: 
     @jax.jit
     def run(y0, wheel):
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(vector_field), solver, 0.0, T1, None, y0, args=wheel, saveat=saveat,
-            stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-8), max_steps=max_steps, throw=False)
+            diffrax.ODETerm(vector_field),
+            solver,
+            0.0,
+            T1,
+            None,
+            y0,
+            args=wheel,
+            saveat=saveat,
+            stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-8),
+            max_steps=max_steps,
+            throw=False,
+        )
         return read(sol), sol.stats["num_steps"]
 
     return run
@@ -127,15 +137,24 @@ def main():
         ts = jnp.linspace(0.0, T1, n)
         variants.append((f"SaveAt(ts=...), {n} times (today's)", ts, solver_fn(diffrax.SaveAt(ts=ts))))
     for ms in (4096, 65536):
-        variants.append((f"SaveAt(steps=True), max_steps {ms}", None, solver_fn(diffrax.SaveAt(steps=True), max_steps=ms)))
-    variants.append(("SaveAt(dense=True), max_steps 4096", None,
-                     solver_fn(diffrax.SaveAt(t1=True, dense=True), max_steps=4096)))
+        variants.append(
+            (f"SaveAt(steps=True), max_steps {ms}", None, solver_fn(diffrax.SaveAt(steps=True), max_steps=ms))
+        )
+    variants.append(
+        ("SaveAt(dense=True), max_steps 4096", None, solver_fn(diffrax.SaveAt(t1=True, dense=True), max_steps=4096))
+    )
     for n, block in ((201, 1), (201, 4), (2001, 1), (2001, 16)):
         ts = jnp.linspace(0.0, T1, n)
         read = lambda sol, n=n: sol.solver_state[2][:n]
-        variants.append((f"InStepSave, {n} times, block {block}", ts,
-                         solver_fn(diffrax.SaveAt(t1=True, solver_state=True), InStepSave(diffrax.Tsit5(), ts, block),
-                                   read=read)))
+        variants.append(
+            (
+                f"InStepSave, {n} times, block {block}",
+                ts,
+                solver_fn(
+                    diffrax.SaveAt(t1=True, solver_state=True), InStepSave(diffrax.Tsit5(), ts, block), read=read
+                ),
+            )
+        )
     reference = {}
     print(f"jax {jax.__version__}, {jw.cpu_runtime()} runtime; load {os.getloadavg()[0]:.1f}")
     print()
