@@ -52,9 +52,12 @@ def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, bat
         perm = jnp.argsort(cost)
         values = values[perm]
     w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
-    # one solve per element on a CPU (lax.map), lockstep groups of batch_size on a GPU
+    # one solve per element on a CPU (lax.map), whichever the runtime: a case then equals its unbatched
+    # simulation to 1e-9 (tests/sweep/test_sweep_chunk.py; lockstep rounds differently, 4e-9 seen on
+    # the thunk runtime, where `default_engine()` is "vmap"); lockstep groups of batch_size on a GPU
+    engine = "map" if jax.default_backend() == "cpu" else default_engine()
     tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
-                        engine=default_engine())
+                        engine=engine)
     m = metrics.compute(tr, jnp.asarray(ts))
     out = {k: m[k] for k in metric_names}
     out.update({f"traj/{k}": getattr(tr, k) for k in trajectories})
