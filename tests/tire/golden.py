@@ -68,10 +68,11 @@ def run(kind, model, state0, ts, **tolerances) -> dict:
     return out
 
 
-def direct_tire_force(joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e_axis=None):
+def direct_tire_force(joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e_axis=None, moments=False):
     """`contact.tire_force` before the slip-law interface (commit 9815f4b): the triple-S law inline on the
     joint's own fields, with no `AbstractSlipLaw`, `ContactSlip` or `SlipResponse` (`f_n` and `e_axis`, which
-    the interface added for other laws, are unused). The force direction is the slip velocity itself."""
+    the interface added for other laws, are unused; so are `moments`: the triple-S law has none, NaN as the
+    interface gives them since issue 34). The force direction is the slip velocity itself."""
     import jax.numpy as jnp
 
     from jaxwheel.contact import TireForce
@@ -88,8 +89,22 @@ def direct_tire_force(joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e
     mu = limit_S_triple(vAdhesion, vSlide, joint.mu_A * mu_factor, joint.mu_S * mu_factor, v_slip)
     mu_per_v = mu / v_slip
     u = cp.e_n_0 - (cp.e_lat_0 * v_slip_lat + cp.e_long_0 * v_slip_long) * mu_per_v
+    nan = jnp.full_like(mu, jnp.nan)
     return TireForce(
-        u, v_contact, v_slip_long, v_slip_lat, v_slip, vAdhesion, vSlide, mu, v_slip_long, v_slip_lat, v_slip
+        u,
+        v_contact,
+        v_slip_long,
+        v_slip_lat,
+        v_slip,
+        vAdhesion,
+        vSlide,
+        mu,
+        v_slip_long,
+        v_slip_lat,
+        v_slip,
+        nan,
+        nan,
+        nan,
     )
 
 
