@@ -18,10 +18,12 @@ from jaxwheel.cluster import RuntimePlugin, WorkerMismatch, check_workers, descr
 def test_a_worker_is_described_by_its_runtime_engine_backend_and_versions():
     import jax
 
+    from jaxwheel.simulate import default_engine
+
     d = describe()
     assert d == dict(
         runtime=cpu_runtime(),
-        engine="map",
+        engine=default_engine(),
         backend="cpu",
         jax=jax.__version__,
         jaxlib=d["jaxlib"],
@@ -45,10 +47,10 @@ def test_a_worker_on_another_runtime_or_version_is_refused_naming_the_fix():
         )
         with pytest.raises(
             WorkerMismatch,
-            match=r"computes on engine map \(here vmap\), jax \S+ \(here 0\.0\.1\): "
+            match=r"computes on engine \w+ \(here lockstep\), jax \S+ \(here 0\.0\.1\): "
             r".*; install the same versions on the workers as here$",
         ):
-            check_workers(client, dict(here, jax="0.0.1", engine="vmap"))
+            check_workers(client, dict(here, jax="0.0.1", engine="lockstep"))
         # the plugin leaves a worker whose JAX runs already as it is (nothing to take back)
         client.register_plugin(RuntimePlugin(other))
         assert cpu_runtime() == here["runtime"]
