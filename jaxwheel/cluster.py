@@ -59,15 +59,15 @@ def mismatch(found: dict, here: dict, where: str) -> str | None:
     if not diff:
         return None
     keys = {k for k, v in here.items() if found.get(k) != v}
-    if keys <= {"runtime"}:
+    if keys & {"jax", "jaxlib", "jaxwheel"}:
+        fix = "install the same versions on the workers as here"
+    elif "backend" in keys:
+        fix = "run the workers on this process's JAX backend (JAX_PLATFORMS)"
+    else:  # the runtime, and the engine that follows it
         fix = (
             f"restart the workers as `{PRELOAD}` (a worker that ran JAX before the sweep keeps the runtime "
             "it started on)"
         )
-    elif keys <= {"runtime", "engine", "backend"}:
-        fix = "run the workers on this process's JAX backend (JAX_PLATFORMS)"
-    else:
-        fix = "install the same versions on the workers as here"
     return f"{where} computes on {', '.join(diff)}: its chunks would differ from this process's at round-off; {fix}"
 
 

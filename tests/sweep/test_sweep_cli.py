@@ -106,10 +106,10 @@ def test_a_loopback_cluster_started_as_the_docs_say_gives_the_local_runs_store_b
                                "--no-progress")
             assert refused.returncode == 2, refused.stderr
             other = next(a for a, d in started.items() if d["runtime"] == "thunk")
-            assert refused.stderr.splitlines()[-1].startswith(  # one line, after the stage lines
-                f"jaxwheel: error: Dask worker {other} computes on runtime thunk (here legacy): its chunks would "
-                "differ from this process's at round-off; restart the workers as `dask worker ADDRESS --preload "
-                "jaxwheel.cluster`"), refused.stderr
+            line = refused.stderr.splitlines()[-1]  # one line, after the stage lines
+            assert line.startswith(f"jaxwheel: error: Dask worker {other} computes on runtime thunk (here legacy)"), line
+            assert "its chunks would differ from this process's at round-off; restart the workers as `dask worker " \
+                "ADDRESS --preload jaxwheel.cluster`" in line, line
             assert not completed_chunks(tmp_path / "dask2" / "t.zarr").any()  # nothing submitted, nothing written
     finally:
         for p in reversed(procs):
