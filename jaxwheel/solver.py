@@ -23,6 +23,9 @@ import equinox.internal as eqxi
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
+
+from .linalg import InLoopLU
 
 _TABLEAU = diffrax.Tsit5.tableau
 _A = tuple(np.asarray(row) for row in _TABLEAU.a_lower)
@@ -99,7 +102,14 @@ class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
         return y1, y_error, dense_info, (jnp.array(False), f), diffrax.RESULTS.successful
 
 
-STIFF_SOLVER = diffrax.Kvaerno5()
+def implicit_root_finder() -> optx.AbstractRootFinder:
+    """The Newton (chord) iteration of every implicit and IMEX solver here: diffrax's default
+    (`VeryChord` at the step-size controller's tolerances), with its Newton systems solved by
+    `jaxwheel.linalg.InLoopLU` (no LAPACK call inside the solve loop on XLA:CPU's legacy runtime)."""
+    return diffrax.with_stepsize_controller_tols(diffrax.VeryChord)(linear_solver=InLoopLU())
+
+
+STIFF_SOLVER = diffrax.Kvaerno5(root_finder=implicit_root_finder())
 """`solver="stiff"`: diffrax's L-stable ESDIRK method. Near rolling the slip law acts as
 a stiff damper (slip decays at g (1.5 mu_A / vAdhesion)(1 + m r^2 / I_axis) per second),
 which caps an explicit step at a few times the inverse of that rate; an implicit

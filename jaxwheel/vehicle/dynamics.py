@@ -16,7 +16,8 @@ One evaluation of the vector field:
    and the slip law; explicit, so there is no algebraic loop between wheels.
 4. Kane's equations M(q, t) u' = rhs (`kane`), M and the velocity terms formed by
    autodiff of the model's velocity maps, solved by a dense Cholesky factorisation
-   (M is symmetric positive definite; n_u x n_u).
+   (M is symmetric positive definite; n_u x n_u; `jaxwheel.linalg.spd_solve`, compiled into the
+   solve loop on XLA:CPU's legacy runtime).
 """
 
 import equinox as eqx
@@ -24,6 +25,7 @@ import jax
 import jax.numpy as jnp
 
 from .._vec import V3
+from ..linalg import spd_solve
 from .axle import axle_wheel, contact_point
 from .kane import active_forces, kane, kinetic_energy, motion
 
@@ -69,7 +71,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     sensors = model.controller_sensors(q, u, t, v_w, w_w, e_axis, cp)
     Q = model.generalized_forces(q, u, t, sensors)
     M, rhs = kane(mot, (chassis, wheels), forces, torques, Q)
-    u_dot = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(M), rhs)  # M is symmetric positive definite
+    u_dot = spd_solve(M, rhs)  # M is symmetric positive definite
     liftoff = jnp.maximum(0.0, -wheel.tension)
     deriv = jnp.concatenate([q_dot, u_dot, liftoff])
     flatness = jnp.max(jnp.abs(wheel.cp.e_n_0.dot(e_axis)))

@@ -10,8 +10,8 @@ import optimistix as optx
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
-from ..solver import resolve_solver
-from ..runtime import check_vehicle_runtime
+from ..linalg import InLoopLU
+from ..solver import implicit_root_finder, resolve_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import explicit_field, flatness, mechanics, state_size, stiff_field, vector_field
@@ -192,7 +192,7 @@ def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, 
         return jnp.sqrt(v @ v) - v_stop
 
     conds = [flat, invalid] + ([slow] if v_stop is not None else [])
-    root_finder: optx.AbstractRootFinder | None = optx.Newton(rtol=1e-8, atol=1e-8) if v_stop is not None else None
+    root_finder: optx.AbstractRootFinder | None = optx.Newton(rtol=1e-8, atol=1e-8, linear_solver=InLoopLU()) if v_stop is not None else None
     terms: diffrax.AbstractTerm
     if is_imex(solver):  # the stiff wheel spin in the implicit term, the rest explicit (they sum to vector_field)
         terms = diffrax.MultiTerm(diffrax.ODETerm(explicit_field), diffrax.ODETerm(stiff_field))
@@ -272,7 +272,6 @@ def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adj
     one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
     not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
-    check_vehicle_runtime()
     return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
                       dtmax=dtmax)
 
@@ -326,7 +325,7 @@ def vehicle_solver(solver) -> diffrax.AbstractSolver:
     (benchmarks/vehicle.py, docs/vehicles.md "Speed"), Kvaerno5 and the IMEX methods cost more than
     Tsit5's thousands of small steps at rest, on the default CPU runtime the vehicles run on."""
     if isinstance(solver, str) and solver in IMEX_SOLVERS:
-        return IMEX_SOLVERS[solver]()
+        return IMEX_SOLVERS[solver](root_finder=implicit_root_finder())
     if solver == "auto":
         return resolve_solver(None)
     return resolve_solver(solver)
@@ -340,10 +339,8 @@ def check_adjoint(adjoint):
 
 def check_inputs(model, ts, rtol, atol, max_steps, outputs):
     """(ts, outputs) checked before anything compiles: float64 on, a vehicle model, the solve
-    arguments, known output names and the model's own parameters (ValueError otherwise), and a
-    runtime that solves vehicles right (`jaxwheel.runtime.check_vehicle_runtime`)."""
+    arguments, known output names and the model's own parameters (ValueError otherwise)."""
     require_x64()
-    check_vehicle_runtime()
     if not isinstance(model, AbstractVehicle):
         raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
     ts = check_solve_args(ts, rtol, atol, max_steps)
