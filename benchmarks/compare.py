@@ -279,8 +279,7 @@ def measure(args):
     r["implicit"] = implicit_rows(args.repeat)
     if not args.skip_stiff:
         r["extreme"] = extreme_rows(args.stiff_n)
-        if jw.cpu_runtime() != "legacy":  # vehicles refuse the legacy runtime (jaxwheel.runtime)
-            r["car"] = car_standstill_rows()
+        r["car"] = car_standstill_rows()
     r["plot"], r["netcdf"] = cli_cost_rows(args.repeat)
     if not args.skip_cli:
         import tempfile

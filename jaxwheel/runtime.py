@@ -167,26 +167,6 @@ def apply_legacy_fixes() -> None:
     lax.linalg.triangular_solve = triangular_solve
 
 
-def check_vehicle_runtime() -> None:
-    """RuntimeError when a vehicle solve would run on jaxlib's legacy CPU runtime.
-
-    Measured with jaxlib 0.6.2: there the quarter car on the shaker road takes 1 844 steps
-    instead of 514 and its body moves 1.0 times the road instead of 2.3 (tests/viz/
-    test_viz_quarter_car.py), and a car with zero controller gains leaves its time-input run
-    (tests/vehicle/test_vehicle_control.py), while the vector field evaluated on its own is
-    bitwise the same on both runtimes: XLA miscompiles something in the vehicles' solve loop.
-    A wrong trajectory is worse than a slow one, so vehicles refuse that runtime.
-    """
-    import jax
-
-    if jax.default_backend() == "cpu" and cpu_runtime() == "legacy":
-        raise RuntimeError(
-            "vehicle solves are wrong on XLA:CPU's legacy runtime (jaxlib 0.6.2 miscompiles them; "
-            "docs/performance.md): run vehicles in a process without "
-            f"{LEGACY_FLAG} (without {OPT_IN}); the `jaxwheel` command does so by itself"
-        )
-
-
 def fix_if_legacy() -> None:
     """`apply_legacy_fixes` when this process's CPU programs run on the legacy runtime (starts JAX)."""
     import jax

@@ -64,20 +64,17 @@ def setup_jax(cache_dir, enabled: bool = True):
         compilation_cache.use_compilation_cache(cache_dir)
 
 
-def choose_runtime(kind: str) -> None:
-    """Before JAX starts: a wheel's work (a simulation, a sweep of wheels or a wheel fit: `kind`
-    "simulation", "sweep", "wheel_fit") runs on XLA:CPU's fast legacy runtime where the installed
-    jaxlib has it, unless the user's XLA_FLAGS names a runtime. Vehicles and vehicle fits stay on
-    the default runtime: jaxlib 0.6.2's legacy runtime gets a quarter car's and a car's solves wrong
-    (`jaxwheel.runtime.check_vehicle_runtime`). A wheel fit gives the default runtime's result there
-    (tests/identify/test_identify_runtime.py)."""
+def choose_runtime() -> None:
+    """Before JAX starts: every subcommand's work runs on XLA:CPU's fast legacy runtime where the
+    installed jaxlib has it, unless the user's XLA_FLAGS names a runtime. Vehicles solve the same there
+    (tests/vehicle/test_vehicle_runtimes.py: the same steps and trajectories to round-off), wheel fits
+    too (tests/identify/test_identify_runtime.py)."""
     from ..runtime import use_fast_cpu_runtime
 
-    if kind in ("simulation", "sweep", "wheel_fit"):
-        try:
-            use_fast_cpu_runtime()
-        except RuntimeError:  # called from Python after JAX started: keep the caller's runtime
-            pass
+    try:
+        use_fast_cpu_runtime()
+    except RuntimeError:  # called from Python after JAX started: keep the caller's runtime
+        pass
 
 
 def prefetch(*modules: str) -> None:

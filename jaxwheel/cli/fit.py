@@ -56,10 +56,7 @@ def run(args):
     output = raw.get("output", {})
     out_dir = normal(args.output_dir or output.get("directory", "out"))
     check_outputs(files=[out_dir / f"{output.get('name', 'fit')}.json"], dirs=[out_dir])
-    runs = raw.get("runs")
-    vehicle = isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs)
-    # a rig fit (no ODE) stays on the default runtime, where its results are tested
-    choose_runtime("rig_fit" if is_law_fit(raw) else "vehicle_fit" if vehicle else "wheel_fit")
+    choose_runtime()
     stages = Stages(args.quiet)
     if is_law_fit(raw):  # [fit] law = "magic_formula": rig tables, `jaxwheel.tire.fit`
         start_jax(args, stages, "jaxwheel.tire.fit")

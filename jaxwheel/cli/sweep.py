@@ -124,7 +124,7 @@ def run(args):
         raise ValueError(f"cannot write the store {store}: it is an existing file, not a zarr store")
     if store.exists() and not (args.resume or args.overwrite) and shard is None and args.merge is None:
         raise ValueError(f"{store}: exists; use --resume to continue it or --overwrite to replace it")
-    choose_runtime("vehicle" if {"vehicle", "quarter_car"} & set(checked.raw) else "sweep")
+    choose_runtime()
     with stages.before_loading("starting JAX"):
         import jax
 

@@ -10,7 +10,6 @@ import optimistix as optx
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
-from ..linalg import InLoopLU
 from ..solver import implicit_root_finder, resolve_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
@@ -192,7 +191,7 @@ def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, 
         return jnp.sqrt(v @ v) - v_stop
 
     conds = [flat, invalid] + ([slow] if v_stop is not None else [])
-    root_finder: optx.AbstractRootFinder | None = optx.Newton(rtol=1e-8, atol=1e-8, linear_solver=InLoopLU()) if v_stop is not None else None
+    root_finder: optx.AbstractRootFinder | None = optx.Newton(rtol=1e-8, atol=1e-8) if v_stop is not None else None
     terms: diffrax.AbstractTerm
     if is_imex(solver):  # the stiff wheel spin in the implicit term, the rest explicit (they sum to vector_field)
         terms = diffrax.MultiTerm(diffrax.ODETerm(explicit_field), diffrax.ODETerm(stiff_field))
