@@ -19,9 +19,10 @@ the runtime: `in_loop()` is the one switch, read when a program is traced.
 Derivatives: `spd_solve` and `solve` are `jax.lax.custom_linear_solve`s, so JAX differentiates the
 solution implicitly (dx = A^{-1} (db - dA x)), never through the factorisation's loop. `InLoopLU`
 is the same LU as a lineax solver, for diffrax's implicit solvers (`implicit_root_finder`), whose
-Newton systems lineax differentiates itself.
+Newton systems lineax differentiates itself (`solver.implicit_root_finder`).
 """
 
+import math
 from typing import Any
 
 import equinox.internal as eqxi
@@ -178,34 +179,49 @@ def solve(a: Float[Array, "n n"], b: Float[Array, " n"]) -> Float[Array, " n"]:
 
 
 # ---------------------------------------------------------------------------- lineax
+def _layout(structure) -> eqxi.Static:
+    """A pytree of ShapeDtypeStructs as static data (tree structure, shapes and dtypes: hashable)."""
+    leaves, tree = jax.tree_util.tree_flatten(structure)
+    return eqxi.Static((tree, tuple((tuple(x.shape), jnp.dtype(x.dtype)) for x in leaves)))
+
+
+def _unravel(layout: eqxi.Static, flat):
+    tree, leaves = layout.value
+    parts, start = [], 0
+    for shape, dtype in leaves:
+        size = math.prod(shape)
+        parts.append(flat[start : start + size].reshape(shape).astype(dtype))
+        start += size
+    return jax.tree_util.tree_unflatten(tree, parts)
+
+
 class InLoopLU(lx.AbstractLinearSolver):
     """lineax's `LU` with `lu_factor` / `lu_substitute`: in `lax` ops on the legacy runtime, LAPACK elsewhere.
 
-    For square nonsingular operators (an implicit solver's Newton matrix, `implicit_root_finder`).
+    For square nonsingular operators (an implicit solver's Newton matrix, `solver.implicit_root_finder`).
     """
 
     def init(self, operator: lx.AbstractLinearOperator, options: dict[str, Any]):
         del options
         if operator.in_size() != operator.out_size():
             raise ValueError("InLoopLU: the operator must be square")
-        matrix = operator.as_matrix()
-        return lu_factor(matrix), (operator.in_structure(), operator.out_structure()), eqxi.Static(False)
+        factors = lu_factor(operator.as_matrix())
+        return factors, (_layout(operator.in_structure()), _layout(operator.out_structure())), eqxi.Static(False)
 
     def compute(self, state, vector, options: dict[str, Any]):
         del options
-        factors, (in_structure, _), transposed = state
+        factors, (solution_layout, _), transposed = state
         flat, _ = ravel_pytree(vector)
         x = lu_substitute(factors, flat, transpose=transposed.value)
-        _, unravel = ravel_pytree(jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), in_structure))
-        return unravel(x), lx.RESULTS.successful, {}
+        return _unravel(solution_layout, x), lx.RESULTS.successful, {}
 
     def transpose(self, state, options: dict[str, Any]):
-        factors, (in_structure, out_structure), transposed = state
-        return (factors, (out_structure, in_structure), eqxi.Static(not transposed.value)), {}
+        factors, (in_layout, out_layout), transposed = state
+        return (factors, (out_layout, in_layout), eqxi.Static(not transposed.value)), {}
 
     def conj(self, state, options: dict[str, Any]):
-        (lu, perm), structures, transposed = state
-        return ((lu.conj(), perm), structures, transposed), {}
+        (lu, perm), layouts, transposed = state
+        return ((lu.conj(), perm), layouts, transposed), {}
 
     def assume_full_rank(self):
         return True

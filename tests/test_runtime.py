@@ -38,15 +38,18 @@ def test_the_suite_runs_on_the_runtime_it_was_asked_for():
 
 
 @pytest.mark.skipif(not legacy_supported(), reason="this jaxlib has no legacy CPU runtime")
-def test_vehicles_refuse_the_legacy_runtime_with_a_clear_error():
+def test_vehicles_solve_on_the_legacy_runtime_after_its_self_check():
+    """A quarter car from Python on the fast runtime: no refusal any more (tests/vehicle/test_vehicle_runtimes.py
+    compares the runtimes), and the first solve ran the known-answer check."""
     code = (
         "import jax\njax.config.update('jax_enable_x64', True)\nimport numpy as np, jaxwheel as jw\n"
-        "jw.use_fast_cpu_runtime()\ncar = jw.QuarterCar()\n"
-        "jw.simulate_vehicle(car, jw.vehicle_initial_state(car), np.linspace(0, 0.1, 5))"
+        "from jaxwheel import runtime\njw.use_fast_cpu_runtime()\ncar = jw.QuarterCar()\n"
+        "tr = jw.simulate_vehicle(car, jw.vehicle_initial_state(car), np.linspace(0, 0.1, 5))\n"
+        "print(jw.cpu_runtime(), int(tr.status), runtime._self_checked)"
     )
     done = python(code)
-    assert done.returncode == 1
-    assert "RuntimeError: vehicle solves are wrong on XLA:CPU's legacy runtime" in done.stderr
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["legacy", "0", "True"]
 
 
 def test_a_solve_on_the_thunk_runtime_notes_it_once_and_names_the_opt_in():
@@ -125,3 +128,29 @@ def test_triangular_solves_are_right_on_the_runtime_in_use(left_side, columns):
             got = jax.jit(solve)(jnp.asarray(t), jnp.asarray(b))
             want = np.linalg.solve(op, b) if left_side else np.linalg.solve(op.T, b.T).T
         np.testing.assert_allclose(np.asarray(got), want, rtol=0, atol=1e-12, err_msg=f"{lower=} {trans=} {unit=}")
+
+
+def test_known_answers_are_right_on_the_runtime_in_use():
+    """The self-check's computations (one program) on this process's runtime: each within 1e-10 of its
+    closed form or NumPy's answer (they are exact to a few ulps; Tsit5's 100 steps to 2e-13)."""
+    from jaxwheel.runtime import SELF_CHECK_TOLERANCE, known_answer_errors
+
+    errors = known_answer_errors()
+    assert set(errors) == {"triangular_solve", "lapack_cholesky", "lapack_lu", "jaxwheel_cholesky", "jaxwheel_lu",
+                           "tsit5"}
+    assert all(e <= SELF_CHECK_TOLERANCE for e in errors.values()), errors
+
+
+def test_a_wrong_known_answer_stops_the_first_solve(monkeypatch):
+    """A runtime that got a known answer wrong: the check raises once, naming the computation and the way
+    out; a second call does not run it again."""
+    import pytest
+
+    from jaxwheel import runtime
+
+    monkeypatch.setattr(runtime, "_self_checked", False)
+    monkeypatch.setattr(runtime, "known_answer_errors", lambda: {"lapack_lu": 0.0, "triangular_solve": 0.7})
+    with pytest.raises(RuntimeError, match=r"wrong answers in this process: triangular_solve \(error 0.7\)\. "
+                       r"Run on the default runtime: set XLA_FLAGS=--xla_cpu_use_thunk_runtime=true"):
+        runtime.self_check()
+    runtime.self_check()  # once per process
