@@ -60,6 +60,7 @@ def _columns(n: int, body, init):
         init = body(i, init)
     return init
 
+
 def _cholesky_loop(a: Float[Array, "n n"]) -> Float[Array, "n n"]:
     """Lower Cholesky factor by columns (left-looking): L[:, j] from A[:, j] - L L[j, :]^T."""
     a = jnp.asarray(a)
@@ -135,9 +136,7 @@ def cholesky_substitute(low: Float[Array, "n n"], b: Float[Array, " n"]) -> Floa
 def spd_solve(a: Float[Array, "n n"], b: Float[Array, " n"]) -> Float[Array, " n"]:
     """x with a x = b for a symmetric positive definite `a` (Cholesky), differentiable in `a` and `b`."""
     low = lax.stop_gradient(cholesky(a))
-    return lax.custom_linear_solve(
-        lambda x: a @ x, b, solve=lambda _, r: cholesky_substitute(low, r), symmetric=True
-    )
+    return lax.custom_linear_solve(lambda x: a @ x, b, solve=lambda _, r: cholesky_substitute(low, r), symmetric=True)
 
 
 def lu_factor(a: Float[Array, "n n"]) -> tuple[Float[Array, "n n"], Int[Array, " n"]]:

@@ -119,11 +119,11 @@ AUTO_STIFF_STEPS = 4096.0
 """`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates more
 explicit steps than this (XLA:CPU's thunk runtime, and GPUs)."""
 
-AUTO_STIFF_STEPS_LEGACY = 65536.0
-"""The same on XLA:CPU's legacy runtime. There a Tsit5 step of the wheel costs about 1.5 us,
-while a Kvaerno5 step costs about 1.3 ms (300-900 Tsit5 steps): XLA expands the triangular
-solves of its LU into slow loops on that runtime (docs/performance.md). The explicit
-solver is then the cheaper one wherever it finishes."""
+AUTO_STIFF_STEPS_LEGACY = 8192.0
+"""The same on XLA:CPU's legacy runtime. There a Tsit5 step of the wheel costs about 1.2 us of CPU time
+and a Kvaerno5 step 23-34 us (its Newton systems solved by `jaxwheel.linalg` inside the loop; it was
+1.3 ms with LAPACK's calls): 20-30 Tsit5 steps, against 10-14 on the thunk runtime, hence twice the
+thunk threshold (measured 2026-12-22, docs/performance.md)."""
 
 
 def auto_stiff_steps() -> float:

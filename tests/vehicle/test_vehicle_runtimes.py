@@ -70,8 +70,14 @@ def cases() -> dict:
     abs_car = _cfg("car_abs_braking")
     s = stop(abs_car.model, abs_car.state0(), 6.0, rtol=abs_car.rtol, atol=abs_car.atol, n_save=61)
     out["ABS stop"] = dict(
-        steps=[int(s.num_steps)], status=[int(s.status)], distance=[float(s.distance)], time=[float(s.time)],
-        x=lst(s.x), z=lst(s.z), heading=lst(s.heading), slip_ratio=lst(s.slip_ratio),
+        steps=[int(s.num_steps)],
+        status=[int(s.status)],
+        distance=[float(s.distance)],
+        time=[float(s.time)],
+        x=lst(s.x),
+        z=lst(s.z),
+        heading=lst(s.heading),
+        slip_ratio=lst(s.slip_ratio),
     )
 
     y0 = initial_array(steer.model, steer.state0())
@@ -80,8 +86,9 @@ def cases() -> dict:
 
     def speed(mu_a):
         car = eqx.tree_at(mu, steer.model, mu_a)
-        values, _ = observe_vehicle(car, y0, ts, ("speed", "heading"), rtol=steer.rtol, atol=steer.atol,
-                                    max_steps=65536, mode="forward")
+        values, _ = observe_vehicle(
+            car, y0, ts, ("speed", "heading"), rtol=steer.rtol, atol=steer.atol, max_steps=65536, mode="forward"
+        )
         return values
 
     values, jac = jax.jit(lambda m: (speed(m), jax.jacfwd(speed)(m)))(jnp.asarray(1.0))
