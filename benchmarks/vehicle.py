@@ -2,6 +2,7 @@
 
     python benchmarks/vehicle.py            # all tables (about 10 min on the 2-core development machine)
     python benchmarks/vehicle.py --quick    # no `jaxwheel fit` and no experiments/tune_abs.py rows
+    python benchmarks/vehicle.py --runtimes # issue 29's targets on both XLA:CPU runtimes (a few minutes)
 
 Every "first call" (trace + lowering + XLA compile + run) is measured in a fresh Python
 process with no compilation cache, so no program or trace of an earlier row is reused;
@@ -253,8 +254,178 @@ def child_stiff():
     return rows
 
 
-def _run_child(*args, timeout=1800):
-    env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE="off")
+def _timed(jax, fn, n=3):
+    """(first call [s], best wall [s], best CPU time of this process [s]) of `fn`: on a machine shared with
+    other work the CPU time is the steadier measure (a solve on the legacy runtime runs on one thread)."""
+    tic = time.perf_counter()
+    jax.block_until_ready(fn())
+    first = time.perf_counter() - tic
+    wall, cpu = [], []
+    for _ in range(n):
+        tic, c0 = time.perf_counter(), time.process_time()
+        jax.block_until_ready(fn())
+        wall.append(time.perf_counter() - tic)
+        cpu.append(time.process_time() - c0)
+    return first, min(wall), min(cpu)
+
+
+def child_runtime():
+    """Issue 29's rows on this process's runtime: the quarter car and the step-steer car (second call), a
+    Kvaerno5 step of the wheel, and the split-mu stop with `solver="auto"` against Tsit5's first 3 s."""
+    jax = _setup()
+    import jax.numpy as jnp
+
+    import jaxwheel as jw
+    from jaxwheel.config.vehicle import load_vehicle_config
+
+    out = {"runtime": jw.cpu_runtime()}
+
+    def vehicle(name, ts, **kw):
+        cfg = load_vehicle_config(ROOT / f"configs/{name}.toml")
+        tr = None
+
+        def f():
+            nonlocal tr
+            tr = jw.simulate_vehicle(cfg.model, cfg.state0(), ts, rtol=cfg.rtol, atol=cfg.atol, **kw)
+            return tr.r
+
+        first, wall, cpu = _timed(jax, f)
+        return dict(
+            first=first,
+            wall=wall,
+            cpu=cpu,
+            steps=int(tr.num_steps),
+            status=int(tr.status),
+            r=[float(x) for x in tr.r[-1]],
+        )
+
+    out["quarter"] = vehicle("quarter_car_shaker", jnp.linspace(0.0, 4.0, 801))
+    out["steer"] = vehicle("car_step_steer", jnp.linspace(0.0, 3.0, 301))
+    wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
+    for label, s0, t1 in (
+        ("launch", jw.initial_state(wheel, vx=5.0), 2.0),
+        ("slow roll", jw.initial_state(wheel, vx=0.2, der_angles=(0.0, -0.2 / 0.3 * 0.9, 0.0)), 20.0),
+    ):
+        for solver in ("tsit5", "stiff"):
+            tr = None
+
+            def g():
+                nonlocal tr
+                tr = jw.simulate(
+                    wheel, s0, jnp.linspace(0.0, t1, 201), solver=solver, outputs=("x",), rtol=1e-8, atol=1e-10
+                )
+                return tr.x
+
+            first, wall, cpu = _timed(jax, g)
+            out[f"wheel {label} {solver}"] = dict(first=first, wall=wall, cpu=cpu, steps=int(tr.num_steps))
+    split = load_vehicle_config(ROOT / "configs/car_split_mu_braking.toml")
+    for label, t1, solver in (("tsit5 3 s", 3.0, "tsit5"), ("auto 6 s", 6.0, "auto")):
+        tr = None
+
+        def h():
+            nonlocal tr
+            tr = jw.simulate_vehicle(
+                split.model,
+                split.state0(),
+                jnp.linspace(0.0, t1, 61),
+                rtol=split.rtol,
+                atol=split.atol,
+                solver=solver,
+                outputs=("v",),
+            )
+            return tr.v
+
+        first, wall, cpu = _timed(jax, h, n=2)
+        out[f"split {label}"] = dict(first=first, wall=wall, cpu=cpu, steps=int(tr.num_steps), status=int(tr.status))
+    return out
+
+
+def runtimes_table():
+    """Issue 29's target table: each row on both runtimes (one child process each), with a verdict."""
+    from jaxwheel.runtime import LEGACY_FLAG
+
+    print(
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (times: best of 3, CPU time of the process; wall)"
+    )
+    res = {}
+    for rt, flag in (("legacy", LEGACY_FLAG), ("thunk", "--xla_cpu_use_thunk_runtime=true")):
+        res[rt] = _run_child("runtime", env=dict(XLA_FLAGS=flag))
+        assert res[rt]["runtime"] == rt, res[rt]["runtime"]
+    L, T = res["legacy"], res["thunk"]
+    both = lambda f: f"{f(L)} | {f(T)}"  # noqa: E731
+    ms = lambda k: lambda r: f"{r[k]['cpu'] * 1e3:.1f} ms CPU ({r[k]['wall'] * 1e3:.0f} wall), {r[k]['steps']} steps"  # noqa: E731
+
+    def kv_step(r):
+        return r["wheel launch stiff"]["cpu"] / r["wheel launch stiff"]["steps"]
+
+    def split(r):
+        return r["split auto 6 s"]["cpu"] / r["split tsit5 3 s"]["cpu"]
+
+    rows = [
+        (
+            "quarter car, shaker, 4 s, 801 points, second call",
+            "0.104 s",
+            both(ms("quarter")),
+            "<= 15 ms",
+            L["quarter"]["cpu"] <= 0.015,
+        ),
+        ("car step steer 3 s, second call", "0.297 s", both(ms("steer")), "<= 100 ms", L["steer"]["cpu"] <= 0.100),
+        (
+            "car step steer 3 s, first call (compile)",
+            "24-34 s",
+            both(lambda r: f"{r['steer']['first']:.1f} s"),
+            "",
+            None,
+        ),
+        (
+            "Kvaerno5 step on the wheel (sliding launch, rtol 1e-8)",
+            "1.3 ms (legacy)",
+            both(lambda r: f"{kv_step(r) * 1e6:.1f} us ({r['wheel launch stiff']['steps']} steps)"),
+            "<= 20 us (legacy)",
+            kv_step(L) <= 20e-6,
+        ),
+        (
+            "Kvaerno5 / Tsit5, slow roll 20 s (whole solve)",
+            "",
+            both(
+                lambda r: (
+                    f"{r['wheel slow roll stiff']['cpu'] / r['wheel slow roll tsit5']['cpu']:.2f}x "
+                    f"({r['wheel slow roll stiff']['steps']} vs {r['wheel slow roll tsit5']['steps']} steps)"
+                )
+            ),
+            "",
+            None,
+        ),
+        (
+            "split-mu stop to standstill, `auto` 6 s vs Tsit5 on its first 3 s",
+            "7.6x",
+            both(
+                lambda r: f"{split(r):.1f}x ({r['split auto 6 s']['steps']} vs {r['split tsit5 3 s']['steps']} steps)"
+            ),
+            "<= 2x",
+            split(L) <= 2.0,
+        ),
+    ]
+    print("\n| what (issue 29) | before | legacy runtime | thunk runtime | target | verdict (legacy) |")
+    print("|---|---|---|---|---|---|")
+    for what, before, cells, target, ok in rows:
+        verdict = "" if ok is None else ("met" if ok else "missed")
+        print(f"| {what} | {before} | {cells} | {target} | {verdict} |")
+    same = all(L[k]["steps"] == T[k]["steps"] or abs(L[k]["steps"] - T[k]["steps"]) <= 2 for k in ("quarter", "steer"))
+    print(
+        f"\nquarter car and step-steer car: steps {'the same' if same else 'DIFFER'} on both runtimes; final r "
+        f"{L['steer']['r']} (legacy) vs {T['steer']['r']} (thunk)"
+    )
+    print(
+        "Not in this table (run the full benchmark): the ABS car's reverse-gradient first call, the gradient / "
+        "forward ratio, `jaxwheel fit configs/fit_car.toml`, experiments/tune_abs.py, the Dask store, "
+        "the 10 000 extreme wheels."
+    )
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+
+
+def _run_child(*args, timeout=1800, env=None):
+    env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE="off", **(env or {}))
     cmd = [sys.executable, __file__, "--child", json.dumps(args)]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT)
     if out.returncode != 0:
@@ -376,6 +547,7 @@ def main(quick):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="leave out the fit command and experiments/tune_abs.py")
+    ap.add_argument("--runtimes", action="store_true", help="issue 29's targets on both XLA:CPU runtimes")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
@@ -385,7 +557,10 @@ if __name__ == "__main__":
             "vector_field": child_vector_field,
             "stiff": child_stiff,
             "scenarios": child_scenarios,
+            "runtime": child_runtime,
         }[kind](*rest)
         print(json.dumps(result))
+    elif a.runtimes:
+        runtimes_table()
     else:
         main(a.quick)

@@ -174,8 +174,8 @@ _self_checked = False
 
 
 def known_answer_errors() -> dict[str, float]:
-    """The largest error of each known-answer computation, compiled together as one small program on this
-    process's runtime: a one-column triangular solve (what jaxlib 0.6.2's legacy runtime got wrong), LAPACK's
+    """The largest error of each known-answer computation on this process's runtime, compiled as two small
+    programs: a one-column triangular solve (what jaxlib 0.6.2's legacy runtime got wrong), then LAPACK's
     Cholesky and LU solves, `jaxwheel.linalg`'s, and 100 Tsit5 steps of y' = [[-1/2, 2], [-2, -1/2]] y
     from (1, 0) over 1 s, whose solution is e^(-t/2) (cos 2t, -sin 2t). Starts JAX."""
     import diffrax
@@ -202,7 +202,6 @@ def known_answer_errors() -> dict[str, float]:
             return y, state
 
         return dict(
-            triangular_solve=jax.lax.linalg.triangular_solve(low, b[:, None], left_side=True, lower=True)[:, 0],
             lapack_cholesky=jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(spd), b),
             lapack_lu=jnp.linalg.solve(gen, b),
             jaxwheel_cholesky=spd_solve(spd, b),
@@ -211,6 +210,8 @@ def known_answer_errors() -> dict[str, float]:
         )
 
     got = jax.jit(program)(low, spd, m, b, field)
+    # a program of its own: inside the larger one XLA lays the solve out differently and the error does not show
+    got["triangular_solve"] = jax.jit(lambda low, b: jax.scipy.linalg.solve_triangular(low, b, lower=True))(low, b)
     want = dict(
         triangular_solve=np.linalg.solve(low, b),
         lapack_cholesky=np.linalg.solve(spd, b),
