@@ -8,10 +8,12 @@
                global_best (local fits start from this many of its best points),
                starts = [{name = value, ...}, ...]   explicit starts (every fitted parameter),
                continuation = [0.25] (LM first on these fractions of every run's time span, [] none),
-               continuation_steps (iterations on each)
+               continuation_steps (iterations on each), tolerance (LM's termination test, default
+               1e-5: tighten it for noise-free data, whose residuals are far below 1), law (with [tire]:
+               a fit of that law's coefficients)
     [fit.start]   {name = value}: the guess, a start of its own (default: the fixed sections'
                   values, when they are feasible); must satisfy every constraint
-    [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.DEFAULT_BOUNDS`)
+    [fit.bounds]  {name = [lo, hi]}: the feasible box (default `params.default_box`: the law's FIT_BOUNDS, else a factor 2)
     [fit.posterior]  draws, warmup, chains, seed: sample the posterior by NUTS after the fit
                   (`jaxwheel.identify.posterior`; also `jaxwheel fit --posterior`)
     [fit.prior]   {name = "uniform" | {normal = [mean, sd]} | {lognormal = [median, sigma_log]}}
@@ -31,7 +33,7 @@ A vehicle fit (a car's tires from vehicle tests) is one whose runs name a vehicl
                value} (overrides of that config, as `--set`), file, signals (`jaxwheel.identify.signals.VEHICLE_SIGNALS`:
                speed, v_body_x, v_body_z, accel_body_x, accel_body_z, omega_body_y, heading,
                spin_rate_FL, ...), weights, sigma, window
-    [fit] parameters   tire paths (`params.VEHICLE_FITTABLE`): tire.mu_A (all four tires) or
+    [fit] parameters   tire paths (`params.vehicle_fittable`): tire.mu_A (all four tires) or
                front.tire.mu_A and rear.tire.mu_A (per axle), likewise mu_S, sAdhesion, sSlide,
                vAdhesion_min, vSlide_min; [fit.start], [fit.bounds], [truth] use the same paths
     The runs' cars must have the same tires (the values of the parameters not fitted); [joint],
@@ -50,7 +52,7 @@ import numpy as np
 from ..identify.data import Run, read_measurements
 from ..identify.optimisers import OPTIMIZERS
 from ..identify.posterior import PosteriorSettings, parse_prior
-from ..identify.params import FITTABLE, VEHICLE_FITTABLE, Parametrisation, base_values
+from ..identify.params import Parametrisation, base_values, canonical, model_law
 from ..identify.problem import GRADIENTS
 from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
@@ -60,10 +62,10 @@ from .simulation import SCHEMA, check_value
 FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
             "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
             "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15,
-            "posterior": None, "prior": {}}
-RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau")
+            "posterior": None, "prior": {}, "law": "triple_s", "tolerance": 1e-5}
+RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau", "weight")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
-CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma")
+CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "weight")
 KINDS = ("time_series", "slip_curve")
 OUTPUT_KEYS = {"directory": "out", "name": "fit", "plots": True}
 SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
@@ -110,6 +112,13 @@ class FitConfig:
     continuation: tuple = (0.25,)
     """Fractions of every run's time span LM fits first (`jaxwheel.identify.fit.fit`)."""
     continuation_steps: int = 15
+    tolerance: float = 1e-5
+    """LM's termination test ([fit] tolerance): theta and every weighted residual moved by less than
+    tolerance (1 + |value|) in a step (`jaxwheel.identify.fit.fit`'s rtol and atol)."""
+    law: str = "triple_s"
+    """The wheel's slip law ([fit] law; [tire] its fixed coefficients)."""
+    template: object = None
+    """The [tire] .tir file (`jaxwheel.tire.tir.TirFile`) of a law fit: the template of OUTDIR/NAME.tir."""
 
 
 def _number(where, name, v) -> float:
@@ -138,12 +147,15 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     toml.check_sections(where, raw, SECTIONS, top_level=("description", "runs"))
     runs_raw = raw.get("runs")
     vehicle_mode = isinstance(runs_raw, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs_raw)
+    from .tire import check_law_fit, is_law_fit
+
+    if is_law_fit(raw):  # its sections as the schema reads them ([tire], rig tables, the wheel for time series)
+        check_law_fit(raw, where, base_dir)
     if vehicle_mode:
         for sec in ("joint", "body", "world"):
             if sec in raw:
                 raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
                                  "which hold the car and its tires)")
-    fittable = VEHICLE_FITTABLE if vehicle_mode else FITTABLE
     for sec in ("joint", "body", "world", "solver"):
         for k, v in toml.table(where, sec, raw.get(sec, {}), SCHEMA[sec]).items():
             check_value(where, k, v, sec)
@@ -153,8 +165,20 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     toml.table(where, "fit", fit, FIT_KEYS)
     fit = {**FIT_KEYS, **fit}
     params = fit["parameters"]
+    cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
+    law = fit.get("law", "triple_s")
+    wheel = None if vehicle_mode else _wheel(where, raw, law, base_dir)
+    model = cars[0][1].model if cars else wheel
+    fittable = list(base_values(model))
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
         raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(fittable)}")
+    # a wheel's registry paths (joint.mu_A, body.m, tire.PDX1) are its fields' names
+    params = [canonical(p, vehicle_mode) for p in params]
+    fit = {**fit, **{k: {canonical(n, vehicle_mode): v for n, v in fit[k].items()}
+                     for k in ("start", "bounds", "prior") if isinstance(fit[k], dict)}}
+    if isinstance(fit["starts"], list):
+        fit["starts"] = [{canonical(n, vehicle_mode): v for n, v in st.items()} if isinstance(st, dict) else st
+                         for st in fit["starts"]]
     bad = [p for p in params if p not in fittable]
     if bad:
         kind = "a vehicle fit (its runs name vehicle configs)" if vehicle_mode else "a wheel fit"
@@ -177,7 +201,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [fit] starts = {fit['starts']!r}: must be a list of tables "
                          "[{mu_A = ..., ...}, ...] (explicit starts); the number of starts taken from the global "
                          "sample is [fit] global_best")
-    for k in ("learning_rate", "rel_se_max"):
+    for k in ("learning_rate", "rel_se_max", "tolerance"):
         if _number(where, f"[fit] {k}", fit[k]) <= 0:
             raise ValueError(f"{where}: [fit] {k} = {fit[k]!r}: must be > 0")
     toml.boolean(where, "[fit] known_noise", fit["known_noise"])
@@ -187,7 +211,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     prior = {k: parse_prior(where, k, v) for k, v in toml.table(where, "fit.prior", fit["prior"], params).items()}
     posterior = None
     if fit["posterior"] is not None:
-        post = toml.table(where, "fit.posterior", fit["posterior"], ("draws", "warmup", "chains", "seed"))
+        post = toml.table(where, "fit.posterior", fit["posterior"], ("draws", "warmup", "chains", "seed", "method"))
         try:
             posterior = PosteriorSettings(**post, priors=prior)
         except (ValueError, TypeError) as e:
@@ -207,10 +231,11 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         starts.append(st)
     bounds = {}
     for k, v in toml.table(where, "fit.bounds", fit["bounds"], params).items():
-        if not (isinstance(v, list) and len(v) == 2) or not 0 < _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
-            raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with 0 < lo < hi")
+        if not (isinstance(v, list) and len(v) == 2) or not _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
+            raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with lo < hi")
         bounds[k] = (float(v[0]), float(v[1]))
-    truth = {k: _number(where, f"[truth] {k}", v) for k, v in toml.table(where, "truth", raw.get("truth", {}), fittable).items()}
+    truth_raw = {canonical(k, vehicle_mode): v for k, v in raw.get("truth", {}).items()}
+    truth = {k: _number(where, f"[truth] {k}", v) for k, v in toml.table(where, "truth", truth_raw, fittable).items()}
     out = raw.get("output", {})
     toml.table(where, "output", out, OUTPUT_KEYS)
     out = {**OUTPUT_KEYS, **out}
@@ -220,10 +245,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
     if not (isinstance(runs_raw, list) and runs_raw):
         raise ValueError(f"{where}: no [[runs]]: give at least one run with a data file")
-    cars = vehicle_configs(where, runs_raw, base_dir) if vehicle_mode else None
     try:
         if vehicle_mode:
-            wheel = None
             fixed = base_values(cars[0][1].model)
             if "rtol" not in raw.get("solver", {}):
                 solver["rtol"] = cars[0][1].rtol
@@ -232,9 +255,8 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             if "max_steps" not in raw.get("solver", {}):
                 solver["max_steps"] = cars[0][1].max_steps
         else:
-            wheel = SlippingWheel(SlipWheelJoint(**raw.get("joint", {})), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
             fixed = base_values(wheel)
-        param = Parametrisation(tuple(params), fixed, tuple(float(x) for x in ratio), bounds)
+        param = Parametrisation(tuple(params), fixed, tuple(float(x) for x in ratio), bounds, model_law(model))
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
     # the guess and the explicit starts must be feasible: an error naming the constraint, before any solve
@@ -256,7 +278,7 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
         if vehicle_mode:
             runs.append(_vehicle_run(where, i, r, cars[i - 1], base_dir))
             continue
-        kind = r.get("kind", "time_series")
+        kind = r.get("kind", "time_series" if law == "triple_s" else "slip_curve")  # a law fit's: rig tables
         if kind not in KINDS:
             raise ValueError(f"{where}: [[runs]] #{i}: kind = {kind!r}: choose one of {', '.join(KINDS)}")
         name = r.get("name", f"run{i}")
@@ -265,12 +287,19 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             curves.append(_slip_curve(where, name, r, base_dir))
             continue
         toml.table(where, f"[runs] #{i}", r, RUN_KEYS)
-        runs.append(series_run(where, name, r, base_dir))
+        run = series_run(where, name, r, base_dir)
+        weight = _number(where, f"[runs] #{i} weight", r.get("weight", 1.0))
+        if not weight > 0:
+            raise ValueError(f"{where}: [[runs]] #{i} weight = {weight!r}: must be a number > 0")
+        if weight != 1.0:
+            run = dataclasses.replace(run, weights={s: weight * run.weight(s) for s in run.signals}, sigma={})
+        runs.append(run)
     out_dir = Path(out["directory"])
     return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
                      starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
                      gradient=fit["gradient"],
                      known_noise=fit["known_noise"], rel_se_max=float(fit["rel_se_max"]), start=guess,
+                     tolerance=float(fit["tolerance"]),
                      bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
                      max_steps=int(solver["max_steps"]),
                      output_directory=out_dir,  # relative to the working directory, as every command's outputs
@@ -278,7 +307,33 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
                      description=str(raw.get("description", "")), global_samples=fit["global_samples"],
                      global_best=fit["global_best"], curves=curves, guess_from=guess_from,
                      continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
-                     posterior=posterior, prior=prior)
+                     posterior=posterior, prior=prior, law=law, template=_template(raw, law, base_dir))
+
+
+def _wheel(where: str, raw: dict, law: str = "triple_s", base_dir: Path | None = None) -> SlippingWheel:
+    """The fixed wheel of a wheel fit: [joint], [body], [world], and with [fit] law its slip law of [tire]
+    (elastic contact unless [joint] says otherwise: a load-sensitive law needs it)."""
+    joint = dict(raw.get("joint", {}))
+    if law != "triple_s":
+        from .tire import tire_law
+
+        joint = {"elastic_contact": True, **joint, "law": tire_law({**raw.get("tire", {}), "law": law}, where,
+                                                                     base_dir)}
+    try:
+        return SlippingWheel(SlipWheelJoint(**joint), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
+
+
+def _template(raw: dict, law: str, base_dir: Path):
+    """The [tire] .tir file of a law fit (the template of the written one), None without one."""
+    tire = raw.get("tire", {})
+    if law == "triple_s" or "tir" not in tire:
+        return None
+    from ..tire import tir
+
+    p = Path(tire["tir"])
+    return tir.read_tir(p if p.is_absolute() else base_dir / p)
 
 
 def series_run(where: str, name: str, r: dict, base_dir: Path) -> Run:
@@ -365,17 +420,33 @@ def _vehicle_run(where, i, r, named, base_dir):
 
 
 def _slip_curve(where, name, r, base_dir):
-    """A `kind = "slip_curve"` run: a steady-state table read now (`jaxwheel.identify.curves`)."""
+    """A `kind = "slip_curve"` run, read now: a rig table (columns slip_ratio, slip_angle, f_n, f_long, f_lat:
+    `jaxwheel.identify.rig`) or a slip curve (v_slip_long or slip_ratio with v_0_x, w_roll, f_n, f_long, mu:
+    `jaxwheel.identify.curves`), told apart by their columns; `weight` multiplies its weights."""
     from ..identify.curves import read_slip_curve
+    from ..identify.rig import read_rig_table
 
     rw = f"{where}: run {name!r}"
     if "file" not in r:
         raise ValueError(f"{rw}: needs 'file'")
     path = Path(r["file"])
     path = path if path.is_absolute() else base_dir / path
+    weight = _number(rw, "weight", r.get("weight", 1.0))
+    if not weight > 0:
+        raise ValueError(f"{rw}: weight = {weight!r}: must be a number > 0")
     try:
-        return read_slip_curve(path, name=name, signals=tuple(r["signals"]) if "signals" in r else None,
-                               **_weights(rw, r))
+        with path.open(encoding="utf-8") as fh:
+            header = fh.readline()
+    except OSError as e:
+        raise ValueError(f"{rw}: cannot read {path}: {e.strerror}") from None
+    signals = tuple(r["signals"]) if "signals" in r else None
+    try:
+        if "slip_angle" in [h.strip() for h in header.split(",")]:
+            if r.get("weights"):
+                raise ValueError("a rig table takes sigma = {signal = N} and weight (a factor), not weights")
+            return read_rig_table(path, name, signals, _weights(rw, r)["sigma"], weight)
+        c = read_slip_curve(path, name=name, signals=signals, **_weights(rw, r))
+        return c if weight == 1.0 else dataclasses.replace(c, weights={s: weight * c.weight(s) for s in c.signals})
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) else f"{rw}: {msg}") from None
