@@ -8,7 +8,6 @@ import argparse
 import time
 
 from ..config import schema
-from ..config.tire import is_law_fit
 from .common import Stages, add_cache_options, check_outputs, choose_runtime, normal, start_jax
 
 HELP = """\
