@@ -136,8 +136,14 @@ def test_known_answers_are_right_on_the_runtime_in_use():
     from jaxwheel.runtime import SELF_CHECK_TOLERANCE, known_answer_errors
 
     errors = known_answer_errors()
-    assert set(errors) == {"triangular_solve", "lapack_cholesky", "lapack_lu", "jaxwheel_cholesky", "jaxwheel_lu",
-                           "tsit5"}
+    assert set(errors) == {
+        "triangular_solve",
+        "lapack_cholesky",
+        "lapack_lu",
+        "jaxwheel_cholesky",
+        "jaxwheel_lu",
+        "tsit5",
+    }
     assert all(e <= SELF_CHECK_TOLERANCE for e in errors.values()), errors
 
 
@@ -150,7 +156,10 @@ def test_a_wrong_known_answer_stops_the_first_solve(monkeypatch):
 
     monkeypatch.setattr(runtime, "_self_checked", False)
     monkeypatch.setattr(runtime, "known_answer_errors", lambda: {"lapack_lu": 0.0, "triangular_solve": 0.7})
-    with pytest.raises(RuntimeError, match=r"wrong answers in this process: triangular_solve \(error 0.7\)\. "
-                       r"Run on the default runtime: set XLA_FLAGS=--xla_cpu_use_thunk_runtime=true"):
+    with pytest.raises(
+        RuntimeError,
+        match=r"wrong answers in this process: triangular_solve \(error 0.7\)\. "
+        r"Run on the default runtime: set XLA_FLAGS=--xla_cpu_use_thunk_runtime=true",
+    ):
         runtime.self_check()
     runtime.self_check()  # once per process
