@@ -13,6 +13,7 @@ from ._types import ArrayLike, Float
 from .dynamics import flat_road_flatness, mechanics, pack, vector_field
 from .solver import STIFF_SOLVER, auto_stiff_steps, check_solver, resolve_solver
 from .runtime import note_if_slow
+from .selfcheck import self_check
 from ._packed import jitted_call, packed_call
 from .rotations import alternative_angles, matrix_to_angles, w_to_angles_rates
 from .state import WheelState
@@ -252,6 +253,7 @@ def require_x64():
             "(or set JAX_ENABLE_X64=1) before creating arrays"
         )
     note_if_slow(jax.default_backend())
+    self_check()
 
 
 def check_solve_args(ts, rtol, atol, max_steps):

@@ -43,9 +43,9 @@ def test_vehicles_solve_on_the_legacy_runtime_after_its_self_check():
     compares the runtimes), and the first solve ran the known-answer check."""
     code = (
         "import jax\njax.config.update('jax_enable_x64', True)\nimport numpy as np, jaxwheel as jw\n"
-        "from jaxwheel import runtime\njw.use_fast_cpu_runtime()\ncar = jw.QuarterCar()\n"
+        "from jaxwheel import selfcheck\njw.use_fast_cpu_runtime()\ncar = jw.QuarterCar()\n"
         "tr = jw.simulate_vehicle(car, jw.vehicle_initial_state(car), np.linspace(0, 0.1, 5))\n"
-        "print(jw.cpu_runtime(), int(tr.status), runtime._self_checked)"
+        "print(jw.cpu_runtime(), int(tr.status), selfcheck._self_checked)"
     )
     done = python(code)
     assert done.returncode == 0, done.stderr
@@ -133,7 +133,7 @@ def test_triangular_solves_are_right_on_the_runtime_in_use(left_side, columns):
 def test_known_answers_are_right_on_the_runtime_in_use():
     """The self-check's computations (one program) on this process's runtime: each within 1e-10 of its
     closed form or NumPy's answer (they are exact to a few ulps; Tsit5's 100 steps to 2e-13)."""
-    from jaxwheel.runtime import SELF_CHECK_TOLERANCE, known_answer_errors
+    from jaxwheel.selfcheck import SELF_CHECK_TOLERANCE, known_answer_errors
 
     errors = known_answer_errors()
     assert set(errors) == {
@@ -152,9 +152,11 @@ def test_a_wrong_known_answer_stops_the_first_solve(monkeypatch):
     out; a second call does not run it again."""
     import pytest
 
-    from jaxwheel import runtime
+    from jaxwheel import selfcheck as runtime
 
     monkeypatch.setattr(runtime, "_self_checked", False)
+    monkeypatch.setattr(runtime, "cpu_runtime", lambda: "legacy")  # as on the legacy runtime, whichever this is
+    monkeypatch.setattr(runtime, "apply_legacy_fixes", lambda: None)  # (not patching this process's JAX)
     monkeypatch.setattr(runtime, "known_answer_errors", lambda: {"lapack_lu": 0.0, "triangular_solve": 0.7})
     with pytest.raises(
         RuntimeError,

@@ -34,7 +34,7 @@ import numpy as np
 import optax
 import optimistix as optx
 
-from ..runtime import fix_if_legacy
+from ..selfcheck import self_check
 
 OPTIMIZERS = ("lm", "gauss-newton", "adam", "lbfgs")
 """'lm' (Levenberg-Marquardt) and 'gauss-newton' (optimistix step logic) use Jacobians of the
@@ -165,7 +165,7 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
       return anything finite for the others (whose state no longer changes): a terminated start
       then costs no solve.
     """
-    fix_if_legacy()  # its linear solves meet a wrong result of the legacy runtime (jaxwheel.runtime)
+    self_check()  # its linear solves meet a wrong result of the legacy runtime (jaxwheel.runtime)
     solver = _solver(method, float(rtol), float(atol))
     y0 = jnp.asarray(theta0s, dtype=float)
     abandoned = np.zeros(y0.shape[0], bool)
