@@ -4,8 +4,8 @@ import argparse
 import time
 
 from ..config import schema
-from .common import (Stages, add_cache_options, cache_line, cache_note, check_outputs, normal, parse_assignments,
-                     choose_runtime, prefetch, runtime_line, start_jax)
+from .common import (Stages, add_cache_options, add_set_option, cache_line, check_outputs, choose_runtime,
+                     description_lines, normal, overrides_of, prefetch, runtime_line, start_jax)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -25,6 +25,8 @@ Output paths are relative to the working directory.
 Example: jaxwheel simulate configs/default.toml --set joint.mu_A=1.1
          jaxwheel simulate configs/default.toml --set tau.value=-2.0
          jaxwheel simulate configs/car_step_steer.toml --set initial.speed=25
+Exit status: 0 done, 2 bad input, 3 the solve ended early (its status says why),
+130 interrupted.
 """
 
 
@@ -32,7 +34,7 @@ def add_parser(sub):
     s = sub.add_parser("simulate", help="simulate one wheel (or a vehicle) from a TOML config", description=HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("config", help="TOML config, e.g. configs/default.toml")
-    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a config value (repeatable)")
+    add_set_option(s)
     s.add_argument("--output-dir", help="write results here instead of [output] directory")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG")
     add_cache_options(s)
@@ -53,7 +55,7 @@ def _outputs(args, checked):
 
 def run(args):
     stages = Stages(args.quiet)
-    overrides = parse_assignments(args.set, "--set", "section.key=value")
+    overrides = overrides_of(args)
     if args.output_dir:  # known before anything is loaded
         check_outputs(dirs=[args.output_dir])
     # the config (sections, keys, values, overrides) and the outputs, before JAX starts
@@ -78,11 +80,10 @@ def run(args):
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     t = time.perf_counter()
-    with stages("compiling and solving") as stage:
+    with stages("compiling and solving"):
         traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
                         solver=cfg.solver())
         jax.block_until_ready(traj.x)
-        stage.note = cache_note()
     wall = time.perf_counter() - t
     with stages("summarising"):
         ok = np.asarray(traj.ts) <= float(traj.t_end)
@@ -90,6 +91,7 @@ def run(args):
         e = np.asarray(traj.energy)
         t_roll = metrics.of_trajectory(traj)["time_to_rolling"]  # the sweep's metric: NaN if not rolling at the end
         speed = float(np.linalg.norm(np.asarray(traj.v_0)[last]))
+        h = jax.device_get(traj)  # the summary's values on the host: nothing compiles after the stage lines
     files = []
     from ..storage.netcdf import save_trajectory, to_dataset  # imported meanwhile by `prefetch`
 
@@ -106,17 +108,17 @@ def run(args):
     print(f"jaxwheel simulate {args.config}")
     for line in description_lines(cfg.description, overrides):
         print(line)
-    print(f"  status          {traj.messages()[0]}")
-    print(f"  simulated       {float(traj.ts[0]):.3g} .. {float(traj.t_end):.4g} s in {int(traj.num_steps)} steps "
-          f"({int(traj.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    print(f"  status          {h.messages()[0]}")
+    print(f"  simulated       {float(h.ts[0]):.3g} .. {float(h.t_end):.4g} s in {int(h.num_steps)} steps "
+          f"({int(h.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
     if cache_line():
         print(cache_line())
     print(runtime_line())
-    print(f"  final centre    x = {float(traj.x[last]):+.4f} m, y = {float(traj.y[last]):.4f} m, z = {float(traj.z[last]):+.4f} m")
-    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(traj.w_roll[last]):+.4f} rad/s, "
-          f"w_axis = {float(traj.w_axis[last]):+.4f} rad/s")
+    print(f"  final centre    x = {float(h.x[last]):+.4f} m, y = {float(h.y[last]):.4f} m, z = {float(h.z[last]):+.4f} m")
+    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(h.w_roll[last]):+.4f} rad/s, "
+          f"w_axis = {float(h.w_axis[last]):+.4f} rad/s")
     print(W_LINE)
-    print(f"  normal force    f_n in [{float(np.min(np.asarray(traj.f_n)[ok])):.4g}, {float(np.max(np.asarray(traj.f_n)[ok])):.4g}] N")
+    print(f"  normal force    f_n in [{float(np.min(np.asarray(h.f_n)[ok])):.4g}, {float(np.max(np.asarray(h.f_n)[ok])):.4g}] N")
     print(f"  energy          {e[0]:.4g} J -> {e[last]:.4g} J (dissipated {e[0] - e[last]:.4g} J)")
     print(f"  rolling from    {'t = %.3f s' % t_roll if np.isfinite(t_roll) else 'not reached'} (v_slip < vAdhesion)")
     for f in files:
@@ -128,23 +130,6 @@ W_LINE = ("                  (w_roll = der(angles[2]), its sign set by the Carda
           "w_axis = w_0 . e_axis_0, the spin about the axle)")
 """What the two spin rates of the summary are (docs/model.md "Angles"): they agree in size for an
 upright wheel and may differ in sign, which looks contradictory without it."""
-
-
-def description_lines(description: str, overrides: dict) -> list[str]:
-    """The config's description and, under it, the `--set` overrides that change what it describes."""
-    lines = [f"  {description}"] if description else []
-    if overrides:
-        lines.append("  overrides       " + ", ".join(f"{k} = {_toml(v)}" for k, v in overrides.items())
-                     + (" (the description above is the config's, without them)" if description else ""))
-    return lines
-
-
-def _toml(v) -> str:
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, str):
-        return f'"{v}"'
-    return repr(v)
 
 
 def run_vehicle(args, overrides: dict, stages, outputs) -> int:
@@ -162,12 +147,13 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     stages.done(f"loaded {args.config}")
     state0 = cfg.state0()
     tic = time.perf_counter()
-    with stages("compiling and solving") as stage:
+    with stages("compiling and solving"):
         traj = simulate_vehicle(cfg.model, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
         jax.block_until_ready(traj.f_n)
-        stage.note = cache_note()
     wall = time.perf_counter() - tic
     names = cfg.model.wheel_names
+    with stages("summarising"):  # all that compiles inside a stage line: its counts add up to the summary's
+        lines = vehicle_summary(traj, names, wall)
     files = []
     if cfg.write_trajectory:
         with stages(f"writing {nc}"):
@@ -181,7 +167,6 @@ def run_vehicle(args, overrides: dict, stages, outputs) -> int:
     print(f"jaxwheel simulate {args.config} ({type(cfg.model).__name__})")
     for line in description_lines(cfg.description, overrides):
         print(line)
-    lines = vehicle_summary(traj, names, wall)
     lines.insert(2, runtime_line())  # under the `simulated` line (and the cache's), as for a wheel
     if cache_line():
         lines.insert(2, cache_line())
