@@ -14,6 +14,8 @@ import pytest
 
 from cli_run import ROOT, cli_env, jaxwheel
 
+from jaxwheel.runtime import legacy_supported
+
 SHORT = ["--set", "time.t1=0.3", "--set", "time.n_save=31"]
 
 
@@ -197,7 +199,10 @@ def test_the_vehicle_summary_has_the_compile_cache_line(env, tmp_path):
     i = next(k for k, s in enumerate(lines) if s.startswith("  simulated"))
     assert lines[i + 1].startswith("  compile cache   "), p.stdout
     assert stage_counts(p.stderr) == summary_counts(p.stdout), p.stderr + p.stdout
-    # the command keeps a vehicle on the default runtime by itself: no note whose advice it cannot take,
+    # the command takes the fast runtime for a vehicle too (issue 29), where this jaxlib has it, and says so
+    runtime = "legacy" if legacy_supported() else "thunk"
+    assert re.search(rf"runtime\s+jax \S+, XLA:CPU {runtime} runtime", p.stdout), p.stdout
+    # it picks the runtime by itself: no note whose advice it cannot take,
     # and no warning's source line; every stderr line is a whole stage line (issue 33)
     assert "RuntimeNote" not in p.stderr and "use_fast_cpu_runtime" not in p.stderr
     assert "warnings.warn" not in p.stderr and "sys.exit(main())" not in p.stderr

@@ -61,7 +61,7 @@ def run(args):
     # the config (sections, keys, values, overrides) and the outputs, before JAX starts
     checked = schema.check(args.config, "simulate", overrides)
     outputs = _outputs(args, checked)
-    choose_runtime()
+    choose_runtime(checked.kind)
     start_jax(args, stages, "jaxwheel.vehicle" if checked.kind == "vehicle" else "jaxwheel.simulate")
     figure = "jaxwheel.viz.vehicle" if checked.kind == "vehicle" else "jaxwheel.viz"
     prefetch("jaxwheel.storage.netcdf", *((figure,) if outputs[2] else ()))
