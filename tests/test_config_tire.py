@@ -43,7 +43,7 @@ def test_vehicle_config_takes_the_law_in_tire():
     [
         ('tir = "tires/passenger_mf52.tir"', r"\[tire\] tir: the law is 'triple_s'"),
         ('law = "pacejka"', r"\[tire\] law = 'pacejka': must be one of 'triple_s', 'magic_formula'"),
-        ('law = "magic_formula"\nQBZ1 = 3.0', r"unknown key 'QBZ1' in \[tire\]"),
+        ('law = "magic_formula"\nPDXP1 = 3.0', r"unknown key 'PDXP1' in \[tire\]"),  # turn slip: not a coefficient
         ('law = "magic_formula"\nFNOMIN = -5.0', r"\[tire\] FNOMIN = -5.0 violates FNOMIN > 0"),
         ('law = "magic_formula"\ntir = "tires/none.tir"', r"none.tir: cannot read the .tir file"),
     ],
@@ -91,4 +91,22 @@ def test_vehicle_config_takes_a_law_per_axle(tmp_path):
         schema.check(p, "simulate")
     p.write_text(text.replace("[tire.rear]", "[tire.rear]\nmu_A = 0.9"))
     with pytest.raises(ValueError, match=r"\[tire.rear\] mu_A: an axle's table takes the law keys only"):
+        schema.check(p, "simulate")
+
+
+def test_the_file_sets_the_magic_formula_version_and_fittyp_can_be_given_inline(tmp_path):
+    mf61 = WHEEL.replace("passenger_mf52.tir", "passenger_mf61.tir")
+    law = parse_config(mf61, "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61 and float(law.INFLPRES) == 230000.0 and float(law.PKY6) == -0.9
+    law = parse_config(mf61 + "INFLPRES = 250000.0\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61 and float(law.INFLPRES) == 250000.0
+    law = parse_config(WHEEL + "FITTYP = 61\n", "wheel.toml", base_dir=CONFIGS).wheel.joint.law
+    assert law.FITTYP == 61  # a 5.2 file read as 6.1 (its coefficients are valid MF 6.1 ones)
+    # the 6.1 file declared MF 5.2: its pressure terms would be left out, so that is an error naming one
+    with pytest.raises(ValueError, match=r"MagicFormula.PPX1 = -0.35: an MF 6.1 coefficient, which FITTYP = 6"):
+        parse_config(mf61 + "FITTYP = 6\n", "wheel.toml", base_dir=CONFIGS)
+    assert parse_config(WHEEL, "wheel.toml", base_dir=CONFIGS).wheel.joint.law.FITTYP == 6
+    p = tmp_path / "w.toml"
+    p.write_text(mf61.replace("tires/", f"{CONFIGS}/tires/") + "FITTYP = 52\n")
+    with pytest.raises(ValueError, match=r"\[tire\] FITTYP = 52: must be one of 6 \(MF 5.2\), 21"):
         schema.check(p, "simulate")
