@@ -35,13 +35,10 @@ LAST_LEGACY_JAXLIB = (0, 7, 1)
 OPT_IN = "jaxwheel.use_fast_cpu_runtime()"
 """The line a Python program runs, before its first JAX computation, to take the fast runtime."""
 
-LEGACY_REFUSED = {
-    "vehicle": "vehicle solves come out wrong (jaxlib 0.6.2; `check_vehicle_runtime`)",
-    "vehicle_fit": "vehicle solves come out wrong (jaxlib 0.6.2; `check_vehicle_runtime`)",
-}
+LEGACY_REFUSED: dict[str, str] = {}
 """The kinds of work (as the command line names them) that refuse the legacy runtime, and why: the
 command keeps them on the default runtime, and a user's XLA_FLAGS that selects the legacy one is an
-error before JAX starts. Empty once every kind runs right on it."""
+error before JAX starts. Empty: since issue 29 every kind runs right on it (tests/vehicle/test_vehicle_runtimes.py)."""
 
 _FLAG_RE = re.compile(r"--xla_cpu_use_thunk_runtime(?:=(\S*))?")
 
@@ -206,34 +203,6 @@ def apply_legacy_fixes() -> None:
     triangular_solve._jaxwheel_fix = True  # type: ignore[attr-defined]
     lax_linalg.triangular_solve = triangular_solve
     lax.linalg.triangular_solve = triangular_solve
-
-
-def check_vehicle_runtime() -> None:
-    """RuntimeError when a vehicle solve would run on jaxlib's legacy CPU runtime.
-
-    Measured with jaxlib 0.6.2: there the quarter car on the shaker road takes 1 844 steps
-    instead of 514 and its body moves 1.0 times the road instead of 2.3 (tests/viz/
-    test_viz_quarter_car.py), and a car with zero controller gains leaves its time-input run
-    (tests/vehicle/test_vehicle_control.py), while the vector field evaluated on its own is
-    bitwise the same on both runtimes: XLA miscompiles something in the vehicles' solve loop.
-    A wrong trajectory is worse than a slow one, so vehicles refuse that runtime.
-    """
-    import jax
-
-    if jax.default_backend() == "cpu" and cpu_runtime() == "legacy":
-        raise RuntimeError(
-            "vehicle solves are wrong on XLA:CPU's legacy runtime (jaxlib 0.6.2 miscompiles them; "
-            "docs/performance.md): run vehicles in a process without "
-            f"{LEGACY_FLAG} (without {OPT_IN}); the `jaxwheel` command does so by itself"
-        )
-
-
-def fix_if_legacy() -> None:
-    """`apply_legacy_fixes` when this process's CPU programs run on the legacy runtime (starts JAX)."""
-    import jax
-
-    if jax.default_backend() == "cpu" and cpu_runtime() == "legacy":
-        apply_legacy_fixes()
 
 
 _noted = False

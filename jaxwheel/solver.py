@@ -23,6 +23,9 @@ import equinox.internal as eqxi
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
+
+from .linalg import InLoopLU
 
 _TABLEAU = diffrax.Tsit5.tableau
 _A = tuple(np.asarray(row) for row in _TABLEAU.a_lower)
@@ -99,7 +102,14 @@ class UnrolledTsit5(diffrax.AbstractAdaptiveSolver):
         return y1, y_error, dense_info, (jnp.array(False), f), diffrax.RESULTS.successful
 
 
-STIFF_SOLVER = diffrax.Kvaerno5()
+def implicit_root_finder() -> optx.AbstractRootFinder:
+    """The Newton (chord) iteration of every implicit and IMEX solver here: diffrax's default
+    (`VeryChord` at the step-size controller's tolerances), with its Newton systems solved by
+    `jaxwheel.linalg.InLoopLU` (no LAPACK call inside the solve loop on XLA:CPU's legacy runtime)."""
+    return diffrax.with_stepsize_controller_tols(diffrax.VeryChord)(linear_solver=InLoopLU())
+
+
+STIFF_SOLVER = diffrax.Kvaerno5(root_finder=implicit_root_finder())
 """`solver="stiff"`: diffrax's L-stable ESDIRK method. Near rolling the slip law acts as
 a stiff damper (slip decays at g (1.5 mu_A / vAdhesion)(1 + m r^2 / I_axis) per second),
 which caps an explicit step at a few times the inverse of that rate; an implicit
@@ -109,11 +119,11 @@ AUTO_STIFF_STEPS = 4096.0
 """`solver="auto"` takes the stiff solver where `batching.expected_cost` estimates more
 explicit steps than this (XLA:CPU's thunk runtime, and GPUs)."""
 
-AUTO_STIFF_STEPS_LEGACY = 65536.0
-"""The same on XLA:CPU's legacy runtime. There a Tsit5 step of the wheel costs about 1.5 us,
-while a Kvaerno5 step costs about 1.3 ms (300-900 Tsit5 steps): XLA expands the triangular
-solves of its LU into slow loops on that runtime (docs/performance.md). The explicit
-solver is then the cheaper one wherever it finishes."""
+AUTO_STIFF_STEPS_LEGACY = 8192.0
+"""The same on XLA:CPU's legacy runtime. There a Tsit5 step of the wheel costs about 1.2 us of CPU time
+and a Kvaerno5 step 23-34 us (its Newton systems solved by `jaxwheel.linalg` inside the loop; it was
+1.3 ms with LAPACK's calls): 20-30 Tsit5 steps, against 10-14 on the thunk runtime, hence twice the
+thunk threshold (measured 2026-12-22, docs/performance.md)."""
 
 
 def auto_stiff_steps() -> float:

@@ -88,14 +88,13 @@ def setup_jax(cache_dir, enabled: bool = True):
 
 
 def choose_runtime(kind: str) -> None:
-    """Before JAX starts: a wheel's work (a simulation, a sweep of wheels or a wheel fit: `kind`
-    "simulation", "sweep", "wheel_fit") runs on XLA:CPU's fast legacy runtime where the installed
-    jaxlib has it, unless the user's XLA_FLAGS names a runtime. Work that refuses the legacy runtime
-    (`jaxwheel.runtime.LEGACY_REFUSED`) stays on the default one, and a user's XLA_FLAGS that asks
-    for the legacy runtime there is bad input (`check_xla_flags`). A wheel fit gives the default
-    runtime's result there (tests/identify/test_identify_runtime.py)."""
+    """Before JAX starts: the command's work (`kind`: "simulation", "vehicle", "sweep", "wheel_fit",
+    "vehicle_fit", "rig_fit") runs on XLA:CPU's fast legacy runtime where the installed jaxlib has it,
+    unless the user's XLA_FLAGS names a runtime. Work that refuses the legacy runtime
+    (`jaxwheel.runtime.LEGACY_REFUSED`, empty now) would stay on the default one. Vehicles solve the same
+    there (tests/vehicle/test_vehicle_runtimes.py), wheel fits too (tests/identify/test_identify_runtime.py)."""
     check_xla_flags(kind)
-    if kind in ("simulation", "sweep", "wheel_fit"):
+    if kind not in runtime.LEGACY_REFUSED:
         try:
             runtime.use_fast_cpu_runtime()
         except RuntimeError:  # called from Python after JAX started: keep the caller's runtime

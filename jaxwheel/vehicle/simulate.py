@@ -11,8 +11,7 @@ from .. import exported
 from .._types import Array, ArrayLike, Bool, Float, Int
 from .._validation import all_finite, is_concrete
 from ..rotations import matrix_to_angles
-from ..solver import resolve_solver
-from ..runtime import check_vehicle_runtime
+from ..solver import implicit_root_finder, resolve_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
 from .dynamics import explicit_field, flatness, mechanics, state_size, stiff_field, vector_field
@@ -279,7 +278,6 @@ def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adj
     one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
     not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
-    check_vehicle_runtime()
     return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
                       dtmax=dtmax)
 
@@ -333,7 +331,7 @@ def vehicle_solver(solver) -> diffrax.AbstractSolver:
     (benchmarks/vehicle.py, docs/vehicles.md "Speed"), Kvaerno5 and the IMEX methods cost more than
     Tsit5's thousands of small steps at rest, on the default CPU runtime the vehicles run on."""
     if isinstance(solver, str) and solver in IMEX_SOLVERS:
-        return IMEX_SOLVERS[solver]()
+        return IMEX_SOLVERS[solver](root_finder=implicit_root_finder())
     if solver == "auto":
         return resolve_solver(None)
     return resolve_solver(solver)
@@ -347,10 +345,8 @@ def check_adjoint(adjoint):
 
 def check_inputs(model, ts, rtol, atol, max_steps, outputs):
     """(ts, outputs) checked before anything compiles: float64 on, a vehicle model, the solve
-    arguments, known output names and the model's own parameters (ValueError otherwise), and a
-    runtime that solves vehicles right (`jaxwheel.runtime.check_vehicle_runtime`)."""
+    arguments, known output names and the model's own parameters (ValueError otherwise)."""
     require_x64()
-    check_vehicle_runtime()
     if not isinstance(model, AbstractVehicle):
         raise ValueError(f"simulate_vehicle: model must be a Vehicle or a QuarterCar, got {type(model).__name__}")
     ts = check_solve_args(ts, rtol, atol, max_steps)
