@@ -258,7 +258,7 @@ def draw_job(job: str | Path, runtime: str | None = None) -> list[Path]:
 
     import jax
 
-    from ..runtime import cpu_runtime, fix_if_legacy
+    from ..runtime import apply_legacy_fixes, cpu_runtime
 
     jax.config.update("jax_enable_x64", True)  # the slip curves are evaluated in float64, as in the fit
     job = Path(job)
@@ -269,7 +269,8 @@ def draw_job(job: str | Path, runtime: str | None = None) -> list[Path]:
         if runtime is not None and cpu_runtime() != runtime:
             raise ValueError(f"draw_job: this process computes on XLA:CPU's {cpu_runtime()} runtime, the fit on "
                              f"{runtime}; start it with the environment jaxwheel.runtime.runtime_env() gives")
-        fix_if_legacy()
+        if cpu_runtime() == "legacy":
+            apply_legacy_fixes()
         return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
     except Exception:  # nobody watches this process: say why in the output folder
         import traceback
