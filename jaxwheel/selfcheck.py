@@ -49,9 +49,13 @@ def known_answer_errors() -> dict[str, float]:
             tsit5=jax.lax.fori_loop(0, 100, step, (y0, state))[0],
         )
 
-    got = jax.jit(program)(low, spd, m, b, field)
-    # a program of its own: inside the larger one XLA lays the solve out differently and the error does not show
-    got["triangular_solve"] = jax.jit(lambda low, b: jax.scipy.linalg.solve_triangular(low, b, lower=True))(low, b)
+    # the first solve may be traced inside a caller's jit (a sweep's chunk program): evaluate these now,
+    # not as part of that trace
+    with jax.ensure_compile_time_eval():
+        got = jax.jit(program)(low, spd, m, b, field)
+        # a program of its own: inside the larger one XLA lays the solve out differently and the error does not
+        # show
+        got["triangular_solve"] = jax.jit(lambda low, b: jax.scipy.linalg.solve_triangular(low, b, lower=True))(low, b)
     want = dict(
         triangular_solve=np.linalg.solve(low, b),
         lapack_cholesky=np.linalg.solve(spd, b),
