@@ -83,13 +83,15 @@ def batch_params(n, seed=0):
 
 def jax_batch(n, batch_size=DEFAULT_GROUP_SIZE, engine=None, solver=None):
     mu_A, mu_S, s_adh, s_sl = batch_params(n)
-    wheel = eqx.tree_at(lambda w: (w.joint.mu_A, w.joint.mu_S, w.joint.sAdhesion, w.joint.sSlide), WHEEL,
-                        (mu_A, mu_S, s_adh, s_sl))
+    wheel = eqx.tree_at(
+        lambda w: (w.joint.mu_A, w.joint.mu_S, w.joint.sAdhesion, w.joint.sSlide), WHEEL, (mu_A, mu_S, s_adh, s_sl)
+    )
     ts = TS[[0, -1]]
 
     def run():
-        tr = jw.simulate_batch(wheel, STATE0, ts, rtol=RTOL, atol=ATOL, batch_size=batch_size, engine=engine,
-                               solver=solver)
+        tr = jw.simulate_batch(
+            wheel, STATE0, ts, rtol=RTOL, atol=ATOL, batch_size=batch_size, engine=engine, solver=solver
+        )
         jax.block_until_ready(tr.x)
         return tr
 
@@ -114,9 +116,18 @@ def bare_solve(repeat):
     @jax.jit
     def solve(y0, wheel):
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(vector_field), diffrax.Tsit5(), ts[0], ts[-1], None, y0, args=wheel,
+            diffrax.ODETerm(vector_field),
+            diffrax.Tsit5(),
+            ts[0],
+            ts[-1],
+            None,
+            y0,
+            args=wheel,
             saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
-            stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL), max_steps=65536, throw=False)
+            stepsize_controller=diffrax.PIDController(rtol=RTOL, atol=ATOL),
+            max_steps=65536,
+            throw=False,
+        )
         return sol.ys
 
     solve(y0, WHEEL)
@@ -134,7 +145,10 @@ def implicit_rows(repeat):
             tr = jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver)
             jax.block_until_ready(tr.x)
             comp = time.perf_counter() - t
-            run = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver).x), max(3, repeat // 3))
+            run = median_time(
+                lambda: jax.block_until_ready(jw.simulate(WHEEL, s0, ts, rtol=RTOL, atol=ATOL, solver=solver).x),
+                max(3, repeat // 3),
+            )
             out.append((label, name, comp - run, run, int(tr.num_steps), float(tr.x[-1])))
     return out
 
@@ -148,9 +162,15 @@ def random_wheels(n, seed=0):
     v_adh = lu(1e-3, 0.1)
     mu_A = rng.uniform(0.4, 1.2, n)
     s_adh = rng.uniform(0.01, 0.1, n)
-    joint = jw.SlipWheelJoint(radius=r, mu_A=mu_A, mu_S=mu_A * rng.uniform(0.5, 0.95, n), sAdhesion=s_adh,
-                              sSlide=s_adh * rng.uniform(1.5, 4.0, n), vAdhesion_min=v_adh,
-                              vSlide_min=v_adh * rng.uniform(1.5, 4.0, n))
+    joint = jw.SlipWheelJoint(
+        radius=r,
+        mu_A=mu_A,
+        mu_S=mu_A * rng.uniform(0.5, 0.95, n),
+        sAdhesion=s_adh,
+        sSlide=s_adh * rng.uniform(1.5, 4.0, n),
+        vAdhesion_min=v_adh,
+        vSlide_min=v_adh * rng.uniform(1.5, 4.0, n),
+    )
     wheel = jw.SlippingWheel(joint, jw.WheelBody(m=m))
     vx = rng.uniform(0.5, 10.0, n)
     spin = rng.uniform(-1.0, 1.0, n) * vx / r
@@ -168,10 +188,15 @@ def car_standstill_rows():
         costs = []
         for t1 in (3.0, 6.0):
             ts = np.linspace(0.0, t1, 301)
-            run = lambda: jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
-                                              solver=solver).status
+            run = lambda: (
+                jw.simulate_vehicle(
+                    cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=solver
+                ).status
+            )
             _, t_run, _ = timed(run, 1)
-            tr = jw.simulate_vehicle(cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=solver)
+            tr = jw.simulate_vehicle(
+                cfg.model, y0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=solver
+            )
             costs.append((t_run, int(tr.num_steps), int(tr.status)))
         out[solver] = costs
     return out
@@ -192,7 +217,9 @@ def cli_rows(tmp):
     out_dir = ["--output-dir", os.path.join(tmp, "out")]
     cold = wall(["simulate", "configs/default.toml", *out_dir])
     cached = wall(["simulate", "configs/default.toml", *out_dir])
-    sweep = lambda d: wall(["sweep", "configs/sweep_braking.toml", *out_dir, "--overwrite", "--no-progress", "--devices", str(d)])
+    sweep = lambda d: wall(
+        ["sweep", "configs/sweep_braking.toml", *out_dir, "--overwrite", "--no-progress", "--devices", str(d)]
+    )
     sweep(2)  # fills the compilation cache, so both timed runs below compare solving, not compiling
     return cold, cached, sweep(1), sweep(2)
 
@@ -226,7 +253,9 @@ def cli_cost_rows(repeat):
     ds = to_dataset(tr, cfg.wheel)
     with tempfile.TemporaryDirectory() as tmp:
         t_plot = median_time(lambda: plot_trajectory(ds, os.path.join(tmp, "d.png")), max(1, repeat // 5))
-        t_nc = median_time(lambda: write_netcdf(to_dataset(tr, cfg.wheel), os.path.join(tmp, "d.nc")), max(1, repeat // 5))
+        t_nc = median_time(
+            lambda: write_netcdf(to_dataset(tr, cfg.wheel), os.path.join(tmp, "d.nc")), max(1, repeat // 5)
+        )
     return t_plot, t_nc
 
 
@@ -258,16 +287,25 @@ def engine_table(results):
             mark = " (default)" if e["default"] == engine and size == DEFAULT_GROUP_SIZE else ""
             return f"{e[key]:.0f} sims/s = {e[key] / e['numba']:.2f}x numba{mark}"
 
-        rows.append((f"{results[0]['engines']['n']} random wheels, engine {engine}, groups of {size}",
-                     *[cell(r) for r in results]))
+        rows.append(
+            (
+                f"{results[0]['engines']['n']} random wheels, engine {engine}, groups of {size}",
+                *[cell(r) for r in results],
+            )
+        )
     rows.append(("numba, 2 threads", *[f"{r['engines']['numba']:.0f} sims/s" for r in results]))
     return rows
 
 
 def measure(args):
     """Every figure of the table, in this process: a dict (JSON-able)."""
-    r = {"jax": jax.__version__, "runtime": jw.cpu_runtime(), "devices": len(jax.devices("cpu")),
-         "cores": os.cpu_count(), "numba_threads": ref.numba_threads()}
+    r = {
+        "jax": jax.__version__,
+        "runtime": jw.cpu_runtime(),
+        "devices": len(jax.devices("cpu")),
+        "cores": os.cpu_count(),
+        "numba_threads": ref.numba_threads(),
+    }
     if args.engines_only:
         r["engines"] = engine_rows(args.engine_n, args.repeat)
         return r
@@ -276,7 +314,9 @@ def measure(args):
     tr = jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL)
     jax.block_until_ready(tr.x)
     r["compile_fwd"] = time.perf_counter() - t
-    r["simulate"] = median_time(lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL).x), args.repeat)
+    r["simulate"] = median_time(
+        lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL).x), args.repeat
+    )
     r["bare"] = bare_solve(args.repeat)
     y0, prm = ref.state_of(STATE0), ref.params_of(WHEEL)
     out, acc, nfev = ref.numba_solve(y0, prm, TS, RTOL, ATOL)
@@ -289,7 +329,8 @@ def measure(args):
     r["compile_fwd_unrolled"] = time.perf_counter() - t
     r["simulate_unrolled"] = median_time(
         lambda: jax.block_until_ready(jw.simulate(WHEEL, STATE0, TS, rtol=RTOL, atol=ATOL, solver="unrolled_tsit5").x),
-        args.repeat)
+        args.repeat,
+    )
 
     # --- gradients ----------------------------------------------------------------------
     names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
@@ -297,8 +338,9 @@ def measure(args):
     def loss_of(adjoint, solver=None):
         def loss(pv):
             w = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-            t = jw.simulate(w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=adjoint,
-                            solver=solver)
+            t = jw.simulate(
+                w, STATE0, TS, rtol=RTOL, atol=ATOL, outputs=("x", "w_roll"), adjoint=adjoint, solver=solver
+            )
             return jnp.mean(t.x**2) + jnp.mean(t.w_roll**2)
 
         return loss
@@ -309,12 +351,16 @@ def measure(args):
     vals = {}
     for solver in (None, "unrolled_tsit5"):
         tag = "" if solver is None else "_unrolled"
-        for mode, g in (("reverse", jax.jit(jax.grad(loss_of(diffrax.RecursiveCheckpointAdjoint(), solver)))),
-                        ("forward", jax.jit(jax.jacfwd(loss_of(diffrax.ForwardMode(), solver))))):
+        for mode, g in (
+            ("reverse", jax.jit(jax.grad(loss_of(diffrax.RecursiveCheckpointAdjoint(), solver)))),
+            ("forward", jax.jit(jax.jacfwd(loss_of(diffrax.ForwardMode(), solver)))),
+        ):
             c, tg, val = timed(lambda: g(p0), args.repeat)
             r[f"grad_{mode}{tag}"], r[f"grad_{mode}_compile{tag}"] = tg, c
             vals[mode + tag] = np.asarray(val)
-    r["grad_dev"] = float(np.max(np.abs(vals["reverse"] - vals["forward"]) / np.maximum(np.abs(vals["reverse"]), 1e-12)))
+    r["grad_dev"] = float(
+        np.max(np.abs(vals["reverse"] - vals["forward"]) / np.maximum(np.abs(vals["reverse"]), 1e-12))
+    )
 
     # --- batches --------------------------------------------------------------------------
     for n in (1000, 10000):
@@ -349,58 +395,110 @@ def table(results):
         v = check(results[0]) if check else ""
         rows.append((what, *cells, target, v))
 
-    row("batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), the default engine vs numba, 2 threads",
-        lambda r: f"{r['batch_10000']['default']:.0f} sims/s = "
-                  f"{r['batch_10000']['default'] / r['batch_10000']['numba']:.2f}x numba ({r['batch_10000']['numba']:.0f}; "
-                  f"{r['engines']['default']})",
-        ">= 1.0x (stretch 1.5x)", lambda r: verdict(r["batch_10000"]["default"] / r["batch_10000"]["numba"], 1.0, True))
-    row("the same batch, per-element engine (map) vs numba",
-        lambda r: f"{r['batch_10000']['map']:.0f} sims/s = {r['batch_10000']['map'] / r['batch_10000']['numba']:.2f}x")
-    row("the same batch, lockstep vmap engine vs numba",
-        lambda r: f"{r['batch_10000']['vmap']:.0f} sims/s = {r['batch_10000']['vmap'] / r['batch_10000']['numba']:.2f}x")
-    row("one simulate vs numba (201 points)",
+    row(
+        "batch of 10 000 (random mu_A, mu_S, sAdhesion, sSlide), the default engine vs numba, 2 threads",
+        lambda r: (
+            f"{r['batch_10000']['default']:.0f} sims/s = "
+            f"{r['batch_10000']['default'] / r['batch_10000']['numba']:.2f}x numba ({r['batch_10000']['numba']:.0f}; "
+            f"{r['engines']['default']})"
+        ),
+        ">= 1.0x (stretch 1.5x)",
+        lambda r: verdict(r["batch_10000"]["default"] / r["batch_10000"]["numba"], 1.0, True),
+    )
+    row(
+        "the same batch, per-element engine (map) vs numba",
+        lambda r: f"{r['batch_10000']['map']:.0f} sims/s = {r['batch_10000']['map'] / r['batch_10000']['numba']:.2f}x",
+    )
+    row(
+        "the same batch, lockstep vmap engine vs numba",
+        lambda r: (
+            f"{r['batch_10000']['vmap']:.0f} sims/s = {r['batch_10000']['vmap'] / r['batch_10000']['numba']:.2f}x"
+        ),
+    )
+    row(
+        "one simulate vs numba (201 points)",
         lambda r: f"{r['simulate'] * 1e3:.2f} ms = {r['simulate'] / r['numba']:.1f}x ({r['numba'] * 1e3:.3f} ms)",
-        "<= 3x", lambda r: verdict(r["simulate"] / r["numba"], 3))
-    row("one simulate vs a bare diffeqsolve (same field, solver, SaveAt)",
+        "<= 3x",
+        lambda r: verdict(r["simulate"] / r["numba"], 3),
+    )
+    row(
+        "one simulate vs a bare diffeqsolve (same field, solver, SaveAt)",
         lambda r: f"{r['simulate'] / r['bare']:.2f}x (bare {r['bare'] * 1e3:.2f} ms)",
-        "<= 1.2x", lambda r: verdict(r["simulate"] / r["bare"], 1.2))
+        "<= 1.2x",
+        lambda r: verdict(r["simulate"] / r["bare"], 1.2),
+    )
     row("one simulate vs scipy RK45", lambda r: f"{r['scipy'] / r['simulate']:.0f}x faster")
-    row("forward-mode gradient (jacfwd), 6 params, vs one forward solve",
+    row(
+        "forward-mode gradient (jacfwd), 6 params, vs one forward solve",
         lambda r: f"{r['grad_forward'] * 1e3:.1f} ms = {r['grad_forward'] / r['loss']:.2f}x ({r['loss'] * 1e3:.2f} ms)",
-        "<= 3x", lambda r: verdict(r["grad_forward"] / r["loss"], 3))
-    row("reverse-mode gradient (grad), 6 params, vs one forward solve",
+        "<= 3x",
+        lambda r: verdict(r["grad_forward"] / r["loss"], 3),
+    )
+    row(
+        "reverse-mode gradient (grad), 6 params, vs one forward solve",
         lambda r: f"{r['grad_reverse'] * 1e3:.1f} ms = {r['grad_reverse'] / r['loss']:.2f}x",
-        "<= 4x", lambda r: verdict(r["grad_reverse"] / r["loss"], 4))
-    row("forward compile / forward-mode gradient compile",
+        "<= 4x",
+        lambda r: verdict(r["grad_reverse"] / r["loss"], 4),
+    )
+    row(
+        "forward compile / forward-mode gradient compile",
         lambda r: f"{r['compile_fwd']:.1f} s / {r['grad_forward_compile']:.1f} s",
-        "<= 4 s / <= 10 s", lambda r: verdict(max(r["compile_fwd"] / 4, r["grad_forward_compile"] / 10), 1))
+        "<= 4 s / <= 10 s",
+        lambda r: verdict(max(r["compile_fwd"] / 4, r["grad_forward_compile"] / 10), 1),
+    )
     row("reverse-mode gradient compile", lambda r: f"{r['grad_reverse_compile']:.1f} s")
     if all("cli" in r for r in results):
-        row("`jaxwheel simulate configs/default.toml`, fresh process, cold / cached",
-            lambda r: f"{r['cli'][0]:.1f} s / {r['cli'][1]:.1f} s", "<= 8 s / <= 2.5 s",
-            lambda r: verdict(max(r["cli"][0] / 8, r["cli"][1] / 2.5), 1))
-        row("`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)",
+        row(
+            "`jaxwheel simulate configs/default.toml`, fresh process, cold / cached",
+            lambda r: f"{r['cli'][0]:.1f} s / {r['cli'][1]:.1f} s",
+            "<= 8 s / <= 2.5 s",
+            lambda r: verdict(max(r["cli"][0] / 8, r["cli"][1] / 2.5), 1),
+        )
+        row(
+            "`jaxwheel sweep configs/sweep_braking.toml`, 2 devices vs 1 (cache warm)",
             lambda r: f"{r['cli'][3]:.1f} s vs {r['cli'][2]:.1f} s = {r['cli'][2] / r['cli'][3]:.2f}x",
-            ">= 1.8x", lambda r: verdict(r["cli"][2] / r["cli"][3], 1.8, True))
-    row("dashboard figure of the default run / its NetCDF file (in process)",
-        lambda r: f"{r['plot']:.2f} s / {r['netcdf']:.2f} s", "<= 1 s / <= 0.3 s",
-        lambda r: verdict(max(r["plot"], r["netcdf"] / 0.3), 1))
+            ">= 1.8x",
+            lambda r: verdict(r["cli"][2] / r["cli"][3], 1.8, True),
+        )
+    row(
+        "dashboard figure of the default run / its NetCDF file (in process)",
+        lambda r: f"{r['plot']:.2f} s / {r['netcdf']:.2f} s",
+        "<= 1 s / <= 0.3 s",
+        lambda r: verdict(max(r["plot"], r["netcdf"] / 0.3), 1),
+    )
     if all("extreme" in r for r in results):
         n = results[0]["extreme_n"]
-        row(f"{n} extreme wheels (vAdhesion_min 1e-3..0.1, m 0.1..100 kg), 1 s, solver auto: max_steps share",
-            lambda r: f"{100 * r['extreme'][0]:.2f} % ({r['extreme'][2]:.0f} s)", "<= 0.5 %",
-            lambda r: verdict(r["extreme"][0], 0.005))
-        row("the same: success or a physical status", lambda r: f"{100 * r['extreme'][1]:.2f} %", ">= 99.5 %",
-            lambda r: verdict(r["extreme"][1], 0.995, True))
+        row(
+            f"{n} extreme wheels (vAdhesion_min 1e-3..0.1, m 0.1..100 kg), 1 s, solver auto: max_steps share",
+            lambda r: f"{100 * r['extreme'][0]:.2f} % ({r['extreme'][2]:.0f} s)",
+            "<= 0.5 %",
+            lambda r: verdict(r["extreme"][0], 0.005),
+        )
+        row(
+            "the same: success or a physical status",
+            lambda r: f"{100 * r['extreme'][1]:.2f} %",
+            ">= 99.5 %",
+            lambda r: verdict(r["extreme"][1], 0.995, True),
+        )
     row("UnrolledTsit5 / Tsit5: one simulate", lambda r: f"{r['simulate_unrolled'] / r['simulate']:.2f}x")
-    row("UnrolledTsit5 / Tsit5: batch of 10 000 (the default engine)",
-        lambda r: f"{r['batch_10000']['default'] / r['batch_10000']['default_unrolled']:.2f}x")
-    row("UnrolledTsit5 / Tsit5: forward / reverse gradient",
-        lambda r: f"{r['grad_forward_unrolled'] / r['grad_forward']:.2f}x / {r['grad_reverse_unrolled'] / r['grad_reverse']:.2f}x")
-    row("UnrolledTsit5 / Tsit5: compile forward / fwd grad / rev grad",
-        lambda r: f"{r['compile_fwd_unrolled'] / r['compile_fwd']:.2f}x / "
-                  f"{r['grad_forward_compile_unrolled'] / r['grad_forward_compile']:.2f}x / "
-                  f"{r['grad_reverse_compile_unrolled'] / r['grad_reverse_compile']:.2f}x")
+    row(
+        "UnrolledTsit5 / Tsit5: batch of 10 000 (the default engine)",
+        lambda r: f"{r['batch_10000']['default'] / r['batch_10000']['default_unrolled']:.2f}x",
+    )
+    row(
+        "UnrolledTsit5 / Tsit5: forward / reverse gradient",
+        lambda r: (
+            f"{r['grad_forward_unrolled'] / r['grad_forward']:.2f}x / {r['grad_reverse_unrolled'] / r['grad_reverse']:.2f}x"
+        ),
+    )
+    row(
+        "UnrolledTsit5 / Tsit5: compile forward / fwd grad / rev grad",
+        lambda r: (
+            f"{r['compile_fwd_unrolled'] / r['compile_fwd']:.2f}x / "
+            f"{r['grad_forward_compile_unrolled'] / r['grad_forward_compile']:.2f}x / "
+            f"{r['grad_reverse_compile_unrolled'] / r['grad_reverse_compile']:.2f}x"
+        ),
+    )
     return rows
 
 
@@ -417,8 +515,10 @@ def print_engines(results):
 def print_report(results):
     heads = [f"jax {r['jax']}, {r['runtime']} runtime" for r in results]
     r0 = results[0]
-    print(f"{r0['cores']} cores, {r0['devices']} XLA CPU devices, numba threads {r0['numba_threads']}; numba vs jaxwheel "
-          f"max |x| difference {r0['dev']:.1e} m at rtol 1e-6; gradients' modes agree to {r0['grad_dev']:.1e}")
+    print(
+        f"{r0['cores']} cores, {r0['devices']} XLA CPU devices, numba threads {r0['numba_threads']}; numba vs jaxwheel "
+        f"max |x| difference {r0['dev']:.1e} m at rtol 1e-6; gradients' modes agree to {r0['grad_dev']:.1e}"
+    )
     print()
     print("| what | " + " | ".join(heads) + " | target | verdict |")
     print("|---|" + "---|" * len(heads) + "---|---|")
@@ -434,12 +534,16 @@ def print_report(results):
             print(f"  {n:6d} {b['default']:9.0f} {b['map']:9.0f} {b['vmap']:9.0f} {b['numba']:9.0f}")
         acc, steps, nacc, nfev = r["steps"]
         print(f"single run: {acc} accepted / {steps} steps; numba {nacc} accepted, {nfev} evaluations")
-        print(f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}")
+        print(
+            f"{'explicit vs implicit':22s} {'solver':14s} {'compile [s]':>11s} {'run [ms]':>9s} {'steps':>6s} {'x(t1) [m]':>12s}"
+        )
         for label, name, comp, run, nst, x1 in r["implicit"]:
             print(f"{label:22s} {name:14s} {comp:11.1f} {run * 1e3:9.1f} {nst:6d} {x1:12.7f}")
         for solver, ((t3, n3, _), (t6, n6, st6)) in r.get("car", {}).items():
-            print(f"car split-mu braking to standstill, solver {solver}: 6 s {t6 * 1e3:.0f} ms ({n6} steps), "
-                  f"3 s {t3 * 1e3:.0f} ms ({n3} steps)")
+            print(
+                f"car split-mu braking to standstill, solver {solver}: 6 s {t6 * 1e3:.0f} ms ({n6} steps), "
+                f"3 s {t3 * 1e3:.0f} ms ({n3} steps)"
+            )
 
 
 def main():
@@ -450,13 +554,19 @@ def main():
     p.add_argument("--stiff-n", type=int, default=10000, help="wheels in the extreme-wheel row")
     p.add_argument("--engine-n", type=int, default=2000, help="wheels in the engine and group-size rows")
     p.add_argument("--engines-only", action="store_true", help="only the engine and group-size rows")
-    p.add_argument("--both-runtimes", action="store_true",
-                   help="run the legacy and the thunk runtime, each in a fresh process, and print both columns")
+    p.add_argument(
+        "--both-runtimes",
+        action="store_true",
+        help="run the legacy and the thunk runtime, each in a fresh process, and print both columns",
+    )
     p.add_argument("--thunk", action="store_true", help="run on the thunk runtime (set before JAX starts)")
     p.add_argument("--json", metavar="FILE", help="also write the measured figures to FILE")
-    p.add_argument("--warm-start", action="store_true",
-                   help="only the warm-start rows: the commands cold and cached against JAX's start-up, the first call, "
-                        "the imports (benchmarks/warm_start.py; handled before anything else)")
+    p.add_argument(
+        "--warm-start",
+        action="store_true",
+        help="only the warm-start rows: the commands cold and cached against JAX's start-up, the first call, "
+        "the imports (benchmarks/warm_start.py; handled before anything else)",
+    )
     args = p.parse_args()
     if args.both_runtimes:
         import tempfile
@@ -467,8 +577,12 @@ def main():
             for extra in ([], ["--thunk"]):
                 out = os.path.join(tmp, "r.json")
                 env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-                subprocess.run([sys.executable, __file__, *passed, *extra, "--json", out], check=True, env=env,
-                               stdout=subprocess.DEVNULL)
+                subprocess.run(
+                    [sys.executable, __file__, *passed, *extra, "--json", out],
+                    check=True,
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                )
                 with open(out) as f:
                     results.append(json.load(f))
     else:

@@ -19,9 +19,23 @@ from timing import timed  # noqa: E402
 
 def scenarios():
     cfg = load_config("configs/default.toml")
-    yield "default (slip wheel in world, 3 s, 301 pts)", cfg.wheel, cfg.state0(), jnp.asarray(cfg.ts), cfg.rtol, cfg.atol
+    yield (
+        "default (slip wheel in world, 3 s, 301 pts)",
+        cfg.wheel,
+        cfg.state0(),
+        jnp.asarray(cfg.ts),
+        cfg.rtol,
+        cfg.atol,
+    )
     wheel = jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0))
-    yield "sliding launch 5 m/s (2 s, 201 pts)", wheel, jw.initial_state(wheel, vx=5.0), jnp.linspace(0, 2, 201), 1e-6, 1e-8
+    yield (
+        "sliding launch 5 m/s (2 s, 201 pts)",
+        wheel,
+        jw.initial_state(wheel, vx=5.0),
+        jnp.linspace(0, 2, 201),
+        1e-6,
+        1e-8,
+    )
     elastic = jw.SlippingWheel(jw.SlipWheelJoint(elastic_contact=True), jw.WheelBody(m=2.0))
     s0 = jw.initial_state(elastic, vx=5.0, y=0.3 - 2 * 9.80665 / 250000)
     yield "sliding launch, elastic contact", elastic, s0, jnp.linspace(0, 2, 201), 1e-6, 1e-8
@@ -55,10 +69,22 @@ def main():
     p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
     first, run, _ = timed(lambda: grad(p0), args.repeat)
     fwd = rows[1][3]
-    rows.append(("sliding launch: grad of loss (6 params)", "reverse", first - run, run * 1e6, rows[1][4], rows[1][5], run / (fwd * 1e-6)))
+    rows.append(
+        (
+            "sliding launch: grad of loss (6 params)",
+            "reverse",
+            first - run,
+            run * 1e6,
+            rows[1][4],
+            rows[1][5],
+            run / (fwd * 1e-6),
+        )
+    )
 
     print(f"jax {jax.__version__}, devices {jax.devices()}")
-    print(f"{'scenario':48s} {'mode':8s} {'compile [s]':>11s} {'run [us]':>10s} {'steps':>6s} {'accepted':>8s} {'us/step | grad/fwd':>18s}")
+    print(
+        f"{'scenario':48s} {'mode':8s} {'compile [s]':>11s} {'run [us]':>10s} {'steps':>6s} {'accepted':>8s} {'us/step | grad/fwd':>18s}"
+    )
     for name, mode, comp, run_us, steps, acc, per in rows:
         print(f"{name:48s} {mode:8s} {comp:11.2f} {run_us:10.0f} {steps:6d} {acc:8d} {per:18.2f}")
 

@@ -72,10 +72,12 @@ def problem_and_starts(samples, starts, seed=0):
 
 def derivative_costs(problem, theta, repeat, clock):
     forward_gradient = jax.jit(lambda pb, th: jax.jacfwd(lambda t: pb.loss(t, "forward"))(th))
-    rows = [("forward solve (residuals)", lambda: lsq.residuals(problem, theta)),
-            ("gradient, reverse mode", lambda: lsq.loss_and_grad(problem, theta)),
-            ("gradient, forward mode", lambda: forward_gradient(problem, theta)),
-            ("Jacobian, forward mode (4 columns)", lambda: lsq.jacobian(problem, theta))]
+    rows = [
+        ("forward solve (residuals)", lambda: lsq.residuals(problem, theta)),
+        ("gradient, reverse mode", lambda: lsq.loss_and_grad(problem, theta)),
+        ("gradient, forward mode", lambda: forward_gradient(problem, theta)),
+        ("Jacobian, forward mode (4 columns)", lambda: lsq.jacobian(problem, theta)),
+    ]
     out = []
     for name, fn in rows:
         t = time.perf_counter()
@@ -116,9 +118,21 @@ def compare(problem, theta0s, truth, runs, clock):
         wall = time.perf_counter() - t
         comp = clock.since(t)
         err = max(abs(res.fitted[n] / truth[n] - 1) for n in NAMES) * 100
-        out.append(dict(label=label, steps=steps, it_median=int(np.median(res.iterations)),
-                        it_max=int(np.max(res.iterations)), evals=res.evaluations, loss=res.loss, err=err,
-                        agree=res.agree, starts=len(res.losses), fit=wall - comp, compile=comp))
+        out.append(
+            dict(
+                label=label,
+                steps=steps,
+                it_median=int(np.median(res.iterations)),
+                it_max=int(np.max(res.iterations)),
+                evals=res.evaluations,
+                loss=res.loss,
+                err=err,
+                agree=res.agree,
+                starts=len(res.losses),
+                fit=wall - comp,
+                compile=comp,
+            )
+        )
         print(f"  {label}: {wall - comp:.1f} s fit, {comp:.1f} s compile", flush=True)
     return out
 
@@ -150,10 +164,16 @@ def numba_comparison(samples, starts, seed=0):
     t = time.perf_counter()
     res = idf.fit(problem, theta0s, steps=40, with_uncertainty=False)
     wall = time.perf_counter() - t
-    rows.append(("jaxwheel LM (optimistix steps, forward-mode Jacobian), per-element engine, a group per core", wall,
-                 res.loss,
-                 100 * np.max(np.abs(res.fitted_all[res.best] / truth - 1)), int(np.sum(res.iterations)),
-                 res.compile_time))
+    rows.append(
+        (
+            "jaxwheel LM (optimistix steps, forward-mode Jacobian), per-element engine, a group per core",
+            wall,
+            res.loss,
+            100 * np.max(np.abs(res.fitted_all[res.best] / truth - 1)),
+            int(np.sum(res.iterations)),
+            res.compile_time,
+        )
+    )
 
     # numba + scipy on the very same grids, data and weights
     ts, meas, sqrtw = (np.asarray(a) for a in (problem.ts, problem.meas, problem.sqrtw))
@@ -182,13 +202,23 @@ def numba_comparison(samples, starts, seed=0):
     lo = [box[n][0] for n in NAMES]
     hi = [box[n][1] for n in NAMES]
     t = time.perf_counter()
-    fits = [least_squares(resid, x0, bounds=(lo, hi), method="trf", diff_step=1e-6, x_scale="jac", max_nfev=400)
-            for x0 in phys0]
+    fits = [
+        least_squares(resid, x0, bounds=(lo, hi), method="trf", diff_step=1e-6, x_scale="jac", max_nfev=400)
+        for x0 in phys0
+    ]
     wall = time.perf_counter() - t
     best = min(fits, key=lambda f: f.cost)
-    rows.append(("numba Tsit5 + scipy least_squares (trf, 2-point differences), one start after another", wall,
-                 float(best.cost), 100 * np.max(np.abs(best.x / truth - 1)), int(sum(f.nfev for f in fits)), 0.0))
-    agree = float(0.5 * np.sum(r_truth ** 2))
+    rows.append(
+        (
+            "numba Tsit5 + scipy least_squares (trf, 2-point differences), one start after another",
+            wall,
+            float(best.cost),
+            100 * np.max(np.abs(best.x / truth - 1)),
+            int(sum(f.nfev for f in fits)),
+            0.0,
+        )
+    )
+    agree = float(0.5 * np.sum(r_truth**2))
     return rows, agree
 
 
@@ -206,9 +236,23 @@ def command_times():
         out = []
         for _ in range(2):
             t = time.perf_counter()
-            p = subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", "configs/fit_example.toml", "--no-progress",
-                                "--compilation-cache", f"{tmp}/cache", "--output-dir", f"{tmp}/out"], cwd=ROOT,
-                               capture_output=True, text=True)
+            p = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "jaxwheel.cli",
+                    "fit",
+                    "configs/fit_example.toml",
+                    "--no-progress",
+                    "--compilation-cache",
+                    f"{tmp}/cache",
+                    "--output-dir",
+                    f"{tmp}/out",
+                ],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+            )
             out.append(time.perf_counter() - t)
             assert p.returncode == 0, p.stderr
         time.sleep(15)  # the background figures, before the folder goes
@@ -231,8 +275,11 @@ def corner_rows():
     base = syn.reference_wheel(mu_A=0.8, mu_S=0.6, sAdhesion=0.04, sSlide=0.12)
     param = idf.Parametrisation(names, idf.base_values(base), bounds=box)
     pb = idf.Problem.build(base, syn.generate(noise=0.0, duration=1.0, n_samples=51), param)
-    corners = [v for signs in itertools.product((-1, 1), repeat=4)
-               if param.feasible(v := {k: truth[k] * (1 + 0.35 * s) for k, s in zip(names, signs)})]
+    corners = [
+        v
+        for signs in itertools.product((-1, 1), repeat=4)
+        if param.feasible(v := {k: truth[k] * (1 + 0.35 * s) for k, s in zip(names, signs)})
+    ]
     alone = default = 0
     walls = []
     for v in corners:
@@ -240,8 +287,9 @@ def corner_rows():
         res = idf.fit(pb, th, steps=40, with_uncertainty=False, continuation=CONTINUATION)
         alone += bool(np.abs(res.fitted_all[0] / true - 1).max() < 1e-3)
         t = time.perf_counter()
-        res = idf.fit_global(pb, th, samples=256, best=3, seed=0, steps=40, with_uncertainty=False,
-                             continuation=CONTINUATION)
+        res = idf.fit_global(
+            pb, th, samples=256, best=3, seed=0, steps=40, with_uncertainty=False, continuation=CONTINUATION
+        )
         walls.append(time.perf_counter() - t)
         default += bool(np.abs(res.fitted_all[res.best] / true - 1).max() < 1e-3)
     return len(corners), alone, default, float(np.median(walls[1:]))
@@ -257,12 +305,23 @@ def nuts_row(chains, draws=1000, warmup=1000):
     cfg = load_fit_config(os.path.join(ROOT, "configs/fit_example.toml"))
     pb, res = run_fit(cfg, progress=False)
     t = time.perf_counter()
-    post = sample_posterior(pb, res.theta, res.residuals, PosteriorSettings(draws=draws, warmup=warmup, chains=chains),
-                            jacobian=res.jacobian)
+    post = sample_posterior(
+        pb,
+        res.theta,
+        res.residuals,
+        PosteriorSettings(draws=draws, warmup=warmup, chains=chains),
+        jacobian=res.jacobian,
+    )
     wall = time.perf_counter() - t
     s = post.summary()
-    return (wall, post.compile_time, max(v["r_hat"] for v in s["parameters"].values()),
-            min(v["ess_bulk"] for v in s["parameters"].values()), s["divergences"], float(post.steps.mean()))
+    return (
+        wall,
+        post.compile_time,
+        max(v["r_hat"] for v in s["parameters"].values()),
+        min(v["ess_bulk"] for v in s["parameters"].values()),
+        s["divergences"],
+        float(post.steps.mean()),
+    )
 
 
 def library_rows(draws=300, warmup=300):
@@ -292,8 +351,13 @@ def library_rows(draws=300, warmup=300):
     rows.append((f"blackjax {__import__('blackjax').__version__}", wall, float(np.mean(n)), min_ess(zs) / wall))
     pot = jax.jit(lambda x: -tgt(x))
     for k in range(2):
-        mcmc = MCMC(NUTS(potential_fn=pot, target_accept_prob=0.8), num_warmup=warmup, num_samples=draws,
-                    num_chains=1, progress_bar=False)
+        mcmc = MCMC(
+            NUTS(potential_fn=pot, target_accept_prob=0.8),
+            num_warmup=warmup,
+            num_samples=draws,
+            num_chains=1,
+            progress_bar=False,
+        )
         t = time.perf_counter()
         mcmc.run(jax.random.PRNGKey(k), init_params=x0, extra_fields=("num_steps",))
         zs = np.asarray(mcmc.get_samples())
@@ -315,23 +379,31 @@ def targets(args):
     print(f"  corners: {alone}/{n} alone, {default}/{n} default, median {median:.1f} s", flush=True)
     nuts = nuts_row(args.chains)
     print(f"  NUTS: {nuts}", flush=True)
-    lines = [f"jax {jax.__version__}, runtime {jaxwheel.cpu_runtime()}, {os.cpu_count()} cores, load average "
-             f"{load0:.1f} at the start", "",
-             "| what | measured | target | verdict |", "|---|---|---|---|",
-             f"| `jaxwheel fit configs/fit_example.toml`, whole command, cold | {cold:.1f} s | <= 10 s | {verdict(cold <= 10)} |",
-             f"| the same with the compilation cache | {cached:.1f} s | <= 3 s | {verdict(cached <= 3)} |",
-             f"| LM phase vs numba + scipy `least_squares` | {ratio:.2f}x ({rows[0][1]:.2f} s vs {rows[1][1]:.2f} s) "
-             f"| <= 2x | {verdict(ratio <= 2)} |",
-             f"| corners (every parameter +-35 %) where the guess's own start converges | {alone} of {n} "
-             f"| >= 10 of 12 | {verdict(alone >= 10)} |",
-             f"| every feasible corner recovered within 0.1 % by the default fit | {default}/{n}, median {median:.1f} s "
-             f"| 12/12, median <= 8 s | {verdict(default == n and median <= 8)} |",
-             f"| NUTS, {args.chains} chains x 1000 draws (1000 warmup) on fit_example | {nuts[0]:.0f} s (compile "
-             f"{nuts[1]:.0f} s; R-hat {nuts[2]:.3f}, ESS {nuts[3]:.0f}, {nuts[4]} divergences, {nuts[5]:.1f} leapfrog "
-             f"steps a draw) | <= 60 s | {verdict(nuts[0] <= 60)} |"]
+    lines = [
+        f"jax {jax.__version__}, runtime {jaxwheel.cpu_runtime()}, {os.cpu_count()} cores, load average "
+        f"{load0:.1f} at the start",
+        "",
+        "| what | measured | target | verdict |",
+        "|---|---|---|---|",
+        f"| `jaxwheel fit configs/fit_example.toml`, whole command, cold | {cold:.1f} s | <= 10 s | {verdict(cold <= 10)} |",
+        f"| the same with the compilation cache | {cached:.1f} s | <= 3 s | {verdict(cached <= 3)} |",
+        f"| LM phase vs numba + scipy `least_squares` | {ratio:.2f}x ({rows[0][1]:.2f} s vs {rows[1][1]:.2f} s) "
+        f"| <= 2x | {verdict(ratio <= 2)} |",
+        f"| corners (every parameter +-35 %) where the guess's own start converges | {alone} of {n} "
+        f"| >= 10 of 12 | {verdict(alone >= 10)} |",
+        f"| every feasible corner recovered within 0.1 % by the default fit | {default}/{n}, median {median:.1f} s "
+        f"| 12/12, median <= 8 s | {verdict(default == n and median <= 8)} |",
+        f"| NUTS, {args.chains} chains x 1000 draws (1000 warmup) on fit_example | {nuts[0]:.0f} s (compile "
+        f"{nuts[1]:.0f} s; R-hat {nuts[2]:.3f}, ESS {nuts[3]:.0f}, {nuts[4]} divergences, {nuts[5]:.1f} leapfrog "
+        f"steps a draw) | <= 60 s | {verdict(nuts[0] <= 60)} |",
+    ]
     if not args.no_libraries:
-        lines += ["", "| NUTS library (one chain, 300 warmup + 300 draws, the same whitened log density) | wall [s] "
-                  "| leapfrog steps a draw | worst bulk ESS / s |", "|---|---|---|---|"]
+        lines += [
+            "",
+            "| NUTS library (one chain, 300 warmup + 300 draws, the same whitened log density) | wall [s] "
+            "| leapfrog steps a draw | worst bulk ESS / s |",
+            "|---|---|---|---|",
+        ]
         for name, wall, steps, ess_s in library_rows():
             lines.append(f"| {name} | {wall:.1f} | {steps:.1f} | {ess_s:.1f} |")
     lines.append(f"\nload average {os.getloadavg()[0]:.1f} at the end")
@@ -372,27 +444,40 @@ def main():
 
     costs = derivative_costs(problem, theta, args.repeat, clock)
     fwd = costs[0][2]
-    lines = [f"jax {jax.__version__}, {jax.devices()[0].platform}, {os.cpu_count()} cores, "
-             f"load average {load0:.1f} at the start", "",
-             f"| evaluation (4 runs x {args.samples} samples, one parameter vector) | wall time [ms] "
-             "| relative to forward | compile [s] |", "|---|---|---|---|"]
+    lines = [
+        f"jax {jax.__version__}, {jax.devices()[0].platform}, {os.cpu_count()} cores, "
+        f"load average {load0:.1f} at the start",
+        "",
+        f"| evaluation (4 runs x {args.samples} samples, one parameter vector) | wall time [ms] "
+        "| relative to forward | compile [s] |",
+        "|---|---|---|---|",
+    ]
     for name, comp, run in costs:
         lines.append(f"| {name} | {1e3 * run:.1f} | {run / fwd:.1f} | {comp:.1f} |")
 
-    runs = [("Levenberg-Marquardt (optimistix)", "lm", 40, "forward"),
-            ("Gauss-Newton (optimistix)", "gauss-newton", 40, "forward"),
-            ("Adam (optax, lr 0.05), forward-mode gradient", "adam", 200, "forward"),
-            ("L-BFGS (optax, zoom line search), forward-mode gradient", "lbfgs", 40, "forward")]
+    runs = [
+        ("Levenberg-Marquardt (optimistix)", "lm", 40, "forward"),
+        ("Gauss-Newton (optimistix)", "gauss-newton", 40, "forward"),
+        ("Adam (optax, lr 0.05), forward-mode gradient", "adam", 200, "forward"),
+        ("L-BFGS (optax, zoom line search), forward-mode gradient", "lbfgs", 40, "forward"),
+    ]
     if args.reverse:
-        runs += [("Adam (optax, lr 0.05), reverse-mode gradient", "adam", 200, "reverse"),
-                 ("L-BFGS (optax, zoom line search), reverse-mode gradient", "lbfgs", 40, "reverse")]
+        runs += [
+            ("Adam (optax, lr 0.05), reverse-mode gradient", "adam", 200, "reverse"),
+            ("L-BFGS (optax, zoom line search), reverse-mode gradient", "lbfgs", 40, "reverse"),
+        ]
     rows = compare(problem, theta0s, truth, runs, clock)
-    lines += ["", f"| optimiser ({args.starts} starts, 1 % noise) | max iterations | iterations (median / max) "
-              "| evaluations | best final loss | max error of best [%] | starts agreeing | fit [s] | compile [s] |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"| optimiser ({args.starts} starts, 1 % noise) | max iterations | iterations (median / max) "
+        "| evaluations | best final loss | max error of best [%] | starts agreeing | fit [s] | compile [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['label']} | {r['steps']} | {r['it_median']} / {r['it_max']} | {r['evals']} | {r['loss']:.6g} "
-                     f"| {r['err']:.3f} | {r['agree']}/{r['starts']} | {r['fit']:.1f} | {r['compile']:.1f} |")
+        lines.append(
+            f"| {r['label']} | {r['steps']} | {r['it_median']} / {r['it_max']} | {r['evals']} | {r['loss']:.6g} "
+            f"| {r['err']:.3f} | {r['agree']}/{r['starts']} | {r['fit']:.1f} | {r['compile']:.1f} |"
+        )
     lines.append(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     text = "\n".join(lines)
     print(text)
@@ -402,12 +487,17 @@ def main():
 
 
 def numba_table(rows, loss_truth, args):
-    lines = [f"| optimisation ({args.starts} starts, burnout + sideslip, {args.samples} samples, 1 % noise) "
-             "| wall [s] | best loss | max error [%] | evaluations | compile [s] |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"| optimisation ({args.starts} starts, burnout + sideslip, {args.samples} samples, 1 % noise) "
+        "| wall [s] | best loss | max error [%] | evaluations | compile [s] |",
+        "|---|---|---|---|---|---|",
+    ]
     for label, wall, loss, err, n, comp in rows:
         lines.append(f"| {label} | {wall:.2f} | {loss:.6g} | {err:.3f} | {n} | {comp:.1f} |")
-    lines.append(f"\n(loss of the numba model at the truth: {loss_truth:.6g}; jaxwheel / numba+scipy wall time "
-                 f"{rows[0][1] / rows[1][1]:.2f}; load average {os.getloadavg()[0]:.1f})")
+    lines.append(
+        f"\n(loss of the numba model at the truth: {loss_truth:.6g}; jaxwheel / numba+scipy wall time "
+        f"{rows[0][1] / rows[1][1]:.2f}; load average {os.getloadavg()[0]:.1f})"
+    )
     return "\n".join(lines)
 
 

@@ -22,13 +22,40 @@ for _i, _row in enumerate(A):
     A_MAT[_i + 1, : _row.size] = _row
 
 N_STATE = 11
-PARAMS = ("radius", "vAdhesion_min", "vSlide_min", "sAdhesion", "sSlide", "mu_A", "mu_S", "v_small", "m", "I_axis", "I_long", "g")
+PARAMS = (
+    "radius",
+    "vAdhesion_min",
+    "vSlide_min",
+    "sAdhesion",
+    "sSlide",
+    "mu_A",
+    "mu_S",
+    "v_small",
+    "m",
+    "I_axis",
+    "I_long",
+    "g",
+)
 
 
 def params_of(wheel) -> np.ndarray:
     j, b = wheel.joint, wheel.body
-    return np.array([float(j.radius), float(j.vAdhesion_min), float(j.vSlide_min), float(j.sAdhesion), float(j.sSlide),
-                     float(j.mu_A), float(j.mu_S), float(j.v_small), float(b.m), float(b.I_axis), float(b.I_long), float(wheel.g)])
+    return np.array(
+        [
+            float(j.radius),
+            float(j.vAdhesion_min),
+            float(j.vSlide_min),
+            float(j.sAdhesion),
+            float(j.sSlide),
+            float(j.mu_A),
+            float(j.mu_S),
+            float(j.v_small),
+            float(b.m),
+            float(b.I_axis),
+            float(b.I_long),
+            float(wheel.g),
+        ]
+    )
 
 
 def state_of(state) -> np.ndarray:
@@ -39,7 +66,19 @@ def state_of(state) -> np.ndarray:
 @njit(cache=True, fastmath=False)
 def rhs(y, p, out):
     radius, vA_min, vS_min, sA, sS, mu_A, mu_S, v_small, m, Ia, Il, g = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11])
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        p[4],
+        p[5],
+        p[6],
+        p[7],
+        p[8],
+        p[9],
+        p[10],
+        p[11],
+    )
     vx, vz = y[2], y[3]
     qn = math.sqrt(y[4] * y[4] + y[5] * y[5] + y[6] * y[6] + y[7] * y[7])
     qw, qx, qy, qz = y[4] / qn, y[5] / qn, y[6] / qn, y[7] / qn
@@ -77,11 +116,11 @@ def rhs(y, p, out):
     # limit_S_triple(vA, vS, mu_A, mu_S, vs), vs > 0
     if vs <= vA:
         xi = vs / vA
-        mu = mu_A * (1.5 * xi - 0.5 * xi ** 3)
+        mu = mu_A * (1.5 * xi - 0.5 * xi**3)
     elif vS > vA:
         u = (2 * vs - vS - vA) / (vS - vA)
         u = min(max(u, -1.0), 1.0)
-        mu = 0.5 * (mu_A + mu_S) + 0.5 * (mu_S - mu_A) * (1.5 * u - 0.5 * u ** 3)
+        mu = 0.5 * (mu_A + mu_S) + 0.5 * (mu_S - mu_A) * (1.5 * u - 0.5 * u**3)
     elif vS == vA:
         mu = mu_S
     else:
@@ -102,7 +141,7 @@ def rhs(y, p, out):
     ratio = radius * ay / cc
     alpha = uy / m + ratio * (px * kx + pz * kz)
     wxad_y = wz * adx - wx * adz
-    beta = g - radius * ady * ady / cc ** 3 - ratio * (w0x * kx + w0z * kz + wxad_y)
+    beta = g - radius * ady * ady / cc**3 - ratio * (w0x * kx + w0z * kz + wxad_y)
     fn = beta / alpha
     out[0] = vx
     out[1] = vz

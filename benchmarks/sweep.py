@@ -40,7 +40,9 @@ MAX_CHUNK = 1024
 def sweep_text(n, chunk, sort, batch=BATCH):
     base = open("configs/default.toml").read().split("[output]")[0]
     base = base.replace("t1 = 3.0", "t1 = 2.0").replace("n_save = 301", "n_save = 201")
-    return base + f"""
+    return (
+        base
+        + f"""
 [sweep]
 samples = {n}
 seed = 0
@@ -54,6 +56,7 @@ sort = {str(sort).lower()}
 [output]
 metrics = "all"
 """
+    )
 
 
 def one(method, n):
@@ -87,7 +90,8 @@ def one(method, n):
             spec1 = parse_sweep(sweep_text(1, 1, False))
             t = time.perf_counter()
             jax.jit(lambda v: make_chunk_solver(spec1, batch_size=None, sort=False)(v)).lower(
-                jnp.asarray(spec1.cases)).compile()
+                jnp.asarray(spec1.cases)
+            ).compile()
             compile_est = time.perf_counter() - t
             run = first - compile_est
             out = None
@@ -113,8 +117,19 @@ def one(method, n):
             steps = None
         assert res.complete, res.summary()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps(dict(method=method, n=n, sims_per_s=n / run, run_s=run, compile_s=compile_s, peak_rss_mb=rss,
-                          mean_steps=steps)))
+    print(
+        json.dumps(
+            dict(
+                method=method,
+                n=n,
+                sims_per_s=n / run,
+                run_s=run,
+                compile_s=compile_s,
+                peak_rss_mb=rss,
+                mean_steps=steps,
+            )
+        )
+    )
 
 
 def memory(n):
@@ -128,8 +143,9 @@ def memory(n):
     from jaxwheel.sweep import run_sweep
     from jaxwheel.sweep.spec import parse_sweep
 
-    text = sweep_text(n, 512, True).replace('metrics = "all"', 'metrics = "all"\ntrajectories = '
-                                            '["x", "z", "v_0", "w_0", "f_long", "f_n", "slip_ratio"]')
+    text = sweep_text(n, 512, True).replace(
+        'metrics = "all"', 'metrics = "all"\ntrajectories = ["x", "z", "v_0", "w_0", "f_long", "f_n", "slip_ratio"]'
+    )
     spec = parse_sweep(text)
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
@@ -144,10 +160,19 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sizes", type=int, nargs="+", default=[1, 100, 1000, 10000, 100000])
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
-    p.add_argument("--max-n", type=json.loads, default={"chunks": 10000, "sorted": 10000},
-                   help='JSON {method: largest size}, to keep the run to minutes')
-    p.add_argument("--memory", type=int, nargs="+", metavar="N",
-                   help="instead: peak RSS of full-trajectory sweeps of these sizes (each in a subprocess)")
+    p.add_argument(
+        "--max-n",
+        type=json.loads,
+        default={"chunks": 10000, "sorted": 10000},
+        help="JSON {method: largest size}, to keep the run to minutes",
+    )
+    p.add_argument(
+        "--memory",
+        type=int,
+        nargs="+",
+        metavar="N",
+        help="instead: peak RSS of full-trajectory sweeps of these sizes (each in a subprocess)",
+    )
     p.add_argument("--one", nargs=2, metavar=("METHOD", "N"), help=argparse.SUPPRESS)
     p.add_argument("--one-memory", type=int, help=argparse.SUPPRESS)
     args = p.parse_args()
@@ -165,7 +190,10 @@ def main():
                 continue
             row = json.loads(r.stdout.strip().splitlines()[-1])
             raw = n * 201 * (4 + 2 * 3 + 1) * 8 / 1e6
-            print(f"| {n} | {raw:.0f} | {row['store_mb']:.0f} | {row['wall_s']:.0f} | {row['peak_rss_mb']:.0f} |", flush=True)
+            print(
+                f"| {n} | {raw:.0f} | {row['store_mb']:.0f} | {row['wall_s']:.0f} | {row['peak_rss_mb']:.0f} |",
+                flush=True,
+            )
         return
     rows = []
     for n in args.sizes:
@@ -178,13 +206,19 @@ def main():
                 continue
             row = json.loads(r.stdout.strip().splitlines()[-1])
             rows.append(row)
-            print(f"  {method:10s} n={n:>6d}: {row['sims_per_s']:8.0f} sims/s  run {row['run_s']:7.1f} s  "
-                  f"compile {row['compile_s']:5.1f} s  peak RSS {row['peak_rss_mb']:6.0f} MB", file=sys.stderr, flush=True)
+            print(
+                f"  {method:10s} n={n:>6d}: {row['sims_per_s']:8.0f} sims/s  run {row['run_s']:7.1f} s  "
+                f"compile {row['compile_s']:5.1f} s  peak RSS {row['peak_rss_mb']:6.0f} MB",
+                file=sys.stderr,
+                flush=True,
+            )
     print("\n| cases | method | sims/s | run [s] | compile [s] | peak RSS [MB] |")
     print("|---:|---|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['n']} | {r['method']} | {r['sims_per_s']:.0f} | {r['run_s']:.2f} | {r['compile_s']:.1f} | "
-              f"{r['peak_rss_mb']:.0f} |")
+        print(
+            f"| {r['n']} | {r['method']} | {r['sims_per_s']:.0f} | {r['run_s']:.2f} | {r['compile_s']:.1f} | "
+            f"{r['peak_rss_mb']:.0f} |"
+        )
 
 
 if __name__ == "__main__":

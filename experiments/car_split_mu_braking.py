@@ -34,7 +34,9 @@ NAMES = ("front-left", "front-right", "rear-left", "rear-right")
 def main(path=ROOT / "configs/car_split_mu_braking.toml"):
     cfg = load_vehicle_config(path)
     s0 = cfg.state0()
-    uniform = eqx.tree_at(lambda m: m.road.factor_high, cfg.model, jnp.float64(cfg.experiment.get("uniform_factor", 1.0)))
+    uniform = eqx.tree_at(
+        lambda m: m.road.factor_high, cfg.model, jnp.float64(cfg.experiment.get("uniform_factor", 1.0))
+    )
     ts = jnp.asarray(cfg.ts)
     runs = {}
     for label, model in (("split mu", cfg.model), ("uniform", uniform)):
@@ -42,12 +44,16 @@ def main(path=ROOT / "configs/car_split_mu_braking.toml"):
         tr = jw.simulate_vehicle(model, s0, ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
         jax.block_until_ready(tr.f_n)
         runs[label] = tr
-        print(f"{label}: {tr.messages()[0]}; {int(tr.num_steps)} steps, {time.perf_counter() - tic:.1f} s (the first includes compilation)")
+        print(
+            f"{label}: {tr.messages()[0]}; {int(tr.num_steps)} steps, {time.perf_counter() - tic:.1f} s (the first includes compilation)"
+        )
     t = np.asarray(ts)
     for label, tr in runs.items():
         n = len(t) - 1
-        print(f"  {label}: at t = {t[n]:g} s speed {np.linalg.norm(np.asarray(tr.v[n])):.2f} m/s, heading {np.degrees(float(tr.angles[n, 0])):+.2f} deg, "
-              f"lateral offset {-float(tr.r[n, 2]):+.2f} m (left +), travelled {float(tr.r[n, 0]):.1f} m")
+        print(
+            f"  {label}: at t = {t[n]:g} s speed {np.linalg.norm(np.asarray(tr.v[n])):.2f} m/s, heading {np.degrees(float(tr.angles[n, 0])):+.2f} deg, "
+            f"lateral offset {-float(tr.r[n, 2]):+.2f} m (left +), travelled {float(tr.r[n, 0]):.1f} m"
+        )
 
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), dpi=80)
     ax = axes[0, 0]

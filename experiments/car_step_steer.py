@@ -50,7 +50,9 @@ def main(path=ROOT / "configs/car_step_steer.toml"):
     t = np.asarray(tr.ts)
     span = float(t[-1] - t[0])
     print(f"{path}: {tr.messages()[0]}; {int(tr.num_steps)} steps ({int(tr.num_accepted_steps)} accepted)")
-    print(f"first call {first:.1f} s (compile + run), compiled run {run * 1e3:.1f} ms = {run / span * 1e6:.0f} us per simulated second")
+    print(
+        f"first call {first:.1f} s (compile + run), compiled run {run * 1e3:.1f} ms = {run / span * 1e6:.0f} us per simulated second"
+    )
 
     R = np.asarray(tr.R)
     left = -R[:, :, 2]  # chassis -z: the car's left
@@ -66,9 +68,11 @@ def main(path=ROOT / "configs/car_step_steer.toml"):
     alpha = np.arctan2(np.asarray(tr.v_slip_lat), np.abs(v_long))
     f_n = np.asarray(tr.f_n)
     n = len(t) - 1
-    print(f"steady state at t = {t[-1]:g} s: yaw rate {yaw_rate[n]:.4f} rad/s (kinematic v delta / L = {speed[n] * steer[n] / L:.4f}), "
-          f"lateral acceleration {a_lat[n]:.3f} m/s^2 (v r = {speed[n] * yaw_rate[n]:.3f}), roll {np.degrees(tr.angles[n, 2]):.3f} deg, "
-          f"sideslip {np.degrees(beta[n]):.3f} deg")
+    print(
+        f"steady state at t = {t[-1]:g} s: yaw rate {yaw_rate[n]:.4f} rad/s (kinematic v delta / L = {speed[n] * steer[n] / L:.4f}), "
+        f"lateral acceleration {a_lat[n]:.3f} m/s^2 (v r = {speed[n] * yaw_rate[n]:.3f}), roll {np.degrees(tr.angles[n, 2]):.3f} deg, "
+        f"sideslip {np.degrees(beta[n]):.3f} deg"
+    )
     print("wheel loads at the end [N]: " + ", ".join(f"{nm} {f:.0f}" for nm, f in zip(NAMES, f_n[n])))
 
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), dpi=80)

@@ -50,8 +50,10 @@ def identifiability(runs, param, truth):
         # the fits' own linearisation (one start), which `fit` hands to `uncertainty` as well
         r, J = batch_linearise(pb, theta[None])
         u = uncertainty(pb, theta, known_noise=True, jac=np.asarray(J)[0], res=np.asarray(r)[0])
-        cells = [f"{100 * se / v:>16.3g} %" if ok else f"{'not identifiable':>18}"
-                 for se, v, ok in zip(u.se, u.values, u.identifiable)]
+        cells = [
+            f"{100 * se / v:>16.3g} %" if ok else f"{'not identifiable':>18}"
+            for se, v, ok in zip(u.se, u.values, u.identifiable)
+        ]
         print(f"{label:<18}" + "".join(cells))
         for n, ok, why in zip(u.names, u.identifiable, u.reasons):
             if not ok:

@@ -39,8 +39,9 @@ def run_case(noise, *, names, optimizer, starts, steps, seed, duration, n_sample
     first = param.unconstrained({k: v * 1.3 for k, v in truth.items()}, margin=idf.params.START_MARGIN)
     theta0s = np.concatenate([first[None], param.sample(starts - 1, seed + 1)])
     res = idf.fit(problem, theta0s, optimizer=optimizer, steps=steps, known_noise=False)
-    converged = int(np.sum(np.all(np.abs(res.fitted_all / np.array([truth[k] for k in names]) - 1)
-                                  < max(0.01, 5 * noise), axis=1)))
+    converged = int(
+        np.sum(np.all(np.abs(res.fitted_all / np.array([truth[k] for k in names]) - 1) < max(0.01, 5 * noise), axis=1))
+    )
     return problem, res, truth, converged
 
 
@@ -62,37 +63,68 @@ def main():
     if args.write_example:
         runs = syn.generate(noise=0.01, duration=1.0, n_samples=101, seed=42)
         for r in runs:
-            print("wrote", idf.write_csv(ROOT / "configs" / "fit_example_data" / f"{r.name}.csv", r.data.times,
-                                         r.data.signals))
+            print(
+                "wrote",
+                idf.write_csv(ROOT / "configs" / "fit_example_data" / f"{r.name}.csv", r.data.times, r.data.signals),
+            )
         return
 
     rows, summary = [], {}
     last = None
     for noise in args.noise:
-        problem, res, truth, converged = run_case(noise, names=names, optimizer=args.optimizer, starts=args.starts,
-                                                  steps=args.steps, seed=0, duration=args.duration,
-                                                  n_samples=args.samples, spread=args.spread)
+        problem, res, truth, converged = run_case(
+            noise,
+            names=names,
+            optimizer=args.optimizer,
+            starts=args.starts,
+            steps=args.steps,
+            seed=0,
+            duration=args.duration,
+            n_samples=args.samples,
+            spread=args.spread,
+        )
         # later noise levels reuse the compiled fit (same shapes): their time is the fit itself
         u = res.uncertainty
         for k, n in enumerate(names):
             err = 100 * (res.fitted[n] - truth[n]) / truth[n]
             flag = "" if u.identifiable[k] else " (not identifiable)"
-            rows.append((f"{100 * noise:g} %", n, truth[n], res.fitted[n], err, u.se[k],
-                         abs(res.fitted[n] - truth[n]) / u.se[k] if u.se[k] > 0 else np.nan, flag))
-        summary[noise] = dict(wall=res.wall_time, agree=res.agree, converged=converged,
-                              starts=args.starts, loss=res.loss)
-        print(f"noise {100 * noise:g} %: best loss {res.loss:.4g}, {res.agree}/{args.starts} starts agree, "
-              f"{converged} within tolerance of the truth, {res.wall_time:.1f} s", flush=True)
+            rows.append(
+                (
+                    f"{100 * noise:g} %",
+                    n,
+                    truth[n],
+                    res.fitted[n],
+                    err,
+                    u.se[k],
+                    abs(res.fitted[n] - truth[n]) / u.se[k] if u.se[k] > 0 else np.nan,
+                    flag,
+                )
+            )
+        summary[noise] = dict(
+            wall=res.wall_time, agree=res.agree, converged=converged, starts=args.starts, loss=res.loss
+        )
+        print(
+            f"noise {100 * noise:g} %: best loss {res.loss:.4g}, {res.agree}/{args.starts} starts agree, "
+            f"{converged} within tolerance of the truth, {res.wall_time:.1f} s",
+            flush=True,
+        )
         last = (problem, res)
 
-    lines = ["| noise | parameter | truth | fitted | error % | std err | abs(err)/SE |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| noise | parameter | truth | fitted | error % | std err | abs(err)/SE |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for noise, n, tv, fv, err, se, z, flag in rows:
         lines.append(f"| {noise} | {n}{flag} | {tv:.4g} | {fv:.5g} | {err:+.3f} | {se:.2g} | {z:.2f} |")
-    lines += ["", "| noise | fit wall time (s; the first includes compilation) | starts agreeing with best | starts within tolerance of truth |",
-              "|---|---|---|---|"]
+    lines += [
+        "",
+        "| noise | fit wall time (s; the first includes compilation) | starts agreeing with best | starts within tolerance of truth |",
+        "|---|---|---|---|",
+    ]
     for noise, s in summary.items():
-        lines.append(f"| {100 * noise:g} % | {s['wall']:.1f} | {s['agree']}/{s['starts']} | "
-                     f"{s['converged']}/{s['starts']} |")
+        lines.append(
+            f"| {100 * noise:g} % | {s['wall']:.1f} | {s['agree']}/{s['starts']} | {s['converged']}/{s['starts']} |"
+        )
     _, res = last
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -100,9 +132,13 @@ def main():
 
     true = {**syn.TRUTH}
     fitted = {**syn.TRUTH, **res.fitted}
-    viz.plot_slip_curve([true, fitted], out / "fit_slip_curve.png", rolling_speed=[0.0, 3.0],
-                        labels=["true, r|w|=0", "true, r|w|=3 m/s", "fitted, r|w|=0", "fitted, r|w|=3 m/s"],
-                        title=f"slip curve: true vs fitted ({100 * args.noise[-1]:g} % noise)")
+    viz.plot_slip_curve(
+        [true, fitted],
+        out / "fit_slip_curve.png",
+        rolling_speed=[0.0, 3.0],
+        labels=["true, r|w|=0", "true, r|w|=3 m/s", "fitted, r|w|=0", "fitted, r|w|=3 m/s"],
+        title=f"slip curve: true vs fitted ({100 * args.noise[-1]:g} % noise)",
+    )
     text = "\n".join(lines)
     print(text)
     (out / "fit_synthetic_table.md").write_text(text + "\n")

@@ -38,7 +38,12 @@ def linear_response(qc, freqs):
     kt, ct = float(qc.joint.c_z), float(qc.joint.d_z)
     out = []
     for wi in w:
-        K = np.array([[k + 1j * c * wi - ms * wi**2, -(k + 1j * c * wi)], [-(k + 1j * c * wi), k + 1j * c * wi + kt + 1j * ct * wi - mu * wi**2]])
+        K = np.array(
+            [
+                [k + 1j * c * wi - ms * wi**2, -(k + 1j * c * wi)],
+                [-(k + 1j * c * wi), k + 1j * c * wi + kt + 1j * ct * wi - mu * wi**2],
+            ]
+        )
         out.append(np.linalg.solve(K, np.array([0.0, kt + 1j * ct * wi])))
     out = np.asarray(out)
     return np.abs(out[:, 0]), np.abs(out[:, 1])
@@ -64,13 +69,19 @@ def main(path=ROOT / "configs/quarter_car_shaker.toml"):
     stack = lambda xs: jax.tree.map(lambda *x: jnp.stack([jnp.asarray(v, dtype=jnp.float64) for v in x]), *xs)
     results = {}
     for amp in amps:
-        models = [eqx.tree_at(lambda m: (m.road.amplitude, m.road.frequency), cfg.model, (jnp.float64(amp), jnp.float64(f))) for f in freqs]
+        models = [
+            eqx.tree_at(lambda m: (m.road.amplitude, m.road.frequency), cfg.model, (jnp.float64(amp), jnp.float64(f)))
+            for f in freqs
+        ]
         states = [jw.vehicle_initial_state(m) for m in models]
         tic = time.perf_counter()
-        tr = jw.simulate_vehicle_batch(stack(models), stack(states), ts, rtol=cfg.rtol, atol=cfg.atol,
-                                       outputs=("r", "r_0", "f_n"))
+        tr = jw.simulate_vehicle_batch(
+            stack(models), stack(states), ts, rtol=cfg.rtol, atol=cfg.atol, outputs=("r", "r_0", "f_n")
+        )
         jax.block_until_ready(tr.f_n)
-        print(f"amplitude {amp * 1e3:g} mm: {len(freqs)} frequencies in {time.perf_counter() - tic:.1f} s (compile included)")
+        print(
+            f"amplitude {amp * 1e3:g} mm: {len(freqs)} frequencies in {time.perf_counter() - tic:.1f} s (compile included)"
+        )
         ys, yw = np.asarray(tr.r[:, :, 1]), np.asarray(tr.r_0[:, :, 0, 1])
         results[amp] = dict(
             body=np.array([fundamental(t[keep], ys[i, keep], f) / amp for i, f in enumerate(freqs)]),
@@ -83,7 +94,10 @@ def main(path=ROOT / "configs/quarter_car_shaker.toml"):
     ff = np.geomspace(freqs.min(), freqs.max(), 400)
     lb, lw = linear_response(cfg.model, ff)
 
-    print(f"{'f [Hz]':>7} {'linear body':>12} {'linear wheel':>13}" + "".join(f" {'body %gmm' % (a * 1e3):>11} {'wheel %gmm' % (a * 1e3):>11} {'lift-off':>8}" for a in amps))
+    print(
+        f"{'f [Hz]':>7} {'linear body':>12} {'linear wheel':>13}"
+        + "".join(f" {'body %gmm' % (a * 1e3):>11} {'wheel %gmm' % (a * 1e3):>11} {'lift-off':>8}" for a in amps)
+    )
     for i, f in enumerate(freqs):
         row = f"{f:7.2f} {lin_body[i]:12.4f} {lin_wheel[i]:13.4f}"
         for a in amps:
@@ -91,7 +105,9 @@ def main(path=ROOT / "configs/quarter_car_shaker.toml"):
             row += f" {r['body'][i]:11.4f} {r['wheel'][i]:11.4f} {'yes' if r['lifted'][i] else 'no':>8}"
         print(row)
     small = amps.min()
-    err = max(np.abs(results[small]["body"] / lin_body - 1).max(), np.abs(results[small]["wheel"] / lin_wheel - 1).max())
+    err = max(
+        np.abs(results[small]["body"] / lin_body - 1).max(), np.abs(results[small]["wheel"] / lin_wheel - 1).max()
+    )
     print(f"largest relative deviation from the linear transfer function at {small * 1e3:g} mm: {err:.2e}")
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), dpi=90)

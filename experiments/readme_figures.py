@@ -34,16 +34,26 @@ def main(video: bool = False):
     cfg = load_config(ROOT / "configs/default.toml")
     traj = simulate(cfg.wheel, cfg.state0(), cfg.ts, rtol=cfg.rtol, atol=cfg.atol)
     ds = to_dataset(traj, cfg.wheel)
-    out = plot_trajectory(ds, ROOT / "docs/default.png", dpi=80,
-                          title="configs/default.toml: slip wheel in world (Multibody.jl scenario)")
+    out = plot_trajectory(
+        ds, ROOT / "docs/default.png", dpi=80, title="configs/default.toml: slip wheel in world (Multibody.jl scenario)"
+    )
     print(f"wrote {out}")
 
     spec, run = SlipWheelJoint(), cfg.wheel.joint
     # four curves: (spec defaults, default config) x (at rest, rolling at 2 m/s)
-    out = plot_slip_curve([spec, run], ROOT / "docs/slip_curve.png", rolling_speed=[0.0, 2.0], dpi=90,
-                          labels=["spec defaults, at rest", "spec defaults, radius·|w_roll| = 2 m/s",
-                                  "configs/default.toml, at rest", "configs/default.toml, radius·|w_roll| = 2 m/s"],
-                          title="slip curve mu(v_slip); vAdhesion, vSlide grow with the rolling speed")
+    out = plot_slip_curve(
+        [spec, run],
+        ROOT / "docs/slip_curve.png",
+        rolling_speed=[0.0, 2.0],
+        dpi=90,
+        labels=[
+            "spec defaults, at rest",
+            "spec defaults, radius·|w_roll| = 2 m/s",
+            "configs/default.toml, at rest",
+            "configs/default.toml, radius·|w_roll| = 2 m/s",
+        ],
+        title="slip curve mu(v_slip); vAdhesion, vSlide grow with the rolling speed",
+    )
     print(f"wrote {out}")
 
     scene = wheel_scene(ds)
@@ -61,7 +71,9 @@ def main(video: bool = False):
         print(f"render speed 640x480: {len(times) / dt:.1f} frames/s ({len(times)} frames in {dt:.1f} s)")
         for name in ("wheel.mp4", "wheel.gif"):
             t = time.perf_counter()
-            p = render_animation(ds, ROOT / "out/readme" / name, size=(640, 480) if name.endswith("mp4") else (320, 240))
+            p = render_animation(
+                ds, ROOT / "out/readme" / name, size=(640, 480) if name.endswith("mp4") else (320, 240)
+            )
             print(f"wrote {p} in {time.perf_counter() - t:.1f} s")
 
 

@@ -39,8 +39,10 @@ def run(config, overrides=None):
     jax.block_until_ready(simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps).x)
     again = time.perf_counter() - t
     kind = "elastic" if cfg.wheel.joint.elastic_contact else "rigid"
-    print(f"{config} ({kind}): {tr.messages()[0]}, {int(tr.num_steps)} steps; first call {first:.1f} s "
-          f"(compile + run), run {again * 1e3:.0f} ms for {float(cfg.ts[-1] - cfg.ts[0]):g} s simulated")
+    print(
+        f"{config} ({kind}): {tr.messages()[0]}, {int(tr.num_steps)} steps; first call {first:.1f} s "
+        f"(compile + run), run {again * 1e3:.0f} ms for {float(cfg.ts[-1] - cfg.ts[0]):g} s simulated"
+    )
     return cfg, tr
 
 
@@ -82,12 +84,16 @@ def incline():
     ax[1, 0].plot(t, rigid.vAdhesion, ":", color="grey", label="vAdhesion")
     ax[0, 0].plot(t, 0.5 * a_roll * t**2, ":", color="k", label="rolling wheel: a t^2 / 2")
     ax[0, 1].axhline(a_roll, color="k", ls=":", label=f"rolling wheel: {a_roll:.4f} m/s^2")
-    ax[0, 1].axhline(steady_slip_acceleration(w, r), color="C2", ls=":",
-                     label="with the slip vAdhesion = sAdhesion radius |w| needs")
+    ax[0, 1].axhline(
+        steady_slip_acceleration(w, r), color="C2", ls=":", label="with the slip vAdhesion = sAdhesion radius |w| needs"
+    )
     ax[1, 1].axhline(m * g * np.cos(theta), color="k", ls=":", label="m g cos(45 deg)")
     ax[0, 0].set(xlabel="t [s]", ylabel="distance down the slope [m]", title="position")
-    ax[0, 1].set(xlabel="t [s]", ylabel="acceleration down the slope [m/s^2]",
-                 title="acceleration (slip constant, then growing with the speed)")
+    ax[0, 1].set(
+        xlabel="t [s]",
+        ylabel="acceleration down the slope [m/s^2]",
+        title="acceleration (slip constant, then growing with the speed)",
+    )
     ax[0, 1].set_ylim(a_roll - 0.01, a_roll + 0.04)
     ax[1, 0].set(xlabel="t [s]", ylabel="[m/s]", title="the steady slip the friction curve needs")
     ax[1, 1].set(xlabel="t [s]", ylabel="f_n [N]", title="normal force")
@@ -121,16 +127,19 @@ def bumps():
     ax[0, 1].axhline(m * g, color="k", ls=":", label="m g")
     ax[0, 0].set(xlabel="t [s]", ylabel="[m]", title="the wheel centre and the contact point")
     ax[0, 1].set(xlabel="t [s]", ylabel="f_n [N]", title="normal force: m (g + the centre's vertical acceleration)")
-    ax[1, 0].set(xlabel="t [s]", ylabel="[mm]",
-                 title="contact point ahead of the centre (horizontally, along the path)")
+    ax[1, 0].set(
+        xlabel="t [s]", ylabel="[mm]", title="contact point ahead of the centre (horizontally, along the path)"
+    )
     ax[1, 1].set(xlabel="t [s]", ylabel="[um]", title="tire compression pen = radius - |delta_0|")
     ax[1, 1].axhline(m * g / float(cfg.wheel.joint.c_z) * 1e6, color="k", ls=":", label="static m g / c_z")
     for a in ax.flat:
         a.legend(fontsize=8)
         a.grid(alpha=0.3)
     road = cfg.wheel.road
-    fig.suptitle(f"configs/bumps.toml: rolling at 2 m/s over BumpRoad(amplitude={float(road.amplitude)}, "
-                 f"wavelength={float(road.wavelength)}, azimuth={float(road.azimuth)})")
+    fig.suptitle(
+        f"configs/bumps.toml: rolling at 2 m/s over BumpRoad(amplitude={float(road.amplitude)}, "
+        f"wavelength={float(road.wavelength)}, azimuth={float(road.azimuth)})"
+    )
     out = ROOT / "docs/road_bumps.png"
     fig.savefig(out, dpi=80)
     plt.close(fig)

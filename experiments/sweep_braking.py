@@ -51,19 +51,28 @@ def main():
     sel = ds.sel({"joint.mu_A": 0.8, "joint.sAdhesion": 0.04}, method="nearest")
     v0 = sel["initial.vx"].values
     for j, mu_S in enumerate(sel["joint.mu_S"].values[::2]):
-        line, = ax.plot(v0, sel.braking_distance.sel({"joint.mu_S": mu_S}), "o-", ms=3, label=f"mu_S = {mu_S:.1f}")
+        (line,) = ax.plot(v0, sel.braking_distance.sel({"joint.mu_S": mu_S}), "o-", ms=3, label=f"mu_S = {mu_S:.1f}")
         ax.plot(v0, analytic(v0, mu_S), "--", color=line.get_color(), lw=1)
-    ax.set(xlabel="initial speed vx [m/s]", ylabel="braking distance (skid) [m]",
-           title="skid length, mu_A = 0.8 (dashed: sliding formula)")
+    ax.set(
+        xlabel="initial speed vx [m/s]",
+        ylabel="braking distance (skid) [m]",
+        title="skid length, mu_A = 0.8 (dashed: sliding formula)",
+    )
     ax.legend(fontsize=8)
 
     ax = axes[1]
     # the same view as the command line draws: `jaxwheel plot out/sweep_braking.zarr --var braking_distance
     # --x joint.mu_S --y joint.mu_A --select initial.vx=20 --select joint.sAdhesion=0.04`
     vmax = float(ds["initial.vx"].max())
-    plot_sweep(flat, "braking_distance", x="joint.mu_S", y="joint.mu_A",
-               select={"initial.vx": vmax, "joint.sAdhesion": 0.04}, ax=ax,
-               title="skid length over mu_S x mu_A")
+    plot_sweep(
+        flat,
+        "braking_distance",
+        x="joint.mu_S",
+        y="joint.mu_A",
+        select={"initial.vx": vmax, "joint.sAdhesion": 0.04},
+        ax=ax,
+        title="skid length over mu_S x mu_A",
+    )
 
     ax = axes[2]
     rel = 100 * (ds.braking_distance / analytic(ds["initial.vx"], ds["joint.mu_S"]) - 1)
@@ -72,12 +81,18 @@ def main():
     sc = ax.scatter(ratio.values.ravel(), rel.values.ravel(), c=speed.values.ravel(), s=4, cmap="plasma")
     fig.colorbar(sc, ax=ax, label="initial speed vx [m/s]")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set(xlabel="mu_A / mu_S", ylabel="deviation from the sliding formula [%]",
-           title="all cases: the end of the skid (adhesion peak, slow cases)")
+    ax.set(
+        xlabel="mu_A / mu_S",
+        ylabel="deviation from the sliding formula [%]",
+        title="all cases: the end of the skid (adhesion peak, slow cases)",
+    )
     n_ok = int((ds.status == 0).sum())
-    fig.suptitle("jaxwheel sweep configs/sweep_braking.toml: "
-                 f"{spec.n_cases} cases ({n_ok} success), "
-                 "mu_A x mu_S x sAdhesion x vx", fontsize=10)
+    fig.suptitle(
+        "jaxwheel sweep configs/sweep_braking.toml: "
+        f"{spec.n_cases} cases ({n_ok} success), "
+        "mu_A x mu_S x sAdhesion x vx",
+        fontsize=10,
+    )
     out = ROOT / "docs/sweep_braking.png"
     fig.savefig(out, dpi=110)
     print(f"wrote {out}")

@@ -60,30 +60,57 @@ def main():
     ax.axhline(v0**2 / (2 * mu_A * g), color="grey", ls=":", lw=1)
     ax.text(torque[0], v0**2 / (2 * mu_S * g), " all locked, dry (mu_S)", va="bottom", fontsize=7, color="grey")
     ax.text(torque[0], v0**2 / (2 * mu_A * g), " peak friction, dry (mu_A)", va="top", fontsize=7, color="grey")
-    ax.set(xlabel="front brake torque per wheel [N m] (rear: 1/4)", ylabel="stopping distance [m]",
-           title=f"stopping distance from {v0:g} m/s (missing: not stopped)", ylim=(30, None))
+    ax.set(
+        xlabel="front brake torque per wheel [N m] (rear: 1/4)",
+        ylabel="stopping distance [m]",
+        title=f"stopping distance from {v0:g} m/s (missing: not stopped)",
+        ylim=(30, None),
+    )
     ax.legend(fontsize=7)
 
     ax = axes[1]
     heading = np.degrees(ds.final_heading.transpose("road.factor_high", "brake.value"))
-    im = ax.pcolormesh(torque, ds["road.factor_high"], heading, shading="nearest", cmap="magma",
-                       norm=matplotlib.colors.SymLogNorm(linthresh=1.0, vmin=0, vmax=float(heading.max())))
+    im = ax.pcolormesh(
+        torque,
+        ds["road.factor_high"],
+        heading,
+        shading="nearest",
+        cmap="magma",
+        norm=matplotlib.colors.SymLogNorm(linthresh=1.0, vmin=0, vmax=float(heading.max())),
+    )
     fig.colorbar(im, ax=ax, label="final heading [deg] (+: turned left)")
-    ax.set(xlabel="front brake torque per wheel [N m]", ylabel="right-side friction factor",
-           title="yaw: the dry left side pulls the car round")
+    ax.set(
+        xlabel="front brake torque per wheel [N m]",
+        ylabel="right-side friction factor",
+        title="yaw: the dry left side pulls the car round",
+    )
 
     ax = axes[2]
     for f, style in ((float(ds["road.factor_high"].min()), "-"), (1.0, "--")):
         sel = ds.sel({"road.factor_high": f}, method="nearest")
         for w, color in (("FL", "C0"), ("FR", "C3"), ("RL", "C2"), ("RR", "C1")):
-            ax.plot(torque, sel.lock_time.sel(wheel=w), style, marker="o", ms=3, color=color,
-                    label=f"{w}, right side x {float(sel['road.factor_high']):.1f}")
-    ax.set(xlabel="front brake torque per wheel [N m]", ylabel="first wheel-lock time [s]", yscale="log",
-           title="when each wheel locks (missing: never)")
+            ax.plot(
+                torque,
+                sel.lock_time.sel(wheel=w),
+                style,
+                marker="o",
+                ms=3,
+                color=color,
+                label=f"{w}, right side x {float(sel['road.factor_high']):.1f}",
+            )
+    ax.set(
+        xlabel="front brake torque per wheel [N m]",
+        ylabel="first wheel-lock time [s]",
+        yscale="log",
+        title="when each wheel locks (missing: never)",
+    )
     ax.legend(fontsize=7, ncol=2)
     n_ok = int((ds.status == 0).sum())
-    fig.suptitle(f"jaxwheel sweep configs/sweep_car_braking.toml: {spec.n_cases} cars ({n_ok} success), "
-                 "split-mu friction factor x brake torque", fontsize=10)
+    fig.suptitle(
+        f"jaxwheel sweep configs/sweep_car_braking.toml: {spec.n_cases} cars ({n_ok} success), "
+        "split-mu friction factor x brake torque",
+        fontsize=10,
+    )
     out = ROOT / "docs/sweep_car_braking.png"
     fig.savefig(out, dpi=110)
     print(f"wrote {out}")

@@ -54,15 +54,30 @@ HEADING_W, LOCK_W, SLIP_MAX = 10.0, 10.0, 0.15
 
 def unpack(P):
     """P = [slip_target, log sharpness, yaw gain / 1000, release / 10, authority, ice factor, tables (4 x K) / 1000]."""
-    return dict(slip_target=P[0], sharpness=jnp.exp(P[1]), gain=1000 * P[2], release=10 * P[3], authority=P[4],
-                ice=P[5], tables=1000 * P[6:].reshape(4, len(KNOTS)))
+    return dict(
+        slip_target=P[0],
+        sharpness=jnp.exp(P[1]),
+        gain=1000 * P[2],
+        release=10 * P[3],
+        authority=P[4],
+        ice=P[5],
+        tables=1000 * P[6:].reshape(4, len(KNOTS)),
+    )
 
 
 def make_car(base, P):
     p = unpack(P)
     yaw, abs_ = base.controller.controllers
-    chain = jw.Chain((eqx.tree_at(lambda c: (c.gain, c.release), yaw, (p["gain"], p["release"])),
-                      eqx.tree_at(lambda c: (c.slip_target, c.sharpness, c.authority), abs_, (p["slip_target"], p["sharpness"], p["authority"]))))
+    chain = jw.Chain(
+        (
+            eqx.tree_at(lambda c: (c.gain, c.release), yaw, (p["gain"], p["release"])),
+            eqx.tree_at(
+                lambda c: (c.slip_target, c.sharpness, c.authority),
+                abs_,
+                (p["slip_target"], p["sharpness"], p["authority"]),
+            ),
+        )
+    )
     car = eqx.tree_at(lambda m: m.controller, base, chain)
     car = eqx.tree_at(lambda m: m.road.factor_high, car, p["ice"])
     brakes = tuple(jw.PiecewiseLinearTorque(jnp.asarray(KNOTS), p["tables"][i]) for i in range(4))
@@ -86,8 +101,12 @@ def main(path, budget):
     ice = float(base.road.factor_high)
 
     def P_of(slip_target, sharpness, gain, release, authority, ice, tables):
-        return jnp.asarray(np.concatenate([[slip_target, np.log(sharpness), gain / 1000, release / 10, authority, ice],
-                                           np.ravel(tables) / 1000]), dtype=float)
+        return jnp.asarray(
+            np.concatenate(
+                [[slip_target, np.log(sharpness), gain / 1000, release / 10, authority, ice], np.ravel(tables) / 1000]
+            ),
+            dtype=float,
+        )
 
     closed = lambda x, authority=1.0: P_of(x[0], x[1], x[2], x[3], authority, ice, np.outer(pedal, ramp))
     run = lambda P: stop(make_car(base, P), s0, T1, n_save=N_SAVE, rtol=cfg.rtol, atol=cfg.atol)
@@ -105,9 +124,22 @@ def main(path, budget):
         d, hp, lp = (float(x) for x in loss_terms(r))
         peak = float(np.degrees(np.max(np.abs(np.asarray(r.heading)))))
         slip = float(np.max(np.asarray(r.slip_ratio)[np.asarray(r.speed) > 3.0]))
-        row = dict(label=label, distance=d, time=float(r.time), stopped=bool(r.stopped), peak=peak, slip=slip, sims=sims, wall=wall, run=r)
-        print(f"  {label}: {d:.2f} m in {float(r.time):.2f} s{'' if row['stopped'] else ' (not stopped)'}, peak |heading| {peak:.1f} deg, "
-              f"peak slip {slip:.2f}, {sims} simulations, {wall:.0f} s", flush=True)
+        row = dict(
+            label=label,
+            distance=d,
+            time=float(r.time),
+            stopped=bool(r.stopped),
+            peak=peak,
+            slip=slip,
+            sims=sims,
+            wall=wall,
+            run=r,
+        )
+        print(
+            f"  {label}: {d:.2f} m in {float(r.time):.2f} s{'' if row['stopped'] else ' (not stopped)'}, peak |heading| {peak:.1f} deg, "
+            f"peak slip {slip:.2f}, {sims} simulations, {wall:.0f} s",
+            flush=True,
+        )
         return row
 
     tic = time.perf_counter()
@@ -124,7 +156,9 @@ def main(path, budget):
     tic = time.perf_counter()
     jax.block_until_ready(value_and_grad(P_hand, w_closed))
     t_grad = time.perf_counter() - tic
-    print(f"compile: forward {t_fwd_compile:.0f} s, gradient {t_grad_compile:.0f} s; one forward loss {t_fwd:.2f} s, one value+gradient {t_grad:.2f} s")
+    print(
+        f"compile: forward {t_fwd_compile:.0f} s, gradient {t_grad_compile:.0f} s; one forward loss {t_fwd:.2f} s, one value+gradient {t_grad:.2f} s"
+    )
 
     rows = []
     print("closed loop, split mu:")
@@ -164,15 +198,36 @@ def main(path, budget):
 
     tic = time.perf_counter()
     x0 = np.asarray(P_hand[:4])
-    res = scipy.optimize.minimize(f, x0, method="Nelder-Mead", options=dict(maxfev=budget, initial_simplex=x0 + np.vstack([np.zeros(4), np.diag([0.02, 0.3, 0.5, 0.3])])))
+    res = scipy.optimize.minimize(
+        f,
+        x0,
+        method="Nelder-Mead",
+        options=dict(maxfev=budget, initial_simplex=x0 + np.vstack([np.zeros(4), np.diag([0.02, 0.3, 0.5, 0.3])])),
+    )
     wall_nm = time.perf_counter() - tic
-    rows.append(report(f"Nelder-Mead ({len(hist_nm)} simulations)", P_hand.at[:4].set(jnp.asarray(res.x)), len(hist_nm), wall_nm))
+    rows.append(
+        report(
+            f"Nelder-Mead ({len(hist_nm)} simulations)", P_hand.at[:4].set(jnp.asarray(res.x)), len(hist_nm), wall_nm
+        )
+    )
     n_same_wall = max(budget, int(wall_grad / t_fwd))
     hist_nm_budget, hist_nm = hist_nm, []
     tic = time.perf_counter()
-    res_wall = scipy.optimize.minimize(f, x0, method="Nelder-Mead", options=dict(maxfev=n_same_wall, initial_simplex=x0 + np.vstack([np.zeros(4), np.diag([0.02, 0.3, 0.5, 0.3])])))
+    res_wall = scipy.optimize.minimize(
+        f,
+        x0,
+        method="Nelder-Mead",
+        options=dict(maxfev=n_same_wall, initial_simplex=x0 + np.vstack([np.zeros(4), np.diag([0.02, 0.3, 0.5, 0.3])])),
+    )
     wall_nm2 = time.perf_counter() - tic
-    rows.append(report(f"Nelder-Mead, the gradients' wall time ({len(hist_nm)} simulations)", P_hand.at[:4].set(jnp.asarray(res_wall.x)), len(hist_nm), wall_nm2))
+    rows.append(
+        report(
+            f"Nelder-Mead, the gradients' wall time ({len(hist_nm)} simulations)",
+            P_hand.at[:4].set(jnp.asarray(res_wall.x)),
+            len(hist_nm),
+            wall_nm2,
+        )
+    )
     hist_nm_wall, hist_nm = hist_nm, hist_nm_budget
 
     # open loop: uniform dry road, controllers off, brake tables per axle
@@ -197,21 +252,40 @@ def main(path, budget):
     wall_open = time.perf_counter() - tic
     rows.append(report(f"open loop: gradient-optimised tables ({budget} gradients)", P, budget, wall_open))
     tables_opt = np.asarray(unpack(P)["tables"])
-    print(f"  optimised front table [N m] {np.round(tables_opt[0]).tolist()}, rear {np.round(tables_opt[2]).tolist()} at t = {KNOTS.tolist()} s")
-    print(f"  tuned: slip_target {float(P_grad[0]):.3f}, sharpness {float(jnp.exp(P_grad[1])):.1f}, yaw gain {1000 * float(P_grad[2]):.0f} N m s/rad, "
-          f"release {10 * float(P_grad[3]):.2f} s/rad (hand: {hand.tolist()}); Nelder-Mead: {res.x[0]:.3f}, {np.exp(res.x[1]):.1f}, "
-          f"{1000 * res.x[2]:.0f}, {10 * res.x[3]:.2f}")
+    print(
+        f"  optimised front table [N m] {np.round(tables_opt[0]).tolist()}, rear {np.round(tables_opt[2]).tolist()} at t = {KNOTS.tolist()} s"
+    )
+    print(
+        f"  tuned: slip_target {float(P_grad[0]):.3f}, sharpness {float(jnp.exp(P_grad[1])):.1f}, yaw gain {1000 * float(P_grad[2]):.0f} N m s/rad, "
+        f"release {10 * float(P_grad[3]):.2f} s/rad (hand: {hand.tolist()}); Nelder-Mead: {res.x[0]:.3f}, {np.exp(res.x[1]):.1f}, "
+        f"{1000 * res.x[2]:.0f}, {10 * res.x[3]:.2f}"
+    )
 
-    print("\n| case | stopping distance [m] | time to stop [s] | peak heading [deg] | peak slip ratio | simulations | wall time [s] |")
+    print(
+        "\n| case | stopping distance [m] | time to stop [s] | peak heading [deg] | peak slip ratio | simulations | wall time [s] |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|")
     for row in rows:
         d = f"{row['distance']:.2f}" + ("" if row["stopped"] else " (not stopped)")
-        print(f"| {row['label']} | {d} | {row['time']:.2f} | {row['peak']:.1f} | {row['slip']:.2f} | {row['sims']} | {row['wall']:.1f} |")
+        print(
+            f"| {row['label']} | {d} | {row['time']:.2f} | {row['peak']:.1f} | {row['slip']:.2f} | {row['sims']} | {row['wall']:.1f} |"
+        )
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 8), dpi=80)
     ax = axes[0, 0]
-    ax.plot(np.arange(1, len(hist_grad) + 1), hist_grad, "o-", label=f"Adam (1 gradient = 1 simulation, {t_grad:.1f} s each)")
-    ax.plot(np.arange(1, len(hist_nm_wall) + 1), hist_nm_wall, ".-", color="C1", label=f"Nelder-Mead ({t_fwd:.1f} s per simulation)")
+    ax.plot(
+        np.arange(1, len(hist_grad) + 1),
+        hist_grad,
+        "o-",
+        label=f"Adam (1 gradient = 1 simulation, {t_grad:.1f} s each)",
+    )
+    ax.plot(
+        np.arange(1, len(hist_nm_wall) + 1),
+        hist_nm_wall,
+        ".-",
+        color="C1",
+        label=f"Nelder-Mead ({t_fwd:.1f} s per simulation)",
+    )
     ax.set_xscale("log")
     ax.set_xlabel("simulations")
     ax.set_ylabel("loss J [m]")
@@ -220,7 +294,11 @@ def main(path, budget):
     ax = axes[0, 1]
     for row in rows[:5]:
         r = row["run"]
-        ax.plot(np.asarray(r.ts), np.degrees(np.asarray(r.heading)), label=f"{row['label'].split(' (')[0]}: {row['distance']:.1f} m")
+        ax.plot(
+            np.asarray(r.ts),
+            np.degrees(np.asarray(r.heading)),
+            label=f"{row['label'].split(' (')[0]}: {row['distance']:.1f} m",
+        )
     ax.axhspan(-5, 5, color="0.9")
     ax.set_ylim(-10, 40)
     ax.set_xlabel("t [s]")
@@ -239,7 +317,12 @@ def main(path, budget):
     ax = axes[1, 1]
     ax.plot(KNOTS, tables0[0], "C0--", label="front, constant")
     ax.plot(KNOTS, tables0[2], "C1--", label="rear, constant")
-    ax.plot(KNOTS, tables_opt[0], "C0o-", label=f"front, optimised ({rows[-1]['distance']:.1f} m vs {rows[-2]['distance']:.1f} m)")
+    ax.plot(
+        KNOTS,
+        tables_opt[0],
+        "C0o-",
+        label=f"front, optimised ({rows[-1]['distance']:.1f} m vs {rows[-2]['distance']:.1f} m)",
+    )
     ax.plot(KNOTS, tables_opt[2], "C1o-", label="rear, optimised")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("brake torque [N m]")

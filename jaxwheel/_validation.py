@@ -81,9 +81,7 @@ def check_concrete(owner: str, module, bounds: tuple[Bound, ...], *, scalar_only
         if not all(f in values for f in bound.fields):
             continue
         arrays = [values[f] for f in bound.fields]
-        if scalar_only and any(
-            np.ndim(a) > CORE_NDIM.get(f, 0) for f, a in zip(bound.fields, arrays)
-        ):
+        if scalar_only and any(np.ndim(a) > CORE_NDIM.get(f, 0) for f, a in zip(bound.fields, arrays)):
             continue
         ok = bound.test(np, *arrays)
         if not (ok is True or np.all(ok)):

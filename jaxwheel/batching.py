@@ -78,8 +78,17 @@ def group_order(cost: np.ndarray | None, n: int, group_size: int) -> np.ndarray:
     return groups[deal]
 
 
-def run_groups(solve: Callable, trees: tuple, n: int, cost: np.ndarray | None, *, group_size: int,
-               workers: int, devices=None, on_group: Callable | None = None) -> dict[str, np.ndarray] | None:
+def run_groups(
+    solve: Callable,
+    trees: tuple,
+    n: int,
+    cost: np.ndarray | None,
+    *,
+    group_size: int,
+    workers: int,
+    devices=None,
+    on_group: Callable | None = None,
+) -> dict[str, np.ndarray] | None:
     """solve(*trees) over n elements (leading axis of every leaf) in groups; NumPy outputs in input order.
 
     `solve` maps trees with leading axis `group_size` to a dict of arrays with

@@ -65,13 +65,18 @@ def use_compilation_cache(directory: str | Path | None = None) -> Path | None:
     if "equinox" not in sys.modules:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
     if not checks_cacheable():
-        print("jaxwheel: note: equinox was imported with EQX_ON_ERROR=raise, so compiled programs "
-              "hold host callbacks and the compilation cache cannot store them", file=sys.stderr)
+        print(
+            "jaxwheel: note: equinox was imported with EQX_ON_ERROR=raise, so compiled programs "
+            "hold host callbacks and the compilation cache cannot store them",
+            file=sys.stderr,
+        )
     try:
         os.makedirs(directory, exist_ok=True)
     except OSError as e:
-        print(f"jaxwheel: note: compilation cache {directory} not usable ({e.strerror}); compiling without it",
-              file=sys.stderr)
+        print(
+            f"jaxwheel: note: compilation cache {directory} not usable ({e.strerror}); compiling without it",
+            file=sys.stderr,
+        )
         _directory = None
         return None
     import jax

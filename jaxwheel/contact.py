@@ -238,18 +238,35 @@ def rigid_contact_motion(road, x, z, vx, vz, e_axis: V3, a_dot: V3, t, radius) -
         Y = lambda x_, z_, a, t_: rigid_contact(road, x_, z_, a, t_, radius)[0]
         P, V = (x, z, e_axis, t), (vx, vz, a_dot, jnp.ones_like(t))
         za = V3(zero, zero, zero)
-        _, (Yx, Yz, Yax, Yay, Yaz) = _directional(Y, P, [
-            (one, zero, za, zero), (zero, one, za, zero), (zero, zero, V3(one, zero, zero), zero),
-            (zero, zero, V3(zero, one, zero), zero), (zero, zero, V3(zero, zero, one), zero)])
+        _, (Yx, Yz, Yax, Yay, Yaz) = _directional(
+            Y,
+            P,
+            [
+                (one, zero, za, zero),
+                (zero, one, za, zero),
+                (zero, zero, V3(one, zero, zero), zero),
+                (zero, zero, V3(zero, one, zero), zero),
+                (zero, zero, V3(zero, zero, one), zero),
+            ],
+        )
         vy, curvature = jax.jvp(lambda *p: jax.jvp(Y, p, V)[1], P, V)  # Y', D^2 Y[V, V]
         return RigidMotion(y, vy, cp, curvature, (Yx, Yz), lambda v: Yax * v.x + Yay * v.y + Yaz * v.z)
     G = _centre(road, radius)
     P = (cp.s, cp.w, e_axis, t)
     za = V3(zero, zero, zero)
     # the whole Jacobian of G at once: columns d/ds, d/dw, d/da_x, d/da_y, d/da_z, d/dt
-    _, (Gs, Gw, Gax, Gay, Gaz, Gt) = _directional(G, P, [
-        (one, zero, za, zero), (zero, one, za, zero), (zero, zero, V3(one, zero, zero), zero),
-        (zero, zero, V3(zero, one, zero), zero), (zero, zero, V3(zero, zero, one), zero), (zero, zero, za, one)])
+    _, (Gs, Gw, Gax, Gay, Gaz, Gt) = _directional(
+        G,
+        P,
+        [
+            (one, zero, za, zero),
+            (zero, one, za, zero),
+            (zero, zero, V3(one, zero, zero), zero),
+            (zero, zero, V3(zero, one, zero), zero),
+            (zero, zero, V3(zero, zero, one), zero),
+            (zero, zero, za, one),
+        ],
+    )
     det = Gs.x * Gw.z - Gw.x * Gs.z
     M = ((Gs.y * Gw.z - Gw.y * Gs.z) / det, (Gw.y * Gs.x - Gs.y * Gw.x) / det)
     L = lambda v: v.y - M[0] * v.x - M[1] * v.z
@@ -278,8 +295,9 @@ def elastic_lam_rate(road, cp: "ContactPoint", r_0: V3, e_axis: V3, t, v_0: V3, 
     P = (cp.s, cp.w, r_0, e_axis, t)
     one, zero = jnp.ones_like(cp.s), jnp.zeros_like(cp.s)
     zr = V3(zero, zero, zero)
-    _, (Fs, Fw, b) = _directional(F, P, [
-        (one, zero, zr, zr, zero), (zero, one, zr, zr, zero), (zero, zero, v_0, a_dot, jnp.ones_like(t))])
+    _, (Fs, Fw, b) = _directional(
+        F, P, [(one, zero, zr, zr, zero), (zero, one, zr, zr, zero), (zero, zero, v_0, a_dot, jnp.ones_like(t))]
+    )
     n = Fs.cross(Fw)
     return -n.dot(b) / n.dot(cp.d)
 
@@ -318,8 +336,18 @@ def slip_law(joint) -> AbstractSlipLaw:
     return TripleS.of_joint(joint) if law is None else law
 
 
-def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0, *, f_n=None,
-               e_axis: V3 | None = None, moments: bool = False) -> TireForce:
+def tire_force(
+    joint,
+    cp: ContactPoint,
+    v_0: V3,
+    w_0: V3,
+    w_roll,
+    mu_factor=1.0,
+    *,
+    f_n=None,
+    e_axis: V3 | None = None,
+    moments: bool = False,
+) -> TireForce:
     """The spec's slip kinematics at a contact point and the joint's slip law (`jaxwheel.tire`).
 
     `w_roll` is the rolling rate that sets the slip thresholds (der(angles[2]) for a
@@ -348,5 +376,6 @@ def tire_force(joint, cp: ContactPoint, v_0: V3, w_0: V3, w_roll, mu_factor=1.0,
         Mx, My, Mz = m.Mx, m.My, m.Mz
     else:
         Mx = My = Mz = jnp.full_like(r.mu, jnp.nan)
-    return TireForce(u, v_contact, v_slip_long, v_slip_lat, r.v_slip, r.vAdhesion, r.vSlide, r.mu, r.long, r.lat,
-                     r.norm, Mx, My, Mz)
+    return TireForce(
+        u, v_contact, v_slip_long, v_slip_lat, r.v_slip, r.vAdhesion, r.vSlide, r.mu, r.long, r.lat, r.norm, Mx, My, Mz
+    )

@@ -192,11 +192,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         k_dot = lambda v: e_axis.x * v.z - e_axis.z * v.x
         ratio = radius * e_axis.y * inv_cos
         alpha = u.y * inv_m + ratio * k_dot(p)
-        beta = (
-            -gvec.y
-            - radius * a_dot.y**2 * inv_cos**3
-            - ratio * (k_dot(w_dot0) + w_0.cross(a_dot).y)
-        )
+        beta = -gvec.y - radius * a_dot.y**2 * inv_cos**3 - ratio * (k_dot(w_dot0) + w_0.cross(a_dot).y)
         f_n = beta / alpha
     f_wheel = u * f_n
     acc = f_wheel * inv_m + gvec

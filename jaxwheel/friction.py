@@ -49,9 +49,7 @@ def limit_S_triple(
     takes the limit from above, `y_sat`, as IEEE arithmetic in the reference
     does. Gradients stay finite in every branch.
     """
-    x_max, x_sat, y_max, y_sat, x = jnp.broadcast_arrays(
-        *(jnp.asarray(v) for v in (x_max, x_sat, y_max, y_sat, x))
-    )
+    x_max, x_sat, y_max, y_sat, x = jnp.broadcast_arrays(*(jnp.asarray(v) for v in (x_max, x_sat, y_max, y_sat, x)))
     ax = jnp.abs(x)
     sgn = jnp.where(x < 0, -1.0, 1.0)
     # Adhesion branch |x| <= x_max: S(-x_max, x_max, -y_max, y_max, x).

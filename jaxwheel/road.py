@@ -191,7 +191,9 @@ class OscillatingRoad(AbstractRoad):
         return True
 
     def height(self, x, z, t):
-        return jnp.zeros_like(x + z) + self.offset + self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
+        return (
+            jnp.zeros_like(x + z) + self.offset + self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t + self.phase)
+        )
 
 
 class SplitMuRoad(AbstractRoad):
@@ -250,8 +252,12 @@ def _catmull_rom(u, n):
     i = jnp.clip(jnp.floor(u), 0, n - 2)
     t = u - i
     t2, t3 = t * t, t * t * t
-    w = jnp.stack([(-t + 2 * t2 - t3) / 2, (2 - 5 * t2 + 3 * t3) / 2, (t + 4 * t2 - 3 * t3) / 2, (t3 - t2) / 2], axis=-1)
-    dw = jnp.stack([(-1 + 4 * t - 3 * t2) / 2, (-10 * t + 9 * t2) / 2, (1 + 8 * t - 9 * t2) / 2, (3 * t2 - 2 * t) / 2], axis=-1)
+    w = jnp.stack(
+        [(-t + 2 * t2 - t3) / 2, (2 - 5 * t2 + 3 * t3) / 2, (t + 4 * t2 - 3 * t3) / 2, (t3 - t2) / 2], axis=-1
+    )
+    dw = jnp.stack(
+        [(-1 + 4 * t - 3 * t2) / 2, (-10 * t + 9 * t2) / 2, (1 + 8 * t - 9 * t2) / 2, (3 * t2 - 2 * t) / 2], axis=-1
+    )
     return i.astype(jnp.int32), w, jnp.where(inside[..., None], dw, 0.0)
 
 

@@ -86,9 +86,21 @@ def _mechanics(wheel: RollingWheel, t, s):
     r_0 = jnp.stack([x, -delta[1], z])
     energy = 0.5 * m * v_0 @ v_0 + 0.5 * w_0 @ I @ w_0 - m * gvec @ r_0
     return dict(
-        deriv=deriv, x=x, y=r_0[1], z=z, v_0=v_0, w_0=w_0, e_axis_0=e_axis, delta_0=delta,
-        vContact_0=v_0 + jnp.cross(w_0, delta), f_wheel_0=f_wheel, f_n=f_wheel @ E_N,
-        f_long=-(f_wheel @ e_long), f_lat=-(f_wheel @ e_lat), w_axis=w_0 @ e_axis, energy=energy,
+        deriv=deriv,
+        x=x,
+        y=r_0[1],
+        z=z,
+        v_0=v_0,
+        w_0=w_0,
+        e_axis_0=e_axis,
+        delta_0=delta,
+        vContact_0=v_0 + jnp.cross(w_0, delta),
+        f_wheel_0=f_wheel,
+        f_n=f_wheel @ E_N,
+        f_long=-(f_wheel @ e_long),
+        f_lat=-(f_wheel @ e_lat),
+        w_axis=w_0 @ e_axis,
+        energy=energy,
         flatness=jnp.abs(e_axis[1]),
     )
 
@@ -128,15 +140,26 @@ def _solve(wheel, y0, ts, rtol, atol, *, max_steps):
 
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: _mechanics(args, t, y)["deriv"]),
-        diffrax.Tsit5(), ts[0], ts[-1], None, y0, args=wheel,
+        diffrax.Tsit5(),
+        ts[0],
+        ts[-1],
+        None,
+        y0,
+        args=wheel,
         saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol, jump_ts=wheel.tau.jump_times()),
-        event=diffrax.Event(cond_fn=flat), max_steps=max_steps, throw=False,
+        event=diffrax.Event(cond_fn=flat),
+        max_steps=max_steps,
+        throw=False,
     )
     ys, t_end = sol.ys[0], sol.ts[1][0]
     obs = jax.vmap(lambda t, s: _mechanics(wheel, t, s))(ts, jnp.where(jnp.isfinite(ys), ys, y0))
     done = (ts <= t_end) & jnp.all(jnp.isfinite(ys), axis=-1)
-    obs = {k: jnp.where(done.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan) for k, v in obs.items() if k not in ("deriv", "flatness")}
+    obs = {
+        k: jnp.where(done.reshape((-1,) + (1,) * (v.ndim - 1)), v, jnp.nan)
+        for k, v in obs.items()
+        if k not in ("deriv", "flatness")
+    }
     # the flatness event is the rolling solve's only event; the constraint never lets go
     status = solve_status(sol.result, lying_flat=True, contact_lost=False, valid=True)
     return RollingTrajectory(ts=ts, status=status, t_end=t_end, num_steps=sol.stats["num_steps"], **obs)

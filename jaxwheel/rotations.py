@@ -17,13 +17,7 @@ import jax.numpy as jnp
 
 from ._types import Array, Float
 
-VALID_SEQUENCES = tuple(
-    (i, j, k)
-    for i in (1, 2, 3)
-    for j in (1, 2, 3)
-    for k in (1, 2, 3)
-    if i != j and j != k
-)
+VALID_SEQUENCES = tuple((i, j, k) for i in (1, 2, 3) for j in (1, 2, 3) for k in (1, 2, 3) if i != j and j != k)
 """All admissible axis sequences: Tait-Bryan (i, j, k distinct) and proper Euler
 (k == i), 1-based like the spec."""
 
@@ -35,9 +29,7 @@ def check_sequence(sequence) -> tuple[int, int, int]:
         if any(int(s) != s for s in sequence):
             raise TypeError
     except (TypeError, ValueError):
-        raise ValueError(
-            f"sequence = {sequence!r}: must be three axis numbers from {{1, 2, 3}}"
-        ) from None
+        raise ValueError(f"sequence = {sequence!r}: must be three axis numbers from {{1, 2, 3}}") from None
     if seq not in VALID_SEQUENCES:
         raise ValueError(
             f"sequence = {list(seq)!r}: must be three axis numbers from {{1, 2, 3}} "

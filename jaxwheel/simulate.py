@@ -24,7 +24,6 @@ from .status import Status, solve_status  # noqa: F401  (Status re-exported for 
 from .trajectory import OUTPUTS, Trajectory
 
 
-
 def _continue_angles(sequence, angles0, R_t, w_t):
     """Cardan angles along the trajectory, continuous from angles0.
 
@@ -43,7 +42,9 @@ def _continue_angles(sequence, angles0, R_t, w_t):
     other = jax.vmap(lambda a: alternative_angles(sequence, a))(principal)
     first = dist(other[0], angles0) < dist(principal[0], angles0)
     switch = dist(other[1:], principal[:-1]) < dist(principal[1:], principal[:-1])
-    parity = (first.astype(jnp.int32) + jnp.concatenate([jnp.zeros(1, jnp.int32), jnp.cumsum(switch.astype(jnp.int32))])) % 2
+    parity = (
+        first.astype(jnp.int32) + jnp.concatenate([jnp.zeros(1, jnp.int32), jnp.cumsum(switch.astype(jnp.int32))])
+    ) % 2
     chosen = jnp.where(parity[:, None] == 1, other, principal)
     start = angles0 + wrap(chosen[0] - angles0)
     steps = jnp.concatenate([jnp.zeros((1, 3)), jnp.cumsum(wrap(jnp.diff(chosen, axis=0)), axis=0)])
@@ -79,8 +80,11 @@ def _safe_inputs(wheel, state0, ts):
         safe = eqx.tree_at(lambda w: w.road, safe, wheel.road.harmless())
     wheel_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), wheel, safe)
     safe_state = WheelState(
-        r_0=jnp.array([0.0, 0.3, 0.0]), v_0=jnp.zeros(3), q=jnp.array([1.0, 0, 0, 0]),
-        w_0=jnp.zeros(3), angles=jnp.zeros(3),
+        r_0=jnp.array([0.0, 0.3, 0.0]),
+        v_0=jnp.zeros(3),
+        q=jnp.array([1.0, 0, 0, 0]),
+        w_0=jnp.zeros(3),
+        angles=jnp.zeros(3),
     )
     state_used = jax.tree_util.tree_map(lambda a, b: jnp.where(valid, a, b), state0, safe_state)
     ts_used = jnp.where(valid, ts, jnp.linspace(0.0, 1.0, ts.shape[0]))
@@ -103,9 +107,11 @@ def solve_states(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, adjoi
     y0 = pack(wheel_used, state_used)
 
     if wheel.joint.surface:
+
         def flat(t, y, args, **kwargs):
             return mechanics(args, y, t, observe=False)["flatness"] >= 0.99
     else:
+
         def flat(t, y, args, **kwargs):  # on y = 0, |e_n . e_axis| is |e_axis_y|: the state alone
             return flat_road_flatness(args, y) >= 0.99
 
@@ -224,7 +230,7 @@ def batched_observe(solved, ts, *, batch_size, batch, outputs):
     A program of its own, apart from the solve's: XLA then compiles the solve the same
     whichever `outputs` are kept, so every variable is bitwise the same in either case.
     """
-    flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch):]) if batch else v, solved)
+    flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch) :]) if batch else v, solved)
     obs = _map_batch(lambda s: observe_states(s, ts, outputs), flat, batch, batch_size)
     return Trajectory(ts=ts, **obs, **{k: solved[k] for k in _STATS})
 
@@ -246,7 +252,7 @@ def _broadcast(tree, batch):
 
     def b(leaf):
         name, _ = next(names)
-        core = np.shape(leaf)[np.ndim(leaf) - _CORE_NDIM.get(name, 0):]
+        core = np.shape(leaf)[np.ndim(leaf) - _CORE_NDIM.get(name, 0) :]
         return jnp.broadcast_to(jnp.asarray(leaf, dtype=float), batch + core).reshape((-1,) + core)
 
     return jax.tree_util.tree_map(b, tree)
@@ -296,7 +302,10 @@ def _auto(wheel_b, state_b, ts, batch, **kwargs) -> Trajectory:
         stiff[explicit[np.asarray(tr.status) == Status.max_steps_reached]] = True
     idx = np.flatnonzero(stiff)
     if idx.size:  # after the explicit part: a retried element's stiff result replaces its explicit one
-        parts["stiff"] = (idx, _simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=STIFF_SOLVER, **kwargs))
+        parts["stiff"] = (
+            idx,
+            _simulate_batch(take(wheel_b, idx), take(state_b, idx), ts, solver=STIFF_SOLVER, **kwargs),
+        )
     return _interleave(parts, batch, ts)
 
 
@@ -377,12 +386,26 @@ def simulate_batch(
 
     A `Trajectory` with arrays of shape (*batch, times, ...).
     """
-    return _simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
-                           solver=solver, outputs=outputs, adjoint=adjoint, workers=workers, sort=sort, engine=engine)
+    return _simulate_batch(
+        wheel,
+        state0,
+        ts,
+        rtol=rtol,
+        atol=atol,
+        max_steps=max_steps,
+        batch_size=batch_size,
+        solver=solver,
+        outputs=outputs,
+        adjoint=adjoint,
+        workers=workers,
+        sort=sort,
+        engine=engine,
+    )
 
 
-def _simulate_batch(wheel, state0, ts, *, rtol, atol, max_steps, batch_size, solver, outputs, adjoint, workers, sort,
-                    engine, batch=None) -> Trajectory:
+def _simulate_batch(
+    wheel, state0, ts, *, rtol, atol, max_steps, batch_size, solver, outputs, adjoint, workers, sort, engine, batch=None
+) -> Trajectory:
     """`simulate_batch`; `batch`: the batch shape when the caller has it already."""
     require_x64()
     ts = check_solve_args(ts, rtol, atol, max_steps)
@@ -410,20 +433,36 @@ def _simulate_batch(wheel, state0, ts, *, rtol, atol, max_steps, batch_size, sol
         if not concrete:  # traced inputs: the choice cannot depend on their values
             solver = None
         else:
-            return _auto(wheel_b, state_b, ts, batch, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
-                         outputs=outputs, adjoint=adjoint, workers=workers, sort=sort, engine=engine)
+            return _auto(
+                wheel_b,
+                state_b,
+                ts,
+                batch,
+                rtol=rtol,
+                atol=atol,
+                max_steps=max_steps,
+                batch_size=batch_size,
+                outputs=outputs,
+                adjoint=adjoint,
+                workers=workers,
+                sort=sort,
+                engine=engine,
+            )
     else:
         solver = resolve_solver(solver)
 
     engine = engine or (default_engine() if concrete else "vmap")
 
     def solve(w, s, group):
-        static = dict(max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint,
-                      engine=engine)
+        static = dict(
+            max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint, engine=engine
+        )
         args = (w, s, ts, np.float64(rtol) if concrete else rtol, np.float64(atol) if concrete else atol)
         solved = packed_call(batched_solve, args, static)
-        return jitted_call(batched_observe, (solved, jnp.asarray(ts)),
-                           dict(batch_size=batch_size, batch=group, outputs=outputs))
+        return jitted_call(
+            batched_observe, (solved, jnp.asarray(ts)), dict(batch_size=batch_size, batch=group, outputs=outputs)
+        )
+
     n = math.prod(batch)
     workers = default_workers() if workers is None else workers
     group_size = n if batch_size is None else batch_size
@@ -435,7 +474,11 @@ def _simulate_batch(wheel, state0, ts, *, rtol, atol, max_steps, batch_size, sol
 
     def solve_group(w, s):
         tr = solve(w, s, (group_size,))
-        return {f.name: getattr(tr, f.name) for f in dataclasses.fields(tr) if f.name != "ts" and getattr(tr, f.name) is not None}
+        return {
+            f.name: getattr(tr, f.name)
+            for f in dataclasses.fields(tr)
+            if f.name != "ts" and getattr(tr, f.name) is not None
+        }
 
     out = run_groups(solve_group, (wheel_b, state_b), n, cost, group_size=group_size, workers=workers)
     return Trajectory(ts=jnp.asarray(ts), **{k: jnp.asarray(v.reshape(batch + v.shape[1:])) for k, v in out.items()})
@@ -465,6 +508,19 @@ def simulate(
             raise ValueError(f"simulate: state0.{name} = {np.asarray(leaf).tolist()}: must be finite")
     if _batch_shape(wheel, state0) != ():
         raise ValueError("simulate: batched parameters or states; use simulate_batch")
-    return _simulate_batch(wheel, state0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=DEFAULT_GROUP_SIZE,
-                           solver=solver, outputs=outputs, adjoint=adjoint, workers=None, sort=True, engine=None,
-                           batch=())
+    return _simulate_batch(
+        wheel,
+        state0,
+        ts,
+        rtol=rtol,
+        atol=atol,
+        max_steps=max_steps,
+        batch_size=DEFAULT_GROUP_SIZE,
+        solver=solver,
+        outputs=outputs,
+        adjoint=adjoint,
+        workers=None,
+        sort=True,
+        engine=None,
+        batch=(),
+    )

@@ -136,6 +136,7 @@ def auto_stiff_steps() -> float:
         return AUTO_STIFF_STEPS_LEGACY
     return AUTO_STIFF_STEPS
 
+
 SOLVER_NAMES = ("tsit5", "unrolled_tsit5", "stiff", "kvaerno5", "auto")
 """Names accepted for `solver=` and the config's [solver] method: the default
 (`diffrax.Tsit5`), `UnrolledTsit5`, the stiff solver (`kvaerno5` is the same), and
@@ -149,7 +150,12 @@ the same steps but measured slower on batches and gradients (docs/performance.md
 
 def check_solver(solver) -> None:
     """ValueError unless `solver` is None, a diffrax solver or one of `SOLVER_NAMES`."""
-    if isinstance(solver, str) and solver in SOLVER_NAMES or solver is None or isinstance(solver, diffrax.AbstractSolver):
+    if (
+        isinstance(solver, str)
+        and solver in SOLVER_NAMES
+        or solver is None
+        or isinstance(solver, diffrax.AbstractSolver)
+    ):
         return
     raise ValueError(f"solver = {solver!r}: must be a diffrax solver or one of {', '.join(map(repr, SOLVER_NAMES))}")
 

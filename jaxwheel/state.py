@@ -61,7 +61,9 @@ def _static_pen(c_z, m, g, n, e_n):
     return m * g * jnp.maximum(0.0, -jnp.sum(e_n * n, axis=-1) / jnp.linalg.norm(n, axis=-1)) / c_z
 
 
-def _road_single(road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y, vy, t0, *, sequence, elastic, y_mode, vy_given):
+def _road_single(
+    road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y, vy, t0, *, sequence, elastic, y_mode, vy_given
+):
     """One wheel on a road: (q, w_0, y, vy, |e_n . e_axis|), y and vy consistent with the contact."""
     q = angles_to_quat(sequence, angles)
     R = quat_to_matrix(q)
@@ -93,17 +95,34 @@ def _road_single(road, radius, c_z, m, g, n, x, z, angles, der_angles, vx, vz, y
 def _on_road(wheel, x, z, angles, der_angles, vx, vz, y, vy, t0, y_mode):
     """`_road_single` over the broadcast batch of the state values and the road's and wheel's numbers."""
     params = (wheel.road, wheel.joint.radius, wheel.joint.c_z, wheel.body.m, wheel.g, wheel.n)
-    args = (x, z, angles, der_angles, vx, vz, 0.0 if y is None or isinstance(y, str) else y, 0.0 if vy is None else vy, t0)
+    args = (
+        x,
+        z,
+        angles,
+        der_angles,
+        vx,
+        vz,
+        0.0 if y is None or isinstance(y, str) else y,
+        0.0 if vy is None else vy,
+        t0,
+    )
     arg_core = (0, 0, 1, 1, 0, 0, 0, 0, 0)
     leaves, treedef = jax.tree_util.tree_flatten(params)
     # core (unbatched) ndim of each value: the road's fields by name; radius, c_z, m, g: 0; n: 1
     cores = [CORE_NDIM.get(name, 0) for name, _ in field_names(wheel.road)] + [0, 0, 0, 0, 1] + list(arg_core)
     values = [jnp.asarray(v, dtype=float) for v in leaves + list(args)]
     batch = np.broadcast_shapes(*(v.shape[: v.ndim - c] for v, c in zip(values, cores)))
-    flat = [jnp.broadcast_to(v, batch + v.shape[v.ndim - c:]).reshape((-1,) + v.shape[v.ndim - c:]) for v, c in zip(values, cores)]
+    flat = [
+        jnp.broadcast_to(v, batch + v.shape[v.ndim - c :]).reshape((-1,) + v.shape[v.ndim - c :])
+        for v, c in zip(values, cores)
+    ]
     out = _road_batch(
-        tuple(flat), treedef=treedef, sequence=wheel.joint.sequence, elastic=wheel.joint.elastic_contact,
-        y_mode=y_mode, vy_given=vy is not None,
+        tuple(flat),
+        treedef=treedef,
+        sequence=wheel.joint.sequence,
+        elastic=wheel.joint.elastic_contact,
+        y_mode=y_mode,
+        vy_given=vy is not None,
     )
     return tuple(o.reshape(batch + o.shape[1:]) for o in out)
 
@@ -116,8 +135,19 @@ def _road_batch(flat, *, treedef, sequence, elastic, y_mode, vy_given):
 
     def one(*vals):
         road, radius, c_z, m, g, n = jax.tree_util.tree_unflatten(treedef, vals[:n_leaves])
-        return _road_single(road, radius, c_z, m, g, n, *vals[n_leaves:], sequence=sequence, elastic=elastic,
-                            y_mode=y_mode, vy_given=vy_given)
+        return _road_single(
+            road,
+            radius,
+            c_z,
+            m,
+            g,
+            n,
+            *vals[n_leaves:],
+            sequence=sequence,
+            elastic=elastic,
+            y_mode=y_mode,
+            vy_given=vy_given,
+        )
 
     return jax.vmap(one)(*flat)
 
@@ -125,7 +155,9 @@ def _road_batch(flat, *, treedef, sequence, elastic, y_mode, vy_given):
 @functools.partial(jax.jit, static_argnames="sequence")
 def _flat_states(*args, sequence):
     # One compiled program (cacheable, reused across calls) instead of dozens of eager ops.
-    return jnp.vectorize(lambda *a: _single(*a, sequence=sequence), signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()")(*args)
+    return jnp.vectorize(
+        lambda *a: _single(*a, sequence=sequence), signature="(),(),(),(3),(3),(),()->(4),(3),(),(),()"
+    )(*args)
 
 
 def initial_state(
@@ -172,7 +204,12 @@ def initial_state(
         raise ValueError("initial_state: y = 'static' needs elastic_contact = true (rigid contact fixes y)")
     given = dict(x=x, z=z, angles=angles, der_angles=der_angles, vx=vx, vz=vz, y=y, vy=vy, t0=t0)
     for name, value in given.items():
-        if value is not None and not isinstance(value, str) and is_concrete(value) and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+        if (
+            value is not None
+            and not isinstance(value, str)
+            and is_concrete(value)
+            and not np.all(np.isfinite(np.asarray(value, dtype=float)))
+        ):
             raise ValueError(f"initial_state: {name} = {np.asarray(value).tolist()}: must be finite")
     radius = wheel.joint.radius
     if wheel.joint.surface:

@@ -96,8 +96,9 @@ def solve_status(result, *, lying_flat, contact_lost, valid) -> Int[Array, ""]:
     the parameter checks.
     """
     ok, out_of_steps = diffrax.RESULTS.successful, diffrax.RESULTS.max_steps_reached
-    status = jnp.where(result == ok, Status.success,
-                       jnp.where(result == out_of_steps, Status.max_steps_reached, Status.solver_failed))
+    status = jnp.where(
+        result == ok, Status.success, jnp.where(result == out_of_steps, Status.max_steps_reached, Status.solver_failed)
+    )
     status = jnp.where((result == diffrax.RESULTS.event_occurred) & lying_flat, Status.wheel_lying_flat, status)
     status = jnp.where((status == Status.success) & contact_lost, Status.negative_normal_force, status)
     return jnp.where(valid, status, Status.invalid_parameters).astype(jnp.int32)

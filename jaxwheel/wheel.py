@@ -79,25 +79,26 @@ class SlipWheelJoint(eqx.Module):
             raise ValueError(f"SlipWheelJoint.render = {self.render!r}: must be true or false")
         for name in ("surface", "elastic_contact", "angular_state", "iscut"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(
-                    f"SlipWheelJoint.{name} = {getattr(self, name)!r}: must be true or false"
-                )
+                raise ValueError(f"SlipWheelJoint.{name} = {getattr(self, name)!r}: must be true or false")
         if self.iscut:
             raise ValueError(
-                "SlipWheelJoint.iscut = true: a free wheel has no kinematic loop to cut; "
-                "iscut must be false"
+                "SlipWheelJoint.iscut = true: a free wheel has no kinematic loop to cut; iscut must be false"
             )
         if self.law is not None:
             if not isinstance(self.law, AbstractSlipLaw):
-                raise ValueError(f"SlipWheelJoint.law must be a jaxwheel.tire slip law or None, got {type(self.law).__name__}")
+                raise ValueError(
+                    f"SlipWheelJoint.law must be a jaxwheel.tire slip law or None, got {type(self.law).__name__}"
+                )
             if isinstance(self.law, TripleS):
                 raise ValueError(
                     "SlipWheelJoint.law = TripleS(...): the triple-S law is the joint's own fields "
-                    "(mu_A, mu_S, ...); leave law = None and set those")
+                    "(mu_A, mu_S, ...); leave law = None and set those"
+                )
             if not type(self.law).load_linear and not self.elastic_contact:
                 raise ValueError(
                     f"SlipWheelJoint.law = {type(self.law).__name__}(...) is load-sensitive and needs "
-                    "elastic_contact = true: rigid contact's closed-form f_n needs a force linear in f_n")
+                    "elastic_contact = true: rigid contact's closed-form f_n needs a force linear in f_n"
+                )
         check_concrete("SlipWheelJoint", self, JOINT_BOUNDS, scalar_only=True)
 
 
@@ -140,7 +141,9 @@ class SlippingWheel(eqx.Module):
 
     def __check_init__(self):
         if self.road is not None and not isinstance(self.road, AbstractRoad):
-            raise ValueError(f"SlippingWheel.road must be a jaxwheel road (FlatRoad, BumpRoad, ...), got {type(self.road).__name__}")
+            raise ValueError(
+                f"SlippingWheel.road must be a jaxwheel road (FlatRoad, BumpRoad, ...), got {type(self.road).__name__}"
+            )
         if isinstance(self.joint, SlipWheelJoint) and self.joint.surface and self.road is None:
             raise ValueError(
                 "SlippingWheel: joint.surface = true needs a road (SlippingWheel(..., road=jaxwheel.BumpRoad(...))); "
@@ -152,7 +155,9 @@ class SlippingWheel(eqx.Module):
                 "(the flat plane y = 0); set SlipWheelJoint(surface=True) to roll on the road, or drop the road"
             )
         if not isinstance(self.tau, AbstractTorque):
-            raise ValueError(f"SlippingWheel.tau must be a jaxwheel torque (ConstantTorque, ...), got {type(self.tau).__name__}")
+            raise ValueError(
+                f"SlippingWheel.tau must be a jaxwheel torque (ConstantTorque, ...), got {type(self.tau).__name__}"
+            )
         if not isinstance(self.joint, SlipWheelJoint):
             raise ValueError(f"SlippingWheel.joint must be a SlipWheelJoint, got {type(self.joint).__name__}")
         if not isinstance(self.body, WheelBody):

@@ -123,7 +123,12 @@ def simulate_lagrangian(wheel, state0, ts, rtol=1e-10, atol=1e-10):
     rhs = make_vector_field(wheel)
     y0 = from_jaxwheel_state(state0)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(rhs), diffrax.Tsit5(), ts[0], ts[-1], None, y0,
+        diffrax.ODETerm(rhs),
+        diffrax.Tsit5(),
+        ts[0],
+        ts[-1],
+        None,
+        y0,
         saveat=diffrax.SaveAt(ts=ts),
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
         max_steps=200_000,

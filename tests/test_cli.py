@@ -8,7 +8,18 @@ from jaxwheel.storage.netcdf import load_trajectory
 
 def test_simulate_writes_selfdescribing_trajectory_and_plot(tmp_path, capsys):
     # A short version of the main job (same config, 1 s) through the real entry point.
-    rc = main(["simulate", "configs/default.toml", "--output-dir", str(tmp_path), "--set", "time.t1=1.0", "--set", "time.n_save=201"])
+    rc = main(
+        [
+            "simulate",
+            "configs/default.toml",
+            "--output-dir",
+            str(tmp_path),
+            "--set",
+            "time.t1=1.0",
+            "--set",
+            "time.n_save=201",
+        ]
+    )
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "status          success" in out and "rolling from" in out
@@ -27,7 +38,19 @@ def test_simulate_writes_selfdescribing_trajectory_and_plot(tmp_path, capsys):
 
 
 def test_plot_command(tmp_path, capsys):
-    main(["simulate", "configs/default.toml", "--output-dir", str(tmp_path), "--no-plot", "--set", "time.t1=1.0", "--set", "time.n_save=201"])
+    main(
+        [
+            "simulate",
+            "configs/default.toml",
+            "--output-dir",
+            str(tmp_path),
+            "--no-plot",
+            "--set",
+            "time.t1=1.0",
+            "--set",
+            "time.n_save=201",
+        ]
+    )
     assert not (tmp_path / "default.png").exists()
     assert main(["plot", str(tmp_path / "default.nc"), "-o", str(tmp_path / "p.png")]) == 0
     assert (tmp_path / "p.png").stat().st_size > 20000

@@ -30,8 +30,7 @@ def env(tmp_path_factory):
 def simulated(env, tmp_path_factory):
     """One short run of the default config with an override: its outputs, stdout and stderr."""
     out = tmp_path_factory.mktemp("sim")
-    p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", out, *SHORT,
-                 "--set", "joint.mu_A=1.1")
+    p = jaxwheel(env, "simulate", "configs/default.toml", "--output-dir", out, *SHORT, "--set", "joint.mu_A=1.1")
     assert p.returncode == 0, p.stderr
     return out, p
 
@@ -64,12 +63,15 @@ def test_unwritable_outputs_are_refused_before_any_work(command, env, a_file):
     args = COMMANDS[command]
     name = Path(args[-1]).name
     if name == "{dir}":  # an output directory
-        expected = {NO_DIR: f"cannot write to {NO_DIR}: cannot create the directory {NO_DIR} (No such file or directory)",
-                    a_file: f"cannot write to {a_file}: it is an existing file, not a directory"}
+        expected = {
+            NO_DIR: f"cannot write to {NO_DIR}: cannot create the directory {NO_DIR} (No such file or directory)",
+            a_file: f"cannot write to {a_file}: it is an existing file, not a directory",
+        }
     else:  # an output file in that directory
-        expected = {NO_DIR: f"cannot write {NO_DIR}/{name}: cannot create the directory {NO_DIR} "
-                            "(No such file or directory)",
-                    a_file: f"cannot write {a_file}/{name}: {a_file} is a file, not a directory"}
+        expected = {
+            NO_DIR: f"cannot write {NO_DIR}/{name}: cannot create the directory {NO_DIR} (No such file or directory)",
+            a_file: f"cannot write {a_file}/{name}: {a_file} is a file, not a directory",
+        }
     for out, message in expected.items():
         t = time.perf_counter()
         p = jaxwheel(env, *[a.format(dir=out) for a in args])
@@ -83,15 +85,18 @@ def test_unwritable_outputs_are_refused_before_any_work(command, env, a_file):
 def test_output_directory_from_the_config_is_checked_before_compiling(env):
     p = jaxwheel(env, "simulate", "configs/default.toml", "--set", f'output.directory="{NO_DIR}"', "--quiet")
     assert p.returncode == 2 and p.stdout == "", p.stderr
-    assert p.stderr == (f"jaxwheel: error: cannot write to {NO_DIR}: cannot create the directory {NO_DIR} "
-                        "(No such file or directory)\n")
+    assert p.stderr == (
+        f"jaxwheel: error: cannot write to {NO_DIR}: cannot create the directory {NO_DIR} (No such file or directory)\n"
+    )
 
 
 def test_unsupported_render_format_is_refused_before_reading(env, tmp_path):
     p = jaxwheel(env, "render", ROOT / "no_such_result.nc", "-o", tmp_path / "x.avi")
     assert p.returncode == 2
-    assert p.stderr == (f"jaxwheel: error: {tmp_path / 'x.avi'}: output must end in .mp4, .gif, .png (one frame) "
-                        "or .html (interactive)\n")
+    assert p.stderr == (
+        f"jaxwheel: error: {tmp_path / 'x.avi'}: output must end in .mp4, .gif, .png (one frame) "
+        "or .html (interactive)\n"
+    )
 
 
 # ----------------------------------------------------------------------------- stage lines and messages
@@ -100,8 +105,14 @@ def test_unsupported_render_format_is_refused_before_reading(env, tmp_path):
 def test_simulate_reports_its_phases_on_stderr_and_its_overrides(simulated):
     out, p = simulated
     stages = p.stderr.splitlines()
-    assert [s.split(" ")[1] for s in stages] == ["starting", "loaded", "compiling", "summarising", "writing",
-                                                 "plotting"], stages
+    assert [s.split(" ")[1] for s in stages] == [
+        "starting",
+        "loaded",
+        "compiling",
+        "summarising",
+        "writing",
+        "plotting",
+    ], stages
     for s in stages:  # each phase with its time (and, after compiling, what the compilation cache did)
         took = re.search(r" (\d+\.\d) s( \(.+\))?$", s)
         assert s.startswith("jaxwheel: ") and took and float(took.group(1)) >= 0, s
@@ -109,8 +120,10 @@ def test_simulate_reports_its_phases_on_stderr_and_its_overrides(simulated):
     lines = p.stdout.splitlines()
     assert lines[0] == "jaxwheel simulate configs/default.toml"
     # the overrides under the config's description
-    assert lines[2] == ("  overrides       time.t1 = 0.3, time.n_save = 31, joint.mu_A = 1.1 "
-                        "(the description above is the config's, without them)")
+    assert lines[2] == (
+        "  overrides       time.t1 = 0.3, time.n_save = 31, joint.mu_A = 1.1 "
+        "(the description above is the config's, without them)"
+    )
     # what the two spin rates are, under them
     i = next(k for k, s in enumerate(lines) if s.startswith("  final speed"))
     assert "w_roll = der(angles[2])" in lines[i + 1] and "w_axis = w_0 . e_axis_0" in lines[i + 1]
@@ -125,19 +138,24 @@ def test_quiet_hides_the_stage_lines(env, tmp_path):
 
 def test_bad_sweep_axis_names_its_value_once(env, tmp_path):
     cfg = tmp_path / "s.toml"
-    cfg.write_text((ROOT / "configs/sweep_braking.toml").read_text().replace("linspace = [0.4, 1.2, 9]",
-                                                                             "linspace = [0.3, 0.5]"))
+    cfg.write_text(
+        (ROOT / "configs/sweep_braking.toml").read_text().replace("linspace = [0.4, 1.2, 9]", "linspace = [0.3, 0.5]")
+    )
     p = jaxwheel(env, "sweep", cfg, "--output-dir", tmp_path)
     assert p.returncode == 2
-    assert p.stderr == (f'jaxwheel: error: {cfg}: [sweep.parameters] "joint.mu_A": linspace = [0.3, 0.5]: '
-                        "must be a list of 3 numbers\n")
+    assert p.stderr == (
+        f'jaxwheel: error: {cfg}: [sweep.parameters] "joint.mu_A": linspace = [0.3, 0.5]: must be a list of 3 numbers\n'
+    )
 
 
 def test_fit_run_with_a_missing_signal_names_the_run_once(env, tmp_path):
     cfg = tmp_path / "fit.toml"
     text = (ROOT / "configs/fit_example.toml").read_text()
-    cfg.write_text(text.replace('file = "fit_example_data/', f'file = "{ROOT}/configs/fit_example_data/')
-                   .replace('signals = ["', 'signals = ["no_such_signal", "', 1))
+    cfg.write_text(
+        text.replace('file = "fit_example_data/', f'file = "{ROOT}/configs/fit_example_data/').replace(
+            'signals = ["', 'signals = ["no_such_signal", "', 1
+        )
+    )
     p = jaxwheel(env, "fit", cfg, "--output-dir", tmp_path)
     assert p.returncode == 2, p.stderr
     err = p.stderr.removeprefix("jaxwheel: error: ")
@@ -161,8 +179,14 @@ non-interactive shell inherits SIGINT ignored, which Python then keeps ignoring.
 def interrupt(env, args, ready, *, delay=0.0, stream="stderr", cwd=ROOT):
     """Start the command, wait until `ready` appears on `stream` (and `delay` more seconds), then
     Ctrl-C it; (return code, stdout, stderr)."""
-    p = subprocess.Popen([sys.executable, "-c", AS_FROM_A_TERMINAL, *map(str, args)], cwd=cwd, env=env, text=True,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-c", AS_FROM_A_TERMINAL, *map(str, args)],
+        cwd=cwd,
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     pipe = p.stderr if stream == "stderr" else p.stdout
     seen = ""
     while ready not in seen:
@@ -187,17 +211,34 @@ def assert_one_interrupt_line(err):
 
 
 def test_ctrl_c_while_simulate_compiles(env, tmp_path):
-    rc, out, err = interrupt(env, ["simulate", "configs/default.toml", "--output-dir", tmp_path, *SHORT,
-                                   "--set", "body.m=3.0", "--no-compilation-cache"],
-                             "compiling and solving", delay=1.0)
+    rc, out, err = interrupt(
+        env,
+        [
+            "simulate",
+            "configs/default.toml",
+            "--output-dir",
+            tmp_path,
+            *SHORT,
+            "--set",
+            "body.m=3.0",
+            "--no-compilation-cache",
+        ],
+        "compiling and solving",
+        delay=1.0,
+    )
     assert rc == 130, err
     assert_one_interrupt_line(err)
     assert out == "" and list(tmp_path.iterdir()) == []  # nothing written, no temporaries
 
 
 def test_ctrl_c_while_fit_runs(env, tmp_path):
-    rc, out, err = interrupt(env, ["fit", "configs/fit_example.toml", "--output-dir", tmp_path, "--no-progress",
-                                   "--no-compilation-cache"], "global phase", delay=1.0, stream="stdout")
+    rc, out, err = interrupt(
+        env,
+        ["fit", "configs/fit_example.toml", "--output-dir", tmp_path, "--no-progress", "--no-compilation-cache"],
+        "global phase",
+        delay=1.0,
+        stream="stdout",
+    )
     assert rc == 130, err
     assert_one_interrupt_line(err)
     assert list(tmp_path.iterdir()) == []
@@ -265,8 +306,11 @@ def test_ctrl_c_sweep_while_compiling_then_while_running_then_resume(env, tmp_pa
     head = f"jaxwheel: error: {store}: holds 48 trajectories (dimensions case = 48); render one member: --select case=0"
     assert p.stderr.startswith(head), p.stderr
     # by value too, where --select takes a swept parameter
-    assert p.stderr.removeprefix(head) in ("\n", ", or by its swept parameters (joint.mu_A, initial.vx; nearest "
-                                           "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n"), p.stderr
+    assert p.stderr.removeprefix(head) in (
+        "\n",
+        ", or by its swept parameters (joint.mu_A, initial.vx; nearest "
+        "value), e.g. --select joint.mu_A=0.6 --select initial.vx=0.5\n",
+    ), p.stderr
 
 
 SWALLOWED = """

@@ -26,7 +26,9 @@ n_save = {N_SAVE}
 [output]
 plot = false
 """
-SWEEP = CONFIG.replace("[output]\nplot = false\n", "") + """
+SWEEP = (
+    CONFIG.replace("[output]\nplot = false\n", "")
+    + """
 [output]
 name = "s"
 metrics = ["distance"]
@@ -37,11 +39,13 @@ batch_size = 2
 "joint.mu_A" = {values = [0.8, 1.0]}
 "initial.vx" = {values = [1.0, 2.0, 3.0, 4.0]}
 """
+)
 
 
 def run(args, cwd, env):
-    return subprocess.run([sys.executable, "-m", "jaxwheel.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "jaxwheel.cli", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600
+    )
 
 
 @pytest.fixture
@@ -87,8 +91,11 @@ def test_no_compilation_cache_writes_nothing(tmp_path, env):
     cfg = tmp_path / "launch.toml"
     cfg.write_text(CONFIG)
     # and a runtime named in the user's XLA_FLAGS wins over the command's choice
-    res = run(["simulate", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-compilation-cache"], tmp_path,
-              dict(env, XLA_FLAGS="--xla_cpu_use_thunk_runtime=true"))
+    res = run(
+        ["simulate", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-compilation-cache"],
+        tmp_path,
+        dict(env, XLA_FLAGS="--xla_cpu_use_thunk_runtime=true"),
+    )
     assert res.returncode == 0, res.stderr
     assert "compile cache" not in res.stdout
     assert re.search(r"runtime\s+jax \S+, XLA:CPU thunk runtime", res.stdout), res.stdout
@@ -100,13 +107,28 @@ def test_sweep_runs_one_device_per_core(tmp_path, env):
     one XLA CPU device per core (it used to be stuck on 1)."""
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(SWEEP)
-    res = run(["sweep", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-progress", "--no-compilation-cache"],
-              tmp_path, env)
+    res = run(
+        ["sweep", str(cfg), "--output-dir", str(tmp_path / "out"), "--no-progress", "--no-compilation-cache"],
+        tmp_path,
+        env,
+    )
     assert res.returncode == 0, res.stderr
     cores = len(os.sched_getaffinity(0))
     assert f"running on      {cores} CPU device(s)" in res.stdout, res.stdout
     assert "already initialised" not in res.stdout
-    res = run(["sweep", str(cfg), "--output-dir", str(tmp_path / "out2"), "--no-progress", "--no-compilation-cache",
-               "--devices", "2"], tmp_path, env)
+    res = run(
+        [
+            "sweep",
+            str(cfg),
+            "--output-dir",
+            str(tmp_path / "out2"),
+            "--no-progress",
+            "--no-compilation-cache",
+            "--devices",
+            "2",
+        ],
+        tmp_path,
+        env,
+    )
     assert res.returncode == 0, res.stderr
     assert "running on      2 CPU device(s)" in res.stdout and "status          success 8" in res.stdout, res.stdout

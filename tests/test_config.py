@@ -13,7 +13,12 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 def test_default_config_is_the_reference_scenario():
     cfg = load_config("configs/default.toml")
     w = cfg.wheel
-    assert (float(w.joint.radius), float(w.body.m), float(w.body.I_axis), float(w.body.I_long)) == (0.3, 2.0, 0.06, 0.12)
+    assert (float(w.joint.radius), float(w.body.m), float(w.body.I_axis), float(w.body.I_long)) == (
+        0.3,
+        2.0,
+        0.06,
+        0.12,
+    )
     assert (float(w.joint.mu_A), float(w.joint.mu_S)) == (0.95, 0.5)
     assert cfg.initial == dict(x=0.2, z=0.2, angles=[0.0, 0.0, 0.0], der_angles=[0.0, 25.0, 0.1])
     assert cfg.ts[0] == 0.0 and cfg.ts[-1] == 3.0
@@ -110,7 +115,10 @@ def test_solver_method():
     assert isinstance(named_solver(parse_config('[solver]\nmethod = "unrolled_tsit5"\n').solver()), UnrolledTsit5)
     assert isinstance(named_solver(parse_config("").solver()), diffrax.Tsit5)
     assert parse_config('[solver]\nmethod = "auto"\n').solver() == "auto"
-    with pytest.raises(ValueError, match=r"\[solver\] method = 'rk4': must be one of 'tsit5', 'unrolled_tsit5', 'stiff', 'kvaerno5', 'auto'"):
+    with pytest.raises(
+        ValueError,
+        match=r"\[solver\] method = 'rk4': must be one of 'tsit5', 'unrolled_tsit5', 'stiff', 'kvaerno5', 'auto'",
+    ):
         parse_config('[solver]\nmethod = "rk4"\n')
 
 
@@ -123,7 +131,9 @@ def test_one_road_parser_for_wheel_and_vehicle(tmp_path):
     b = parse_road({"type": "inclined", "angle": 0.1}, "x.toml")
     assert isinstance(a, InclinedRoad) and isinstance(b, InclinedRoad) and float(a.angle) == float(b.angle) == 0.1
     # vehicle configs read the same [road], height maps included
-    cfg = parse_vehicle_config('[quarter_car]\n[road]\ntype = "height_map"\nheights = [[0.0, 0.0], [0.01, 0.01]]\ndx = 1.0\n')
+    cfg = parse_vehicle_config(
+        '[quarter_car]\n[road]\ntype = "height_map"\nheights = [[0.0, 0.0], [0.01, 0.01]]\ndx = 1.0\n'
+    )
     assert isinstance(cfg.model.road, HeightMapRoad) and float(cfg.model.road.dx) == 1.0
     with pytest.raises(ValueError, match=r"\[road\] type = None: must be one of 'flat', 'incline'"):
         parse_vehicle_config("[quarter_car]\n[road]\namplitude = 0.1\n")
@@ -155,8 +165,10 @@ def test_vehicle_config_sets_the_chassis_parts():
     default = parse_vehicle_config("[vehicle]\n").model
     assert float(default.ackermann) == 0.0 and np.all(np.asarray(default.anti_roll) == 0)
     assert all(float(c.suspension.stop_stiffness) == 0.0 for c in default.corners)
-    car = parse_vehicle_config("[vehicle]\ntrack_front = 1.5\ntrack_rear = 1.6\nroll_stiffness = [45000.0, 25600.0]\n"
-                               "ackermann = 0.8\nbump_clearance = 0.06\nstop_stiffness = 1e5\n").model
+    car = parse_vehicle_config(
+        "[vehicle]\ntrack_front = 1.5\ntrack_rear = 1.6\nroll_stiffness = [45000.0, 25600.0]\n"
+        "ackermann = 0.8\nbump_clearance = 0.06\nstop_stiffness = 1e5\n"
+    ).model
     np.testing.assert_allclose(np.asarray(car.anti_roll), [45000.0 / 1.5**2, 25600.0 / 1.6**2], rtol=1e-15)  # [N/m]
     assert float(car.ackermann) == 0.8
     assert {float(c.suspension.bump_clearance) for c in car.corners} == {0.06}

@@ -29,7 +29,9 @@ def test_normals_and_heading_match_closed_forms():
     bumps = BumpRoad(amplitude=0.05, wavelength=2.0)
     x = jnp.asarray(0.3)
     hx = 0.05 * 2 * np.pi / 2.0 * np.cos(2 * np.pi * 0.3 / 2.0)
-    np.testing.assert_allclose(np.array(bumps.normal(x, jnp.asarray(0.0), 0.0)), np.array([-hx, 1, 0]) / np.hypot(hx, 1), atol=1e-14)
+    np.testing.assert_allclose(
+        np.array(bumps.normal(x, jnp.asarray(0.0), 0.0)), np.array([-hx, 1, 0]) / np.hypot(hx, 1), atol=1e-14
+    )
 
 
 @pytest.mark.parametrize("tilt,heading", [(0.0, 0.0), (0.2, 0.7), (-0.35, 2.0)])

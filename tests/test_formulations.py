@@ -35,7 +35,11 @@ def test_newton_euler_quaternion_matches_lagrangian_cardan(law):
 def rigid_and_elastic():
     out = {}
     for c_z in (None, 2.5e5, 2.5e7):
-        joint = jw.SlipWheelJoint() if c_z is None else jw.SlipWheelJoint(elastic_contact=True, c_z=c_z, d_z=2 * np.sqrt(c_z * 2.0))
+        joint = (
+            jw.SlipWheelJoint()
+            if c_z is None
+            else jw.SlipWheelJoint(elastic_contact=True, c_z=c_z, d_z=2 * np.sqrt(c_z * 2.0))
+        )
         wheel = jw.SlippingWheel(joint, jw.WheelBody(m=2.0))
         rigid0 = tilted_spinning_state(jw.SlippingWheel(jw.SlipWheelJoint(), jw.WheelBody(m=2.0)))
         if c_z is None:
@@ -48,7 +52,9 @@ def rigid_and_elastic():
             s0 = jw.WheelState(
                 r_0=np.asarray(s0.r_0).copy() * [1, 0, 1] + [0, float(rigid0.r_0[1]) * scale, 0],
                 v_0=np.asarray(s0.v_0) * [1, 0, 1] + [0, float(rigid0.v_0[1]) * scale, 0],
-                q=s0.q, w_0=s0.w_0, angles=s0.angles,
+                q=s0.q,
+                w_0=s0.w_0,
+                angles=s0.angles,
             )
         out[c_z] = jw.simulate(wheel, s0, grid(1.0), rtol=1e-9, atol=1e-9)
     return out

@@ -15,7 +15,17 @@ def mu(v, params=DEFAULTS):
 
 @pytest.mark.parametrize(
     "v, expected",
-    [(0.0, 0.0), (0.025, 0.55), (0.05, 0.8), (0.075, 0.76875), (0.1, 0.7), (0.125, 0.63125), (0.15, 0.6), (0.3, 0.6), (50.0, 0.6)],
+    [
+        (0.0, 0.0),
+        (0.025, 0.55),
+        (0.05, 0.8),
+        (0.075, 0.76875),
+        (0.1, 0.7),
+        (0.125, 0.63125),
+        (0.15, 0.6),
+        (0.3, 0.6),
+        (50.0, 0.6),
+    ],
 )
 def test_reference_values(v, expected):
     assert float(mu(v)) == pytest.approx(expected, abs=1e-14)
@@ -62,12 +72,20 @@ def test_degenerate_thresholds(params, x, expected):
 @pytest.mark.parametrize(
     "params, x",
     [
-        (DEFAULTS, 0.0), (DEFAULTS, 0.03), (DEFAULTS, 0.1), (DEFAULTS, 0.5), (DEFAULTS, -0.1),
-        ((0.1, 0.05, 0.8, 0.6), 0.2), ((0.1, 0.1, 0.8, 0.6), 0.2), ((0.1, 0.1, 0.8, 0.6), 0.1),
+        (DEFAULTS, 0.0),
+        (DEFAULTS, 0.03),
+        (DEFAULTS, 0.1),
+        (DEFAULTS, 0.5),
+        (DEFAULTS, -0.1),
+        ((0.1, 0.05, 0.8, 0.6), 0.2),
+        ((0.1, 0.1, 0.8, 0.6), 0.2),
+        ((0.1, 0.1, 0.8, 0.6), 0.1),
     ],
 )
 def test_gradients_finite_everywhere(params, x):
-    grads = jax.grad(lambda p, x: limit_S_triple(*p, x), argnums=(0, 1))(tuple(map(jnp.asarray, params)), jnp.asarray(x))
+    grads = jax.grad(lambda p, x: limit_S_triple(*p, x), argnums=(0, 1))(
+        tuple(map(jnp.asarray, params)), jnp.asarray(x)
+    )
     flat = jnp.stack(list(grads[0]) + [grads[1]])
     assert bool(jnp.all(jnp.isfinite(flat)))
 

@@ -118,9 +118,17 @@ def test_reverse_and_forward_mode_agree_on_a_fixed_step_grid():
         wheel = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(NAMES[:4], p))), jw.WheelBody(m=2.0), tau=tau)
         y0 = pack(wheel, jw.initial_state(wheel, vx=3.0, der_angles=(0.0, 3.0, 0.0)))
         sol = diffrax.diffeqsolve(
-            diffrax.ODETerm(vector_field), diffrax.Tsit5(), 0.0, 1.0, None, y0, args=wheel,
-            saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, 1.0, 51)), stepsize_controller=diffrax.StepTo(ts=jnp.asarray(steps)),
-            max_steps=len(steps), adjoint=adjoint,
+            diffrax.ODETerm(vector_field),
+            diffrax.Tsit5(),
+            0.0,
+            1.0,
+            None,
+            y0,
+            args=wheel,
+            saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, 1.0, 51)),
+            stepsize_controller=diffrax.StepTo(ts=jnp.asarray(steps)),
+            max_steps=len(steps),
+            adjoint=adjoint,
         )
         return jnp.sum(sol.ys[:, 0] ** 2) + jnp.sum(sol.ys[:, 8:11] ** 2)
 

@@ -111,8 +111,12 @@ def test_tire_imports_no_layer_above_it():
     above = ("jaxwheel.identify", "jaxwheel.config", "jaxwheel.storage")
     tire = [m for m in MODULES if m == "jaxwheel.tire" or m.startswith("jaxwheel.tire.")]
     assert "jaxwheel.tire.magic_formula" in tire
-    bad = [f"{m} imports {t} (line {line})" for m in tire for t, _, line in _imports(m)
-           if any(t == a or t.startswith(a + ".") for a in above)]
+    bad = [
+        f"{m} imports {t} (line {line})"
+        for m in tire
+        for t, _, line in _imports(m)
+        if any(t == a or t.startswith(a + ".") for a in above)
+    ]
     assert bad == []
 
 

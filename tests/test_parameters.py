@@ -22,8 +22,10 @@ def _numeric_fields(cls):
     return out
 
 
-@pytest.mark.parametrize("section, cls", [("joint", jw.SlipWheelJoint), ("body", jw.WheelBody),
-                                          ("world", jw.SlippingWheel), ("tau", jw.ConstantTorque)])
+@pytest.mark.parametrize(
+    "section, cls",
+    [("joint", jw.SlipWheelJoint), ("body", jw.WheelBody), ("world", jw.SlippingWheel), ("tau", jw.ConstantTorque)],
+)
 def test_every_numeric_module_field_is_a_parameter_with_a_unit(section, cls):
     fields = _numeric_fields(cls)
     assert fields
@@ -74,18 +76,25 @@ def test_identify_fits_exactly_the_registry():
 def test_unknown_names_suggest_the_nearest():
     with pytest.raises(ValueError, match=r"unknown parameter 'joint.muS'; did you mean 'joint.mu_S'") as e:
         P.lookup("joint.muS")
-    assert "joint.radius" not in str(e.value) and "199 in all" in str(e.value)  # 43 wheel paths + 156 Magic Formula (tire.*: MF 5.2 and 6.1)
+    assert "joint.radius" not in str(e.value) and "199 in all" in str(
+        e.value
+    )  # 43 wheel paths + 156 Magic Formula (tire.*: MF 5.2 and 6.1)
     assert P.suggest("BODY.M", P.names()) == ["body.m"]
 
 
 def test_with_values_and_initial_values():
     wheel = jw.SlippingWheel(road=jw.BumpRoad(), joint=jw.SlipWheelJoint(surface=True))
-    w = P.with_values(wheel, {"joint.mu_A": np.array([0.5, 0.7]), "body.m": 3.0, "world.g": 1.0,
-                              "tau.value": 2.0, "road.amplitude": 0.02})
+    w = P.with_values(
+        wheel,
+        {"joint.mu_A": np.array([0.5, 0.7]), "body.m": 3.0, "world.g": 1.0, "tau.value": 2.0, "road.amplitude": 0.02},
+    )
     np.testing.assert_array_equal(w.joint.mu_A, [0.5, 0.7])
-    assert float(w.body.m) == 3.0 and float(w.g) == 1.0 and float(w.tau.value) == 2.0 and float(w.road.amplitude) == 0.02
-    init = P.initial_values({"der_angles": (0.0, 25.0, 0.1)}, {"initial.der_angles[3]": np.array([1.0, 2.0]),
-                                                                "initial.vx": 4.0}, n=2)
+    assert (
+        float(w.body.m) == 3.0 and float(w.g) == 1.0 and float(w.tau.value) == 2.0 and float(w.road.amplitude) == 0.02
+    )
+    init = P.initial_values(
+        {"der_angles": (0.0, 25.0, 0.1)}, {"initial.der_angles[3]": np.array([1.0, 2.0]), "initial.vx": 4.0}, n=2
+    )
     np.testing.assert_array_equal(init["der_angles"], [[0.0, 25.0, 1.0], [0.0, 25.0, 2.0]])
     assert init["vx"] == 4.0
 

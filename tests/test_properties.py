@@ -7,10 +7,41 @@ import jaxwheel as jw
 from conftest import grid
 
 OBSERVABLES = [
-    "x", "y", "z", "angles", "der_angles", "phi_roll", "w_roll", "w_axis", "R", "r_road_0", "f_wheel_0",
-    "f_n", "f_lat", "f_long", "e_axis_0", "delta_0", "pen", "e_n_0", "e_lat_0", "e_long_0", "e_s_0",
-    "s", "w", "v_0", "w_0", "vContact_0", "aux", "v_slip_long", "v_slip_lat", "v_slip", "slip_ratio",
-    "f", "vAdhesion", "vSlide", "energy",
+    "x",
+    "y",
+    "z",
+    "angles",
+    "der_angles",
+    "phi_roll",
+    "w_roll",
+    "w_axis",
+    "R",
+    "r_road_0",
+    "f_wheel_0",
+    "f_n",
+    "f_lat",
+    "f_long",
+    "e_axis_0",
+    "delta_0",
+    "pen",
+    "e_n_0",
+    "e_lat_0",
+    "e_long_0",
+    "e_s_0",
+    "s",
+    "w",
+    "v_0",
+    "w_0",
+    "vContact_0",
+    "aux",
+    "v_slip_long",
+    "v_slip_lat",
+    "v_slip",
+    "slip_ratio",
+    "f",
+    "vAdhesion",
+    "vSlide",
+    "energy",
 ]
 
 
@@ -34,8 +65,13 @@ def cases(draw):
     angles = (draw(st.floats(-3.0, 3.0)), draw(st.floats(-3.0, 3.0)), draw(st.floats(-1.0, 1.0)))
     der_angles = tuple(draw(st.floats(-30.0, 30.0)) for _ in range(3))
     state = jw.initial_state(
-        wheel, x=draw(st.floats(-5, 5)), z=draw(st.floats(-5, 5)), angles=angles, der_angles=der_angles,
-        vx=draw(st.floats(-10.0, 10.0)), vz=draw(st.floats(-10.0, 10.0)),
+        wheel,
+        x=draw(st.floats(-5, 5)),
+        z=draw(st.floats(-5, 5)),
+        angles=angles,
+        der_angles=der_angles,
+        vx=draw(st.floats(-10.0, 10.0)),
+        vz=draw(st.floats(-10.0, 10.0)),
     )
     return wheel, state
 

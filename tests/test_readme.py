@@ -158,7 +158,7 @@ def test_toml_blocks_are_accepted_by_the_sweep_reader(tmp_path):
 
     (block,) = blocks("toml", SWEEPS_PAGE)
     tomllib.loads(block)
-    body = block.replace("[sweep.table]", "").replace('samples = 1000', 'samples = 4')
+    body = block.replace("[sweep.table]", "").replace("samples = 1000", "samples = 4")
     path = tmp_path / "readme_sweep.toml"
     path.write_text("[time]\nt1 = 0.5\nn_save = 11\n" + body)
     spec = load_sweep(path)
@@ -174,7 +174,9 @@ def test_python_sessions_run(page, index, tmp_path):
     script = tmp_path / "session.py"
     script.write_text(python_sessions(page)[index])
     env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE="off")
-    done = subprocess.run([sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, env=env, timeout=1800)
+    done = subprocess.run(
+        [sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, env=env, timeout=1800
+    )
     assert done.returncode == 0, done.stderr[-3000:]
 
 
@@ -192,15 +194,34 @@ def test_cli_page_documents_every_subcommand_and_section():
     text = CLI_PAGE.read_text()
     for command in build_parser()._subparsers._group_actions[0].choices:
         assert f"## `jaxwheel {command}`" in text, command
-    sections = (set(schema.SIMULATION) | set(schema.VEHICLE) | {"sweep", "sweep.parameters", "sweep.table"}
-                | {"fit", "fit.start", "fit.bounds", "truth"} | {f"controller.{c}" for c in schema.CONTROLLER_KEYS})
+    sections = (
+        set(schema.SIMULATION)
+        | set(schema.VEHICLE)
+        | {"sweep", "sweep.parameters", "sweep.table"}
+        | {"fit", "fit.start", "fit.bounds", "truth"}
+        | {f"controller.{c}" for c in schema.CONTROLLER_KEYS}
+    )
     for section in sections - {"controller"}:
         assert f"**`[{section}]`**" in text, section
     assert "**`[[runs]]`**" in text and "**`[runs.initial]`**" in text and "**`[runs.tau]`**" in text
-    toml_sections = {line.strip("[] ") for block in blocks("toml", CLI_PAGE) for line in block.splitlines()
-                     if line.startswith("[")}
-    assert sections - {"controller", "sweep.table", "fit.bounds", "truth", "experiment", "steering", "drive",
-                       "controller.driver", "controller.yaw"} <= toml_sections  # an example of (nearly) each
+    toml_sections = {
+        line.strip("[] ") for block in blocks("toml", CLI_PAGE) for line in block.splitlines() if line.startswith("[")
+    }
+    assert (
+        sections
+        - {
+            "controller",
+            "sweep.table",
+            "fit.bounds",
+            "truth",
+            "experiment",
+            "steering",
+            "drive",
+            "controller.driver",
+            "controller.yaw",
+        }
+        <= toml_sections
+    )  # an example of (nearly) each
 
 
 def load(path):
@@ -252,8 +273,14 @@ def transcripts():
 @pytest.mark.parametrize("command, printed", transcripts())
 def test_cli_page_transcripts_are_what_the_commands_print(command, printed):
     argv = jaxwheel_argv(command)
-    done = subprocess.run([sys.executable, "-m", "jaxwheel", *argv], cwd=ROOT, capture_output=True, text=True,
-                          timeout=600, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    done = subprocess.run(
+        [sys.executable, "-m", "jaxwheel", *argv],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
     assert done.returncode == 2 and done.stderr.splitlines() == printed, done.stderr
 
 
@@ -261,8 +288,14 @@ def test_cli_page_transcripts_are_what_the_commands_print(command, printed):
 def test_cli_page_python_blocks_run(index, tmp_path):
     env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path), PYTHONPATH=str(ROOT))
     env.pop("JAXWHEEL_COMPILATION_CACHE", None)
-    done = subprocess.run([sys.executable, "-c", blocks("python", CLI_PAGE)[index]], cwd=ROOT, capture_output=True,
-                          text=True, env=env, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-c", blocks("python", CLI_PAGE)[index]],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(tmp_path / "jaxwheel" / "xla")
 
@@ -281,9 +314,24 @@ def test_jaxwheel_commands_run(page, tmp_path):
             continue
         pending.append((line, argv))
     while pending:
-        ready = [c for c in pending if all((tmp_path / a).exists() for a in c[1] if a.startswith("out/") and c[1][0] in ("plot", "render") and a == c[1][1])]
+        ready = [
+            c
+            for c in pending
+            if all(
+                (tmp_path / a).exists()
+                for a in c[1]
+                if a.startswith("out/") and c[1][0] in ("plot", "render") and a == c[1][1]
+            )
+        ]
         assert ready, f"README commands read files no command writes: {[line for line, _ in pending]}"
         line, argv = ready[0]
         pending.remove(ready[0])
-        done = subprocess.run([sys.executable, "-m", "jaxwheel", *argv], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=3600)
+        done = subprocess.run(
+            [sys.executable, "-m", "jaxwheel", *argv],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=3600,
+        )
         assert done.returncode == 0, f"{line}\n{done.stderr[-3000:]}"

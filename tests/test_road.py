@@ -72,7 +72,9 @@ def test_height_map_interpolates_and_reads_files(tmp_path):
     assert float(lin.height(*pts, 0.0)) == pytest.approx(0.1 * -0.47 - 0.2 * 2.61, abs=1e-14)
     np.testing.assert_allclose(lin.slope(*pts, 0.0), (0.1, -0.2), atol=1e-13)
     # outside the grid: the height of the nearest edge point, level
-    assert float(road.height(jnp.asarray(5.0), jnp.asarray(2.3), 0.0)) == pytest.approx(float(road.height(jnp.asarray(0.2), jnp.asarray(2.3), 0.0)))
+    assert float(road.height(jnp.asarray(5.0), jnp.asarray(2.3), 0.0)) == pytest.approx(
+        float(road.height(jnp.asarray(0.2), jnp.asarray(2.3), 0.0))
+    )
     assert road.slope(jnp.asarray(5.0), jnp.asarray(2.3), 0.0)[0] == 0.0
     np.save(tmp_path / "h.npy", h)
     np.savetxt(tmp_path / "h.csv", h, delimiter=",")
@@ -131,11 +133,13 @@ def test_incline_gives_the_rolling_acceleration(elastic):
     np.testing.assert_allclose(tr.z, 0.0, atol=1e-12)
     w_rolling = np.abs(np.asarray(tr.w_axis)) * R_
     early = (t > 0.05) & (w_rolling < 0.95 * 1.25)
-    late = (t > 0.6)
+    late = t > 0.6
     for phase, mask in (("early", early), ("late", late)):
         acc = np.polyfit(t[mask], speed[mask], 1)[0]
         expected = incline_prediction(theta, lam, phase)
-        print(f"incline elastic={elastic} {phase}: a = {acc:.9f}, predicted {expected:.9f}, rel. error {acc / expected - 1:.2e}")
+        print(
+            f"incline elastic={elastic} {phase}: a = {acc:.9f}, predicted {expected:.9f}, rel. error {acc / expected - 1:.2e}"
+        )
         assert acc == pytest.approx(expected, rel=1e-9), phase
     # the pure-rolling value, for the record: the steady slip costs 0.1 % later on
     assert incline_prediction(theta, R_, "early") == pytest.approx(G * np.sin(theta) / (1 + IA_ / (M_ * R_**2)))
@@ -152,7 +156,9 @@ def flat_reference():
     return jw.simulate(wheel, jw.initial_state(wheel, **DEFAULT), grid(3.0), **TIGHT)
 
 
-@pytest.mark.parametrize("road", [jw.FlatRoad(), jw.BumpRoad(amplitude=0.0, wavelength=0.7, azimuth=0.4)], ids=["flat", "zero_bumps"])
+@pytest.mark.parametrize(
+    "road", [jw.FlatRoad(), jw.BumpRoad(amplitude=0.0, wavelength=0.7, azimuth=0.4)], ids=["flat", "zero_bumps"]
+)
 def test_flat_roads_reproduce_the_core_model(flat_reference, road):
     wheel = on_road(road, mu_A=0.95, mu_S=0.5)
     s0 = jw.initial_state(wheel, **DEFAULT)
@@ -177,8 +183,10 @@ def test_frictionless_wheel_on_bumps_conserves_energy():
     assert tr.status == jw.Status.success
     e = np.asarray(tr.energy)
     kinetic = e + M_ * G * np.asarray(tr.y)
-    print(f"frictionless bumps: energy drift {np.max(np.abs(e - e[0])):.2e} J of {e[0]:.3f} J; "
-          f"kinetic energy varies by {np.ptp(kinetic):.3f} J; f_n in [{np.min(tr.f_n):.2f}, {np.max(tr.f_n):.2f}] N")
+    print(
+        f"frictionless bumps: energy drift {np.max(np.abs(e - e[0])):.2e} J of {e[0]:.3f} J; "
+        f"kinetic energy varies by {np.ptp(kinetic):.3f} J; f_n in [{np.min(tr.f_n):.2f}, {np.max(tr.f_n):.2f}] N"
+    )
     assert np.max(np.abs(e - e[0])) < 1e-8 * e[0]
     assert np.ptp(kinetic) > 0.5  # the wheel really climbs and falls (gravity does work)
     assert np.min(tr.f_n) > 0 and np.ptp(tr.f_n) > 10
@@ -210,8 +218,10 @@ def test_rigid_and_stiff_elastic_agree_on_bumps(rigid_on_bumps):
     dev = lambda k: float(np.max(np.abs(np.asarray(getattr(rigid, k)) - np.asarray(getattr(elastic, k)))))
     settled = np.asarray(rigid.ts) > 0.05  # the elastic start (static sag, f_n = m g) settles in ~10 ms
     df_n = np.max(np.abs(np.asarray(rigid.f_n) - np.asarray(elastic.f_n))[settled])
-    print(f"rigid vs elastic (c_z = 1e7): pen <= {np.max(elastic.pen):.2e} m; |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, "
-          f"|dz| {dev('z'):.1e} m, |dw_0| {dev('w_0'):.1e} rad/s, |df_n| {df_n:.2e} N of {np.ptp(rigid.f_n):.1f} N range")
+    print(
+        f"rigid vs elastic (c_z = 1e7): pen <= {np.max(elastic.pen):.2e} m; |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, "
+        f"|dz| {dev('z'):.1e} m, |dw_0| {dev('w_0'):.1e} rad/s, |df_n| {df_n:.2e} N of {np.ptp(rigid.f_n):.1f} N range"
+    )
     # the elastic wheel sits pen ~ 3 um deeper and so rolls on a slightly smaller radius
     assert np.max(elastic.pen) < 5e-6
     assert dev("x") < 5e-5 and dev("z") < 3e-5 and dev("y") < 1e-5
@@ -254,8 +264,10 @@ def test_height_map_reproduces_the_bump_road(rigid_on_bumps):
     assert -1.0 < np.min(tr.s) and np.max(tr.s) < 4.0 and np.max(np.abs(tr.w)) < 1.0  # stayed on the map
     dev = lambda k: float(np.max(np.abs(np.asarray(getattr(tr, k)) - np.asarray(getattr(ref, k)))))
     df_n = dev("f_n")
-    print(f"height map vs bumps: |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, |dz| {dev('z'):.1e} m, "
-          f"|de_n| {dev('e_n_0'):.1e}, |df_n| {df_n:.3f} N of {np.ptp(ref.f_n):.1f} N range")
+    print(
+        f"height map vs bumps: |dx| {dev('x'):.1e}, |dy| {dev('y'):.1e}, |dz| {dev('z'):.1e} m, "
+        f"|de_n| {dev('e_n_0'):.1e}, |df_n| {df_n:.3f} N of {np.ptp(ref.f_n):.1f} N range"
+    )
     # (the positions differ mostly through the dynamics: f_n, hence friction, differ by 1 %)
     assert dev("y") < 5e-6 and dev("x") < 1e-5 and dev("z") < 3e-5
     assert dev("e_n_0") < 5e-5
@@ -271,20 +283,30 @@ def test_vector_field_gradient_wrt_road_amplitude():
     from jaxwheel.dynamics import mechanics, pack
 
     wheel = on_road(BUMPS)
-    s = jnp.asarray(pack(wheel, jw.initial_state(wheel, x=0.37, z=0.11, angles=(0.2, 0.0, 0.15),
-                                                 der_angles=(0.5, -6.0, 1.0), vx=1.8, vz=-0.4)))
+    s = jnp.asarray(
+        pack(
+            wheel,
+            jw.initial_state(
+                wheel, x=0.37, z=0.11, angles=(0.2, 0.0, 0.15), der_angles=(0.5, -6.0, 1.0), vx=1.8, vz=-0.4
+            ),
+        )
+    )
 
     def out(amplitude):
         m = mechanics(eqx.tree_at(lambda w: w.road.amplitude, wheel, amplitude), s, 0.3)
-        return jnp.concatenate([m["deriv"], jnp.stack([m["f_n"], m["y"], m["v_0"][1], m["s"], m["w"]]), m["e_n_0"], m["e_s_0"]])
+        return jnp.concatenate(
+            [m["deriv"], jnp.stack([m["f_n"], m["y"], m["v_0"][1], m["s"], m["w"]]), m["e_n_0"], m["e_s_0"]]
+        )
 
     a0, h = 0.02, 1e-4
     J = np.asarray(jax.jit(jax.jacrev(out))(jnp.asarray(a0)))
     out = jax.jit(out)
     central = lambda h: (np.asarray(out(jnp.asarray(a0 + h))) - np.asarray(out(jnp.asarray(a0 - h)))) / (2 * h)
     fd = (4 * central(h / 2) - central(h)) / 3  # Richardson extrapolation
-    print(f"vector field d/d amplitude: max |autodiff - central difference| {np.max(np.abs(J - fd)):.1e} "
-          f"of max |d/da| {np.max(np.abs(fd)):.1f}")
+    print(
+        f"vector field d/d amplitude: max |autodiff - central difference| {np.max(np.abs(J - fd)):.1e} "
+        f"of max |d/da| {np.max(np.abs(fd)):.1f}"
+    )
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-7 * np.max(np.abs(fd)))
     assert abs(J[12]) > 10  # d f_n / d amplitude: the bump's curvature matters
 
@@ -303,7 +325,9 @@ def test_gradient_wrt_road_amplitude_matches_central_differences(road):
     g = float(jax.grad(loss)(jnp.asarray(a0)))
     central = lambda h: (float(loss(jnp.asarray(a0 + h))) - float(loss(jnp.asarray(a0 - h)))) / (2 * h)
     fd = (4 * central(h / 2) - central(h)) / 3  # Richardson: a plain central difference is off by O(h^2) = 1e-5 here
-    print(f"{type(road).__name__}: d loss / d amplitude: autodiff {g:.9f}, central difference {fd:.9f}, rel. diff {g / fd - 1:.1e}")
+    print(
+        f"{type(road).__name__}: d loss / d amplitude: autodiff {g:.9f}, central difference {fd:.9f}, rel. diff {g / fd - 1:.1e}"
+    )
     assert g == pytest.approx(fd, rel=1e-6)
 
 
@@ -324,28 +348,41 @@ def test_road_configs(tmp_path):
     (tmp_path / "map.toml").write_text('[road]\ntype = "height_map"\nfile = "map.npy"\ndx = 0.5\n')
     road = load_config(tmp_path / "map.toml").wheel.road  # the file is found beside the config
     assert isinstance(road, jw.HeightMapRoad) and np.shape(road.heights) == (1001, 101) and float(road.dx) == 0.5
-    split = parse_config('[road]\ntype = "split_mu"\nfactor_high = 0.2\n[road.base]\ntype = "bumps"\namplitude = 0.01\n'
-                         '[joint]\nelastic_contact = true\n[initial]\ny = "static"')
+    split = parse_config(
+        '[road]\ntype = "split_mu"\nfactor_high = 0.2\n[road.base]\ntype = "bumps"\namplitude = 0.01\n'
+        '[joint]\nelastic_contact = true\n[initial]\ny = "static"'
+    )
     assert isinstance(split.wheel.road.base, jw.BumpRoad) and float(split.wheel.road.factor_high) == 0.2
     # y = "static": the tire starts compressed by its static load, c_z pen = m g e_n_y (default body m = 1)
     from jaxwheel._vec import V3
     from jaxwheel.contact import elastic_contact
 
-    cp = elastic_contact(split.wheel.road, V3(*map(jnp.asarray, split.state0().r_0)), V3(*map(jnp.asarray, (0.0, 0.0, 1.0))), 0.0)
+    cp = elastic_contact(
+        split.wheel.road, V3(*map(jnp.asarray, split.state0().r_0)), V3(*map(jnp.asarray, (0.0, 0.0, 1.0))), 0.0
+    )
     assert R_ - float(cp.lam) == pytest.approx(1.0 * G * float(cp.e_n_0.y) / 250000.0, rel=1e-12)
     inline = parse_road({"type": "height_map", "heights": [[0.0, 0.1], [0.2, 0.3]], "dx": 1.0}, "x.toml", tmp_path)
     np.testing.assert_allclose(inline.heights, [[0.0, 0.1], [0.2, 0.3]])
     for text, match in [
-        ('[road]\ntype = "bumps"\nangle = 0.1', r"x.toml: unknown key 'angle' in \[road\] \(type = 'bumps'\); allowed: type, amplitude"),
+        (
+            '[road]\ntype = "bumps"\nangle = 0.1',
+            r"x.toml: unknown key 'angle' in \[road\] \(type = 'bumps'\); allowed: type, amplitude",
+        ),
         ('[road]\ntype = "gravel"', r"x.toml: \[road\] type = 'gravel': must be one of 'flat', 'incline'"),
-        ('[road]\namplitude = 0.1', r"\[road\] type = None"),
+        ("[road]\namplitude = 0.1", r"\[road\] type = None"),
         ('[road]\ntype = "bumps"\nwavelength = -1.0', r"x.toml: \[road\] BumpRoad.wavelength = -1.0: must be > 0"),
         ('[road]\ntype = "bumps"\namplitude = "high"', r"\[road\] amplitude = 'high': must be a number"),
         ('[road]\ntype = "height_map"\ndx = 1.0', r"needs exactly one of file"),
         ('[road]\ntype = "height_map"\nfile = "nowhere.npy"', r"nowhere.npy'\): cannot read"),
-        ('[road]\ntype = "flat"\n[joint]\nsurface = false', r"x.toml: SlippingWheel: road = FlatRoad\(...\) is given but joint.surface = false"),
-        ('[joint]\nsurface = true', r"x.toml: SlippingWheel: joint.surface = true needs a road"),
-        ('[road]\ntype = "incline"\nangle = 0.5\n[initial]\ny = 0.3', r"y = 0.3 contradicts the rigid contact constraint"),
+        (
+            '[road]\ntype = "flat"\n[joint]\nsurface = false',
+            r"x.toml: SlippingWheel: road = FlatRoad\(...\) is given but joint.surface = false",
+        ),
+        ("[joint]\nsurface = true", r"x.toml: SlippingWheel: joint.surface = true needs a road"),
+        (
+            '[road]\ntype = "incline"\nangle = 0.5\n[initial]\ny = 0.3',
+            r"y = 0.3 contradicts the rigid contact constraint",
+        ),
     ]:
         with pytest.raises(ValueError, match=match):
             parse_config(text, "x.toml")
@@ -355,14 +392,16 @@ def test_road_sweep_parameters():
     from jaxwheel.sweep.chunk import batched_inputs
     from jaxwheel.sweep.spec import parse_sweep
 
-    base = open("configs/bumps.toml").read().replace("\nname = \"bumps\"", "")
+    base = open("configs/bumps.toml").read().replace('\nname = "bumps"', "")
     spec = parse_sweep(base + '\n[sweep.parameters]\n"road.amplitude" = {values = [0.0, 0.01, 0.02]}\n')
     assert spec.names == ("road.amplitude",) and spec.n_cases == 3
     wheel, s0 = batched_inputs(spec.names, spec.base.wheel, spec.base.initial, jnp.asarray(spec.cases))
     np.testing.assert_allclose(wheel.road.amplitude, [0.0, 0.01, 0.02])
     # each case starts touching its own road
-    expected = [float(jw.initial_state(eqx.tree_at(lambda w: w.road.amplitude, spec.base.wheel, a), **spec.base.initial).r_0[1])
-                for a in (0.0, 0.01, 0.02)]
+    expected = [
+        float(jw.initial_state(eqx.tree_at(lambda w: w.road.amplitude, spec.base.wheel, a), **spec.base.initial).r_0[1])
+        for a in (0.0, 0.01, 0.02)
+    ]
     np.testing.assert_allclose(np.asarray(s0.r_0)[:, 1], expected, rtol=1e-14)
     with pytest.raises(ValueError, match="road.frequency can be swept only when the base config's"):
         parse_sweep(base + '\n[sweep.parameters]\n"road.frequency" = {values = [1.0]}\n')

@@ -130,14 +130,18 @@ def test_contact_geometry_relations(precessing):
     np.testing.assert_allclose(tr.w, tr.r_road_0[:, 2])
     np.testing.assert_allclose(tr.pen, 0.0)
     frame = np.stack([tr.e_long_0, tr.e_lat_0, tr.e_n_0], axis=1)
-    np.testing.assert_allclose(np.einsum("tij,tkj->tik", frame, frame), np.broadcast_to(np.eye(3), frame.shape), atol=1e-14)
+    np.testing.assert_allclose(
+        np.einsum("tij,tkj->tik", frame, frame), np.broadcast_to(np.eye(3), frame.shape), atol=1e-14
+    )
     # Friction opposes the contact slip: the tangential force does negative work.
     power = np.einsum("ti,ti->t", tr.f_wheel_0, tr.vContact_0)
     assert np.all(power <= 1e-12)
     # f_wheel_0 decomposes as the spec writes it.
     recon = tr.f_n[:, None] * tr.e_n_0 - tr.f_lat[:, None] * tr.e_lat_0 - tr.f_long[:, None] * tr.e_long_0
     np.testing.assert_allclose(tr.f_wheel_0, recon, atol=1e-12)
-    np.testing.assert_allclose(np.hypot(tr.f_long, tr.f_lat), tr.f * np.hypot(tr.v_slip_long, tr.v_slip_lat) / tr.v_slip, rtol=1e-12)
+    np.testing.assert_allclose(
+        np.hypot(tr.f_long, tr.f_lat), tr.f * np.hypot(tr.v_slip_long, tr.v_slip_lat) / tr.v_slip, rtol=1e-12
+    )
 
 
 def test_upright_lateral_axis_is_minus_wheel_axis():
@@ -294,7 +298,7 @@ def test_implicit_solver_option_agrees_on_slow_rolling():
 
 
 def test_both_batch_engines_take_the_same_steps_and_agree_to_roundoff(reference_wheel):
-    """"map" (one solve per element, the CPU default) and "vmap" (lockstep) integrate the same
+    """ "map" (one solve per element, the CPU default) and "vmap" (lockstep) integrate the same
     equations with the same controller: the same steps, statuses and, to round-off, states.
     They are not bitwise equal: XLA compiles a lockstep batch into vectorised kernels,
     which round differently from the scalar ones of one element (seen: 1e-13 m in x)."""

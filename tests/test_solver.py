@@ -78,8 +78,9 @@ def test_one_step_is_bitwise_diffrax_tsit5(reference_wheel):
                 if bitwise:
                     np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
                 else:
-                    np.testing.assert_allclose(np.asarray(u), np.asarray(v), rtol=0,
-                                               atol=1e-15 * float(np.max(np.abs(np.asarray(y0)))))
+                    np.testing.assert_allclose(
+                        np.asarray(u), np.asarray(v), rtol=0, atol=1e-15 * float(np.max(np.abs(np.asarray(y0))))
+                    )
 
 
 SLIDING = 0.15
@@ -141,10 +142,13 @@ P0 = np.array([0.95, 0.6, 0.04, 0.12])
 
 def _loss(solver, adjoint, eps=0.0):
     def loss(p):
-        wheel = jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(NAMES, p))), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12))
+        wheel = jw.SlippingWheel(
+            jw.SlipWheelJoint(**dict(zip(NAMES, p))), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12)
+        )
         s0 = jw.initial_state(wheel, vx=5.0 * (1 + eps))  # the sliding launch
-        tr = jw.simulate(wheel, s0, grid(0.3), rtol=TOL, atol=TOL, solver=solver, adjoint=adjoint,
-                         outputs=("x", "w_roll"))
+        tr = jw.simulate(
+            wheel, s0, grid(0.3), rtol=TOL, atol=TOL, solver=solver, adjoint=adjoint, outputs=("x", "w_roll")
+        )
         return jnp.mean(tr.x**2) + 0.01 * jnp.mean(tr.w_roll**2)
 
     return loss
@@ -160,7 +164,9 @@ def test_gradients_same_as_diffrax_tsit5(mode):
         g = lambda s, eps=0.0: jax.jit(jax.jacfwd(_loss(s, diffrax.ForwardMode(), eps)))(P0)
     else:
         g = lambda s, eps=0.0: jax.jit(jax.grad(_loss(s, diffrax.RecursiveCheckpointAdjoint(), eps)))(P0)
-    a, b, b_nudged = (np.asarray(x) for x in (g(SOLVERS["unrolled"]), g(SOLVERS["diffrax"]), g(SOLVERS["diffrax"], 1e-14)))
+    a, b, b_nudged = (
+        np.asarray(x) for x in (g(SOLVERS["unrolled"]), g(SOLVERS["diffrax"]), g(SOLVERS["diffrax"], 1e-14))
+    )
     assert np.all(np.isfinite(a)) and np.all(np.abs(a) > 0)  # every parameter acts on this loss
     own = np.max(np.abs(b_nudged - b) / np.abs(b))
     assert 0 < own < CAP  # the reference's own spread: small, but far above 1e-12

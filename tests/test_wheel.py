@@ -8,8 +8,18 @@ import jaxwheel as jw
 from jaxwheel.wheel import wheel_valid
 
 SPEC_DEFAULTS = dict(
-    radius=0.3, width=0.035, c_z=250000, d_z=500, vAdhesion_min=0.05, vSlide_min=0.15,
-    sAdhesion=0.04, sSlide=0.12, mu_A=0.8, mu_S=0.6, v_small=1e-5, specular_coefficient=1.5,
+    radius=0.3,
+    width=0.035,
+    c_z=250000,
+    d_z=500,
+    vAdhesion_min=0.05,
+    vSlide_min=0.15,
+    sAdhesion=0.04,
+    sSlide=0.12,
+    mu_A=0.8,
+    mu_S=0.6,
+    v_small=1e-5,
+    specular_coefficient=1.5,
 )
 
 

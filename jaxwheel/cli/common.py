@@ -33,8 +33,12 @@ def parse_assignments(items, flag: str, form: str) -> dict:
 
 def add_set_option(parser) -> None:
     """--set SECTION.KEY=VALUE, for every subcommand that reads a config."""
-    parser.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                        help="override a config value (repeatable; the value is read as TOML)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=VALUE",
+        help="override a config value (repeatable; the value is read as TOML)",
+    )
 
 
 def overrides_of(args) -> dict:
@@ -46,8 +50,11 @@ def description_lines(description: str, overrides: dict) -> list[str]:
     """The config's description and, under it, the `--set` overrides that change what it describes."""
     lines = [f"  {description}"] if description else []
     if overrides:
-        lines.append("  overrides       " + ", ".join(f"{k} = {toml.dumps_value(v)}" for k, v in overrides.items())
-                     + (" (the description above is the config's, without them)" if description else ""))
+        lines.append(
+            "  overrides       "
+            + ", ".join(f"{k} = {toml.dumps_value(v)}" for k, v in overrides.items())
+            + (" (the description above is the config's, without them)" if description else "")
+        )
     return lines
 
 

@@ -9,8 +9,17 @@ import time
 
 from ..config import schema, toml
 from ..config.tire import is_law_fit
-from .common import (Stages, add_cache_options, add_set_option, check_outputs, choose_runtime, description_lines,
-                     normal, overrides_of, start_jax)
+from .common import (
+    Stages,
+    add_cache_options,
+    add_set_option,
+    check_outputs,
+    choose_runtime,
+    description_lines,
+    normal,
+    overrides_of,
+    start_jax,
+)
 
 HELP = """\
 Fit slip-curve (and other) parameters to measured runs by gradient-based
@@ -35,19 +44,29 @@ try), 2 bad input, 130 interrupted.
 
 
 def add_parser(sub):
-    ft = sub.add_parser("fit", help="identify tire parameters from measured runs (TOML fit config)",
-                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ft = sub.add_parser(
+        "fit",
+        help="identify tire parameters from measured runs (TOML fit config)",
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ft.add_argument("config", help="fit TOML, e.g. configs/fit_example.toml")
     add_set_option(ft)
     ft.add_argument("--output-dir", help="write results here instead of [output] directory")
     ft.add_argument("--no-plot", action="store_true", help="skip the figures")
-    ft.add_argument("--wait", action="store_true",
-                    help="draw the figures before the command ends (default: a background process draws them "
-                         "after the result is printed and written; they appear a few seconds later)")
-    ft.add_argument("--posterior", action="store_true",
-                    help="after the fit, sample the parameters' posterior by NUTS ([fit.posterior]: draws, warmup, "
-                         "chains, seed; defaults 1000, 1000, one chain per core, 0): OUTDIR/NAME.posterior.nc, a "
-                         "table, a corner plot and the summary in the JSON result")
+    ft.add_argument(
+        "--wait",
+        action="store_true",
+        help="draw the figures before the command ends (default: a background process draws them "
+        "after the result is printed and written; they appear a few seconds later)",
+    )
+    ft.add_argument(
+        "--posterior",
+        action="store_true",
+        help="after the fit, sample the parameters' posterior by NUTS ([fit.posterior]: draws, warmup, "
+        "chains, seed; defaults 1000, 1000, one chain per core, 0): OUTDIR/NAME.posterior.nc, a "
+        "table, a corner plot and the summary in the JSON result",
+    )
     ft.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_cache_options(ft)
     ft.set_defaults(func=run)
@@ -68,12 +87,29 @@ def run(args):
     choose_runtime("rig_fit" if is_law_fit(raw) else "vehicle_fit" if vehicle else "wheel_fit")
     stages = Stages(args.quiet)
     start_jax(args, stages, "jaxwheel.identify.report")
-    return fit(args.config, output_dir=args.output_dir, no_plot=args.no_plot, progress=not args.no_progress,
-               stages=stages, wait=args.wait, posterior=args.posterior, overrides=overrides)
+    return fit(
+        args.config,
+        output_dir=args.output_dir,
+        no_plot=args.no_plot,
+        progress=not args.no_progress,
+        stages=stages,
+        wait=args.wait,
+        posterior=args.posterior,
+        overrides=overrides,
+    )
 
 
-def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: Stages | None = None,
-        wait: bool = False, posterior: bool = False, overrides: dict | None = None) -> int:
+def fit(
+    config_path,
+    *,
+    output_dir=None,
+    no_plot=False,
+    progress=True,
+    stages: Stages | None = None,
+    wait: bool = False,
+    posterior: bool = False,
+    overrides: dict | None = None,
+) -> int:
     """Load the fit config, fit, print the table and write the outputs; `stages` prints the phases and
     their times on stderr. The outputs are checked (`check_outputs`) before anything compiles. The
     figures are drawn by a background process after the JSON result is written, unless `wait`. With
@@ -83,11 +119,21 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
 
     from ..config.fit import load_fit_config
     from ..identify.posterior import PosteriorSettings
-    from ..identify.report import (draw_in_background, figure_paths, run_fit, run_posterior, summary, table,
-                                   write_outputs, write_posterior)
+    from ..identify.report import (
+        draw_in_background,
+        figure_paths,
+        run_fit,
+        run_posterior,
+        summary,
+        table,
+        write_outputs,
+        write_posterior,
+    )
 
     cfg = load_fit_config(config_path, overrides)
-    settings = cfg.posterior if cfg.posterior is not None else PosteriorSettings(priors=cfg.prior) if posterior else None
+    settings = (
+        cfg.posterior if cfg.posterior is not None else PosteriorSettings(priors=cfg.prior) if posterior else None
+    )
     if settings is not None and cfg.runs and cfg.runs[0].vehicle is not None:
         raise ValueError(f"{config_path}: the posterior is sampled for wheel fits only, not vehicle fits")
     out_dir = normal(output_dir or cfg.output_directory)
@@ -102,9 +148,11 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
         say(line)
     what = [f"{len(cfg.runs)} run(s)"] + ([f"{len(cfg.curves)} steady-state table(s)"] if cfg.curves else [])
     n_starts = (cfg.start is not None) + len(cfg.starts) + (cfg.global_best if cfg.global_samples else 0)
-    say(f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
+    say(
+        f"  fitting {', '.join(cfg.param.names)} to {' and '.join(what)}, {n_data} samples; "
         f"{cfg.optimizer}, at most {cfg.steps} iterations, {n_starts} starts"
-        + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)"))
+        + ("" if cfg.start is not None else " (no guess: the fixed sections' values break a constraint)")
+    )
     phase: dict = {}
 
     def say_phase(text):
@@ -122,8 +170,10 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     for line in summary(result, cfg.steps, windows):
         say(line)
         if line.startswith("  WARNING: not converged"):  # the command that tries more iterations
-            say(f"  try             jaxwheel fit {config_path} --set fit.steps={2 * cfg.steps}"
-                + "".join(f" --set {k}={toml.dumps_value(v)}" for k, v in (overrides or {}).items() if k != "fit.steps"))
+            say(
+                f"  try             jaxwheel fit {config_path} --set fit.steps={2 * cfg.steps}"
+                + "".join(f" --set {k}={toml.dumps_value(v)}" for k, v in (overrides or {}).items() if k != "fit.steps")
+            )
     say(table(result, cfg.truth))
     plots = cfg.plots and not no_plot
     t = time.perf_counter()
@@ -147,13 +197,16 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
         say(f"  outputs written in {time.perf_counter() - t:.1f} s")
     post = None
     if settings is not None:
-        say(f"  posterior: NUTS from the optimum, {settings.n_chains()} chain(s) x {settings.draws} draws after "
-            f"{settings.warmup} warmup (compiling on first use) ...")
+        say(
+            f"  posterior: NUTS from the optimum, {settings.n_chains()} chain(s) x {settings.draws} draws after "
+            f"{settings.warmup} warmup (compiling on first use) ..."
+        )
         post = run_posterior(cfg, problem, result, settings, say=say)
         say(post.table())
         say(f"  posterior: {post.wall_time:.1f} s (compilation {post.compile_time:.1f} s)")
-        for f in [write_posterior(cfg, post, out_dir)] + write_outputs(cfg, problem, result, out_dir, plots=False,
-                                                                       posterior=post):
+        for f in [write_posterior(cfg, post, out_dir)] + write_outputs(
+            cfg, problem, result, out_dir, plots=False, posterior=post
+        ):
             say(f"  wrote {f}")
         if plots and wait:
             figures = write_outputs(cfg, problem, result, out_dir, plots=True, posterior=post)
@@ -162,6 +215,8 @@ def fit(config_path, *, output_dir=None, no_plot=False, progress=True, stages: S
     if plots and not wait:
         job = draw_in_background(cfg, problem, result, out_dir, posterior=post)
         names = figure_paths(cfg, out_dir, post is not None)
-        say(f"  drawing {len(names)} figure(s) in the background (process {job.pid}; --wait draws them before the "
-            f"command ends): {', '.join(str(p) for p in names)}")
+        say(
+            f"  drawing {len(names)} figure(s) in the background (process {job.pid}; --wait draws them before the "
+            f"command ends): {', '.join(str(p) for p in names)}"
+        )
     return 0

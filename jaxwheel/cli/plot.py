@@ -28,24 +28,36 @@ Examples:
 def add_parser(sub):
     import argparse
 
-    pl = sub.add_parser("plot", help="plot a stored trajectory or sweep to PNG (or PDF, SVG)",
-                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=SWEEP_HELP,
-                        description="Plot a stored result: the dashboard of a wheel or vehicle trajectory written by "
-                                    "`jaxwheel simulate` (--kind dashboard, the default for one trajectory), a wheel's "
-                                    "slip curve with the operating points (--kind slip-curve), or a sweep variable over "
-                                    "the swept parameters (--kind sweep --var NAME).")
+    pl = sub.add_parser(
+        "plot",
+        help="plot a stored trajectory or sweep to PNG (or PDF, SVG)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=SWEEP_HELP,
+        description="Plot a stored result: the dashboard of a wheel or vehicle trajectory written by "
+        "`jaxwheel simulate` (--kind dashboard, the default for one trajectory), a wheel's "
+        "slip curve with the operating points (--kind slip-curve), or a sweep variable over "
+        "the swept parameters (--kind sweep --var NAME).",
+    )
     pl.add_argument("trajectory", help="a trajectory (.nc) or sweep store (.nc, .zarr)")
     pl.add_argument("-o", "--output", help="figure path, format by suffix (default: PNG beside the input)")
     pl.add_argument("--kind", default="auto", choices=("auto", "dashboard", "slip-curve", "sweep"))
     pl.add_argument("--var", help="sweep variable to plot (e.g. distance, braking_distance, final_speed)")
     pl.add_argument("--x", help="swept parameter on the x axis (default: the first swept one)")
     pl.add_argument("--y", help="swept parameter on the y axis of the heatmap (default: the second swept one)")
-    pl.add_argument("--reduce", action="append", metavar="[NAME=]HOW",
-                    help="time reduction final|max|min|mean|absmax ('' keeps time; max/min/mean/absmax also reduce "
-                         "the swept parameters off the axes), or NAME=HOW for one parameter (repeatable)")
-    pl.add_argument("--select", action="append", metavar="NAME=VALUE",
-                    help="fix a swept parameter (nearest value) or pick along a dimension, e.g. "
-                         "--select joint.mu_S=0.3 or --select case=3 (repeatable)")
+    pl.add_argument(
+        "--reduce",
+        action="append",
+        metavar="[NAME=]HOW",
+        help="time reduction final|max|min|mean|absmax ('' keeps time; max/min/mean/absmax also reduce "
+        "the swept parameters off the axes), or NAME=HOW for one parameter (repeatable)",
+    )
+    pl.add_argument(
+        "--select",
+        action="append",
+        metavar="NAME=VALUE",
+        help="fix a swept parameter (nearest value) or pick along a dimension, e.g. "
+        "--select joint.mu_S=0.3 or --select case=3 (repeatable)",
+    )
     pl.add_argument("--title", help="figure title")
     pl.set_defaults(func=run)
 
@@ -92,8 +104,19 @@ def run(args):
     ds = viz.load_result(args.trajectory, select, variables=only, notes=notes)
     stages.done(f"read {args.trajectory}")  # printed at its end: a bad --select stays the only line
     with stages(f"plotting {out}"), atomic_path(out) as tmp:
-        viz.plot(ds, tmp, kind=args.kind, var=args.var, x=args.x, y=args.y, reduce=reduce, reduce_dims=reduce_dims,
-                 title=args.title, source=args.trajectory, notes=notes)
+        viz.plot(
+            ds,
+            tmp,
+            kind=args.kind,
+            var=args.var,
+            x=args.x,
+            y=args.y,
+            reduce=reduce,
+            reduce_dims=reduce_dims,
+            title=args.title,
+            source=args.trajectory,
+            notes=notes,
+        )
     for note in notes:
         print(f"  {note}")
     print(f"wrote {out}")

@@ -4,8 +4,20 @@ import argparse
 import time
 
 from ..config import schema
-from .common import (Stages, add_cache_options, add_set_option, cache_line, check_outputs, choose_runtime,
-                     description_lines, normal, overrides_of, prefetch, runtime_line, start_jax)
+from .common import (
+    Stages,
+    add_cache_options,
+    add_set_option,
+    cache_line,
+    check_outputs,
+    choose_runtime,
+    description_lines,
+    normal,
+    overrides_of,
+    prefetch,
+    runtime_line,
+    start_jax,
+)
 
 HELP = """\
 Simulate one SlippingWheel from a TOML config and write the trajectory (NetCDF)
@@ -31,8 +43,12 @@ Exit status: 0 done, 2 bad input, 3 the solve ended early (its status says why),
 
 
 def add_parser(sub):
-    s = sub.add_parser("simulate", help="simulate one wheel (or a vehicle) from a TOML config", description=HELP,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    s = sub.add_parser(
+        "simulate",
+        help="simulate one wheel (or a vehicle) from a TOML config",
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     s.add_argument("config", help="TOML config, e.g. configs/default.toml")
     add_set_option(s)
     s.add_argument("--output-dir", help="write results here instead of [output] directory")
@@ -81,8 +97,9 @@ def run(args):
     state0 = cfg.state0()
     t = time.perf_counter()
     with stages("compiling and solving"):
-        traj = simulate(cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
-                        solver=cfg.solver())
+        traj = simulate(
+            cfg.wheel, state0, cfg.ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, solver=cfg.solver()
+        )
         jax.block_until_ready(traj.x)
     wall = time.perf_counter() - t
     with stages("summarising"):
@@ -109,16 +126,24 @@ def run(args):
     for line in description_lines(cfg.description, overrides):
         print(line)
     print(f"  status          {h.messages()[0]}")
-    print(f"  simulated       {float(h.ts[0]):.3g} .. {float(h.t_end):.4g} s in {int(h.num_steps)} steps "
-          f"({int(h.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)")
+    print(
+        f"  simulated       {float(h.ts[0]):.3g} .. {float(h.t_end):.4g} s in {int(h.num_steps)} steps "
+        f"({int(h.num_accepted_steps)} accepted), {wall:.2f} s wall (compile included)"
+    )
     if cache_line():
         print(cache_line())
     print(runtime_line())
-    print(f"  final centre    x = {float(h.x[last]):+.4f} m, y = {float(h.y[last]):.4f} m, z = {float(h.z[last]):+.4f} m")
-    print(f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(h.w_roll[last]):+.4f} rad/s, "
-          f"w_axis = {float(h.w_axis[last]):+.4f} rad/s")
+    print(
+        f"  final centre    x = {float(h.x[last]):+.4f} m, y = {float(h.y[last]):.4f} m, z = {float(h.z[last]):+.4f} m"
+    )
+    print(
+        f"  final speed     |v_0| = {speed:.4f} m/s, w_roll = {float(h.w_roll[last]):+.4f} rad/s, "
+        f"w_axis = {float(h.w_axis[last]):+.4f} rad/s"
+    )
     print(W_LINE)
-    print(f"  normal force    f_n in [{float(np.min(np.asarray(h.f_n)[ok])):.4g}, {float(np.max(np.asarray(h.f_n)[ok])):.4g}] N")
+    print(
+        f"  normal force    f_n in [{float(np.min(np.asarray(h.f_n)[ok])):.4g}, {float(np.max(np.asarray(h.f_n)[ok])):.4g}] N"
+    )
     print(f"  energy          {e[0]:.4g} J -> {e[last]:.4g} J (dissipated {e[0] - e[last]:.4g} J)")
     print(f"  rolling from    {'t = %.3f s' % t_roll if np.isfinite(t_roll) else 'not reached'} (v_slip < vAdhesion)")
     for f in files:
@@ -126,8 +151,10 @@ def run(args):
     return 0 if int(traj.status) in (0,) else 3
 
 
-W_LINE = ("                  (w_roll = der(angles[2]), its sign set by the Cardan branch, |w_roll| in the slip law; "
-          "w_axis = w_0 . e_axis_0, the spin about the axle)")
+W_LINE = (
+    "                  (w_roll = der(angles[2]), its sign set by the Cardan branch, |w_roll| in the slip law; "
+    "w_axis = w_0 . e_axis_0, the spin about the axle)"
+)
 """What the two spin rates of the summary are (docs/model.md "Angles"): they agree in size for an
 upright wheel and may differ in sign, which looks contradictory without it."""
 

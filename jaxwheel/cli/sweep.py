@@ -6,8 +6,19 @@ import os
 from pathlib import Path
 
 from ..config import schema
-from .common import (Stages, add_cache_options, add_set_option, check_outputs, check_xla_flags, choose_runtime,
-                     description_lines, normal, overrides_of, setup_jax, xla_device_count)
+from .common import (
+    Stages,
+    add_cache_options,
+    add_set_option,
+    check_outputs,
+    check_xla_flags,
+    choose_runtime,
+    description_lines,
+    normal,
+    overrides_of,
+    setup_jax,
+    xla_device_count,
+)
 
 HELP = """\
 Run a parameter sweep from a TOML file: the base wheel ([joint], [body], [world],
@@ -29,24 +40,44 @@ Exit status: 0 complete, 1 not complete (a chunk failed: --resume continues it),
 
 
 def add_parser(sub):
-    sw = sub.add_parser("sweep", help="run a parameter sweep from a TOML file into a zarr store",
-                        description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sw = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep from a TOML file into a zarr store",
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sw.add_argument("config", nargs="?", help="sweep TOML, e.g. configs/sweep_braking.toml")
-    sw.add_argument("--list-parameters", action="store_true",
-                    help="list every sweepable parameter with its unit and range, and exit")
+    sw.add_argument(
+        "--list-parameters",
+        action="store_true",
+        help="list every sweepable parameter with its unit and range, and exit",
+    )
     sw.add_argument("--resume", action="store_true", help="continue an interrupted sweep (keeps completed chunks)")
     sw.add_argument("--overwrite", action="store_true", help="replace an existing store")
     add_set_option(sw)
     sw.add_argument("--output-dir", help="write the store here instead of [output] directory")
     sw.add_argument("--devices", type=int, metavar="N", help="XLA CPU devices, one thread each (default: all cores)")
-    sw.add_argument("--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size (cases written to the "
-                    "store at a time)")
-    sw.add_argument("--batch-size", type=int, metavar="N", help="override [sweep] batch_size (cases solved at a time; "
-                    "must divide the chunk size; default: the config's, or the largest that divides --chunk-size)")
-    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786: chunks become tasks "
-                    "on its workers, which write to the same store (a shared file system)")
-    sw.add_argument("--shard", metavar="I/N", help="do only shard I of N (chunks I, I+N, ...) into its own store, "
-                    "e.g. a SLURM array task; then --merge N")
+    sw.add_argument(
+        "--chunk-size", type=int, metavar="N", help="override [sweep] chunk_size (cases written to the store at a time)"
+    )
+    sw.add_argument(
+        "--batch-size",
+        type=int,
+        metavar="N",
+        help="override [sweep] batch_size (cases solved at a time; "
+        "must divide the chunk size; default: the config's, or the largest that divides --chunk-size)",
+    )
+    sw.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler, e.g. tcp://host:8786: chunks become tasks "
+        "on its workers, which write to the same store (a shared file system)",
+    )
+    sw.add_argument(
+        "--shard",
+        metavar="I/N",
+        help="do only shard I of N (chunks I, I+N, ...) into its own store, e.g. a SLURM array task; then --merge N",
+    )
     sw.add_argument("--merge", type=int, metavar="N", help="combine the N finished shard stores into the final store")
     sw.add_argument("--clean-shards", action="store_true", help="with --merge: remove the shard stores once merged")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -94,7 +125,9 @@ def chunking(args, sweep: dict) -> tuple[int, int, str]:
     if args.batch_size:
         if chunk % args.batch_size:
             given = f"--chunk-size {chunk}" if args.chunk_size else f"[sweep] chunk_size = {chunk}"
-            raise ValueError(f"--batch-size {args.batch_size}: must divide {given} (a chunk is a whole number of batches)")
+            raise ValueError(
+                f"--batch-size {args.batch_size}: must divide {given} (a chunk is a whole number of batches)"
+            )
         return chunk, args.batch_size, ""
     batch = min(sweep.get("batch_size", schema.SWEEP_DEFAULTS["batch_size"]), chunk)
     if chunk % batch == 0:
@@ -102,8 +135,14 @@ def chunking(args, sweep: dict) -> tuple[int, int, str]:
     if not args.chunk_size:  # the config's own mistake
         raise ValueError(f"{args.config}: [sweep] chunk_size = {chunk} must be a multiple of batch_size = {batch}")
     fits = max(d for d in range(1, batch + 1) if chunk % d == 0)
-    return chunk, fits, (f"  note            batches of {fits} cases: [sweep] batch_size = {batch} does not divide "
-                         f"--chunk-size {chunk} (give --batch-size to choose)")
+    return (
+        chunk,
+        fits,
+        (
+            f"  note            batches of {fits} cases: [sweep] batch_size = {batch} does not divide "
+            f"--chunk-size {chunk} (give --batch-size to choose)"
+        ),
+    )
 
 
 def run(args):
@@ -151,20 +190,37 @@ def run(args):
     stages.done(f"loaded {args.config}")
     from .. import sweep
 
-    print(f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
-          f"swept {', '.join(spec.names)}", flush=True)
+    print(
+        f"jaxwheel sweep {args.config}: {spec.n_cases} cases in {spec.n_chunks} chunks of {spec.chunk_size}, "
+        f"swept {', '.join(spec.names)}",
+        flush=True,
+    )
     for line in description_lines("", overrides):
         print(line, flush=True)
     if note:
         print(note.lstrip("\n"), flush=True)
     if args.merge is not None:
-        result = sweep.merge_shards(spec, args.merge, store=store, resume=args.resume, overwrite=args.overwrite,
-                                    progress=not args.no_progress, clean_shards=args.clean_shards)
+        result = sweep.merge_shards(
+            spec,
+            args.merge,
+            store=store,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            progress=not args.no_progress,
+            clean_shards=args.clean_shards,
+        )
     else:
         where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{len(jax.devices('cpu'))} CPU device(s)"
         print(f"  running on      {where}" + (f", shard {shard[0]}/{shard[1]}" if shard else ""), flush=True)
-        result = sweep.run_sweep(spec, store=store, resume=args.resume, overwrite=args.overwrite,
-                                 scheduler=args.scheduler, shard=shard, progress=not args.no_progress)
+        result = sweep.run_sweep(
+            spec,
+            store=store,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            scheduler=args.scheduler,
+            shard=shard,
+            progress=not args.no_progress,
+        )
     if Path(result.store) == store.resolve():  # the runner keeps it absolute (for Dask workers): print it as given
         result = dataclasses.replace(result, store=store)
     print(result.summary())

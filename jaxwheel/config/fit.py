@@ -59,10 +59,28 @@ from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from . import toml
 from .simulation import SCHEMA, check_value
 
-FIT_KEYS: dict[str, object] = {"parameters": None, "optimizer": "lm", "steps": 40, "starts": [], "seed": 0, "mu_S_ratio": [0.2, 1.0],
-            "learning_rate": 0.05, "gradient": "forward", "known_noise": False, "rel_se_max": 0.5, "start": {},
-            "bounds": {}, "global_samples": 256, "global_best": 3, "continuation": [0.25], "continuation_steps": 15,
-            "posterior": None, "prior": {}, "law": "triple_s", "tolerance": 1e-5}
+FIT_KEYS: dict[str, object] = {
+    "parameters": None,
+    "optimizer": "lm",
+    "steps": 40,
+    "starts": [],
+    "seed": 0,
+    "mu_S_ratio": [0.2, 1.0],
+    "learning_rate": 0.05,
+    "gradient": "forward",
+    "known_noise": False,
+    "rel_se_max": 0.5,
+    "start": {},
+    "bounds": {},
+    "global_samples": 256,
+    "global_best": 3,
+    "continuation": [0.25],
+    "continuation_steps": 15,
+    "posterior": None,
+    "prior": {},
+    "law": "triple_s",
+    "tolerance": 1e-5,
+}
 RUN_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "window", "t_initial", "initial", "tau", "weight")
 VEHICLE_RUN_KEYS = ("name", "vehicle", "set", "file", "signals", "weights", "sigma", "window")
 CURVE_KEYS = ("name", "kind", "file", "signals", "weights", "sigma", "weight")
@@ -129,8 +147,11 @@ def _window(rw, window):
     """A run's window = [t0, t1] with t0 < t1, as a tuple (None when not given)."""
     if window is None:
         return None
-    if not (isinstance(window, list) and len(window) == 2
-            and _number(rw, "window", window[0]) < _number(rw, "window", window[1])):
+    if not (
+        isinstance(window, list)
+        and len(window) == 2
+        and _number(rw, "window", window[0]) < _number(rw, "window", window[1])
+    ):
         raise ValueError(f"{rw}: window = {window!r}: must be [t0, t1] with t0 < t1")
     return tuple(window)
 
@@ -140,8 +161,9 @@ def _weights(rw, r) -> dict:
     return {key: {k: _number(rw, f"{key}.{k}", v) for k, v in r.get(key, {}).items()} for key in ("weights", "sigma")}
 
 
-def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | None = None,
-                     overrides: dict | None = None) -> FitConfig:
+def parse_fit_config(
+    text: str, where: str = "<fit config>", base_dir: Path | None = None, overrides: dict | None = None
+) -> FitConfig:
     """Parse a fit config; data files are read (and checked) now; `overrides` maps 'section.key' to values."""
     base_dir = Path(base_dir or ".")
     raw = toml.apply_overrides(toml.loads(text, where), overrides, "fit.steps")
@@ -155,8 +177,10 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     if vehicle_mode:
         for sec in ("joint", "body", "world"):
             if sec in raw:
-                raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
-                                 "which hold the car and its tires)")
+                raise ValueError(
+                    f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
+                    "which hold the car and its tires)"
+                )
     for sec in ("joint", "body", "world", "solver"):
         for k, v in toml.table(where, sec, raw.get(sec, {}), SCHEMA[sec]).items():
             check_value(where, k, v, sec)
@@ -172,36 +196,56 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     model = cars[0][1].model if cars else wheel
     fittable = list(base_values(model))
     if not (isinstance(params, list) and params and all(isinstance(p, str) for p in params)):
-        raise ValueError(f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(fittable)}")
+        raise ValueError(
+            f"{where}: [fit] parameters = {params!r}: a non-empty list of names from {', '.join(fittable)}"
+        )
     # a wheel's registry paths (joint.mu_A, body.m, tire.PDX1) are its fields' names
     params = [canonical(p, vehicle_mode) for p in params]
-    fit = {**fit, **{k: {canonical(n, vehicle_mode): v for n, v in fit[k].items()}
-                     for k in ("start", "bounds", "prior") if isinstance(fit[k], dict)}}
+    fit = {
+        **fit,
+        **{
+            k: {canonical(n, vehicle_mode): v for n, v in fit[k].items()}
+            for k in ("start", "bounds", "prior")
+            if isinstance(fit[k], dict)
+        },
+    }
     if isinstance(fit["starts"], list):
-        fit["starts"] = [{canonical(n, vehicle_mode): v for n, v in st.items()} if isinstance(st, dict) else st
-                         for st in fit["starts"]]
+        fit["starts"] = [
+            {canonical(n, vehicle_mode): v for n, v in st.items()} if isinstance(st, dict) else st
+            for st in fit["starts"]
+        ]
     bad = [p for p in params if p not in fittable]
     if bad:
         kind = "a vehicle fit (its runs name vehicle configs)" if vehicle_mode else "a wheel fit"
-        raise ValueError(f"{where}: [fit] parameters: {bad} cannot be fitted in {kind}; choose from {', '.join(fittable)}")
+        raise ValueError(
+            f"{where}: [fit] parameters: {bad} cannot be fitted in {kind}; choose from {', '.join(fittable)}"
+        )
     if fit["optimizer"] not in OPTIMIZERS:
         raise ValueError(f"{where}: [fit] optimizer = {fit['optimizer']!r}: choose one of {', '.join(OPTIMIZERS)}")
     if fit["gradient"] not in GRADIENTS:
         raise ValueError(f"{where}: [fit] gradient = {fit['gradient']!r}: choose one of {', '.join(GRADIENTS)}")
     cont = fit["continuation"]
-    if not (isinstance(cont, list) and all(isinstance(f, (int, float)) and not isinstance(f, bool) and 0 < f < 1
-                                            for f in cont) and cont == sorted(cont)):
-        raise ValueError(f"{where}: [fit] continuation = {cont!r}: a list of increasing fractions of the runs' "
-                         "time span, each in (0, 1) (e.g. [0.25]; [] fits the whole runs at once)")
+    if not (
+        isinstance(cont, list)
+        and all(isinstance(f, (int, float)) and not isinstance(f, bool) and 0 < f < 1 for f in cont)
+        and cont == sorted(cont)
+    ):
+        raise ValueError(
+            f"{where}: [fit] continuation = {cont!r}: a list of increasing fractions of the runs' "
+            "time span, each in (0, 1) (e.g. [0.25]; [] fits the whole runs at once)"
+        )
     for k, least in (("steps", 1), ("seed", 0), ("global_samples", 0), ("global_best", 0), ("continuation_steps", 1)):
         toml.integer(where, f"[fit] {k}", fit[k], least)
     if fit["global_samples"] and fit["global_best"] > fit["global_samples"]:
-        raise ValueError(f"{where}: [fit] global_best = {fit['global_best']} is more than global_samples = "
-                         f"{fit['global_samples']}")
+        raise ValueError(
+            f"{where}: [fit] global_best = {fit['global_best']} is more than global_samples = {fit['global_samples']}"
+        )
     if not isinstance(fit["starts"], list):
-        raise ValueError(f"{where}: [fit] starts = {fit['starts']!r}: must be a list of tables "
-                         "[{mu_A = ..., ...}, ...] (explicit starts); the number of starts taken from the global "
-                         "sample is [fit] global_best")
+        raise ValueError(
+            f"{where}: [fit] starts = {fit['starts']!r}: must be a list of tables "
+            "[{mu_A = ..., ...}, ...] (explicit starts); the number of starts taken from the global "
+            "sample is [fit] global_best"
+        )
     for k in ("learning_rate", "rel_se_max", "tolerance"):
         if _number(where, f"[fit] {k}", fit[k]) <= 0:
             raise ValueError(f"{where}: [fit] {k} = {fit[k]!r}: must be > 0")
@@ -222,17 +266,25 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             PosteriorSettings(priors=prior)
         except ValueError as e:
             raise ValueError(f"{where}: {e}") from None
-    start = {k: _number(where, f"[fit.start] {k}", v) for k, v in toml.table(where, "fit.start", fit["start"], params).items()}
+    start = {
+        k: _number(where, f"[fit.start] {k}", v)
+        for k, v in toml.table(where, "fit.start", fit["start"], params).items()
+    }
     starts = []
     for i, st in enumerate(fit["starts"], 1):
-        st = {k: _number(where, f"[fit] starts #{i} {k}", v) for k, v in toml.table(where, "fit", st, params, f" starts #{i}").items()}
+        st = {
+            k: _number(where, f"[fit] starts #{i} {k}", v)
+            for k, v in toml.table(where, "fit", st, params, f" starts #{i}").items()
+        }
         missing = [k for k in params if k not in st]
         if missing:
             raise ValueError(f"{where}: [fit] starts #{i} lacks {', '.join(missing)}: give every fitted parameter")
         starts.append(st)
     bounds = {}
     for k, v in toml.table(where, "fit.bounds", fit["bounds"], params).items():
-        if not (isinstance(v, list) and len(v) == 2) or not _number(where, f"[fit.bounds] {k}", v[0]) < _number(where, f"[fit.bounds] {k}", v[1]):
+        if not (isinstance(v, list) and len(v) == 2) or not _number(where, f"[fit.bounds] {k}", v[0]) < _number(
+            where, f"[fit.bounds] {k}", v[1]
+        ):
             raise ValueError(f"{where}: [fit.bounds] {k} = {v!r}: must be [lo, hi] with lo < hi")
         bounds[k] = (float(v[0]), float(v[1]))
     truth_raw = {canonical(k, vehicle_mode): v for k, v in raw.get("truth", {}).items()}
@@ -243,7 +295,9 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
     solver = {**{k: v for k, v in SCHEMA["solver"].items()}, "rtol": 1e-8, "atol": 1e-8, **raw.get("solver", {})}
     if solver["method"] not in ("unrolled_tsit5", "tsit5"):
         # the fits' forward-mode Jacobians go through the explicit solver only
-        raise ValueError(f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'")
+        raise ValueError(
+            f"{where}: [solver] method = {solver['method']!r}: fits support only 'unrolled_tsit5' and 'tsit5'"
+        )
     if not (isinstance(runs_raw, list) and runs_raw):
         raise ValueError(f"{where}: no [[runs]]: give at least one run with a data file")
     try:
@@ -296,19 +350,41 @@ def parse_fit_config(text: str, where: str = "<fit config>", base_dir: Path | No
             run = dataclasses.replace(run, weights={s: weight * run.weight(s) for s in run.signals}, sigma={})
         runs.append(run)
     out_dir = Path(out["directory"])
-    return FitConfig(wheel=wheel, runs=runs, param=param, optimizer=fit["optimizer"], steps=fit["steps"],
-                     starts=starts, seed=fit["seed"], learning_rate=float(fit["learning_rate"]),
-                     gradient=fit["gradient"],
-                     known_noise=fit["known_noise"], rel_se_max=float(fit["rel_se_max"]), start=guess,
-                     tolerance=float(fit["tolerance"]),
-                     bounds=bounds, truth=truth, rtol=float(solver["rtol"]), atol=float(solver["atol"]),
-                     max_steps=int(solver["max_steps"]),
-                     output_directory=out_dir,  # relative to the working directory, as every command's outputs
-                     output_name=str(out["name"]), plots=bool(out["plot"]), source=text,
-                     description=str(raw.get("description", "")), global_samples=fit["global_samples"],
-                     global_best=fit["global_best"], curves=curves, guess_from=guess_from,
-                     continuation=tuple(float(f) for f in cont), continuation_steps=fit["continuation_steps"],
-                     posterior=posterior, prior=prior, law=law, template=_template(raw, law, base_dir))
+    return FitConfig(
+        wheel=wheel,
+        runs=runs,
+        param=param,
+        optimizer=fit["optimizer"],
+        steps=fit["steps"],
+        starts=starts,
+        seed=fit["seed"],
+        learning_rate=float(fit["learning_rate"]),
+        gradient=fit["gradient"],
+        known_noise=fit["known_noise"],
+        rel_se_max=float(fit["rel_se_max"]),
+        start=guess,
+        tolerance=float(fit["tolerance"]),
+        bounds=bounds,
+        truth=truth,
+        rtol=float(solver["rtol"]),
+        atol=float(solver["atol"]),
+        max_steps=int(solver["max_steps"]),
+        output_directory=out_dir,  # relative to the working directory, as every command's outputs
+        output_name=str(out["name"]),
+        plots=bool(out["plot"]),
+        source=text,
+        description=str(raw.get("description", "")),
+        global_samples=fit["global_samples"],
+        global_best=fit["global_best"],
+        curves=curves,
+        guess_from=guess_from,
+        continuation=tuple(float(f) for f in cont),
+        continuation_steps=fit["continuation_steps"],
+        posterior=posterior,
+        prior=prior,
+        law=law,
+        template=_template(raw, law, base_dir),
+    )
 
 
 def _wheel(where: str, raw: dict, law: str = "triple_s", base_dir: Path | None = None) -> SlippingWheel:
@@ -318,8 +394,11 @@ def _wheel(where: str, raw: dict, law: str = "triple_s", base_dir: Path | None =
     if law != "triple_s":
         from .tire import tire_law
 
-        joint = {"elastic_contact": True, **joint, "law": tire_law({**raw.get("tire", {}), "law": law}, where,
-                                                                     base_dir)}
+        joint = {
+            "elastic_contact": True,
+            **joint,
+            "law": tire_law({**raw.get("tire", {}), "law": law}, where, base_dir),
+        }
     try:
         return SlippingWheel(SlipWheelJoint(**joint), WheelBody(**raw.get("body", {})), **raw.get("world", {}))
     except ValueError as e:
@@ -353,8 +432,16 @@ def series_run(where: str, name: str, r: dict, base_dir: Path) -> Run:
     path = path if path.is_absolute() else base_dir / path
     try:
         data = read_measurements(path)
-        return Run(name=name, data=data, initial=init, tau=parse_torque(tau_t, rw), signals=tuple(r["signals"]),
-                   window=window, t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0)), **_weights(rw, r))
+        return Run(
+            name=name,
+            data=data,
+            initial=init,
+            tau=parse_torque(tau_t, rw),
+            signals=tuple(r["signals"]),
+            window=window,
+            t_initial=_number(rw, "t_initial", r.get("t_initial", 0.0)),
+            **_weights(rw, r),
+        )
     except ValueError as e:
         msg = str(e)
         if not (msg.startswith(str(path)) or msg.startswith(where)):
@@ -376,11 +463,13 @@ def vehicle_configs(where, runs_raw, base_dir):
         toml.table(where, f"[runs] #{i}", r, VEHICLE_RUN_KEYS)
         rw = f"{where}: run {name!r}"
         if not isinstance(r.get("vehicle"), str):
-            raise ValueError(f"{rw}: vehicle = {r.get('vehicle')!r}: every run of a vehicle fit names its vehicle "
-                             "config (a file name)")
+            raise ValueError(
+                f"{rw}: vehicle = {r.get('vehicle')!r}: every run of a vehicle fit names its vehicle "
+                "config (a file name)"
+            )
         overrides = r.get("set", {})
         if not isinstance(overrides, dict):
-            raise ValueError(f"{rw}: set must be a table {{\"section.key\" = value}}")
+            raise ValueError(f'{rw}: set must be a table {{"section.key" = value}}')
         path = Path(r["vehicle"])
         path = path if path.is_absolute() else base_dir / path
         try:
@@ -398,8 +487,10 @@ def vehicle_configs(where, runs_raw, base_dir):
         diff = [k for k in first if not np.isclose(first[k], other[k], rtol=1e-12, atol=0.0)]
         if diff:
             k = diff[0]
-            raise ValueError(f"{where}: run {name!r}: its car's tires differ from run {out[0][0]!r}'s ({k} = "
-                             f"{other[k]:g}, not {first[k]:g}): the runs of a vehicle fit test one car")
+            raise ValueError(
+                f"{where}: run {name!r}: its car's tires differ from run {out[0][0]!r}'s ({k} = "
+                f"{other[k]:g}, not {first[k]:g}): the runs of a vehicle fit test one car"
+            )
     return out
 
 
@@ -413,8 +504,17 @@ def _vehicle_run(where, i, r, named, base_dir):
     path = path if path.is_absolute() else base_dir / path
     try:
         data = read_measurements(path)
-        return Run(name=name, data=data, initial=dict(vcfg.initial), tau=None, signals=tuple(r["signals"]),
-                   window=window, t_initial=float(vcfg.initial["t0"]), vehicle=vcfg.model, **_weights(rw, r))
+        return Run(
+            name=name,
+            data=data,
+            initial=dict(vcfg.initial),
+            tau=None,
+            signals=tuple(r["signals"]),
+            window=window,
+            t_initial=float(vcfg.initial["t0"]),
+            vehicle=vcfg.model,
+            **_weights(rw, r),
+        )
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(str(path)) or msg.startswith(where) else f"{rw}: {msg}") from None

@@ -20,9 +20,27 @@ from . import toml
 
 # ----------------------------------------------------------------------------- the modules' fields
 
-JOINT = ("radius", "width", "c_z", "d_z", "vAdhesion_min", "vSlide_min", "sAdhesion", "sSlide", "mu_A", "mu_S",
-         "v_small", "color", "specular_coefficient", "render", "surface", "elastic_contact", "angular_state",
-         "sequence", "iscut")
+JOINT = (
+    "radius",
+    "width",
+    "c_z",
+    "d_z",
+    "vAdhesion_min",
+    "vSlide_min",
+    "sAdhesion",
+    "sSlide",
+    "mu_A",
+    "mu_S",
+    "v_small",
+    "color",
+    "specular_coefficient",
+    "render",
+    "surface",
+    "elastic_contact",
+    "angular_state",
+    "sequence",
+    "iscut",
+)
 """The fields of `SlipWheelJoint`: the [joint] keys."""
 JOINT_FLAGS = ("render", "surface", "elastic_contact", "angular_state", "iscut")
 """The boolean [joint] keys."""
@@ -113,8 +131,10 @@ def check_tau(table: dict, where: str, section: str = "tau") -> None:
     """[tau] is `value` (a constant axle torque, N*m) or `times` and `values` (a piecewise-linear table)."""
     if set(table) <= {"value"} or set(table) == {"times", "values"}:
         if "times" in table and len(table["times"]) != len(table["values"]):
-            raise ValueError(f"{where}: [{section}] times and values must have the same length, got "
-                             f"{len(table['times'])} and {len(table['values'])}")
+            raise ValueError(
+                f"{where}: [{section}] times and values must have the same length, got "
+                f"{len(table['times'])} and {len(table['values'])}"
+            )
         return
     raise ValueError(
         f"{where}: [{section}] takes either 'value' (a constant torque, N*m) or both 'times' and "
@@ -157,22 +177,26 @@ def check_road(table, where: str, section: str = "road") -> str:
     kind = table.get("type")
     kind = ROAD_ALIASES.get(kind, kind)
     if kind not in ROAD_KEYS:
-        raise ValueError(f"{where}: [{section}] type = {table.get('type')!r}: must be one of "
-                         f"{', '.join(map(repr, ROAD_KEYS))}")
+        raise ValueError(
+            f"{where}: [{section}] type = {table.get('type')!r}: must be one of {', '.join(map(repr, ROAD_KEYS))}"
+        )
     allowed = ROAD_KEYS[kind]
     for key, value in table.items():
         if key == "type":
             continue
         if key not in allowed:
-            raise ValueError(f"{where}: unknown key {key!r} in [{section}] (type = {kind!r}); allowed: type, "
-                             f"{', '.join(allowed)}")
+            raise ValueError(
+                f"{where}: unknown key {key!r} in [{section}] (type = {kind!r}); allowed: type, {', '.join(allowed)}"
+            )
         if key == "base":
             check_road(value, where, f"{section}.base")
         elif key == "file":
             if not isinstance(value, str) or not value:
                 raise ValueError(f"{where}: [{section}] file = {value!r}: must be a file name (.npy or .csv)")
         elif key == "heights":
-            ok = isinstance(value, list) and all(isinstance(row, list) and all(map(toml.is_number, row)) for row in value)
+            ok = isinstance(value, list) and all(
+                isinstance(row, list) and all(map(toml.is_number, row)) for row in value
+            )
             if not ok:
                 raise ValueError(f"{where}: [{section}] heights: must be a list of rows of numbers")
             if len({len(r) for r in value}) != 1:
@@ -180,20 +204,39 @@ def check_road(table, where: str, section: str = "road") -> str:
         elif not toml.is_number(value):
             raise ValueError(f"{where}: [{section}] {key} = {value!r}: must be a number")
     if kind == "height_map" and ("file" in table) == ("heights" in table):
-        raise ValueError(f"{where}: [{section}] type = 'height_map' needs exactly one of file = '...' or "
-                         "heights = [[...], ...]")
+        raise ValueError(
+            f"{where}: [{section}] type = 'height_map' needs exactly one of file = '...' or heights = [[...], ...]"
+        )
     return kind
 
 
 # ----------------------------------------------------------------------------- vehicle configs
 
-TIRE = tuple(k for k in JOINT if k not in ("render", "surface", "elastic_contact", "angular_state", "sequence",
-                                           "iscut", "color"))
+TIRE = tuple(
+    k for k in JOINT if k not in ("render", "surface", "elastic_contact", "angular_state", "sequence", "iscut", "color")
+)
 """The [tire] keys of a vehicle config: every numeric joint field but the colour."""
 VEHICLE = {
-    "vehicle": ("m", "inertia", "wheelbase", "cg_to_front", "track_front", "track_rear", "cg_height", "stiffness",
-                "damping", "steer_ratio", "brake_w_eps", "g", "roll_stiffness", "ackermann", "bump_clearance",
-                "rebound_clearance", "stop_stiffness", "stop_onset"),
+    "vehicle": (
+        "m",
+        "inertia",
+        "wheelbase",
+        "cg_to_front",
+        "track_front",
+        "track_rear",
+        "cg_height",
+        "stiffness",
+        "damping",
+        "steer_ratio",
+        "brake_w_eps",
+        "g",
+        "roll_stiffness",
+        "ackermann",
+        "bump_clearance",
+        "rebound_clearance",
+        "stop_stiffness",
+        "stop_onset",
+    ),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
     "tire": TIRE + tire_section.KEYS + tire_section.AXLES,
     "wheel": BODY,
@@ -283,9 +326,28 @@ WHEEL_SWEEP_BASE = tuple(k for k in SIMULATION if k != "output")
 VEHICLE_SWEEP_BASE = ("vehicle", "tire", "wheel", "road", "steering", "drive", "brake", "initial", "time", "solver")
 FIT_SECTIONS = ("fit", "truth", "joint", "body", "world", "solver", "output", "runs", "tire")
 """The sections of a fit config (`jaxwheel.config.fit`; [[runs]] an array of tables)."""
-FIT_KEYS = ("parameters", "optimizer", "steps", "starts", "seed", "mu_S_ratio", "learning_rate", "gradient",
-            "known_noise", "rel_se_max", "start", "bounds", "global_samples", "global_best", "continuation",
-            "continuation_steps", "posterior", "prior", "law", "tolerance")
+FIT_KEYS = (
+    "parameters",
+    "optimizer",
+    "steps",
+    "starts",
+    "seed",
+    "mu_S_ratio",
+    "learning_rate",
+    "gradient",
+    "known_noise",
+    "rel_se_max",
+    "start",
+    "bounds",
+    "global_samples",
+    "global_best",
+    "continuation",
+    "continuation_steps",
+    "posterior",
+    "prior",
+    "law",
+    "tolerance",
+)
 """The [fit] keys."""
 FIT_OUTPUT_KEYS = ("directory", "name", "plot")
 
@@ -334,8 +396,10 @@ def check_fit(raw: dict, where: str) -> None:
     if isinstance(runs, list) and any(isinstance(r, dict) and "vehicle" in r for r in runs):
         for sec in ("joint", "body", "world"):
             if sec in raw:
-                raise ValueError(f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
-                                 "which hold the car and its tires)")
+                raise ValueError(
+                    f"{where}: [{sec}] does not apply to a vehicle fit (its runs name vehicle configs, "
+                    "which hold the car and its tires)"
+                )
     for sec in ("joint", "body", "world", "solver"):
         for k, v in toml.table(where, sec, raw.get(sec, {}), SIMULATION[sec]).items():
             check_value(where, k, v, sec)
@@ -390,8 +454,9 @@ def check(path, command: str, overrides: dict | None = None) -> Checked:
         has = "has no" if wanted in _MARK else "has a"
         if kind == "fit" and "fit" not in raw:  # a fit config by its [[runs]]
             mark = "[[runs]] table"
-        raise ValueError(f"{where} is a {kind} config, not a {wanted} config (it {has} {mark}); "
-                         f"use jaxwheel {KIND_COMMAND[kind]}")
+        raise ValueError(
+            f"{where} is a {kind} config, not a {wanted} config (it {has} {mark}); use jaxwheel {KIND_COMMAND[kind]}"
+        )
     if overrides:
         raw = toml.apply_overrides(raw, dict(overrides), "tire.mu_A" if kind == "vehicle" else "joint.mu_A")
     {"simulation": check_simulation, "vehicle": check_vehicle, "sweep": check_sweep, "fit": check_fit}[kind](raw, where)

@@ -29,8 +29,12 @@ def _respell(name: str, where: str) -> str:
     if new is None:
         return name
     show = lambda n: f"[{n}]" if "." not in n else "[{}] {}".format(*n.split("."))  # noqa: E731
-    warnings.warn(f"{where}: {show(name)} is now spelt {show(new)} (the same in every command); "
-                  f"{show(name)} is read as {show(new)} until the next release", ConfigDeprecation, stacklevel=3)
+    warnings.warn(
+        f"{where}: {show(name)} is now spelt {show(new)} (the same in every command); "
+        f"{show(name)} is read as {show(new)} until the next release",
+        ConfigDeprecation,
+        stacklevel=3,
+    )
     return new
 
 
@@ -119,8 +123,10 @@ def check_sections(where: str, raw: dict, allowed, top_level=("description",)) -
         if name in top_level:
             continue
         if name not in allowed:
-            raise ValueError(f"{where}: unknown section [{name}]; allowed: "
-                             f"{', '.join('[' + s + ']' for s in allowed)}{_near(name, allowed)}")
+            raise ValueError(
+                f"{where}: unknown section [{name}]; allowed: "
+                f"{', '.join('[' + s + ']' for s in allowed)}{_near(name, allowed)}"
+            )
         if not isinstance(value, dict):
             raise ValueError(f"{where}: {name} must be a [{name}] table")
 
@@ -129,8 +135,9 @@ def check_keys(where: str, section: str, table: dict, allowed, note: str = "") -
     """Every key of [section] is allowed; otherwise the error lists them and suggests the nearest."""
     for key in table:
         if key not in allowed:
-            raise ValueError(f"{where}: unknown key {key!r} in [{section}]{note}; allowed: "
-                             f"{', '.join(allowed)}{_near(key, allowed)}")
+            raise ValueError(
+                f"{where}: unknown key {key!r} in [{section}]{note}; allowed: {', '.join(allowed)}{_near(key, allowed)}"
+            )
 
 
 def table(where: str, section: str, value, allowed, note: str = "") -> dict:
@@ -157,7 +164,9 @@ def numbers(where: str, name: str, v, n: int | None = None, *, finite: bool = Fa
     """A list of n numbers (any non-empty length when n is None)."""
     ok = isinstance(v, list) and all(is_number(x) for x in v) and (len(v) == n if n is not None else bool(v))
     if not ok:
-        raise ValueError(f"{where}: {name} = {v!r}: must be {f'a list of {n} numbers' if n else 'a non-empty list of numbers'}")
+        raise ValueError(
+            f"{where}: {name} = {v!r}: must be {f'a list of {n} numbers' if n else 'a non-empty list of numbers'}"
+        )
     if finite and not all(math.isfinite(x) for x in v):
         raise ValueError(f"{where}: {name} = {v!r}: values must be finite")
     return [float(x) for x in v]

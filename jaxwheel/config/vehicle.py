@@ -49,6 +49,7 @@ from ..wheel import WheelBody
 from . import schema, toml
 from .road import parse_road
 from .simulation import RunConfig
+
 TIRE_KEYS = schema.TIRE
 SCHEMA = schema.VEHICLE
 CONTROLLER_KEYS = schema.CONTROLLER_KEYS
@@ -107,7 +108,9 @@ def _controller(where: str, tables: dict, geometry: dict):
             else:
                 kw[key] = np.float64(toml.number(where, label, v))
         if name == "driver" and not {"path_x", "path_z"} <= set(kw):
-            raise ValueError(f"{where}: [controller.driver] needs path_x and path_z (the path's lateral position z(x), lists of numbers)")
+            raise ValueError(
+                f"{where}: [controller.driver] needs path_x and path_z (the path's lateral position z(x), lists of numbers)"
+            )
         if name == "yaw":
             kw.setdefault("wheelbase", np.float64(geometry.get("wheelbase", 2.6)))
             kw.setdefault("steer_ratio", np.float64(geometry.get("steer_ratio", (1.0, 0.0))[0]))
@@ -118,8 +121,9 @@ def _controller(where: str, tables: dict, geometry: dict):
     return Chain(tuple(out)) if out else None
 
 
-def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | None = None,
-                         base_dir: str | Path | None = None) -> VehicleConfig:
+def parse_vehicle_config(
+    text: str, where: str = "<config>", overrides: dict | None = None, base_dir: str | Path | None = None
+) -> VehicleConfig:
     """Parse TOML text into a `VehicleConfig`; `overrides` maps 'section.key' to values.
 
     Files the config names (a height map) are read relative to `base_dir` (default: the
@@ -129,8 +133,9 @@ def parse_vehicle_config(text: str, where: str = "<config>", overrides: dict | N
     return vehicle_config_from_tables(raw, where, base_dir, text)
 
 
-def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str | Path | None = None,
-                               text: str = "") -> VehicleConfig:
+def vehicle_config_from_tables(
+    raw: dict, where: str = "<config>", base_dir: str | Path | None = None, text: str = ""
+) -> VehicleConfig:
     """A `VehicleConfig` from the parsed TOML tables of a vehicle config (`text`: the source kept with it)."""
     raw = dict(raw)
     description = str(raw.pop("description", ""))
@@ -139,7 +144,11 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
     tire = raw.get("tire", {})
     law_keys = TIRE_LAW_KEYS + AXLES
     raw = {**raw, "tire": {k: v for k, v in tire.items() if k not in law_keys}} if "tire" in raw else raw
-    sec = {name: _values(where, name, raw.get(name, {})) for name in SCHEMA if name not in ("road", "experiment", "controller")}
+    sec = {
+        name: _values(where, name, raw.get(name, {}))
+        for name in SCHEMA
+        if name not in ("road", "experiment", "controller")
+    }
     time, solver, out = sec["time"], sec["solver"], sec["output"]
     controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None
     try:
@@ -148,14 +157,25 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
         joint = front
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None
         road = parse_road(raw["road"], where, Path(base_dir or ".")) if "road" in raw else FlatRoad()
-        steering = parse_torque(sec["steering"], f"{where}: [steering]") if sec["steering"] else ConstantTorque(np.float64(0.0))
+        steering = (
+            parse_torque(sec["steering"], f"{where}: [steering]")
+            if sec["steering"]
+            else ConstantTorque(np.float64(0.0))
+        )
         if "vehicle" in raw:
             drive = _torques(sec["drive"], where, "drive", 4, (0.0, 0.0, 1.0, 1.0))
             brake = _torques(sec["brake"], where, "brake", 4, (1.0, 1.0, 1.0, 1.0))
             geometry = dict(sec["vehicle"])
-            model = Vehicle.from_geometry(joint=(front, rear) if per_axle else joint, wheel=wheel, drive=drive, brake=brake, steering=steering, road=road,
-                                          controller=controller,
-                                          **{k: (tuple(v) if k in VECTORS else v) for k, v in geometry.items()})
+            model = Vehicle.from_geometry(
+                joint=(front, rear) if per_axle else joint,
+                wheel=wheel,
+                drive=drive,
+                brake=brake,
+                steering=steering,
+                road=road,
+                controller=controller,
+                **{k: (tuple(v) if k in VECTORS else v) for k, v in geometry.items()},
+            )
             initial = sec["initial"]
         else:
             for name in ("steering", "brake", "initial", "controller"):
@@ -177,7 +197,9 @@ def vehicle_config_from_tables(raw: dict, where: str = "<config>", base_dir: str
                 raise ValueError("[drive] share does not apply to a quarter car (one wheel)")
             drive = parse_torque(drive_table, f"{where}: [drive]") if drive_table else ConstantTorque(np.float64(0.0))
             extra = {} if wheel is None else {"wheel": wheel}
-            model = QuarterCar(sprung_mass=sprung, suspension=susp, joint=joint, drive=drive, speed=speed, road=road, g=g, **extra)
+            model = QuarterCar(
+                sprung_mass=sprung, suspension=susp, joint=joint, drive=drive, speed=speed, road=road, g=g, **extra
+            )
             initial = {}
         t0, t1 = float(time.get("t0", 0.0)), float(time.get("t1", 3.0))
         if t1 <= t0:

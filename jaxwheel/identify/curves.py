@@ -76,8 +76,9 @@ class SlipCurve:
         for d, label in ((self.weights, "weight"), (self.sigma, "sigma")):
             for k, v in d.items():
                 if k not in self.signals:
-                    raise ValueError(f"{where}: {label} for {k!r}, which is not among the fitted signals "
-                                     f"{list(self.signals)}")
+                    raise ValueError(
+                        f"{where}: {label} for {k!r}, which is not among the fitted signals {list(self.signals)}"
+                    )
                 if not (np.isfinite(v) and v > 0):
                     raise ValueError(f"{where}: {label} of {k!r} = {v!r}: must be > 0")
         if not np.all(np.isfinite(self.v_slip_long) & np.isfinite(self.w_roll) & np.isfinite(self.f_n)):
@@ -94,13 +95,14 @@ class SlipCurve:
         v = np.asarray(self.values[signal], float)
         var = float(np.nanvar(v)) if np.isfinite(v).sum() > 1 else 0.0
         if not var > 0:
-            raise ValueError(f"slip curve {self.name!r} ({self.source}): {signal!r} is constant, so its default "
-                             "inverse-variance weight is undefined: set weights or sigma for it")
+            raise ValueError(
+                f"slip curve {self.name!r} ({self.source}): {signal!r} is constant, so its default "
+                "inverse-variance weight is undefined: set weights or sigma for it"
+            )
         return 1.0 / var
 
 
-def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, weights=None,
-                    sigma=None) -> SlipCurve:
+def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, weights=None, sigma=None) -> SlipCurve:
     """Read a slip-curve CSV (header row; rows counted from 1 = the header, like `data.read_csv`)."""
     path = Path(path)
 
@@ -112,8 +114,10 @@ def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, 
             raise ValueError(f"{path}: row 1: repeated column names in {header}")
         slip = [h for h in header if h in SLIP_COLUMNS]
         if len(slip) != 1:
-            raise ValueError(f"{path}: row 1: need exactly one slip column (v_slip_long, or slip_ratio with v_0_x), "
-                             f"header is {header}")
+            raise ValueError(
+                f"{path}: row 1: need exactly one slip column (v_slip_long, or slip_ratio with v_0_x), "
+                f"header is {header}"
+            )
         need = ["w_roll", "f_n"] + (["v_0_x"] if slip[0] == "slip_ratio" else [])
         missing = [h for h in need if h not in header]
         if missing:
@@ -129,14 +133,23 @@ def read_slip_curve(path: str | Path, *, name: str | None = None, signals=None, 
         if bad.size:
             i = int(bad[0])
             if np.isnan(numbers[i, j]):
-                raise ValueError(f"{path}: row {rows[i]}, column {h!r}: missing value (only "
-                                 f"{' and '.join(MEASURED)} may be missing)")
+                raise ValueError(
+                    f"{path}: row {rows[i]}, column {h!r}: missing value (only {' and '.join(MEASURED)} may be missing)"
+                )
             raise ValueError(f"{path}: row {rows[i]}, column 'f_n': {float(numbers[i, j])!r} must be > 0")
     a = dict(zip(header, numbers.T))
     v = a["v_slip_long"] if "v_slip_long" in a else a["slip_ratio"] * a["v_0_x"]
-    return SlipCurve(name=name or path.stem, v_slip_long=v, w_roll=a["w_roll"], f_n=a["f_n"],
-                     values={h: a[h] for h in header if h in MEASURED}, signals=tuple(signals or ()),
-                     weights=dict(weights or {}), sigma=dict(sigma or {}), source=str(path))
+    return SlipCurve(
+        name=name or path.stem,
+        v_slip_long=v,
+        w_roll=a["w_roll"],
+        f_n=a["f_n"],
+        values={h: a[h] for h in header if h in MEASURED},
+        signals=tuple(signals or ()),
+        weights=dict(weights or {}),
+        sigma=dict(sigma or {}),
+        source=str(path),
+    )
 
 
 def write_slip_curve(path: str | Path, v_slip_long, w_roll, f_n, values: dict, *, digits: int = 10) -> Path:

@@ -78,8 +78,10 @@ class Run:
         kind = "vehicle" if self.vehicle is not None else "wheel"
         wrong = [s for s in self.signals if (s in VEHICLE_SIGNALS) != (self.vehicle is not None)]
         if wrong:
-            raise ValueError(f"{where}: signals {wrong} are not signals of a {kind} run (a {kind} run fits "
-                             f"{', '.join(VEHICLE_SIGNALS) if self.vehicle is not None else 'the wheel signals of jaxwheel.identify.signals.WHEEL_SIGNALS'})")
+            raise ValueError(
+                f"{where}: signals {wrong} are not signals of a {kind} run (a {kind} run fits "
+                f"{', '.join(VEHICLE_SIGNALS) if self.vehicle is not None else 'the wheel signals of jaxwheel.identify.signals.WHEEL_SIGNALS'})"
+            )
         missing = [s for s in self.signals if s not in self.data.signals]
         if missing:
             raise ValueError(f"{where}: signals {missing} are not in the data (it has {sorted(self.data.signals)})")
@@ -87,7 +89,9 @@ class Run:
             raise ValueError(f"{where}: no signals to fit")
         for key in list(self.weights) + list(self.sigma):
             if key not in self.signals:
-                raise ValueError(f"{where}: weight/sigma for {key!r}, which is not among the fitted signals {list(self.signals)}")
+                raise ValueError(
+                    f"{where}: weight/sigma for {key!r}, which is not among the fitted signals {list(self.signals)}"
+                )
         for d, label in ((self.weights, "weight"), (self.sigma, "sigma")):
             for k, v in d.items():
                 if not (np.isfinite(v) and v > 0):
@@ -119,7 +123,8 @@ class Run:
         if not var > 0:
             raise ValueError(
                 f"run {self.name!r} ({self.data.source}): signal {signal!r} is constant in the window, "
-                "so its default inverse-variance weight is undefined: set weights or sigma for it")
+                "so its default inverse-variance weight is undefined: set weights or sigma for it"
+            )
         return 1.0 / var
 
 
@@ -130,7 +135,9 @@ def _check_time(path, t, rows):
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise ValueError(f"{path}: row {rows[i]}, column 'time': {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})")
+        raise ValueError(
+            f"{path}: row {rows[i]}, column 'time': {float(t[i])!r} does not increase (previous {float(t[i - 1])!r})"
+        )
 
 
 def read_csv_table(path: str | Path, what: str = "data file", check_header=None):
@@ -186,8 +193,10 @@ def _check_header(path, header, at=None):
     lead = f"{at}: " if at else ""
     tcols = [h for h in header if h in TIME_COLUMNS]
     if len(tcols) != 1:
-        raise ValueError(f"{path}: {lead}need exactly one time column ('time' or 't'), "
-                         f"{'header is' if at else 'columns are'} {header}")
+        raise ValueError(
+            f"{path}: {lead}need exactly one time column ('time' or 't'), "
+            f"{'header is' if at else 'columns are'} {header}"
+        )
     for h in header:
         if h not in TIME_COLUMNS and h not in SIGNALS:
             raise ValueError(f"{path}: {row}column {h!r}: unknown signal; known: {', '.join(SIGNALS)}")
@@ -227,8 +236,11 @@ def read_parquet(path: str | Path) -> Measurements:
             scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[kind.unit]
             values = [col.cast(pa.int64()).cast(pa.float64()).to_numpy(zero_copy_only=False) * scale]
         elif pa.types.is_string(kind) or pa.types.is_large_string(kind):
-            values = [np.array([np.nan if v is None else _to_float(v, path, i, h)
-                                for i, v in enumerate(col.to_pylist(), 1)], float)]
+            values = [
+                np.array(
+                    [np.nan if v is None else _to_float(v, path, i, h) for i, v in enumerate(col.to_pylist(), 1)], float
+                )
+            ]
         elif listed(kind) and h in VECTOR_SIGNALS and numeric(kind.value_type):
             vec = np.full((n, 3), np.nan)
             for i, v in enumerate(col.to_pylist(), 1):

@@ -10,9 +10,21 @@ import numpy as np
 
 from . import optimisers as opt
 from .optimisers import OPTIMIZERS
-from .problem import (GRADIENTS, Problem, batch_value_and_grad, group_size, linearise_active, linearise_starts,
-                      n_data_sets, per_start, sample_losses, stack_data, windowed)
+from .problem import (
+    GRADIENTS,
+    Problem,
+    batch_value_and_grad,
+    group_size,
+    linearise_active,
+    linearise_starts,
+    n_data_sets,
+    per_start,
+    sample_losses,
+    stack_data,
+    windowed,
+)
 from .uncertainty import Uncertainty, uncertainty
+
 
 @dataclasses.dataclass
 class FitResult:
@@ -85,8 +97,11 @@ class CompileClock:
     @classmethod
     def _event(cls, name, duration, **kwargs):
         # tracing, lowering and backend compilation are reported separately and do not nest
-        if name in ("/jax/core/compile/tracing_duration", "/jax/core/compile/jaxpr_to_mlir_module_duration",
-                    "/jax/core/compile/backend_compile_duration"):
+        if name in (
+            "/jax/core/compile/tracing_duration",
+            "/jax/core/compile/jaxpr_to_mlir_module_duration",
+            "/jax/core/compile/backend_compile_duration",
+        ):
             for c in cls._active:
                 c.seconds += duration
 
@@ -117,17 +132,24 @@ CONTINUATION_STEPS = 15
 converged on it)."""
 
 
-def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon, continuation,
-               continuation_steps):
+def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon, continuation, continuation_steps):
     """LM on each window of `continuation` in turn (`windowed`), each from where the last ended, then on
     the whole runs: a start far from the data first matches the runs' beginnings (the sliding phase of
     a burnout, the first part of a ramp), whose loss has fewer local minima, and then the rest."""
-    lin = lambda pb: (lambda th, active=None: linearise_active(pb, th, active))
+    lin = lambda pb: lambda th, active=None: linearise_active(pb, th, active)
     trials, evaluations, iterations = [], 0, 0
     th = np.asarray(theta0s)
     for f in continuation if problem.n_runs else ():  # slip-curve tables alone have no time span
-        part = opt.least_squares(lin(windowed(problem, f)), th, method=optimizer, steps=continuation_steps,
-                                 rtol=rtol, atol=atol, abandon=abandon, partial=True)
+        part = opt.least_squares(
+            lin(windowed(problem, f)),
+            th,
+            method=optimizer,
+            steps=continuation_steps,
+            rtol=rtol,
+            atol=atol,
+            abandon=abandon,
+            partial=True,
+        )
         th = part.thetas[:, -1]
         trials.append(part.trials)
         evaluations += part.evaluations
@@ -140,8 +162,17 @@ def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon
         loss0 = loss(th0)
         worse = ~(loss(th) <= loss0)
         th = np.where(worse[:, None], th0, th)
-    path = opt.least_squares(lin(problem), th, method=optimizer, steps=steps, rtol=rtol, atol=atol,
-                             progress=progress, abandon=abandon, partial=True)
+    path = opt.least_squares(
+        lin(problem),
+        th,
+        method=optimizer,
+        steps=steps,
+        rtol=rtol,
+        atol=atol,
+        progress=progress,
+        abandon=abandon,
+        partial=True,
+    )
     if len(trials):  # the history starts at the starts and their loss on the whole runs
         path.thetas[:, 0], path.losses[:, 0] = th0, loss0
     path.trials = np.concatenate(trials + [path.trials], axis=1)
@@ -150,8 +181,20 @@ def _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon
     return path
 
 
-def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress, abandon=True,
-              continuation=(), continuation_steps=CONTINUATION_STEPS):
+def _optimise(
+    problem,
+    theta0s,
+    optimizer,
+    steps,
+    learning_rate,
+    gradient,
+    rtol,
+    atol,
+    progress,
+    abandon=True,
+    continuation=(),
+    continuation_steps=CONTINUATION_STEPS,
+):
     if optimizer not in OPTIMIZERS:
         raise ValueError(f"optimizer = {optimizer!r}: choose one of {', '.join(OPTIMIZERS)}")
     if gradient not in GRADIENTS:
@@ -160,19 +203,32 @@ def _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol,
         raise ValueError(f"steps = {steps!r}: must be an integer >= 1")
     bad = [f for f in continuation if not (isinstance(f, (int, float)) and 0 < f < 1)]
     if bad or list(continuation) != sorted(continuation):
-        raise ValueError(f"continuation = {list(continuation)!r}: increasing fractions of the runs' time span, "
-                         "each in (0, 1)")
+        raise ValueError(
+            f"continuation = {list(continuation)!r}: increasing fractions of the runs' time span, each in (0, 1)"
+        )
     if not (isinstance(continuation_steps, int) and continuation_steps >= 1):
         raise ValueError(f"continuation_steps = {continuation_steps!r}: must be an integer >= 1")
     if theta0s.shape[1] != problem.param.size:
-        raise ValueError(f"theta0s has {theta0s.shape[1]} columns, the problem fits {problem.param.size} "
-                         f"parameters {list(problem.param.names)}")
+        raise ValueError(
+            f"theta0s has {theta0s.shape[1]} columns, the problem fits {problem.param.size} "
+            f"parameters {list(problem.param.names)}"
+        )
     problem = per_start(problem, theta0s.shape[0])
     t0 = time.perf_counter()
     clock = CompileClock().__enter__()
     if optimizer in ("lm", "gauss-newton"):
-        path = _continued(problem, theta0s, optimizer, steps, rtol, atol, progress, abandon,
-                          continuation if problem.vehicle is None else (), continuation_steps)
+        path = _continued(
+            problem,
+            theta0s,
+            optimizer,
+            steps,
+            rtol,
+            atol,
+            progress,
+            abandon,
+            continuation if problem.vehicle is None else (),
+            continuation_steps,
+        )
     else:
         vg = lambda th: batch_value_and_grad(problem, th, gradient)
         if optimizer == "adam":
@@ -200,33 +256,65 @@ def _result(problem, path, keep, wall, theta0s, optimizer, gradient, known_noise
     # at the solver-noise floor, 1e-10 .. 1e-9 here, where relative differences mean nothing)
     tol_loss = final[best] * 1e-3 + 1e-8 * problem.n_residuals
     with np.errstate(invalid="ignore"):
-        agreeing = ((final <= final[best] + tol_loss)
-                    & np.all(np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1))
+        agreeing = (final <= final[best] + tol_loss) & np.all(
+            np.abs(fitted_all - fitted_all[best]) <= 0.01 * np.abs(fitted_all[best]), axis=1
+        )
     agree = int(np.sum(agreeing))
     theta = np.asarray(ths[best, -1])
     J, r = path.jacobian[keep][best], path.residuals[keep][best]
     # a start that diverged (Gauss-Newton can) has no covariance to report
     finite = np.isfinite(final[best]) and np.all(np.isfinite(theta)) and np.all(np.isfinite(J))
-    unc = uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J, res=r) \
-        if with_uncertainty and finite else None
+    unc = (
+        uncertainty(problem, theta, known_noise=known_noise, rel_se_max=rel_se_max, jac=J, res=r)
+        if with_uncertainty and finite
+        else None
+    )
     names = problem.param.names
     return FitResult(
-        names=names, start=dict(zip(names, starts_all[best].tolist())),
-        fitted=dict(zip(names, fitted_all[best].tolist())), loss=float(final[best]), losses=final,
-        agree=agree, agreeing=agreeing, best=best, history=losses[best], theta_history=ths,
-        trial_history=path.trials[keep], fitted_all=fitted_all, starts_all=starts_all, optimizer=optimizer,
-        wall_time=wall, uncertainty=unc, theta=theta, jacobian=np.asarray(J), residuals=np.asarray(r),
-        iterations=path.iterations[keep], evaluations=path.evaluations,
+        names=names,
+        start=dict(zip(names, starts_all[best].tolist())),
+        fitted=dict(zip(names, fitted_all[best].tolist())),
+        loss=float(final[best]),
+        losses=final,
+        agree=agree,
+        agreeing=agreeing,
+        best=best,
+        history=losses[best],
+        theta_history=ths,
+        trial_history=path.trials[keep],
+        fitted_all=fitted_all,
+        starts_all=starts_all,
+        optimizer=optimizer,
+        wall_time=wall,
+        uncertainty=unc,
+        theta=theta,
+        jacobian=np.asarray(J),
+        residuals=np.asarray(r),
+        iterations=path.iterations[keep],
+        evaluations=path.evaluations,
         gradient=gradient if optimizer in ("adam", "lbfgs") else "forward",
         compile_time=getattr(path, "compile_time", 0.0),
         abandoned=None if path.abandoned is None else path.abandoned[keep],
     )
 
 
-def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, learning_rate: float = 0.05,
-        gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5, known_noise: bool = False,
-        rel_se_max: float = 0.5, with_uncertainty: bool = True, progress=None, continuation=(),
-        continuation_steps: int = CONTINUATION_STEPS) -> FitResult:
+def fit(
+    problem: Problem,
+    theta0s,
+    *,
+    optimizer: str = "lm",
+    steps: int = 40,
+    learning_rate: float = 0.05,
+    gradient: str = "forward",
+    rtol: float = 1e-5,
+    atol: float = 1e-5,
+    known_noise: bool = False,
+    rel_se_max: float = 0.5,
+    with_uncertainty: bool = True,
+    progress=None,
+    continuation=(),
+    continuation_steps: int = CONTINUATION_STEPS,
+) -> FitResult:
     """Fit from many starts at once (vmapped, in lockstep), keep the best by final loss.
 
     **Arguments:**
@@ -254,15 +342,47 @@ def fit(problem: Problem, theta0s, *, optimizer: str = "lm", steps: int = 40, le
     theta0s = jnp.atleast_2d(jnp.asarray(theta0s, dtype=float))
     if n_data_sets(problem) is not None:
         raise ValueError("fit: the problem holds several data sets (stack_data); use fit_datasets")
-    path, wall = _optimise(problem, theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress,
-                           continuation=tuple(continuation), continuation_steps=continuation_steps)
-    return _result(problem, path, np.arange(theta0s.shape[0]), wall, theta0s, optimizer, gradient, known_noise,
-                   rel_se_max, with_uncertainty)
+    path, wall = _optimise(
+        problem,
+        theta0s,
+        optimizer,
+        steps,
+        learning_rate,
+        gradient,
+        rtol,
+        atol,
+        progress,
+        continuation=tuple(continuation),
+        continuation_steps=continuation_steps,
+    )
+    return _result(
+        problem,
+        path,
+        np.arange(theta0s.shape[0]),
+        wall,
+        theta0s,
+        optimizer,
+        gradient,
+        known_noise,
+        rel_se_max,
+        with_uncertainty,
+    )
 
 
-def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", steps: int = 40,
-                 learning_rate: float = 0.05, gradient: str = "forward", rtol: float = 1e-5, atol: float = 1e-5,
-                 known_noise: bool = False, rel_se_max: float = 0.5, progress=None) -> list[FitResult]:
+def fit_datasets(
+    problems: list[Problem],
+    theta0s,
+    *,
+    optimizer: str = "lm",
+    steps: int = 40,
+    learning_rate: float = 0.05,
+    gradient: str = "forward",
+    rtol: float = 1e-5,
+    atol: float = 1e-5,
+    known_noise: bool = False,
+    rel_se_max: float = 0.5,
+    progress=None,
+) -> list[FitResult]:
     """Fit each of many data sets of the same runs (noise realisations, bootstrap resamples)
     from one start each, all in lockstep: `fit`'s compiled code serves when len(problems)
     equals its number of starts.
@@ -275,10 +395,13 @@ def fit_datasets(problems: list[Problem], theta0s, *, optimizer: str = "lm", ste
     K = len(problems)
     theta0s = jnp.broadcast_to(jnp.asarray(theta0s, dtype=float), (K, problems[0].param.size))
     # abandon=False: each lockstep slot is another data set, whose loss says nothing about the others'
-    path, wall = _optimise(stack_data(problems), theta0s, optimizer, steps, learning_rate, gradient, rtol, atol,
-                           progress, abandon=False)
-    return [_result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
-            for k, p in enumerate(problems)]
+    path, wall = _optimise(
+        stack_data(problems), theta0s, optimizer, steps, learning_rate, gradient, rtol, atol, progress, abandon=False
+    )
+    return [
+        _result(p, path, np.array([k]), wall, theta0s, optimizer, gradient, known_noise, rel_se_max, True)
+        for k, p in enumerate(problems)
+    ]
 
 
 # ---------------------------------------------------------------------- global phase + local fits
@@ -298,9 +421,20 @@ class GlobalPhase:
     compile_time: float
 
 
-def fit_global(problem: Problem, guesses=(), *, samples: int = 256, best: int = 3, seed: int = 0,
-               origins=None, optimizer: str = "lm", steps: int = 40, progress=None, on_phase=None,
-               **kwargs) -> FitResult:
+def fit_global(
+    problem: Problem,
+    guesses=(),
+    *,
+    samples: int = 256,
+    best: int = 3,
+    seed: int = 0,
+    origins=None,
+    optimizer: str = "lm",
+    steps: int = 40,
+    progress=None,
+    on_phase=None,
+    **kwargs,
+) -> FitResult:
     """A global phase, then local fits: the default way to fit from one poor guess.
 
     1. The loss at `samples` points of a space-filling sample (`Parametrisation.sample`: a shifted

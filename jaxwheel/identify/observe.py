@@ -24,6 +24,7 @@ from ..vehicle.car import Vehicle
 from ..wheel import SlippingWheel
 from .signals import VEHICLE_SIGNALS, WHEELS, split_signal
 
+
 def outputs_of(signals) -> tuple[str, ...]:
     """The trajectory fields a wheel's solve must output for these signals."""
     return tuple(dict.fromkeys(split_signal(n)[0] for n in signals))
@@ -69,8 +70,17 @@ def observe(
     bases = outputs_of(signals)
     # diffrax's Tsit5 (simulate's default too), not UnrolledTsit5: the fits' forward-mode Jacobians
     # (jacfwd through ForwardMode) compile and run faster with it (docs/performance.md, "Fits").
-    out = solve_one(wheel, state0, jnp.asarray(ts), rtol, atol, max_steps=max_steps, solver=diffrax.Tsit5(),
-                     outputs=bases, adjoint=adjoint)
+    out = solve_one(
+        wheel,
+        state0,
+        jnp.asarray(ts),
+        rtol,
+        atol,
+        max_steps=max_steps,
+        solver=diffrax.Tsit5(),
+        outputs=bases,
+        adjoint=adjoint,
+    )
     ok = out["status"] == Status.success
     rows = []
     for n in signals:
@@ -79,9 +89,16 @@ def observe(
     return jnp.stack(rows), ok
 
 
-_NEEDS = {"speed": ("v",), "v_body_x": ("v", "R"), "v_body_z": ("v", "R"), "accel_body_x": ("accel", "R"),
-          "accel_body_z": ("accel", "R"), "omega_body_y": ("omega_body",), "heading": ("angles",),
-          **{f"spin_rate_{w}": ("spin_rate",) for w in WHEELS}}
+_NEEDS = {
+    "speed": ("v",),
+    "v_body_x": ("v", "R"),
+    "v_body_z": ("v", "R"),
+    "accel_body_x": ("accel", "R"),
+    "accel_body_z": ("accel", "R"),
+    "omega_body_y": ("omega_body",),
+    "heading": ("angles",),
+    **{f"spin_rate_{w}": ("spin_rate",) for w in WHEELS},
+}
 """The outputs of the vehicle's solve each vehicle signal is computed from."""
 
 
@@ -98,12 +115,22 @@ def vehicle_signal(out: dict, name: str):
     if name == "heading":
         return out["angles"][..., 0]
     if name.startswith("spin_rate_"):
-        return out["spin_rate"][..., WHEELS.index(name[len("spin_rate_"):])]
+        return out["spin_rate"][..., WHEELS.index(name[len("spin_rate_") :])]
     raise ValueError(f"unknown vehicle signal {name!r}; known: {', '.join(VEHICLE_SIGNALS)}")
 
 
-def observe_vehicle(car: Vehicle, y0, ts, signals: tuple[str, ...], *, rtol: float, atol: float, max_steps: int,
-                    mode: str = "reverse", dtmax: float | None = None):
+def observe_vehicle(
+    car: Vehicle,
+    y0,
+    ts,
+    signals: tuple[str, ...],
+    *,
+    rtol: float,
+    atol: float,
+    max_steps: int,
+    mode: str = "reverse",
+    dtmax: float | None = None,
+):
     """The named signals (`VEHICLE_SIGNALS`) of one (unbatched) car at the times `ts`.
 
     **Arguments:**
@@ -120,8 +147,18 @@ def observe_vehicle(car: Vehicle, y0, ts, signals: tuple[str, ...], *, rtol: flo
     """
     adjoint = adjoint_for(mode)
     outputs = tuple(dict.fromkeys(k for s in signals for k in _NEEDS[s]))
-    out = vehicle_simulate.solve_one(car, y0, ts, rtol, atol, max_steps=max_steps, solver=resolve_solver(None),
-                                     outputs=outputs, adjoint=adjoint, dtmax=dtmax)
+    out = vehicle_simulate.solve_one(
+        car,
+        y0,
+        ts,
+        rtol,
+        atol,
+        max_steps=max_steps,
+        solver=resolve_solver(None),
+        outputs=outputs,
+        adjoint=adjoint,
+        dtmax=dtmax,
+    )
     # a wheel that lifts off and lands again is valid physics (elastic contact), not a failed solve
     ok = (out["status"] == VehicleStatus.success) | (out["status"] == VehicleStatus.wheel_lifted_off)
     return jnp.stack([vehicle_signal(out, s) for s in signals]), ok

@@ -73,8 +73,7 @@ def _host(tree):
 
 
 def _tree_where(c, new, old):
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(c.reshape(c.shape + (1,) * (a.ndim - c.ndim)), a, b),
-                                  new, old)
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(c.reshape(c.shape + (1,) * (a.ndim - c.ndim)), a, b), new, old)
 
 
 def _converged(rtol, atol, y, y_diff, f, f_diff):
@@ -92,9 +91,16 @@ def _info(r, J):
 def _lsq_init(solver, y0, r_struct, J_struct):
     def one(y):
         info = _info(jnp.zeros(r_struct.shape[1:]), jnp.zeros(J_struct.shape[1:]))
-        return dict(y=y, y_eval=y, info=info, search=solver.search.init(y, info),
-                    descent=solver.descent.init(y, info), first=jnp.array(True), done=jnp.array(False),
-                    n=jnp.array(0))
+        return dict(
+            y=y,
+            y_eval=y,
+            info=info,
+            search=solver.search.init(y, info),
+            descent=solver.descent.init(y, info),
+            first=jnp.array(True),
+            done=jnp.array(False),
+            n=jnp.array(0),
+        )
 
     return jax.vmap(one)(y0)
 
@@ -106,11 +112,14 @@ def _lsq_update(solver, state, r_eval, J_eval):
 
     def one(s, r_eval, J_eval):
         eval_info = _info(r_eval, J_eval)
-        step_size, accept, _, search = solver.search.step(s["first"], s["y"], s["y_eval"], s["info"], eval_info,
-                                                          s["search"])
+        step_size, accept, _, search = solver.search.step(
+            s["first"], s["y"], s["y_eval"], s["info"], eval_info, s["search"]
+        )
         query = solver.descent.query(s["y_eval"], eval_info, s["descent"])
-        converged = _converged(solver.rtol, solver.atol, s["y_eval"], s["y_eval"] - s["y"], r_eval,
-                               r_eval - s["info"].residual) & ~s["first"]
+        converged = (
+            _converged(solver.rtol, solver.atol, s["y_eval"], s["y_eval"] - s["y"], r_eval, r_eval - s["info"].residual)
+            & ~s["first"]
+        )
         y = jnp.where(accept, s["y_eval"], s["y"])
         info = _tree_where(accept, eval_info, s["info"])
         descent = _tree_where(accept, query, s["descent"])
@@ -123,8 +132,16 @@ def _lsq_update(solver, state, r_eval, J_eval):
         # tolerance: at the solver-noise floor of the loss every trial is rejected, so the Cauchy
         # test (which needs an accepted step) would never pass (MINPACK's "xtol" stop).
         stalled = jnp.max(jnp.abs(y_diff) / (solver.atol + solver.rtol * jnp.abs(y))) < 1
-        new = dict(y=y, y_eval=y + y_diff, info=info, search=search, descent=descent, first=jnp.array(False),
-                   done=(accept & converged) | stalled | broken, n=s["n"] + 1)
+        new = dict(
+            y=y,
+            y_eval=y + y_diff,
+            info=info,
+            search=search,
+            descent=descent,
+            first=jnp.array(False),
+            done=(accept & converged) | stalled | broken,
+            n=s["n"] + 1,
+        )
         new = _tree_where(s["done"], s, new)  # a start that has terminated stays where it is
         return new, 0.5 * jnp.sum(new["info"].residual ** 2)
 
@@ -132,8 +149,14 @@ def _lsq_update(solver, state, r_eval, J_eval):
 
 
 def _stack_path(thetas, losses, trials, iterations, evaluations, **extra):
-    return Path(np.stack(thetas, axis=1), np.stack(losses, axis=1), np.stack(trials, axis=1),
-                np.asarray(iterations), evaluations, **extra)
+    return Path(
+        np.stack(thetas, axis=1),
+        np.stack(losses, axis=1),
+        np.stack(trials, axis=1),
+        np.asarray(iterations),
+        evaluations,
+        **extra,
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -146,9 +169,18 @@ def _solver(method: str, rtol: float, atol: float):
     raise ValueError(f"method = {method!r}: 'lm' or 'gauss-newton'")
 
 
-def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: int = 40, rtol: float = 1e-8,
-                  atol: float = 1e-8, progress: Callable | None = None, abandon: bool = True,
-                  partial: bool = False) -> Path:
+def least_squares(
+    linearise: Callable,
+    theta0s,
+    *,
+    method: str = "lm",
+    steps: int = 40,
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+    progress: Callable | None = None,
+    abandon: bool = True,
+    partial: bool = False,
+) -> Path:
     """Levenberg-Marquardt ('lm') or Gauss-Newton ('gauss-newton') from every start at once.
 
     **Arguments:**
@@ -176,7 +208,9 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
         r, J = linearise(y_eval, ~np.asarray(state["done"])) if partial and state is not None else linearise(y_eval)
         trials.append(np.asarray(y_eval))
         if state is None:
-            state = _lsq_init(solver, y0, jax.ShapeDtypeStruct(r.shape, r.dtype), jax.ShapeDtypeStruct(J.shape, J.dtype))
+            state = _lsq_init(
+                solver, y0, jax.ShapeDtypeStruct(r.shape, r.dtype), jax.ShapeDtypeStruct(J.shape, J.dtype)
+            )
         state, loss = _lsq_update(solver, state, r, J)
         loss = np.asarray(loss)
         thetas.append(np.asarray(state["y"]))
@@ -203,9 +237,16 @@ def least_squares(linearise: Callable, theta0s, *, method: str = "lm", steps: in
         thetas.append(thetas[-1])
         losses.append(losses[-1])
     info = state["info"]
-    return _stack_path(thetas, losses, trials, np.asarray(state["n"]), len(trials),
-                       residuals=np.asarray(info.residual), jacobian=np.asarray(info.jac.as_matrix()),
-                       abandoned=abandoned)
+    return _stack_path(
+        thetas,
+        losses,
+        trials,
+        np.asarray(state["n"]),
+        len(trials),
+        residuals=np.asarray(info.residual),
+        jacobian=np.asarray(info.jac.as_matrix()),
+        abandoned=abandoned,
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -223,8 +264,14 @@ def _adam_update(learning_rate: float):
     return opt, update
 
 
-def adam(value_and_grad: Callable, theta0s, *, steps: int = 200, learning_rate: float = 0.05,
-         progress: Callable | None = None) -> Path:
+def adam(
+    value_and_grad: Callable,
+    theta0s,
+    *,
+    steps: int = 200,
+    learning_rate: float = 0.05,
+    progress: Callable | None = None,
+) -> Path:
     """`optax.adam` from every start at once, `steps` iterations (no early stop).
 
     `value_and_grad`: thetas (S, P) -> (loss (S,), gradient (S, P)).
@@ -295,17 +342,24 @@ def _lbfgs_step(S: int, P: int, rtol: float, atol: float):
             t_new = optax.apply_updates(t, upd)
             v_new = optax.tree_utils.tree_get(s_new, "value")
             small = (jnp.max(jnp.abs(t_new - t) / (atol + rtol * jnp.abs(t))) < 1) & (
-                jnp.abs(v_new - v) < atol + rtol * jnp.abs(v))
-            return (jnp.where(done, t, t_new), _tree_where(done, s, s_new), jnp.where(done, v, v_new),
-                    done | small)
+                jnp.abs(v_new - v) < atol + rtol * jnp.abs(v)
+            )
+            return (jnp.where(done, t, t_new), _tree_where(done, s, s_new), jnp.where(done, v, v_new), done | small)
 
         return jax.vmap(one)(thetas, opt_state, done)
 
     return opt, step, host
 
 
-def lbfgs(value_and_grad: Callable, theta0s, *, steps: int = 60, rtol: float = 1e-8, atol: float = 1e-8,
-          progress: Callable | None = None) -> Path:
+def lbfgs(
+    value_and_grad: Callable,
+    theta0s,
+    *,
+    steps: int = 60,
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+    progress: Callable | None = None,
+) -> Path:
     """`optax.lbfgs` (memory 10, zoom line search) from every start at once.
 
     The optax update is compiled with the loss as a host callback: each line-search trial

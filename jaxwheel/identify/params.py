@@ -68,8 +68,11 @@ def _law_fields(law: str) -> tuple[str, ...]:
     """The fittable fields of a law other than the joint's own triple-S law (its registry paths tire.*)."""
     if law == TRIPLE_S:
         return ()
-    return tuple(n for n in registry.numeric_fields(law_class(law)) if registry.registry().get(f"tire.{n}")
-                 and registry.registry()[f"tire.{n}"].fittable)
+    return tuple(
+        n
+        for n in registry.numeric_fields(law_class(law))
+        if registry.registry().get(f"tire.{n}") and registry.registry()[f"tire.{n}"].fittable
+    )
 
 
 def wheel_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
@@ -224,15 +227,19 @@ class Parametrisation:
         if unknown:
             near = [registry.suggest(n, list(fixed)) for n in unknown]
             hint = "; ".join(f"{n}: did you mean {' or '.join(x)}?" for n, x in zip(unknown, near) if x)
-            raise ValueError(f"cannot fit {unknown}: not a fittable parameter of the model ({len(fixed)} in all, "
-                             f"e.g. {', '.join(list(fixed)[:8])}, ...)" + (f"; {hint}" if hint else ""))
+            raise ValueError(
+                f"cannot fit {unknown}: not a fittable parameter of the model ({len(fixed)} in all, "
+                f"e.g. {', '.join(list(fixed)[:8])}, ...)" + (f"; {hint}" if hint else "")
+            )
         if len(set(self.names)) != len(self.names) or not self.names:
             raise ValueError(f"parameters = {list(self.names)}: give each fitted parameter once, at least one")
         for n in self.names:
             pre, base = split_path(n)
             if pre == "tire." and ({"front.tire." + base, "rear.tire." + base} & set(self.names)):
-                raise ValueError(f"parameters: {n} (shared by all four tires) with a per-axle {base}: fit it "
-                                 f"either shared ({n}) or per axle (front.{n}, rear.{n})")
+                raise ValueError(
+                    f"parameters: {n} (shared by all four tires) with a per-axle {base}: fit it "
+                    f"either shared ({n}) or per axle (front.{n}, rear.{n})"
+                )
         lo, hi = self.mu_S_ratio
         if not (0.0 <= lo < hi):
             raise ValueError(f"mu_S_ratio = {list(self.mu_S_ratio)}: need 0 <= lo < hi")
@@ -240,20 +247,22 @@ class Parametrisation:
         for k, v in given.items():
             if k not in self.names:
                 raise ValueError(f"bounds for {k!r}, which is not fitted (fitted: {', '.join(self.names)})")
-            if not (len(v) == 2 and np.isfinite(float(v[0])) and np.isfinite(float(v[1]))
-                    and float(v[0]) < float(v[1])):
+            if not (
+                len(v) == 2 and np.isfinite(float(v[0])) and np.isfinite(float(v[1])) and float(v[0]) < float(v[1])
+            ):
                 raise ValueError(f"bounds {k} = {list(v)}: must be [lo, hi] with lo < hi, both finite")
         box = {}
         for n in self.names:
             field = split_path(n)[1]
-            box[n] = ((float(given[n][0]), float(given[n][1])) if n in given
-                      else default_box(self.law, field, fixed[n]))
+            box[n] = (float(given[n][0]), float(given[n][1])) if n in given else default_box(self.law, field, fixed[n])
             for face in box[n]:
                 bad = [b.allowed for b in _rules(self.law, field) if not bool(b.test(np, np.float64(face)))]
                 if bad:
                     what = "bounds" if n in given else "default bounds (set [fit.bounds])"
-                    raise ValueError(f"{what} {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: {_fmt(face)} breaks "
-                                     f"{bad[0]} (the parameter registry's range of {field})")
+                    raise ValueError(
+                        f"{what} {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: {_fmt(face)} breaks "
+                        f"{bad[0]} (the parameter registry's range of {field})"
+                    )
         object.__setattr__(self, "bounds", tuple((n, box[n]) for n in self.names))
         pairs = []  # the constraints of the fitted parameters, per prefix: (kind, first, second)
         for pre in prefixes(self.names):
@@ -264,8 +273,10 @@ class Parametrisation:
         for c, a, b in pairs:
             for n in (a, b):
                 if n in self.names and box[n][0] <= 0:
-                    raise ValueError(f"bounds {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: the constraint between "
-                                     f"{a} and {b} needs a positive box")
+                    raise ValueError(
+                        f"bounds {n} = [{_fmt(box[n][0])}, {_fmt(box[n][1])}]: the constraint between "
+                        f"{a} and {b} needs a positive box"
+                    )
         object.__setattr__(self, "_pairs", tuple(pairs))
         # evaluation order: a constraint's second parameter after its first
         seconds = {b for _, a, b in pairs if a in self.names}
@@ -343,10 +354,14 @@ class Parametrisation:
                 lo, hi = self.box[n]
                 L, U = self._limits(n, {}, np)
                 if not L < U:
-                    what = (f"[fit.bounds] {partner} = {list(self.box[partner])}" if partner in fit
-                            else f"{partner} = {_fmt(f[partner])} (fixed)")
-                    raise ValueError(f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies "
-                                     f"{self._rule(c, a, b)}")
+                    what = (
+                        f"[fit.bounds] {partner} = {list(self.box[partner])}"
+                        if partner in fit
+                        else f"{partner} = {_fmt(f[partner])} (fixed)"
+                    )
+                    raise ValueError(
+                        f"bounds {n} = [{_fmt(lo)}, {_fmt(hi)}] with {what}: no value satisfies {self._rule(c, a, b)}"
+                    )
 
     # ------------------------------------------------------------------ maps
     def _map(self, u, xp):
@@ -413,8 +428,10 @@ class Parametrisation:
             L, U = self._limits(n, v, np)
             tol = 1e-12 * max(abs(L), abs(U), 1e-300)
             if not L - tol <= v[n] <= U + tol:
-                return (f"{n} = {_fmt(v[n])} is outside [{_fmt(L)}, {_fmt(U)}], the values of its bounds that "
-                        f"leave its partner room within the partner's bounds")
+                return (
+                    f"{n} = {_fmt(v[n])} is outside [{_fmt(L)}, {_fmt(U)}], the values of its bounds that "
+                    f"leave its partner room within the partner's bounds"
+                )
         return None
 
     def unconstrained(self, values: dict, margin: float = 0.0) -> np.ndarray:

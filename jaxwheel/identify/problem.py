@@ -63,8 +63,9 @@ def _inputs(car: Vehicle):
 
 def _with_inputs(car: Vehicle, tables) -> Vehicle:
     steering, rest = tables[0], tables[1:]
-    corners = tuple(eqx.tree_at(lambda c: (c.drive, c.brake), c, (rest[2 * i], rest[2 * i + 1]))
-                    for i, c in enumerate(car.corners))
+    corners = tuple(
+        eqx.tree_at(lambda c: (c.drive, c.brake), c, (rest[2 * i], rest[2 * i + 1])) for i, c in enumerate(car.corners)
+    )
     return eqx.tree_at(lambda m: (m.steering, m.corners), car, (steering, corners))
 
 
@@ -115,8 +116,10 @@ class VehicleRuns(eqx.Module):
                 raise ValueError(f"run {r.name!r}: vehicle fits take a four-wheel Vehicle, got {type(car).__name__}")
             for fn in _inputs(car):
                 if not isinstance(fn, (ConstantTorque, PiecewiseLinearTorque)):
-                    raise ValueError(f"run {r.name!r}: vehicle fits take constant or piecewise-linear steering, "
-                                     f"drive and brake inputs, got {type(fn).__name__}")
+                    raise ValueError(
+                        f"run {r.name!r}: vehicle fits take constant or piecewise-linear steering, "
+                        f"drive and brake inputs, got {type(fn).__name__}"
+                    )
         n = max([2] + [np.size(getattr(fn, "times", np.zeros(2))) for c in cars for fn in _inputs(c)])
         cars = [_with_inputs(c, [_table(fn, float(t), n) for fn in _inputs(c)]) for c, t in zip(cars, t_ends)]
         cars = _common_roads(cars)
@@ -126,16 +129,27 @@ class VehicleRuns(eqx.Module):
             models = stack_modules(cars)
         except ValueError as e:
             names = ", ".join(repr(r.name) for r in runs)
-            raise ValueError(f"runs {names}: their cars must have the same structure to be fitted together (the same "
-                             f"road type, tire switches and input kinds): {e}") from None
+            raise ValueError(
+                f"runs {names}: their cars must have the same structure to be fitted together (the same "
+                f"road type, tire switches and input kinds): {e}"
+            ) from None
         return cls(models, jnp.stack(y0), stable_dtmax(cars))
 
     def predict(self, values: dict, ts, signals: tuple, *, rtol, atol, max_steps, mode: str):
         """(signals (runs, len(signals), samples), ok (runs,)) with the tire parameters `values`."""
 
         def one(car, y0, t):
-            return observe_vehicle(apply(car, values), y0, t, signals, rtol=rtol, atol=atol, max_steps=max_steps,
-                                   mode=mode, dtmax=self.dtmax)
+            return observe_vehicle(
+                apply(car, values),
+                y0,
+                t,
+                signals,
+                rtol=rtol,
+                atol=atol,
+                max_steps=max_steps,
+                mode=mode,
+                dtmax=self.dtmax,
+            )
 
         return jax.vmap(one)(self.models, self.y0, ts)
 
@@ -200,8 +214,17 @@ class Problem(eqx.Module):
     tire paths (`params.vehicle_fittable`) and the signals `signals.VEHICLE_SIGNALS`."""
 
     @classmethod
-    def build(cls, wheel: SlippingWheel, runs: list[Run], param: Parametrisation, *, curves=(),
-              rtol: float = 1e-8, atol: float = 1e-8, max_steps: int = 65536) -> "Problem":
+    def build(
+        cls,
+        wheel: SlippingWheel,
+        runs: list[Run],
+        param: Parametrisation,
+        *,
+        curves=(),
+        rtol: float = 1e-8,
+        atol: float = 1e-8,
+        max_steps: int = 65536,
+    ) -> "Problem":
         """**Arguments:** the base `wheel`, the time-series `runs` and the steady-state tables `curves`
         (slip curves, `jaxwheel.identify.curves.SlipCurve`, and rig tables, `jaxwheel.identify.rig.RigTable`,
         of any slip law) fitted jointly with one parameter set,
@@ -226,7 +249,7 @@ class Problem(eqx.Module):
         count = 0
         for i, (r, g) in enumerate(zip(runs, grids)):
             ts[i, : g.size] = g
-            ts[i, g.size:] = g[-1] + 1e-6 * np.arange(1, L - g.size + 1)
+            ts[i, g.size :] = g[-1] + 1e-6 * np.arange(1, L - g.size + 1)
             idx = np.searchsorted(g, r.sample_times())
             for j, s in enumerate(signals):
                 if s not in r.signals:
@@ -243,21 +266,36 @@ class Problem(eqx.Module):
         for c in curves:
             if isinstance(c, RigTable):
                 kin = c.kinematics()
-                row = {"v": kin["v_slip_long"], "vlat": kin["v_slip_lat"], "w": np.zeros(kin["f_n"].size),
-                       "vroll": kin["v_roll"], "vx": kin["v_long"], "fn": kin["f_n"], "camber": kin["camber"]}
+                row = {
+                    "v": kin["v_slip_long"],
+                    "vlat": kin["v_slip_lat"],
+                    "w": np.zeros(kin["f_n"].size),
+                    "vroll": kin["v_roll"],
+                    "vx": kin["v_long"],
+                    "fn": kin["f_n"],
+                    "camber": kin["camber"],
+                }
             else:
                 v, w = np.asarray(c.v_slip_long, float), np.asarray(c.w_roll, float)
                 zero = np.zeros(v.size)
-                row = {"v": v, "vlat": zero, "w": w, "vroll": zero, "vx": np.abs(radius * w) + v,
-                       "fn": np.asarray(c.f_n, float), "camber": zero}
+                row = {
+                    "v": v,
+                    "vlat": zero,
+                    "w": w,
+                    "vroll": zero,
+                    "vx": np.abs(radius * w) + v,
+                    "fn": np.asarray(c.f_n, float),
+                    "camber": zero,
+                }
             for s in c.signals:
                 v = np.asarray(c.values[s], float)
                 ok = np.isfinite(v)
                 for k, x in row.items():
                     cols[k].append(x)
                 cols["lat"].append(np.full(v.size, 1.0 if s == "f_lat" else 0.0))
-                cols["scale"].append(-np.ones(v.size) if isinstance(c, RigTable)
-                                     else 1.0 / row["fn"] if s == "mu" else np.ones(v.size))
+                cols["scale"].append(
+                    -np.ones(v.size) if isinstance(c, RigTable) else 1.0 / row["fn"] if s == "mu" else np.ones(v.size)
+                )
                 cols["meas"].append(np.where(ok, v, 0.0))
                 cols["sqrtw"].append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
                 count += int(ok.sum())
@@ -277,9 +315,31 @@ class Problem(eqx.Module):
         else:
             tau = state0 = None
         c = {k: flat(v) for k, v in cols.items()}
-        return cls(wheel, jnp.asarray(ts), jnp.asarray(meas), jnp.asarray(sqrtw), state0, tau, c["v"], c["vlat"],
-                   c["w"], c["vroll"], c["vx"], c["fn"], c["camber"], c["lat"], c["scale"], c["meas"], c["sqrtw"],
-                   param, signals, float(rtol), float(atol), int(max_steps), vehicle)
+        return cls(
+            wheel,
+            jnp.asarray(ts),
+            jnp.asarray(meas),
+            jnp.asarray(sqrtw),
+            state0,
+            tau,
+            c["v"],
+            c["vlat"],
+            c["w"],
+            c["vroll"],
+            c["vx"],
+            c["fn"],
+            c["camber"],
+            c["lat"],
+            c["scale"],
+            c["meas"],
+            c["sqrtw"],
+            param,
+            signals,
+            float(rtol),
+            float(atol),
+            int(max_steps),
+            vehicle,
+        )
 
     @property
     def n_residuals(self) -> int:
@@ -300,14 +360,22 @@ class Problem(eqx.Module):
         if self.n_runs == 0:
             return jnp.zeros(self.meas.shape), jnp.ones(0, bool)
         if self.vehicle is not None:
-            return self.vehicle.predict(self.param.physical(theta), self.ts, self.signals, rtol=self.rtol,
-                                        atol=self.atol, max_steps=self.max_steps, mode=mode)
+            return self.vehicle.predict(
+                self.param.physical(theta),
+                self.ts,
+                self.signals,
+                rtol=self.rtol,
+                atol=self.atol,
+                max_steps=self.max_steps,
+                mode=mode,
+            )
         wheel = self.wheel_at(theta)
 
         def one(state0, ts, times, values):
             w = eqx.tree_at(lambda w: w.tau, wheel, PiecewiseLinearTorque(times, values))
-            return observe(w, state0, ts, self.signals, rtol=self.rtol, atol=self.atol,
-                           max_steps=self.max_steps, mode=mode)
+            return observe(
+                w, state0, ts, self.signals, rtol=self.rtol, atol=self.atol, max_steps=self.max_steps, mode=mode
+            )
 
         assert self.tau is not None  # wheel runs have their torque tables
         return jax.vmap(one)(self.state0, self.ts, self.tau.times, self.tau.values)
@@ -316,8 +384,15 @@ class Problem(eqx.Module):
         """(K,) model values of the steady-state entries (slip curves' f_long or mu, rig tables' Fx or Fy):
         the wheel's slip law (`AbstractSlipLaw.response`) at each entry's contact kinematics."""
         joint = self.wheel_at(theta).joint
-        slip = ContactSlip(self.curve_v, self.curve_vlat, jnp.abs(joint.radius * self.curve_w) + self.curve_vroll,
-                           self.curve_vx, self.curve_fn, self.curve_camber, jnp.ones_like(self.curve_fn))
+        slip = ContactSlip(
+            self.curve_v,
+            self.curve_vlat,
+            jnp.abs(joint.radius * self.curve_w) + self.curve_vroll,
+            self.curve_vx,
+            self.curve_fn,
+            self.curve_camber,
+            jnp.ones_like(self.curve_fn),
+        )
         r = slip_law(joint).response(slip)
         f = self.curve_fn * r.mu * jnp.where(self.curve_lat > 0, r.lat, r.long) / r.norm
         return self.curve_scale * f
@@ -381,10 +456,14 @@ def stack_data(problems: list[Problem]) -> Problem:
     leaves0, tree0 = rest(first)
     for k, p in enumerate(problems[1:], 1):
         leaves, tree = rest(p)
-        if tree != tree0 or any(a.shape != b.shape for a, b in zip(_DATA(p), _DATA(first))) or not all(
-                np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, leaves0)):
-            raise ValueError(f"stack_data: problem {k} differs from problem 0 in more than its data "
-                             "(measurements and weights)")
+        if (
+            tree != tree0
+            or any(a.shape != b.shape for a, b in zip(_DATA(p), _DATA(first)))
+            or not all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, leaves0))
+        ):
+            raise ValueError(
+                f"stack_data: problem {k} differs from problem 0 in more than its data (measurements and weights)"
+            )
     return eqx.tree_at(_DATA, first, tuple(jnp.stack(d) for d in zip(*(_DATA(p) for p in problems))))
 
 
@@ -470,8 +549,14 @@ class _RunModel(eqx.Module):
 def _run_model(problem: "Problem", rtol: float | None = None) -> _RunModel:
     rtol = problem.rtol if rtol is None else rtol
     atol = problem.atol * rtol / problem.rtol
-    return _RunModel(problem.wheel, np.asarray(rtol, float), np.asarray(atol, float), problem.param, problem.signals,
-                     problem.max_steps)
+    return _RunModel(
+        problem.wheel,
+        np.asarray(rtol, float),
+        np.asarray(atol, float),
+        problem.param,
+        problem.signals,
+        problem.max_steps,
+    )
 
 
 # Exported (jaxwheel.exported): a wheel fit's program, the one whose tracing costs seconds. The
@@ -489,10 +574,12 @@ def linearise_group(model: _RunModel, thetas, state0, ts, times, values, meas, s
         th, s0, t, tt, tv, m, w = args
 
         def res(theta):
-            wheel = eqx.tree_at(lambda x: x.tau, apply(model.wheel, model.param.physical(theta)),
-                                PiecewiseLinearTorque(tt, tv))
-            pred, ok = observe(wheel, s0, t, model.signals, rtol=model.rtol, atol=model.atol,
-                               max_steps=model.max_steps, mode="forward")
+            wheel = eqx.tree_at(
+                lambda x: x.tau, apply(model.wheel, model.param.physical(theta)), PiecewiseLinearTorque(tt, tv)
+            )
+            pred, ok = observe(
+                wheel, s0, t, model.signals, rtol=model.rtol, atol=model.atol, max_steps=model.max_steps, mode="forward"
+            )
             r = jnp.where(ok, w * (pred - m), _FAILED * w)
             return r, r
 
@@ -509,8 +596,9 @@ def linearise_posterior(problem, theta):
     if problem.n_runs:
         R = problem.n_runs
         run = (problem.state0, problem.ts, problem.tau.times, problem.tau.values)
-        r, J = linearise_group(_run_model(problem), jnp.broadcast_to(theta, (R, theta.shape[0])), *run,
-                               problem.meas, problem.sqrtw)
+        r, J = linearise_group(
+            _run_model(problem), jnp.broadcast_to(theta, (R, theta.shape[0])), *run, problem.meas, problem.sqrtw
+        )
         rs.append(r.reshape(-1))
         Js.append(J.reshape(-1, theta.shape[0]))
     if problem.curve_v.size:
@@ -556,7 +644,9 @@ def _groups(fn, args: tuple, n: int, size: int, key) -> tuple:
     leaves = [np.asarray(a) for a in leaves]
     k = -(-n // size)
     idx = np.minimum(np.arange(k * size), n - 1).reshape(k, size)
-    call = lambda g: jax.tree_util.tree_map(np.asarray, fn(*jax.tree_util.tree_unflatten(treedef, [a[idx[g]] for a in leaves])))
+    call = lambda g: jax.tree_util.tree_map(
+        np.asarray, fn(*jax.tree_util.tree_unflatten(treedef, [a[idx[g]] for a in leaves]))
+    )
     outs: list = [None] * k
     todo = list(range(k))
     if key not in _COMPILED_GROUPS:
@@ -627,8 +717,11 @@ def linearise_active(problem, thetas, active=None):
     S = thetas.shape[0]
     size = group_size(S * problem.n_runs)
     keep = np.flatnonzero(active)
-    sub = problem if n_data_sets(problem) is None else eqx.tree_at(
-        _DATA, problem, tuple(np.asarray(d)[keep] for d in _DATA(problem)))
+    sub = (
+        problem
+        if n_data_sets(problem) is None
+        else eqx.tree_at(_DATA, problem, tuple(np.asarray(d)[keep] for d in _DATA(problem)))
+    )
     r, J = linearise_starts(sub, thetas[keep], size=size)
     R = np.zeros((S,) + r.shape[1:])
     JJ = np.zeros((S,) + J.shape[1:])
@@ -691,5 +784,3 @@ def batch_value_and_grad(problem: Problem, thetas, gradient: str = "forward"):
     if gradient == "reverse":
         return value_and_grad_reverse_starts(per_start(problem, thetas.shape[0]), thetas)
     raise ValueError(f"gradient = {gradient!r}: choose one of {', '.join(GRADIENTS)}")
-
-

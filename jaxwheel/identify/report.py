@@ -46,8 +46,9 @@ class _Progress:
         done = self.last + 1
         if self.bar is not None and done < self.steps:
             self.bar.total = done
-            self.bar.set_postfix_str(f"loss={self.best:.4g}, converged after {done} iterations (at most {self.steps})",
-                                     refresh=False)
+            self.bar.set_postfix_str(
+                f"loss={self.best:.4g}, converged after {done} iterations (at most {self.steps})", refresh=False
+            )
 
     def close(self):
         if self.bar is not None:
@@ -69,8 +70,9 @@ def start_thetas(cfg: FitConfig) -> tuple[np.ndarray, list[str]]:
 
 
 def build_problem(cfg: FitConfig) -> Problem:
-    return Problem.build(cfg.wheel, cfg.runs, cfg.param, curves=cfg.curves, rtol=cfg.rtol, atol=cfg.atol,
-                         max_steps=cfg.max_steps)
+    return Problem.build(
+        cfg.wheel, cfg.runs, cfg.param, curves=cfg.curves, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps
+    )
 
 
 def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem, FitResult]:
@@ -86,18 +88,35 @@ def run_fit(cfg: FitConfig, *, progress: bool = True, say=None) -> tuple[Problem
         if say is None:
             return
         if name == "global":
-            say(f"  global phase: the loss at {samples} points of the feasible set (compiling the batched "
-                "solve on first use) ...")
+            say(
+                f"  global phase: the loss at {samples} points of the feasible set (compiling the batched "
+                "solve on first use) ..."
+            )
         else:
             n = len(theta0s) + (cfg.global_best if samples else 0)
             say(f"  local fits: {cfg.optimizer} from {n} start(s) (compiling residuals and Jacobian on first use) ...")
 
     try:
-        result = fit_global(problem, theta0s, origins=names, samples=samples, best=cfg.global_best, seed=cfg.seed,
-                            optimizer=cfg.optimizer, steps=cfg.steps, learning_rate=cfg.learning_rate,
-                            gradient=cfg.gradient, known_noise=cfg.known_noise, rel_se_max=cfg.rel_se_max,
-                            progress=bar if progress else None, on_phase=on_phase, continuation=cfg.continuation,
-                            continuation_steps=cfg.continuation_steps, rtol=cfg.tolerance, atol=cfg.tolerance)
+        result = fit_global(
+            problem,
+            theta0s,
+            origins=names,
+            samples=samples,
+            best=cfg.global_best,
+            seed=cfg.seed,
+            optimizer=cfg.optimizer,
+            steps=cfg.steps,
+            learning_rate=cfg.learning_rate,
+            gradient=cfg.gradient,
+            known_noise=cfg.known_noise,
+            rel_se_max=cfg.rel_se_max,
+            progress=bar if progress else None,
+            on_phase=on_phase,
+            continuation=cfg.continuation,
+            continuation_steps=cfg.continuation_steps,
+            rtol=cfg.tolerance,
+            atol=cfg.tolerance,
+        )
         bar.finish()
     finally:
         bar.close()
@@ -116,9 +135,11 @@ def table(result: FitResult, truth: dict | None = None) -> str:
         tv = truth.get(n)
         err = f"{100 * (result.fitted[n] - tv) / tv:+8.3f}" if tv else " " * 8
         note = "" if u is None or u.identifiable[k] else f"NOT IDENTIFIABLE: {u.reasons[k]}"
-        lines.append(f"{n:<{wn}} {result.start[n]:>11.5g} {result.fitted[n]:>11.5g} "
-                     f"{'—' if not np.isfinite(se) else format(se, '.3g'):>10} "
-                     f"{'' if tv is None else format(tv, '.5g'):>11} {err}  {note}")
+        lines.append(
+            f"{n:<{wn}} {result.start[n]:>11.5g} {result.fitted[n]:>11.5g} "
+            f"{'—' if not np.isfinite(se) else format(se, '.3g'):>10} "
+            f"{'' if tv is None else format(tv, '.5g'):>11} {err}  {note}"
+        )
     return "\n".join(lines)
 
 
@@ -130,8 +151,14 @@ def parameter_units(names) -> dict:
     out = {}
     for n in names:
         field = n.rpartition(".")[2]
-        out[n] = next((parameters.registry()[p].unit for p in (f"joint.{field}", f"body.{field}", f"tire.{field}")
-                       if p in parameters.registry()), "")
+        out[n] = next(
+            (
+                parameters.registry()[p].unit
+                for p in (f"joint.{field}", f"body.{field}", f"tire.{field}")
+                if p in parameters.registry()
+            ),
+            "",
+        )
     return out
 
 
@@ -145,8 +172,16 @@ def run_posterior(cfg: FitConfig, problem: Problem, result: FitResult, settings,
         what = "warmup done" if k == 0 else f"{k}/{n} draws"
         say(f"  chain {chain + 1}: {what}, {divergences} divergences, step size {step_size:.3g}")
 
-    return sample_posterior(problem, result.theta, result.residuals, settings, known_noise=cfg.known_noise,
-                            jacobian=result.jacobian, progress=done, on_draws=draws if say is not None else None)
+    return sample_posterior(
+        problem,
+        result.theta,
+        result.residuals,
+        settings,
+        known_noise=cfg.known_noise,
+        jacobian=result.jacobian,
+        progress=done,
+        on_draws=draws if say is not None else None,
+    )
 
 
 def write_posterior(cfg: FitConfig, posterior: Posterior, out_dir: Path) -> Path:
@@ -181,17 +216,23 @@ def result_dict(cfg: FitConfig, problem: Problem, result: FitResult, posterior: 
         "n_residuals": problem.n_residuals,
         "sigma2": None if u is None else u.sigma2,
         "every_start": [
-            {"origin": result.origins[k] if result.origins else f"start {k + 1}",
-             "initial": dict(zip(names, result.starts_all[k].tolist())),
-             "fitted": dict(zip(names, result.fitted_all[k].tolist())),
-             "loss": float(result.losses[k]),
-             "iterations": None if result.iterations is None else int(result.iterations[k]),
-             "agrees_with_best": bool(k in _agreeing(result)),
-             "abandoned": bool(result.abandoned[k]) if result.abandoned is not None else False}
+            {
+                "origin": result.origins[k] if result.origins else f"start {k + 1}",
+                "initial": dict(zip(names, result.starts_all[k].tolist())),
+                "fitted": dict(zip(names, result.fitted_all[k].tolist())),
+                "loss": float(result.losses[k]),
+                "iterations": None if result.iterations is None else int(result.iterations[k]),
+                "agrees_with_best": bool(k in _agreeing(result)),
+                "abandoned": bool(result.abandoned[k]) if result.abandoned is not None else False,
+            }
             for k in range(len(result.losses))
         ],
-        "global_phase": None if gp is None else {
-            "samples": int(len(gp.losses)), "seed": cfg.seed, "wall_time_s": gp.wall_time,
+        "global_phase": None
+        if gp is None
+        else {
+            "samples": int(len(gp.losses)),
+            "seed": cfg.seed,
+            "wall_time_s": gp.wall_time,
             "compile_time_s": gp.compile_time,
             "best_losses": gp.losses[gp.chosen].tolist(),
             "best_points": [dict(zip(names, v)) for v in cfg.param.physical_many(gp.thetas[gp.chosen]).tolist()],
@@ -219,8 +260,16 @@ def _agreeing(result: FitResult) -> set:
     return set(np.flatnonzero(result.agreeing).tolist()) if result.agreeing is not None else {result.best}
 
 
-def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, *, plots: bool = True,
-                  on_file=None, posterior: Posterior | None = None) -> list:
+def write_outputs(
+    cfg: FitConfig,
+    problem: Problem,
+    result: FitResult,
+    out_dir: Path,
+    *,
+    plots: bool = True,
+    on_file=None,
+    posterior: Posterior | None = None,
+) -> list:
     """The JSON result (with the posterior's summary when given) and (with `plots`) the figures; each
     file is written whole or not at all (`jaxwheel.storage.atomic`). `on_file()` is called after each file."""
     from ..storage.atomic import atomic_path
@@ -238,8 +287,15 @@ def write_outputs(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: 
     if plots:
         from ..viz.fit import plot_fit_result
 
-        files += plot_fit_result(cfg, problem, result, out_dir / cfg.output_name, model_values(problem, result)[0],
-                                 on_file=on_file, posterior=posterior)
+        files += plot_fit_result(
+            cfg,
+            problem,
+            result,
+            out_dir / cfg.output_name,
+            model_values(problem, result)[0],
+            on_file=on_file,
+            posterior=posterior,
+        )
     return files
 
 
@@ -253,8 +309,9 @@ def write_tir(cfg: FitConfig, result: FitResult, out_dir: Path) -> Path:
 
     law = cfg.wheel.joint.law
     names = tuple(result.fitted)
-    law = eqx.tree_at(lambda m: tuple(getattr(m, n) for n in names), law,
-                      tuple(np.float64(result.fitted[n]) for n in names))
+    law = eqx.tree_at(
+        lambda m: tuple(getattr(m, n) for n in names), law, tuple(np.float64(result.fitted[n]) for n in names)
+    )
     path = out_dir / f"{cfg.output_name}.tir"
     with atomic_path(path) as tmp:
         to_tir(law, tmp, template=cfg.template)
@@ -264,12 +321,17 @@ def write_tir(cfg: FitConfig, result: FitResult, out_dir: Path) -> Path:
 def figure_paths(cfg: FitConfig, out_dir: Path, posterior: bool = False) -> list[Path]:
     """The figures `write_outputs` (or `draw_in_background`) writes, in order."""
     prefix = out_dir / cfg.output_name
-    return ([Path(f"{prefix}_{r.name}.png") for r in cfg.runs] + [Path(f"{prefix}_{c.name}.png") for c in cfg.curves]
-            + [Path(f"{prefix}_loss.png")] + ([Path(f"{prefix}_posterior.png")] if posterior else []))
+    return (
+        [Path(f"{prefix}_{r.name}.png") for r in cfg.runs]
+        + [Path(f"{prefix}_{c.name}.png") for c in cfg.curves]
+        + [Path(f"{prefix}_loss.png")]
+        + ([Path(f"{prefix}_posterior.png")] if posterior else [])
+    )
 
 
-def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path,
-                       posterior: Posterior | None = None):
+def draw_in_background(
+    cfg: FitConfig, problem: Problem, result: FitResult, out_dir: Path, posterior: Posterior | None = None
+):
     """Start a process that draws the figures (`write_outputs`' figures; each file written whole or not
     at all) and return it (a `subprocess.Popen`) without waiting: matplotlib takes seconds for them
     (7 s for configs/fit_example.toml's five), the fit's result is complete without them. The
@@ -293,8 +355,14 @@ def draw_in_background(cfg: FitConfig, problem: Problem, result: FitResult, out_
     code = f"from jaxwheel.viz.fit import draw_job; draw_job({job!r}, {cpu_runtime()!r})"
     # no pipe of ours stays open in it: a caller reading this command's output is not kept waiting;
     # it computes (the slip curves) on this process's XLA:CPU runtime
-    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True, env=runtime_env())
+    return subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+        env=runtime_env(),
+    )
 
 
 def model_values(problem: Problem, result: FitResult):
@@ -315,26 +383,40 @@ def summary(result: FitResult, steps: int | None = None, windows: int = 0) -> li
     best start converged within `steps` iterations (when given; `windows`: the most iterations the
     continuation windows may add), times."""
     n = len(result.losses)
-    lines = [f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
-             f"{result.agree} of {n} starts reached it"]
+    lines = [
+        f"  best loss {result.loss:.6g} from {result.origins[result.best] if result.origins else 'start'}; "
+        f"{result.agree} of {n} starts reached it"
+    ]
     if steps is not None and result.iterations is not None and result.optimizer != "adam":
         k = int(result.iterations[result.best])
         if k < steps:  # the last phase alone stopped before its cap
-            lines.append(f"  converged after {k} iterations (at most {steps}" + (f" + {windows} in the windows)"
-                                                                                    if windows else ")"))
+            lines.append(
+                f"  converged after {k} iterations (at most {steps}"
+                + (f" + {windows} in the windows)" if windows else ")")
+            )
         elif k < steps + windows:
-            lines.append(f"  stopped after {k} iterations, the continuation windows' included (at most {steps} + "
-                         f"{windows})")
+            lines.append(
+                f"  stopped after {k} iterations, the continuation windows' included (at most {steps} + {windows})"
+            )
         else:
-            lines.append(f"  WARNING: not converged: the best start used all {steps + windows} iterations; raise "
-                         "[fit] steps (or give a better [fit.start]) and fit again")
+            lines.append(
+                f"  WARNING: not converged: the best start used all {steps + windows} iterations; raise "
+                "[fit] steps (or give a better [fit.start]) and fit again"
+            )
     if result.agree == 1 and n > 1:
-        lines.append("  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
-                     "([fit] global_best, global_samples or starts) and check that more of them agree")
+        lines.append(
+            "  WARNING: only one start reached the best loss: the optimum may be a lucky find; add starts "
+            "([fit] global_best, global_samples or starts) and check that more of them agree"
+        )
     gp = result.global_phase
     run = result.wall_time - result.compile_time
-    lines.append(f"  time: {result.wall_time:.1f} s = compile {result.compile_time:.1f} s + run {run:.1f} s"
-                 + (f" (global phase {gp.wall_time - gp.compile_time:.1f} s of it, {len(gp.losses)} points; "
-                    f"local fits {run - gp.wall_time + gp.compile_time:.1f} s, {int(np.max(result.iterations))} iterations)"
-                    if gp is not None else ""))
+    lines.append(
+        f"  time: {result.wall_time:.1f} s = compile {result.compile_time:.1f} s + run {run:.1f} s"
+        + (
+            f" (global phase {gp.wall_time - gp.compile_time:.1f} s of it, {len(gp.losses)} points; "
+            f"local fits {run - gp.wall_time + gp.compile_time:.1f} s, {int(np.max(result.iterations))} iterations)"
+            if gp is not None
+            else ""
+        )
+    )
     return lines

@@ -7,12 +7,41 @@ and the solves that predict them (`observe`). A wheel's signals are the trajecto
 rates). A car's signals are what a test car's instruments measure (`VEHICLE_SIGNALS`).
 """
 
-VECTOR_SIGNALS = {"v_0": 3, "w_0": 3, "r_road_0": 3, "f_wheel_0": 3, "vContact_0": 3, "e_axis_0": 3,
-                  "angles": 3, "der_angles": 3}
+VECTOR_SIGNALS = {
+    "v_0": 3,
+    "w_0": 3,
+    "r_road_0": 3,
+    "f_wheel_0": 3,
+    "vContact_0": 3,
+    "e_axis_0": 3,
+    "angles": 3,
+    "der_angles": 3,
+}
 """Vector trajectory fields of a wheel: component k is the signal `NAME_x`, `NAME_y`, `NAME_z`
 (`angles_1`, `angles_2`, `angles_3` for the Cardan angles and their rates)."""
-SCALAR_SIGNALS = ("x", "y", "z", "phi_roll", "w_roll", "w_axis", "f_n", "f_lat", "f_long", "pen", "s", "w",
-                  "v_slip_long", "v_slip_lat", "v_slip", "slip_ratio", "f", "vAdhesion", "vSlide", "tau", "energy")
+SCALAR_SIGNALS = (
+    "x",
+    "y",
+    "z",
+    "phi_roll",
+    "w_roll",
+    "w_axis",
+    "f_n",
+    "f_lat",
+    "f_long",
+    "pen",
+    "s",
+    "w",
+    "v_slip_long",
+    "v_slip_lat",
+    "v_slip",
+    "slip_ratio",
+    "f",
+    "vAdhesion",
+    "vSlide",
+    "tau",
+    "energy",
+)
 
 
 def components(name: str) -> tuple[str, str, str]:
@@ -44,8 +73,10 @@ VEHICLE_SIGNALS = {
     "accel_body_z": ("m/s^2", "mass-centre acceleration along the chassis z axis (lateral, to the right)"),
     "omega_body_y": ("rad/s", "chassis angular velocity about its y axis: the yaw rate (positive: turning left)"),
     "heading": ("rad", "chassis heading (the first Cardan angle, sequence [2, 3, 1], continuous)"),
-    **{f"spin_rate_{w}": ("rad/s", f"{w} wheel spin rate relative to its carrier (negative rolling forward)")
-       for w in WHEELS},
+    **{
+        f"spin_rate_{w}": ("rad/s", f"{w} wheel spin rate relative to its carrier (negative rolling forward)")
+        for w in WHEELS
+    },
 }
 """Signals of a vehicle run: {name: (unit, meaning)}. Chassis axes: x forward, y up, z right."""
 

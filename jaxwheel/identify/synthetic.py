@@ -42,12 +42,18 @@ def manoeuvres(duration: float = 1.0) -> dict:
     return {
         "burnout": (dict(der_angles=(0.0, 25.0, 0.0)), ConstantTorque(0.0), ("w_axis", "v_0_x", "f_long")),
         # the brake torque passes the adhesion limit mu_A f_n radius (5.3 N m) near 0.75 T; locked near 0.9 T
-        "braking": (dict(vx=3.0, der_angles=(0.0, -10.0, 0.0)),
-                    PiecewiseLinearTorque((0.0, T), (0.0, 7.0)), ("w_axis", "v_0_x", "f_long")),
+        "braking": (
+            dict(vx=3.0, der_angles=(0.0, -10.0, 0.0)),
+            PiecewiseLinearTorque((0.0, T), (0.0, 7.0)),
+            ("w_axis", "v_0_x", "f_long"),
+        ),
         "drive_ramp": (dict(), PiecewiseLinearTorque((0.0, T), (0.0, -8.0)), ("w_axis", "v_0_x", "f_long")),
         # f_long is left out here: it is a small difference (|v_slip_long| << v_slip) dominated by solver error
-        "sideslip": (dict(vx=3.0, angles=(0.3, 0.0, 0.0), der_angles=(0.0, -10.0 * np.cos(0.3), 0.0)),
-                     ConstantTorque(0.0), ("w_axis", "v_0_x", "v_0_z", "f_lat")),
+        "sideslip": (
+            dict(vx=3.0, angles=(0.3, 0.0, 0.0), der_angles=(0.0, -10.0 * np.cos(0.3), 0.0)),
+            ConstantTorque(0.0),
+            ("w_axis", "v_0_x", "v_0_z", "f_lat"),
+        ),
     }
 
 
@@ -64,8 +70,17 @@ def slow_launches(duration: float = 1.0) -> dict:
     }
 
 
-def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 101, noise: float = 0.0,
-             seed: int = 0, wheel: SlippingWheel | None = None, table: dict | None = None) -> list[Run]:
+def generate(
+    names=None,
+    *,
+    truth=None,
+    duration: float = 1.0,
+    n_samples: int = 101,
+    noise: float = 0.0,
+    seed: int = 0,
+    wheel: SlippingWheel | None = None,
+    table: dict | None = None,
+) -> list[Run]:
     """Simulate the named manoeuvres (of `table`, default `manoeuvres(duration)`) with `truth`
     and return them as `Run`s.
 
@@ -98,8 +113,9 @@ def generate(names=None, *, truth=None, duration: float = 1.0, n_samples: int = 
             base, comp = split_signal(sig)
             v = np.asarray(getattr(tr, base))[i]
             data[sig] = v if comp is None else v[:, comp]
-        runs.append(Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau_i,
-                        signals=signals))
+        runs.append(
+            Run(name=name, data=Measurements(ts, data, f"synthetic:{name}"), initial=init, tau=tau_i, signals=signals)
+        )
     return add_noise(runs, noise, seed)
 
 
@@ -121,14 +137,24 @@ def add_noise(runs: list[Run], noise: float, seed: int = 0) -> list[Run]:
                 sd = 0.0
                 weights[sig] = 1.0
             data[sig] = v + rng.normal(0.0, 1.0, v.shape) * noise * sd
-        out.append(dataclasses.replace(r, data=Measurements(r.data.times, data, r.data.source), sigma=sigma,
-                                       weights=weights))
+        out.append(
+            dataclasses.replace(r, data=Measurements(r.data.times, data, r.data.source), sigma=sigma, weights=weights)
+        )
     return out
 
 
-def slip_curve_table(speeds=(0.5, 1.5, 3.0, 6.0), *, truth=None, wheel: SlippingWheel | None = None,
-                     slips=None, f_n: float = 19.62, noise: float = 0.0, seed: int = 0, signal: str = "f_long",
-                     name: str = "rig") -> SlipCurve:
+def slip_curve_table(
+    speeds=(0.5, 1.5, 3.0, 6.0),
+    *,
+    truth=None,
+    wheel: SlippingWheel | None = None,
+    slips=None,
+    f_n: float = 19.62,
+    noise: float = 0.0,
+    seed: int = 0,
+    signal: str = "f_long",
+    name: str = "rig",
+) -> SlipCurve:
     """A steady-state slip-curve table as a tire rig measures it: at each rolling speed radius*|w_roll|
     in `speeds` [m/s], the friction at the slip velocities `slips` (default 24 from 2 mm/s to 2 m/s,
     log-spaced, both signs) and load `f_n`, from the steady-state law of `jaxwheel.identify.curves`
@@ -137,8 +163,10 @@ def slip_curve_table(speeds=(0.5, 1.5, 3.0, 6.0), *, truth=None, wheel: Slipping
 
     wheel = wheel if wheel is not None else reference_wheel(**(truth or {}))
     j = wheel.joint
-    joint = {k: float(np.asarray(getattr(j, k))) for k in ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min",
-                                                           "vSlide_min", "radius", "v_small")}
+    joint = {
+        k: float(np.asarray(getattr(j, k)))
+        for k in ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min", "radius", "v_small")
+    }
     s = np.geomspace(2e-3, 2.0, 12) if slips is None else np.asarray(slips, float)
     s = np.concatenate([-s[::-1], s]) if slips is None else s
     V = np.repeat(np.asarray(speeds, float), s.size)
@@ -150,8 +178,16 @@ def slip_curve_table(speeds=(0.5, 1.5, 3.0, 6.0), *, truth=None, wheel: Slipping
     rng = np.random.default_rng(seed)
     sd = float(np.std(value))
     value = value + rng.normal(0.0, 1.0, value.shape) * noise * sd
-    return SlipCurve(name=name, v_slip_long=v, w_roll=w, f_n=fn, values={signal: value}, signals=(signal,),
-                     sigma={signal: noise * sd} if noise > 0 else {}, source=f"synthetic:{name}")
+    return SlipCurve(
+        name=name,
+        v_slip_long=v,
+        w_roll=w,
+        f_n=fn,
+        values={signal: value},
+        signals=(signal,),
+        sigma={signal: noise * sd} if noise > 0 else {},
+        source=f"synthetic:{name}",
+    )
 
 
 # ---------------------------------------------------------------------- vehicle tests
@@ -171,8 +207,18 @@ def model_signals(problem, values: dict, starts: int = 1) -> np.ndarray:
         return np.where(w > 0, meas + np.asarray(r)[0, : w.size].reshape(w.shape) / w, np.nan)
 
 
-def vehicle_runs(runs: list[Run], param, truth: dict, *, noise: float = 0.0, seed: int = 0, rtol: float = 1e-6,
-                 atol: float = 1e-8, max_steps: int = 262144, starts: int = 1) -> list[Run]:
+def vehicle_runs(
+    runs: list[Run],
+    param,
+    truth: dict,
+    *,
+    noise: float = 0.0,
+    seed: int = 0,
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    max_steps: int = 262144,
+    starts: int = 1,
+) -> list[Run]:
     """Synthetic data for vehicle runs: each run's signals at its sample times simulated with the
     tire parameters `truth` (values of `param`'s fitted paths; the rest as the runs' cars have
     them), plus noise as `add_noise` (`noise` times each signal's standard deviation over its run,
@@ -180,9 +226,15 @@ def vehicle_runs(runs: list[Run], param, truth: dict, *, noise: float = 0.0, see
     values are not used."""
     from .problem import Problem
 
-    blank = [dataclasses.replace(r, data=Measurements(r.data.times, {s: np.zeros(r.data.times.shape) for s in r.signals},
-                                                      r.data.source), weights={s: 1.0 for s in r.signals}, sigma={})
-             for r in runs]
+    blank = [
+        dataclasses.replace(
+            r,
+            data=Measurements(r.data.times, {s: np.zeros(r.data.times.shape) for s in r.signals}, r.data.source),
+            weights={s: 1.0 for s in r.signals},
+            sigma={},
+        )
+        for r in runs
+    ]
     problem = Problem.build(None, blank, param, rtol=rtol, atol=atol, max_steps=max_steps)
     pred = model_signals(problem, truth, starts)
     out = []
@@ -217,16 +269,28 @@ def vehicle_example_runs(config_path, times: dict, **kwargs) -> tuple[list[Run],
     raw = tomllib.loads(path.read_text())
     cars = fitconfig.vehicle_configs(str(path), raw["runs"], path.parent)
     fit = raw["fit"]
-    param = Parametrisation(tuple(fit["parameters"]), base_values(cars[0][1].model),
-                            tuple(fit.get("mu_S_ratio", (0.2, 1.0))), {k: tuple(v) for k, v in fit.get("bounds", {}).items()},
-                            model_law(cars[0][1].model))
+    param = Parametrisation(
+        tuple(fit["parameters"]),
+        base_values(cars[0][1].model),
+        tuple(fit.get("mu_S_ratio", (0.2, 1.0))),
+        {k: tuple(v) for k, v in fit.get("bounds", {}).items()},
+        model_law(cars[0][1].model),
+    )
     runs = []
     for r, (name, vcfg) in zip(raw["runs"], cars):
         t = np.asarray(times[name], float)
-        runs.append(Run(name=name, data=Measurements(t, {s: np.zeros(t.shape) for s in r["signals"]}, str(path)),
-                        initial=dict(vcfg.initial), tau=None, signals=tuple(r["signals"]),
-                        window=tuple(r["window"]) if "window" in r else None,
-                        t_initial=float(vcfg.initial["t0"]), vehicle=vcfg.model))
+        runs.append(
+            Run(
+                name=name,
+                data=Measurements(t, {s: np.zeros(t.shape) for s in r["signals"]}, str(path)),
+                initial=dict(vcfg.initial),
+                tau=None,
+                signals=tuple(r["signals"]),
+                window=tuple(r["window"]) if "window" in r else None,
+                t_initial=float(vcfg.initial["t0"]),
+                vehicle=vcfg.model,
+            )
+        )
     truth = {k: float(v) for k, v in raw["truth"].items()}
     solver = raw.get("solver", {})
     kwargs = {"rtol": solver.get("rtol", cars[0][1].rtol), "atol": solver.get("atol", cars[0][1].atol), **kwargs}

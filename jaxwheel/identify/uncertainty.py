@@ -7,6 +7,7 @@ import numpy as np
 
 from .problem import Problem, jacobian, residuals
 
+
 @dataclasses.dataclass
 class Uncertainty:
     """Gauss-Newton covariance of the fitted physical parameters, and identifiability."""
@@ -24,8 +25,17 @@ class Uncertainty:
     reasons: list
 
 
-def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_max: float = 0.5,
-                rel_sv_min: float = 1e-7, corr_max: float = 0.9999, jac=None, res=None) -> Uncertainty:
+def uncertainty(
+    problem: Problem,
+    theta,
+    *,
+    known_noise: bool = False,
+    rel_se_max: float = 0.5,
+    rel_sv_min: float = 1e-7,
+    corr_max: float = 0.9999,
+    jac=None,
+    res=None,
+) -> Uncertainty:
     """Standard errors, correlation and identifiability at theta.
 
     cov(theta) = sigma2 (J^T J)^+ with J = d residuals / d theta (forward mode), mapped
@@ -64,9 +74,16 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
             reasons[k].append("the data do not depend on any fitted parameter")
     for i in np.flatnonzero(weak):
         for k in np.flatnonzero(np.abs(vt[i]) > 0.3):
-            reasons[k].append(f"no sensitivity (relative singular value {s[i] / smax:.1e}"
-                              + (", only a combination with " + ", ".join(names[j] for j in np.flatnonzero(np.abs(vt[i]) > 0.3) if j != k) if np.sum(np.abs(vt[i]) > 0.3) > 1 else "")
-                              + ")")
+            reasons[k].append(
+                f"no sensitivity (relative singular value {s[i] / smax:.1e}"
+                + (
+                    ", only a combination with "
+                    + ", ".join(names[j] for j in np.flatnonzero(np.abs(vt[i]) > 0.3) if j != k)
+                    if np.sum(np.abs(vt[i]) > 0.3) > 1
+                    else ""
+                )
+                + ")"
+            )
     # covariance in the relative coordinates, pseudo-inverse over the determined directions
     keep = ~weak
     inv = (vt[keep].T / s[keep] ** 2) @ vt[keep]
@@ -85,8 +102,9 @@ def uncertainty(problem: Problem, theta, *, known_noise: bool = False, rel_se_ma
         if others:
             reasons[k].append("correlated with " + ", ".join(f"{names[j]} (r = {corr[k, j]:+.5f})" for j in others))
     identifiable = np.array([not rs for rs in reasons])
-    se = np.where([any(x.startswith(("no sensitivity", "the data do not", "at a bound")) for x in rs) for rs in reasons],
-                  np.nan, se)
+    se = np.where(
+        [any(x.startswith(("no sensitivity", "the data do not", "at a bound")) for x in rs) for rs in reasons],
+        np.nan,
+        se,
+    )
     return Uncertainty(names, p, se, corr, sigma2, s / smax, identifiable, ["; ".join(rs) for rs in reasons])
-
-

@@ -116,7 +116,9 @@ def _write_table(table: Table, path) -> None:
         f.attrs.update(table.attrs)
 
 
-def save_trajectory(path: str | Path, traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None) -> Path:
+def save_trajectory(
+    path: str | Path, traj: Trajectory, wheel: SlippingWheel, *, config_text: str | None = None
+) -> Path:
     """Write one wheel's trajectory as a NetCDF file."""
     return write_netcdf(wheel_table(traj, wheel, config_text=config_text), path)
 

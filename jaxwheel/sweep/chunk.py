@@ -38,13 +38,15 @@ def batched_inputs(names, wheel, initial, values, t0=0.0):
     """
     cols = {name: values[:, j] for j, name in enumerate(names)}
     wheel = parameters.with_values(wheel, {k: v for k, v in cols.items() if not k.startswith("initial.")})
-    initial = parameters.initial_values(initial, {k: v for k, v in cols.items() if k.startswith("initial.")},
-                                        n=values.shape[0])
+    initial = parameters.initial_values(
+        initial, {k: v for k, v in cols.items() if k.startswith("initial.")}, n=values.shape[0]
+    )
     return wheel, initial_state(wheel, **initial, t0=t0)
 
 
-def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, batch_size, sort, metric_names,
-                trajectories):
+def _solve_impl(
+    values, wheel, initial, *, names, ts, rtol, atol, max_steps, batch_size, sort, metric_names, trajectories
+):
     perm = None
     if sort:
         w, s0 = batched_inputs(names, wheel, initial, values, ts[0])
@@ -56,8 +58,7 @@ def _solve_impl(values, wheel, initial, *, names, ts, rtol, atol, max_steps, bat
     # simulation to 1e-9 (tests/sweep/test_sweep_chunk.py; lockstep rounds differently, 4e-9 seen on
     # the thunk runtime, where `default_engine()` is "vmap"); lockstep groups of batch_size on a GPU
     engine = "map" if jax.default_backend() == "cpu" else default_engine()
-    tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size,
-                        engine=engine)
+    tr = simulate_batch(w, s0, ts, rtol=rtol, atol=atol, max_steps=max_steps, batch_size=batch_size, engine=engine)
     m = metrics.compute(tr, jnp.asarray(ts))
     out = {k: m[k] for k in metric_names}
     out.update({f"traj/{k}": getattr(tr, k) for k in trajectories})
@@ -96,8 +97,17 @@ def make_chunk_solver(spec: SweepSpec, *, batch_size: int | None | str = "spec",
         fn = _SOLVERS.get(key)
         if fn is None:
             impl = functools.partial(
-                _solve_impl, names=spec.names, ts=ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps,
-                batch_size=bs, sort=sort, metric_names=spec.metrics, trajectories=spec.trajectories)
+                _solve_impl,
+                names=spec.names,
+                ts=ts,
+                rtol=cfg.rtol,
+                atol=cfg.atol,
+                max_steps=cfg.max_steps,
+                batch_size=bs,
+                sort=sort,
+                metric_names=spec.metrics,
+                trajectories=spec.trajectories,
+            )
             fn = _SOLVERS[key] = exported.program(impl, exported.partial_ident(impl))
     wheel, initial = _base_args(spec)
     return lambda values: fn(values, wheel, initial)
@@ -110,5 +120,12 @@ def solve_chunk(spec: SweepSpec, i: int, device=None) -> dict:
     chunk_size by repeating its last case, so every chunk shares one compiled solver).
     """
     values = spec.cases[spec.chunk_slice(i)]
-    return run_groups(make_chunk_solver(spec), (values,), values.shape[0], None, group_size=spec.chunk_size,
-                      workers=1, devices=[jax.devices()[0] if device is None else device])
+    return run_groups(
+        make_chunk_solver(spec),
+        (values,),
+        values.shape[0],
+        None,
+        group_size=spec.chunk_size,
+        workers=1,
+        devices=[jax.devices()[0] if device is None else device],
+    )

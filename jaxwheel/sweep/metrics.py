@@ -15,12 +15,16 @@ METRICS: dict[str, tuple[str, str]] = {
     "num_steps": ("1", "solver steps (accepted and rejected)"),
     "final_speed": ("m/s", "|v_0| at the last simulated output time"),
     "final_w_axis": ("rad/s", "spin about the wheel axis at the last simulated output time"),
-    "distance": ("m", "path length of the wheel centre in the ground plane (x, z) over the simulated "
-                      "output times"),
-    "time_to_rolling": ("s", "first output time from which v_slip < vAdhesion holds to the end "
-                             "(NaN: not rolling at the end)"),
-    "braking_distance": ("m", "path length of the wheel centre in the ground plane until time_to_rolling: "
-                              "the skid (NaN: not rolling at the end)"),
+    "distance": ("m", "path length of the wheel centre in the ground plane (x, z) over the simulated output times"),
+    "time_to_rolling": (
+        "s",
+        "first output time from which v_slip < vAdhesion holds to the end (NaN: not rolling at the end)",
+    ),
+    "braking_distance": (
+        "m",
+        "path length of the wheel centre in the ground plane until time_to_rolling: "
+        "the skid (NaN: not rolling at the end)",
+    ),
     "peak_f_long": ("N", "max |f_long| over the output times"),
     "max_slip_ratio": ("1", "max |slip_ratio| over the output times"),
     "min_f_n": ("N", "min f_n over the output times"),

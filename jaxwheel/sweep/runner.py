@@ -75,8 +75,9 @@ class SweepResult:
         state = "complete" if self.complete else ("INTERRUPTED" if self.interrupted else "incomplete")
         lines = [f"  store           {self.store} ({state}: {self.n_chunks_done}/{self.n_chunks} chunks)"]
         if self.merged is not None:
-            lines.append(f"  merged          {self.merged[0]} chunks from {self.merged[1]} shard stores "
-                         f"in {self.wall_s:.1f} s")
+            lines.append(
+                f"  merged          {self.merged[0]} chunks from {self.merged[1]} shard stores in {self.wall_s:.1f} s"
+            )
             if self.cleaned:
                 lines.append(f"  removed         {len(self.cleaned)} shard stores")
             else:
@@ -84,8 +85,10 @@ class SweepResult:
         elif self.computed_cases == 0 and self.complete:
             lines.append("  computed        nothing: the store was already complete")
         else:
-            lines.append(f"  computed        {self.computed_cases} cases in {self.wall_s:.1f} s "
-                         f"({self.sims_per_s:.3g} sims/s, compilation included)")
+            lines.append(
+                f"  computed        {self.computed_cases} cases in {self.wall_s:.1f} s "
+                f"({self.sims_per_s:.3g} sims/s, compilation included)"
+            )
         lines.append(f"  status          {counts}")
         if not self.complete:
             lines.append("  resume with     --resume (completed chunks are kept)")
@@ -116,7 +119,7 @@ def _status_counts(store: Path, chunks) -> dict:
     counts: Counter = Counter()
     for i in chunks:
         if done[i]:
-            counts.update(np.asarray(g["status"][i * c:(i + 1) * c]).tolist())
+            counts.update(np.asarray(g["status"][i * c : (i + 1) * c]).tolist())
     table = VehicleStatus if g.attrs.get("sweep_kind") == "vehicle" else Status
     return {table(k).name: v for k, v in sorted(counts.items())}
 
@@ -131,8 +134,15 @@ class _Progress:
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=initial, unit="chunk", file=sys.stderr, dynamic_ncols=True,
-                            desc="sweep", smoothing=0.1)
+            self.bar = tqdm(
+                total=total,
+                initial=initial,
+                unit="chunk",
+                file=sys.stderr,
+                dynamic_ncols=True,
+                desc="sweep",
+                smoothing=0.1,
+            )
 
     def update(self, n_cases):
         self.cases += n_cases
@@ -192,8 +202,16 @@ def _run_local(spec, store, todo, devices, progress, interrupt_after):
             raise KeyboardInterrupt  # a simulated Ctrl-C, for tests
 
     try:
-        run_groups(solve, (cases, chunk_of), len(cases), None, group_size=spec.chunk_size, workers=len(devices),
-                   devices=devices, on_group=write)
+        run_groups(
+            solve,
+            (cases, chunk_of),
+            len(cases),
+            None,
+            group_size=spec.chunk_size,
+            workers=len(devices),
+            devices=devices,
+            on_group=write,
+        )
     finally:
         # No chunk starts being written after this, and the ones being written are finished
         # before the caller reads the store: its summary is then what the store holds.
@@ -208,8 +226,10 @@ class ChunkFailed(ValueError):
     """A chunk's solve or write failed (on a thread or a Dask worker); the store stays resumable."""
 
     def __init__(self, i, err):
-        super().__init__(f"chunk {i} failed: {type(err).__name__}: {err} (the chunks already written are kept; "
-                         "fix the cause and rerun with --resume)")
+        super().__init__(
+            f"chunk {i} failed: {type(err).__name__}: {err} (the chunks already written are kept; "
+            "fix the cause and rerun with --resume)"
+        )
         self.chunk = i
 
 
@@ -239,11 +259,19 @@ def _run_dask(spec, store, todo, scheduler, progress, interrupt_after):
         here = describe()
         client.register_plugin(RuntimePlugin(here["runtime"]))
         n_workers = check_workers(client, here)
-        print(f"  workers         {n_workers} Dask worker(s) on the XLA:CPU {here['runtime']} runtime, as here; "
-              "the first chunk on each compiles the solver", file=sys.stderr, flush=True)
+        print(
+            f"  workers         {n_workers} Dask worker(s) on the XLA:CPU {here['runtime']} runtime, as here; "
+            "the first chunk on each compiles the solver",
+            file=sys.stderr,
+            flush=True,
+        )
         spec_f = client.scatter(spec, broadcast=True)
-        futures = {client.submit(_dask_task, spec_f, str(store), i, here, pure=False,
-                                 key=f"jaxwheel-chunk-{spec.fingerprint}-{i}"): i for i in todo}
+        futures = {
+            client.submit(
+                _dask_task, spec_f, str(store), i, here, pure=False, key=f"jaxwheel-chunk-{spec.fingerprint}-{i}"
+            ): i
+            for i in todo
+        }
         done = 0
         for fut in as_completed(list(futures)):
             try:
@@ -329,8 +357,16 @@ def run_sweep(
     return SweepResult(store, n_cases, n_done, len(chunks), computed, wall, _status_counts(store, chunks), interrupted)
 
 
-def merge_shards(spec: SweepSpec, n_shards: int, *, store: str | Path | None = None, resume: bool = False,
-                 overwrite: bool = False, progress: bool = False, clean_shards: bool = False) -> SweepResult:
+def merge_shards(
+    spec: SweepSpec,
+    n_shards: int,
+    *,
+    store: str | Path | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = False,
+    clean_shards: bool = False,
+) -> SweepResult:
     """Assemble the shard stores 0..n_shards-1 of `spec` into one store, chunk by chunk.
 
     The result is the store a single-process run writes. Every chunk must be
@@ -377,9 +413,17 @@ def merge_shards(spec: SweepSpec, n_shards: int, *, store: str | Path | None = N
             path = shard_store_path(store, s, n_shards)
             shutil.rmtree(path)
             cleaned.append(path)
-    return SweepResult(store, spec.n_cases, spec.n_chunks, spec.n_chunks, 0, time.perf_counter() - t0,
-                       _status_counts(store, range(spec.n_chunks)), merged=(len(todo), n_shards),
-                       cleaned=tuple(cleaned))
+    return SweepResult(
+        store,
+        spec.n_cases,
+        spec.n_chunks,
+        spec.n_chunks,
+        0,
+        time.perf_counter() - t0,
+        _status_counts(store, range(spec.n_chunks)),
+        merged=(len(todo), n_shards),
+        cleaned=tuple(cleaned),
+    )
 
 
 def default_num_devices() -> int:

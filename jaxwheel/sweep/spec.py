@@ -110,8 +110,11 @@ class SweepSpec:
         h = hashlib.sha256()
         h.update(self.source.encode())
         h.update(np.ascontiguousarray(self.cases).tobytes())
-        h.update(json.dumps([self.names, self.chunk_size, self.batch_size, self.sort,
-                             self.metrics, self.trajectories]).encode())
+        h.update(
+            json.dumps(
+                [self.names, self.chunk_size, self.batch_size, self.sort, self.metrics, self.trajectories]
+            ).encode()
+        )
         return h.hexdigest()[:16]
 
     @property
@@ -177,8 +180,10 @@ def _check_name(where, name, section="[sweep.parameters]", kind="wheel"):
     allowed = _vehicle.registry() if kind == "vehicle" else parameters.registry()
     if name not in allowed:
         what = "vehicle-sweep parameter" if kind == "vehicle" else "parameter"
-        raise _err(where, f"{section}: " + parameters.unknown(name, allowed, what=what,
-                                                            listing="jaxwheel sweep --list-parameters"))
+        raise _err(
+            where,
+            f"{section}: " + parameters.unknown(name, allowed, what=what, listing="jaxwheel sweep --list-parameters"),
+        )
 
 
 def _read_table(where, table, base_dir, kind="wheel"):
@@ -219,13 +224,16 @@ def _positive_int(where, section, key, value):
     return toml.integer(where, f"[{section}] {key}", value, 1)
 
 
-def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", overrides: dict | None = None) -> SweepSpec:
+def parse_sweep(
+    text: str, where: str = "<sweep>", base_dir: str | Path = ".", overrides: dict | None = None
+) -> SweepSpec:
     """Parse sweep TOML text into a `SweepSpec` (no JAX computation happens here); `overrides` maps
     'section.key' to values (the command line's --set), recorded under the text in the store."""
     raw = toml.apply_overrides(toml.loads(text, where), overrides)
     if overrides:
         text += "\n# jaxwheel sweep --set (applied to the config above)\n" + "".join(
-            f"# {k} = {toml.dumps_value(v)}\n" for k, v in overrides.items())
+            f"# {k} = {toml.dumps_value(v)}\n" for k, v in overrides.items()
+        )
     if "quarter_car" in raw:
         raise _err(where, "a quarter car cannot be swept (sweeps take a wheel or a four-wheel [vehicle] base)")
     sweep_kind = "vehicle" if "vehicle" in raw else "wheel"
@@ -247,15 +255,19 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", o
             if not isinstance(value, dict):
                 raise _err(where, f"{section} must be a [{section}] table")
             overrides.update({f"{section}.{k}": v for k, v in value.items()})
-        base = parse_config(f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides,
-                            base_dir=base_dir)
+        base = parse_config(
+            f"description = {json.dumps(str(raw.get('description', '')))}\n", where, overrides, base_dir=base_dir
+        )
 
     sweep = raw.get("sweep")
     if not isinstance(sweep, dict):
         raise _err(where, "missing [sweep] table with [sweep.parameters] and/or [sweep.table]")
     for key in sweep:
         if key not in tuple(SWEEP_KEYS) + ("parameters", "table"):
-            raise _err(where, f"unknown key {key!r} in [sweep]; allowed: {', '.join(tuple(SWEEP_KEYS) + ('parameters', 'table'))}")
+            raise _err(
+                where,
+                f"unknown key {key!r} in [sweep]; allowed: {', '.join(tuple(SWEEP_KEYS) + ('parameters', 'table'))}",
+            )
     opts = {**SWEEP_KEYS, **{k: v for k, v in sweep.items() if k in SWEEP_KEYS}}
     chunk_size = _positive_int(where, "sweep", "chunk_size", opts["chunk_size"])
     batch_size = _positive_int(where, "sweep", "batch_size", opts["batch_size"])
@@ -276,9 +288,12 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", o
     for name, spec in params.items():
         _check_name(where, name, kind=sweep_kind)
         if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in _AXES + _RANDOM:
-            raise _err(where, f'[sweep.parameters] "{name}" = {spec!r}: must be one of '
-                              + ", ".join(f"{{{k} = [...]}}" for k in _AXES + _RANDOM))
-        (kind, arg), = spec.items()
+            raise _err(
+                where,
+                f'[sweep.parameters] "{name}" = {spec!r}: must be one of '
+                + ", ".join(f"{{{k} = [...]}}" for k in _AXES + _RANDOM),
+            )
+        ((kind, arg),) = spec.items()
         if kind in _AXES:
             ax = _axis(where, name, kind, arg)
             blocks.append(((name,), ax[:, None]))
@@ -290,8 +305,9 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", o
             _random(where, name, kind, arg, np.random.default_rng(0), 0)
         n = opts["samples"]
         if n is None:
-            raise _err(where, "[sweep] samples = N is needed for random parameters "
-                              f"({', '.join(r[0] for r in random)})")
+            raise _err(
+                where, f"[sweep] samples = N is needed for random parameters ({', '.join(r[0] for r in random)})"
+            )
         n = _positive_int(where, "sweep", "samples", n)
         rng = np.random.default_rng(opts["seed"])
         cols = [_random(where, name, kind, arg, rng, n) for name, kind, arg in random]
@@ -319,8 +335,11 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", o
                 raise _err(where, f"{name} can be swept only when the base config's [road] has it (it has {have})")
     for name in ("initial.y", "initial.vy") if sweep_kind == "wheel" else ():
         if name in names and not base.wheel.joint.elastic_contact:
-            raise _err(where, f"{name} can be swept only with [joint] elastic_contact = true "
-                              "(rigid contact fixes the height and its rate)")
+            raise _err(
+                where,
+                f"{name} can be swept only with [joint] elastic_contact = true "
+                "(rigid contact fixes the height and its rate)",
+            )
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise _err(where, f"parameter(s) {sorted(dup)} swept twice")
@@ -340,9 +359,15 @@ def parse_sweep(text: str, where: str = "<sweep>", base_dir: str | Path = ".", o
         out["metrics"] = list(catalogue)
     metrics = out["metrics"]
     if sweep_kind == "vehicle" and out["trajectories"]:
-        raise _err(where, "[output] trajectories: a vehicle sweep stores metrics only (simulate single cases "
-                          "with jaxwheel simulate for their trajectories)")
-    for key, value, allowed_names in (("metrics", metrics, catalogue), ("trajectories", out["trajectories"], VARIABLES)):
+        raise _err(
+            where,
+            "[output] trajectories: a vehicle sweep stores metrics only (simulate single cases "
+            "with jaxwheel simulate for their trajectories)",
+        )
+    for key, value, allowed_names in (
+        ("metrics", metrics, catalogue),
+        ("trajectories", out["trajectories"], VARIABLES),
+    ):
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise _err(where, f"[output] {key} = {value!r}: must be a list of names")
         for v in value:

@@ -38,8 +38,22 @@ _INT_METRICS = ("status", "num_steps")
 
 def _extra(name: str) -> tuple[int, ...]:
     """Trailing core shape of a Trajectory variable."""
-    vectors = {"angles", "der_angles", "r_road_0", "f_wheel_0", "e_axis_0", "delta_0", "e_n_0", "e_lat_0",
-               "e_long_0", "e_s_0", "v_0", "w_0", "vContact_0", "aux"}
+    vectors = {
+        "angles",
+        "der_angles",
+        "r_road_0",
+        "f_wheel_0",
+        "e_axis_0",
+        "delta_0",
+        "e_n_0",
+        "e_lat_0",
+        "e_long_0",
+        "e_s_0",
+        "v_0",
+        "w_0",
+        "vContact_0",
+        "aux",
+    }
     return (3, 3) if name == "R" else (3,) if name in vectors else ()
 
 
@@ -71,8 +85,9 @@ def _attrs(spec: SweepSpec) -> dict:
         fingerprint=spec.fingerprint,
         swept_parameters=json.dumps(list(spec.names)),
         grid_axes=json.dumps([list(a) for a in spec.grid_axes]),
-        base_parameters=json.dumps(parameters.flat_parameters(cfg.wheel) if spec.kind == "wheel"
-                                   else _plain(spec.base_tables)),
+        base_parameters=json.dumps(
+            parameters.flat_parameters(cfg.wheel) if spec.kind == "wheel" else _plain(spec.base_tables)
+        ),
         sweep_kind=spec.kind,
         base_initial=json.dumps({k: np.asarray(v).tolist() for k, v in cfg.initial.items()}),
         rtol=cfg.rtol,
@@ -112,23 +127,32 @@ def template(spec: SweepSpec) -> xr.Dataset:
         dtype = np.int32 if name in _INT_METRICS else np.float64
         unit, long_name = spec.metric_catalogue[name][:2]
         if _per_wheel(spec, name):
-            data[name] = xr.Variable(("case", "wheel"), da.zeros((n, 4), dtype=dtype, chunks=(c, 4)),
-                                     {"units": unit, "long_name": long_name})
+            data[name] = xr.Variable(
+                ("case", "wheel"), da.zeros((n, 4), dtype=dtype, chunks=(c, 4)), {"units": unit, "long_name": long_name}
+            )
         else:
-            data[name] = xr.Variable(("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name})
+            data[name] = xr.Variable(
+                ("case",), da.zeros((n,), dtype=dtype, chunks=c), {"units": unit, "long_name": long_name}
+            )
     for name in spec.trajectories:
         extra = _extra(name)
         dims = ("case", "time") + variable_dims(name, len(extra))
         shape = (n, spec.base.ts.size) + extra
         unit, long_name = VARIABLES[name]
-        data[name] = xr.Variable(dims, da.zeros(shape, chunks=(c,) + shape[1:]), {"units": unit, "long_name": long_name})
+        data[name] = xr.Variable(
+            dims, da.zeros(shape, chunks=(c,) + shape[1:]), {"units": unit, "long_name": long_name}
+        )
     data["chunk_complete"] = xr.Variable(
-        ("chunk",), da.zeros((spec.n_chunks,), dtype=np.int8, chunks=1),
+        ("chunk",),
+        da.zeros((spec.n_chunks,), dtype=np.int8, chunks=1),
         {"long_name": "1 once every case of the chunk is written (set last)"},
     )
     if any(_per_wheel(spec, m) for m in spec.metrics):
-        coords["wheel"] = ("wheel", np.array(["FL", "FR", "RL", "RR"], dtype=object),
-                           {"long_name": "front-left, front-right, rear-left, rear-right"})
+        coords["wheel"] = (
+            "wheel",
+            np.array(["FL", "FR", "RL", "RR"], dtype=object),
+            {"long_name": "front-left, front-right, rear-left, rear-right"},
+        )
     if any(_extra(t) for t in spec.trajectories):
         coords.update(component=np.array(["x", "y", "z"], dtype=object), angle=[1, 2, 3], row=[1, 2, 3], col=[1, 2, 3])
     ds = xr.Dataset(data, coords=coords, attrs=_attrs(spec))
@@ -213,5 +237,3 @@ def copy_chunk(spec: SweepSpec, src: Path, dst: Path, i: int) -> None:
     g = zarr.open_group(str(src), mode="r")
     out = {name: g[name][sl] for name in list(spec.metrics) + list(spec.trajectories)}
     write_chunk(spec, dst, i, out)
-
-

@@ -36,19 +36,40 @@ LOCK_SLIP = 0.9
 """|slip_ratio| above which a wheel counts as locked [1]."""
 
 _VEHICLE_UNITS = {
-    "m": "kg", "inertia": "kg*m^2", "wheelbase": "m", "cg_to_front": "m", "track_front": "m", "track_rear": "m",
-    "cg_height": "m", "stiffness": "N/m", "damping": "N*s/m", "steer_ratio": "1", "brake_w_eps": "rad/s",
-    "g": "m/s^2", "roll_stiffness": "N*m/rad", "ackermann": "1", "bump_clearance": "m", "rebound_clearance": "m",
-    "stop_stiffness": "N/m", "stop_onset": "m",
+    "m": "kg",
+    "inertia": "kg*m^2",
+    "wheelbase": "m",
+    "cg_to_front": "m",
+    "track_front": "m",
+    "track_rear": "m",
+    "cg_height": "m",
+    "stiffness": "N/m",
+    "damping": "N*s/m",
+    "steer_ratio": "1",
+    "brake_w_eps": "rad/s",
+    "g": "m/s^2",
+    "roll_stiffness": "N*m/rad",
+    "ackermann": "1",
+    "bump_clearance": "m",
+    "rebound_clearance": "m",
+    "stop_stiffness": "N/m",
+    "stop_onset": "m",
 }
 _DEFAULT_VECTORS = {  # Vehicle.from_geometry's defaults and the config's default shares
-    ("vehicle", "inertia"): (500.0, 2600.0, 2300.0), ("vehicle", "stiffness"): (32000.0, 28000.0),
-    ("vehicle", "damping"): (3200.0, 3000.0), ("vehicle", "steer_ratio"): (1.0, 0.0),
-    ("vehicle", "roll_stiffness"): (0.0, 0.0), ("drive", "share"): (0.0, 0.0, 1.0, 1.0),
+    ("vehicle", "inertia"): (500.0, 2600.0, 2300.0),
+    ("vehicle", "stiffness"): (32000.0, 28000.0),
+    ("vehicle", "damping"): (3200.0, 3000.0),
+    ("vehicle", "steer_ratio"): (1.0, 0.0),
+    ("vehicle", "roll_stiffness"): (0.0, 0.0),
+    ("drive", "share"): (0.0, 0.0, 1.0, 1.0),
     ("brake", "share"): (1.0, 1.0, 1.0, 1.0),
 }
-_INITIAL = {"x": ("m", "mass-centre x"), "z": ("m", "mass-centre z"), "heading": ("rad", "yaw about world +y"),
-            "speed": ("m/s", "initial speed, rolling straight ahead")}
+_INITIAL = {
+    "x": ("m", "mass-centre x"),
+    "z": ("m", "mass-centre z"),
+    "heading": ("rad", "yaw about world +y"),
+    "speed": ("m/s", "initial speed, rolling straight ahead"),
+}
 
 
 @functools.cache
@@ -70,8 +91,10 @@ def registry() -> dict[str, tuple[str, str]]:
             out[f"tire.{key}"] = (p.unit, f"[tire] {key}, all four tires")
     for path in parameters.names("tire"):  # a slip law's coefficients: the base config's [tire] law must have them
         if path not in out:
-            out[path] = (wheel_reg[path].unit, f"[tire] {path.partition('.')[2]}, all four tires (a coefficient of "
-                                               "the [tire] law)")
+            out[path] = (
+                wheel_reg[path].unit,
+                f"[tire] {path.partition('.')[2]}, all four tires (a coefficient of the [tire] law)",
+            )
     for key in SCHEMA["wheel"]:
         out[f"wheel.{key}"] = (wheel_reg[f"body.{key}"].unit, f"[wheel] {key}, all four wheels")
     for path in parameters.names("road"):
@@ -91,22 +114,47 @@ def unit(path: str) -> str:
 
 
 METRICS: dict[str, tuple[str, str, bool]] = {
-    "status": ("1", "jaxwheel VehicleStatus code (" + ", ".join(f"{int(s)} {s.name}" for s in VehicleStatus) + ")", False),
+    "status": (
+        "1",
+        "jaxwheel VehicleStatus code (" + ", ".join(f"{int(s)} {s.name}" for s in VehicleStatus) + ")",
+        False,
+    ),
     "t_end": ("s", "time the integration reached", False),
     "num_steps": ("1", "solver steps (accepted and rejected)", False),
     "final_speed": ("m/s", "chassis speed |v| at the last simulated output time", False),
-    "distance": ("m", "path length of the mass centre in the ground plane (x, z) over the simulated output times", False),
+    "distance": (
+        "m",
+        "path length of the mass centre in the ground plane (x, z) over the simulated output times",
+        False,
+    ),
     "time_to_stop": ("s", f"first output time with chassis speed < {V_STOP} m/s (NaN: still moving at the end)", False),
-    "stopping_distance": ("m", "path length of the mass centre in the ground plane until time_to_stop "
-                               "(NaN: still moving at the end)", False),
-    "final_heading": ("rad", "chassis heading (yaw about world +y, continuous) at the last simulated output time", False),
-    "lateral_offset": ("m", "mass-centre z at the last minus at the first output time (+: to the right of a car "
-                            "heading +x)", False),
+    "stopping_distance": (
+        "m",
+        "path length of the mass centre in the ground plane until time_to_stop (NaN: still moving at the end)",
+        False,
+    ),
+    "final_heading": (
+        "rad",
+        "chassis heading (yaw about world +y, continuous) at the last simulated output time",
+        False,
+    ),
+    "lateral_offset": (
+        "m",
+        "mass-centre z at the last minus at the first output time (+: to the right of a car heading +x)",
+        False,
+    ),
     "peak_yaw_rate": ("rad/s", "max |yaw rate| (chassis axes) over the output times", False),
-    "peak_lateral_acceleration": ("m/s^2", "max |mass-centre acceleration along the chassis z axis| over the output "
-                                           "times", False),
-    "lock_time": ("s", f"per wheel: first output time with |slip_ratio| > {LOCK_SLIP} while the car moves faster "
-                       f"than {V_STOP} m/s (NaN: never locked)", True),
+    "peak_lateral_acceleration": (
+        "m/s^2",
+        "max |mass-centre acceleration along the chassis z axis| over the output times",
+        False,
+    ),
+    "lock_time": (
+        "s",
+        f"per wheel: first output time with |slip_ratio| > {LOCK_SLIP} while the car moves faster "
+        f"than {V_STOP} m/s (NaN: never locked)",
+        True,
+    ),
     "liftoff_time": ("s", "per wheel: first output time at which it had lost contact (NaN: never)", True),
     "min_f_n": ("N", "per wheel: min f_n over the output times", True),
 }
@@ -222,8 +270,14 @@ def make_solver(spec, *, batch_size: int | str = "spec"):
         fn = _SOLVERS.get(key)
         if fn is None:
             impl = functools.partial(
-                _solve_impl, ts=ts, rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps, batch_size=bs,
-                metric_names=spec.metrics)
+                _solve_impl,
+                ts=ts,
+                rtol=cfg.rtol,
+                atol=cfg.atol,
+                max_steps=cfg.max_steps,
+                batch_size=bs,
+                metric_names=spec.metrics,
+            )
             fn = _SOLVERS[key] = exported.program(impl, exported.partial_ident(impl))
 
     def solve(values):
@@ -241,15 +295,18 @@ def check_names(spec_names, base_tables, where) -> None:
     for name in spec_names:
         section, _, key = name.partition(".")
         if section in ("brake", "drive", "steering") and key == "value" and "times" in base_tables.get(section, {}):
-            raise ValueError(f"{where}: {name} can be swept only with a constant {section} "
-                             f"([{section}] value = ..., not times/values)")
+            raise ValueError(
+                f"{where}: {name} can be swept only with a constant {section} "
+                f"([{section}] value = ..., not times/values)"
+            )
         if section == "tire" and key not in TIRE_KEYS:
             from ..config.tire import COEFFICIENTS
 
             law = base_tables.get("tire", {}).get("law", "triple_s")
             if key not in COEFFICIENTS.get(law, ()):
-                raise ValueError(f"{where}: {name} can be swept only when the base config's [tire] law has it "
-                                 f"(its law is {law!r})")
+                raise ValueError(
+                    f"{where}: {name} can be swept only when the base config's [tire] law has it (its law is {law!r})"
+                )
         if section == "road":
             road = base_tables.get("road")
             field = key
@@ -258,4 +315,6 @@ def check_names(spec_names, base_tables, where) -> None:
             fields = set() if cls is None else set(parameters.numeric_fields(cls))
             if road is None or field not in fields:
                 have = "no [road]" if road is None else f"a {kind!r} road without {field!r}"
-                raise ValueError(f"{where}: {name} can be swept only when the base config's [road] has it (it has {have})")
+                raise ValueError(
+                    f"{where}: {name} can be swept only when the base config's [road] has it (it has {have})"
+                )

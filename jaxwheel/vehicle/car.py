@@ -51,8 +51,18 @@ from ..wheel import SlipWheelJoint, WheelBody
 from .kane import Body
 from .model import AbstractVehicle
 from .control import AbstractController, pose as _pose, sensors as _sensors
-from .parts import (CHASSIS_BOUNDS, Chassis, Corner, Suspension, check, corner_valid, stack_modules, suspension_energy,
-                    suspension_force, vehicle_joint)
+from .parts import (
+    CHASSIS_BOUNDS,
+    Chassis,
+    Corner,
+    Suspension,
+    check,
+    corner_valid,
+    stack_modules,
+    suspension_energy,
+    suspension_force,
+    vehicle_joint,
+)
 
 VEHICLE_BOUNDS = (
     nonnegative("g"),
@@ -182,16 +192,28 @@ class Vehicle(AbstractVehicle):
     def __check_init__(self):
         if not isinstance(self.chassis, Chassis):
             raise ValueError(f"Vehicle.chassis must be a Chassis, got {type(self.chassis).__name__}")
-        if not (isinstance(self.corners, tuple) and len(self.corners) == 4 and all(isinstance(c, Corner) for c in self.corners)):
-            raise ValueError("Vehicle.corners must be a tuple of 4 Corners (front-left, front-right, rear-left, rear-right)")
+        if not (
+            isinstance(self.corners, tuple)
+            and len(self.corners) == 4
+            and all(isinstance(c, Corner) for c in self.corners)
+        ):
+            raise ValueError(
+                "Vehicle.corners must be a tuple of 4 Corners (front-left, front-right, rear-left, rear-right)"
+            )
         if not isinstance(self.steering, AbstractTorque):
-            raise ValueError(f"Vehicle.steering must be a jaxwheel time function (ConstantTorque, ...), got {type(self.steering).__name__}")
+            raise ValueError(
+                f"Vehicle.steering must be a jaxwheel time function (ConstantTorque, ...), got {type(self.steering).__name__}"
+            )
         if not (self.controller is None or isinstance(self.controller, AbstractController)):
-            raise ValueError(f"Vehicle.controller must be a controller (jaxwheel.vehicle.control) or None, got {type(self.controller).__name__}")
+            raise ValueError(
+                f"Vehicle.controller must be a controller (jaxwheel.vehicle.control) or None, got {type(self.controller).__name__}"
+            )
         if not isinstance(self.road, AbstractRoad):
             raise ValueError(f"Vehicle.road must be a road (jaxwheel.road), got {type(self.road).__name__}")
         if np.shape(self.anti_roll)[-1:] != (2,):
-            raise ValueError(f"Vehicle.anti_roll: must have 2 components (front, rear), got shape {np.shape(self.anti_roll)}")
+            raise ValueError(
+                f"Vehicle.anti_roll: must have 2 components (front, rear), got shape {np.shape(self.anti_roll)}"
+            )
         check("Vehicle", self, VEHICLE_BOUNDS)
 
     # ------------------------------------------------------------------ construction
@@ -258,26 +280,36 @@ class Vehicle(AbstractVehicle):
             raise ValueError(
                 f"Vehicle.from_geometry: the front tires' law ({type(joints[0].law).__name__}) and the rear's "
                 f"({type(joints[1].law).__name__}) differ; the four corners are one batch, so the axles take "
-                "one kind of law (with coefficients of their own)")
+                "one kind of law (with coefficients of their own)"
+            )
         switches = [getattr(j.law, "FITTYP", None) for j in joints]
         if switches[0] != switches[1]:
             raise ValueError(
                 f"Vehicle.from_geometry: the front tires' law has FITTYP = {switches[0]} and the rear's "
                 f"FITTYP = {switches[1]}; the four corners are one batch, so the axles take one Magic Formula "
-                "version (FITTYP is a static field; the coefficients may differ)")
+                "version (FITTYP is a static field; the coefficients may differ)"
+            )
         wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
         L, a = float(wheelbase), float(cg_to_front)
         if not (L > 0 and 0 < a < L):
-            raise ValueError(f"Vehicle.from_geometry: wheelbase = {wheelbase}, cg_to_front = {cg_to_front} violates 0 < cg_to_front < wheelbase")
+            raise ValueError(
+                f"Vehicle.from_geometry: wheelbase = {wheelbase}, cg_to_front = {cg_to_front} violates 0 < cg_to_front < wheelbase"
+            )
         for name, v in (("track_front", track_front), ("track_rear", track_rear), ("cg_height", cg_height), ("m", m)):
             if not float(v) > 0:
                 raise ValueError(f"Vehicle.from_geometry: {name} = {v} violates {name} > 0")
         roll_stiffness = np.asarray(roll_stiffness, dtype=float)
         if roll_stiffness.shape != (2,) or not np.all(roll_stiffness >= 0):
-            raise ValueError(f"Vehicle.from_geometry: roll_stiffness = {roll_stiffness.tolist()} must be (front, rear) "
-                             "with roll_stiffness >= 0 [N*m/rad]")
-        stops = dict(bump_clearance=bump_clearance, rebound_clearance=rebound_clearance, stop_stiffness=stop_stiffness,
-                     stop_onset=stop_onset)
+            raise ValueError(
+                f"Vehicle.from_geometry: roll_stiffness = {roll_stiffness.tolist()} must be (front, rear) "
+                "with roll_stiffness >= 0 [N*m/rad]"
+            )
+        stops = dict(
+            bump_clearance=bump_clearance,
+            rebound_clearance=rebound_clearance,
+            stop_stiffness=stop_stiffness,
+            stop_onset=stop_onset,
+        )
         b = L - a
         drive = (ConstantTorque(),) * 4 if drive is None else tuple(drive)
         brake = (ConstantTorque(),) * 4 if brake is None else tuple(brake)
@@ -354,7 +386,9 @@ class Vehicle(AbstractVehicle):
     def _steer(self, t, q=None, q_dot=None):
         """(delta, delta') of each wheel, shape (4,); delta' along (q_dot, 1) (q, q_dot: needed with a steering controller)."""
         if self._steers():
-            delta, rate = jax.jvp(self.steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t)))
+            delta, rate = jax.jvp(
+                self.steering_input, (q, t), (q_dot if q_dot is not None else jnp.zeros_like(q), jnp.ones_like(t))
+            )
         else:
             delta, rate = _rate(self.steering, t)
         ratio = self._corners()[4]
@@ -404,7 +438,11 @@ class Vehicle(AbstractVehicle):
         e = self._axis(R, t, q)
 
         def chassis_inertia(vec):
-            return R[0] * (inertia[0] * R[0].dot(vec)) + R[1] * (inertia[1] * R[1].dot(vec)) + R[2] * (inertia[2] * R[2].dot(vec))
+            return (
+                R[0] * (inertia[0] * R[0].dot(vec))
+                + R[1] * (inertia[1] * R[1].dot(vec))
+                + R[2] * (inertia[2] * R[2].dot(vec))
+            )
 
         def wheel_inertia(vec):
             # axisymmetric: I = I_long 1 + (I_axis - I_long) e e^T, whatever the spin angle
@@ -485,11 +523,29 @@ class Vehicle(AbstractVehicle):
         return u_dot[0:3]
 
     def pack(self, state: VehicleState):
-        parts = (state.r, state.quat, state.travel, state.spin_angle, state.v, state.omega_body, state.travel_rate, state.spin_rate)
+        parts = (
+            state.r,
+            state.quat,
+            state.travel,
+            state.spin_angle,
+            state.v,
+            state.omega_body,
+            state.travel_rate,
+            state.spin_rate,
+        )
         return jnp.concatenate([jnp.asarray(p, dtype=float).reshape(-1) for p in parts])
 
     def unpack(self, y) -> VehicleState:
-        return VehicleState(r=y[0:3], quat=y[3:7], travel=y[7:11], spin_angle=y[11:15], v=y[15:18], omega_body=y[18:21], travel_rate=y[21:25], spin_rate=y[25:29])
+        return VehicleState(
+            r=y[0:3],
+            quat=y[3:7],
+            travel=y[7:11],
+            spin_angle=y[11:15],
+            v=y[15:18],
+            omega_body=y[18:21],
+            travel_rate=y[21:25],
+            spin_rate=y[25:29],
+        )
 
     def jump_times(self):
         times = [f.jump_times() for f in (self.steering,) + tuple(x for c in self.corners for x in (c.drive, c.brake))]

@@ -131,7 +131,9 @@ class Chain(AbstractController):
     """The controllers, first applied first."""
 
     def __check_init__(self):
-        if not (isinstance(self.controllers, tuple) and all(isinstance(c, AbstractController) for c in self.controllers)):
+        if not (
+            isinstance(self.controllers, tuple) and all(isinstance(c, AbstractController) for c in self.controllers)
+        ):
             raise ValueError("Chain.controllers must be a tuple of controllers (ABS, YawControl, PathDriver, ...)")
 
     @property
@@ -280,7 +282,9 @@ class PathDriver(AbstractController):
         if is_concrete(self.path_x) and is_concrete(self.path_z):
             px, pz = np.asarray(self.path_x), np.asarray(self.path_z)
             if px.ndim < 1 or px.shape[-1] < 2 or px.shape != pz.shape:
-                raise ValueError(f"PathDriver: path_x {px.shape} and path_z {pz.shape} must have the same shape with at least 2 points")
+                raise ValueError(
+                    f"PathDriver: path_x {px.shape} and path_z {pz.shape} must have the same shape with at least 2 points"
+                )
             if not (np.all(np.isfinite(px)) and np.all(np.isfinite(pz))):
                 raise ValueError("PathDriver: path_x and path_z must be finite")
             if not np.all(np.diff(px, axis=-1) > 0):

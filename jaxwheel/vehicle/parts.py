@@ -26,7 +26,11 @@ CHASSIS_BOUNDS = (
     Bound(("inertia",), lambda xp, i: xp.all(i > 0, axis=-1), "inertia > 0 (each principal moment)"),
     Bound(
         ("inertia",),
-        lambda xp, i: (i[..., 0] + i[..., 1] >= i[..., 2]) & (i[..., 1] + i[..., 2] >= i[..., 0]) & (i[..., 0] + i[..., 2] >= i[..., 1]),
+        lambda xp, i: (
+            (i[..., 0] + i[..., 1] >= i[..., 2])
+            & (i[..., 1] + i[..., 2] >= i[..., 0])
+            & (i[..., 0] + i[..., 2] >= i[..., 1])
+        ),
         "the triangle inequalities of a rigid body's principal moments (I1 + I2 >= I3, ...)",
     ),
 )
@@ -95,7 +99,9 @@ class Chassis(eqx.Module):
 
     def __check_init__(self):
         if np.shape(self.inertia)[-1:] != (3,):
-            raise ValueError(f"Chassis.inertia: must have 3 components (roll, yaw, pitch), got shape {np.shape(self.inertia)}")
+            raise ValueError(
+                f"Chassis.inertia: must have 3 components (roll, yaw, pitch), got shape {np.shape(self.inertia)}"
+            )
         check("Chassis", self, CHASSIS_BOUNDS)
 
 
@@ -153,7 +159,9 @@ def suspension_force(s: Suspension, travel, travel_rate):
     """The force of `s` at (travel, der(travel)), compression positive [N] (any shape)."""
     bump, rebound = _engagement(s, travel)
     linear = s.preload - s.stiffness * travel - s.damping * travel_rate
-    return linear + (stop_force(bump, s.stop_stiffness, s.stop_onset) - stop_force(rebound, s.stop_stiffness, s.stop_onset))
+    return linear + (
+        stop_force(bump, s.stop_stiffness, s.stop_onset) - stop_force(rebound, s.stop_stiffness, s.stop_onset)
+    )
 
 
 def suspension_energy(s: Suspension, travel):
@@ -201,7 +209,9 @@ class Corner(eqx.Module):
             raise ValueError(f"Corner.suspension must be a Suspension, got {type(self.suspension).__name__}")
         for name in ("drive", "brake"):
             if not isinstance(getattr(self, name), AbstractTorque):
-                raise ValueError(f"Corner.{name} must be a jaxwheel torque (ConstantTorque, PiecewiseLinearTorque, FunctionTorque)")
+                raise ValueError(
+                    f"Corner.{name} must be a jaxwheel torque (ConstantTorque, PiecewiseLinearTorque, FunctionTorque)"
+                )
         for name in ("position", "axis"):
             if np.shape(getattr(self, name))[-1:] != (3,):
                 raise ValueError(f"Corner.{name}: must have 3 components, got shape {np.shape(getattr(self, name))}")
@@ -209,7 +219,9 @@ class Corner(eqx.Module):
         for leaf_name in ("value", "values"):
             v = getattr(self.brake, leaf_name, None)
             if v is not None and is_concrete(v) and np.any(np.asarray(v) < 0):
-                raise ValueError(f"Corner.brake.{leaf_name} = {np.asarray(v).tolist()}: violates brake >= 0 (a magnitude)")
+                raise ValueError(
+                    f"Corner.brake.{leaf_name} = {np.asarray(v).tolist()}: violates brake >= 0 (a magnitude)"
+                )
 
 
 def corner_valid(c: Corner):

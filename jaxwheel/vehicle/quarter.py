@@ -25,8 +25,16 @@ from ..torque import AbstractTorque, ConstantTorque
 from ..wheel import BODY_BOUNDS, JOINT_BOUNDS, SlipWheelJoint, WheelBody
 from .kane import Body
 from .model import AbstractVehicle
-from .parts import (SUSPENSION_BOUNDS, Suspension, check, check_vehicle_joint, stack_modules, suspension_energy,
-                    suspension_force, vehicle_joint)
+from .parts import (
+    SUSPENSION_BOUNDS,
+    Suspension,
+    check,
+    check_vehicle_joint,
+    stack_modules,
+    suspension_energy,
+    suspension_force,
+    vehicle_joint,
+)
 
 QUARTER_BOUNDS = (positive("sprung_mass"), nonnegative("g"), nonnegative("speed"))
 
@@ -89,7 +97,9 @@ class QuarterCar(AbstractVehicle):
         if not isinstance(self.wheel, WheelBody):
             raise ValueError(f"QuarterCar.wheel must be a WheelBody, got {type(self.wheel).__name__}")
         if not isinstance(self.drive, AbstractTorque):
-            raise ValueError("QuarterCar.drive must be a jaxwheel torque (ConstantTorque, PiecewiseLinearTorque, FunctionTorque)")
+            raise ValueError(
+                "QuarterCar.drive must be a jaxwheel torque (ConstantTorque, PiecewiseLinearTorque, FunctionTorque)"
+            )
         if not isinstance(self.road, AbstractRoad):
             raise ValueError(f"QuarterCar.road must be a road (jaxwheel.road), got {type(self.road).__name__}")
         check("WheelBody", self.wheel, BODY_BOUNDS)

@@ -155,7 +155,9 @@ class VehicleTrajectory(eqx.Module):
         """Readable status of every trajectory (flattened over batch axes), naming lifted wheels and times."""
         status = np.ravel(np.asarray(self.status))
         times = np.asarray(self.liftoff_time).reshape(status.shape[0], -1)
-        names = wheel_names if times.shape[1] == len(wheel_names) else tuple(f"wheel {i}" for i in range(times.shape[1]))
+        names = (
+            wheel_names if times.shape[1] == len(wheel_names) else tuple(f"wheel {i}" for i in range(times.shape[1]))
+        )
         out = []
         for code, row in zip(status, times):
             msg = VehicleStatus(int(code)).message
@@ -278,8 +280,9 @@ def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adj
     one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
     not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
-    return _solve_one(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint,
-                      dtmax=dtmax)
+    return _solve_one(
+        model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint, dtmax=dtmax
+    )
 
 
 def initial_array(model, state0):
@@ -308,13 +311,19 @@ def _observe_program(model, solved, y0, ts, *, outputs, batched):
 def _solve(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, batched, adjoint):
     """The solve and the outputs as two programs (as the wheel's): the solve compiles the same
     whichever `outputs` are kept, and neither waits for the other's compilation when cached."""
-    solved = _solve_program(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, batched=batched, adjoint=adjoint)
+    solved = _solve_program(
+        model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, batched=batched, adjoint=adjoint
+    )
     out = _observe_program(model, solved, y0, ts, outputs=outputs, batched=batched)
     return VehicleTrajectory(ts=ts, **out)
 
 
-IMEX_SOLVERS = {"imex": diffrax.KenCarp4, "kencarp3": diffrax.KenCarp3, "kencarp4": diffrax.KenCarp4,
-                "kencarp5": diffrax.KenCarp5}
+IMEX_SOLVERS = {
+    "imex": diffrax.KenCarp4,
+    "kencarp3": diffrax.KenCarp3,
+    "kencarp4": diffrax.KenCarp4,
+    "kencarp5": diffrax.KenCarp5,
+}
 """Vehicle solver names beyond `jaxwheel.solver.SOLVER_NAMES`: diffrax's IMEX methods, with the wheels'
 spin rates under their axle and tire torques (`dynamics.stiff_field`) as the implicit term."""
 
@@ -361,12 +370,16 @@ def check_inputs(model, ts, rtol, atol, max_steps, outputs):
 
 def _initial_array(model, state0, n):
     if not isinstance(state0, model.state_type):
-        raise ValueError(f"simulate_vehicle: state0 does not fit the model: a {type(model).__name__} takes a "
-                         f"{model.state_type.__name__}, got {type(state0).__name__} (see vehicle_initial_state)")
+        raise ValueError(
+            f"simulate_vehicle: state0 does not fit the model: a {type(model).__name__} takes a "
+            f"{model.state_type.__name__}, got {type(state0).__name__} (see vehicle_initial_state)"
+        )
     y0 = jnp.concatenate([model.pack(state0), jnp.zeros(model.n_wheels)])
     if y0.shape != (n,):
-        raise ValueError(f"simulate_vehicle: state0 does not fit the model (packed size {y0.shape[0]}, expected {n}); "
-                         "use vehicle_initial_state(model, ...)")
+        raise ValueError(
+            f"simulate_vehicle: state0 does not fit the model (packed size {y0.shape[0]}, expected {n}); "
+            "use vehicle_initial_state(model, ...)"
+        )
     if is_concrete(y0) and not np.all(np.isfinite(np.asarray(y0))):
         raise ValueError("simulate_vehicle: state0 must be finite")
     return y0
@@ -414,8 +427,18 @@ def simulate_vehicle(
     ts, outputs = check_inputs(model, ts, rtol, atol, max_steps, outputs)
     check_adjoint(adjoint)
     y0 = _initial_array(model, state0, state_size(model))
-    return _solve(model, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=vehicle_solver(solver), outputs=outputs, batched=False, adjoint=adjoint)
+    return _solve(
+        model,
+        y0,
+        jnp.asarray(ts),
+        jnp.asarray(rtol, dtype=float),
+        jnp.asarray(atol, dtype=float),
+        max_steps=max_steps,
+        solver=vehicle_solver(solver),
+        outputs=outputs,
+        batched=False,
+        adjoint=adjoint,
+    )
 
 
 def simulate_vehicle_batch(
@@ -441,5 +464,15 @@ def simulate_vehicle_batch(
     check_adjoint(adjoint)
     n = state_size(models)
     y0 = eqx.filter_vmap(lambda m, s: _initial_array(m, s, n))(models, states0)
-    return _solve(models, y0, jnp.asarray(ts), jnp.asarray(rtol, dtype=float), jnp.asarray(atol, dtype=float),
-                  max_steps=max_steps, solver=vehicle_solver(solver), outputs=outputs, batched=True, adjoint=adjoint)
+    return _solve(
+        models,
+        y0,
+        jnp.asarray(ts),
+        jnp.asarray(rtol, dtype=float),
+        jnp.asarray(atol, dtype=float),
+        max_steps=max_steps,
+        solver=vehicle_solver(solver),
+        outputs=outputs,
+        batched=True,
+        adjoint=adjoint,
+    )

@@ -106,8 +106,12 @@ def vehicle_initial_state(
         mass = model.sprung_mass if isinstance(model, QuarterCar) else model.chassis.m
         scale = float(model.g) * float(np.max(np.asarray(mass))) + 1.0  # the sprung weight [N]
         if not np.isfinite(float(res)) or float(res) > 1e-6 * scale:
-            raise ValueError(f"vehicle_initial_state: the static equilibrium did not converge (largest force residual {float(res):.3g} N)")
+            raise ValueError(
+                f"vehicle_initial_state: the static equilibrium did not converge (largest force residual {float(res):.3g} N)"
+            )
         if np.any(np.asarray(pen) <= 0):
             lifted = [model.wheel_names[i] for i in np.flatnonzero(np.asarray(pen) <= 0)]
-            raise ValueError(f"vehicle_initial_state: wheel(s) {', '.join(lifted)} do not touch the road at equilibrium (pen <= 0)")
+            raise ValueError(
+                f"vehicle_initial_state: wheel(s) {', '.join(lifted)} do not touch the road at equilibrium (pen <= 0)"
+            )
     return model.unpack(y)

@@ -79,10 +79,23 @@ def _stop(model, y0, t0, t1, v_stop, rtol, atol, n_save, max_steps, solver, adjo
     stopped = solved["slowed"] & (t_end < t1)
     # reaching v_stop is what the solve is for: a success (or a lift-off, reported as such)
     result = diffrax.RESULTS.where(stopped, diffrax.RESULTS.successful, solved["result"])
-    status = solve_status(result, lying_flat=solved["lying_flat"], contact_lost=jnp.any(solved["liftoff_impulse"] > 0),
-                          valid=valid)
-    return Stop(jnp.sqrt(dr @ dr), t_end, stopped, heading, speed, yaw_rate, ys[:, 0], ys[:, 2], slip, ts,
-                solved["num_steps"], status)
+    status = solve_status(
+        result, lying_flat=solved["lying_flat"], contact_lost=jnp.any(solved["liftoff_impulse"] > 0), valid=valid
+    )
+    return Stop(
+        jnp.sqrt(dr @ dr),
+        t_end,
+        stopped,
+        heading,
+        speed,
+        yaw_rate,
+        ys[:, 0],
+        ys[:, 2],
+        slip,
+        ts,
+        solved["num_steps"],
+        status,
+    )
 
 
 def stop(
@@ -115,5 +128,16 @@ def stop(
         raise ValueError(f"stop: v_stop = {v_stop} violates v_stop > 0")
     y0 = initial_array(model, state0)
     f = lambda x: jnp.asarray(x, dtype=float)
-    return _stop(model, y0, f(0.0), f(t1), f(v_stop), f(rtol), f(atol), int(n_save), int(max_steps), vehicle_solver(solver),
-                 adjoint)
+    return _stop(
+        model,
+        y0,
+        f(0.0),
+        f(t1),
+        f(v_stop),
+        f(rtol),
+        f(atol),
+        int(n_save),
+        int(max_steps),
+        vehicle_solver(solver),
+        adjoint,
+    )

@@ -52,8 +52,16 @@ class Camera:
         return np.stack([col, row, z], -1)
 
 
-def follow_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480), azimuth: float = 35.0,
-                  elevation: float = 20.0, distance: float | None = None, fov_y: float = 40.0) -> Camera:
+def follow_camera(
+    scene: Scene,
+    t: float,
+    *,
+    size: tuple[int, int] = (640, 480),
+    azimuth: float = 35.0,
+    elevation: float = 20.0,
+    distance: float | None = None,
+    fov_y: float = 40.0,
+) -> Camera:
     """A camera at a fixed offset from the bodies' centre at time t: it follows the wheel.
 
     `azimuth` [deg] turns the view from the world +z side (looking at the wheel's
@@ -81,8 +89,16 @@ def heading(scene: Scene, t: float, *, window: float = 0.1) -> np.ndarray:
     return d / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
 
 
-def chase_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480), azimuth: float = 30.0,
-                 elevation: float = 18.0, distance: float | None = None, fov_y: float = 40.0) -> Camera:
+def chase_camera(
+    scene: Scene,
+    t: float,
+    *,
+    size: tuple[int, int] = (640, 480),
+    azimuth: float = 30.0,
+    elevation: float = 18.0,
+    distance: float | None = None,
+    fov_y: float = 40.0,
+) -> Camera:
     """A camera behind the bodies along their `heading`, turned by `azimuth` [deg] toward
     their right (+z of a car) and `elevation` [deg] above the ground; `distance`
     defaults to 7 body sizes (`Scene.length_scale`)."""
@@ -96,8 +112,14 @@ def chase_camera(scene: Scene, t: float, *, size: tuple[int, int] = (640, 480), 
     return Camera(c + offset, c, width=size[0], height=size[1], fov_y=fov_y)
 
 
-def fixed_camera(scene: Scene, *, size: tuple[int, int] = (640, 480), azimuth: float = 35.0,
-                 elevation: float = 35.0, fov_y: float = 40.0) -> Camera:
+def fixed_camera(
+    scene: Scene,
+    *,
+    size: tuple[int, int] = (640, 480),
+    azimuth: float = 35.0,
+    elevation: float = 35.0,
+    fov_y: float = 40.0,
+) -> Camera:
     """One camera for the whole animation: it looks at the middle of the bodies' path
     from `azimuth` (as in `follow_camera`) and `elevation` [deg], far enough to see all of it."""
     cs = np.array([scene.centre(float(t)) for t in scene.times])

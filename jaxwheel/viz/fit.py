@@ -24,8 +24,15 @@ if TYPE_CHECKING:
     from ..identify.problem import Problem
 
 
-def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix: Path, model: np.ndarray,
-                    on_file=None, posterior: Posterior | None = None) -> list[Path]:
+def plot_fit_result(
+    cfg: FitConfig,
+    problem: Problem,
+    result: FitResult,
+    prefix: Path,
+    model: np.ndarray,
+    on_file=None,
+    posterior: Posterior | None = None,
+) -> list[Path]:
     """Every figure of a fit, written to `{prefix}_{run name}.png`, `{prefix}_{table name}.png` and
     `{prefix}_loss.png`: per run, measured vs fitted signals (at most 4) with the slip curves
     (`plot_fit`); per slip-curve table, `plot_curve_fit`; the loss history (`plot_loss`). `model`:
@@ -45,8 +52,8 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
 
         def curve_params(values):
             v = {**base, **values}
-            shared = {k[len("tire."):]: x for k, x in v.items() if k.startswith("tire.")}
-            return {**shared, **{k[len("front.tire."):]: x for k, x in values.items() if k.startswith("front.tire.")}}
+            shared = {k[len("tire.") :]: x for k, x in v.items() if k.startswith("tire.")}
+            return {**shared, **{k[len("front.tire.") :]: x for k, x in values.items() if k.startswith("front.tire.")}}
 
         fitted, true = curve_params(result.fitted), curve_params(cfg.truth) if cfg.truth else None
     else:
@@ -71,8 +78,16 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
             extra = {"rolling_speed": speed, "units": {s: VEHICLE_SIGNALS[s][0] for s in run.signals}}
         path = Path(f"{prefix}_{run.name}.png")
         with atomic_path(path) as tmp:
-            plot_fit(measured, fit, tmp, variables=list(run.signals)[:4], true_params=true, fitted_params=fitted,
-                     title=title, **extra)
+            plot_fit(
+                measured,
+                fit,
+                tmp,
+                variables=list(run.signals)[:4],
+                true_params=true,
+                fitted_params=fitted,
+                title=title,
+                **extra,
+            )
         files.append(written(path))
     from ..identify.rig import RigTable
 
@@ -90,8 +105,11 @@ def plot_fit_result(cfg: FitConfig, problem: Problem, result: FitResult, prefix:
         at += n
     files.append(written(plot_loss(result, Path(f"{prefix}_loss.png"))))
     if posterior is not None:
-        files.append(written(plot_corner(posterior, Path(f"{prefix}_posterior.png"), fitted=result.fitted,
-                                         truth=cfg.truth or None)))
+        files.append(
+            written(
+                plot_corner(posterior, Path(f"{prefix}_posterior.png"), fitted=result.fitted, truth=cfg.truth or None)
+            )
+        )
     return files
 
 
@@ -143,8 +161,11 @@ def plot_corner(posterior: Posterior, path: Path, *, fitted: dict | None = None,
         styles.append("dotted: truth")
     if div.any():
         styles.append("red: divergent draws")
-    fig.suptitle(f"posterior: {s['sampler']}, {s['chains']} x {s['draws']} draws, {s['divergences']} divergences\n"
-                 f"({'; '.join(styles)})", fontsize=8)
+    fig.suptitle(
+        f"posterior: {s['sampler']}, {s['chains']} x {s['draws']} draws, {s['divergences']} divergences\n"
+        f"({'; '.join(styles)})",
+        fontsize=8,
+    )
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
@@ -185,7 +206,11 @@ def plot_curve_fit(curve: SlipCurve, fitted: dict, true: dict | None, path: Path
                 continue
             f = np.asarray(steady_f_long(params, grid, w, np.ones_like(grid)))
             a.plot(grid, f, style, color=color, lw=1.2, label=label if k == 0 else None)
-    a.set(xlabel="v_slip_long [m/s]", ylabel="mu = f_long / f_n [1]", title=f"{curve.name}: slip curve, measured vs fitted")
+    a.set(
+        xlabel="v_slip_long [m/s]",
+        ylabel="mu = f_long / f_n [1]",
+        title=f"{curve.name}: slip curve, measured vs fitted",
+    )
     a.legend(fontsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
@@ -241,8 +266,11 @@ def plot_rig_fit(table, model, path: Path) -> Path:
             label = f"f_n = {fz:g} N" + (f", camber {g:g} rad" if g else "")
             a.plot(x[rows], v[rows], "o", ms=3, color=color, label=f"measured, {label}")
             a.plot(x[order], model[j, order], "-", color=color, lw=1.2, label="fitted" if k == 0 else None)
-        a.set(xlabel="slip ratio [1]" if s == "f_long" else "slip angle [rad]",
-              ylabel=f"{'Fx' if s == 'f_long' else 'Fy'} [N]", title=f"{table.name}: {s}, measured vs fitted")
+        a.set(
+            xlabel="slip ratio [1]" if s == "f_long" else "slip angle [rad]",
+            ylabel=f"{'Fx' if s == 'f_long' else 'Fy'} [N]",
+            title=f"{table.name}: {s}, measured vs fitted",
+        )
         a.legend(fontsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
@@ -267,8 +295,10 @@ def draw_job(job: str | Path, runtime: str | None = None) -> list[Path]:
     job.unlink()
     try:
         if runtime is not None and cpu_runtime() != runtime:
-            raise ValueError(f"draw_job: this process computes on XLA:CPU's {cpu_runtime()} runtime, the fit on "
-                             f"{runtime}; start it with the environment jaxwheel.runtime.runtime_env() gives")
+            raise ValueError(
+                f"draw_job: this process computes on XLA:CPU's {cpu_runtime()} runtime, the fit on "
+                f"{runtime}; start it with the environment jaxwheel.runtime.runtime_env() gives"
+            )
         if cpu_runtime() == "legacy":
             apply_legacy_fixes()
         return plot_fit_result(cfg, problem, result, Path(out_dir) / cfg.output_name, model, posterior=posterior)
@@ -277,4 +307,3 @@ def draw_job(job: str | Path, runtime: str | None = None) -> list[Path]:
 
         (Path(out_dir) / f"{cfg.output_name}_figures.log").write_text(traceback.format_exc())
         raise
-

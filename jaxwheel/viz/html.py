@@ -23,6 +23,7 @@ def scene_json(scene: Scene, *, max_edge: float | None = None) -> dict:
     """The scene as plain lists (what the page embeds); meshes subdivided to
     triangles no longer than `max_edge` (default radius/4) for the page's painter's algorithm."""
     max_edge = max_edge if max_edge is not None else 0.25 * scene.length_scale
+
     def lst(a):
         return np.asarray(a, float).tolist()
 
@@ -33,15 +34,24 @@ def scene_json(scene: Scene, *, max_edge: float | None = None) -> dict:
                 "name": b.name,
                 "r_0": lst(b.r_0),
                 "R": lst(b.R.reshape(len(b.times), 9)),
-                "meshes": [{"name": m.name, "vertices": lst(m.vertices), "faces": np.asarray(m.faces).tolist(),
-                            "color": list(m.color), "specular": m.specular}
-                           for m in (subdivide(m0, max_edge) for m0 in b.meshes)],
+                "meshes": [
+                    {
+                        "name": m.name,
+                        "vertices": lst(m.vertices),
+                        "faces": np.asarray(m.faces).tolist(),
+                        "color": list(m.color),
+                        "specular": m.specular,
+                    }
+                    for m in (subdivide(m0, max_edge) for m0 in b.meshes)
+                ],
             }
             for b in scene.bodies
         ],
         "tracks": [lst(tr) for tr in scene.tracks],
-        "arrows": [{"label": a.label, "color": list(a.color), "origin": lst(a.origin), "vector": lst(a.vector)}
-                   for a in scene.arrows],
+        "arrows": [
+            {"label": a.label, "color": list(a.color), "origin": lst(a.origin), "vector": lst(a.vector)}
+            for a in scene.arrows
+        ],
         "tile": scene.tile,
         "ground_height": scene.ground_height,
         "length_scale": scene.length_scale,
@@ -49,8 +59,9 @@ def scene_json(scene: Scene, *, max_edge: float | None = None) -> dict:
     }
 
 
-def write_html(ds_or_scene, path: str | Path, *, size: tuple[int, int] = (640, 480), speed: float = 1.0,
-               title: str | None = None) -> Path:
+def write_html(
+    ds_or_scene, path: str | Path, *, size: tuple[int, int] = (640, 480), speed: float = 1.0, title: str | None = None
+) -> Path:
     """Write the interactive viewer of a trajectory Dataset (or Scene) to `path`.
 
     **Arguments:**
@@ -67,9 +78,14 @@ def write_html(ds_or_scene, path: str | Path, *, size: tuple[int, int] = (640, 4
     # "</" inside a <script> element would end it; JSON allows the escaped form.
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     page_title = title or f"jaxwheel: {scene.title}" if (title or scene.title) else "jaxwheel"
-    html = (_PAGE.replace("@TITLE@", _escape(page_title)).replace("@W@", str(int(size[0])))
-            .replace("@H@", str(int(size[1]))).replace("@SPEED@", repr(float(speed)))
-            .replace("@DATA_ID@", DATA_ID).replace("@DATA@", blob))
+    html = (
+        _PAGE.replace("@TITLE@", _escape(page_title))
+        .replace("@W@", str(int(size[0])))
+        .replace("@H@", str(int(size[1])))
+        .replace("@SPEED@", repr(float(speed)))
+        .replace("@DATA_ID@", DATA_ID)
+        .replace("@DATA@", blob)
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")
@@ -80,7 +96,8 @@ def read_html_data(path: str | Path) -> dict:
     """The scene JSON embedded in a page written by `write_html`."""
     text = Path(path).read_text(encoding="utf-8")
     start = text.index(f'<script type="application/json" id="{DATA_ID}">') + len(
-        f'<script type="application/json" id="{DATA_ID}">')
+        f'<script type="application/json" id="{DATA_ID}">'
+    )
     end = text.index("</script>", start)
     return json.loads(text[start:end].replace("<\\/", "</"))
 

@@ -13,8 +13,13 @@ from pathlib import Path
 import numpy as np
 
 
-def load_result(path: str | Path, select: Mapping[str, object] | None = None,
-                variables: Sequence[str] | None = None, *, notes: list | None = None):
+def load_result(
+    path: str | Path,
+    select: Mapping[str, object] | None = None,
+    variables: Sequence[str] | None = None,
+    *,
+    notes: list | None = None,
+):
     """Open a stored trajectory or sweep as an xarray Dataset (loaded into memory).
 
     `.nc` (and other files) are read as NetCDF with h5netcdf, a `.zarr` folder with
@@ -68,8 +73,11 @@ def swept_parameters(data) -> tuple[str, ...]:
     stored = json.loads(data.attrs.get("swept_parameters") or "[]")
     if stored:
         return tuple(n for n in stored if n in data.coords)
-    return tuple(str(c) for c in data.coords
-                 if data[c].dims != (c,) and data[c].ndim <= 1 and np.issubdtype(data[c].dtype, np.number))
+    return tuple(
+        str(c)
+        for c in data.coords
+        if data[c].dims != (c,) and data[c].ndim <= 1 and np.issubdtype(data[c].dtype, np.number)
+    )
 
 
 def run_dimension(data, names: Sequence[str]) -> str | None:
@@ -101,7 +109,9 @@ def select_members(ds, select: Mapping[str, object], *, source: str = "the data"
             else:
                 ds = ds.isel({key: int(value)})
             if notes is not None and key in ds.coords and ds[key].ndim == 0:
-                notes.append(f"{key} = {ds[key].item()}" + ("" if ds[key].item() == value else f" (nearest to {value})"))
+                notes.append(
+                    f"{key} = {ds[key].item()}" + ("" if ds[key].item() == value else f" (nearest to {value})")
+                )
         elif key in names:
             try:
                 v = float(value)
@@ -122,8 +132,10 @@ def select_members(ds, select: Mapping[str, object], *, source: str = "the data"
                 notes.append(f"{key} = {near:.6g}{span}{got}")
         else:
             swept = f"swept parameters: {', '.join(names)}; " if names else ""
-            raise ValueError(f"{source}: cannot select {key}={value}: not a swept parameter or dimension "
-                             f"({swept}dimensions: {', '.join(map(str, ds.dims))})")
+            raise ValueError(
+                f"{source}: cannot select {key}={value}: not a swept parameter or dimension "
+                f"({swept}dimensions: {', '.join(map(str, ds.dims))})"
+            )
     run = run_dimension(ds, names) if by_parameter else None
     if run is not None and ds.sizes[run] == 1:
         ds = ds.isel({run: 0})  # one member: its trajectory has no case dimension

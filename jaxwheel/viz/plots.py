@@ -24,6 +24,7 @@ def _spec_defaults() -> dict:
 
     return {k: SlipWheelJoint.__dataclass_fields__[k].default for k in SLIP_PARAMETERS}
 
+
 _REGIME_COLORS = {"sliding": "tab:red", "transition": "gold"}
 _REGIME_ALPHA = {"sliding": 0.12, "transition": 0.3}
 """Shading of the time panels (gold needs more than red to show on white)."""
@@ -32,8 +33,25 @@ _REGIME_ALPHA = {"sliding": 0.12, "transition": 0.3}
 # ----------------------------------------------------------------------------- loading
 
 
-DASHBOARD_VARIABLES = ("x", "z", "s", "w", "v_0", "w_roll", "v_slip_long", "v_slip_lat", "v_slip", "vAdhesion",
-                       "vSlide", "f_n", "f_long", "f_lat", "slip_ratio", "energy", "e_axis_0")
+DASHBOARD_VARIABLES = (
+    "x",
+    "z",
+    "s",
+    "w",
+    "v_0",
+    "w_roll",
+    "v_slip_long",
+    "v_slip_lat",
+    "v_slip",
+    "vAdhesion",
+    "vSlide",
+    "f_n",
+    "f_long",
+    "f_lat",
+    "slip_ratio",
+    "energy",
+    "e_axis_0",
+)
 
 
 def is_trajectory(ds) -> bool:
@@ -83,9 +101,14 @@ def contact_events(ds) -> dict:
     with np.errstate(invalid="ignore"):
         neg = t[np.asarray(ds["f_n"].values) < 0]
     t_end = float(ds["t_end"].values) if "t_end" in ds.variables else float(t[-1])
-    return {"regime": np.where(valid, regime, ""), "rolling_from": rolling_from, "negative_f_n": neg,
-            "t_end": t_end, "status": ds.attrs.get("status_message", ""),
-            "status_code": int(ds["status"].values) if "status" in ds.variables else 0}
+    return {
+        "regime": np.where(valid, regime, ""),
+        "rolling_from": rolling_from,
+        "negative_f_n": neg,
+        "t_end": t_end,
+        "status": ds.attrs.get("status_message", ""),
+        "status_code": int(ds["status"].values) if "status" in ds.variables else 0,
+    }
 
 
 def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = None, dpi: int = 110):
@@ -128,7 +151,14 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
             a.plot(ds["x"][valid[-1]], ds["z"][valid[-1]], "s", color="k", label=f"end t = {t[valid[-1]]:.3g} s")
         if ev["rolling_from"] is not None:
             k = int(np.searchsorted(t, ev["rolling_from"]))
-            a.plot(ds["x"][k], ds["z"][k], "*", ms=10, color="tab:orange", label=f"rolling from t = {ev['rolling_from']:.3g} s")
+            a.plot(
+                ds["x"][k],
+                ds["z"][k],
+                "*",
+                ms=10,
+                color="tab:orange",
+                label=f"rolling from t = {ev['rolling_from']:.3g} s",
+            )
         a.set(xlabel="x [m]", ylabel="z [m]", title="path in the ground plane (x-z)")
         a.set_aspect("equal", adjustable="datalim")
         _legend(a, loc="best")
@@ -141,8 +171,14 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         # branch while the wheel rolls on steadily, which looks like a bug unless it is labelled.
         if "w_axis" in ds.variables:
             a.plot(t, radius * np.abs(ds["w_axis"].values), "--", label="rolling speed, radius·|w_axis|")
-            a.plot(t, radius * np.abs(ds["w_roll"].values), ":", color="0.55", lw=0.9,
-                   label="radius·|w_roll| (slip law's Cardan rate: dips\nto 0 where the angles change branch)")
+            a.plot(
+                t,
+                radius * np.abs(ds["w_roll"].values),
+                ":",
+                color="0.55",
+                lw=0.9,
+                label="radius·|w_roll| (slip law's Cardan rate: dips\nto 0 where the angles change branch)",
+            )
         else:
             a.plot(t, radius * np.abs(ds["w_roll"].values), "--", label="radius·|w_roll| (Cardan rate)")
         a.set(ylabel="speed [m/s]", title="centre speed and rolling speed")
@@ -213,8 +249,9 @@ def plot_trajectory(ds, path: str | Path | None = None, *, title: str | None = N
         from matplotlib.lines import Line2D
 
         if ev["rolling_from"] is not None:  # drawn only then (never under a law without vAdhesion)
-            handles.append(Line2D([], [], color="tab:orange", ls="-.",
-                                  label="rolling reached (v_slip <= vAdhesion from here)"))
+            handles.append(
+                Line2D([], [], color="tab:orange", ls="-.", label="rolling reached (v_slip <= vAdhesion from here)")
+            )
         if ev["status_code"] != 0:
             handles.append(Line2D([], [], color="r", label=f"integration ended: {ev['status']}"))
         if handles:
@@ -302,7 +339,9 @@ def _draw_slip_curves(a, params, rolling_speed, labels, v_max, style="-", colors
         if labels is not None:
             label = labels[i]
         else:
-            label = f"mu_A={q['mu_A']:.3g}, mu_S={q['mu_S']:.3g}" + (f", r|w_roll|={s:.3g} m/s" if n_speeds > 1 or s else "")
+            label = f"mu_A={q['mu_A']:.3g}, mu_S={q['mu_S']:.3g}" + (
+                f", r|w_roll|={s:.3g} m/s" if n_speeds > 1 or s else ""
+            )
         c = colors[i] if colors is not None else f"C{i % 10}"
         a.plot(v, mu, style, color=c, label=label)
         if mark:
@@ -313,9 +352,17 @@ def _draw_slip_curves(a, params, rolling_speed, labels, v_max, style="-", colors
     return v_max
 
 
-def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_speed: float | Sequence[float] = 0.0,
-                    v_slip_max: float | None = None, labels: Sequence[str] | None = None, trajectory=None,
-                    title: str | None = None, dpi: int = 110):
+def plot_slip_curve(
+    params=None,
+    path: str | Path | None = None,
+    *,
+    rolling_speed: float | Sequence[float] = 0.0,
+    v_slip_max: float | None = None,
+    labels: Sequence[str] | None = None,
+    trajectory=None,
+    title: str | None = None,
+    dpi: int = 110,
+):
     """The friction curve mu(v_slip) = f / f_n with vAdhesion (circle, dotted line)
     and vSlide (square, dashed line) marked; several curves overlaid.
 
@@ -354,9 +401,13 @@ def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_spee
             v_s, t_s = trajectory["v_slip"].values, trajectory["time"].values
             sc = a.scatter(v_s, mu, c=t_s, s=6, cmap="viridis", zorder=3, label="trajectory samples")
             fig.colorbar(sc, ax=a, label="t [s]")
-        a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", xlim=(0, zoom if inset else v_max),
-              ylim=(0, 1.45 * mu_max if inset else None),
-              title=title or "slip curve limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)")
+        a.set(
+            xlabel="v_slip [m/s]",
+            ylabel="mu = f / f_n [1]",
+            xlim=(0, zoom if inset else v_max),
+            ylim=(0, 1.45 * mu_max if inset else None),
+            title=title or "slip curve limit_S_triple(vAdhesion, vSlide, mu_A, mu_S, v_slip)",
+        )
         if inset:
             ins = a.inset_axes([0.5, 0.62, 0.47, 0.33])
             _draw_slip_curves(ins, params, rolling_speed, labels, v_max, colors=None, mark=False, zoom=zoom)
@@ -371,8 +422,10 @@ def plot_slip_curve(params=None, path: str | Path | None = None, *, rolling_spee
         from matplotlib.lines import Line2D
 
         handles, _ = a.get_legend_handles_labels()
-        handles += [Line2D([], [], color="0.3", ls=":", marker="o", label="vAdhesion (peak mu_A)"),
-                    Line2D([], [], color="0.3", ls="--", marker="s", label="vSlide (plateau mu_S)")]
+        handles += [
+            Line2D([], [], color="0.3", ls=":", marker="o", label="vAdhesion (peak mu_A)"),
+            Line2D([], [], color="0.3", ls="--", marker="s", label="vSlide (plateau mu_S)"),
+        ]
         a.legend(handles=handles, loc="lower right")
     return _finish(fig, path, dpi)
 
@@ -397,9 +450,19 @@ def _signals(obj, names):
     return {n: (np.asarray(obj["time"], float), np.asarray(obj[n], float)) for n in names}
 
 
-def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Sequence[str] | None = None,
-             true_params=None, fitted_params=None, rolling_speed: float = 0.0, title: str | None = None,
-             units: Mapping[str, str] | None = None, dpi: int = 110):
+def plot_fit(
+    measured,
+    fitted,
+    path: str | Path | None = None,
+    *,
+    variables: Sequence[str] | None = None,
+    true_params=None,
+    fitted_params=None,
+    rolling_speed: float = 0.0,
+    title: str | None = None,
+    units: Mapping[str, str] | None = None,
+    dpi: int = 110,
+):
     """Measured data versus a fitted model, and the true versus fitted slip curve.
 
     **Arguments:**
@@ -435,8 +498,14 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
     curve = true_params is not None or fitted_params is not None
     ncol = len(variables) + int(curve)
     with plt.rc_context(_STYLE):
-        fig, ax = plt.subplots(2, ncol, figsize=(3.6 * ncol, 5.2), constrained_layout=True,
-                               gridspec_kw={"height_ratios": [3, 1]}, squeeze=False)
+        fig, ax = plt.subplots(
+            2,
+            ncol,
+            figsize=(3.6 * ncol, 5.2),
+            constrained_layout=True,
+            gridspec_kw={"height_ratios": [3, 1]},
+            squeeze=False,
+        )
         for i, n in enumerate(variables):
             tm, ym = meas[n]
             tf, yf = fit[n]
@@ -466,8 +535,13 @@ def plot_fit(measured, fitted, path: str | Path | None = None, *, variables: Seq
             v_max = 2.0 * max(slip_curve(p, [0.0], rolling_speed)[3] for p in sets)
             for p, lab, style, c in zip(sets, labels, ("-", "--"), ("0.2", "C3")):
                 _draw_slip_curves(a, p, rolling_speed, [lab], v_max, style=style, colors=[c])
-            a.set(xlabel="v_slip [m/s]", ylabel="mu = f / f_n [1]", title="slip curve: true vs fitted",
-                  xlim=(0, v_max), ylim=(0, None))
+            a.set(
+                xlabel="v_slip [m/s]",
+                ylabel="mu = f / f_n [1]",
+                title="slip curve: true vs fitted",
+                xlim=(0, v_max),
+                ylim=(0, None),
+            )
             a.legend(loc="lower right")
             txt = ax[1, -1]
             txt.axis("off")
@@ -494,10 +568,21 @@ def is_vehicle_trajectory(ds) -> bool:
     return ds.attrs.get("model") == "vehicle" and "r" in ds.variables and tuple(ds["r"].dims) == ("time", "xyz")
 
 
-def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x: str | None = None,
-         y: str | None = None, reduce: str | None = "final", reduce_dims: Mapping[str, str | None] | None = None,
-         select: Mapping[str, object] | None = None, title: str | None = None, source: str = "plot",
-         notes: list | None = None):
+def plot(
+    ds,
+    path: str | Path,
+    *,
+    kind: str = "auto",
+    var: str | None = None,
+    x: str | None = None,
+    y: str | None = None,
+    reduce: str | None = "final",
+    reduce_dims: Mapping[str, str | None] | None = None,
+    select: Mapping[str, object] | None = None,
+    title: str | None = None,
+    source: str = "plot",
+    notes: list | None = None,
+):
     """Plot a stored result: the dashboard of a wheel or vehicle trajectory ('auto' /
     'dashboard'), a wheel's slip curve with the operating points ('slip-curve'), or a
     sweep figure ('sweep', the default for anything that is not one trajectory; see
@@ -514,12 +599,18 @@ def plot(ds, path: str | Path, *, kind: str = "auto", var: str | None = None, x:
 
         return plot_dashboard(ds, [str(w) for w in ds["wheel"].values], path, title=title or "")
     if kind == "slip-curve" and vehicle:
-        raise ValueError(f"{source}: kind slip-curve is drawn for a wheel trajectory (jaxwheel simulate of a wheel "
-                         "config); a vehicle trajectory has the dashboard (--kind dashboard)")
+        raise ValueError(
+            f"{source}: kind slip-curve is drawn for a wheel trajectory (jaxwheel simulate of a wheel "
+            "config); a vehicle trajectory has the dashboard (--kind dashboard)"
+        )
     if kind in ("dashboard", "slip-curve") and not traj:
-        dims = [d for d in ds.dims if d != "time"] if "x" not in ds.variables else [d for d in ds["x"].dims if d != "time"]
-        raise ValueError(f"kind {kind} needs one trajectory, this has dimensions {dims}: select one member "
-                         f"(--select NAME=VALUE) or use --kind sweep")
+        dims = (
+            [d for d in ds.dims if d != "time"] if "x" not in ds.variables else [d for d in ds["x"].dims if d != "time"]
+        )
+        raise ValueError(
+            f"kind {kind} needs one trajectory, this has dimensions {dims}: select one member "
+            f"(--select NAME=VALUE) or use --kind sweep"
+        )
     if kind == "dashboard":
         return plot_trajectory(ds, path, title=title)
     if kind == "slip-curve":

@@ -37,10 +37,10 @@ def _cycles(t, road, *signals):
         return None
     t_mid, ratios = [], [[] for _ in signals]
     for i0, i1 in zip(up[:-1], up[1:]):
-        road_amp = np.ptp(road[i0:i1 + 1])
+        road_amp = np.ptp(road[i0 : i1 + 1])
         t_mid.append(0.5 * (t[i0] + t[i1]))
         for r, s in zip(ratios, signals):
-            r.append(np.ptp(s[i0:i1 + 1]) / road_amp)
+            r.append(np.ptp(s[i0 : i1 + 1]) / road_amp)
     return np.asarray(t_mid), [np.asarray(r) for r in ratios], float(np.median(periods)), (t_up[-2], t_up[-1])
 
 
@@ -82,12 +82,26 @@ def quarter_car_response(traj) -> dict:
         cyc = _cycles(out["t"], road, out["body"], out["wheel"])
         if cyc is not None:
             t_mid, (body, wheel), period, window = cyc
-            transfer = dict(kind="cycle", t=t_mid, body=body, wheel=wheel, frequency=1.0 / period,
-                            last=(float(body[-1]), float(wheel[-1])), window=window)
+            transfer = dict(
+                kind="cycle",
+                t=t_mid,
+                body=body,
+                wheel=wheel,
+                frequency=1.0 / period,
+                last=(float(body[-1]), float(wheel[-1])),
+                window=window,
+            )
         else:
             body, wheel = np.ptp(out["body"]) / np.ptp(road), np.ptp(out["wheel"]) / np.ptp(road)
-            transfer = dict(kind="peak-to-peak", t=None, body=np.array([body]), wheel=np.array([wheel]),
-                            frequency=None, last=(float(body), float(wheel)), window=(out["t"][0], out["t"][-1]))
+            transfer = dict(
+                kind="peak-to-peak",
+                t=None,
+                body=np.array([body]),
+                wheel=np.array([wheel]),
+                frequency=None,
+                last=(float(body), float(wheel)),
+                window=(out["t"][0], out["t"][-1]),
+            )
     out["transfer"] = transfer
     return out
 
@@ -109,8 +123,10 @@ def quarter_car_summary_lines(traj) -> list[str]:
     if np.isfinite(q["liftoff_time"]) or q["no_contact"].any():
         frac = 100 * q["no_contact"].mean()
         first = q["liftoff_time"] if np.isfinite(q["liftoff_time"]) else q["t"][np.argmax(q["no_contact"])]
-        lines.append(f"  lift-off        from t = {first:.4g} s (first output time without contact), "
-                     f"out of contact in {frac:.1f} % of the samples")
+        lines.append(
+            f"  lift-off        from t = {first:.4g} s (first output time without contact), "
+            f"out of contact in {frac:.1f} % of the samples"
+        )
     else:
         lines.append("  lift-off        no lift-off (f_n > 0 throughout)")
     tr = q["transfer"]
@@ -118,11 +134,15 @@ def quarter_car_summary_lines(traj) -> list[str]:
         lines.append("  transfer        no road motion under the wheel: no transfer ratio")
     elif tr["kind"] == "cycle":
         (b, w), (t0, t1) = tr["last"], tr["window"]
-        lines.append(f"  transfer        |X_body/X_road| = {b:.4f}, |X_wheel/X_road| = {w:.4f} "
-                     f"(last full {tr['frequency']:.4g} Hz road cycle, t = {t0:.3f} .. {t1:.3f} s)")
+        lines.append(
+            f"  transfer        |X_body/X_road| = {b:.4f}, |X_wheel/X_road| = {w:.4f} "
+            f"(last full {tr['frequency']:.4g} Hz road cycle, t = {t0:.3f} .. {t1:.3f} s)"
+        )
     else:
         b, w = tr["last"]
-        lines.append(f"  transfer        body/road peak-to-peak {b:.4f}, wheel/road {w:.4f} (whole run; the road is not periodic)")
+        lines.append(
+            f"  transfer        body/road peak-to-peak {b:.4f}, wheel/road {w:.4f} (whole run; the road is not periodic)"
+        )
     return lines
 
 
@@ -167,8 +187,11 @@ def plot_quarter_car(traj, path: str | Path | None = None, *, title: str = "", d
         if np.isfinite(q["liftoff_time"]):
             k = int(np.searchsorted(t, q["liftoff_time"]))
             a.plot([t[k]], [q["f_n"][k]], "v", color="tab:red", ms=8, label=f"lift-off t = {q['liftoff_time']:.4g} s")
-        a.set(ylabel="f_n [N]", title="tire load" + (" (red: lift-off, f_n = 0)" if lift else
-                                                    f": no lift-off (min {q['f_n'].min():.5g} N)"))
+        a.set(
+            ylabel="f_n [N]",
+            title="tire load"
+            + (" (red: lift-off, f_n = 0)" if lift else f": no lift-off (min {q['f_n'].min():.5g} N)"),
+        )
         a.legend(loc="best")
 
         a = ax[1, 0]
@@ -187,8 +210,11 @@ def plot_quarter_car(traj, path: str | Path | None = None, *, title: str = "", d
         elif tr["kind"] == "cycle":
             a.plot(tr["t"], tr["body"], "o-", ms=3, color="C0", label="|X_body / X_road|")
             a.plot(tr["t"], tr["wheel"], "s-", ms=3, color="C1", label="|X_wheel / X_road|")
-            a.set(ylabel="amplitude ratio [1]", ylim=(0, None),
-                  title=f"transfer ratio per {tr['frequency']:.3g} Hz road cycle (last: {tr['last'][0]:.3f})")
+            a.set(
+                ylabel="amplitude ratio [1]",
+                ylim=(0, None),
+                title=f"transfer ratio per {tr['frequency']:.3g} Hz road cycle (last: {tr['last'][0]:.3f})",
+            )
             a.legend(loc="best")
         else:
             a.bar(["body / road", "wheel / road"], [tr["last"][0], tr["last"][1]], color=["C0", "C1"])

@@ -95,9 +95,17 @@ def _polyline_px(cam: Camera, pts: np.ndarray, near: float) -> list[tuple[float,
     return [(float(a), float(b)) for a, b in p[keep, :2]]
 
 
-def render_frame(scene: Scene, t: float, camera: Camera | None = None, *, size: tuple[int, int] = (640, 480),
-                 forces: bool = True, label: str | None = None, near: float = 0.05,
-                 supersample: int = 1) -> np.ndarray:
+def render_frame(
+    scene: Scene,
+    t: float,
+    camera: Camera | None = None,
+    *,
+    size: tuple[int, int] = (640, 480),
+    forces: bool = True,
+    label: str | None = None,
+    near: float = 0.05,
+    supersample: int = 1,
+) -> np.ndarray:
     """One frame at time t as an (height, width, 3) uint8 array.
 
     **Arguments:**
@@ -189,7 +197,9 @@ def _draw_arrow(draw, cam: Camera, a: np.ndarray, b: np.ndarray, color, width: i
     n = np.array([-e[1], e[0]])
     head = min(0.3 * L, 6.0 * width)
     tip = pb[:2]
-    draw.polygon([tuple(tip), tuple(tip - head * e + 0.5 * head * n), tuple(tip - head * e - 0.5 * head * n)], fill=color)
+    draw.polygon(
+        [tuple(tip), tuple(tip - head * e + 0.5 * head * n), tuple(tip - head * e - 0.5 * head * n)], fill=color
+    )
 
 
 def frame_label(scene: Scene, t: float, speed: float = 1.0) -> str:

@@ -55,9 +55,19 @@ def _perpendicular_basis(axis: np.ndarray, width_direction: Sequence[float]) -> 
     return w, np.cross(a, w)
 
 
-def cylinder_mesh(r_shape: Sequence[float], length_direction: Sequence[float], length: float, width: float,
-                  height: float, color: Sequence[float], *, width_direction: Sequence[float] = (0.0, 1.0, 0.0),
-                  specular: float = 0.0, segments: int = 32, name: str = "cylinder") -> Mesh:
+def cylinder_mesh(
+    r_shape: Sequence[float],
+    length_direction: Sequence[float],
+    length: float,
+    width: float,
+    height: float,
+    color: Sequence[float],
+    *,
+    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+    specular: float = 0.0,
+    segments: int = 32,
+    name: str = "cylinder",
+) -> Mesh:
     """A closed cylinder as Multibody.jl's `CylinderShape` describes it.
 
     It starts at `r_shape` and extends `length` along `length_direction`; its
@@ -83,9 +93,18 @@ def cylinder_mesh(r_shape: Sequence[float], length_direction: Sequence[float], l
     return Mesh(verts, faces, tuple(float(c) for c in color[:3]), float(specular), name)
 
 
-def box_mesh(r_shape: Sequence[float], length_direction: Sequence[float], length: float, width: float,
-             height: float, color: Sequence[float], *, width_direction: Sequence[float] = (0.0, 1.0, 0.0),
-             specular: float = 0.0, name: str = "box") -> Mesh:
+def box_mesh(
+    r_shape: Sequence[float],
+    length_direction: Sequence[float],
+    length: float,
+    width: float,
+    height: float,
+    color: Sequence[float],
+    *,
+    width_direction: Sequence[float] = (0.0, 1.0, 0.0),
+    specular: float = 0.0,
+    name: str = "box",
+) -> Mesh:
     """A box as Multibody.jl's `BoxShape` (e.g. a chassis): from `r_shape` along
     `length_direction`, centred across, `width` along `width_direction`."""
     a = np.asarray(length_direction, float)
@@ -144,15 +163,43 @@ def subdivide(mesh: Mesh, max_edge: float) -> Mesh:
     return dataclasses.replace(mesh, vertices=np.array(verts), faces=np.array(faces))
 
 
-def wheel_meshes(radius: float, width: float, color: Sequence[float], specular_coefficient: float = 1.5,
-                 *, segments: int = 48) -> list[Mesh]:
+def wheel_meshes(
+    radius: float, width: float, color: Sequence[float], specular_coefficient: float = 1.5, *, segments: int = 48
+) -> list[Mesh]:
     """The spec's tire_shape, rim1_shape and rim2_shape in frame_a."""
-    tire = cylinder_mesh([0, 0, -width / 2], [0, 0, 1], width, 2 * radius, 2 * radius, color,
-                         specular=specular_coefficient, segments=segments, name="tire")
-    rim1 = cylinder_mesh([-radius, 0, 0], [1, 0, 0], 2 * radius, radius / 3, radius / 3, RIM_COLOR,
-                         specular=specular_coefficient, segments=12, name="rim1")
-    rim2 = cylinder_mesh([0, -radius, 0], [0, 1, 0], 2 * radius, radius / 3, radius / 3, RIM_COLOR,
-                         specular=specular_coefficient, segments=12, name="rim2")
+    tire = cylinder_mesh(
+        [0, 0, -width / 2],
+        [0, 0, 1],
+        width,
+        2 * radius,
+        2 * radius,
+        color,
+        specular=specular_coefficient,
+        segments=segments,
+        name="tire",
+    )
+    rim1 = cylinder_mesh(
+        [-radius, 0, 0],
+        [1, 0, 0],
+        2 * radius,
+        radius / 3,
+        radius / 3,
+        RIM_COLOR,
+        specular=specular_coefficient,
+        segments=12,
+        name="rim1",
+    )
+    rim2 = cylinder_mesh(
+        [0, -radius, 0],
+        [0, 1, 0],
+        2 * radius,
+        radius / 3,
+        radius / 3,
+        RIM_COLOR,
+        specular=specular_coefficient,
+        segments=12,
+        name="rim2",
+    )
     return [tire, rim1, rim2]
 
 

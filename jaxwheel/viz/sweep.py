@@ -96,15 +96,24 @@ def regrid(da, names, *, grid: bool | None = None):
 def _unknown(flag, value, var, params, dims):
     if params:
         extra = [d for d in dims if d not in params]
-        return (f"{flag} = {value!r} is not a swept parameter of {var}: choose from {', '.join(params)}"
-                + (f" (or the dimension {', '.join(extra)})" if extra else ""))
+        return f"{flag} = {value!r} is not a swept parameter of {var}: choose from {', '.join(params)}" + (
+            f" (or the dimension {', '.join(extra)})" if extra else ""
+        )
     return f"{flag} = {value!r} is not a dimension of {var}: {list(dims)}"
 
 
-def sweep_view(data, var: str | None = None, *, x: str | None = None, y: str | None = None,
-               select: Mapping[str, object] | None = None, reduce: str | None = "final",
-               reduce_dims: Mapping[str, str | None] | None = None, kind: str = "auto",
-               source: str = "plot_sweep") -> SweepView:
+def sweep_view(
+    data,
+    var: str | None = None,
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    select: Mapping[str, object] | None = None,
+    reduce: str | None = "final",
+    reduce_dims: Mapping[str, str | None] | None = None,
+    kind: str = "auto",
+    source: str = "plot_sweep",
+) -> SweepView:
     """What `plot_sweep` draws: one variable of a sweep on its axes and panels.
 
     **Arguments:**
@@ -171,8 +180,10 @@ def sweep_view(data, var: str | None = None, *, x: str | None = None, y: str | N
     for flag, a in (("x", x), ("y", y)):
         if a is not None and a not in dims:
             if a in names:
-                raise ValueError(f"{source}: {flag} = {a!r} has one value here ({a} = {fmt(np.ravel(da[a].values)[0])}): "
-                                 f"it was selected or is not varied; choose from {', '.join(params)}")
+                raise ValueError(
+                    f"{source}: {flag} = {a!r} has one value here ({a} = {fmt(np.ravel(da[a].values)[0])}): "
+                    f"it was selected or is not varied; choose from {', '.join(params)}"
+                )
             raise ValueError(f"{source}: " + _unknown(flag, a, var, params, dims))
 
     reduced = []
@@ -202,21 +213,27 @@ def sweep_view(data, var: str | None = None, *, x: str | None = None, y: str | N
     facets = [d for d in leftover if d in names]
     others = [d for d in leftover if d not in names]
     if others:
-        raise ValueError(f"{source}: {var} has more dimensions {dims} than the axes {x!r}, {y!r}: "
-                         f"select the others first (e.g. --select {others[0]}=...)"
-                         + (" or reduce time (--reduce final|max|min|mean|absmax)" if "time" in others else ""))
+        raise ValueError(
+            f"{source}: {var} has more dimensions {dims} than the axes {x!r}, {y!r}: "
+            f"select the others first (e.g. --select {others[0]}=...)"
+            + (" or reduce time (--reduce final|max|min|mean|absmax)" if "time" in others else "")
+        )
     if len(facets) > 2:
-        raise ValueError(f"{source}: {var} varies over {len(params)} swept parameters; x = {x}, y = {y}, and panel "
-                         f"rows and columns show two more, not {', '.join(facets)}: fix some with "
-                         f"--select NAME=VALUE or reduce them with --reduce NAME=mean|min|max (or --reduce mean)")
+        raise ValueError(
+            f"{source}: {var} varies over {len(params)} swept parameters; x = {x}, y = {y}, and panel "
+            f"rows and columns show two more, not {', '.join(facets)}: fix some with "
+            f"--select NAME=VALUE or reduce them with --reduce NAME=mean|min|max (or --reduce mean)"
+        )
     row, col = (facets[0], facets[1]) if len(facets) == 2 else (None, facets[0]) if facets else (None, None)
     for d in facets:
         n = da.sizes[d]
         if n > MAX_PANELS:
             idx = np.unique(np.round(np.linspace(0, n - 1, MAX_PANELS)).astype(int))
             da = da.isel({d: idx})
-            notes.append(f"panels show {len(idx)} of the {n} values of {d}: "
-                         f"{', '.join(fmt(v) for v in da[d].values)} (--select {d}=VALUE for one of the others)")
+            notes.append(
+                f"panels show {len(idx)} of the {n} values of {d}: "
+                f"{', '.join(fmt(v) for v in da[d].values)} (--select {d}=VALUE for one of the others)"
+            )
     if kind == "auto":
         kind = "heatmap" if y is not None else "line"
     if kind == "heatmap" and y is None:
@@ -234,8 +251,10 @@ def _scatter_view(da, var, lab, names, run, x, y, reduce_dims, kind, source, not
         if a is not None and a not in varying:
             raise ValueError(f"{source}: " + _unknown(flag, a, var, varying, []))
     if reduce_dims:
-        raise ValueError(f"{source}: cannot reduce over {', '.join(reduce_dims)}: the {da.sizes[run]} cases form no grid "
-                         "(random or table cases); plot them as points over --x (and --y), or --select cases")
+        raise ValueError(
+            f"{source}: cannot reduce over {', '.join(reduce_dims)}: the {da.sizes[run]} cases form no grid "
+            "(random or table cases); plot them as points over --x (and --y), or --select cases"
+        )
     x = x or varying[0]
     if y is None and len(varying) > 1:
         y = next(n for n in varying if n != x)
@@ -243,11 +262,15 @@ def _scatter_view(da, var, lab, names, run, x, y, reduce_dims, kind, source, not
     if others:
         raise ValueError(f"{source}: {var} has dimensions {list(da.dims)}: select or reduce {', '.join(others)} first")
     if kind not in ("auto", "scatter"):
-        raise ValueError(f"{source}: the {da.sizes[run]} cases form no grid (random or table cases): "
-                         f"kind {kind!r} needs one; they are drawn as a scatter")
+        raise ValueError(
+            f"{source}: the {da.sizes[run]} cases form no grid (random or table cases): "
+            f"kind {kind!r} needs one; they are drawn as a scatter"
+        )
     also = [n for n in varying if n not in (x, y)]
-    notes.append(f"the {da.sizes[run]} cases form no grid over {', '.join(varying)} (random or table cases): "
-                 "a scatter of every case" + (f"; {', '.join(also)} also vary between the points" if also else ""))
+    notes.append(
+        f"the {da.sizes[run]} cases form no grid over {', '.join(varying)} (random or table cases): "
+        "a scatter of every case" + (f"; {', '.join(also)} also vary between the points" if also else "")
+    )
     fixed = tuple(f"{n} = {fmt(np.ravel(da[n].values)[0])}" for n in names if n not in varying)
     return SweepView(da, str(var), lab, x, y, None, None, "scatter", run, fixed, (), tuple(notes))
 
@@ -257,10 +280,22 @@ def _panel_title(view, r, c):
     return ", ".join(parts)
 
 
-def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, x: str | None = None,
-               y: str | None = None, select: Mapping[str, object] | None = None, reduce: str | None = "final",
-               reduce_dims: Mapping[str, str | None] | None = None, kind: str = "auto",
-               title: str | None = None, dpi: int = 110, ax=None, notes: list | None = None):
+def plot_sweep(
+    data,
+    var: str | None = None,
+    path: str | Path | None = None,
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    select: Mapping[str, object] | None = None,
+    reduce: str | None = "final",
+    reduce_dims: Mapping[str, str | None] | None = None,
+    kind: str = "auto",
+    title: str | None = None,
+    dpi: int = 110,
+    ax=None,
+    notes: list | None = None,
+):
     """A heatmap, line plot or small multiples of one variable over the swept parameters.
 
     **Arguments:**
@@ -274,8 +309,11 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
     - `notes`: a list that receives the lines `sweep_view` has to say (values
       selected, panels showing some values only, no grid).
     """
-    view = data if isinstance(data, SweepView) else sweep_view(
-        data, var, x=x, y=y, select=select, reduce=reduce, reduce_dims=reduce_dims, kind=kind)
+    view = (
+        data
+        if isinstance(data, SweepView)
+        else sweep_view(data, var, x=x, y=y, select=select, reduce=reduce, reduce_dims=reduce_dims, kind=kind)
+    )
     if notes is not None:
         notes.extend(view.notes)
     plt = pyplot()
@@ -289,8 +327,9 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
         panels = [(r, c) for r in rows for c in cols]
         nr, nc = len(rows), len(cols)
     if ax is not None and len(panels) > 1:
-        raise ValueError("plot_sweep: ax= draws one panel; this view has "
-                         f"{len(panels)} (select or reduce {view.row or view.col})")
+        raise ValueError(
+            f"plot_sweep: ax= draws one panel; this view has {len(panels)} (select or reduce {view.row or view.col})"
+        )
     heading = title or (f"{view.var} over {view.x}" + (f" and {view.y}" if view.y else ""))
     sub = ", ".join([*view.fixed, *view.reduced])
     with plt.rc_context(STYLE):
@@ -299,8 +338,15 @@ def plot_sweep(data, var: str | None = None, path: str | Path | None = None, *, 
         elif len(panels) == 1:
             fig, axes = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True, squeeze=False)
         else:
-            fig, axes = plt.subplots(nr, nc, figsize=(2.7 * nc + 1.3, 2.3 * nr + 0.9), constrained_layout=True,
-                                     squeeze=False, sharex=True, sharey=True)
+            fig, axes = plt.subplots(
+                nr,
+                nc,
+                figsize=(2.7 * nc + 1.3, 2.3 * nr + 0.9),
+                constrained_layout=True,
+                squeeze=False,
+                sharex=True,
+                sharey=True,
+            )
         values = np.asarray(da.values, float)
         finite = values[np.isfinite(values)]
         norm = dict(vmin=float(finite.min()), vmax=float(finite.max())) if finite.size else {}
@@ -357,6 +403,12 @@ def _draw_panel(plt, a, view, part, norm):
     ys = part[view.y].values if view.y in part.coords else np.arange(part.sizes[view.y])
     cmap = plt.get_cmap("viridis")
     for i, yv in enumerate(ys):
-        a.plot(xs, part.isel({view.y: i}).values, style, ms=3, color=cmap(i / max(len(ys) - 1, 1)),
-               label=f"{view.y} = {fmt(yv)}")
+        a.plot(
+            xs,
+            part.isel({view.y: i}).values,
+            style,
+            ms=3,
+            color=cmap(i / max(len(ys) - 1, 1)),
+            label=f"{view.y} = {fmt(yv)}",
+        )
     return None

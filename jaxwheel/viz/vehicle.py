@@ -58,7 +58,12 @@ def plot_dashboard(traj, wheel_names, path, *, title: str = ""):
         (axes[0, 2], np.asarray(traj.f_n), "f_n [N]", "normal forces"),
         (axes[1, 0], np.asarray(traj.travel) * 1e3, "travel [mm]", "suspension travel (+: extension)"),
         (axes[1, 1], np.abs(np.asarray(traj.w_roll)), "|w_roll| [rad/s]", "wheel spin about frame_a z"),
-        (axes[1, 2], np.hypot(np.asarray(traj.v_slip_long), np.asarray(traj.v_slip_lat)), "|slip velocity| [m/s]", "contact-point slip"),
+        (
+            axes[1, 2],
+            np.hypot(np.asarray(traj.v_slip_long), np.asarray(traj.v_slip_lat)),
+            "|slip velocity| [m/s]",
+            "contact-point slip",
+        ),
     ]
     if moments:  # the slip law's moments (the Magic Formula's; a law without them gives NaN and no row)
         panels += [

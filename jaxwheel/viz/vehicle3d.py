@@ -150,8 +150,9 @@ def chassis_meshes(mounts: np.ndarray, radius: float, width: float) -> list:
     height = max(0.6, 0.35 * (x1 - x0) / 2)
     body = box_mesh([x0, y0 + height / 2, 0], [1, 0, 0], x1 - x0, height, 2 * half, CHASSIS_COLOR, name="chassis")
     length = 0.5 * (x1 - x0)
-    cabin = box_mesh([x0 + 0.2 * (x1 - x0), y0 + height + 0.2, 0], [1, 0, 0], length, 0.4, 1.7 * half,
-                     CHASSIS_COLOR, name="cabin")
+    cabin = box_mesh(
+        [x0 + 0.2 * (x1 - x0), y0 + height + 0.2, 0], [1, 0, 0], length, 0.4, 1.7 * half, CHASSIS_COLOR, name="cabin"
+    )
     return [body, cabin]
 
 
@@ -167,8 +168,10 @@ def vehicle_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scen
         raise ValueError(f"not a vehicle trajectory: variables {missing} are missing")
     extra = [d for d in ds["r"].dims if d not in ("time", "xyz")]
     if extra:
-        raise ValueError(f"the trajectory has extra dimensions {extra} (a sweep?): select one member first, "
-                         f"e.g. --select {extra[0]}=0")
+        raise ValueError(
+            f"the trajectory has extra dimensions {extra} (a sweep?): select one member first, "
+            f"e.g. --select {extra[0]}=0"
+        )
 
     def arr(name):
         return np.asarray(ds[name].values, float)
@@ -205,17 +208,29 @@ def vehicle_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scen
             f_n = arr("f_n")[ok]
             scale = 2.5 * radius / max(float(np.nanmax(np.abs(f_n), initial=0.0)), 1e-12)
             normal_force = f_n[..., None] * arr("e_n_0")[ok]
-            friction = -(arr("f_lat")[ok][..., None] * arr("e_lat_0")[ok] + arr("f_long")[ok][..., None] * arr("e_long_0")[ok])
+            friction = -(
+                arr("f_lat")[ok][..., None] * arr("e_lat_0")[ok] + arr("f_long")[ok][..., None] * arr("e_long_0")[ok]
+            )
             for i in range(n_w):
-                arrows += [Arrow(contact[:, i], np.nan_to_num(scale * normal_force[:, i]), NORMAL_FORCE_COLOR, "f_n"),
-                           Arrow(contact[:, i], np.nan_to_num(scale * friction[:, i]), FRICTION_FORCE_COLOR, "friction")]
+                arrows += [
+                    Arrow(contact[:, i], np.nan_to_num(scale * normal_force[:, i]), NORMAL_FORCE_COLOR, "f_n"),
+                    Arrow(contact[:, i], np.nan_to_num(scale * friction[:, i]), FRICTION_FORCE_COLOR, "friction"),
+                ]
     size = float(np.ptp(mounts[:, 0])) if n_w > 1 else 0.0
     status = int(ds["status"].values) if "status" in ds.variables else 0
     message = ds.attrs.get("status_message", "")
-    return Scene(t, [chassis] + wheels, tracks, arrows, ground_height=float(ground.point[0, 1]) if ground else 0.0,
-                 ground=ground, tile=tile if tile is not None else 1.0,
-                 length_scale=max(0.55 * size, 3 * radius), title=message,
-                 ended_early=message or f"status {status}" if status != 0 else "")
+    return Scene(
+        t,
+        [chassis] + wheels,
+        tracks,
+        arrows,
+        ground_height=float(ground.point[0, 1]) if ground else 0.0,
+        ground=ground,
+        tile=tile if tile is not None else 1.0,
+        length_scale=max(0.55 * size, 3 * radius),
+        title=message,
+        ended_early=message or f"status {status}" if status != 0 else "",
+    )
 
 
 def scene_of(ds, *, forces: bool = True) -> Scene:
@@ -224,7 +239,9 @@ def scene_of(ds, *, forces: bool = True) -> Scene:
     if is_vehicle(ds):
         return vehicle_scene(ds, forces=forces)
     if "x" not in ds.variables and "r" not in ds.variables:
-        raise ValueError(f"not a wheel trajectory (x, y, z, R) nor a vehicle trajectory (r, R, r_0 per wheel): "
-                         f"it has {sorted(map(str, ds.data_vars))[:12]}; a sweep store holds trajectories only "
-                         f"for the variables its [output] trajectories names")
+        raise ValueError(
+            f"not a wheel trajectory (x, y, z, R) nor a vehicle trajectory (r, R, r_0 per wheel): "
+            f"it has {sorted(map(str, ds.data_vars))[:12]}; a sweep store holds trajectories only "
+            f"for the variables its [output] trajectories names"
+        )
     return wheel_scene(ds, forces=forces)

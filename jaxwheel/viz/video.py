@@ -32,9 +32,16 @@ def frame_times(t0: float, t1: float, fps: float = 30.0, speed: float = 1.0) -> 
     return t0 + np.arange(n) * (speed / fps)
 
 
-def render_frames(scene: Scene, times: Sequence[float], *, size: tuple[int, int] = (640, 480),
-                  forces: bool = True, camera: Callable[[Scene, float], Camera] | None = None,
-                  speed: float | None = None, supersample: int = 1) -> Iterator[np.ndarray]:
+def render_frames(
+    scene: Scene,
+    times: Sequence[float],
+    *,
+    size: tuple[int, int] = (640, 480),
+    forces: bool = True,
+    camera: Callable[[Scene, float], Camera] | None = None,
+    speed: float | None = None,
+    supersample: int = 1,
+) -> Iterator[np.ndarray]:
     """Frames at the given times (a generator of (height, width, 3) uint8 arrays)."""
     for t in times:
         cam = camera(scene, t) if camera is not None else follow_camera(scene, t, size=size)
@@ -56,9 +63,34 @@ def _ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
     import imageio_ffmpeg
 
     rate = Fraction(fps).limit_denominator(1001)
-    return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-            "-s", f"{size[0]}x{size[1]}", "-r", str(rate), "-i", "-", "-an", "-c:v", "libx264",
-            "-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "18", "-r", str(rate), str(path)]
+    return [
+        imageio_ffmpeg.get_ffmpeg_exe(),
+        "-y",
+        "-loglevel",
+        "error",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{size[0]}x{size[1]}",
+        "-r",
+        str(rate),
+        "-i",
+        "-",
+        "-an",
+        "-c:v",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        "-preset",
+        "veryfast",
+        "-crf",
+        "18",
+        "-r",
+        str(rate),
+        str(path),
+    ]
 
 
 def _write_mp4(frames, path: Path, tmp: Path, fps: float) -> int:
@@ -75,10 +107,17 @@ def _write_mp4(frames, path: Path, tmp: Path, fps: float) -> int:
                 log = tempfile.TemporaryFile()
                 # process_group=0: ffmpeg gets its own process group (Ctrl-C reaches only us, and we stop it)
                 # without a preexec_fn, so no Python code runs between fork and exec (see the module docstring)
-                proc = subprocess.Popen(_ffmpeg_command(tmp, size, fps), stdin=subprocess.PIPE,
-                                        stdout=subprocess.DEVNULL, stderr=log, process_group=0)
+                proc = subprocess.Popen(
+                    _ffmpeg_command(tmp, size, fps),
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.DEVNULL,
+                    stderr=log,
+                    process_group=0,
+                )
             elif (frame.shape[1], frame.shape[0]) != size:
-                raise ValueError(f"{path}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, the first was {size[0]}x{size[1]}")
+                raise ValueError(
+                    f"{path}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, the first was {size[0]}x{size[1]}"
+                )
             proc.stdin.write(frame.tobytes())  # type: ignore[union-attr]  # stdin=PIPE
             n += 1
         if proc is not None:
@@ -104,8 +143,14 @@ def _write_gif(frames, tmp: Path, fps: float) -> int:
     # GIF frames are palette images: one byte per pixel held until the file is written
     images = [Image.fromarray(np.asarray(f, np.uint8)).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
     if images:
-        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                       duration=[10 * d for d in gif_delays(len(images), fps)])  # Pillow takes ms
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            loop=0,
+            duration=[10 * d for d in gif_delays(len(images), fps)],
+        )  # Pillow takes ms
     return len(images)
 
 
@@ -140,11 +185,19 @@ def write_video(frames, path: str | Path, fps: float = 30.0) -> Path:
     return path
 
 
-def render_animation(ds_or_scene, path: str | Path, *, fps: float = 30.0, speed: float = 1.0,
-                     size: tuple[int, int] = (640, 480), forces: bool = True,
-                     t_range: tuple[float | None, float | None] = (None, None),
-                     camera: str | Callable[[Scene, float], Camera] | None = None, supersample: int = 1,
-                     progress: bool = False) -> Path:
+def render_animation(
+    ds_or_scene,
+    path: str | Path,
+    *,
+    fps: float = 30.0,
+    speed: float = 1.0,
+    size: tuple[int, int] = (640, 480),
+    forces: bool = True,
+    t_range: tuple[float | None, float | None] = (None, None),
+    camera: str | Callable[[Scene, float], Camera] | None = None,
+    supersample: int = 1,
+    progress: bool = False,
+) -> Path:
     """Animate a trajectory to `path` (.mp4 or .gif; .png writes the first frame).
 
     **Arguments:**

@@ -46,11 +46,15 @@ def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
     """
     missing = [k for k in _REQUIRED if k not in ds.variables]
     if missing:
-        raise ValueError(f"not a wheel trajectory: variables {missing} are missing (have {sorted(ds.data_vars)[:12]}...)")
+        raise ValueError(
+            f"not a wheel trajectory: variables {missing} are missing (have {sorted(ds.data_vars)[:12]}...)"
+        )
     extra = [d for d in ds["x"].dims if d != "time"]
     if extra:
-        raise ValueError(f"the trajectory has extra dimensions {extra} (a sweep?): select one member first, "
-                         f"e.g. --select {extra[0]}=0")
+        raise ValueError(
+            f"the trajectory has extra dimensions {extra} (a sweep?): select one member first, "
+            f"e.g. --select {extra[0]}=0"
+        )
     p = wheel_parameters(ds)
     t = np.asarray(ds["time"].values, float)
     r_0 = np.stack([ds[k].values for k in ("x", "y", "z")], -1).astype(float)
@@ -64,18 +68,30 @@ def wheel_scene(ds, *, forces: bool = True, tile: float | None = None) -> Scene:
     meshes = wheel_meshes(p["radius"], p["width"], p["color"], p["specular_coefficient"]) if p["render"] else []
     tracks = [np.asarray(ds["r_road_0"].values, float)[ok]] if "r_road_0" in ds.variables else []
     arrows = []
-    if forces and all(k in ds.variables for k in ("f_n", "e_n_0", "f_lat", "e_lat_0", "f_long", "e_long_0", "r_road_0")):
+    if forces and all(
+        k in ds.variables for k in ("f_n", "e_n_0", "f_lat", "e_lat_0", "f_long", "e_long_0", "r_road_0")
+    ):
         f_n = np.asarray(ds["f_n"].values, float)[ok]
         scale = 1.5 * p["radius"] / max(float(np.nanmax(np.abs(f_n), initial=0.0)), 1e-12)
         origin = tracks[0]
         normal = f_n[:, None] * ds["e_n_0"].values[ok]
-        friction = -(np.asarray(ds["f_lat"].values)[ok, None] * ds["e_lat_0"].values[ok]
-                     + np.asarray(ds["f_long"].values)[ok, None] * ds["e_long_0"].values[ok])
+        friction = -(
+            np.asarray(ds["f_lat"].values)[ok, None] * ds["e_lat_0"].values[ok]
+            + np.asarray(ds["f_long"].values)[ok, None] * ds["e_long_0"].values[ok]
+        )
         # a sample with a finite pose but no force (not expected) draws no arrow rather than NaN
-        arrows = [Arrow(origin, np.nan_to_num(scale * normal), NORMAL_FORCE_COLOR, "f_n"),
-                  Arrow(origin, np.nan_to_num(scale * friction), FRICTION_FORCE_COLOR, "friction")]
+        arrows = [
+            Arrow(origin, np.nan_to_num(scale * normal), NORMAL_FORCE_COLOR, "f_n"),
+            Arrow(origin, np.nan_to_num(scale * friction), FRICTION_FORCE_COLOR, "friction"),
+        ]
     status = int(ds["status"].values) if "status" in ds.variables else 0
-    return Scene(t, [RigidBody(meshes, t, r_0, R, name="wheel")], tracks, arrows,
-                 tile=tile if tile is not None else max(2 * p["radius"], 0.1), length_scale=p["radius"],
-                 title=ds.attrs.get("status_message", ""),
-                 ended_early=ds.attrs.get("status_message", f"status {status}") if status != 0 else "")
+    return Scene(
+        t,
+        [RigidBody(meshes, t, r_0, R, name="wheel")],
+        tracks,
+        arrows,
+        tile=tile if tile is not None else max(2 * p["radius"], 0.1),
+        length_scale=p["radius"],
+        title=ds.attrs.get("status_message", ""),
+        ended_early=ds.attrs.get("status_message", f"status {status}") if status != 0 else "",
+    )

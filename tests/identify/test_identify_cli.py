@@ -68,14 +68,18 @@ def _setup(tmp_path, *, steps=40, best=3, starts="", start=GOOD_START, plots="tr
 
 
 def _run(cfg, cwd, *extra):
-    return subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg), "--no-progress", *extra],
-                          cwd=cwd, capture_output=True, text=True, timeout=600,
-                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu",
-                               "HOME": str(cwd)})
+    return subprocess.run(
+        [sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg), "--no-progress", *extra],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu", "HOME": str(cwd)},
+    )
 
 
 def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working_directory(tmp_path):
-    cfg, elsewhere = _setup(tmp_path, starts='starts = [{mu_A = 0.6, mu_S = 0.55, sAdhesion = 0.09, sSlide = 0.1}]')
+    cfg, elsewhere = _setup(tmp_path, starts="starts = [{mu_A = 0.6, mu_S = 0.55, sAdhesion = 0.09, sSlide = 0.1}]")
     p = _run(cfg, elsewhere)
     assert p.returncode == 0, p.stderr
     out = p.stdout
@@ -103,7 +107,8 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working
     guess = r["every_start"][0]
     assert guess["initial"] == pytest.approx({"mu_A": 1.2, "mu_S": 0.5, "sAdhesion": 0.03, "sSlide": 0.25}, rel=1e-3)
     assert r["every_start"][1]["initial"] == pytest.approx(
-        {"mu_A": 0.6, "mu_S": 0.55, "sAdhesion": 0.09, "sSlide": 0.1}, rel=1e-3)
+        {"mu_A": 0.6, "mu_S": 0.55, "sAdhesion": 0.09, "sSlide": 0.1}, rel=1e-3
+    )
     for s in r["every_start"]:
         assert set(s) >= {"initial", "fitted", "loss", "iterations", "agrees_with_best"}
         assert s["iterations"] >= 1 and np.isfinite(s["loss"])
@@ -126,27 +131,49 @@ def test_fit_command_writes_every_start_and_resolves_outputs_against_the_working
 def test_fit_stage_lines_come_in_order_and_an_early_end_completes_the_bar(tmp_path):
     # stdout and stderr into one pipe, as a terminal shows them
     cfg, elsewhere = _setup(tmp_path, plots="false")
-    p = subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg)], cwd=elsewhere, stdout=subprocess.PIPE,
-                       stderr=subprocess.STDOUT, text=True, timeout=600,
-                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu",
-                            "HOME": str(elsewhere)})
+    p = subprocess.run(
+        [sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg)],
+        cwd=elsewhere,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=600,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu", "HOME": str(elsewhere)},
+    )
     assert p.returncode == 0, p.stdout
     lines = p.stdout.splitlines()  # (text mode: each of the bar's redraws, after a \r, is a line of its own)
-    at = {key: next(i for i, line in enumerate(lines) if line.startswith(key)) for key in (
-        "jaxwheel: starting JAX: ", "jaxwheel: loaded ", "  global phase: ", "jaxwheel: global phase: ",
-        "  local fits: ", "jaxwheel: local fits: ")}
+    at = {
+        key: next(i for i, line in enumerate(lines) if line.startswith(key))
+        for key in (
+            "jaxwheel: starting JAX: ",
+            "jaxwheel: loaded ",
+            "  global phase: ",
+            "jaxwheel: global phase: ",
+            "  local fits: ",
+            "jaxwheel: local fits: ",
+        )
+    }
     assert list(at.values()) == sorted(at.values()), lines  # each stage's line when it starts or ends, in order
     # LM converged before its 40 iterations: the bar completes and says so
     bar = [line for line in lines if line.startswith("fit: ")][-1]  # as it was left
     n = int(bar.split("converged after ")[1].split()[0])
-    assert n < 40 and f" {n}/{n} " in bar and "100%" in bar and bar.endswith(f"converged after {n} iterations "
-                                                                          "(at most 40)]"), bar
+    assert (
+        n < 40
+        and f" {n}/{n} " in bar
+        and "100%" in bar
+        and bar.endswith(f"converged after {n} iterations (at most 40)]")
+    ), bar
 
 
 def test_fit_command_warns_when_only_one_start_reaches_the_best(tmp_path):
     # one iteration from two different starts: they cannot agree yet
-    cfg, elsewhere = _setup(tmp_path, steps=1, best=0, plots="false",
-                            starts='starts = [{mu_A = 0.6, mu_S = 0.55, sAdhesion = 0.09, sSlide = 0.1}]')
+    cfg, elsewhere = _setup(
+        tmp_path,
+        steps=1,
+        best=0,
+        plots="false",
+        starts="starts = [{mu_A = 0.6, mu_S = 0.55, sAdhesion = 0.09, sSlide = 0.1}]",
+    )
     p = _run(cfg, elsewhere)
     assert p.returncode == 0, p.stderr
     assert "1 of 2 starts reached it" in p.stdout
@@ -154,14 +181,26 @@ def test_fit_command_warns_when_only_one_start_reaches_the_best(tmp_path):
 
 
 BAD_STARTS = [
-    ("mu_A = 0.7\nmu_S = 0.8\nsAdhesion = 0.05\nsSlide = 0.15", "",
-     r"\[fit.start\] mu_S = 0.8, mu_A = 0.7 break 0.2 mu_A <= mu_S <= 1 mu_A \(mu_S_ratio\)"),
-    ("mu_A = 0.9\nmu_S = 0.6\nsAdhesion = 0.05\nsSlide = 0.04", "",
-     r"\[fit.start\] sSlide = 0.04 is outside its bounds \[0.06, 0.3\]"),
-    ("mu_A = 0.9\nmu_S = 0.6\nsAdhesion = 0.08\nsSlide = 0.07", "",
-     r"\[fit.start\] sAdhesion = 0.08, sSlide = 0.07 break sAdhesion < sSlide"),
-    (GOOD_START, "starts = [{mu_A = 2.0, mu_S = 0.6, sAdhesion = 0.05, sSlide = 0.15}]",
-     r"\[fit\] starts #1: mu_A = 2 is outside its bounds \[0.5, 1.5\]"),
+    (
+        "mu_A = 0.7\nmu_S = 0.8\nsAdhesion = 0.05\nsSlide = 0.15",
+        "",
+        r"\[fit.start\] mu_S = 0.8, mu_A = 0.7 break 0.2 mu_A <= mu_S <= 1 mu_A \(mu_S_ratio\)",
+    ),
+    (
+        "mu_A = 0.9\nmu_S = 0.6\nsAdhesion = 0.05\nsSlide = 0.04",
+        "",
+        r"\[fit.start\] sSlide = 0.04 is outside its bounds \[0.06, 0.3\]",
+    ),
+    (
+        "mu_A = 0.9\nmu_S = 0.6\nsAdhesion = 0.08\nsSlide = 0.07",
+        "",
+        r"\[fit.start\] sAdhesion = 0.08, sSlide = 0.07 break sAdhesion < sSlide",
+    ),
+    (
+        GOOD_START,
+        "starts = [{mu_A = 2.0, mu_S = 0.6, sAdhesion = 0.05, sSlide = 0.15}]",
+        r"\[fit\] starts #1: mu_A = 2 is outside its bounds \[0.5, 1.5\]",
+    ),
     (GOOD_START, "starts = [{mu_A = 0.9, mu_S = 0.6}]", r"\[fit\] starts #1 lacks sAdhesion, sSlide"),
     (GOOD_START, "starts = 4", r"\[fit\] starts = 4: must be a list of tables"),
 ]

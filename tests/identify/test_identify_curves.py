@@ -19,8 +19,12 @@ def test_steady_law_matches_the_simulators_friction_output():
     at 3 m/s without spin slides (v_slip_long = v_0 . e_long - radius w ...), and the simulated f_long
     equals the steady-state law evaluated at the simulated v_slip_long, w_roll and f_n."""
     wheel = syn.reference_wheel()
-    tr = jw.simulate(wheel, jw.initial_state(wheel, vx=3.0, der_angles=(0.0, -4.0, 0.0)), np.linspace(0, 0.3, 31),
-                     outputs=("v_slip_long", "w_roll", "f_n", "f_long", "v_slip_lat"))
+    tr = jw.simulate(
+        wheel,
+        jw.initial_state(wheel, vx=3.0, der_angles=(0.0, -4.0, 0.0)),
+        np.linspace(0, 0.3, 31),
+        outputs=("v_slip_long", "w_roll", "f_n", "f_long", "v_slip_lat"),
+    )
     assert np.max(np.abs(np.asarray(tr.v_slip_lat))) < 1e-9
     j = wheel.joint
     joint = {k: float(getattr(j, k)) for k in SIX + ("radius", "v_small")}
@@ -72,14 +76,17 @@ def test_slip_curve_fit_of_mu_from_slip_ratio_file(tmp_path):
         assert res.fitted[n] == pytest.approx(TRUTH[n], rel=1e-6), n
 
 
-@pytest.mark.parametrize("text, match", [
-    ("v_slip_long,w_roll,f_n\n0.1,10,20\n0.2,10,20\n", r"row 1: no measured column"),
-    ("slip_ratio,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,20,1\n", r"row 1: missing column\(s\) v_0_x"),
-    ("v_slip_long,w_roll,f_n,f_lng\n0.1,10,20,1\n", r"row 1, column 'f_lng': unknown slip-curve column"),
-    ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,,20,1\n", r"row 3, column 'w_roll': missing value"),
-    ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,x,1\n", r"row 3, column 'f_n': 'x' is not a number"),
-    ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,-1,1\n", r"row 3, column 'f_n': -1.0 must be > 0"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("v_slip_long,w_roll,f_n\n0.1,10,20\n0.2,10,20\n", r"row 1: no measured column"),
+        ("slip_ratio,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,20,1\n", r"row 1: missing column\(s\) v_0_x"),
+        ("v_slip_long,w_roll,f_n,f_lng\n0.1,10,20,1\n", r"row 1, column 'f_lng': unknown slip-curve column"),
+        ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,,20,1\n", r"row 3, column 'w_roll': missing value"),
+        ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,x,1\n", r"row 3, column 'f_n': 'x' is not a number"),
+        ("v_slip_long,w_roll,f_n,f_long\n0.1,10,20,1\n0.2,10,-1,1\n", r"row 3, column 'f_n': -1.0 must be > 0"),
+    ],
+)
 def test_bad_slip_curve_files_name_the_row_and_column(tmp_path, text, match):
     path = tmp_path / "bad.csv"
     path.write_text(text)
@@ -105,8 +112,11 @@ def test_mixed_fit_of_a_manoeuvre_and_a_slip_curve_table():
     runs = syn.generate(["burnout"], noise=0.01, duration=1.0, n_samples=26, seed=4)
     table = syn.slip_curve_table((1.0, 3.0), noise=0.01, seed=5)
     base = syn.reference_wheel(mu_A=0.8, mu_S=0.5, sAdhesion=0.04, sSlide=0.12)
-    param = idf.Parametrisation(four, idf.base_values(base), bounds={"mu_A": (0.5, 1.5), "mu_S": (0.3, 1.2),
-                                                                    "sAdhesion": (0.02, 0.1), "sSlide": (0.06, 0.3)})
+    param = idf.Parametrisation(
+        four,
+        idf.base_values(base),
+        bounds={"mu_A": (0.5, 1.5), "mu_S": (0.3, 1.2), "sAdhesion": (0.02, 0.1), "sSlide": (0.06, 0.3)},
+    )
     pb = idf.Problem.build(base, runs, param, curves=[table])
     assert pb.n_residuals == int(np.count_nonzero(np.asarray(pb.sqrtw))) + table.v_slip_long.size
     # the default path: a global phase (64 points here), then LM from the guess and the 2 best points

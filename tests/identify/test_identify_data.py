@@ -1,7 +1,6 @@
 """Measured runs (jaxwheel/identify/data.py): CSV, Parquet and NetCDF files, missing samples, and errors
 that name the file, the column and the row."""
 
-
 import numpy as np
 import pytest
 
@@ -47,8 +46,10 @@ def test_bad_csv_names_file_column_and_row(tmp_path, text, match):
 def test_netcdf_trajectory_file_is_read(tmp_path, reference_wheel):
     import xarray as xr
 
-    ds = xr.Dataset({"w_roll": ("time", np.arange(4.0)), "v_0": (("time", "component"), np.ones((4, 3)))},
-                    coords={"time": np.linspace(0, 0.3, 4)})
+    ds = xr.Dataset(
+        {"w_roll": ("time", np.arange(4.0)), "v_0": (("time", "component"), np.ones((4, 3)))},
+        coords={"time": np.linspace(0, 0.3, 4)},
+    )
     ds.to_netcdf(tmp_path / "run.nc", engine="h5netcdf")
     m = idf.read_measurements(tmp_path / "run.nc")
     assert set(m.signals) == {"w_roll", "v_0_x", "v_0_y", "v_0_z"}
@@ -69,13 +70,16 @@ def test_parquet_reads_like_csv(tmp_path):
     t = np.linspace(0, 1, 5)  # binary fractions: the CSV's 10 digits are exact
     w = np.array([1.0, np.nan, 3.0, 4.5, 5.0])
     idf.write_csv(tmp_path / "run.csv", t, {"w_roll": w, "v_0_x": 2 * t, "f_n": np.array([1.0, 2, 3, 4, 5])})
-    _parquet(tmp_path / "run.parquet", {
-        "time": pa.array(t),
-        "w_roll": pa.array([1.0, None, 3.0, 4.5, 5.0]),                     # null = missing
-        "v_0_x": pa.array([repr(float(x)) for x in 2 * t]),                         # text column of numbers
-        "f_n": pa.array([1, 2, 3, 4, 5], pa.int32()),
-        "w_0": pa.array([[1.0, 0.0, 2.0]] * 4 + [None]),                     # a vector: one list column
-    })
+    _parquet(
+        tmp_path / "run.parquet",
+        {
+            "time": pa.array(t),
+            "w_roll": pa.array([1.0, None, 3.0, 4.5, 5.0]),  # null = missing
+            "v_0_x": pa.array([repr(float(x)) for x in 2 * t]),  # text column of numbers
+            "f_n": pa.array([1, 2, 3, 4, 5], pa.int32()),
+            "w_0": pa.array([[1.0, 0.0, 2.0]] * 4 + [None]),  # a vector: one list column
+        },
+    )
     a, b = idf.read_measurements(tmp_path / "run.csv"), idf.read_measurements(tmp_path / "run.parquet")
     assert list(a.signals) == ["w_roll", "v_0_x", "f_n"]
     assert list(b.signals) == ["w_roll", "v_0_x", "f_n", "w_0_x", "w_0_y", "w_0_z"]
@@ -90,14 +94,32 @@ def test_parquet_reads_like_csv(tmp_path):
 @pytest.mark.parametrize(
     "columns, match",
     [
-        (lambda pa: {"time": [0.0, 0.1, 0.2], "w_roll": ["1", "2", "fast"]}, r"row 3, column 'w_roll': 'fast' is not a number"),
-        (lambda pa: {"time": [0.0, 0.1], "w_roll": pa.array([True, False])}, r"column 'w_roll': type bool is not numeric"),
-        (lambda pa: {"w_roll": [0.0, 1.0]}, r"need exactly one time column \('time' or 't'\), columns are \['w_roll'\]"),
+        (
+            lambda pa: {"time": [0.0, 0.1, 0.2], "w_roll": ["1", "2", "fast"]},
+            r"row 3, column 'w_roll': 'fast' is not a number",
+        ),
+        (
+            lambda pa: {"time": [0.0, 0.1], "w_roll": pa.array([True, False])},
+            r"column 'w_roll': type bool is not numeric",
+        ),
+        (
+            lambda pa: {"w_roll": [0.0, 1.0]},
+            r"need exactly one time column \('time' or 't'\), columns are \['w_roll'\]",
+        ),
         (lambda pa: {"time": [0.0, 0.1], "w_rol": [0.0, 1.0]}, r"column 'w_rol': unknown signal"),
-        (lambda pa: {"time": [0.0, 0.2, 0.1], "w_roll": [0.0, 1.0, 2.0]}, r"row 3, column 'time': 0.1 does not increase"),
+        (
+            lambda pa: {"time": [0.0, 0.2, 0.1], "w_roll": [0.0, 1.0, 2.0]},
+            r"row 3, column 'time': 0.1 does not increase",
+        ),
         (lambda pa: {"time": [0.0, None, 0.2], "w_roll": [0.0, 1.0, 2.0]}, r"row 2, column 'time': missing"),
-        (lambda pa: {"time": [0.0, 0.1], "v_0": pa.array([[1.0, 0, 0], [1.0, 0]])}, r"row 2, column 'v_0': 2 components, a vector has 3"),
-        (lambda pa: {"time": [0.0, 0.1], "f_n": pa.array([[1.0], [2.0]])}, r"column 'f_n': type list<.*double> is not numeric"),
+        (
+            lambda pa: {"time": [0.0, 0.1], "v_0": pa.array([[1.0, 0, 0], [1.0, 0]])},
+            r"row 2, column 'v_0': 2 components, a vector has 3",
+        ),
+        (
+            lambda pa: {"time": [0.0, 0.1], "f_n": pa.array([[1.0], [2.0]])},
+            r"column 'f_n': type list<.*double> is not numeric",
+        ),
     ],
 )
 def test_bad_parquet_names_file_column_and_row(tmp_path, columns, match):

@@ -38,8 +38,9 @@ first run and not chosen by its outcome (8 lockstep batches of S data sets)."""
 
 def _starts(off):
     """S starts `off` (relative) from the truth, in the directions of STARTS."""
-    return np.stack([PARAM.unconstrained({k: TRUTH[k] * (1 + (f - 1) * off / 0.3) for k, f in zip(NAMES, fs)})
-                     for fs in FACTORS])
+    return np.stack(
+        [PARAM.unconstrained({k: TRUTH[k] * (1 + (f - 1) * off / 0.3) for k, f in zip(NAMES, fs)}) for fs in FACTORS]
+    )
 
 
 def _problem(runs):
@@ -51,7 +52,7 @@ def _fd_residuals(problem, thetas):
     thetas = np.asarray(thetas)
     pad = (-len(thetas)) % S
     padded = np.concatenate([thetas, np.repeat(thetas[-1:], pad, axis=0)])
-    rs = [np.asarray(idf.batch_linearise(problem, padded[i:i + S])[0]) for i in range(0, len(padded), S)]
+    rs = [np.asarray(idf.batch_linearise(problem, padded[i : i + S])[0]) for i in range(0, len(padded), S)]
     return np.concatenate(rs)[: len(thetas)]
 
 
@@ -77,7 +78,7 @@ def _coverage_fits(clean_runs, seeds):
     problems = [_problem(syn.add_noise(clean_runs, 0.01, seed)) for seed in seeds]
     fits = []
     for i in range(0, len(problems), S):
-        fits += idf.fit_datasets(problems[i:i + S], THETA_TRUE, optimizer="lm", steps=STEPS)
+        fits += idf.fit_datasets(problems[i : i + S], THETA_TRUE, optimizer="lm", steps=STEPS)
     return fits
 
 
@@ -155,8 +156,10 @@ def test_noise_coverage_over_50_seeds(clean_runs):
     z = standardised_errors(_coverage_fits(clean_runs, range(150, 200)))
     assert z.shape == (50, 4) and np.all(np.isfinite(z))
     within2, within1 = np.mean(np.abs(z) < 2), np.mean(np.abs(z) < 1)
-    print(f"coverage over 50 seeds: {within2:.3f} within 2 SE, {within1:.3f} within 1 SE; "
-          f"per parameter within 2 SE: {np.mean(np.abs(z) < 2, axis=0)}; std of z: {z.std(axis=0)}")
+    print(
+        f"coverage over 50 seeds: {within2:.3f} within 2 SE, {within1:.3f} within 1 SE; "
+        f"per parameter within 2 SE: {np.mean(np.abs(z) < 2, axis=0)}; std of z: {z.std(axis=0)}"
+    )
     assert within2 >= 0.954 - 0.044, (within2, z)
     assert 0.683 - 0.099 <= within1 <= 0.683 + 0.099, (within1, z)
     assert np.all(np.abs(z.mean(axis=0)) < 3 / np.sqrt(50)), z.mean(axis=0)  # no bias

@@ -64,8 +64,16 @@ def traced_fit(problem, guesses):
     th = np.stack([PARAM.unconstrained(g, margin=idf.params.START_MARGIN) for g in guesses])
     n0 = eqx.debug.get_num_traces(linearise_group)
     # `jaxwheel fit`'s default continuation ([fit] continuation = [0.25])
-    res = fit_global(problem, th, origins=[f"guess {i}" for i in range(len(guesses))], samples=SAMPLES,
-                     best=BEST, seed=0, steps=40, continuation=CONTINUATION)
+    res = fit_global(
+        problem,
+        th,
+        origins=[f"guess {i}" for i in range(len(guesses))],
+        samples=SAMPLES,
+        best=BEST,
+        seed=0,
+        steps=40,
+        continuation=CONTINUATION,
+    )
     return res, eqx.debug.get_num_traces(linearise_group) - n0
 
 
@@ -125,8 +133,9 @@ def test_one_compiled_program_per_fit(traced_fit, problem):
     n0 = eqx.debug.get_num_traces(linearise_group)
     # the same shapes: 13 guesses + 3 sample points; 2 iterations are enough to exercise the program
     th = res.theta_history[: len(res.losses) - BEST, 0]
-    again = fit_global(noisy, th, samples=SAMPLES, best=BEST, seed=1, steps=2, with_uncertainty=False,
-                       continuation=CONTINUATION)
+    again = fit_global(
+        noisy, th, samples=SAMPLES, best=BEST, seed=1, steps=2, with_uncertainty=False, continuation=CONTINUATION
+    )
     assert eqx.debug.get_num_traces(linearise_group) == n0
     assert again.compile_time < 0.5 * res.compile_time
 
@@ -141,8 +150,9 @@ def test_recovery_from_corners_and_random_guesses_whatever_the_seed(problem, see
     rand = [dict(zip(NAMES, v)) for v in PARAM.physical_many(np.arcsin(2 * rng.random((20, 4)) - 1))]
     gs = corners() + rand
     th = np.stack([PARAM.unconstrained(g, margin=idf.params.START_MARGIN) for g in gs])
-    res = fit_global(problem, th, samples=SAMPLES, best=BEST, seed=seed, steps=40, with_uncertainty=False,
-                     continuation=CONTINUATION)
+    res = fit_global(
+        problem, th, samples=SAMPLES, best=BEST, seed=seed, steps=40, with_uncertainty=False, continuation=CONTINUATION
+    )
     for g in range(len(gs)):
         _, fitted = _default_fit_of(res, g)
         assert np.all(np.abs(fitted / TRUE - 1) < 1e-3), (seed, g, gs[g], fitted)

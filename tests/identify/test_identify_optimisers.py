@@ -49,8 +49,7 @@ def test_least_squares_recovers_an_exponential_and_stops_early(method):
 def test_lm_rejects_steps_that_increase_the_loss():
     """From a far start the trust region must reject some trial points: the accepted iterates
     are a subset of the trials, and their loss is the running minimum over the accepted ones."""
-    path = opt.least_squares(_linearise, np.array([[10.0, 0.05, -3.0]]), method="lm", steps=60,
-                             rtol=1e-10, atol=1e-10)
+    path = opt.least_squares(_linearise, np.array([[10.0, 0.05, -3.0]]), method="lm", steps=60, rtol=1e-10, atol=1e-10)
     trial_loss = np.asarray(_value_and_grad(jnp.asarray(path.trials[0]))[0])
     assert np.any(np.diff(trial_loss) > 0)  # some trials were worse ...
     assert np.all(np.diff(path.losses[0]) <= 1e-15)  # ... and were not accepted

@@ -1,7 +1,6 @@
 """The fitted parameters (jaxwheel/identify/params.py): the reparametrisation keeps every value feasible
 and maps back; the constraints against fixed partners; the errors; the Halton sample."""
 
-
 import jax.numpy as jnp
 import numpy as np
 import pytest

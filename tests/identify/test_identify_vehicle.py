@@ -64,18 +64,33 @@ def _config(tmp_path, body):
     return parse_fit_config(text + body, "fit.toml", ROOT / "configs")
 
 
-@pytest.mark.parametrize("body, message", [
-    ('[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nfile = "fit_car_data/step_steer.csv"\n'
-     'signals = ["w_roll"]\n', r"signals \['w_roll'\] are not signals of a vehicle run"),
-    ('[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nset = { "tire.mu_A" = 0.9 }\n'
-     'file = "fit_car_data/step_steer.csv"\nsignals = ["speed"]\n'
-     '[[runs]]\nname = "b"\nvehicle = "car_split_mu_braking.toml"\nfile = "fit_car_data/split_mu_braking.csv"\n'
-     'signals = ["speed"]\n', r"run 'b': its car's tires differ from run 'a''s \(tire.mu_A = 1, not 0.9\)"),
-    ('[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nfile = "fit_car_data/step_steer.csv"\n'
-     'signals = ["speed"]\ntau = { value = 1.0 }\n', r"unknown key 'tau' in \[\[runs\] #1\]; allowed: name, vehicle, set, file"),
-    ('[[runs]]\nname = "a"\nvehicle = "no_such_car.toml"\nfile = "fit_car_data/step_steer.csv"\n'
-     'signals = ["speed"]\n', r"run 'a': .*no_such_car.toml"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            '[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nfile = "fit_car_data/step_steer.csv"\n'
+            'signals = ["w_roll"]\n',
+            r"signals \['w_roll'\] are not signals of a vehicle run",
+        ),
+        (
+            '[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nset = { "tire.mu_A" = 0.9 }\n'
+            'file = "fit_car_data/step_steer.csv"\nsignals = ["speed"]\n'
+            '[[runs]]\nname = "b"\nvehicle = "car_split_mu_braking.toml"\nfile = "fit_car_data/split_mu_braking.csv"\n'
+            'signals = ["speed"]\n',
+            r"run 'b': its car's tires differ from run 'a''s \(tire.mu_A = 1, not 0.9\)",
+        ),
+        (
+            '[[runs]]\nname = "a"\nvehicle = "car_step_steer.toml"\nfile = "fit_car_data/step_steer.csv"\n'
+            'signals = ["speed"]\ntau = { value = 1.0 }\n',
+            r"unknown key 'tau' in \[\[runs\] #1\]; allowed: name, vehicle, set, file",
+        ),
+        (
+            '[[runs]]\nname = "a"\nvehicle = "no_such_car.toml"\nfile = "fit_car_data/step_steer.csv"\n'
+            'signals = ["speed"]\n',
+            r"run 'a': .*no_such_car.toml",
+        ),
+    ],
+)
 def test_vehicle_fit_config_errors_name_the_run_and_key(tmp_path, body, message):
     with pytest.raises(ValueError, match=message):
         _config(tmp_path, body)
@@ -93,8 +108,9 @@ def test_wheel_parameters_are_refused_in_a_vehicle_fit(tmp_path):
 @pytest.fixture(scope="module")
 def recovered():  # slow: see the module docstring
     """(truth, noise-free fit, 1 %-noise fit) on 1.2 s of both example runs, in one compiled program."""
-    clean, param, truth = syn.vehicle_example_runs(CONFIG, {"split_mu_braking": TIMES, "step_steer": TIMES},
-                                                    noise=0.0, starts=2)
+    clean, param, truth = syn.vehicle_example_runs(
+        CONFIG, {"split_mu_braking": TIMES, "step_steer": TIMES}, noise=0.0, starts=2
+    )
     noisy = syn.add_noise(clean, 0.01, seed=3)
     problems = [Problem.build(None, rs, param, rtol=1e-6, atol=1e-8, max_steps=262144) for rs in (clean, noisy)]
     guess = param.unconstrained(GUESS, margin=START_MARGIN)
@@ -130,16 +146,24 @@ def test_one_percent_noise_recovers_the_tires_within_3_standard_errors(recovered
 @pytest.mark.slow  # compiles the vehicle fit again in its own process (about as long as `recovered`)
 def test_fit_command_on_the_car_example_prints_fitted_tires_with_standard_errors(tmp_path):
     text = CONFIG.read_text().replace('directory = "out"', f'directory = "{tmp_path / "out"}"')
-    for name in ("car_split_mu_braking.toml", "car_step_steer.toml", "fit_car_data/split_mu_braking.csv",
-                 "fit_car_data/step_steer.csv"):
+    for name in (
+        "car_split_mu_braking.toml",
+        "car_step_steer.toml",
+        "fit_car_data/split_mu_braking.csv",
+        "fit_car_data/step_steer.csv",
+    ):
         text = text.replace(f'"{name}"', f'"{ROOT / "configs" / name}"')
     assert text.count("window = [0.0, 1.2]") == 2  # the config fits the first 1.2 s of both runs
     cfg = tmp_path / "fit_car.toml"
     cfg.write_text(text)
-    p = subprocess.run([sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg), "--no-progress"], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=900,
-                       env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu",
-                            "HOME": str(tmp_path)})
+    p = subprocess.run(
+        [sys.executable, "-m", "jaxwheel.cli", "fit", str(cfg), "--no-progress"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "JAX_PLATFORMS": "cpu", "HOME": str(tmp_path)},
+    )
     assert p.returncode == 0, p.stderr
     result = json.loads((tmp_path / "out" / "fit_car.json").read_text())
     truth = load_fit_config(CONFIG).truth
@@ -162,15 +186,17 @@ def test_per_axle_tires_from_the_full_example():
     """Eight parameters (each of mu_A, mu_S, sAdhesion, sSlide per axle) from the full 2 s of both
     runs at 1 % noise: each within 4 standard errors of the truth."""
     times = np.round(np.arange(0.0, 2.0 + 1e-9, 0.02), 10)
-    runs, shared, truth = syn.vehicle_example_runs(CONFIG, {"split_mu_braking": times, "step_steer": times},
-                                                   noise=0.01, seed=11)
+    runs, shared, truth = syn.vehicle_example_runs(
+        CONFIG, {"split_mu_braking": times, "step_steer": times}, noise=0.01, seed=11
+    )
     names = tuple(f"{a}.{n}" for a in ("front", "rear") for n in shared.names)
     bounds = {f"{a}.{n}": b for a in ("front", "rear") for n, b in shared.box.items()}
     param = Parametrisation(names, shared.fixed_values, shared.mu_S_ratio, bounds)
     truth = {f"{a}.{n}": v for a in ("front", "rear") for n, v in truth.items()}
     problem = Problem.build(None, runs, param, rtol=1e-6, atol=1e-8, max_steps=262144)
-    guess = param.unconstrained({f"{a}.{n}": v for a in ("front", "rear") for n, v in GUESS.items()},
-                                margin=START_MARGIN)
+    guess = param.unconstrained(
+        {f"{a}.{n}": v for a in ("front", "rear") for n, v in GUESS.items()}, margin=START_MARGIN
+    )
     from jaxwheel.identify.fit import fit
 
     res = fit(problem, guess[None], steps=40, known_noise=True)

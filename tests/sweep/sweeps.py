@@ -35,7 +35,9 @@ metrics = "all"
 trajectories = ["x", "f_long", "v_0"]
 """
 NAMES = ("joint.mu_A", "joint.mu_S", "initial.vx", "initial.angles[3]")
-GRID = BASE + """
+GRID = (
+    BASE
+    + """
 [sweep]
 chunk_size = 8
 batch_size = 4
@@ -45,6 +47,7 @@ batch_size = 4
 "initial.vx" = {geomspace = [1.0, 4.0, 3]}
 "initial.angles[3]" = {values = [0.0]}
 """
+)
 
 
 def table_sweep(rows):

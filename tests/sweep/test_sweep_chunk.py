@@ -18,7 +18,9 @@ def test_every_sweepable_parameter_applies(grid_spec):
 
     # initial.y, initial.vy: elastic contact only; road.*: fields of a base road, tire.*: of a slip law other
     # than the spec's (the joint's own fields), which this base wheel lacks
-    names = tuple(n for n in names_all() if n not in ("initial.y", "initial.vy") and not n.startswith(("road.", "tire.")))
+    names = tuple(
+        n for n in names_all() if n not in ("initial.y", "initial.vy") and not n.startswith(("road.", "tire."))
+    )
     values = np.full((2, len(names)), 0.25)
     values[:, names.index("joint.vSlide_min")] = 0.5
     wheel, s0 = batched_inputs(names, grid_spec.base.wheel, {}, jax.numpy.asarray(values))
@@ -48,8 +50,14 @@ def test_each_case_equals_an_unbatched_simulation(grid_spec, full_run):
     for k in (0, 7, 13, 17):  # cases from different chunks and lockstep groups (ordered by cost)
         mu_A, mu_S, vx, tilt = grid_spec.cases[k]
         wheel = jw.SlippingWheel(jw.SlipWheelJoint(mu_A=mu_A, mu_S=mu_S, sAdhesion=0.04), jw.WheelBody(m=2.0))
-        tr = jw.simulate(wheel, jw.initial_state(wheel, x=0.5, vx=vx, angles=[0, 0, tilt]), cfg.ts,
-                         rtol=cfg.rtol, atol=cfg.atol, max_steps=cfg.max_steps)
+        tr = jw.simulate(
+            wheel,
+            jw.initial_state(wheel, x=0.5, vx=vx, angles=[0, 0, tilt]),
+            cfg.ts,
+            rtol=cfg.rtol,
+            atol=cfg.atol,
+            max_steps=cfg.max_steps,
+        )
         case = ds.sel(case=k)
         assert float(case["joint.mu_A"]) == mu_A and float(case["initial.vx"]) == vx
         assert int(case.status) == int(tr.status) == 0
@@ -92,9 +100,20 @@ def test_invalid_and_failing_cases_do_not_spoil_the_others(tmp_path):
     result = run_sweep(spec, store=tmp_path / "bad.zarr", devices=jax.devices()[:1])
     ds = open_sweep(result.store).load()
     S = jw.Status
-    assert ds.status.values.tolist() == [S.success, S.invalid_parameters, S.wheel_lying_flat, S.max_steps_reached,
-                                         S.success, S.success]
-    assert result.status_counts == {"success": 3, "wheel_lying_flat": 1, "max_steps_reached": 1, "invalid_parameters": 1}
+    assert ds.status.values.tolist() == [
+        S.success,
+        S.invalid_parameters,
+        S.wheel_lying_flat,
+        S.max_steps_reached,
+        S.success,
+        S.success,
+    ]
+    assert result.status_counts == {
+        "success": 3,
+        "wheel_lying_flat": 1,
+        "max_steps_reached": 1,
+        "invalid_parameters": 1,
+    }
     assert np.all(np.isnan(ds.x.sel(case=1))) and np.isnan(ds.final_speed[1])
     assert float(ds.t_end[2]) < 0.6 and float(ds.t_end[3]) < 0.6
     xr.testing.assert_identical(ds.sel(case=0).drop_vars("case"), ds.sel(case=5).drop_vars("case"))

@@ -29,7 +29,9 @@ from PIL import Image  # noqa: E402
 pytest.importorskip("matplotlib")
 
 MU_A, MU_S, VX, TILT = NAMES
-GRID4 = BASE + """
+GRID4 = (
+    BASE
+    + """
 [sweep]
 chunk_size = 8
 batch_size = 4
@@ -39,6 +41,7 @@ batch_size = 4
 "initial.vx" = {values = [1.0, 2.0, 4.0]}
 "initial.angles[3]" = {values = [0.0, 0.1]}
 """
+)
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +62,18 @@ def stores(tmp_path_factory):
 
 COMMANDS = {
     "default": ["--var", "braking_distance"],
-    "heatmap": ["--var", "braking_distance", "--x", VX, "--y", MU_A, "--select", f"{MU_S}=0.31",
-                "--reduce", f"{TILT}=mean"],
+    "heatmap": [
+        "--var",
+        "braking_distance",
+        "--x",
+        VX,
+        "--y",
+        MU_A,
+        "--select",
+        f"{MU_S}=0.31",
+        "--reduce",
+        f"{TILT}=mean",
+    ],
     "line": ["--var", "braking_distance", "--select", f"{MU_S}=0.3", "--select", f"{VX}=2", "--select", f"{TILT}=0"],
     "time": ["--var", "f_long", "--x", VX, "--y", MU_A, "--reduce", "absmax", "--reduce", f"{MU_S}=max"],
     "bad_y": ["--var", "braking_distance", "--x", VX, "--y", "joint.mu_Z"],
@@ -79,10 +92,17 @@ def runs(stores):
         if "--store" in args:
             i = args.index("--store")
             store = stores[args[i + 1]]
-            del args[i:i + 2]
+            del args[i : i + 2]
         png = stores["dir"] / f"{name}.png"
-        procs[name] = (subprocess.Popen([sys.executable, "-m", "jaxwheel", "plot", str(store), *args, "-o", str(png)],
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), png)
+        procs[name] = (
+            subprocess.Popen(
+                [sys.executable, "-m", "jaxwheel", "plot", str(store), *args, "-o", str(png)],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            ),
+            png,
+        )
     out = {}
     for name, (p, png) in procs.items():
         stdout, stderr = p.communicate(timeout=300)
@@ -99,8 +119,11 @@ def _ok(runs, name):
 
 
 def _meshes(fig):
-    return [(a, a.collections[0]) for a in fig.axes if a.collections and hasattr(a.collections[0], "get_array")
-            and a.get_label() != "<colorbar>"]
+    return [
+        (a, a.collections[0])
+        for a in fig.axes
+        if a.collections and hasattr(a.collections[0], "get_array") and a.get_label() != "<colorbar>"
+    ]
 
 
 # ----------------------------------------------------------------------------- grid: default and axes
@@ -127,7 +150,10 @@ def test_four_parameters_default_to_small_multiples_of_heatmaps(stores, runs):
             expect[i, j] = float(sub.braking_distance[k])
         np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(2, 3), expect, rtol=1e-12)
     axes = [a for a, _ in panels]
-    assert {a.get_xlabel() for a in axes} == {f"{MU_A} [1]", ""} and {a.get_ylabel() for a in axes} == {f"{MU_S} [1]", ""}
+    assert {a.get_xlabel() for a in axes} == {f"{MU_A} [1]", ""} and {a.get_ylabel() for a in axes} == {
+        f"{MU_S} [1]",
+        "",
+    }
     # one shared colour scale: a skid is longer on less friction and from a higher speed
     norms = {(m.norm.vmin, m.norm.vmax) for _, m in panels}
     assert len(norms) == 1
@@ -152,15 +178,19 @@ def test_x_y_select_and_reduce_over_the_rest(stores, runs):
     # a bare statistic reduces every parameter off the axes
     both = viz.sweep_view(ds, "braking_distance", x=VX, y=MU_A, reduce="max")
     assert both.reduced == (f"max over {MU_S}", f"max over {TILT}")
-    np.testing.assert_allclose(both.data.sel({VX: 4.0}).values,
-                               [float(ds.braking_distance[np.isclose(ds[MU_A], m) & np.isclose(ds[VX], 4.0)].max())
-                                for m in (0.5, 0.8, 1.1)], rtol=1e-12)
+    np.testing.assert_allclose(
+        both.data.sel({VX: 4.0}).values,
+        [float(ds.braking_distance[np.isclose(ds[MU_A], m) & np.isclose(ds[VX], 4.0)].max()) for m in (0.5, 0.8, 1.1)],
+        rtol=1e-12,
+    )
 
 
 def test_one_free_parameter_is_a_line_and_time_reduces_first(stores, runs):
     ds = stores["ds"]
     out, _ = _ok(runs, "line")
-    assert f"{VX} = 2: 6 of 18 cases" in out and f"{TILT} = 0: 3 of 6 cases" in out  # the notes say which value each selection used
+    assert (
+        f"{VX} = 2: 6 of 18 cases" in out and f"{TILT} = 0: 3 of 6 cases" in out
+    )  # the notes say which value each selection used
     fig = viz.plot_sweep(ds, "braking_distance", select={MU_S: 0.3, VX: 2, TILT: 0})
     (line,) = fig.axes[0].get_lines()
     cases = np.isclose(ds[MU_S], 0.3) & np.isclose(ds[VX], 2.0) & np.isclose(ds[TILT], 0.0)
@@ -183,8 +213,10 @@ def test_unknown_names_are_clear_errors(runs):
     swept = f"{MU_A}, {MU_S}, {VX}, {TILT}"
     rc, out, err, png = runs["bad_y"]
     assert rc == 2 and not png.exists() and "Traceback" not in err
-    assert f"jaxwheel: error: {png.parent / 'grid.zarr'}: y = 'joint.mu_Z' is not a swept parameter of " \
-           f"braking_distance: choose from {swept}" in err
+    assert (
+        f"jaxwheel: error: {png.parent / 'grid.zarr'}: y = 'joint.mu_Z' is not a swept parameter of "
+        f"braking_distance: choose from {swept}" in err
+    )
     rc, out, err, png = runs["bad_select"]
     assert rc == 2 and not png.exists() and "Traceback" not in err
     assert "cannot select joint.radius=0.3: not a swept parameter or dimension" in err and swept in err
@@ -200,8 +232,9 @@ def test_views_that_cannot_be_drawn_say_why(stores):
         viz.sweep_view(ds, "braking_distance", reduce_dims={MU_S: "final"})
     # five free parameters: rows and columns show two beyond x and y
     corners = np.array(list(itertools.product(*[[0.0, 1.0]] * 5)))
-    five = xr.DataArray(np.arange(32.0), dims="case", name="q",
-                        coords={f"p{i}": ("case", corners[:, i]) for i in range(5)})
+    five = xr.DataArray(
+        np.arange(32.0), dims="case", name="q", coords={f"p{i}": ("case", corners[:, i]) for i in range(5)}
+    )
     with pytest.raises(ValueError, match="x = p0, y = p1, and panel rows and columns show two more, not p2, p3, p4"):
         viz.sweep_view(five)
     assert viz.sweep_view(five, select={"p4": 1}).data.dims == ("p2", "p3", "p1", "p0")  # rows, columns, y, x

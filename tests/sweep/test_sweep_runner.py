@@ -43,7 +43,10 @@ def test_two_shards_merged_equal_one_run(grid_spec, full_run, tmp_path):
     assert completed_chunks(shard_store_path(store, 0, 2)).tolist() == [True, False, True]
     merged = merge_shards(grid_spec, 2, store=store, clean_shards=True)
     assert merged.complete
-    assert "merged          3 chunks from 2 shard stores" in merged.summary() and "removed         2 shard" in merged.summary()
+    assert (
+        "merged          3 chunks from 2 shard stores" in merged.summary()
+        and "removed         2 shard" in merged.summary()
+    )
     assert not shard_store_path(store, 0, 2).exists() and not shard_store_path(store, 1, 2).exists()
     xr.testing.assert_identical(open_sweep(store).load(), full_run[1])
 
@@ -67,8 +70,9 @@ def test_dask_in_process_client_equals_one_run(grid_spec, full_run, tmp_path):
 @pytest.mark.slow
 def test_dask_local_cluster_of_two_processes_equals_one_run(grid_spec, full_run, tmp_path):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         result = run_sweep(grid_spec, store=tmp_path / "c.zarr", scheduler=cluster.scheduler_address)
     assert result.complete
     xr.testing.assert_identical(open_sweep(result.store).load(), full_run[1])
@@ -89,9 +93,23 @@ def test_resume_after_sigkill_of_the_cli(grid_spec, full_run, tmp_path):
     store = tmp_path / "t.zarr"
     # on this process's runtime (named in its XLA_FLAGS, which the command keeps): the chunks it writes are
     # bitwise those this process writes when it resumes
-    proc = subprocess.Popen([sys.executable, "-m", "jaxwheel.cli", "sweep", str(cfg), "--output-dir", str(tmp_path),
-                             "--no-progress", "--devices", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env=runtime_env())
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "jaxwheel.cli",
+            "sweep",
+            str(cfg),
+            "--output-dir",
+            str(tmp_path),
+            "--no-progress",
+            "--devices",
+            "1",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=runtime_env(),
+    )
     try:
         deadline = time.time() + 240
         while time.time() < deadline and proc.poll() is None:
@@ -108,8 +126,9 @@ def test_resume_after_sigkill_of_the_cli(grid_spec, full_run, tmp_path):
     xr.testing.assert_identical(open_sweep(store).load().drop_attrs(), full_run[1].drop_attrs())
 
 
-def test_a_failing_chunk_is_a_jaxwheel_error_naming_it_and_the_store_resumes(grid_spec, full_run, tmp_path, monkeypatch,
-                                                                              capsys):
+def test_a_failing_chunk_is_a_jaxwheel_error_naming_it_and_the_store_resumes(
+    grid_spec, full_run, tmp_path, monkeypatch, capsys
+):
     import jaxwheel.sweep.runner as runner
 
     real = runner.write_chunk
@@ -143,6 +162,7 @@ def test_a_failing_solve_names_its_chunk(grid_spec, tmp_path, monkeypatch):
             if len(calls) == 2:  # one device: chunk 0, then chunk 1
                 raise RuntimeError("solver broke")
             return solve(values)
+
         return flaky
 
     monkeypatch.setattr(runner, "make_chunk_solver", make)

@@ -20,7 +20,9 @@ def test_grid_is_the_outer_product_in_c_order(grid_spec):
 
 
 def test_axis_kinds_random_and_tables(tmp_path):
-    spec = parse_sweep(BASE.replace('metrics = "all"', 'metrics = ["final_speed"]') + """
+    spec = parse_sweep(
+        BASE.replace('metrics = "all"', 'metrics = ["final_speed"]')
+        + """
 [sweep]
 samples = 5
 seed = 7
@@ -29,7 +31,8 @@ seed = 7
 "joint.mu_S" = {arange = [0.1, 0.35, 0.1]}
 "initial.vx" = {uniform = [1.0, 2.0]}
 "body.m" = {loguniform = [1.0, 4.0]}
-""")
+"""
+    )
     assert spec.n_cases == 2 * 3 * 5 and spec.grid_axes == ()
     assert spec.metrics == ("status", "final_speed")  # status is always kept
     np.testing.assert_allclose(np.unique(spec.cases[:, 0]), [0.1, 1.0])
@@ -51,7 +54,10 @@ seed = 7
     "edit, message",
     [
         (("[sweep]", "[sweep]\nchunks = 4"), "unknown key 'chunks' in [sweep]; allowed: chunk_size"),
-        (('"joint.mu_S" = {values', '"joint.mu_Q" = {values'), "unknown parameter 'joint.mu_Q'; did you mean 'joint.mu_S' or 'joint.mu_A'"),
+        (
+            ('"joint.mu_S" = {values', '"joint.mu_Q" = {values'),
+            "unknown parameter 'joint.mu_Q'; did you mean 'joint.mu_S' or 'joint.mu_A'",
+        ),
         (('"joint.mu_S" = {values', '"joint.sequence" = {values'), "unknown parameter 'joint.sequence'"),
         (("[0.5, 1.1, 3]", "[0.5, 1.1, 0]"), "number of points 0 must be an integer >= 1"),
         (("geomspace = [1.0, 4.0, 3]", "geomspace = [0.0, 4.0, 3]"), "geomspace needs start > 0"),

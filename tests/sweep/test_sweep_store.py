@@ -33,8 +33,15 @@ def test_store_coordinates_and_metadata_are_complete(grid_spec, full_run):
     assert ds.chunk_complete.values.tolist() == [1, 1, 1]
     grid = to_grid(ds)
     assert dict(grid.sizes)["joint.mu_A"] == 3 and grid.final_speed.dims == NAMES
-    assert float(grid.final_speed.sel({"joint.mu_A": 0.8, "joint.mu_S": 0.3, "initial.vx": 2.0}).squeeze()) == \
-        float(ds.final_speed.sel(case=int(np.flatnonzero((grid_spec.cases[:, 0] == 0.8) & (grid_spec.cases[:, 1] == 0.3) & (grid_spec.cases[:, 2] == 2.0))[0])))
+    assert float(grid.final_speed.sel({"joint.mu_A": 0.8, "joint.mu_S": 0.3, "initial.vx": 2.0}).squeeze()) == float(
+        ds.final_speed.sel(
+            case=int(
+                np.flatnonzero(
+                    (grid_spec.cases[:, 0] == 0.8) & (grid_spec.cases[:, 1] == 0.3) & (grid_spec.cases[:, 2] == 2.0)
+                )[0]
+            )
+        )
+    )
 
 
 def test_unwritable_or_full_output_fails_before_any_work(grid_spec, tmp_path, monkeypatch):

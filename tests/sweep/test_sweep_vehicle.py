@@ -42,7 +42,9 @@ speed = 8.0
 t1 = 2.5
 n_save = 126
 """
-TINY = BASE + """
+TINY = (
+    BASE
+    + """
 [sweep]
 chunk_size = 2
 batch_size = 2
@@ -53,6 +55,7 @@ batch_size = 2
 directory = "out"
 name = "car"
 """
+)
 
 
 def jaxwheel_cli(*args, cwd=None):
@@ -60,11 +63,19 @@ def jaxwheel_cli(*args, cwd=None):
 
 
 def test_vehicle_cases_are_the_configs_they_stand_for():
-    spec = parse_sweep(TINY.replace('"brake.value" = { values = [800.0, 3000.0] }',
-                                    '"vehicle.stiffness[2]" = { values = [20000.0, 40000.0] }\n'
-                                    '"tire.mu_A" = { values = [0.9] }\n"brake.share[3]" = { values = [0.7] }'))
+    spec = parse_sweep(
+        TINY.replace(
+            '"brake.value" = { values = [800.0, 3000.0] }',
+            '"vehicle.stiffness[2]" = { values = [20000.0, 40000.0] }\n'
+            '"tire.mu_A" = { values = [0.9] }\n"brake.share[3]" = { values = [0.7] }',
+        )
+    )
     assert spec.kind == "vehicle" and spec.n_cases == 4 and spec.metrics == vs.DEFAULT_METRICS
-    assert spec.unit("vehicle.stiffness[2]") == "N/m" and spec.unit("tire.mu_A") == "1" and spec.unit("brake.value") == "N*m"
+    assert (
+        spec.unit("vehicle.stiffness[2]") == "N/m"
+        and spec.unit("tire.mu_A") == "1"
+        and spec.unit("brake.value") == "N*m"
+    )
     cfg = vs.case_config(spec, spec.cases[3])  # factor_high 0.3, rear stiffness 40000
     car = cfg.model
     assert float(car.road.factor_high) == 0.3
@@ -85,8 +96,10 @@ def test_vehicle_sweep_errors_name_the_parameter(tmp_path):
     cfg.write_text(TINY.replace('"brake.value"', '"tire.muA"'))
     res = jaxwheel_cli("sweep", str(cfg), "--no-progress")
     assert res.returncode == 2
-    assert res.stderr.startswith(f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown vehicle-sweep parameter "
-                                 "'tire.muA'; did you mean 'tire.mu_A'"), res.stderr
+    assert res.stderr.startswith(
+        f"jaxwheel: error: {cfg}: [sweep.parameters]: unknown vehicle-sweep parameter "
+        "'tire.muA'; did you mean 'tire.mu_A'"
+    ), res.stderr
     assert "--list-parameters" in res.stderr and "Traceback" not in res.stderr
     # the same checks, in process: each names the nearest parameter or the reason
     with pytest.raises(ValueError, match=r"did you mean 'vehicle.stiffness\[1\]'"):
@@ -101,8 +114,14 @@ def test_vehicle_sweep_errors_name_the_parameter(tmp_path):
         parse_sweep(TINY + 'metrics = ["braking_distance"]\n')
     res = jaxwheel_cli("sweep", "--list-parameters")
     assert res.returncode == 0
-    for line in ("vehicle.m                      [kg]", "tire.mu_A", "vehicle.roll_stiffness[1]      [N*m/rad]",
-                 "road.factor_high", "brake.value                    [N*m]", "initial.speed"):
+    for line in (
+        "vehicle.m                      [kg]",
+        "tire.mu_A",
+        "vehicle.roll_stiffness[1]      [N*m/rad]",
+        "road.factor_high",
+        "brake.value                    [N*m]",
+        "initial.speed",
+    ):
         assert line in res.stdout, line
 
 

@@ -77,7 +77,12 @@ def linear_response(qc, amplitude, frequency):
     ms, mu = float(qc.sprung_mass), float(qc.wheel.m)
     k, c = float(qc.suspension.stiffness), float(qc.suspension.damping)
     kt, ct = float(qc.joint.c_z), float(qc.joint.d_z)
-    K = np.array([[k + 1j * c * w - ms * w * w, -(k + 1j * c * w)], [-(k + 1j * c * w), k + 1j * c * w + kt + 1j * ct * w - mu * w * w]])
+    K = np.array(
+        [
+            [k + 1j * c * w - ms * w * w, -(k + 1j * c * w)],
+            [-(k + 1j * c * w), k + 1j * c * w + kt + 1j * ct * w - mu * w * w],
+        ]
+    )
     zs, zu = np.linalg.solve(K, np.array([0.0, (kt + 1j * ct * w) * amplitude]))
     return zs, zu, w
 
@@ -87,6 +92,10 @@ def steady_state(qc, amplitude, frequency):
     s0 = jw.vehicle_initial_state(qc)
     zs, zu, w = linear_response(qc, amplitude, frequency)
     return s0, jw.QuarterCarState(
-        y=s0.y + zs.imag, travel=s0.travel + (zs - zu).imag, spin_angle=0.0,
-        vy=w * zs.real, travel_rate=w * (zs - zu).real, spin_rate=0.0,
+        y=s0.y + zs.imag,
+        travel=s0.travel + (zs - zu).imag,
+        spin_angle=0.0,
+        vy=w * zs.real,
+        travel_rate=w * (zs - zu).real,
+        spin_rate=0.0,
     )

@@ -30,8 +30,9 @@ C_Z = 250000.0  # the default tire's vertical stiffness [N/m]
 
 def steady_turn(car, bars, speed, steer, ackermann=0.0):
     """Run 3 s at constant steering from straight rolling; the state at 3 s (transients settled)."""
-    car = eqx.tree_at(lambda c: (c.anti_roll, c.ackermann), car,
-                      (A(np.asarray(bars, dtype=float) / T_TRACK**2), A(ackermann)))
+    car = eqx.tree_at(
+        lambda c: (c.anti_roll, c.ackermann), car, (A(np.asarray(bars, dtype=float) / T_TRACK**2), A(ackermann))
+    )
     car = with_inputs(car, steer=steer)
     tr = jw.simulate_vehicle(car, jw.vehicle_initial_state(car, speed=speed), jnp.linspace(0, 3, N))
     assert tr.messages() == ["success"]

@@ -39,14 +39,28 @@ def base_car(pedal=1.0, ice=0.2):
     )
 
 
-def controlled(pedal=1.0, ice=0.2, *, abs_=(0.1, 50.0, 0.0), yaw=(0.0, 0.0), driver=(10.0, 0.0), path=((0.0, 20.0, 50.0, 1000.0), (0.0, 0.0, 0.0, 0.0))):
+def controlled(
+    pedal=1.0,
+    ice=0.2,
+    *,
+    abs_=(0.1, 50.0, 0.0),
+    yaw=(0.0, 0.0),
+    driver=(10.0, 0.0),
+    path=((0.0, 20.0, 50.0, 1000.0), (0.0, 0.0, 0.0, 0.0)),
+):
     """The controlled structure; abs_ = (slip_target, sharpness, authority), yaw = (gain, release),
     driver = (preview, gain), path = (path_x, path_z)."""
-    chain = jw.Chain((
-        jw.PathDriver(path_x=A(path[0]), path_z=A(path[1]), preview=A(driver[0]), gain=A(driver[1]), max_steer=A(0.3)),
-        jw.YawControl(gain=A(yaw[0]), release=A(yaw[1]), wheelbase=A(2.6), understeer_gradient=A(0.0), steer_ratio=A(1.0)),
-        jw.ABS(slip_target=A(abs_[0]), sharpness=A(abs_[1]), authority=A(abs_[2])),
-    ))
+    chain = jw.Chain(
+        (
+            jw.PathDriver(
+                path_x=A(path[0]), path_z=A(path[1]), preview=A(driver[0]), gain=A(driver[1]), max_steer=A(0.3)
+            ),
+            jw.YawControl(
+                gain=A(yaw[0]), release=A(yaw[1]), wheelbase=A(2.6), understeer_gradient=A(0.0), steer_ratio=A(1.0)
+            ),
+            jw.ABS(slip_target=A(abs_[0]), sharpness=A(abs_[1]), authority=A(abs_[2])),
+        )
+    )
     return eqx.tree_at(lambda m: m.controller, base_car(pedal, ice), chain, is_leaf=lambda x: x is None)
 
 
@@ -145,6 +159,7 @@ def test_driver_changes_lane():
 @pytest.mark.slow
 def test_gradient_of_stopping_distance_matches_finite_difference(start):
     """d(stopping distance)/d(slip_target, sharpness) through the solve (reverse mode) vs central differences."""
+
     def distance(p):
         return run(controlled(ice=1.0, abs_=(p[0], p[1], A(1.0))), start).distance
 
@@ -184,7 +199,10 @@ def test_config_controllers():
     assert float(cfg.model.controller.controllers[1].slip_target) == 0.1
     assert float(cfg.model.controller.controllers[0].wheelbase) == 2.6  # from [vehicle]
     for bad, match in (
-        ("[controller.abs]\nslip_target = 1.2\n", r"car\.toml: \[controller\.abs\]: ABS: slip_target = 1\.2 violates 0 < slip_target < 1"),
+        (
+            "[controller.abs]\nslip_target = 1.2\n",
+            r"car\.toml: \[controller\.abs\]: ABS: slip_target = 1\.2 violates 0 < slip_target < 1",
+        ),
         ("[controller.abs]\ntarget = 0.1\n", r"unknown key 'target' in \[controller\.abs\]"),
         ("[controller.pid]\ngain = 1\n", r"unknown key 'pid' in \[controller\]"),
         ("[controller.driver]\ngain = 0.1\n", r"needs path_x and path_z"),

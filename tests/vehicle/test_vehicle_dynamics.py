@@ -19,7 +19,13 @@ def test_energy_is_conserved_with_frictionless_undamped_tires():
     s1 = eqx.tree_at(
         lambda s: (s.r, s.v, s.omega_body, s.spin_rate, s.travel_rate),
         s0,
-        (s0.r + A([0, 0.01, 0]), s0.v + A([0, 0.3, 0]), A([0.0, 0.0, 0.4]), s0.spin_rate * A([1.0, 0.9, 1.1, 1.2]), A([0.1, 0.1, -0.1, -0.1])),
+        (
+            s0.r + A([0, 0.01, 0]),
+            s0.v + A([0, 0.3, 0]),
+            A([0.0, 0.0, 0.4]),
+            s0.spin_rate * A([1.0, 0.9, 1.1, 1.2]),
+            A([0.1, 0.1, -0.1, -0.1]),
+        ),
     )
     tr = jw.simulate_vehicle(car, s1, jnp.linspace(0, 2, N), rtol=1e-10, atol=1e-12)
     assert int(tr.status) in (jw.VehicleStatus.success, jw.VehicleStatus.wheel_lifted_off)
@@ -54,7 +60,9 @@ def test_power_balance_of_the_elastic_contact_law():
     upright = eqx.tree_at(lambda s: (s.omega_body, s.travel_rate), s0, (A([0.0, 0.3, 0.4]), A([0.1, 0.1, -0.1, -0.1])))
     de, power, camber = f(upright)
     assert abs(float(power)) < 1e-9 and abs(float(de)) < 1e-8
-    tilted = eqx.tree_at(lambda s: (s.quat, s.omega_body), upright, (A([np.cos(0.05), np.sin(0.05), 0, 0]), A([0.5, 0.3, 0.4])))
+    tilted = eqx.tree_at(
+        lambda s: (s.quat, s.omega_body), upright, (A([np.cos(0.05), np.sin(0.05), 0, 0]), A([0.5, 0.3, 0.4]))
+    )
     de, power, camber = f(tilted)
     assert np.all(np.abs(np.asarray(camber)) > 0.09)  # the wheels lean by 0.1 rad
     assert abs(float(power)) > 1.0  # [W]
@@ -69,15 +77,25 @@ def test_anti_roll_bars_and_bump_stops_conserve_energy():
     joint = jw.vehicle_joint(mu_A=A(0.0), mu_S=A(0.0), d_z=A(0.0))
     car = make_car(joint=joint, damping=(A(0.0), A(0.0)))
     car = eqx.tree_at(
-        lambda c: (c.anti_roll,) + tuple(x for k in c.corners for x in (k.suspension.bump_clearance,
-                                         k.suspension.rebound_clearance, k.suspension.stop_stiffness)),
-        car, (A([30000.0, 20000.0]) / 1.56**2,) + (A(0.005), A(0.005), A(2e5)) * 4,
+        lambda c: (
+            (c.anti_roll,)
+            + tuple(
+                x
+                for k in c.corners
+                for x in (k.suspension.bump_clearance, k.suspension.rebound_clearance, k.suspension.stop_stiffness)
+            )
+        ),
+        car,
+        (A([30000.0, 20000.0]) / 1.56**2,) + (A(0.005), A(0.005), A(2e5)) * 4,
     )
     s0 = jw.vehicle_initial_state(car, speed=10.0)
 
     travel = A([-0.02, 0.012, -0.008, 0.003])  # FL in the bump stop, FR in the rebound stop
-    moving = eqx.tree_at(lambda s: (s.travel, s.omega_body, s.travel_rate), s0,
-                         (s0.travel + travel, A([0.0, 0.3, 0.4]), A([0.3, -0.2, 0.1, -0.4])))
+    moving = eqx.tree_at(
+        lambda s: (s.travel, s.omega_body, s.travel_rate),
+        s0,
+        (s0.travel + travel, A([0.0, 0.3, 0.4]), A([0.3, -0.2, 0.1, -0.4])),
+    )
     de, power, _, e, force = energy_rate(car, moving)
     *_, force0 = energy_rate(eqx.tree_at(lambda c: c.anti_roll, car, A([0.0, 0.0])), moving)
     # the bars do act (90 to 400 N), and they do no net work
@@ -91,7 +109,9 @@ def test_imex_split_sums_to_the_vector_field():
     from jaxwheel.vehicle.dynamics import explicit_field, stiff_field, vector_field
 
     car = make_car()
-    car = eqx.tree_at(lambda c: tuple(k.brake.value for k in c.corners), car, (A(1500.0), A(1500.0), A(300.0), A(300.0)))
+    car = eqx.tree_at(
+        lambda c: tuple(k.brake.value for k in c.corners), car, (A(1500.0), A(1500.0), A(300.0), A(300.0))
+    )
     s0 = jw.vehicle_initial_state(car, speed=10.0)
     s1 = eqx.tree_at(lambda s: s.spin_rate, s0, s0.spin_rate * A([0.2, 0.5, 0.97, 1.0]))  # front wheels near lock
     y = jnp.concatenate([car.pack(s1), jnp.zeros(4)])
@@ -101,5 +121,7 @@ def test_imex_split_sums_to_the_vector_field():
     assert np.all(stiff[:25] == 0) and np.all(stiff[29:] == 0)  # only the four spin rates
     o = mechanics(car, y, 0.0)
     tire = np.sum(np.cross(np.asarray(o["delta_0"]), np.asarray(o["f_wheel_0"])) * np.asarray(o["e_axis_0"]), axis=-1)
-    np.testing.assert_allclose(stiff[25:29], (np.asarray(o["axle_torque"]) + tire) / 1.0, rtol=1e-12)  # I_axis = 1 kg m^2
+    np.testing.assert_allclose(
+        stiff[25:29], (np.asarray(o["axle_torque"]) + tire) / 1.0, rtol=1e-12
+    )  # I_axis = 1 kg m^2
     assert np.all(np.abs(stiff[25:27]) > 100.0)  # [rad/s^2]: the locking front wheels are what is stiff

@@ -62,8 +62,15 @@ def test_stop_force_is_zero_inside_the_clearance_continuous_and_conservative():
     np.testing.assert_allclose(jax.vmap(jax.grad(stop_energy), (0, None, None))(e, k, h), f, rtol=1e-12, atol=1e-9)
     assert np.all(np.diff(np.asarray(f)) >= 0)
     # inside the clearances the suspension is exactly the linear spring-damper
-    s = jw.Suspension(stiffness=25000.0, damping=1800.0, preload=3000.0, bump_clearance=0.05, rebound_clearance=0.07,
-                      stop_stiffness=k, stop_onset=h)
+    s = jw.Suspension(
+        stiffness=25000.0,
+        damping=1800.0,
+        preload=3000.0,
+        bump_clearance=0.05,
+        rebound_clearance=0.07,
+        stop_stiffness=k,
+        stop_onset=h,
+    )
     x = jnp.linspace(-0.05, 0.07, 121)
     np.testing.assert_array_equal(suspension_force(s, x, 0.3), 3000.0 - 25000.0 * x - 1800.0 * 0.3)
     assert float(suspension_force(s, -0.06, 0.0)) > 3000.0 + 25000.0 * 0.06  # the bump stop pushes out
@@ -73,9 +80,17 @@ def test_stop_force_is_zero_inside_the_clearance_continuous_and_conservative():
 def _stopped_quarter_car(preload, clearance, k_stop, h, damping=1800.0, d_z=500.0, c_z=250000.0):
     qc = shaker(0.0, 1.0)  # the shaker's structure (one compiled solver), with the road at rest
     return eqx.tree_at(
-        lambda q: (q.suspension.preload, q.suspension.bump_clearance, q.suspension.stop_stiffness, q.suspension.stop_onset,
-                   q.suspension.damping, q.joint.d_z, q.joint.c_z),
-        qc, (A(preload), A(clearance), A(k_stop), A(h), A(damping), A(d_z), A(c_z)),
+        lambda q: (
+            q.suspension.preload,
+            q.suspension.bump_clearance,
+            q.suspension.stop_stiffness,
+            q.suspension.stop_onset,
+            q.suspension.damping,
+            q.joint.d_z,
+            q.joint.c_z,
+        ),
+        qc,
+        (A(preload), A(clearance), A(k_stop), A(h), A(damping), A(d_z), A(c_z)),
     )
 
 
@@ -104,8 +119,18 @@ def _energy_drift_and_its_bound(qc, s1, ts, rtol, atol):
     e = np.asarray(tr.energy)
     col = lambda a: np.asarray(a).reshape(len(ts), -1)[:, 0]
     # the packed state (QuarterCar.pack, then the lift-off integral, which E does not depend on)
-    ys = np.stack([np.asarray(tr.r)[:, 1], col(tr.travel), col(tr.spin_angle), np.asarray(tr.v)[:, 1],
-                   col(tr.travel_rate), col(tr.spin_rate), np.zeros(len(ts))], axis=1)
+    ys = np.stack(
+        [
+            np.asarray(tr.r)[:, 1],
+            col(tr.travel),
+            col(tr.spin_angle),
+            np.asarray(tr.v)[:, 1],
+            col(tr.travel_rate),
+            col(tr.spin_rate),
+            np.zeros(len(ts)),
+        ],
+        axis=1,
+    )
     energy = lambda y, t: mechanics(qc, y, t)["energy"]
     np.testing.assert_allclose(jax.jit(jax.vmap(energy))(ys, ts), e, rtol=1e-14)  # the state is the run's
     grad = np.asarray(jax.jit(jax.vmap(jax.grad(energy)))(ys, ts))

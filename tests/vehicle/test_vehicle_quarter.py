@@ -44,4 +44,6 @@ def test_quarter_car_liftoff_time_matches_the_linear_prediction():
     assert int(tr.status) == jw.VehicleStatus.wheel_lifted_off
     k = int(np.searchsorted(np.asarray(ts), t_star))  # first output time after the lift-off
     assert float(tr.liftoff_time[0]) == float(ts[k])
-    assert tr.messages(("wheel",))[0] == f"a wheel lost contact with the road (f_n = 0): wheel at t = {float(ts[k]):.4g} s"
+    assert (
+        tr.messages(("wheel",))[0] == f"a wheel lost contact with the road (f_n = 0): wheel at t = {float(ts[k]):.4g} s"
+    )

@@ -51,8 +51,11 @@ def _braking_distance(car, s0, adjoint=None):
     ts = jnp.linspace(0.0, 0.6, 7)
 
     def distance(p):
-        m = eqx.tree_at(lambda c: tuple(k.joint.mu_S for k in c.corners) + tuple(k.brake.value for k in c.corners),
-                        car, (p[0],) * 4 + (A(1500.0),) * 2 + (p[1],) * 2)
+        m = eqx.tree_at(
+            lambda c: tuple(k.joint.mu_S for k in c.corners) + tuple(k.brake.value for k in c.corners),
+            car,
+            (p[0],) * 4 + (A(1500.0),) * 2 + (p[1],) * 2,
+        )
         return jw.simulate_vehicle(m, s0, ts, rtol=1e-10, atol=1e-12, outputs=("r",), adjoint=adjoint).r[-1, 0]
 
     return distance
@@ -114,7 +117,16 @@ def test_vmapped_car_batch_equals_single_runs(car, rolling):
         tr = jw.simulate_vehicle(c, rolling, ts)
         assert int(trb.num_steps[i]) == int(tr.num_steps)
         # equal up to roundoff (vmapped arithmetic fuses differently), in each variable's units
-        atol = {"r": 1e-12, "v": 1e-12, "angles": 1e-13, "f_n": 1e-8, "f_lat": 1e-8, "w_roll": 1e-9, "slip_ratio": 1e-10, "travel": 1e-13}
+        atol = {
+            "r": 1e-12,
+            "v": 1e-12,
+            "angles": 1e-13,
+            "f_n": 1e-8,
+            "f_lat": 1e-8,
+            "w_roll": 1e-9,
+            "slip_ratio": 1e-10,
+            "travel": 1e-13,
+        }
         for name, tol in atol.items():
             a, b = np.asarray(getattr(trb, name)[i]), np.asarray(getattr(tr, name))
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=tol, err_msg=name)

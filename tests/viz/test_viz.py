@@ -107,7 +107,9 @@ def test_dashboard_marks_an_early_stop(run):
     ds["status"] = xr.DataArray(np.int32(jw.Status.wheel_lying_flat))
     ds["t_end"] = xr.DataArray(0.5)
     fig = viz.plot_trajectory(ds)
-    red_vlines = [ln for a in fig.axes for ln in a.get_lines() if ln.get_color() == "r" and np.allclose(ln.get_xdata(), 0.5)]
+    red_vlines = [
+        ln for a in fig.axes for ln in a.get_lines() if ln.get_color() == "r" and np.allclose(ln.get_xdata(), 0.5)
+    ]
     assert len(red_vlines) == 5  # one per time panel
     assert any("integration ended" in t.get_text() for lg in fig.legends for t in lg.get_texts())
 
@@ -140,10 +142,16 @@ def _sweep(n_t=5):
     v = np.outer(mu + sa, np.linspace(0, 1, n_t))
     v[0, -1] = np.nan  # an early stop: 'final' is the last finite sample
     return xr.Dataset(
-        {"distance": (("case",), 10 * mu + sa, {"units": "m", "long_name": "distance"}),
-         "speed": (("case", "time"), v, {"units": "m/s"})},
-        coords={"case": np.arange(12), "time": ("time", np.linspace(0, 1, n_t), {"units": "s"}),
-                "joint.mu_A": ("case", mu, {"units": "1"}), "joint.sAdhesion": ("case", sa, {"units": "1"})},
+        {
+            "distance": (("case",), 10 * mu + sa, {"units": "m", "long_name": "distance"}),
+            "speed": (("case", "time"), v, {"units": "m/s"}),
+        },
+        coords={
+            "case": np.arange(12),
+            "time": ("time", np.linspace(0, 1, n_t), {"units": "s"}),
+            "joint.mu_A": ("case", mu, {"units": "1"}),
+            "joint.sAdhesion": ("case", sa, {"units": "1"}),
+        },
         attrs={"grid_axes": json.dumps([["joint.mu_A", "values"], ["joint.sAdhesion", "values"]])},
     )
 
@@ -193,7 +201,11 @@ def test_fit_figure(tmp_path):
     true = {"mu_A": 0.95, "mu_S": 0.5, "sAdhesion": 0.04, "sSlide": 0.12, "vAdhesion_min": 0.05, "vSlide_min": 0.15}
     fitted = dict(true, mu_A=0.9, mu_S=0.55)
     signal = {"time": t, "x": np.sin(t), "f_long": 10 * np.exp(-3 * t)}
-    measured = {"time": t, "x": np.sin(t) + 0.01 * rng.normal(size=t.size), "f_long": signal["f_long"] + 0.1 * rng.normal(size=t.size)}
+    measured = {
+        "time": t,
+        "x": np.sin(t) + 0.01 * rng.normal(size=t.size),
+        "f_long": signal["f_long"] + 0.1 * rng.normal(size=t.size),
+    }
     fig = viz.plot_fit(measured, signal, true_params=true, fitted_params=fitted, units={"x": "m", "f_long": "N"})
     assert len(fig.axes) == 6  # 2 signals + slip-curve column, data over residual
     assert fig.axes[0].get_ylabel() == "x [m]"
@@ -204,10 +216,12 @@ def test_fit_figure(tmp_path):
     assert max(curves[1].get_ydata()) == pytest.approx(0.9, abs=1e-3)
     with pytest.raises(ValueError, match="missing"):
         viz.plot_fit(measured, signal, variables=["z"])
+
     # measured runs as objects with times and a signals mapping; parameters with the joint. prefix
     class Run:
         times = t
         signals = {"x": measured["x"]}
+
     fig = viz.plot_fit(Run(), signal, fitted_params={"joint.mu_A": 1.2})
     assert len(fig.axes) == 4 and max(fig.axes[1].get_lines()[0].get_ydata()) == pytest.approx(1.2, abs=1e-3)
     (w, h), _ = _png_size(viz.plot_fit(measured, signal, tmp_path / "fit.png", dpi=40))
@@ -310,8 +324,13 @@ def test_scene_of_several_bodies(run):
     """Scenes are lists of bodies (a vehicle adds its wheels and a chassis): a blue box beside the wheel."""
     wheel = wheel_scene(run)
     t = wheel.times[:2]
-    box = RigidBody([box_mesh([-0.3, 0, 0], [1, 0, 0], 0.6, 0.3, 0.3, (0, 0, 1))], t,
-                           np.array([[1.0, 0.5, 0.2]] * 2), np.stack([np.eye(3)] * 2), name="chassis")
+    box = RigidBody(
+        [box_mesh([-0.3, 0, 0], [1, 0, 0], 0.6, 0.3, 0.3, (0, 0, 1))],
+        t,
+        np.array([[1.0, 0.5, 0.2]] * 2),
+        np.stack([np.eye(3)] * 2),
+        name="chassis",
+    )
     scene = Scene(t, [wheel.bodies[0], box], length_scale=0.3)
     assert scene.centre(t[0]) == pytest.approx((wheel.bodies[0].r_0[0] + [1.0, 0.5, 0.2]) / 2)
     cam = follow_camera(scene, t[0], size=(320, 240))
@@ -385,8 +404,9 @@ def test_mp4_and_gif_have_the_right_frames(run, tmp_path):
     reader.close()
     times = frame_times(0.2, 0.5, 10)
     assert len(frames) == len(times) == 4 and frames[0].shape == (120, 160, 3)
-    gif = viz.render_animation(run, tmp_path / "wheel.gif", fps=10, t_range=(0.2, 0.5), size=size, speed=0.5,
-                               forces=False)
+    gif = viz.render_animation(
+        run, tmp_path / "wheel.gif", fps=10, t_range=(0.2, 0.5), size=size, speed=0.5, forces=False
+    )
     g = iio.mimread(gif)
     assert len(g) == 7 and g[0].shape[:2] == (120, 160)  # half speed: twice the frames
     assert _gif_delays(gif) == [100] * 7  # ms per frame at 10 fps
@@ -409,8 +429,7 @@ def test_gifs_play_at_the_requested_rate(run, tmp_path, fps):
     assert set(delays) <= {math.floor(100 / fps), math.ceil(100 / fps)}
     assert all(abs(sum(delays[:k]) - 100 * k / fps) <= 0.5 for k in range(1, 41))  # never drifts
     scene = wheel_scene(run)
-    gif = write_video(render_frames(scene, frame_times(0.0, 0.5, fps), size=(32, 24)),
-                             tmp_path / "a.gif", fps)
+    gif = write_video(render_frames(scene, frame_times(0.0, 0.5, fps), size=(32, 24)), tmp_path / "a.gif", fps)
     written = _gif_delays(gif)
     n = len(frame_times(0.0, 0.5, fps))
     assert len(written) == n and abs(sum(written) / 1000 - n / fps) <= 0.01  # within one centisecond
@@ -440,9 +459,11 @@ def test_subdivision_keeps_the_surface():
         f = subdivide(m, 0.05)
         tri = f.vertices[f.faces]
         assert np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=-1).max() <= 0.05 + 1e-12
+
         def volume(mesh):
             t = mesh.vertices[mesh.faces]
             return np.sum(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2]))) / 6
+
         assert volume(f) == pytest.approx(volume(m), rel=1e-12) and len(f.faces) > 4 * len(m.faces)
 
 
@@ -488,8 +509,24 @@ def test_cli_render_and_plot(run_file, tmp_path, capsys):
     assert main(["render", str(run_file), "-o", str(tmp_path / "f.png"), "--size", "160x120", "--t0", "0.5"]) == 0
     (w, h), img = _png_size(tmp_path / "f.png")
     assert (w, h) == (160, 120)
-    assert main(["render", str(run_file), "-o", str(tmp_path / "v.gif"), "--size", "96x64", "--fps", "10",
-                 "--t1", "0.2", "--no-forces"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(run_file),
+                "-o",
+                str(tmp_path / "v.gif"),
+                "--size",
+                "96x64",
+                "--fps",
+                "10",
+                "--t1",
+                "0.2",
+                "--no-forces",
+            ]
+        )
+        == 0
+    )
     assert len(iio.mimread(tmp_path / "v.gif")) == 3
     assert main(["render", str(run_file), "-o", str(tmp_path / "v.html")]) == 0
     assert read_html_data(tmp_path / "v.html")["times"][-1] == pytest.approx(1.0)
@@ -497,8 +534,25 @@ def test_cli_render_and_plot(run_file, tmp_path, capsys):
     sweep = tmp_path / "sweep.nc"
     _sweep().to_netcdf(sweep, engine="h5netcdf")
     assert main(["plot", str(sweep), "--var", "distance", "-o", str(tmp_path / "sw.png")]) == 0
-    assert main(["plot", str(sweep), "--var", "speed", "--select", "case=5", "--x", "time", "--reduce", "",
-                 "-o", str(tmp_path / "sw5.png")]) == 0
+    assert (
+        main(
+            [
+                "plot",
+                str(sweep),
+                "--var",
+                "speed",
+                "--select",
+                "case=5",
+                "--x",
+                "time",
+                "--reduce",
+                "",
+                "-o",
+                str(tmp_path / "sw5.png"),
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "sw5.png").stat().st_size > 3000
 
 
@@ -546,9 +600,26 @@ def test_plot_reads_a_zarr_sweep(tmp_path):
 def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
     """`jaxwheel render x.mp4` reads NetCDF and draws with NumPy: no JAX, and ffmpeg starts without a
     Python-level fork, so JAX's "os.fork() was called" warning cannot appear."""
-    res = subprocess.run([sys.executable, "-W", "always", "-m", "jaxwheel.cli", "render", str(run_file),
-                          "-o", str(tmp_path / "w.mp4"), "--size", "64x48", "--t1", "0.2"],
-                         capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-W",
+            "always",
+            "-m",
+            "jaxwheel.cli",
+            "render",
+            str(run_file),
+            "-o",
+            str(tmp_path / "w.mp4"),
+            "--size",
+            "64x48",
+            "--t1",
+            "0.2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stderr
     assert "os.fork()" not in res.stderr and "Warning" not in res.stderr, res.stderr
     assert "rendering" in res.stderr and "/7 " in res.stderr, res.stderr  # the frame bar: 0.2 s at 30 fps
@@ -556,8 +627,10 @@ def test_cli_mp4_render_prints_no_fork_warning(run_file, tmp_path):
 
 
 def test_the_core_and_the_renderer_do_not_import_the_plotting_stack():
-    code = ("import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.video, jaxwheel.viz.html; "
-            "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))")
+    code = (
+        "import sys, jaxwheel, jaxwheel.storage, jaxwheel.viz.video, jaxwheel.viz.html; "
+        "print(sorted(m for m in ('matplotlib', 'PIL', 'imageio') if m in sys.modules))"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
@@ -579,28 +652,40 @@ def test_slip_curve_zooms_on_the_adhesion_peak_with_a_full_range_inset(run, run_
     assert (rest.get_xdata() < 0.1).sum() > 20 and rest.get_ydata().max() == pytest.approx(0.95, abs=2e-3)
     # and the command draws it: the zoom window is shaded grey in the inset, upper right
     out = tmp_path / "mu.png"
-    done = subprocess.run([sys.executable, "-m", "jaxwheel", "plot", str(run_file), "--kind", "slip-curve", "-o", str(out)],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "jaxwheel", "plot", str(run_file), "--kind", "slip-curve", "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0 and f"wrote {out}" in done.stdout, done.stderr
     _, img = _png_size(out)
     h, w, _ = img.shape
     shade = np.all((img >= 233) & (img <= 239), axis=-1)
-    assert shade[: h // 2, w // 2:].sum() > 2000 and shade[h // 2:, : w // 2].sum() < 200
+    assert shade[: h // 2, w // 2 :].sum() > 2000 and shade[h // 2 :, : w // 2].sum() < 200
 
 
 def test_a_stored_car_trajectory_gets_the_car_dashboard():
     # the variables a car's file holds (vehicle_dataset), synthetic: `plot` picks the car dashboard
     t = np.linspace(0.0, 1.0, 11)
     wheels = ["front-left", "front-right", "rear-left", "rear-right"]
-    per_wheel = {k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
-                 for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat")}
+    per_wheel = {
+        k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
+        for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat")
+    }
     xyz = {k: (("time", "xyz"), np.stack([t, 0 * t, -t], 1)) for k in ("r", "v", "omega", "angles")}
     ds = xr.Dataset({**per_wheel, **xyz}, coords={"time": t, "wheel": wheels}, attrs={"model": "vehicle"})
     assert viz.is_vehicle_trajectory(ds) and not viz.is_trajectory(ds)
     fig = viz.plot(ds, None)
     titles = [a.get_title() for a in fig.axes]
-    assert titles == ["path of the mass centre", "chassis", "normal forces", "suspension travel (+: extension)",
-                      "wheel spin about frame_a z", "contact-point slip"]
+    assert titles == [
+        "path of the mass centre",
+        "chassis",
+        "normal forces",
+        "suspension travel (+: extension)",
+        "wheel spin about frame_a z",
+        "contact-point slip",
+    ]
     np.testing.assert_allclose(fig.axes[2].get_lines()[3].get_ydata(), 4.0 * t)  # f_n of the rear-right wheel
     with pytest.raises(ValueError, match="kind slip-curve is drawn for a wheel trajectory"):
         viz.plot(ds, None, kind="slip-curve")
@@ -609,14 +694,19 @@ def test_a_stored_car_trajectory_gets_the_car_dashboard():
 def test_the_car_dashboard_draws_the_tire_moments_where_the_law_gives_them():
     t = np.linspace(0.0, 1.0, 11)
     wheels = ["front-left", "front-right", "rear-left", "rear-right"]
-    per_wheel = {k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
-                 for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat", "Mx", "My")}
+    per_wheel = {
+        k: (("time", "wheel"), np.outer(t, [1.0, 2.0, 3.0, 4.0]))
+        for k in ("f_n", "travel", "w_roll", "v_slip_long", "v_slip_lat", "Mx", "My")
+    }
     per_wheel["Mz"] = (("time", "wheel"), np.outer(t, [5.0, 6.0, 7.0, 8.0]))
     xyz = {k: (("time", "xyz"), np.stack([t, 0 * t, -t], 1)) for k in ("r", "v", "omega", "angles")}
     ds = xr.Dataset({**per_wheel, **xyz}, coords={"time": t, "wheel": wheels}, attrs={"model": "vehicle"})
     titles = [a.get_title() for a in viz.plot(ds, None).axes]
-    assert titles[6:] == ["aligning moments (outputs: no steering compliance)", "overturning moments",
-                          "rolling resistance moments"]
+    assert titles[6:] == [
+        "aligning moments (outputs: no steering compliance)",
+        "overturning moments",
+        "rolling resistance moments",
+    ]
     fig = viz.plot(ds, None)
     np.testing.assert_allclose(fig.axes[6].get_lines()[1].get_ydata(), 6.0 * t)  # Mz of the front-right wheel
     # the triple-S law has no moments (NaN): no moment row

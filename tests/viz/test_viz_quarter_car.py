@@ -30,8 +30,12 @@ def linear_transfer(f):
     """|X_body/X_road|, |X_wheel/X_road| of the linear 2-DOF quarter car of configs/quarter_car_shaker.toml."""
     ms, mu, k, c, kt, ct = 400.0, 40.0, 25000.0, 1800.0, 250000.0, 500.0
     w = 2 * np.pi * f
-    K = np.array([[k + 1j * c * w - ms * w**2, -(k + 1j * c * w)],
-                  [-(k + 1j * c * w), k + 1j * c * w + kt + 1j * ct * w - mu * w**2]])
+    K = np.array(
+        [
+            [k + 1j * c * w - ms * w**2, -(k + 1j * c * w)],
+            [-(k + 1j * c * w), k + 1j * c * w + kt + 1j * ct * w - mu * w**2],
+        ]
+    )
     return np.abs(np.linalg.solve(K, [0.0, kt + 1j * ct * w]))
 
 
@@ -42,14 +46,43 @@ def runs(tmp_path_factory):
     env = dict(os.environ, JAXWHEEL_COMPILATION_CACHE=str(root / "cache"))
     out = {}
     for name, extra in RUNS.items():
-        done = subprocess.run([sys.executable, "-m", "jaxwheel", "simulate", "configs/quarter_car_shaker.toml", *SHORT,
-                               *extra, "--output-dir", str(root / name), "--no-plot"],
-                              capture_output=True, text=True, env=env, timeout=600)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "jaxwheel",
+                "simulate",
+                "configs/quarter_car_shaker.toml",
+                *SHORT,
+                *extra,
+                "--output-dir",
+                str(root / name),
+                "--no-plot",
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
         assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
         out[name] = done.stdout
-    plots = {name: subprocess.Popen([sys.executable, "-m", "jaxwheel", "plot", str(root / name / "quarter_car_shaker.nc"),
-                                     "-o", str(root / f"{name}.png")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True) for name in RUNS}
+    plots = {
+        name: subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "jaxwheel",
+                "plot",
+                str(root / name / "quarter_car_shaker.nc"),
+                "-o",
+                str(root / f"{name}.png"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name in RUNS
+    }
     result = {}
     for name, p in plots.items():
         stdout, stderr = p.communicate(timeout=300)
@@ -68,8 +101,9 @@ def test_summary_of_the_shaker_run(runs):
     # no heading, yaw rate or final position lines: the body only moves up and down
     assert "heading" not in stdout and "yaw rate" not in stdout and "final position" not in stdout
     assert "no lift-off (f_n > 0 throughout)" in _line(stdout, "lift-off")
-    body, wheel = (float(v) for v in re.search(r"\|X_body/X_road\| = ([\d.]+), \|X_wheel/X_road\| = ([\d.]+)",
-                                               stdout).groups())
+    body, wheel = (
+        float(v) for v in re.search(r"\|X_body/X_road\| = ([\d.]+), \|X_wheel/X_road\| = ([\d.]+)", stdout).groups()
+    )
     assert "last full 1.2 Hz road cycle" in _line(stdout, "transfer")
     # after 3 s the start transient (body mode: damping ratio 0.28 at 1.2 Hz) has decayed to < 1e-3
     np.testing.assert_allclose([body, wheel], linear_transfer(1.2), rtol=5e-3)
@@ -97,9 +131,14 @@ def test_dashboard_panels_show_the_quarter_car(runs):
         stdout, ds, png = runs[name]
         fig = viz.plot_dashboard(ds, ["wheel"], None)
         panels = {a.get_title().split(" (")[0].split(":")[0]: a for a in fig.axes if a.get_title()}
-        assert list(panels) == ["body, wheel and road motion", "suspension travel", "tire load",
-                                "tire compression", f"transfer ratio per {'1.2' if name == 'shaker' else '9'} Hz road cycle",
-                                "body vertical acceleration"]
+        assert list(panels) == [
+            "body, wheel and road motion",
+            "suspension travel",
+            "tire load",
+            "tire compression",
+            f"transfer ratio per {'1.2' if name == 'shaker' else '9'} Hz road cycle",
+            "body vertical acceleration",
+        ]
         for a in panels.values():
             assert re.search(r"\[.+\]", a.get_ylabel()) and a.get_xlabel() == "t [s]", a.get_title()
         q = quarter_car_response(ds)

@@ -79,7 +79,12 @@ def _px(cam, p):
 def test_scene_is_the_cars_kinematics(car, scene):
     """Chassis pose from the file; wheel frames R Rot_y(steer) Rot_z(spin_angle) reproduce e_axis_0 and r_0."""
     chassis, wheels = scene.bodies[0], scene.bodies[1:]
-    assert chassis.name == "chassis" and [w.name for w in wheels] == ["front-left", "front-right", "rear-left", "rear-right"]
+    assert chassis.name == "chassis" and [w.name for w in wheels] == [
+        "front-left",
+        "front-right",
+        "rear-left",
+        "rear-right",
+    ]
     np.testing.assert_allclose(chassis.r_0, car.r.values)
     np.testing.assert_allclose(np.swapaxes(chassis.R, -1, -2), car.R.values)
     for i, w in enumerate(wheels):
@@ -87,8 +92,9 @@ def test_scene_is_the_cars_kinematics(car, scene):
         np.testing.assert_allclose(w.R[:, 2], car.e_axis_0.values[:, i], atol=1e-12)  # frame_a z = the axle
         # the spokes (frame_a x) turn by spin_angle about the axle, relative to the (unsteered) chassis
         x_a = np.einsum("tji,tj->ti", car.R.values, w.R[:, 0])  # frame_a x in chassis axes
-        np.testing.assert_allclose(np.arctan2(x_a[:, 1], x_a[:, 0]),
-                                   np.angle(np.exp(1j * car.spin_angle.values[:, i])), atol=1e-9)
+        np.testing.assert_allclose(
+            np.arctan2(x_a[:, 1], x_a[:, 0]), np.angle(np.exp(1j * car.spin_angle.values[:, i])), atol=1e-9
+        )
     # the tire is the config's radius 0.3, recovered from the contact geometry |delta_0| + pen
     tire = wheels[0].meshes[0]
     assert np.hypot(*tire.vertices[:-2, :2].T) == pytest.approx(0.3, abs=1e-12)
@@ -103,7 +109,11 @@ def test_tires_spokes_and_chassis_where_the_trajectory_puts_them(scene, k, side)
     frame = render_frame(scene, t, cam, forces=False)
     radius = 0.3
     tire_color = scene.bodies[1].meshes[0].color
-    near = [w for w in scene.bodies[1:] if side * (w.pose(t)[0] - scene.bodies[0].pose(t)[0]) @ scene.bodies[0].pose(t)[1][2] > 0]
+    near = [
+        w
+        for w in scene.bodies[1:]
+        if side * (w.pose(t)[0] - scene.bodies[0].pose(t)[0]) @ scene.bodies[0].pose(t)[1][2] > 0
+    ]
     assert len(near) == 2  # the two wheels on the camera's side
     for w in near:
         r_0, R = w.pose(t)
@@ -190,7 +200,9 @@ def test_html_viewer_carries_the_car(car, tmp_path):
     names = [b["name"] for b in data["bodies"]]
     assert names == ["chassis", "front-left", "front-right", "rear-left", "rear-right"]
     np.testing.assert_allclose(data["bodies"][0]["r_0"], car.r.values)
-    np.testing.assert_allclose(np.array(data["bodies"][1]["R"]).reshape(-1, 3, 3)[:, 2], car.e_axis_0.values[:, 0], atol=1e-12)
+    np.testing.assert_allclose(
+        np.array(data["bodies"][1]["R"]).reshape(-1, 3, 3)[:, 2], car.e_axis_0.values[:, 0], atol=1e-12
+    )
     assert data["bodies"][0]["meshes"][0]["color"] == list(vehicle3d.CHASSIS_COLOR)
     assert len(data["tracks"]) == 4 and len(data["arrows"]) == 8
     assert data["ground_height"] == pytest.approx(float(car.r_road_0.values[0, :, 1].mean()))
@@ -213,8 +225,10 @@ def test_mp4_written_in_a_jax_process_forks_no_python(scene, tmp_path):
 
 
 def _cli(*args, check_jax=False):
-    code = ("import sys; from jaxwheel.cli import main; rc = main(sys.argv[1:]); "
-            "print('jax imported' if 'jax' in sys.modules else 'no jax'); sys.exit(rc)")
+    code = (
+        "import sys; from jaxwheel.cli import main; rc = main(sys.argv[1:]); "
+        "print('jax imported' if 'jax' in sys.modules else 'no jax'); sys.exit(rc)"
+    )
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300)
 
 
@@ -233,8 +247,25 @@ def test_cli_renders_a_car(car_file, tmp_path):
         fps = reader.get_meta_data()["fps"]
         reader.close()
     assert fps == 10 and len(frames) == len(frame_times(0.0, T1, 10)) == 13
-    res = _cli("render", str(car_file), "-o", str(gif), "--fps", "20", "--speed", "2", "--size", "96x64",
-               "--t0", "0.5", "--no-forces", "--camera", "fixed", "--supersample", "2")
+    res = _cli(
+        "render",
+        str(car_file),
+        "-o",
+        str(gif),
+        "--fps",
+        "20",
+        "--speed",
+        "2",
+        "--size",
+        "96x64",
+        "--t0",
+        "0.5",
+        "--no-forces",
+        "--camera",
+        "fixed",
+        "--supersample",
+        "2",
+    )
     assert res.returncode == 0, res.stderr
     from PIL import Image, ImageSequence
 
