@@ -5,6 +5,8 @@ this module checks, on the runtime in use, that the computations jaxwheel's solv
 known answers. A module of its own because it uses `jaxwheel.linalg`, which reads `jaxwheel.runtime`.
 """
 
+import concurrent.futures
+
 from .runtime import LEGACY_FLAG, OPT_IN, apply_legacy_fixes, cpu_runtime
 
 SELF_CHECK_TOLERANCE = 1e-10
@@ -49,13 +51,9 @@ def known_answer_errors() -> dict[str, float]:
             tsit5=jax.lax.fori_loop(0, 100, step, (y0, state))[0],
         )
 
-    # the first solve may be traced inside a caller's jit (a sweep's chunk program): evaluate these now,
-    # not as part of that trace
-    with jax.ensure_compile_time_eval():
-        got = jax.jit(program)(low, spd, m, b, field)
-        # a program of its own: inside the larger one XLA lays the solve out differently and the error does not
-        # show
-        got["triangular_solve"] = jax.jit(lambda low, b: jax.scipy.linalg.solve_triangular(low, b, lower=True))(low, b)
+    got = jax.jit(program)(low, spd, m, b, field)
+    # a program of its own: inside the larger one XLA lays the solve out differently and the error does not show
+    got["triangular_solve"] = jax.jit(lambda low, b: jax.scipy.linalg.solve_triangular(low, b, lower=True))(low, b)
     want = dict(
         triangular_solve=np.linalg.solve(low, b),
         lapack_cholesky=np.linalg.solve(spd, b),
@@ -82,7 +80,11 @@ def self_check() -> None:
         return
     _self_checked = True
     apply_legacy_fixes()
-    wrong = {k: e for k, e in known_answer_errors().items() if not e <= SELF_CHECK_TOLERANCE}
+    # on a thread of its own: the first solve may be traced inside a caller's jit (a sweep chunk's program), and
+    # JAX's trace state is per thread, so the known answers are computed, not staged into that trace
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        errors = pool.submit(known_answer_errors).result()
+    wrong = {k: e for k, e in errors.items() if not e <= SELF_CHECK_TOLERANCE}
     if wrong:
         listed = ", ".join(f"{k} (error {e:.2g})" for k, e in wrong.items())
         raise RuntimeError(

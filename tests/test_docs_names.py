@@ -26,10 +26,16 @@ def resolves(dotted: str) -> bool:
         try:
             obj = getattr(obj, part)
         except AttributeError:
+            # a module whose name the package re-exports as something else (jaxwheel.simulate, the function,
+            # and jaxwheel.simulate, the module): look the part up in the module of the name so far
+            parent = name.rsplit(".", 1)[0]
             try:
-                obj = importlib.import_module(name)
-            except ImportError:
-                return False
+                obj = getattr(importlib.import_module(parent), part)
+            except (ImportError, AttributeError):
+                try:
+                    obj = importlib.import_module(name)
+                except ImportError:
+                    return False
     return True
 
 
