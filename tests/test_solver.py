@@ -234,7 +234,9 @@ def test_auto_retries_with_the_stiff_solver_what_the_explicit_one_leaves_at_max_
     both = jax.tree_util.tree_map(lambda a, b: np.stack([a, b]), launch, roll)
     kw = dict(max_steps=1000, outputs=("x",))
     ts = grid(5.0)
-    auto = jw.simulate_batch(wheel, both, ts, solver="auto", **kw)
+    # the per-element engine, whichever the runtime's default: each element is then its own solve, equal to a
+    # single simulate's to round-off (lockstep vmap, the thunk runtime's default, rounds 2e-11 apart here)
+    auto = jw.simulate_batch(wheel, both, ts, solver="auto", engine="map", **kw)
     explicit = [jw.simulate(wheel, s, ts, **kw) for s in (launch, roll)]
     stiff = jw.simulate(wheel, roll, ts, solver="stiff", **kw)
     assert int(explicit[1].status) == jw.Status.max_steps_reached
