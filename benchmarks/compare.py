@@ -244,7 +244,7 @@ def extreme_rows(n):
 def cli_cost_rows(repeat):
     """Drawing the default run's dashboard and writing its NetCDF, in this process (imports done)."""
     from jaxwheel.config import load_config
-    from jaxwheel.storage.netcdf import to_dataset, write_netcdf
+    from jaxwheel.storage.netcdf import save_trajectory, to_dataset
     from jaxwheel.viz.plots import plot_trajectory
     import tempfile
 
@@ -254,7 +254,7 @@ def cli_cost_rows(repeat):
     with tempfile.TemporaryDirectory() as tmp:
         t_plot = median_time(lambda: plot_trajectory(ds, os.path.join(tmp, "d.png")), max(1, repeat // 5))
         t_nc = median_time(
-            lambda: write_netcdf(to_dataset(tr, cfg.wheel), os.path.join(tmp, "d.nc")), max(1, repeat // 5)
+            lambda: save_trajectory(os.path.join(tmp, "d.nc"), tr, cfg.wheel), max(1, repeat // 5)
         )
     return t_plot, t_nc
 

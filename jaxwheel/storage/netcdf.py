@@ -1,4 +1,4 @@
-"""Self-describing trajectory files: NetCDF (written by h5netcdf, read by xarray) with units and parameters.
+"""Self-describing trajectory files: NetCDF (written by netCDF4, read by xarray) with units and parameters.
 
 One wheel (`save_trajectory`, `to_dataset`) and one vehicle (`save_vehicle_trajectory`,
 `vehicle_dataset`); both are written to a temporary name and renamed, never half a file.
@@ -84,8 +84,9 @@ def write_netcdf(table, path: str | Path) -> Path:
     """Write a `Table` (or an xarray Dataset) to NetCDF (to a temporary name, then renamed: never
     half a file, and no temporary left behind when the write or the rename fails).
 
-    A table is written by h5netcdf itself: xarray's writer imports xarray (about 1 s) and, to ask
-    for a dask scheduler, dask."""
+    A table is written by netCDF4 (the netCDF-C library) itself: xarray's writer imports xarray
+    (about 1 s) and, to ask for a dask scheduler, dask; h5netcdf spends milliseconds per variable
+    looking up its dimension scales through h5py (docs/performance.md)."""
     path = Path(path)
     with atomic_path(path) as tmp:
         if isinstance(table, Table):
@@ -96,24 +97,27 @@ def write_netcdf(table, path: str | Path) -> Path:
 
 
 def _write_table(table: Table, path) -> None:
-    import h5netcdf
-    import h5py
+    import netCDF4
 
     items = {**table.coords, **table.variables}
     sizes: dict[str, int] = {}
     for dims, values, _ in items.values():
         sizes.update(zip(dims, np.shape(values)))
-    with h5netcdf.File(path, "w") as f:
-        f.dimensions.update(sizes)
+    with netCDF4.Dataset(path, "w", format="NETCDF4") as f:
+        for dim, size in sizes.items():
+            f.createDimension(dim, size)
         for name, (dims, values, attrs) in items.items():
             values = np.asarray(values)
-            if values.dtype.kind == "U":  # text: variable-length UTF-8, as xarray writes it
-                var = f.create_variable(name, dims, dtype=h5py.string_dtype())
+            if values.dtype.kind == "U":  # text: variable-length strings, as xarray writes them
+                var = f.createVariable(name, str, dims)
                 var[...] = values.astype(object)
             else:
-                var = f.create_variable(name, dims, data=values)
-            var.attrs.update(attrs)
-        f.attrs.update(table.attrs)
+                if values.dtype == np.bool_:  # NetCDF has no boolean type; xarray reads it back as int8
+                    values = values.astype(np.int8)
+                var = f.createVariable(name, values.dtype, dims)
+                var[...] = values
+            var.setncatts(attrs)
+        f.setncatts(table.attrs)
 
 
 def save_trajectory(
