@@ -12,6 +12,7 @@ the grouping never changes where (or what) a result is.
 """
 
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
@@ -119,15 +120,29 @@ def run_groups(
         on_group(k, idx, out)
         return None
 
+    # Set by the first failing group (or Ctrl-C): the groups not yet started are then dropped by the
+    # workers themselves, however far the main thread has got in submitting or waiting.
+    stop = threading.Event()
+
+    def guarded(k):
+        if stop.is_set():
+            return None
+        try:
+            return one(k)
+        except BaseException:
+            stop.set()
+            raise
+
     first = one(0)  # compiles once, before the pool shares the executable
     pool = ThreadPoolExecutor(max(1, min(workers, len(groups) - 1)), thread_name_prefix="jaxwheel-batch")
-    futures = [pool.submit(one, k) for k in range(1, len(groups))]
+    futures = [pool.submit(guarded, k) for k in range(1, len(groups))]
     try:
         for fut in as_completed(futures):
             fut.result()  # the first failure stops the run at once, whichever group it is
     except BaseException:
         # Ctrl-C or a failing group: drop the queued groups instead of waiting for them
         # (the groups already running finish; XLA cannot be interrupted)
+        stop.set()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()

@@ -267,7 +267,11 @@ def test_the_first_sweep_runs_with_a_chunk_size_its_batch_size_does_not_divide(e
     # the store exists now: without --resume or --overwrite that is an error, found before JAX starts
     t = time.perf_counter()
     p = jaxwheel(env, "sweep", "configs/sweep_small.toml", "--output-dir", tmp_path)
-    assert (p.returncode, p.stdout) == (2, "") and time.perf_counter() - t < 1.0
+    assert (p.returncode, p.stdout) == (2, "")
+    # one line and no stage line: JAX never started (the wall-clock bound is generous, for a loaded machine)
+    store = tmp_path / "sweep_small.zarr"
+    assert p.stderr == f"jaxwheel: error: {store}: exists; use --resume to continue it or --overwrite to replace it\n"
+    assert time.perf_counter() - t < 5.0
     assert p.stderr == (
         f"jaxwheel: error: {tmp_path / 'sweep_small.zarr'}: exists; use --resume to continue it "
         "or --overwrite to replace it\n"
