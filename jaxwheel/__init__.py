@@ -44,6 +44,7 @@ _API = {
     "wheel": ("SlippingWheel", "SlipWheelJoint", "WheelBody"),
     "tire.base": ("AbstractSlipLaw", "ContactSlip", "SlipResponse"),
     "tire.magic_formula": ("MagicFormula",),
+    "tire.transient": ("SlipRelaxation",),
     "tire.triple_s": ("TripleS",),
     "vehicle.control": ("ABS", "AbstractController", "Chain", "PathDriver", "YawControl"),
 }
@@ -76,6 +77,7 @@ if TYPE_CHECKING:  # what type checkers and editors see: the same names, importe
     from .tire.base import ContactSlip as ContactSlip
     from .tire.base import SlipResponse as SlipResponse
     from .tire.magic_formula import MagicFormula as MagicFormula
+    from .tire.transient import SlipRelaxation as SlipRelaxation
     from .tire.triple_s import TripleS as TripleS
     from .torque import AbstractTorque as AbstractTorque
     from .torque import ConstantTorque as ConstantTorque

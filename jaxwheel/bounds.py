@@ -104,3 +104,10 @@ MF_BOUNDS = (
     positive("PCY1"),
 )
 """`jaxwheel.tire.MagicFormula`'s bounds (every other coefficient must be finite)."""
+
+RELAXATION_BOUNDS = (
+    positive("sigma_kappa"),
+    positive("sigma_alpha"),
+    positive("v_low"),
+)
+"""`jaxwheel.tire.transient.SlipRelaxation`'s bounds."""

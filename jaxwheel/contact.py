@@ -328,6 +328,9 @@ class TireForce(NamedTuple):
     """The law's rolling resistance moment [N*m] (< 0 rolling forward; NaN for a law without moments)."""
     Mz: object = float("nan")
     """The law's aligning moment about the contact normal [N*m] (NaN for a law without moments)."""
+    deflection_rate: object = None
+    """(der(u_long), der(u_lat)) of the transient slip's contact deflections [m/s] (`jaxwheel.tire.transient`);
+    None without relaxation."""
 
 
 def slip_law(joint) -> AbstractSlipLaw:
@@ -347,6 +350,7 @@ def tire_force(
     f_n=None,
     e_axis: V3 | None = None,
     moments: bool = False,
+    deflection=None,
 ) -> TireForce:
     """The spec's slip kinematics at a contact point and the joint's slip law (`jaxwheel.tire`).
 
@@ -356,7 +360,9 @@ def tire_force(
     `f_n` is the normal force where it is known before the tangential force (elastic
     contact; a load-sensitive law needs it), `e_axis` the wheel axis (for the camber).
     With `moments` (the outputs, not the vector field: nothing applies them), the law's
-    moments Mx, My, Mz where it gives them; NaN otherwise.
+    moments Mx, My, Mz where it gives them; NaN otherwise. `deflection` = (u_long, u_lat) [m], the
+    transient slip's states where the joint has a `relaxation`: the law then sees the lagged slip
+    velocities, and `TireForce.deflection_rate` gives the states' rates.
     """
     v_contact = v_0 + w_0.cross(cp.delta_0)
     v_slip_long = v_contact.dot(cp.e_long_0)
@@ -364,7 +370,14 @@ def tire_force(
     rolling = jnp.abs(joint.radius * w_roll)
     # unused outputs (the triple-S law reads neither) cost nothing: XLA drops them
     camber = 0.0 if e_axis is None else jnp.arcsin(jnp.clip(-e_axis.dot(cp.e_n_0), -1.0, 1.0))
-    slip = ContactSlip(v_slip_long, v_slip_lat, rolling, v_0.dot(cp.e_long_0), f_n, camber, mu_factor)
+    v_long = v_0.dot(cp.e_long_0)
+    relaxation = getattr(joint, "relaxation", None)
+    if relaxation is None:
+        rate = None
+        slip = ContactSlip(v_slip_long, v_slip_lat, rolling, v_long, f_n, camber, mu_factor)
+    else:  # the law sees the lagged slip velocities (`jaxwheel.tire.transient`)
+        rate, (lag_long, lag_lat) = relaxation.rates(v_slip_long, v_slip_lat, v_long, *deflection)
+        slip = ContactSlip(lag_long, lag_lat, rolling, v_long, f_n, camber, mu_factor)
     law = slip_law(joint)
     r = law.response(slip)
     mu_per_v = r.mu / r.norm
@@ -377,5 +390,19 @@ def tire_force(
     else:
         Mx = My = Mz = jnp.full_like(r.mu, jnp.nan)
     return TireForce(
-        u, v_contact, v_slip_long, v_slip_lat, r.v_slip, r.vAdhesion, r.vSlide, r.mu, r.long, r.lat, r.norm, Mx, My, Mz
+        u,
+        v_contact,
+        v_slip_long,
+        v_slip_lat,
+        r.v_slip,
+        r.vAdhesion,
+        r.vSlide,
+        r.mu,
+        r.long,
+        r.lat,
+        r.norm,
+        Mx,
+        My,
+        Mz,
+        rate,
     )

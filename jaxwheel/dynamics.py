@@ -27,6 +27,8 @@ flat path (surface = false) is the closed form above, untouched.
 States (one flat float64 array; small-op pytrees are slow on XLA:CPU):
 rigid   [x, z, vx, vz, q(4), w_0(3), liftoff]   (liftoff = integral of max(0, -f_n) dt)
 elastic [x, y, z, vx, vy, vz, q(4), w_0(3)]
+followed, only where the joint has a `relaxation` (transient slip), by the contact deflections
+[u_long, u_lat] [m] (`jaxwheel.tire.transient`; they start at 0).
 The orientation is a quaternion (see `rotations`), w_0 the world angular velocity.
 """
 
@@ -47,6 +49,11 @@ _UNIT = {1: V3(1.0, 0.0, 0.0), 2: V3(0.0, 1.0, 0.0), 3: V3(0.0, 0.0, 1.0)}
 
 
 def state_size(wheel: SlippingWheel) -> int:
+    return mechanical_size(wheel) + (0 if wheel.joint.relaxation is None else 2)
+
+
+def mechanical_size(wheel: SlippingWheel) -> int:
+    """The states before the transient slip's deflections (rigid contact: the liftoff integral is the last)."""
     return 13 if wheel.joint.elastic_contact else 12
 
 
@@ -54,9 +61,10 @@ def pack(wheel: SlippingWheel, state: WheelState) -> Float[Array, " n"]:
     """Flat solver state of one (unbatched) WheelState."""
     r, v = jnp.asarray(state.r_0), jnp.asarray(state.v_0)
     q, w = jnp.asarray(state.q), jnp.asarray(state.w_0)
+    extra = [] if wheel.joint.relaxation is None else [jnp.zeros(2)]
     if wheel.joint.elastic_contact:
-        return jnp.concatenate([r, v, q, w])
-    return jnp.concatenate([r[::2], v[::2], q, w, jnp.zeros(1)])
+        return jnp.concatenate([r, v, q, w, *extra])
+    return jnp.concatenate([r[::2], v[::2], q, w, jnp.zeros(1), *extra])
 
 
 def _abs_middle_rate(sequence, columns, w_0: V3):
@@ -169,7 +177,20 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     w_roll_abs = _abs_middle_rate(joint.sequence, columns, w_0)
     # elastic contact knows f_n before the tangential force (a load-sensitive law reads it)
     f_n_elastic = jnp.maximum(0.0, joint.c_z * pen + joint.d_z * pen_dot) if joint.elastic_contact else None
-    tire = tire_force(joint, cp, v_0, w_0, w_roll_abs, mu_factor, f_n=f_n_elastic, e_axis=e_axis, moments=observe)
+    n_mech = mechanical_size(wheel)
+    deflection = None if joint.relaxation is None else (s[n_mech], s[n_mech + 1])
+    tire = tire_force(
+        joint,
+        cp,
+        v_0,
+        w_0,
+        w_roll_abs,
+        mu_factor,
+        f_n=f_n_elastic,
+        e_axis=e_axis,
+        moments=observe,
+        deflection=deflection,
+    )
     u, v_contact, mu, v_slip = tire.u, tire.vContact_0, tire.mu, tire.v_slip
     v_slip_long, v_slip_lat = tire.v_slip_long, tire.v_slip_lat
     vAdhesion, vSlide = tire.vAdhesion, tire.vSlide
@@ -202,6 +223,8 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         deriv = (vx, vy, vz, acc.x, acc.y, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z)
     else:
         deriv = (vx, vz, acc.x, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z, jnp.maximum(0.0, -f_n))
+    if deflection is not None:
+        deriv = (*deriv, *tire.deflection_rate)
     # the spec's assert |e_n_0 . e_axis_0| < 0.99
     out = dict(deriv=jnp.stack([jnp.asarray(c, dtype=x.dtype) for c in deriv]), flatness=flatness)
     if not observe:

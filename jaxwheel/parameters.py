@@ -113,7 +113,7 @@ def numeric_fields(cls) -> tuple[str, ...]:
             continue
         if f.default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
             continue  # a nested module (SlippingWheel.joint, SplitMuRoad.base)
-        if f.name in ("joint", "body", "tau", "road", "law"):
+        if f.name in ("joint", "body", "tau", "road", "law", "relaxation"):
             continue
         out.append(f.name)
     return tuple(out)

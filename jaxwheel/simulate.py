@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._types import ArrayLike, Float
-from .dynamics import flat_road_flatness, mechanics, pack, vector_field
+from .dynamics import flat_road_flatness, mechanical_size, mechanics, pack, vector_field
 from .solver import STIFF_SOLVER, auto_stiff_steps, check_solver, resolve_solver
 from .runtime import cpu_runtime, note_if_slow
 from .selfcheck import self_check
@@ -135,7 +135,7 @@ def solve_states(wheel, state0, ts, rtol, atol, *, max_steps, solver=None, adjoi
     )
     ys, y_end = sol.ys[0], sol.ys[1][0]
     t_end = sol.ts[1][0]
-    liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[-1]
+    liftoff = jnp.zeros(()) if wheel.joint.elastic_contact else y_end[mechanical_size(wheel) - 1]
     event_flat, _ = sol.event_mask if sol.event_mask is not None else (False, False)
     status = solve_status(sol.result, lying_flat=event_flat, contact_lost=liftoff > 0, valid=valid)
     return dict(

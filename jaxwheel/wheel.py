@@ -18,6 +18,7 @@ from .road import AbstractRoad
 from .torque import AbstractTorque, ConstantTorque
 from .rotations import check_sequence
 from .tire.base import AbstractSlipLaw
+from .tire.transient import SlipRelaxation
 from .tire.triple_s import TripleS
 
 
@@ -73,6 +74,10 @@ class SlipWheelJoint(eqx.Module):
     law: AbstractSlipLaw | None = None
     """The tangential force law (`jaxwheel.tire`, e.g. `MagicFormula`); None: the spec's triple-S
     law on this joint's own fields (mu_A, mu_S, vAdhesion_min, ...)."""
+    relaxation: SlipRelaxation | None = None
+    """Transient slip (`jaxwheel.tire.transient`): the relaxation lengths of a first-order slip lag, two
+    deflection states per wheel; None (the default): the law sees the kinematic slip, and there are no
+    such states."""
 
     def __check_init__(self):
         if not isinstance(self.render, bool):
@@ -99,6 +104,11 @@ class SlipWheelJoint(eqx.Module):
                     f"SlipWheelJoint.law = {type(self.law).__name__}(...) is load-sensitive and needs "
                     "elastic_contact = true: rigid contact's closed-form f_n needs a force linear in f_n"
                 )
+        if self.relaxation is not None and not isinstance(self.relaxation, SlipRelaxation):
+            raise ValueError(
+                "SlipWheelJoint.relaxation must be a jaxwheel.tire.transient.SlipRelaxation or None, "
+                f"got {type(self.relaxation).__name__}"
+            )
         check_concrete("SlipWheelJoint", self, JOINT_BOUNDS, scalar_only=True)
 
 
@@ -176,6 +186,8 @@ def check_wheel(wheel: SlippingWheel) -> None:
     check_concrete("SlipWheelJoint", wheel.joint, JOINT_BOUNDS, scalar_only=False)
     if wheel.joint.law is not None:
         check_concrete(type(wheel.joint.law).__name__, wheel.joint.law, wheel.joint.law.BOUNDS, scalar_only=False)
+    if wheel.joint.relaxation is not None:
+        check_concrete("SlipRelaxation", wheel.joint.relaxation, SlipRelaxation.BOUNDS, scalar_only=False)
     check_concrete("WheelBody", wheel.body, BODY_BOUNDS, scalar_only=False)
     check_concrete("SlippingWheel", wheel, WORLD_BOUNDS, scalar_only=False)
 
@@ -183,13 +195,18 @@ def check_wheel(wheel: SlippingWheel) -> None:
 def default_joint_leaves(joint: SlipWheelJoint) -> list:
     """The leaves of a default joint with `joint`'s structure (its law's defaults too): a harmless stand-in."""
     leaves = jax.tree_util.tree_leaves(SlipWheelJoint())
-    return leaves if joint.law is None else leaves + jax.tree_util.tree_leaves(type(joint.law)())
+    if joint.law is not None:
+        leaves = leaves + jax.tree_util.tree_leaves(type(joint.law)())
+    if joint.relaxation is not None:
+        leaves = leaves + jax.tree_util.tree_leaves(SlipRelaxation())
+    return leaves
 
 
 def wheel_valid(wheel: SlippingWheel) -> jax.Array:
     """Scalar bool: every bound holds (for one unbatched wheel, traceable)."""
     ok = (
         (wheel.joint.law is None or wheel.joint.law.valid())
+        & (wheel.joint.relaxation is None or wheel.joint.relaxation.valid())
         & traced_valid(wheel.joint, JOINT_BOUNDS)
         & traced_valid(wheel.body, BODY_BOUNDS)
         & traced_valid(wheel, WORLD_BOUNDS)

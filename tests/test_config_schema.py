@@ -23,7 +23,12 @@ def test_key_lists_are_the_modules_fields():
     from jaxwheel import road, solver
     from jaxwheel.wheel import SlipWheelJoint, WheelBody
 
-    assert schema.JOINT + ("law",) == fields(SlipWheelJoint)  # the law: the [tire] section (config/tire.py)
+    # the law and its transient slip: the [tire] section's law keys and its relaxation (config/tire.py)
+    assert schema.JOINT + ("law", "relaxation") == fields(SlipWheelJoint)
+    from jaxwheel.config.tire import RELAXATION_KEYS
+    from jaxwheel.tire.transient import SlipRelaxation
+
+    assert RELAXATION_KEYS == fields(SlipRelaxation)
     assert schema.BODY == fields(WheelBody)
     bools = {f.name for f in dataclasses.fields(SlipWheelJoint) if isinstance(f.default, bool)}
     assert set(schema.JOINT_FLAGS) == bools

@@ -69,7 +69,7 @@ SIMULATION: dict[str, dict[str, Any]] = {
     "world": {"g": None, "n": None},
     "tau": {"value": None, "times": None, "values": None},
     "road": {},  # keys depend on the road type: `check_road`
-    "tire": {k: None for k in tire_section.KEYS},  # the slip law: `jaxwheel.config.tire`
+    "tire": {k: None for k in tire_section.KEYS + ("relaxation",)},  # the slip law: `jaxwheel.config.tire`
     "initial": {k: None for k in ("x", "z", "angles", "der_angles", "vx", "vz", "y", "vy")},
     "time": {"t0": 0.0, "t1": 3.0, "n_save": 301},
     "solver": {"rtol": 1e-6, "atol": 1e-8, "max_steps": 65536, "method": "tsit5"},
@@ -238,7 +238,7 @@ VEHICLE = {
         "stop_onset",
     ),
     "quarter_car": ("sprung_mass", "stiffness", "damping", "preload", "speed", "g"),
-    "tire": TIRE + tire_section.KEYS + tire_section.AXLES,
+    "tire": TIRE + tire_section.KEYS + tire_section.AXLES + ("relaxation",),
     "wheel": BODY,
     "road": None,
     "steering": ("value", "times", "values"),
@@ -304,7 +304,7 @@ def check_vehicle(raw: dict, where: str, sections: dict = VEHICLE, base_dir=None
             check_road(value, where)
         elif name == "tire":
             tire_section.check_axles(value, where, Path(where).parent if base_dir is None else base_dir)
-            law_keys = tire_section.KEYS + tire_section.AXLES
+            law_keys = tire_section.KEYS + tire_section.AXLES + ("relaxation",)
             vehicle_values(where, name, {k: v for k, v in value.items() if k not in law_keys})
         elif sections[name] is not None:
             vehicle_values(where, name, value)

@@ -27,7 +27,7 @@ from ..torque import parse_torque
 from ..wheel import SlippingWheel, SlipWheelJoint, WheelBody
 from . import schema, toml
 from .road import parse_road
-from .tire import tire_law
+from .tire import tire_law, tire_relaxation
 
 SCHEMA = schema.SIMULATION
 """The sections of a single wheel's config, {key: default} (None: the module's default)."""
@@ -90,7 +90,10 @@ def parse_config(
     if road is not None:
         sec["joint"].setdefault("surface", True)  # a [road] is what surface = true rolls on
     try:
-        joint = SlipWheelJoint(**sec["joint"], law=tire_law(raw.get("tire", {}), where, Path(base_dir or ".")))
+        tire, base = raw.get("tire", {}), Path(base_dir or ".")
+        joint = SlipWheelJoint(
+            **sec["joint"], law=tire_law(tire, where, base), relaxation=tire_relaxation(tire, where, base)
+        )
         body = WheelBody(**sec["body"])
         wheel = SlippingWheel(joint, body, **sec["world"], tau=parse_torque(sec["tau"], where), road=road)
         if sec["time"]["t1"] <= sec["time"]["t0"]:

@@ -4,6 +4,8 @@
     law = "magic_formula"      # or "triple_s" (the default: the spec's law on the joint's fields)
     tir = "tires/car.tir"      # a TYDEX property file, relative to the config (optional)
     PDX1 = 1.05                # any coefficient inline (overrides the file's)
+    relaxation = "tir"         # transient slip (optional): the file's PTX*/PTY* lengths, or
+                               # relaxation = {sigma_kappa = 0.3, sigma_alpha = 0.5} [m]
 
 `check_tire` needs no JAX (it reads the `.tir` file); `tire_law` builds the law module.
 In a vehicle config the same keys sit in [tire] beside the joint's fields.
@@ -30,7 +32,7 @@ AXLES = ("front", "rear")
 
 def axle_tables(table: dict) -> tuple[dict, dict]:
     """The law keys of the front and the rear axle: [tire]'s, with [tire.front] / [tire.rear] replacing them."""
-    base = {k: v for k, v in table.items() if k in KEYS}
+    base = {k: v for k, v in table.items() if k in KEYS or k == "relaxation"}
     return tuple({**base, **table.get(axle, {})} for axle in AXLES)  # type: ignore[return-value]
 
 
@@ -60,6 +62,7 @@ def check_axles(table: dict, where: str, base_dir=None) -> None:
 def law_values(table: dict, where: str, base_dir, section: str = "tire") -> tuple[str, dict]:
     """(law name, {coefficient: float}) of a [tire] table's law keys; ValueError naming the config (and the
     .tir file's line) for an unknown law, a file of another model or a coefficient the law lacks."""
+    table = {k: v for k, v in table.items() if k != "relaxation"}
     law = table.get("law", DEFAULT)
     if law not in LAWS:
         raise ValueError(f"{where}: [{section}] law = {law!r}: must be one of {', '.join(map(repr, LAWS))}")
@@ -99,6 +102,7 @@ def check_tire(table: dict, where: str, base_dir=None, section: str = "tire") ->
     from .. import bounds
 
     law, values = law_values(table, where, base_dir, section)
+    relaxation_values(table, where, base_dir, section)
     if law == "magic_formula":
         for rule in bounds.MF_BOUNDS:
             if all(f in values for f in rule.fields) and not rule.test(np, *(values[f] for f in rule.fields)):
@@ -244,3 +248,50 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
         for s, v in run.get("sigma", {}).items():
             if s not in RIG_SIGNALS or not (toml.is_number(v) and v > 0):
                 raise ValueError(f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 [N] of f_long or f_lat")
+
+
+RELAXATION_KEYS = ("sigma_kappa", "sigma_alpha", "v_low")
+"""The keys of a [tire] relaxation table (`jaxwheel.tire.transient.SlipRelaxation`'s fields)."""
+
+
+def relaxation_values(table: dict, where: str, base_dir, section: str = "tire") -> dict | None:
+    """The transient slip of a [tire] table, no JAX: None without `relaxation`; else the SlipRelaxation's
+    keyword arguments, from `relaxation = "tir"` (the .tir file's PTX*/PTY* at its nominal load) or a table
+    {sigma_kappa, sigma_alpha, v_low} [m, m, m/s]. ValueError naming the key and its bound."""
+    r = table.get("relaxation")
+    if r is None:
+        return None
+    name = f"[{section}] relaxation"
+    if r == "tir":
+        if "tir" not in table:
+            raise ValueError(f"{where}: {name} = 'tir' takes the lengths of the .tir file, and [{section}] names none")
+        path = Path(toml.string(where, f"[{section}] tir", table["tir"]))
+        path = path if path.is_absolute() else Path(base_dir or ".") / path
+        sk, sa = tirfile.relaxation_lengths(tirfile.read_tir(path))
+        return {"sigma_kappa": sk, "sigma_alpha": sa}
+    if not isinstance(r, dict):
+        raise ValueError(
+            f"{where}: {name} = {r!r}: must be 'tir' (the lengths of the .tir file) or a table "
+            "{sigma_kappa = ..., sigma_alpha = ...} [m]"
+        )
+    bad = [k for k in r if k not in RELAXATION_KEYS]
+    if bad:
+        raise ValueError(f"{where}: {name}: unknown key(s) {', '.join(bad)}; it takes {', '.join(RELAXATION_KEYS)}")
+    out = {}
+    for key, v in r.items():
+        x = float(toml.number(where, f"{name} {key}", v))
+        if not x > 0:
+            unit = "m/s" if key == "v_low" else "m"
+            raise ValueError(f"{where}: {name} {key} = {v!r}: must be > 0 [{unit}] (SlipRelaxation's bound {key} > 0)")
+        out[key] = x
+    return out
+
+
+def tire_relaxation(table: dict, where: str, base_dir, section: str = "tire"):
+    """The `SlipRelaxation` of a [tire] table, or None (the default: no transient slip)."""
+    values = relaxation_values(table, where, base_dir, section)
+    if values is None:
+        return None
+    from ..tire.transient import SlipRelaxation
+
+    return SlipRelaxation(**values)

@@ -42,7 +42,7 @@ from ..torque import ConstantTorque, PiecewiseLinearTorque, parse_torque
 from ..vehicle.car import Vehicle
 from ..vehicle.control import ABS, Chain, PathDriver, YawControl
 from ..vehicle.parts import Suspension, vehicle_joint
-from .tire import AXLES, KEYS as TIRE_LAW_KEYS, axle_tables, tire_law
+from .tire import AXLES, KEYS as TIRE_LAW_KEYS, axle_tables, tire_law, tire_relaxation
 from ..vehicle.quarter import QuarterCar
 from ..vehicle.state import vehicle_initial_state
 from ..wheel import WheelBody
@@ -142,7 +142,7 @@ def vehicle_config_from_tables(
     base = Path(base_dir or ".")
     schema.check_vehicle(raw, where, base_dir=base)  # no modules: sections, keys, types, [road], [tire] law, bounds
     tire = raw.get("tire", {})
-    law_keys = TIRE_LAW_KEYS + AXLES
+    law_keys = TIRE_LAW_KEYS + AXLES + ("relaxation",)
     raw = {**raw, "tire": {k: v for k, v in tire.items() if k not in law_keys}} if "tire" in raw else raw
     sec = {
         name: _values(where, name, raw.get(name, {}))
@@ -152,7 +152,10 @@ def vehicle_config_from_tables(
     time, solver, out = sec["time"], sec["solver"], sec["output"]
     controller = _controller(where, raw.get("controller", {}), sec["vehicle"]) if "vehicle" in raw else None
     try:
-        front, rear = (vehicle_joint(**sec["tire"], law=tire_law(t, where, base)) for t in axle_tables(tire))
+        front, rear = (
+            vehicle_joint(**sec["tire"], law=tire_law(t, where, base), relaxation=tire_relaxation(t, where, base))
+            for t in axle_tables(tire)
+        )
         per_axle = any(axle in tire for axle in AXLES)
         joint = front
         wheel = WheelBody(**sec["wheel"]) if sec["wheel"] else None

@@ -369,6 +369,56 @@ def _number(tir: TirFile, e: Entry, section: str) -> float:
     return v
 
 
+def number(tir: TirFile, section: str, key: str) -> float | None:
+    """The number of `[section] key` (checked finite), None where the file has no such key."""
+    e = tir.entry(section, key)
+    return None if e is None else _number(tir, e, section)
+
+
+RELAXATION_KEYS = {
+    "PTX1": "LONGITUDINAL_COEFFICIENTS",
+    "PTX2": "LONGITUDINAL_COEFFICIENTS",
+    "PTX3": "LONGITUDINAL_COEFFICIENTS",
+    "PTY1": "LATERAL_COEFFICIENTS",
+    "PTY2": "LATERAL_COEFFICIENTS",
+    "LSGKP": "SCALING_COEFFICIENTS",
+    "LSGAL": "SCALING_COEFFICIENTS",
+}
+"""The keys of the relaxation lengths (`relaxation_lengths`) and their sections; PTX1, PTY1, PTY2 are required."""
+
+
+def relaxation_lengths(tir: TirFile, f_n: float | None = None, camber: float = 0.0) -> tuple[float, float]:
+    """(sigma_kappa, sigma_alpha) [m] of the file's PTX*/PTY* at load `f_n` [N] (default FNOMIN) and `camber`:
+
+        sigma_kappa = Fz (PTX1 + PTX2 dfz) exp(-PTX3 dfz) R0 / Fz0 * LSGKP
+        sigma_alpha = PTY1 sin(2 atan(Fz / (PTY2 Fz0))) (1 - PKY3 |camber|) R0 LFZO * LSGAL
+
+    with Fz0 = FNOMIN LFZO and dfz = (Fz - Fz0) / Fz0 (Pacejka 3rd ed.; MFeval's forms). ValueError naming the
+    file where PTX1, PTY1 or PTY2 is missing or a length is not > 0."""
+    c = coefficients(tir)
+    v = {}
+    for key, section in RELAXATION_KEYS.items():
+        x = number(tir, section, key)
+        if x is None and key in ("PTX1", "PTY1", "PTY2"):
+            raise ValueError(f"{tir.where()}: [{section}] has no {key}: the file gives no relaxation lengths")
+        v[key] = (1.0 if key.startswith("L") else 0.0) if x is None else x
+    Fz0 = c["FNOMIN"] * c["LFZO"]
+    Fz = c["FNOMIN"] if f_n is None else float(f_n)
+    dfz = (Fz - Fz0) / Fz0
+    R0 = c["UNLOADED_RADIUS"]
+    sk = Fz * (v["PTX1"] + v["PTX2"] * dfz) * math.exp(-v["PTX3"] * dfz) * R0 / Fz0 * v["LSGKP"]
+    if v["PTY2"] == 0.0:
+        raise ValueError(
+            f"{tir.where()}: [LATERAL_COEFFICIENTS] PTY2 = 0: the lateral relaxation length needs PTY2 != 0"
+        )
+    sa = v["PTY1"] * math.sin(2.0 * math.atan(Fz / (v["PTY2"] * Fz0))) * (1.0 - c["PKY3"] * abs(camber)) * R0
+    sa *= c["LFZO"] * v["LSGAL"]
+    for name, x in (("sigma_kappa", sk), ("sigma_alpha", sa)):
+        if not x > 0:
+            raise ValueError(f"{tir.where()}: the relaxation length {name} = {x!r} at Fz = {Fz!r} N: must be > 0")
+    return sk, sa
+
+
 def _string(e: Entry) -> str:
     return e.value.strip().strip("'\"").strip().lower()
 

@@ -85,7 +85,17 @@ class AxleWheel(NamedTuple):
 
 
 def axle_wheel(
-    joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0: V3, t, *, moments: bool = False
+    joint,
+    road,
+    cp: ContactPoint,
+    pen_dot,
+    e_axis: V3,
+    v_0: V3,
+    w_0: V3,
+    t,
+    *,
+    moments: bool = False,
+    deflection=None,
 ) -> AxleWheel:
     """The spec's relations of an elastic-contact SlipWheelJoint whose frame_a moves with (v_0, w_0).
 
@@ -96,13 +106,16 @@ def axle_wheel(
     - `e_axis`: frame_a z; `v_0`, `w_0`: velocity of the wheel centre and angular velocity of the wheel.
     - `t`: time [s] (for the road heading of a moving road).
     - `moments`: also the slip law's moments (`TireForce.Mx`, ...; for the outputs only).
+    - `deflection`: (u_long, u_lat), the transient slip's states where the joint has a `relaxation`.
     """
     w_roll = w_0.dot(e_axis)
     pen = joint.radius - cp.lam
     tension = joint.c_z * pen + joint.d_z * pen_dot
     f_n = jnp.maximum(0.0, tension)
     mu_factor = road.mu_factor(cp.s, cp.w)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments)
+    tire = tire_force(
+        joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments, deflection=deflection
+    )
     f_wheel = tire.u * f_n
     f = f_n * tire.mu
     v_along = v_0.dot(cp.e_long_0)

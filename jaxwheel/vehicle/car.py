@@ -289,6 +289,11 @@ class Vehicle(AbstractVehicle):
                 f"FITTYP = {switches[1]}; the four corners are one batch, so the axles take one Magic Formula "
                 "version (FITTYP is a static field; the coefficients may differ)"
             )
+        if (joints[0].relaxation is None) != (joints[1].relaxation is None):
+            raise ValueError(
+                "Vehicle.from_geometry: one axle's tires have a relaxation (transient slip) and the other's "
+                "none; the four corners are one batch, so give both axles one (lengths of their own) or neither"
+            )
         wheel = WheelBody(m=40.0, I_axis=1.0, I_long=0.6) if wheel is None else wheel
         L, a = float(wheelbase), float(cg_to_front)
         if not (L > 0 and 0 < a < L):
@@ -572,6 +577,8 @@ class Vehicle(AbstractVehicle):
             check_concrete("SlipWheelJoint", c.joint, JOINT_BOUNDS, scalar_only=False)
             if c.joint.law is not None:
                 check_concrete(type(c.joint.law).__name__, c.joint.law, c.joint.law.BOUNDS, scalar_only=False)
+            if c.joint.relaxation is not None:
+                check_concrete("SlipRelaxation", c.joint.relaxation, c.joint.relaxation.BOUNDS, scalar_only=False)
             check_concrete("WheelBody", c.wheel, BODY_BOUNDS, scalar_only=False)
             check_concrete("Suspension", c.suspension, SUSPENSION_BOUNDS, scalar_only=False)
             check_concrete("Corner", c, CORNER_BOUNDS, scalar_only=False)

@@ -3,7 +3,9 @@
 Flat float64 state y = [q (n_q), u (n_u), liftoff (n_wheels)]: generalized
 coordinates, generalized speeds (see the model, e.g. `car`), and per wheel the
 integral of max(0, -(c_z pen + d_z der(pen))) dt [N*s], which is > 0 once that
-wheel has lost contact (f_n = 0), even between output times.
+wheel has lost contact (f_n = 0), even between output times. Only where the joints have a
+`relaxation` (transient slip, `jaxwheel.tire.transient`) the contact deflections follow:
+[u_long (n_wheels), u_lat (n_wheels)] [m], starting at 0.
 
 One evaluation of the vector field:
 
@@ -31,7 +33,20 @@ from .kane import active_forces, kane, kinetic_energy, motion
 
 
 def state_size(model) -> int:
-    return model.n_q + model.n_u + model.n_wheels
+    return model.n_q + model.n_u + model.n_wheels + deflection_size(model)
+
+
+def deflection_size(model) -> int:
+    """The transient slip's states: 2 per wheel where the joints have a relaxation, else none."""
+    return 0 if model.wheel_joints().relaxation is None else 2 * model.n_wheels
+
+
+def _deflection(model, y):
+    """(u_long, u_lat) of every wheel from the state, None without relaxation."""
+    if deflection_size(model) == 0:
+        return None
+    a, n = model.n_q + model.n_u + model.n_wheels, model.n_wheels
+    return y[a : a + n], y[a + n : a + 2 * n]
 
 
 def _gravity(model, body):
@@ -64,7 +79,8 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     mot = motion(model.velocities, q, q_dot, u, t)
     (v_c, w_c), (v_w, w_w) = mot.vw
     chassis, wheels = model.bodies(q, t)
-    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t, moments=observe)
+    deflection = _deflection(model, y)
+    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t, moments=observe, deflection=deflection)
     zero = V3(*(jnp.zeros_like(t),) * 3)
     forces = (_gravity(model, chassis), _gravity(model, wheels) + wheel.f_wheel_0)
     torques = (zero, wheel.torque_0)
@@ -73,7 +89,8 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     M, rhs = kane(mot, (chassis, wheels), forces, torques, Q)
     u_dot = spd_solve(M, rhs)  # M is symmetric positive definite
     liftoff = jnp.maximum(0.0, -wheel.tension)
-    deriv = jnp.concatenate([q_dot, u_dot, liftoff])
+    rates = [] if deflection is None else list(wheel.tire.deflection_rate)
+    deriv = jnp.concatenate([q_dot, u_dot, liftoff, *rates])
     flatness = jnp.max(jnp.abs(wheel.cp.e_n_0.dot(e_axis)))
     out = dict(deriv=deriv, flatness=flatness, rhs=rhs, M=M)
     if not observe:
@@ -89,7 +106,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
     return dict(
         out,
         **model.observe(q, u, t, sensors),
-        liftoff_integral=y[n_q + n_u :],
+        liftoff_integral=y[n_q + n_u : n_q + n_u + n],
         u_dot=u_dot,
         accel=model.chassis_acceleration(u_dot),
         energy=energy,
@@ -180,10 +197,11 @@ def _stiff_deriv(model, y, t):
     n_q, n_u, n_w = model.n_q, model.n_u, model.n_wheels
     road, joint = model.road, model.wheel_joints()
     _, (v_w, w_w) = model.velocities(q, u, t)
-    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t)
+    wheel = axle_wheel(joint, road, cp, -d_cp.lam, e_axis, v_w, w_w, t, deflection=_deflection(model, y))
     sensors = model.controller_sensors(q, u, t, v_w, w_w, e_axis, cp)
     spin_dot = (model.axle_torque(q, u, t, sensors) + e_axis.dot(wheel.torque_0)) / model.spin_inertia()
-    return jnp.concatenate([jnp.zeros(n_q + n_u - n_w, dtype=y.dtype), spin_dot, jnp.zeros(n_w, dtype=y.dtype)])
+    rest = jnp.zeros(n_w + deflection_size(model), dtype=y.dtype)  # the liftoff integrals and deflections
+    return jnp.concatenate([jnp.zeros(n_q + n_u - n_w, dtype=y.dtype), spin_dot, rest])
 
 
 def stiff_field(t, y, args):

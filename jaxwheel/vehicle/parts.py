@@ -229,6 +229,8 @@ def corner_valid(c: Corner):
     ok = traced_valid(c.joint, JOINT_BOUNDS) & traced_valid(c.wheel, BODY_BOUNDS)
     if c.joint.law is not None:
         ok = ok & c.joint.law.valid()
+    if c.joint.relaxation is not None:
+        ok = ok & c.joint.relaxation.valid()
     ok = ok & traced_valid(c.suspension, SUSPENSION_BOUNDS) & traced_valid(c, CORNER_BOUNDS)
     for leaf in (getattr(c.brake, "value", None), getattr(c.brake, "values", None)):
         if leaf is not None:

@@ -197,6 +197,7 @@ class QuarterCar(AbstractVehicle):
             & traced_valid(self.joint, JOINT_BOUNDS)
             & traced_valid(self.wheel, BODY_BOUNDS)
             & self.road.valid()
+            & (self.joint.relaxation is None or self.joint.relaxation.valid())
         )
 
     def check(self) -> None:
@@ -204,6 +205,8 @@ class QuarterCar(AbstractVehicle):
         check_concrete("Suspension", self.suspension, SUSPENSION_BOUNDS, scalar_only=False)
         check_concrete("SlipWheelJoint", self.joint, JOINT_BOUNDS, scalar_only=False)
         check_concrete("WheelBody", self.wheel, BODY_BOUNDS, scalar_only=False)
+        if self.joint.relaxation is not None:
+            check_concrete("SlipRelaxation", self.joint.relaxation, self.joint.relaxation.BOUNDS, scalar_only=False)
 
     # ------------------------------------------------------------------ static equilibrium
     equilibrium_residual: ClassVar[tuple[int, ...]] = (0, 1)

@@ -14,7 +14,7 @@ from ..rotations import matrix_to_angles
 from ..solver import implicit_root_finder, resolve_solver
 from ..simulate import check_solve_args, require_x64
 from ..status import VehicleStatus, solve_status
-from .dynamics import explicit_field, flatness, mechanics, state_size, stiff_field, vector_field
+from .dynamics import deflection_size, explicit_field, flatness, mechanics, state_size, stiff_field, vector_field
 from .model import AbstractVehicle
 
 
@@ -232,7 +232,7 @@ def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, 
         result=sol.result,
         lying_flat=mask[0],
         slowed=valid & mask[2] if v_stop is not None else jnp.array(False),
-        liftoff_impulse=jnp.where(valid, y_end[-n_w:], 0.0),
+        liftoff_impulse=jnp.where(valid, y_end[n_q + model.n_u : n_q + model.n_u + n_w], 0.0),
         num_steps=sol.stats["num_steps"],
         num_accepted_steps=sol.stats["num_accepted_steps"],
     )
@@ -374,7 +374,7 @@ def _initial_array(model, state0, n):
             f"simulate_vehicle: state0 does not fit the model: a {type(model).__name__} takes a "
             f"{model.state_type.__name__}, got {type(state0).__name__} (see vehicle_initial_state)"
         )
-    y0 = jnp.concatenate([model.pack(state0), jnp.zeros(model.n_wheels)])
+    y0 = jnp.concatenate([model.pack(state0), jnp.zeros(model.n_wheels + deflection_size(model))])
     if y0.shape != (n,):
         raise ValueError(
             f"simulate_vehicle: state0 does not fit the model (packed size {y0.shape[0]}, expected {n}); "

@@ -68,12 +68,17 @@ def run(kind, model, state0, ts, **tolerances) -> dict:
     return out
 
 
-def direct_tire_force(joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e_axis=None, moments=False):
+def direct_tire_force(
+    joint, cp, v_0, w_0, w_roll, mu_factor=1.0, *, f_n=None, e_axis=None, moments=False, deflection=None
+):
     """`contact.tire_force` before the slip-law interface (commit 9815f4b): the triple-S law inline on the
     joint's own fields, with no `AbstractSlipLaw`, `ContactSlip` or `SlipResponse` (`f_n` and `e_axis`, which
     the interface added for other laws, are unused; so are `moments`: the triple-S law has none, NaN as the
-    interface gives them since issue 34). The force direction is the slip velocity itself."""
+    interface gives them since issue 34; and `deflection`, the transient slip's states, which a joint without a
+    relaxation does not have: None). The force direction is the slip velocity itself."""
     import jax.numpy as jnp
+
+    assert deflection is None, "the direct path has no transient slip"
 
     from jaxwheel.contact import TireForce
     from jaxwheel.friction import limit_S_triple
