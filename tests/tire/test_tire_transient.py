@@ -182,3 +182,34 @@ def test_the_config_option():
             parse_config(CONFIG + bad + "\n", "w.toml", base_dir=configs)
     with pytest.raises(ValueError, match=r"relaxation = 'tir' takes the lengths of the .tir file"):
         parse_config('[joint]\nelastic_contact = true\n[tire]\nrelaxation = "tir"\n', "w.toml", base_dir=configs)
+
+
+def test_the_vehicles_deflections_follow_the_same_law():
+    # a quarter car (its carrier at a prescribed speed) with a wheel braked to slip ratio -0.1: the two extra
+    # states per wheel after the liftoff integral, their rates Pacejka's, and their rest point the steady law
+    from jaxwheel.vehicle import dynamics as vd
+    from jaxwheel.vehicle.simulate import initial_array
+
+    law = MagicFormula.from_tir(TIR61)
+    relax = SlipRelaxation.from_tir(TIR61)
+    on, off = (jw.QuarterCar(joint=jw.vehicle_joint(law=law, relaxation=r), speed=12.0) for r in (relax, None))
+    y_off = np.array(initial_array(off, jw.vehicle_initial_state(off)))
+    assert vd.state_size(on) == vd.state_size(off) + 2 == y_off.size + 2
+    spin = off.n_q + off.n_u - 1  # the wheel's spin rate, the last generalized speed
+    y_off[spin] *= 0.9
+    obs = jax.jit(lambda m, y: vd.mechanics(m, y, 0.0))
+    ref = obs(off, jnp.asarray(y_off))
+    v_long, v_lat = float(ref["v_slip_long"][0]), float(ref["v_slip_lat"][0])
+    V = 12.0
+    assert abs(v_long) > 0.5
+    u = np.array([0.004, -0.001])
+    got = obs(on, jnp.concatenate([jnp.asarray(y_off), jnp.asarray(u)]))
+    rate = np.asarray(got["deriv"][-2:])
+    sk, sa = float(relax.sigma_kappa), float(relax.sigma_alpha)
+    np.testing.assert_allclose(rate, [-v_long - V * u[0] / sk, -v_lat - V * u[1] / sa], rtol=1e-12, atol=1e-12)
+    u_ss = np.array([-sk * v_long / V, -sa * v_lat / V])
+    rest = obs(on, jnp.concatenate([jnp.asarray(y_off), jnp.asarray(u_ss)]))
+    np.testing.assert_allclose(np.asarray(rest["deriv"][-2:]), 0.0, atol=1e-12)
+    for name in ("f_long", "f_lat", "f_n"):
+        np.testing.assert_allclose(rest[name], ref[name], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(rest["deriv"][:-2], ref["deriv"], rtol=1e-12, atol=1e-9)
