@@ -35,6 +35,10 @@ from ._vec import V3
 from .tire.base import AbstractSlipLaw, ContactSlip
 from .tire.triple_s import TripleS
 
+ROLLING_MOMENT_SPEED = 0.1
+"""The rolling speed |radius w_axis| [m/s] over which the applied rolling resistance moment fades in as
+tanh(speed / ROLLING_MOMENT_SPEED): it always opposes the spin, and is continuous through a locked wheel."""
+
 NEWTON_ITERATIONS = 4
 """Newton steps of the contact-point solve on a curved road."""
 
@@ -328,6 +332,9 @@ class TireForce(NamedTuple):
     """The law's rolling resistance moment [N*m] (< 0 rolling forward; NaN for a law without moments)."""
     Mz: object = float("nan")
     """The law's aligning moment about the contact normal [N*m] (NaN for a law without moments)."""
+    spin_torque: object = None
+    """The law's rolling resistance applied to the wheel: the torque about e_axis_0 [N*m], opposing the spin
+    (power spin_torque * (w_0 . e_axis_0) <= 0 for a resistance >= 0); None for a law without moments."""
     deflection_rate: object = None
     """(der(u_long), der(u_lat)) of the transient slip's contact deflections [m/s] (`jaxwheel.tire.transient`);
     None without relaxation."""
@@ -359,8 +366,11 @@ def tire_force(
     `mu_factor` scales the law's friction coefficients (a road's local friction).
     `f_n` is the normal force where it is known before the tangential force (elastic
     contact; a load-sensitive law needs it), `e_axis` the wheel axis (for the camber).
-    With `moments` (the outputs, not the vector field: nothing applies them), the law's
-    moments Mx, My, Mz where it gives them; NaN otherwise. `deflection` = (u_long, u_lat) [m], the
+    A law with moments (the Magic Formula) gives Mx, My, Mz (NaN for one without) and the rolling
+    resistance as a torque about the wheel axis, `spin_torque`: -My sign(v_long), the law's resistance,
+    times -tanh(radius (w_0 . e_axis) / ROLLING_MOMENT_SPEED), so that it opposes the spin (the callers
+    apply it and, on a free wheel, Mz about e_n_0). `moments` no longer changes anything: the moments
+    come wherever the law has them, and XLA drops the ones a caller does not use (Mx in the vector field). `deflection` = (u_long, u_lat) [m], the
     transient slip's states where the joint has a `relaxation`: the law then sees the lagged slip
     velocities, and `TireForce.deflection_rate` gives the states' rates.
     """
@@ -382,13 +392,17 @@ def tire_force(
     r = law.response(slip)
     mu_per_v = r.mu / r.norm
     u = cp.e_n_0 - (cp.e_lat_0 * r.lat + cp.e_long_0 * r.long) * mu_per_v
-    # the law's moments (outputs only: no model applies them, so the vector field does not trace them)
-    law_moments = getattr(law, "moments", None) if moments else None
+    # the law's moments: My turns the wheel's spin, Mz acts about the normal (the callers apply them)
+    law_moments = getattr(law, "moments", None)
     if law_moments is not None and f_n is not None:
         m = law_moments(slip)
         Mx, My, Mz = m.Mx, m.My, m.Mz
+        # the law's resistance -My sign(v_long) >= 0, against the spin (about e_axis; > 0 rolling forward)
+        rolling_fwd = 0.0 if e_axis is None else -joint.radius * w_0.dot(e_axis)
+        spin_torque = -My * jnp.sign(v_long) * jnp.tanh(rolling_fwd / ROLLING_MOMENT_SPEED)
     else:
         Mx = My = Mz = jnp.full_like(r.mu, jnp.nan)
+        spin_torque = None
     return TireForce(
         u,
         v_contact,
@@ -404,5 +418,6 @@ def tire_force(
         Mx,
         My,
         Mz,
+        spin_torque,
         rate,
     )

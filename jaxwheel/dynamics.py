@@ -218,6 +218,10 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
     f_wheel = u * f_n
     acc = f_wheel * inv_m + gvec
     w_dot = p * f_n + w_dot0
+    if tire.spin_torque is not None:
+        # a law with moments (elastic contact): the rolling resistance about the axis, against the spin,
+        # and the aligning moment about the contact normal, both couples on the wheel
+        w_dot = w_dot + inv_inertia(e_axis * tire.spin_torque + cp.e_n_0 * tire.Mz)
     q_dot = quat_rate(q, w_0)
     if joint.elastic_contact:
         deriv = (vx, vy, vz, acc.x, acc.y, acc.z, *q_dot, w_dot.x, w_dot.y, w_dot.z)

@@ -159,7 +159,7 @@ SERIES_RUN_KEYS = (
 (`jaxwheel.config.fit.RUN_KEYS`) and `weight`, the run's weight against the other runs."""
 WHEEL_SECTIONS = ("joint", "body", "world", "solver")
 """The sections of the fixed wheel, which time-series runs need."""
-RIG_SIGNALS = ("f_long", "f_lat")
+RIG_SIGNALS = ("f_long", "f_lat", "Mz")
 
 
 def is_law_fit(raw: dict) -> bool:
@@ -247,7 +247,9 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
                 raise ValueError(f"{where}: {at} signals: {s!r} is not a rig force ({', '.join(RIG_SIGNALS)})")
         for s, v in run.get("sigma", {}).items():
             if s not in RIG_SIGNALS or not (toml.is_number(v) and v > 0):
-                raise ValueError(f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 [N] of f_long or f_lat")
+                raise ValueError(
+                    f"{where}: {at} sigma: {s} = {v!r}: a noise level > 0 of f_long or f_lat [N] or of Mz [N m]"
+                )
 
 
 RELAXATION_KEYS = ("sigma_kappa", "sigma_alpha", "v_low")

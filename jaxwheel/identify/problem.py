@@ -212,6 +212,11 @@ class Problem(eqx.Module):
     vehicle: VehicleRuns | None = None
     """The runs' cars when the runs are vehicle runs (`Run.vehicle`): the fitted parameters are then
     tire paths (`params.vehicle_fittable`) and the signals `signals.VEHICLE_SIGNALS`."""
+    curve_mz: jax.Array | None = None
+    """(K,) 1 where a rig entry measures the aligning moment Mz (the law's `moments`), 0 elsewhere; None when
+    no entry does (the program then has no moments in it)."""
+    curve_pressure: jax.Array | None = None
+    """(K,) each entry's inflation pressure [Pa] (NaN: the law's INFLPRES); None when no rig table gives one."""
 
     @classmethod
     def build(
@@ -260,8 +265,35 @@ class Problem(eqx.Module):
                 sqrtw[i, j, idx[ok]] = np.sqrt(r.weight(s))
                 count += int(ok.sum())
         cols: dict[str, list] = {
-            k: [] for k in ("v", "vlat", "w", "vroll", "vx", "fn", "camber", "lat", "scale", "meas", "sqrtw")
+            k: []
+            for k in (
+                "v",
+                "vlat",
+                "w",
+                "vroll",
+                "vx",
+                "fn",
+                "camber",
+                "lat",
+                "mz",
+                "pressure",
+                "scale",
+                "meas",
+                "sqrtw",
+            )
         }
+        law = None if wheel is None else wheel.joint.law
+        rig_tables = [c for c in curves if isinstance(c, RigTable)]
+        if any("Mz" in c.signals for c in rig_tables) and not hasattr(law, "moments"):
+            raise ValueError(
+                f"a rig table measures Mz, and the slip law ({type(law).__name__}) gives no aligning moment; "
+                "fit the Magic Formula (law = 'magic_formula')"
+            )
+        if any(c.pressure is not None for c in rig_tables) and not getattr(law, "mf61", False):
+            raise ValueError(
+                "a rig table has a pressure column, and the slip law has no pressure terms: the Magic Formula "
+                "of MF 6.1/6.2 (FITTYP = 61 or 62) has them"
+            )
         radius = float(np.asarray(wheel.joint.radius)) if wheel is not None else 1.0
         for c in curves:
             if isinstance(c, RigTable):
@@ -274,6 +306,7 @@ class Problem(eqx.Module):
                     "vx": kin["v_long"],
                     "fn": kin["f_n"],
                     "camber": kin["camber"],
+                    "pressure": np.full(kin["f_n"].size, np.nan) if c.pressure is None else np.asarray(c.pressure),
                 }
             else:
                 v, w = np.asarray(c.v_slip_long, float), np.asarray(c.w_roll, float)
@@ -286,6 +319,7 @@ class Problem(eqx.Module):
                     "vx": np.abs(radius * w) + v,
                     "fn": np.asarray(c.f_n, float),
                     "camber": zero,
+                    "pressure": np.full(v.size, np.nan),
                 }
             for s in c.signals:
                 v = np.asarray(c.values[s], float)
@@ -293,8 +327,14 @@ class Problem(eqx.Module):
                 for k, x in row.items():
                     cols[k].append(x)
                 cols["lat"].append(np.full(v.size, 1.0 if s == "f_lat" else 0.0))
+                cols["mz"].append(np.full(v.size, 1.0 if s == "Mz" else 0.0))
+                # the measured value per model value: a rig's forces are on the tire (-1), its Mz the law's (1)
                 cols["scale"].append(
-                    -np.ones(v.size) if isinstance(c, RigTable) else 1.0 / row["fn"] if s == "mu" else np.ones(v.size)
+                    (np.ones(v.size) if s == "Mz" else -np.ones(v.size))
+                    if isinstance(c, RigTable)
+                    else 1.0 / row["fn"]
+                    if s == "mu"
+                    else np.ones(v.size)
                 )
                 cols["meas"].append(np.where(ok, v, 0.0))
                 cols["sqrtw"].append(np.where(ok, np.sqrt(c.weight(s)), 0.0))
@@ -339,6 +379,8 @@ class Problem(eqx.Module):
             float(atol),
             int(max_steps),
             vehicle,
+            c["mz"] if any("Mz" in t.signals for t in rig_tables) else None,
+            c["pressure"] if any(t.pressure is not None for t in rig_tables) else None,
         )
 
     @property
@@ -393,8 +435,14 @@ class Problem(eqx.Module):
             self.curve_camber,
             jnp.ones_like(self.curve_fn),
         )
-        r = slip_law(joint).response(slip)
+        law = slip_law(joint)
+        if self.curve_pressure is not None:  # each rig row at its own inflation pressure
+            p = self.curve_pressure
+            law = eqx.tree_at(lambda m: m.INFLPRES, law, jnp.where(jnp.isfinite(p), p, law.INFLPRES))
+        r = law.response(slip)
         f = self.curve_fn * r.mu * jnp.where(self.curve_lat > 0, r.lat, r.long) / r.norm
+        if self.curve_mz is not None:  # the law's aligning moment where the entry measures Mz
+            f = jnp.where(self.curve_mz > 0, law.moments(slip).Mz, f)
         return self.curve_scale * f
 
     def residuals(self, theta, mode: str = "reverse"):

@@ -3,9 +3,12 @@
 A rig table (CSV, one row per operating point) has the columns
 
 - `slip_ratio` [1] and `slip_angle` [rad] (TYDEX signs: slip_ratio > 0 when driving, and for the Magic
-  Formula Fy < 0 at slip_angle > 0 when PKY1 < 0), `f_n` [N] (> 0), and optionally `camber` [rad];
+  Formula Fy < 0 at slip_angle > 0 when PKY1 < 0), `f_n` [N] (> 0), and optionally `camber` [rad] and
+  `pressure` [Pa] (the row's inflation pressure, the Magic Formula's INFLPRES; a law with pressure terms,
+  MF 6.1/6.2, is needed; an empty cell or no column: the law's own INFLPRES);
 - the measured forces `f_long` (Fx) and/or `f_lat` (Fy) [N] on the tire, along its heading and its
-  left (an empty cell: not measured there).
+  left, and/or its aligning moment `Mz` [N m] (TYDEX/ISO, about the contact normal; a law with moments)
+  (an empty cell: not measured there).
 
 It is a run kind of the one fitting engine (`jaxwheel.identify.problem.Problem`'s steady-state entries,
 beside the triple-S slip curves of `jaxwheel.identify.curves`): every row is the contact kinematics at the
@@ -24,9 +27,9 @@ import numpy as np
 
 from .data import read_csv_table
 
-SIGNALS = ("f_long", "f_lat")
-"""The forces a rig table may measure: Fx and Fy [N]."""
-COLUMNS = ("slip_ratio", "slip_angle", "f_n", "camber") + SIGNALS
+SIGNALS = ("f_long", "f_lat", "Mz")
+"""What a rig table may measure: Fx and Fy [N], and the aligning moment Mz [N m]."""
+COLUMNS = ("slip_ratio", "slip_angle", "f_n", "camber", "pressure") + SIGNALS
 RIG_SPEED = 10.0
 """The wheel-centre speed [m/s] at which a rig row's slip ratio and slip angle become contact kinematics
 (the Magic Formula's forces depend on the ratios alone above its VXLOW)."""
@@ -46,14 +49,16 @@ class RigTable:
     camber: np.ndarray
     """Inclination angle per row [rad]."""
     values: dict
-    """{'f_long' | 'f_lat': measured force per row [N] (NaN: not measured)}."""
-    signals: tuple = SIGNALS
-    """The measured forces in the loss."""
+    """{'f_long' | 'f_lat' | 'Mz': measured force [N] or moment [N m] per row (NaN: not measured)}."""
+    signals: tuple = ("f_long", "f_lat")
+    """The measured forces (and moment) in the loss."""
     sigma: dict = dataclasses.field(default_factory=dict)
     """{signal: noise standard deviation [N]} (default: the signal's standard deviation)."""
     weight_factor: float = 1.0
     """The table's weight in the loss (`weight` in [[runs]])."""
     source: str = "<memory>"
+    pressure: np.ndarray | None = None
+    """Inflation pressure per row [Pa] (NaN: the law's INFLPRES); None: no pressure column."""
 
     def weight(self, signal: str) -> float:
         """The residual weight of a force: weight_factor / sigma^2 [1/N^2]."""
@@ -92,7 +97,7 @@ def read_rig_table(path, name: str = "", signals=None, sigma=None, weight: float
             if need not in header:
                 raise ValueError(f"{path}: no {need} column (a rig table has {', '.join(COLUMNS)})")
         if not any(s in header for s in SIGNALS):
-            raise ValueError(f"{path}: no measured force: the table needs f_long and/or f_lat")
+            raise ValueError(f"{path}: no measured force: the table needs f_long, f_lat and/or Mz")
 
     header, data, rows = read_csv_table(path, "the rig table", check_header)
     col = {h: data[:, i] for i, h in enumerate(header)}
@@ -108,6 +113,10 @@ def read_rig_table(path, name: str = "", signals=None, sigma=None, weight: float
         if s not in present:
             raise ValueError(f"{path}: signal {s!r} is not a column (the table has {', '.join(present)})")
     camber = col.get("camber", np.zeros_like(col["f_n"]))
+    pressure = col.get("pressure")
+    if pressure is not None and np.any(pressure[np.isfinite(pressure)] <= 0):
+        bad = np.isfinite(pressure) & (pressure <= 0)
+        raise ValueError(f"{path}: row {rows[int(np.argmax(bad))]}: pressure must be > 0 [Pa]")
     return RigTable(
         name or path.stem,
         col["slip_ratio"],
@@ -119,6 +128,7 @@ def read_rig_table(path, name: str = "", signals=None, sigma=None, weight: float
         dict(sigma or {}),
         float(weight),
         str(path),
+        pressure,
     )
 
 
@@ -140,15 +150,23 @@ def synthetic_rig(law, loads, slip_ratios, slip_angles, noise: float = 0.0, seed
     f_lat = np.where(is_x, np.nan, fy + sd * rng.standard_normal(fy.size))
     sigma = {"f_long": sd, "f_lat": sd} if noise > 0 else {}
     return RigTable(
-        "synthetic", kappa, alpha, fz, np.zeros_like(fz), {"f_long": f_long, "f_lat": f_lat}, SIGNALS, sigma
+        "synthetic", kappa, alpha, fz, np.zeros_like(fz), {"f_long": f_long, "f_lat": f_lat}, ("f_long", "f_lat"), sigma
     )
 
 
 def write_rig_csv(table: RigTable, path) -> None:
-    """Write a rig table as CSV (empty cells where a force is not measured; 17 significant digits)."""
+    """Write a rig table as CSV (empty cells where a force is not measured; 17 significant digits); the
+    camber and pressure columns where the table has them (a camber other than 0, a pressure column), and
+    the measured columns it has."""
+    cols = {"slip_ratio": table.slip_ratio, "slip_angle": table.slip_angle, "f_n": table.f_n}
+    if np.any(np.asarray(table.camber) != 0):
+        cols["camber"] = table.camber
+    if table.pressure is not None:
+        cols["pressure"] = table.pressure
+    cols.update({s: table.values[s] for s in SIGNALS if s in table.values})
     with Path(path).open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(("slip_ratio", "slip_angle", "f_n") + SIGNALS)
+        w.writerow(tuple(cols))
         for i in range(table.f_n.size):
-            cells = [table.slip_ratio[i], table.slip_angle[i], table.f_n[i]] + [table.values[s][i] for s in SIGNALS]
+            cells = [np.asarray(c, float)[i] for c in cols.values()]
             w.writerow(["" if not np.isfinite(c) else f"{c:.17g}" for c in cells])

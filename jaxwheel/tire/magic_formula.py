@@ -14,8 +14,9 @@ trail acts on, and the form of the rolling resistance. Inputs from the contact (
 
 and the force (Fx along e_long_0, Fy along e_lat_0) is returned as its ratio to Fz, so f_wheel_0 =
 f_n u is the formula's force whenever the wheel touches the road. `evaluate` also gives the moments Mx,
-My, Mz (`MFOutput`), which no model applies to the wheel (docs/model.md). Not implemented: turn slip,
-the PAC2002 camber scaling factors (LGAX, LGAY, LGAZ) and the relaxation-length transients;
+My, Mz (`MFOutput`); the contact applies My against the wheel's spin and, on a free wheel, Mz about the
+normal (`jaxwheel.contact.tire_force`, docs/model.md). Transient slip is the joint's option
+(`jaxwheel.tire.transient`). Not implemented: turn slip and the PAC2002 camber scaling factors (LGAX, LGAY, LGAZ);
 `jaxwheel.tire.tir` warns when a file sets any of them away from its neutral value.
 """
 

@@ -77,7 +77,8 @@ class AxleWheel(NamedTuple):
     f_wheel_0: V3
     """Force on the wheel at the contact point [N]."""
     torque_0: V3
-    """Its moment about the wheel centre, delta_0 x f_wheel_0 [N*m]."""
+    """Its moment about the wheel centre, delta_0 x f_wheel_0, plus the law's rolling resistance about e_axis_0
+    where the law has moments (`TireForce.spin_torque`) [N*m]."""
     slip_ratio: object
     """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small [1]."""
     mu_factor: object
@@ -117,6 +118,9 @@ def axle_wheel(
         joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments, deflection=deflection
     )
     f_wheel = tire.u * f_n
+    torque = cp.delta_0.cross(f_wheel)
+    if tire.spin_torque is not None:  # a law with moments: its rolling resistance turns the spin (Mz: an output)
+        torque = torque + e_axis * tire.spin_torque
     f = f_n * tire.mu
     v_along = v_0.dot(cp.e_long_0)
     denom = jnp.where(jnp.abs(v_along) < joint.v_small, joint.v_small, v_along)
@@ -136,7 +140,7 @@ def axle_wheel(
         f_long=f * tire.long / tire.norm,
         f_lat=f * tire.lat / tire.norm,
         f_wheel_0=f_wheel,
-        torque_0=cp.delta_0.cross(f_wheel),
+        torque_0=torque,
         slip_ratio=tire.v_slip_long / denom,
         mu_factor=mu_factor,
     )

@@ -243,8 +243,8 @@ def plot_curve_model(curve: SlipCurve, model, path: Path) -> Path:
 
 
 def plot_rig_fit(table, model, path: Path) -> Path:
-    """A rig table's measured forces and the fitted law's at the same rows: Fx against slip ratio and Fy
-    against slip angle (one panel per measured force), one colour per load (and camber); `model` the fitted
+    """A rig table's measured forces and the fitted law's at the same rows: Fx against slip ratio, Fy and Mz
+    against slip angle (one panel per measured signal), one colour per load (and camber, pressure); `model` the fitted
     values of the table's entries (signal by signal, row by row). Written whole or not at all."""
     plt = pyplot()
     sigs = list(table.signals)
@@ -252,23 +252,25 @@ def plot_rig_fit(table, model, path: Path) -> Path:
     model = np.asarray(model).reshape(len(sigs), -1)
     loads = np.round(np.asarray(table.f_n, float), 6)
     camber = np.round(np.asarray(table.camber, float), 9)
+    p = getattr(table, "pressure", None)
+    pressure = np.zeros_like(loads) if p is None else np.nan_to_num(np.round(np.asarray(p, float), 3))
     for j, (s, a) in enumerate(zip(sigs, axes[0])):
         x = np.asarray(table.slip_ratio if s == "f_long" else table.slip_angle, float)
         other = np.asarray(table.slip_angle if s == "f_long" else table.slip_ratio, float)
         v = np.asarray(table.values[s], float)
-        for k, (fz, g) in enumerate(sorted(set(zip(loads, camber)))):
-            rows = (loads == fz) & (camber == g) & np.isfinite(v)
+        for k, (fz, g, pi) in enumerate(sorted(set(zip(loads, camber, pressure)))):
+            rows = (loads == fz) & (camber == g) & (pressure == pi) & np.isfinite(v)
             pure = rows & (other == 0) if np.any(rows & (other == 0)) else rows
             order = np.flatnonzero(pure)[np.argsort(x[pure])]
             if order.size == 0:
                 continue
             color = f"C{k % 10}"
-            label = f"f_n = {fz:g} N" + (f", camber {g:g} rad" if g else "")
+            label = f"f_n = {fz:g} N" + (f", camber {g:g} rad" if g else "") + (f", {pi:g} Pa" if pi else "")
             a.plot(x[rows], v[rows], "o", ms=3, color=color, label=f"measured, {label}")
             a.plot(x[order], model[j, order], "-", color=color, lw=1.2, label="fitted" if k == 0 else None)
         a.set(
             xlabel="slip ratio [1]" if s == "f_long" else "slip angle [rad]",
-            ylabel=f"{'Fx' if s == 'f_long' else 'Fy'} [N]",
+            ylabel={"f_long": "Fx [N]", "f_lat": "Fy [N]"}.get(s, "Mz [N m]"),
             title=f"{table.name}: {s}, measured vs fitted",
         )
         a.legend(fontsize=7)

@@ -130,3 +130,70 @@ def test_bad_rig_fit_configs_fail_before_jax(tmp_path, edit, match):
     p.write_text(text.replace('tir = "tires/', f'tir = "{ROOT}/configs/tires/'))
     with pytest.raises(ValueError, match=match):
         schema.check(p, "fit")
+
+
+def test_rig_tables_with_mz_and_pressure_columns_fit_the_moment_and_pressure_coefficients(tmp_path):
+    """Mz and pressure columns (issue 34): noise-free Mz sweeps at two loads and Fy sweeps at two pressures from
+    the MF 6.1 example tire recover QBZ1, QDZ1 (the trail's slope and peak) and PPY3 (mu_y's pressure
+    sensitivity) from 20 % off, through the config, the CSV reader and the one engine."""
+    import equinox as eqx
+    import jax.numpy as jnp
+
+    from jaxwheel.identify.rig import RIG_SPEED, RigTable, write_rig_csv
+    from jaxwheel.tire.magic_formula import from_tir
+
+    tirfile = ROOT / "configs" / "tires" / "passenger_mf61.tir"
+    law = from_tir(tirfile)
+    alpha = np.linspace(-0.15, 0.15, 13)
+    rows = [(fz, p, kind) for fz in (3000.0, 5500.0) for p, kind in ((None, "Mz"),)] + [
+        (4000.0, p, "f_lat") for p in (180000.0, 260000.0)
+    ]
+    cols = {k: [] for k in ("slip_ratio", "slip_angle", "f_n", "pressure", "f_long", "f_lat", "Mz")}
+    for fz, p, kind in rows:
+        m = law if p is None else eqx.tree_at(lambda m: m.INFLPRES, law, p)
+        out = m.evaluate(np.zeros_like(alpha), alpha, np.full_like(alpha, fz), 0.0, 1.0, RIG_SPEED)
+        nan = np.full_like(alpha, np.nan)
+        for k, v in (("slip_ratio", 0 * alpha), ("slip_angle", alpha), ("f_n", np.full_like(alpha, fz))):
+            cols[k].append(v)
+        cols["pressure"].append(nan if p is None else np.full_like(alpha, p))
+        cols["f_long"].append(nan)
+        cols["f_lat"].append(np.asarray(out.Fy) if kind == "f_lat" else nan)
+        cols["Mz"].append(np.asarray(out.Mz) if kind == "Mz" else nan)
+    c = {k: np.concatenate(v) for k, v in cols.items()}
+    table = RigTable(
+        "mz",
+        c["slip_ratio"],
+        c["slip_angle"],
+        c["f_n"],
+        0 * c["f_n"],
+        {s: c[s] for s in ("f_long", "f_lat", "Mz")},
+        pressure=c["pressure"],
+    )
+    write_rig_csv(table, tmp_path / "rig.csv")
+    truth = {n: float(getattr(law, n)) for n in ("QBZ1", "QDZ1", "PPY3")}
+    start = "\n".join(f"{n} = {1.2 * v!r}" for n, v in truth.items())
+    (tmp_path / "fit.toml").write_text(
+        f'[fit]\nlaw = "magic_formula"\nparameters = ["QBZ1", "QDZ1", "PPY3"]\nsteps = 60\n[fit.start]\n{start}\n'
+        f'[tire]\ntir = "{tirfile}"\n[[runs]]\nname = "rig"\nfile = "rig.csv"\nsignals = ["f_lat", "Mz"]\n'
+        "sigma = { f_lat = 10.0, Mz = 0.5 }\n"
+    )
+    cfg = load_config(tmp_path / "fit.toml")
+    assert cfg.curves[0].pressure is not None and cfg.curves[0].signals == ("f_lat", "Mz")
+    pb, res = fit_rig(cfg, cfg.curves, rtol=1e-12, atol=1e-12)
+    assert res.iterations[res.best] < cfg.steps
+    np.testing.assert_allclose(values(cfg, res), [truth[n] for n in cfg.param.names], rtol=1e-7)
+    # the engine's Mz entries are the law's own moment at each row (two routes, one answer)
+    model = np.asarray(pb.predict_curves(jnp.asarray(cfg.param.unconstrained(truth))))
+    want = np.concatenate([c["f_lat"], c["Mz"]])
+    ok = np.isfinite(want)
+    np.testing.assert_allclose(model[ok], want[ok], rtol=1e-10, atol=1e-9)
+    from jaxwheel.viz.fit import plot_rig_fit  # the fit figure draws the Mz panel and the pressures apart
+
+    assert plot_rig_fit(cfg.curves[0], model, tmp_path / "rig.png").stat().st_size > 0
+    with pytest.raises(ValueError, match=r"a rig table has a pressure column, and the slip law has no pressure"):
+        Problem.build(
+            eqx.tree_at(lambda w: w.joint.law, cfg.wheel, from_tir(ROOT / "configs" / "tires" / "passenger_mf52.tir")),
+            [],
+            cfg.param,
+            curves=cfg.curves,
+        )
