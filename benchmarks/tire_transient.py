@@ -10,10 +10,13 @@ Rows, all in this process (the ratios are comparable under the machine's load, p
 - per evaluation: the vector field of a 1 kg elastic wheel on MF 6.1 tires (configs/tires/passenger_mf61.tir
   with FNOMIN = 10 N), vmapped over `--n` random states, the best of `--repeats` interleaved calls;
 - per solve: `simulate` of that wheel braked and skewed at 6 m/s for 0.5 s (after its compilation), the best
-  of 5, with the solver's step count (the deflections are a fast mode when sigma / V is short).
+  of 5, with the solver's step count (the deflections are a fast mode when sigma / V is short);
+- the applied moments: the same vector field (relaxation off) with the law's My and Mz applied (now) against
+  the law with its `moments` method hidden (what the vector field computed before they were applied).
 """
 
 import argparse
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -43,6 +46,12 @@ def main():
         "off": jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=law)),
         "on": jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=law, relaxation=relax)),
     }
+
+    class ForcesOnly(jw.MagicFormula):
+        moments = None  # the contact then applies no moments: the vector field of before part 2
+
+    law_forces = ForcesOnly(**{f.name: getattr(law, f.name) for f in dataclasses.fields(law)})
+    wheels["moments not applied"] = jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=law_forces))
     rng = np.random.default_rng(0)
     n = args.n
     fields, states = {}, {}
@@ -73,9 +82,14 @@ def main():
         f"| vector field, per evaluation [ns] ({n} states per call) | {per['off']:.0f} | {per['on']:.0f} | "
         f"{per['on'] / per['off']:.2f}x |"
     )
+    print(
+        f"| vector field, moments applied (off) / not applied [ns] | {per['moments not applied']:.0f} | "
+        f"{per['off']:.0f} | {per['off'] / per['moments not applied']:.2f}x |"
+    )
     ts = jnp.linspace(0.0, 0.5, 6)
     solve, steps = {}, {}
-    for name, w in wheels.items():
+    for name in ("off", "on"):
+        w = wheels[name]
         s0 = jw.initial_state(w, y="static", vx=6.0, vz=-0.3, der_angles=(0.0, -18.0, 0.0))
         tr = jw.simulate(w, s0, ts)  # compiles
         steps[name] = int(tr.num_steps)

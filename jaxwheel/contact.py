@@ -389,13 +389,16 @@ def tire_force(
         rate, (lag_long, lag_lat) = relaxation.rates(v_slip_long, v_slip_lat, v_long, *deflection)
         slip = ContactSlip(lag_long, lag_lat, rolling, v_long, f_n, camber, mu_factor)
     law = slip_law(joint)
-    r = law.response(slip)
+    law_moments = getattr(law, "moments", None) if f_n is not None else None
+    if law_moments is not None and hasattr(law, "response_and_moments"):
+        r, m = law.response_and_moments(slip)  # one evaluation of the law for its forces and moments
+    else:
+        r = law.response(slip)
+        m = None if law_moments is None else law_moments(slip)
     mu_per_v = r.mu / r.norm
     u = cp.e_n_0 - (cp.e_lat_0 * r.lat + cp.e_long_0 * r.long) * mu_per_v
     # the law's moments: My turns the wheel's spin, Mz acts about the normal (the callers apply them)
-    law_moments = getattr(law, "moments", None)
-    if law_moments is not None and f_n is not None:
-        m = law_moments(slip)
+    if m is not None:
         Mx, My, Mz = m.Mx, m.My, m.Mz
         # the law's resistance -My sign(v_long) >= 0, against the spin (about e_axis; > 0 rolling forward)
         rolling_fwd = 0.0 if e_axis is None else -joint.radius * w_0.dot(e_axis)

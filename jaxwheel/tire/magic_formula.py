@@ -617,20 +617,28 @@ class MagicFormula(AbstractSlipLaw):
         return _Lateral(_magic(By, Cy, Dy, Ey, ay) + SVy, muy, Kya, SHy, SVy, By, Cy)
 
     def response(self, slip: ContactSlip) -> SlipResponse:
+        return self.response_and_moments(slip)[0]
+
+    def response_and_moments(self, slip: ContactSlip) -> tuple[SlipResponse, "MFOutput"]:
+        """`response` and the forces and moments (`MFOutput`) from one evaluation of the formula (the contact
+        applies the moments; under jit whatever is unused costs nothing)."""
         if slip.f_n is None:
             raise ValueError("MagicFormula: the load-sensitive law needs the normal force (elastic contact)")
-        kappa, alpha = self.slip(slip)
+        out = self._at(slip)
         Fz = jnp.maximum(slip.f_n, 1e-9 * self.FNOMIN)
-        Fx, Fy = self.forces(kappa, alpha, Fz, slip.camber, slip.mu_factor, slip.v_long)
-        long, lat = -Fx / Fz, -Fy / Fz
+        long, lat = -out.Fx / Fz, -out.Fy / Fz
         mu = safe_norm2(long, lat)
         # norm = mu: the direction is the force's own; where the force vanishes so does (long, lat)
         norm = jnp.where(mu > 0, mu, 1.0)
         nan = jnp.full_like(mu, jnp.nan)
-        return SlipResponse(long, lat, norm, mu, safe_norm2(slip.v_slip_long, slip.v_slip_lat), nan, nan)
+        r = SlipResponse(long, lat, norm, mu, safe_norm2(slip.v_slip_long, slip.v_slip_lat), nan, nan)
+        return r, out
 
     def moments(self, slip: ContactSlip) -> "MFOutput":
         """The forces and moments at the contact kinematics `slip` (elastic contact), as `response` sees them."""
+        return self._at(slip)
+
+    def _at(self, slip: ContactSlip) -> "MFOutput":
         kappa, alpha = self.slip(slip)
         Fz = jnp.maximum(slip.f_n, 1e-9 * self.FNOMIN)
         return self.evaluate(kappa, alpha, Fz, slip.camber, slip.mu_factor, slip.v_long)
