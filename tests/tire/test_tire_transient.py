@@ -89,6 +89,7 @@ def test_the_long_time_limit_is_the_steady_state_law(frozen):
     np.testing.assert_allclose(field(u_ss)[:13], dynamics.vector_field(0.0, s_mech, wheel(None)), rtol=1e-12)
 
 
+@pytest.mark.slow  # two more solver compilations (about 30 s); the closed-form tests above run by default
 def test_short_relaxation_lengths_converge_to_the_steady_state_runs():
     # the deflections follow the slip within sigma / V: the trajectories differ by O(sigma), shrinking with it
     ts = jnp.linspace(0.0, 0.2, 3)
