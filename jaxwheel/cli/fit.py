@@ -34,7 +34,7 @@ read relative to the config). docs/cli.md describes every section.
 Example: jaxwheel fit configs/fit_example.toml
 With [fit] law = "magic_formula" the fit is one of Magic Formula coefficients (named
 by their .tir names in [fit] parameters) to tire-rig tables ([[runs]] file, signals
-f_long and f_lat, sigma, weight) and time series, the fixed coefficients from [tire]
+f_long, f_lat and Mz, sigma, weight) and time series, the fixed coefficients from [tire]
 (tir = file, or inline), by the same engine; it also writes OUTDIR/NAME.tir.
 Example: jaxwheel fit configs/fit_mf_rig.toml
          jaxwheel fit configs/fit_mf_rig.toml --set fit.steps=400

@@ -114,7 +114,7 @@ def test_off_is_the_program_of_today():
     assert jaxpr(w_off) == jaxpr(w_default)
     assert "relaxation" not in str(jax.tree_util.tree_structure(w_off)).replace("relaxation=None", "")
     # bitwise: a run of the default joint and one that says relaxation = None, in this process
-    ts = jnp.linspace(0.0, 0.05, 3)
+    ts = jnp.linspace(0.0, 0.05, 11)  # the shape of test_tire_moments_applied.py's run: one compiled program
     a = jw.simulate(w_off, state(w_off), ts)
     b = jw.simulate(w_default, state(w_default), ts)
     for name in ("v_0", "w_0", "f_long", "f_lat"):
