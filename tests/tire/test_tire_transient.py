@@ -214,3 +214,18 @@ def test_the_vehicles_deflections_follow_the_same_law():
     for name in ("f_long", "f_lat", "f_n"):
         np.testing.assert_allclose(rest[name], ref[name], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(rest["deriv"][:-2], ref["deriv"], rtol=1e-12, atol=1e-9)
+
+
+def test_the_command_refuses_a_bad_relaxation_length_before_jax(tmp_path):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from cli_run import cli_env, jaxwheel
+
+    cfg = tmp_path / "wheel.toml"
+    text = CONFIG.replace('"tires/', f'"{ROOT}/configs/tires/')
+    cfg.write_text(text + "relaxation = {sigma_kappa = -0.3, sigma_alpha = 0.4}\n")
+    r = jaxwheel(cli_env(tmp_path / "cache"), "simulate", cfg, "--output-dir", tmp_path / "out")
+    assert r.returncode != 0
+    assert "[tire] relaxation sigma_kappa = -0.3: must be > 0 [m]" in r.stderr
+    assert not (tmp_path / "out").exists()
