@@ -1,13 +1,16 @@
-"""What the first `simulate` of a process is made of, and what issue 32 cut from it.
+"""What the first `simulate` of a process is made of (issue 32, part 4).
 
     python benchmarks/first_call.py [--thunk] [--runs N]
 
 Each run is a fresh child process (no compilation cache): it imports jaxwheel, runs the legacy runtime's
 self-check on its own, then times the first `simulate` of the 2 s sliding launch (201 times), split by
-jax.monitoring's events into tracing (jaxpr), lowering (MLIR) and XLA compilation, for
+jax.monitoring's events into tracing (jaxpr; nested traces counted in each enclosing one too), lowering
+(MLIR) and XLA compilation, for
 
-- the solve's loop as `simulate` compiles it for concrete inputs now (`simulate.PRIMAL_ADJOINT`: diffrax's
-  plain while loop) and as it did before (the default adjoint's checkpointed loop);
+- the solve's loop of the default adjoint (`RecursiveCheckpointAdjoint`: diffrax's checkpointed while
+  loop, whose bodies it traces several times) and diffrax's plain while loop (`adjoint=ForwardMode()`),
+  which a solve of concrete inputs could take since nothing differentiates it (measured: no gain, so
+  `simulate` keeps the default);
 - every output, or only x and w_roll (`outputs=`: the observables' program then holds those alone).
 
 Prints one row per variant and run, with the machine's load.
@@ -30,10 +33,8 @@ jax.config.update("jax_enable_x64", True)
 import diffrax, numpy as np
 import jax.monitoring as mon
 import jaxwheel as jw
-import jaxwheel.simulate as sim
 from jaxwheel.selfcheck import self_check
-if loop == "checkpointed":
-    sim.PRIMAL_ADJOINT = diffrax.RecursiveCheckpointAdjoint()
+adjoint = diffrax.ForwardMode() if loop == "plain" else diffrax.RecursiveCheckpointAdjoint()
 phase = ["imports"]
 spent = {}
 def note(name, secs, **kw):
@@ -48,7 +49,7 @@ t = time.perf_counter(); self_check(); check = time.perf_counter() - t
 phase[0] = "simulate"
 outs = None if outputs == "all" else tuple(outputs.split(","))
 t = time.perf_counter()
-tr = jw.simulate(wheel, s0, ts, outputs=outs)
+tr = jw.simulate(wheel, s0, ts, outputs=outs, adjoint=adjoint)
 jax.block_until_ready(tr.status)
 first = time.perf_counter() - t
 get = lambda p, k: spent.get((p, k), 0.0)
@@ -64,13 +65,14 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--runs", type=int, default=2)
     p.add_argument("--thunk", action="store_true", help="the children run on the thunk runtime")
+    p.add_argument("--outputs", default="all;x,w_roll", help="the outputs variants, ';'-separated (default both)")
     args = p.parse_args()
     env = dict(os.environ, FIRST_CALL_THUNK="1" if args.thunk else "0")
     print("| loop, outputs | runtime | self-check [s] | first simulate [s] | tracing / lowering / XLA [s] | load |")
     print("|---|---|---|---|---|---|")
     for run in range(args.runs):
         for loop in ("plain", "checkpointed"):
-            for outputs in ("all", "x,w_roll"):
+            for outputs in args.outputs.split(";"):
                 done = subprocess.run(
                     [sys.executable, "-c", CHILD, loop, outputs], capture_output=True, text=True, env=env
                 )

@@ -203,13 +203,6 @@ def default_engine() -> str:
     return "map" if cpu_runtime() == "legacy" else "vmap"
 
 
-PRIMAL_ADJOINT = diffrax.ForwardMode()
-"""The adjoint of a solve of concrete inputs, which nothing can differentiate: diffrax's plain while loop
-(ForwardMode's) instead of the default adjoint's checkpointed one, whose loop bodies diffrax traces several
-times and whose checkpoint buffers XLA compiles. The steps, and on XLA:CPU the trajectories, are bitwise the
-same; a first `simulate` compiles about 2 s sooner (measured, docs/performance.md, issue 32)."""
-
-
 def _map_batch(fn, args, batch, batch_size, engine="vmap"):
     if batch == ():  # one element: no vmap, whose batched while loop costs time
         out = fn(args)
@@ -459,8 +452,6 @@ def _simulate_batch(
         solver = resolve_solver(solver)
 
     engine = engine or (default_engine() if concrete else "vmap")
-    if concrete and isinstance(adjoint, diffrax.RecursiveCheckpointAdjoint):
-        adjoint = PRIMAL_ADJOINT
 
     def solve(w, s, group):
         static = dict(

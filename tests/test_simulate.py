@@ -217,29 +217,6 @@ def test_no_recompilation_for_new_numbers(reference_wheel):
     assert traces() == before
 
 
-def test_concrete_inputs_take_the_plain_loop_and_the_same_trajectory_as_a_differentiable_solve(reference_wheel):
-    """Concrete inputs cannot be differentiated, so `simulate` solves them in diffrax's plain while loop
-    (`PRIMAL_ADJOINT`), not the default adjoint's checkpointed one, which it keeps for traced inputs (under
-    the caller's jit or grad). Both take the same steps: on a CPU the trajectories are bitwise equal."""
-    import jax
-
-    from jaxwheel import _packed
-    from jaxwheel.simulate import PRIMAL_ADJOINT
-
-    ts = grid(0.5)
-    s0 = jw.initial_state(reference_wheel, vx=1.0)
-    plain = jw.simulate(reference_wheel, s0, ts)
-    assert any(
-        fn_id == id(batched_solve) and dict(static)["adjoint"] == PRIMAL_ADJOINT
-        for fn_id, _, static in _packed._COMPILED
-    ), "a concrete solve compiled the checkpointed loop"
-    fields = ("x", "f_n", "w_roll", "num_steps")
-    traced = jax.jit(lambda w, s: {k: getattr(jw.simulate(w, s, ts), k) for k in fields})(reference_wheel, s0)
-    for k in fields:
-        np.testing.assert_array_equal(np.asarray(traced[k]), np.asarray(getattr(plain, k)), err_msg=k)
-    assert int(plain.num_steps) > 10
-
-
 def test_batch_equals_single_runs_and_isolates_failures(reference_wheel):
     mu_A = np.array([0.8, 1.0, -1.0, 1.3])  # element 2 is invalid
     wheel = eqx.tree_at(lambda w: w.joint.mu_A, reference_wheel, mu_A)
