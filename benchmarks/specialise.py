@@ -55,6 +55,9 @@ def main():
     p.add_argument("--repeat", type=int, default=100)
     p.add_argument("--thunk", action="store_true", help="run on the thunk runtime (set before JAX starts)")
     args = p.parse_args()
+    from jaxwheel.selfcheck import self_check
+
+    self_check()  # the legacy runtime's known answers, before the first call timed here
     runs, first, steps, x_end = {}, {}, {}, {}
     for label, wheel in variants().items():
         s0 = jw.initial_state(wheel, vx=5.0)
