@@ -362,6 +362,9 @@ def measure(args):
         np.max(np.abs(vals["reverse"] - vals["forward"]) / np.maximum(np.abs(vals["reverse"]), 1e-12))
     )
 
+    r["field_tangents"] = field_tangent_rows(args.repeat)
+    r["specialise"] = specialise_rows(args.repeat)
+
     # --- batches --------------------------------------------------------------------------
     for n in (1000, 10000):
         reps = max(1, min(args.repeat, 20000 // n))
@@ -384,6 +387,54 @@ def measure(args):
         with tempfile.TemporaryDirectory() as tmp:
             r["cli"] = cli_rows(tmp)
     return r
+
+
+def field_tangent_rows(repeat, n=2000):
+    """ns per evaluation of the vector field in a fori_loop: primal, one jvp, six tangents (vmap of jvp,
+    the primal shared): what forward mode's cost is made of (benchmarks/forward_mode.py --profile)."""
+    from jaxwheel.dynamics import pack, vector_field
+
+    names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
+    p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
+    wheel_of = lambda pv: jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
+    y0 = pack(wheel_of(p0), STATE0)
+    f = lambda q, s: vector_field(0.0, s, wheel_of(q))
+
+    def loop(step):
+        return jax.jit(lambda pv: jax.lax.fori_loop(0, n, lambda i, c: c + 1e-6 * step(pv, c), y0))
+
+    def six(pv, c):
+        out, tan = jax.vmap(lambda e: jax.jvp(f, (pv, c), (e, c)), out_axes=(None, 0))(jnp.eye(6))
+        return out + 1e-3 * tan.sum(0)
+
+    steps = (f, lambda pv, c: sum(jax.jvp(f, (pv, c), (jnp.eye(6)[0], c))), six)
+    return [timed(lambda fn=loop(step): fn(p0), repeat)[1] / n for step in steps]
+
+
+def specialise_rows(repeat):
+    """The fastest of interleaved rounds of one simulate (x only) of the closed-form flat field, the same
+    plane as a surface road (`FlatRoad()`) and an all-zero torque table (benchmarks/specialise.py)."""
+    body = jw.WheelBody(m=2.0)
+    wheels = (
+        jw.SlippingWheel(jw.SlipWheelJoint(), body),
+        jw.SlippingWheel(jw.SlipWheelJoint(surface=True), body, road=jw.FlatRoad()),
+        jw.SlippingWheel(jw.SlipWheelJoint(), body, tau=jw.PiecewiseLinearTorque(np.linspace(0, 2, 5), np.zeros(5))),
+    )
+    runs = [
+        lambda w=w, s0=jw.initial_state(w, vx=5.0): jax.block_until_ready(
+            jw.simulate(w, s0, TS, rtol=RTOL, atol=ATOL, outputs=("x",)).x
+        )
+        for w in wheels
+    ]
+    for fn in runs:
+        fn()
+    best = [float("inf")] * len(runs)
+    for _ in range(max(repeat, 20)):  # interleaved rounds, the fastest of each: the machine is shared
+        for i, fn in enumerate(runs):
+            t = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - t)
+    return best
 
 
 def table(results):
@@ -447,6 +498,21 @@ def table(results):
         lambda r: verdict(max(r["compile_fwd"] / 4, r["grad_forward_compile"] / 10), 1),
     )
     row("reverse-mode gradient compile", lambda r: f"{r['grad_reverse_compile']:.1f} s")
+    row(
+        "the vector field: six tangents (vmap of jvp) / one jvp, vs one primal evaluation",
+        lambda r: (
+            f"{r['field_tangents'][2] / r['field_tangents'][0]:.1f}x / {r['field_tangents'][1] / r['field_tangents'][0]:.1f}x "
+            f"({r['field_tangents'][0] * 1e9:.0f} ns)"
+        ),
+        "<= 3x (what jacfwd <= 3x needs)",
+        lambda r: verdict(r["field_tangents"][2] / r["field_tangents"][0], 3),
+    )
+    row(
+        "flat plane as a surface road (FlatRoad) / an all-zero torque table, vs the closed-form field",
+        lambda r: f"{r['specialise'][1] / r['specialise'][0]:.2f}x / {r['specialise'][2] / r['specialise'][0]:.2f}x",
+        "specialise if >= 1.1x",
+        lambda r: "not worth it" if max(r["specialise"][1:]) / r["specialise"][0] < 1.1 else "would pay: specialise",
+    )
     if all("cli" in r for r in results):
         row(
             "`jaxwheel simulate configs/default.toml`, fresh process, cold / cached",
