@@ -253,9 +253,7 @@ def cli_cost_rows(repeat):
     ds = to_dataset(tr, cfg.wheel)
     with tempfile.TemporaryDirectory() as tmp:
         t_plot = median_time(lambda: plot_trajectory(ds, os.path.join(tmp, "d.png")), max(1, repeat // 5))
-        t_nc = median_time(
-            lambda: save_trajectory(os.path.join(tmp, "d.nc"), tr, cfg.wheel), max(1, repeat // 5)
-        )
+        t_nc = median_time(lambda: save_trajectory(os.path.join(tmp, "d.nc"), tr, cfg.wheel), max(1, repeat // 5))
     return t_plot, t_nc
 
 
