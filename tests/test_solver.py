@@ -140,8 +140,8 @@ NAMES = ("mu_A", "mu_S", "sAdhesion", "sSlide")
 P0 = np.array([0.95, 0.6, 0.04, 0.12])
 
 
-def _loss(solver, adjoint, eps=0.0):
-    def loss(p):
+def _loss(solver, adjoint):
+    def loss(p, eps):
         wheel = jw.SlippingWheel(
             jw.SlipWheelJoint(**dict(zip(NAMES, p))), jw.WheelBody(m=2.0, I_axis=0.06, I_long=0.12)
         )
@@ -160,12 +160,13 @@ def test_gradients_same_as_diffrax_tsit5(mode):
     the error estimate, a difference of nearly equal stages: its derivative carries the
     round-off of the step. So the two solvers' gradients agree as closely as diffrax.Tsit5's
     own gradient agrees with itself after a few-ulp change of the initial state."""
+    # one compiled gradient per solver: the nudge `eps` is an argument, so the nudged run reuses the program
     if mode == "forward":
-        g = lambda s, eps=0.0: jax.jit(jax.jacfwd(_loss(s, diffrax.ForwardMode(), eps)))(P0)
+        g = {k: jax.jit(jax.jacfwd(_loss(s, diffrax.ForwardMode()))) for k, s in SOLVERS.items()}
     else:
-        g = lambda s, eps=0.0: jax.jit(jax.grad(_loss(s, diffrax.RecursiveCheckpointAdjoint(), eps)))(P0)
+        g = {k: jax.jit(jax.grad(_loss(s, diffrax.RecursiveCheckpointAdjoint()))) for k, s in SOLVERS.items()}
     a, b, b_nudged = (
-        np.asarray(x) for x in (g(SOLVERS["unrolled"]), g(SOLVERS["diffrax"]), g(SOLVERS["diffrax"], 1e-14))
+        np.asarray(x) for x in (g["unrolled"](P0, 0.0), g["diffrax"](P0, 0.0), g["diffrax"](P0, 1e-14))
     )
     assert np.all(np.isfinite(a)) and np.all(np.abs(a) > 0)  # every parameter acts on this loss
     own = np.max(np.abs(b_nudged - b) / np.abs(b))
