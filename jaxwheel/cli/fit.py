@@ -5,6 +5,7 @@ the figures drawn by `jaxwheel.viz.fit`.
 """
 
 import argparse
+import dataclasses
 import time
 
 from ..config import schema, toml
@@ -135,7 +136,13 @@ def fit(
         cfg.posterior if cfg.posterior is not None else PosteriorSettings(priors=cfg.prior) if posterior else None
     )
     if settings is not None and cfg.runs and cfg.runs[0].vehicle is not None:
-        raise ValueError(f"{config_path}: the posterior is sampled for wheel fits only, not vehicle fits")
+        if cfg.posterior is None:  # --posterior on a car: the Laplace approximation (NUTS is for wheel fits)
+            settings = dataclasses.replace(settings, method="laplace")
+        elif settings.method != "laplace":
+            raise ValueError(
+                f"{config_path}: [fit.posterior] method = {settings.method!r}: NUTS samples wheel fits only (a car's "
+                'gradient is a reverse pass through four tires and Kane\'s equations); a vehicle fit takes method = "laplace"'
+            )
     out_dir = normal(output_dir or cfg.output_directory)
     check_outputs(files=[out_dir / f"{cfg.output_name}.json"], dirs=[out_dir])
     if stages is not None:
@@ -200,6 +207,9 @@ def fit(
         say(
             f"  posterior: NUTS from the optimum, {settings.n_chains()} chain(s) x {settings.draws} draws after "
             f"{settings.warmup} warmup (compiling on first use) ..."
+            if settings.method == "nuts"
+            else f"  posterior: the Laplace approximation at the optimum (Gaussian in the sampler's coordinates, mapped "
+            f"onto the feasible set), {settings.n_chains()} x {settings.draws} independent draws ..."
         )
         post = run_posterior(cfg, problem, result, settings, say=say)
         say(post.table())

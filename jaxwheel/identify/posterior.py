@@ -369,8 +369,11 @@ def sample_posterior(
     from ..batching import default_workers
     from .fit import CompileClock
 
-    if problem.vehicle is not None:
-        raise ValueError("the posterior is sampled for wheel fits (time series and slip curves), not vehicle fits")
+    if problem.vehicle is not None and settings.method != "laplace":
+        raise ValueError(
+            "NUTS samples the posterior of wheel fits (time series and slip curves); a vehicle fit takes "
+            'method = "laplace"'
+        )
     from .problem import linearise_starts
 
     scales = noise_scales(problem, residuals, known_noise)

@@ -80,9 +80,13 @@ def generate(
     seed: int = 0,
     wheel: SlippingWheel | None = None,
     table: dict | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    solver=None,
 ) -> list[Run]:
     """Simulate the named manoeuvres (of `table`, default `manoeuvres(duration)`) with `truth`
-    and return them as `Run`s.
+    and return them as `Run`s, solved at `rtol`, `atol` by `solver` (default Tsit5, as the fits;
+    another diffrax solver, e.g. `diffrax.Dopri8()`, makes data the fits' own method did not).
 
     Noise: Gaussian, standard deviation `noise` times the standard deviation of
     each signal over its run (so 0.01 is "1 % noise"); the runs carry that sigma,
@@ -102,7 +106,7 @@ def generate(
     states = [initial_state(wheel, **table[k][0]) for k in names]
     state0 = jax.tree_util.tree_map(lambda *a: np.stack([np.asarray(x) for x in a]), *states)
     outputs = tuple(dict.fromkeys(split_signal(sig)[0] for k in names for sig in table[k][2]))
-    tr = simulate_batch(w, state0, ts, rtol=1e-10, atol=1e-10, outputs=outputs)
+    tr = simulate_batch(w, state0, ts, rtol=rtol, atol=atol, outputs=outputs, solver=solver)
     runs = []
     for i, name in enumerate(names):
         if int(tr.status[i]) != 0:
@@ -197,14 +201,18 @@ def model_signals(problem, values: dict, starts: int = 1) -> np.ndarray:
     """The model's signals (runs, signals, samples) at physical `values` of the problem's fitted
     parameters, NaN where the problem has no data. Evaluated through the fits' own compiled
     linearisation (`batch_linearise` with `starts` copies of the point), so generating data for a
-    fit of `starts` starts compiles nothing the fit would not compile anyway."""
-    from .problem import batch_linearise
+    fit of `starts` starts compiles nothing the fit would not compile anyway; `starts = 0`: through
+    the residuals alone (`problem.residuals`, no tangents: a far smaller program to compile)."""
+    from .problem import batch_linearise, residuals
 
     theta = problem.param.unconstrained(values)
-    r, _ = batch_linearise(problem, np.tile(theta, (starts, 1)))
+    if starts:
+        r = np.asarray(batch_linearise(problem, np.tile(theta, (starts, 1)))[0])[0]
+    else:
+        r = np.asarray(residuals(problem, theta))
     w, meas = np.asarray(problem.sqrtw), np.asarray(problem.meas)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(w > 0, meas + np.asarray(r)[0, : w.size].reshape(w.shape) / w, np.nan)
+        return np.where(w > 0, meas + r[: w.size].reshape(w.shape) / w, np.nan)
 
 
 def vehicle_runs(
@@ -223,7 +231,7 @@ def vehicle_runs(
     tire parameters `truth` (values of `param`'s fitted paths; the rest as the runs' cars have
     them), plus noise as `add_noise` (`noise` times each signal's standard deviation over its run,
     that sigma set as the known noise). `runs` give the cars, signals and sample times; their data
-    values are not used."""
+    values are not used. `starts`: as for `model_signals` (0: the forward solve alone)."""
     from .problem import Problem
 
     blank = [
