@@ -35,9 +35,7 @@ NOISE, SEED = 0.01, 7
 def example_runs(noise=NOISE, seed=SEED):
     # the forward solve alone (starts=0): the fit's eight-direction Jacobian of the Magic Formula car is
     # a far larger program to compile (docs/performance.md)
-    return syn.vehicle_example_runs(
-        CONFIG, {"braking": TIMES, "step_steer": TIMES}, noise=noise, seed=seed, starts=0
-    )
+    return syn.vehicle_example_runs(CONFIG, {"braking": TIMES, "step_steer": TIMES}, noise=noise, seed=seed, starts=0)
 
 
 def main():
