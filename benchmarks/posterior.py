@@ -117,7 +117,7 @@ def main():
     key = jax.random.PRNGKey(0)
     cores = os.cpu_count() or 1
     rows = []
-    for name in args.variants.split(","):
+    for name in filter(None, args.variants.split(",")):
         target = rev if name == "reverse" else fwd
         depth = int(name.split()[1]) if name.startswith("depth") else 10
         step_only = name == "step only"
