@@ -77,7 +77,8 @@ class AxleWheel(NamedTuple):
     f_wheel_0: V3
     """Force on the wheel at the contact point [N]."""
     torque_0: V3
-    """Its moment about the wheel centre, delta_0 x f_wheel_0 [N*m]."""
+    """Its moment about the wheel centre, delta_0 x f_wheel_0, plus the law's rolling resistance about e_axis_0
+    where the law has moments (`TireForce.spin_torque`) [N*m]."""
     slip_ratio: object
     """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small [1]."""
     mu_factor: object
@@ -85,7 +86,17 @@ class AxleWheel(NamedTuple):
 
 
 def axle_wheel(
-    joint, road, cp: ContactPoint, pen_dot, e_axis: V3, v_0: V3, w_0: V3, t, *, moments: bool = False
+    joint,
+    road,
+    cp: ContactPoint,
+    pen_dot,
+    e_axis: V3,
+    v_0: V3,
+    w_0: V3,
+    t,
+    *,
+    moments: bool = False,
+    deflection=None,
 ) -> AxleWheel:
     """The spec's relations of an elastic-contact SlipWheelJoint whose frame_a moves with (v_0, w_0).
 
@@ -96,14 +107,20 @@ def axle_wheel(
     - `e_axis`: frame_a z; `v_0`, `w_0`: velocity of the wheel centre and angular velocity of the wheel.
     - `t`: time [s] (for the road heading of a moving road).
     - `moments`: also the slip law's moments (`TireForce.Mx`, ...; for the outputs only).
+    - `deflection`: (u_long, u_lat), the transient slip's states where the joint has a `relaxation`.
     """
     w_roll = w_0.dot(e_axis)
     pen = joint.radius - cp.lam
     tension = joint.c_z * pen + joint.d_z * pen_dot
     f_n = jnp.maximum(0.0, tension)
     mu_factor = road.mu_factor(cp.s, cp.w)
-    tire = tire_force(joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments)
+    tire = tire_force(
+        joint, cp, v_0, w_0, w_roll, mu_factor, f_n=f_n, e_axis=e_axis, moments=moments, deflection=deflection
+    )
     f_wheel = tire.u * f_n
+    torque = cp.delta_0.cross(f_wheel)
+    if tire.spin_torque is not None:  # a law with moments: its rolling resistance turns the spin (Mz: an output)
+        torque = torque + e_axis * tire.spin_torque
     f = f_n * tire.mu
     v_along = v_0.dot(cp.e_long_0)
     denom = jnp.where(jnp.abs(v_along) < joint.v_small, joint.v_small, v_along)
@@ -123,7 +140,7 @@ def axle_wheel(
         f_long=f * tire.long / tire.norm,
         f_lat=f * tire.lat / tire.norm,
         f_wheel_0=f_wheel,
-        torque_0=cp.delta_0.cross(f_wheel),
+        torque_0=torque,
         slip_ratio=tire.v_slip_long / denom,
         mu_factor=mu_factor,
     )
