@@ -12,8 +12,9 @@ Gauss-Newton standard errors, the Laplace intervals, and the largest model error
 (the fits' solve against the Dopri8 data, in units of the noise), which says whether the fits'
 solver tolerance is small against the noise.
 
-Slow (about 30 s a seed on two cores); `python -m pytest -s -m slow tests/identify/test_identify_coverage.py`
-prints the table that docs/identification.md quotes.
+Slow (NUTS about a minute a seed on two free cores, 6-7 min at load 8: docs/performance.md);
+`python -m pytest -s -m slow tests/identify/test_identify_coverage.py` prints the table that
+docs/identification.md quotes.
 """
 
 import dataclasses
