@@ -165,9 +165,7 @@ def test_gradients_same_as_diffrax_tsit5(mode):
         g = {k: jax.jit(jax.jacfwd(_loss(s, diffrax.ForwardMode()))) for k, s in SOLVERS.items()}
     else:
         g = {k: jax.jit(jax.grad(_loss(s, diffrax.RecursiveCheckpointAdjoint()))) for k, s in SOLVERS.items()}
-    a, b, b_nudged = (
-        np.asarray(x) for x in (g["unrolled"](P0, 0.0), g["diffrax"](P0, 0.0), g["diffrax"](P0, 1e-14))
-    )
+    a, b, b_nudged = (np.asarray(x) for x in (g["unrolled"](P0, 0.0), g["diffrax"](P0, 0.0), g["diffrax"](P0, 1e-14)))
     assert np.all(np.isfinite(a)) and np.all(np.abs(a) > 0)  # every parameter acts on this loss
     own = np.max(np.abs(b_nudged - b) / np.abs(b))
     assert 0 < own < CAP  # the reference's own spread: small, but far above 1e-12
