@@ -18,7 +18,7 @@ HEAD = """# Outputs
 
 Every variable a solve returns, with its unit and meaning. `jaxwheel.simulate` and
 `simulate_batch` return a `Trajectory`, `simulate_vehicle` and `simulate_vehicle_batch` a
-`VehicleTrajectory`; `jaxwheel simulate` stores either in a NetCDF file (xarray and h5netcdf) with
+`VehicleTrajectory`; `jaxwheel simulate` stores either in a NetCDF-4 file (written by netCDF4, read by xarray) with
 these units on every variable and the parameters, the config text, the status and the jaxwheel version
 as attributes (`jaxwheel.storage.netcdf`; open it with `jaxwheel.viz.load_result` or
 `xarray.open_dataset`). Names are the spec's; vectors are resolved in the world frame unless the name
