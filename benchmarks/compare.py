@@ -390,23 +390,10 @@ def measure(args):
 def field_tangent_rows(repeat, n=2000):
     """ns per evaluation of the vector field in a fori_loop: primal, one jvp, six tangents (vmap of jvp,
     the primal shared): what forward mode's cost is made of (benchmarks/forward_mode.py --profile)."""
-    from jaxwheel.dynamics import pack, vector_field
+    from field_tangents import P0, field_programs
 
-    names = ("mu_A", "mu_S", "sAdhesion", "sSlide", "vAdhesion_min", "vSlide_min")
-    p0 = jnp.array([0.8, 0.6, 0.04, 0.12, 0.05, 0.15])
-    wheel_of = lambda pv: jw.SlippingWheel(jw.SlipWheelJoint(**dict(zip(names, pv))), jw.WheelBody(m=2.0))
-    y0 = pack(wheel_of(p0), STATE0)
-    f = lambda q, s: vector_field(0.0, s, wheel_of(q))
-
-    def loop(step):
-        return jax.jit(lambda pv: jax.lax.fori_loop(0, n, lambda i, c: c + 1e-6 * step(pv, c), y0))
-
-    def six(pv, c):
-        out, tan = jax.vmap(lambda e: jax.jvp(f, (pv, c), (e, c)), out_axes=(None, 0))(jnp.eye(6))
-        return out + 1e-3 * tan.sum(0)
-
-    steps = (f, lambda pv, c: sum(jax.jvp(f, (pv, c), (jnp.eye(6)[0], c))), six)
-    return [timed(lambda fn=loop(step): fn(p0), repeat)[1] / n for step in steps]
+    p0 = jnp.asarray(P0)
+    return [timed(lambda fn=fn: fn(p0), repeat)[1] / n for fn in field_programs(n).values()]
 
 
 def specialise_rows(repeat):

@@ -95,23 +95,9 @@ def wheel_of(pv):
 
 
 def field_rows(repeat, n=2000):
-    from jaxwheel.dynamics import pack, vector_field
+    from field_tangents import field_programs
 
-    y0 = pack(wheel_of(P0), STATE0)
-    f = lambda q, s: vector_field(0.0, s, wheel_of(q))
-
-    def loop(step):
-        return jax.jit(lambda pv: jax.lax.fori_loop(0, n, lambda i, c: c + 1e-6 * step(pv, c), y0))
-
-    def six(pv, c):
-        out, tan = jax.vmap(lambda e: jax.jvp(f, (pv, c), (e, c)), out_axes=(None, 0))(jnp.eye(6))
-        return out + 1e-3 * tan.sum(0)
-
-    rows = {
-        "primal": loop(f),
-        "one jvp (primal and tangent)": loop(lambda pv, c: sum(jax.jvp(f, (pv, c), (jnp.eye(6)[0], c)))),
-        "six tangents, vmap of jvp (primal shared)": loop(six),
-    }
+    rows = field_programs(n)
     print()
     print("| the vector field, per evaluation | ns | vs the primal |")
     print("|---|---|---|")
