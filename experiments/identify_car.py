@@ -60,22 +60,24 @@ def identifiability(runs, param, truth):
                 print(f"{'':<18}{n}: {why}")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--write-example", action="store_true", help="write configs/fit_car_data/*.csv and stop")
+def main(config=CONFIG, example_runs=example_runs, data_dir="fit_car_data", doc=__doc__):
+    """`--write-example`: the example data of `config` into configs/`data_dir`; else the identifiability
+    table of its runs and the fit (shared by experiments/identify_car_mf.py)."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--write-example", action="store_true", help=f"write configs/{data_dir}/*.csv and stop")
     args = ap.parse_args()
     t = time.perf_counter()
     runs, param, truth = example_runs()
     print(f"simulated {len(runs)} runs in {time.perf_counter() - t:.1f} s (compilation included)")
     if args.write_example:
         for r in runs:
-            print("wrote", write_csv(CONFIG.parent / "fit_car_data" / f"{r.name}.csv", r.data.times, r.data.signals))
+            print("wrote", write_csv(config.parent / data_dir / f"{r.name}.csv", r.data.times, r.data.signals))
         return
     identifiability(runs, param, truth)
     from jaxwheel.config.fit import load_fit_config
     from jaxwheel.identify.report import run_fit, summary, table
 
-    cfg = load_fit_config(CONFIG)
+    cfg = load_fit_config(config)
     _, res = run_fit(cfg, progress=False)
     print("\n".join(summary(res)))
     print(table(res, cfg.truth))

@@ -12,8 +12,6 @@ standard deviation over its run (seed 7). The identifiability table and the fit 
 experiments/identify_car.py, on this config.
 """
 
-import argparse
-import time
 from pathlib import Path
 
 import jax
@@ -23,7 +21,6 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 from jaxwheel.identify import synthetic as syn  # noqa: E402
-from jaxwheel.identify.data import write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "fit_car_mf.toml"
@@ -39,26 +36,9 @@ def example_runs(noise=NOISE, seed=SEED):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--write-example", action="store_true", help="write configs/fit_car_mf_data/*.csv and stop")
-    args = ap.parse_args()
-    t = time.perf_counter()
-    runs, param, truth = example_runs()
-    print(f"simulated {len(runs)} runs in {time.perf_counter() - t:.1f} s (compilation included)")
-    if args.write_example:
-        for r in runs:
-            print("wrote", write_csv(CONFIG.parent / "fit_car_mf_data" / f"{r.name}.csv", r.data.times, r.data.signals))
-        return
-    from identify_car import identifiability
+    import identify_car
 
-    identifiability(runs, param, truth)
-    from jaxwheel.config.fit import load_fit_config
-    from jaxwheel.identify.report import run_fit, summary, table
-
-    cfg = load_fit_config(CONFIG)
-    _, res = run_fit(cfg, progress=False)
-    print("\n".join(summary(res)))
-    print(table(res, cfg.truth))
+    identify_car.main(CONFIG, example_runs, "fit_car_mf_data", __doc__)
 
 
 if __name__ == "__main__":
