@@ -338,6 +338,23 @@ class TireForce(NamedTuple):
     deflection_rate: object = None
     """(der(u_long), der(u_lat)) of the transient slip's contact deflections [m/s] (`jaxwheel.tire.transient`);
     None without relaxation."""
+    v_slip_lag: object = None
+    """(lagged v_slip_long, lagged v_slip_lat) [m/s]: the slip velocities the law sees with relaxation
+    (-V u_long / sigma_kappa, -V u_lat / sigma_alpha); None without relaxation."""
+
+
+def transient_outputs(deflection, lagged, full) -> dict:
+    """The transient slip's outputs: the contact deflections u_long, u_lat [m] and the lagged slip velocities
+    v_slip_long_lag, v_slip_lat_lag [m/s] the law sees; NaN without relaxation (`full` broadcasts)."""
+    if deflection is None:
+        nan = full(jnp.nan)
+        return dict(u_long=nan, u_lat=nan, v_slip_long_lag=nan, v_slip_lat_lag=nan)
+    return dict(
+        u_long=full(deflection[0]),
+        u_lat=full(deflection[1]),
+        v_slip_long_lag=full(lagged[0]),
+        v_slip_lat_lag=full(lagged[1]),
+    )
 
 
 def slip_law(joint) -> AbstractSlipLaw:
@@ -423,4 +440,5 @@ def tire_force(
         Mz,
         spin_torque,
         rate,
+        None if relaxation is None else (lag_long, lag_lat),
     )

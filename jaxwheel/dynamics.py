@@ -37,7 +37,14 @@ import jax.numpy as jnp
 
 from ._types import Array, Float
 from ._vec import V3, quat_columns, quat_rate
-from .contact import ContactPoint, elastic_contact, elastic_lam_rate, rigid_contact_motion, tire_force
+from .contact import (
+    ContactPoint,
+    elastic_contact,
+    elastic_lam_rate,
+    rigid_contact_motion,
+    tire_force,
+    transient_outputs,
+)
 from .state import WheelState
 from .wheel import SlippingWheel
 
@@ -275,6 +282,7 @@ def mechanics(wheel: SlippingWheel, s: Float[Array, " n"], t=0.0, *, observe: bo
         f=f,
         vAdhesion=vAdhesion,
         vSlide=vSlide,
+        **transient_outputs(deflection, tire.v_slip_lag, full),
         w_axis=w_axis,
         tau=jnp.broadcast_to(jnp.asarray(tau, dtype=x.dtype), x.shape),
         energy=energy,

@@ -8,6 +8,10 @@ the modules: every scalar array field of `SlipWheelJoint`, `WheelBody`,
 unit is the `[unit]` its field docstring states, and its bounds are the rules of
 the bounds tables (`JOINT_BOUNDS`, ...) that name it. So a new field is sweepable
 and fittable, with its unit, as soon as it is declared with a documented unit.
+The transient slip's lengths (`SlipRelaxation`, the joint's `relaxation`) are
+`tire.relaxation.sigma_kappa`, `tire.relaxation.sigma_alpha` (fittable) and
+`tire.relaxation.v_low` (`RELAXATION`): they exist on a wheel whose [tire] has a
+`relaxation`, and naming one without it is an error before anything compiles.
 
 Config parsing, sweeps, fits, storage and plots all spell parameters through here.
 """
@@ -24,6 +28,7 @@ import numpy as np
 from .config.toml import suggest as suggest  # one spelling-suggestion rule for configs and paths
 from .road import ROAD_TYPES
 from .tire import DEFAULT as DEFAULT_LAW, LAWS, law_class
+from .tire.transient import SlipRelaxation
 from .torque import ConstantTorque
 from .wheel import BODY_BOUNDS, JOINT_BOUNDS, WORLD_BOUNDS, SlippingWheel, SlipWheelJoint, WheelBody
 
@@ -42,6 +47,11 @@ INITIAL: dict[str, tuple[str, str]] = {
     **{f"der_angles[{i}]": ("rad/s", f"rate of Cardan angle {i}") for i in (1, 2, 3)},
 }
 """The `initial_state` keywords a path can name (they are arguments, not module fields), with units."""
+
+RELAXATION = "tire.relaxation."
+"""The path prefix of the transient slip's fields (`SlipRelaxation`: `tire.relaxation.sigma_kappa`, ...)."""
+RELAXATION_FITTABLE = ("sigma_kappa", "sigma_alpha")
+"""The relaxation lengths a fit may identify (`v_low`, the rate's floor at standstill, is only swept)."""
 
 _UNIT = re.compile(r"\[(1|-|[A-Za-z][A-Za-z0-9*/^-]*)\]")
 
@@ -158,11 +168,33 @@ def registry() -> dict[str, Parameter]:
             for name in numeric_fields(cls):
                 if f"tire.{name}" not in out:
                     add("tire", cls, name, _bounds_of(name, (cls.BOUNDS,)), fittable=True)
+    for name in numeric_fields(SlipRelaxation):  # the transient slip (a [tire] relaxation)
+        add(
+            "tire.relaxation",
+            SlipRelaxation,
+            name,
+            _bounds_of(name, (SlipRelaxation.BOUNDS,)),
+            name in RELAXATION_FITTABLE,
+        )
     for cls in ROAD_TYPES.values():  # fields of the base config's [road], whichever its type has
         for name in numeric_fields(cls):
             if f"road.{name}" not in out:
                 add("road", cls, name)
     return out
+
+
+def is_relaxation(path: str) -> bool:
+    """A path of the transient slip's fields (`tire.relaxation.sigma_kappa`, ...; a car's `front.` and `rear.`
+    prefixes too)."""
+    return path.removeprefix("front.").removeprefix("rear.").startswith(RELAXATION)
+
+
+def no_relaxation(path: str) -> str:
+    """The error for a relaxation path on a wheel or car without transient slip."""
+    return (
+        f"{path}: the tires have no transient slip (relaxation lengths) to set; give [tire] relaxation = "
+        '"tir" or {sigma_kappa = ..., sigma_alpha = ...} in the base config'
+    )
 
 
 def names(section: str | None = None) -> tuple[str, ...]:
@@ -220,6 +252,11 @@ def with_values(wheel: SlippingWheel, values: dict):
         section, _, key = path.partition(".")
         if section not in ("joint", "body", "world", "tau", "road", "tire"):
             raise ValueError(f"{path}: not a field of the wheel's modules")
+        if path.startswith(RELAXATION):
+            if wheel.joint.relaxation is None:
+                raise ValueError(no_relaxation(path))
+            wheel = eqx.tree_at(lambda w, k=path.removeprefix(RELAXATION): getattr(w.joint.relaxation, k), wheel, value)
+            continue
         get = {
             "joint": lambda w, k=key: getattr(w.joint, k),
             "body": lambda w, k=key: getattr(w.body, k),
@@ -271,6 +308,8 @@ def flat_parameters(wheel: SlippingWheel) -> dict:
                 continue
             if f.name == "law":
                 out.update(_module_parameters(v, "tire"))
+            elif f.name == "relaxation":  # the transient slip: tire.relaxation.sigma_kappa, ... (none: no entry)
+                out.update(_module_parameters(v, "tire.relaxation"))
             elif f.name == "road":
                 out.update(_module_parameters(v, "road"))
             elif f.name == "tau":

@@ -97,6 +97,17 @@ class Trajectory(eqx.Module):
     """Slip velocity magnitude plus v_small [m/s]."""
     slip_ratio: Float[Array, "*b times"] | None = None
     """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
+    u_long: Float[Array, "*b times"] | None = None
+    """Longitudinal contact deflection of the transient slip (`[tire] relaxation`): der(u_long) =
+    -v_slip_long - V u_long / sigma_kappa [m]; NaN without relaxation."""
+    u_lat: Float[Array, "*b times"] | None = None
+    """Lateral contact deflection of the transient slip: der(u_lat) = -v_slip_lat - V u_lat / sigma_alpha [m];
+    NaN without relaxation."""
+    v_slip_long_lag: Float[Array, "*b times"] | None = None
+    """The lagged longitudinal slip velocity the slip law sees, -V u_long / sigma_kappa [m/s]; NaN without
+    relaxation (the law sees v_slip_long)."""
+    v_slip_lat_lag: Float[Array, "*b times"] | None = None
+    """The lagged lateral slip velocity the slip law sees, -V u_lat / sigma_alpha [m/s]; NaN without relaxation."""
     f: Float[Array, "*b times"] | None = None
     """Total traction force f_n * mu(v_slip) [N]."""
     vAdhesion: Float[Array, "*b times"] | None = None
@@ -200,6 +211,10 @@ VARIABLES: dict[str, tuple[str, str]] = {
     "v_slip_lat": ("m/s", "lateral slip velocity"),
     "v_slip": ("m/s", "slip velocity magnitude plus v_small"),
     "slip_ratio": ("1", "v_slip_long / (v_0 . e_long_0)"),
+    "u_long": ("m", "longitudinal contact deflection of the transient slip (NaN without relaxation)"),
+    "u_lat": ("m", "lateral contact deflection of the transient slip (NaN without relaxation)"),
+    "v_slip_long_lag": ("m/s", "lagged longitudinal slip velocity the law sees (NaN without relaxation)"),
+    "v_slip_lat_lag": ("m/s", "lagged lateral slip velocity the law sees (NaN without relaxation)"),
     "f": ("N", "total traction force"),
     "vAdhesion": ("m/s", "slip velocity of the adhesion peak"),
     "vSlide": ("m/s", "slip velocity where the sliding plateau starts"),

@@ -68,15 +68,22 @@ def test_identify_fits_exactly_the_registry():
     fittable = set(P.fittable())
     joint_body = {p.partition(".")[2] for p in fittable if p.split(".")[0] in ("joint", "body")}
     assert set(wheel_fittable()) == joint_body
-    mf = {p.partition(".")[2] for p in fittable if p.startswith("tire.")}
+    mf = {p.partition(".")[2] for p in fittable if p.startswith("tire.") and not P.is_relaxation(p)}
     assert set(wheel_fittable("magic_formula")) == joint_body | mf and {"PKY1", "PEX1", "PDX1"} <= mf
     assert set(vehicle_fittable("magic_formula")) == {a + n for a in AXLES for n in mf}
+    # the transient slip's lengths: a wheel's by their field names, a car's by their paths, where it has them
+    relax = {p.rpartition(".")[2] for p in fittable if P.is_relaxation(p)}
+    assert relax == {"sigma_kappa", "sigma_alpha"}
+    assert set(wheel_fittable("magic_formula", relaxation=True)) == joint_body | mf | relax
+    assert set(vehicle_fittable("magic_formula", relaxation=True)) == {
+        a + n for a in AXLES for n in mf | {"relaxation." + r for r in relax}
+    }
 
 
 def test_unknown_names_suggest_the_nearest():
     with pytest.raises(ValueError, match=r"unknown parameter 'joint.muS'; did you mean 'joint.mu_S'") as e:
         P.lookup("joint.muS")
-    assert "joint.radius" not in str(e.value) and "199 in all" in str(
+    assert "joint.radius" not in str(e.value) and "202 in all" in str(
         e.value
     )  # 43 wheel paths + 156 Magic Formula (tire.*: MF 5.2 and 6.1)
     assert P.suggest("BODY.M", P.names()) == ["body.m"]

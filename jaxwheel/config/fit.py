@@ -35,7 +35,9 @@ A vehicle fit (a car's tires from vehicle tests) is one whose runs name a vehicl
                spin_rate_FL, ...), weights, sigma, window
     [fit] parameters   tire paths (`params.vehicle_fittable`): tire.mu_A (all four tires) or
                front.tire.mu_A and rear.tire.mu_A (per axle), likewise mu_S, sAdhesion, sSlide,
-               vAdhesion_min, vSlide_min; [fit.start], [fit.bounds], [truth] use the same paths
+               vAdhesion_min, vSlide_min (or the [tire] law's coefficients), and where the cars' [tire]
+               has a relaxation tire.relaxation.sigma_kappa, front.tire.relaxation.sigma_alpha, ...;
+               [fit.start], [fit.bounds], [truth] use the same paths
     The runs' cars must have the same tires (the values of the parameters not fitted); [joint],
     [body] and [world] do not apply; [solver] rtol, atol, max_steps default to the first run's
     vehicle config.
@@ -214,6 +216,14 @@ def parse_fit_config(
             {canonical(n, vehicle_mode): v for n, v in st.items()} if isinstance(st, dict) else st
             for st in fit["starts"]
         ]
+    from .. import parameters as registry
+    from ..identify.params import RELAXATION
+
+    for p in params:  # a relaxation length of tires without transient slip: say what is missing
+        relax = registry.is_relaxation(p) if vehicle_mode else p in RELAXATION
+        if relax and p not in fittable:
+            shown = p if vehicle_mode else registry.RELAXATION + p
+            raise ValueError(f"{where}: [fit] parameters: {registry.no_relaxation(shown)}")
     bad = [p for p in params if p not in fittable]
     if bad:
         kind = "a vehicle fit (its runs name vehicle configs)" if vehicle_mode else "a wheel fit"
@@ -390,7 +400,12 @@ def parse_fit_config(
 def _wheel(where: str, raw: dict, law: str = "triple_s", base_dir: Path | None = None) -> SlippingWheel:
     """The fixed wheel of a wheel fit: [joint], [body], [world], and with [fit] law its slip law of [tire]
     (elastic contact unless [joint] says otherwise: a load-sensitive law needs it)."""
+    from .tire import tire_relaxation
+
     joint = dict(raw.get("joint", {}))
+    relaxation = tire_relaxation(raw.get("tire", {}), where, base_dir)  # transient slip: [tire] relaxation
+    if relaxation is not None:
+        joint["relaxation"] = relaxation
     if law != "triple_s":
         from .tire import tire_law
 

@@ -201,6 +201,13 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
     if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
         raise ValueError(f"{where}: [fit] parameters: a list of coefficient names, e.g. ['PDX1', 'PKY1']")
     for n in names:
+        relax = n.removeprefix("tire.relaxation.")
+        if relax in ("sigma_kappa", "sigma_alpha"):  # the transient slip's lengths (time-series runs)
+            if "relaxation" not in raw.get("tire", {}):
+                from ..parameters import no_relaxation
+
+                raise ValueError(f"{where}: [fit] parameters: {no_relaxation('tire.relaxation.' + relax)}")
+            continue
         if n not in COEFFICIENTS[law]:
             near = toml.suggest(n, COEFFICIENTS[law])
             hint = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""

@@ -3,7 +3,9 @@
 Any fittable path of the parameter registry (`jaxwheel.parameters`) can be fitted: a wheel's joint
 and body fields (`mu_A`, `c_z`, `m`, ...) and its law's coefficients (`PDX1`, ...: the registry's
 `tire.<field>`), and a car's tire paths (`tire.mu_A` for all four tires, `front.tire.PKY1` and
-`rear.tire.PKY1` per axle; `AXLES`). The feasible set is a box [lo, hi] per fitted parameter
+`rear.tire.PKY1` per axle; `AXLES`), and the transient slip's relaxation lengths where the tires have one
+(a wheel's `sigma_kappa`, `sigma_alpha`, the registry's `tire.relaxation.sigma_kappa`; a car's
+`tire.relaxation.sigma_kappa`, `front.tire.relaxation.sigma_kappa`, ...). The feasible set is a box [lo, hi] per fitted parameter
 (`[fit.bounds]`, else the law's `FIT_BOUNDS`, else a factor `DEFAULT_FACTOR` around the base value:
 `default_box`), within the registry's admissible range (its one-field rules: `mu_A >= 0`,
 `FNOMIN > 0`, ...), intersected with the constraints the laws declare between their fields
@@ -41,6 +43,7 @@ import numpy as np
 from .. import parameters as registry
 from ..bounds import BODY_BOUNDS, JOINT_BOUNDS, Order, Ratio
 from ..tire import DEFAULT as TRIPLE_S, law_class, law_name
+from ..tire.transient import SlipRelaxation
 from ..tire.triple_s import FIELDS as TRIPLE_S_FIELDS
 from ..vehicle.car import Vehicle
 from ..wheel import SlippingWheel
@@ -75,10 +78,16 @@ def _law_fields(law: str) -> tuple[str, ...]:
     )
 
 
-def wheel_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
+RELAXATION = registry.RELAXATION_FITTABLE
+"""The transient slip's fittable fields (`SlipRelaxation.sigma_kappa`, `sigma_alpha`): a wheel's by these
+names, a car's as `tire.relaxation.sigma_kappa` (and per axle)."""
+
+
+def wheel_fittable(law: str = TRIPLE_S, relaxation: bool = False) -> tuple[str, ...]:
     """A wheel's fittable parameters, in the order they are reported: the joint's fields (the triple-S
-    law's among them), the body's, then its law's coefficients."""
-    return _joint_fields() + _body_fields() + _law_fields(law)
+    law's among them), the body's, its law's coefficients, then (`relaxation`: a joint with transient slip)
+    the relaxation lengths."""
+    return _joint_fields() + _body_fields() + _law_fields(law) + (RELAXATION if relaxation else ())
 
 
 def tire_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
@@ -86,9 +95,20 @@ def tire_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
     return tuple(n for n in TRIPLE_S_FIELDS if n != "v_small") if law == TRIPLE_S else _law_fields(law)
 
 
-def vehicle_fittable(law: str = TRIPLE_S) -> tuple[str, ...]:
-    """A car's fittable tire paths (every prefix of `AXLES` with every field of `tire_fittable`)."""
-    return tuple(a + n for a in AXLES for n in tire_fittable(law))
+def vehicle_fittable(law: str = TRIPLE_S, relaxation: bool = False) -> tuple[str, ...]:
+    """A car's fittable tire paths (every prefix of `AXLES` with every field of `tire_fittable`, and with
+    `relaxation` the relaxation lengths `tire.relaxation.sigma_kappa`, ...)."""
+    fields = tire_fittable(law) + (tuple("relaxation." + n for n in RELAXATION) if relaxation else ())
+    return tuple(a + n for a in AXLES for n in fields)
+
+
+def _axle_path(name: str) -> tuple[str, str]:
+    """'front.tire.relaxation.sigma_kappa' -> ('front.tire.', 'relaxation.sigma_kappa'); ('', name) when no
+    prefix of `AXLES` starts it."""
+    for prefix in AXLES:
+        if name.startswith(prefix):
+            return prefix, name[len(prefix) :]
+    return "", name
 
 
 FITTABLE = wheel_fittable()
@@ -118,6 +138,8 @@ def canonical(name: str, vehicle: bool = False) -> str:
     'mu_A', 'm' and 'PDX1' (the names a wheel fit reports); a car's tire paths stay as they are."""
     if vehicle:
         return name
+    if name.startswith(registry.RELAXATION):
+        return name.removeprefix(registry.RELAXATION)
     section, dot, field = name.partition(".")
     return field if dot and section in ("joint", "body", "tire") else name
 
@@ -132,10 +154,16 @@ def base_values(model: SlippingWheel | Vehicle) -> dict[str, float]:
             joint = model.corners[wheels[0]].joint
             src = joint if law == TRIPLE_S else joint.law
             out.update({prefix + k: float(np.asarray(getattr(src, k))) for k in tire_fittable(law)})
+            if joint.relaxation is not None:
+                out.update(
+                    {f"{prefix}relaxation.{k}": float(np.asarray(getattr(joint.relaxation, k))) for k in RELAXATION}
+                )
         return out
     out = {k: float(np.asarray(getattr(model.joint, k))) for k in _joint_fields()}
     out.update({k: float(np.asarray(getattr(model.body, k))) for k in _body_fields()})
     out.update({k: float(np.asarray(getattr(model.joint.law, k))) for k in _law_fields(law)})
+    if model.joint.relaxation is not None:
+        out.update({k: float(np.asarray(getattr(model.joint.relaxation, k))) for k in RELAXATION})
     return out
 
 
@@ -149,6 +177,8 @@ def _rules(law: str, field: str) -> tuple:
         tables.append(BODY_BOUNDS)
     if field in _law_fields(law):
         tables.append(law_class(law).BOUNDS)
+    if field in RELAXATION:
+        tables.append(SlipRelaxation.BOUNDS)
     return tuple(b for t in tables for b in t if b.fields == (field,))
 
 
@@ -234,7 +264,7 @@ class Parametrisation:
         if len(set(self.names)) != len(self.names) or not self.names:
             raise ValueError(f"parameters = {list(self.names)}: give each fitted parameter once, at least one")
         for n in self.names:
-            pre, base = split_path(n)
+            pre, base = _axle_path(n)
             if pre == "tire." and ({"front.tire." + base, "rear.tire." + base} & set(self.names)):
                 raise ValueError(
                     f"parameters: {n} (shared by all four tires) with a per-axle {base}: fit it "
@@ -519,6 +549,8 @@ def _setter(model: SlippingWheel, name: str):
         return lambda w: getattr(w.body, name)
     if model.joint.law is not None and hasattr(model.joint.law, name):
         return lambda w: getattr(w.joint.law, name)
+    if name in RELAXATION and model.joint.relaxation is not None:
+        return lambda w: getattr(w.joint.relaxation, name)
     raise ValueError(f"cannot set {name!r} on the wheel: fittable are {', '.join(wheel_fittable(model_law(model)))}")
 
 
@@ -528,16 +560,26 @@ def apply(model: SlippingWheel | Vehicle, values: dict):
     their law."""
     if isinstance(model, Vehicle):
         law = model_law(model)
+        relaxed = model.corners[0].joint.relaxation is not None
         targets = []
         for name, value in values.items():
-            prefix, base = split_path(name)
-            if prefix not in AXLES or base not in tire_fittable(law):
-                raise ValueError(f"cannot set {name!r} on a vehicle; fittable: {', '.join(vehicle_fittable(law))}")
+            prefix, base = _axle_path(name)
+            relax = base.startswith("relaxation.") and relaxed and base.removeprefix("relaxation.") in RELAXATION
+            if prefix not in AXLES or not (relax or base in tire_fittable(law)):
+                raise ValueError(
+                    f"cannot set {name!r} on a vehicle; fittable: {', '.join(vehicle_fittable(law, relaxed))}"
+                )
             targets += [(i, base, value) for i in AXLES[prefix]]
         if not targets:
             return model
-        src = (lambda c, i: c.corners[i].joint) if law == TRIPLE_S else (lambda c, i: c.corners[i].joint.law)
-        where = lambda c: tuple(getattr(src(c, i), k) for i, k, _ in targets)
+
+        def src(c, i, k):
+            joint = c.corners[i].joint
+            if k.startswith("relaxation."):
+                return joint.relaxation, k.removeprefix("relaxation.")
+            return (joint if law == TRIPLE_S else joint.law), k
+
+        where = lambda c: tuple(getattr(*src(c, i, k)) for i, k, _ in targets)
         return eqx.tree_at(where, model, tuple(jnp.asarray(v, dtype=float) for _, _, v in targets))
     names = list(values)
     if not names:

@@ -144,8 +144,8 @@ def table(result: FitResult, truth: dict | None = None) -> str:
 
 
 def parameter_units(names) -> dict:
-    """{name: unit} of fitted parameters (the registry's `joint.`, `body.` or `tire.` path; a car's
-    `front.tire.mu_A` that of its field), '' if unknown."""
+    """{name: unit} of fitted parameters (the registry's `joint.`, `body.`, `tire.` or `tire.relaxation.`
+    path; a car's `front.tire.mu_A` that of its field), '' if unknown."""
     from .. import parameters
 
     out = {}
@@ -154,7 +154,7 @@ def parameter_units(names) -> dict:
         out[n] = next(
             (
                 parameters.registry()[p].unit
-                for p in (f"joint.{field}", f"body.{field}", f"tire.{field}")
+                for p in (f"joint.{field}", f"body.{field}", f"tire.{field}", f"tire.relaxation.{field}")
                 if p in parameters.registry()
             ),
             "",
@@ -302,13 +302,17 @@ def write_outputs(
 def write_tir(cfg: FitConfig, result: FitResult, out_dir: Path) -> Path:
     """OUTDIR/NAME.tir: the Magic Formula of a law fit with its fitted coefficients (the [tire] file the
     template: its other lines kept as they are)."""
+    import dataclasses
+
     import equinox as eqx
 
     from ..storage.atomic import atomic_path
     from ..tire.magic_formula import to_tir
 
     law = cfg.wheel.joint.law
-    names = tuple(result.fitted)
+    # the law's coefficients (a fitted relaxation length is the joint's, not a coefficient of the file: its
+    # PTX*/PTY* are formulas in the load, and the fitted length is in NAME.json)
+    names = tuple(n for n in result.fitted if n in {f.name for f in dataclasses.fields(law)})
     law = eqx.tree_at(
         lambda m: tuple(getattr(m, n) for n in names), law, tuple(np.float64(result.fitted[n]) for n in names)
     )

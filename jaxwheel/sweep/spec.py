@@ -327,6 +327,8 @@ def parse_sweep(
     elif "tau.value" in names and type(getattr(base.wheel, "tau", None)).__name__ != "ConstantTorque":
         raise _err(where, "tau.value can be swept only with a constant axle torque ([tau] value = ..., the default)")
     for name in names if sweep_kind == "wheel" else ():
+        if parameters.is_relaxation(name) and base.wheel.joint.relaxation is None:
+            raise _err(where, parameters.no_relaxation(name))
         if name.startswith("road."):
             road = base.wheel.road
             field = name.partition(".")[2]

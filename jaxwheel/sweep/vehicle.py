@@ -90,7 +90,12 @@ def registry() -> dict[str, tuple[str, str]]:
         if p is not None:
             out[f"tire.{key}"] = (p.unit, f"[tire] {key}, all four tires")
     for path in parameters.names("tire"):  # a slip law's coefficients: the base config's [tire] law must have them
-        if path not in out:
+        if parameters.is_relaxation(path):
+            out[path] = (
+                wheel_reg[path].unit,
+                f"[tire] relaxation {path.rpartition('.')[2]}, all four tires (the base config's [tire] needs a relaxation)",
+            )
+        elif path not in out:
             out[path] = (
                 wheel_reg[path].unit,
                 f"[tire] {path.partition('.')[2]}, all four tires (a coefficient of the [tire] law)",
@@ -228,10 +233,17 @@ _SOLVERS: dict = {}
 _SOLVERS_LOCK = threading.Lock()
 
 
-def set_value(tables: dict, path: str, value: float) -> None:
-    """Put one case value into the config tables (in place): 'vehicle.m', 'vehicle.stiffness[1]', ..."""
+def set_value(tables: dict, path: str, value: float, base_dir=None) -> None:
+    """Put one case value into the config tables (in place): 'vehicle.m', 'vehicle.stiffness[1]', ...;
+    `base_dir` resolves a [tire] tir file (a relaxation = "tir" whose lengths a case changes)."""
     section, _, key = path.partition(".")
     table = tables.setdefault(section, {})
+    if parameters.is_relaxation(path):  # [tire] relaxation = {...}: "tir" becomes the file's lengths
+        from ..config.tire import relaxation_values
+
+        relax = relaxation_values(table, "the sweep's base config", base_dir) or {}
+        table["relaxation"] = {**relax, path.rpartition(".")[2]: value}
+        return
     if key.endswith("]"):
         key, _, i = key[:-1].partition("[")
         vec = list(table.get(key, _DEFAULT_VECTORS[(section, key)]))
@@ -245,7 +257,7 @@ def case_config(spec, row):
     """The `VehicleConfig` of one case (row: its values, in `spec.names` order)."""
     tables = copy.deepcopy(spec.base_tables)
     for name, value in zip(spec.names, row):
-        set_value(tables, name, float(value))
+        set_value(tables, name, float(value), spec.base_dir)
     return vehicle_config_from_tables(tables, spec.where, spec.base_dir)
 
 
@@ -299,6 +311,10 @@ def check_names(spec_names, base_tables, where) -> None:
                 f"{where}: {name} can be swept only with a constant {section} "
                 f"([{section}] value = ..., not times/values)"
             )
+        if parameters.is_relaxation(name):
+            if "relaxation" not in base_tables.get("tire", {}):
+                raise ValueError(f"{where}: {parameters.no_relaxation(name)}")
+            continue
         if section == "tire" and key not in TIRE_KEYS:
             from ..config.tire import COEFFICIENTS
 

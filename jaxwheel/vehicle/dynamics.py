@@ -28,6 +28,7 @@ import jax.numpy as jnp
 
 from .._vec import V3
 from ..linalg import spd_solve
+from ..contact import transient_outputs
 from .axle import axle_wheel, contact_point
 from .kane import active_forces, kane, kinetic_energy, motion
 
@@ -142,6 +143,7 @@ def mechanics(model, y, t, *, observe: bool = True) -> dict:
         vAdhesion=per(wheel.tire.vAdhesion),
         vSlide=per(wheel.tire.vSlide),
         mu_factor=per(wheel.mu_factor),
+        **transient_outputs(deflection, wheel.tire.v_slip_lag, per),
     )
 
 

@@ -146,6 +146,17 @@ class VehicleTrajectory(eqx.Module):
     """Slip velocity where the sliding plateau starts [m/s]."""
     mu_factor: Float[Array, "*b times wheels"] | None = None
     """The road's friction factor at the contact point [1]."""
+    u_long: Float[Array, "*b times wheels"] | None = None
+    """Longitudinal contact deflection of the transient slip (`[tire] relaxation`): der(u_long) =
+    -v_slip_long - V u_long / sigma_kappa [m]; NaN without relaxation."""
+    u_lat: Float[Array, "*b times wheels"] | None = None
+    """Lateral contact deflection of the transient slip: der(u_lat) = -v_slip_lat - V u_lat / sigma_alpha [m];
+    NaN without relaxation."""
+    v_slip_long_lag: Float[Array, "*b times wheels"] | None = None
+    """The lagged longitudinal slip velocity the slip law sees, -V u_long / sigma_kappa [m/s]; NaN without
+    relaxation (the law sees v_slip_long)."""
+    v_slip_lat_lag: Float[Array, "*b times wheels"] | None = None
+    """The lagged lateral slip velocity the slip law sees, -V u_lat / sigma_alpha [m/s]; NaN without relaxation."""
 
     @property
     def ok(self) -> Bool[Array, "*b"]:

@@ -67,8 +67,9 @@ def test_the_golden_runs_of_the_code_before_the_interface_hold_within_the_solver
     golden = np.load(GOLDEN)
     got = interface_runs[name]
     keys = sorted(k.partition("|")[2] for k in golden if k.startswith(name + "|"))
-    # the outputs added since are the slip law's moments (issue 34), which the triple-S law does not have
-    added = {".Mx", ".My", ".Mz"}
+    # the outputs added since are the slip law's moments and the transient slip's deflections and lagged slip
+    # velocities (issue 34), which the triple-S law without relaxation does not have: NaN
+    added = {".Mx", ".My", ".Mz", ".u_long", ".u_lat", ".v_slip_long_lag", ".v_slip_lat_lag"}
     assert sorted(set(got) - added) == keys and added <= set(got)
     for key in added:
         assert np.all(np.isnan(got[key])), key
@@ -92,7 +93,8 @@ def test_the_registry_names_every_law_field_with_its_unit():
     assert P.lookup("tire.FNOMIN").unit == "N" and P.lookup("tire.VXLOW").unit == "m/s"
     assert P.lookup("tire.PDX3").unit == "rad^-2" and P.lookup("tire.PKY1").unit == "1"
     assert P.lookup("tire.PDX1").fittable and "FNOMIN > 0" in P.lookup("tire.FNOMIN").bounds[0]
-    assert len(P.names("tire")) == len(P.numeric_fields(MagicFormula)) == 156  # MF 5.2: 71; MF 6.1 adds 85
+    law_paths = [p for p in P.names("tire") if not P.is_relaxation(p)]  # and tire.relaxation.*, the joint's
+    assert len(law_paths) == len(P.numeric_fields(MagicFormula)) == 156  # MF 5.2: 71; MF 6.1 adds 85
     wheel = jw.SlippingWheel(joint=jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula()))
     w = P.with_values(wheel, {"tire.PDX1": np.array([0.9, 1.1]), "joint.c_z": 2e5})
     np.testing.assert_array_equal(w.joint.law.PDX1, [0.9, 1.1])
