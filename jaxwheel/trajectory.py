@@ -98,7 +98,7 @@ class Trajectory(eqx.Module):
     slip_ratio: Float[Array, "*b times"] | None = None
     """v_slip_long / (v_0 . e_long_0), denominator replaced by v_small below v_small."""
     u_long: Float[Array, "*b times"] | None = None
-    """Longitudinal contact deflection of the transient slip (`[tire] relaxation`): der(u_long) =
+    """Longitudinal contact deflection of the transient slip (a joint with `relaxation`): der(u_long) =
     -v_slip_long - V u_long / sigma_kappa [m]; NaN without relaxation."""
     u_lat: Float[Array, "*b times"] | None = None
     """Lateral contact deflection of the transient slip: der(u_lat) = -v_slip_lat - V u_lat / sigma_alpha [m];

@@ -147,7 +147,7 @@ class VehicleTrajectory(eqx.Module):
     mu_factor: Float[Array, "*b times wheels"] | None = None
     """The road's friction factor at the contact point [1]."""
     u_long: Float[Array, "*b times wheels"] | None = None
-    """Longitudinal contact deflection of the transient slip (`[tire] relaxation`): der(u_long) =
+    """Longitudinal contact deflection of the transient slip (a joint with `relaxation`): der(u_long) =
     -v_slip_long - V u_long / sigma_kappa [m]; NaN without relaxation."""
     u_lat: Float[Array, "*b times wheels"] | None = None
     """Lateral contact deflection of the transient slip: der(u_lat) = -v_slip_lat - V u_lat / sigma_alpha [m];

@@ -108,6 +108,43 @@ def test_the_registry_names_the_relaxation_lengths_with_units_and_bounds():
     assert tables["tire"]["relaxation"] == {"sigma_kappa": tir_sk, "sigma_alpha": 0.7}
 
 
+CAR_SWEEP = """
+[sweep]
+chunk_size = 2
+batch_size = 2
+[sweep.parameters]
+"tire.relaxation.sigma_alpha" = { values = [0.2, 0.6] }
+[output]
+directory = "out"
+name = "car"
+"""
+
+
+def test_a_car_sweep_builds_each_case_with_its_length_and_refuses_one_without_relaxation(tmp_path):
+    """The cases of a car sweep over tire.relaxation.sigma_alpha are the configs they stand for (all four tires;
+    the base's "tir" lengths with the swept one replaced); without [tire] relaxation the command refuses the
+    path before JAX starts."""
+    from jaxwheel.sweep.spec import parse_sweep
+    from jaxwheel.sweep.vehicle import case_config
+
+    car = (ROOT / "configs" / "car_step_steer.toml").read_text().split("[output]")[0]
+    tir = ROOT / "configs" / "tires" / "passenger_mf61.tir"
+    relaxed = car.replace("[tire]", f'[tire]\nlaw = "magic_formula"\ntir = "{tir}"\nrelaxation = "tir"', 1)
+    spec = parse_sweep(relaxed + CAR_SWEEP, "car_sweep.toml", ROOT / "configs")
+    assert spec.kind == "vehicle" and spec.unit("tire.relaxation.sigma_alpha") == "m"
+    sk = float(SlipRelaxation.from_tir(tir).sigma_kappa)
+    for row, want in zip(spec.cases, (0.2, 0.6)):
+        model = case_config(spec, row).model
+        assert [float(c.joint.relaxation.sigma_alpha) for c in model.corners] == [want] * 4
+        assert all(float(c.joint.relaxation.sigma_kappa) == pytest.approx(sk, rel=1e-15) for c in model.corners)
+    plain = car.replace("[tire]", f'[tire]\nlaw = "magic_formula"\ntir = "{tir}"', 1)
+    (tmp_path / "car_sweep.toml").write_text(plain + CAR_SWEEP)
+    r = jaxwheel(cli_env(tmp_path / "cache"), "sweep", tmp_path / "car_sweep.toml", "--output-dir", tmp_path / "o")
+    assert r.returncode != 0 and "Traceback" not in r.stderr
+    assert "tire.relaxation.sigma_alpha: the tires have no transient slip (relaxation lengths) to set" in r.stderr
+    assert "starting JAX" not in r.stderr and not (tmp_path / "o").exists()
+
+
 def _lag_closed_form(sigma, t):
     """f_long of the wheel: the Magic Formula's -Fx at the lagged slip ratio kappa0 (1 - exp(-V t / sigma))."""
     Fx, _ = MagicFormula(FNOMIN=FZ).forces(KAPPA0 * (1 - np.exp(-V * t / sigma)), 0 * t, FZ + 0 * t)
@@ -153,12 +190,12 @@ def test_relaxation_paths_without_relaxation_fail_before_jax(tmp_path):
     assert r.returncode != 0
     assert "tire.relaxation.sigma_kappa: the tires have no transient slip (relaxation lengths) to set" in r.stderr
     assert "[tire] relaxation" in r.stderr and "Traceback" not in r.stderr
-    assert not (tmp_path / "out").exists()
+    assert "starting JAX" not in r.stderr and not (tmp_path / "out").exists()
     (tmp_path / "fit.toml").write_text(_fit_config(tmp_path, relaxation=False))
     r = jaxwheel(env, "fit", tmp_path / "fit.toml", "--output-dir", tmp_path / "out")
     assert r.returncode != 0
     assert "[fit] parameters: tire.relaxation.sigma_kappa: the tires have no transient slip" in r.stderr
-    assert not (tmp_path / "out").exists()
+    assert "starting JAX" not in r.stderr and not (tmp_path / "out").exists()
 
 
 TRUTH = {"sigma_kappa": 0.2, "sigma_alpha": 0.35}
