@@ -198,6 +198,33 @@ def test_relaxation_paths_without_relaxation_fail_before_jax(tmp_path):
     assert "starting JAX" not in r.stderr and not (tmp_path / "out").exists()
 
 
+def test_the_command_stores_the_deflections_and_lagged_slip_with_units(tmp_path):
+    """`jaxwheel simulate` of the relaxed wheel: u_long, u_lat [m] and v_slip_long_lag, v_slip_lat_lag [m/s] in
+    the NetCDF file, from 0 at the start, the lagged slip -V u / sigma, and the lengths in its parameters."""
+    import xarray as xr
+
+    run = f"[initial]\ny = {R_LOADED!r}\nvx = {V}\nvz = 1.0\nder_angles = [0.0, {SPIN!r}, 0.0]\n"
+    run += '[time]\nt1 = 0.05\nn_save = 11\n[output]\nname = "relaxed"\nplot = false\n'
+    (tmp_path / "w.toml").write_text(HEAD + RELAXED + run)
+    r = jaxwheel(cli_env(tmp_path / "cache"), "simulate", tmp_path / "w.toml", "--output-dir", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    with xr.open_dataset(tmp_path / "out" / "relaxed.nc") as ds:
+        units = {k: ds[k].attrs["units"] for k in ("u_long", "u_lat", "v_slip_long_lag", "v_slip_lat_lag")}
+        assert units == {"u_long": "m", "u_lat": "m", "v_slip_long_lag": "m/s", "v_slip_lat_lag": "m/s"}
+        u_long, u_lat = ds.u_long.values, ds.u_lat.values
+        lag_long, lag_lat = ds.v_slip_long_lag.values, ds.v_slip_lat_lag.values
+        v_long = np.sum(ds.v_0.values * ds.e_long_0.values, axis=-1)
+        v_slip_lat = ds.v_slip_lat.values
+        params = json.loads(ds.attrs["parameters"])
+    assert u_long[0] == u_lat[0] == lag_long[0] == lag_lat[0] == 0.0
+    np.testing.assert_allclose(lag_long, -v_long * u_long / 0.3, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(lag_lat, -v_long * u_lat / 0.5, rtol=1e-12, atol=1e-15)
+    # the lagged lateral slip follows the kinematic one (-1 m/s at the start) from 0, more slowly than it moves
+    assert v_slip_lat[0] == pytest.approx(-1.0, abs=1e-9)
+    assert np.all(np.diff(lag_lat[:6]) < 0) and np.all(np.abs(lag_lat[1:6]) < np.abs(v_slip_lat[1:6]))
+    assert params["tire.relaxation.sigma_kappa"] == 0.3 and params["tire.relaxation.sigma_alpha"] == 0.5
+
+
 TRUTH = {"sigma_kappa": 0.2, "sigma_alpha": 0.35}
 NOISE = 4.0
 """The measured forces' noise standard deviation [N] (the peak forces are about 550 N)."""
