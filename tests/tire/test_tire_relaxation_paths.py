@@ -145,6 +145,35 @@ def test_a_car_sweep_builds_each_case_with_its_length_and_refuses_one_without_re
     assert "starting JAX" not in r.stderr and not (tmp_path / "o").exists()
 
 
+def test_a_car_fit_takes_per_axle_relaxation_lengths():
+    """configs/fit_car_mf.toml's runs with a [tire] relaxation: the fit config parses with per-axle lengths
+    (their fixed values the configs', the box a factor 2 around them); without relaxation the paths are refused."""
+    import re
+
+    from jaxwheel.config.fit import parse_fit_config
+    from jaxwheel.identify.params import apply
+
+    text = (ROOT / "configs" / "fit_car_mf.toml").read_text()
+    text = re.sub(r"\[fit\.start\].*?\[solver\]", "[solver]", text, flags=re.S)
+    names = '["front.tire.relaxation.sigma_alpha", "rear.tire.relaxation.sigma_kappa"]'
+    text = re.sub(r"parameters = \[.*?\]", f"parameters = {names}", text, count=1, flags=re.S)
+    relaxed = text.replace(
+        '"tire.tir" = "tires/passenger_mf52.tir"',
+        '"tire.tir" = "tires/passenger_mf52.tir", "tire.relaxation" = {sigma_kappa = 0.3, sigma_alpha = 0.5}',
+    )
+    cfg = parse_fit_config(relaxed, "fit_car.toml", ROOT / "configs")
+    want = SlipRelaxation(sigma_kappa=0.3, sigma_alpha=0.5)
+    fixed = cfg.param.fixed_values
+    assert fixed["front.tire.relaxation.sigma_alpha"] == pytest.approx(float(want.sigma_alpha), rel=1e-15)
+    assert fixed["rear.tire.relaxation.sigma_kappa"] == pytest.approx(float(want.sigma_kappa), rel=1e-15)
+    lo, hi = cfg.param.box["rear.tire.relaxation.sigma_kappa"]
+    assert (lo, hi) == pytest.approx((float(want.sigma_kappa) / 2, 2 * float(want.sigma_kappa)))
+    car = apply(cfg.runs[1].vehicle, {"front.tire.relaxation.sigma_alpha": 0.25})
+    assert [float(c.joint.relaxation.sigma_alpha) for c in car.corners] == [0.25, 0.25] + [float(want.sigma_alpha)] * 2
+    with pytest.raises(ValueError, match=r"front.tire.relaxation.sigma_alpha: the tires have no transient slip"):
+        parse_fit_config(text, "fit_car.toml", ROOT / "configs")
+
+
 def _lag_closed_form(sigma, t):
     """f_long of the wheel: the Magic Formula's -Fx at the lagged slip ratio kappa0 (1 - exp(-V t / sigma))."""
     Fx, _ = MagicFormula(FNOMIN=FZ).forces(KAPPA0 * (1 - np.exp(-V * t / sigma)), 0 * t, FZ + 0 * t)
