@@ -36,12 +36,26 @@ def test_every_coefficient_of_a_slip_law_applies(grid_spec):
 
     base = grid_spec.base.wheel
     base = jw.SlippingWheel(jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula()), base.body, tau=base.tau)
-    names = tuple(n for n in names_all() if n.startswith("tire."))
+    names = tuple(n for n in names_all() if n.startswith("tire.") and not n.startswith("tire.relaxation."))
     assert "tire.PDX1" in names and "tire.FNOMIN" in names
     values = 1.0 + np.arange(2 * len(names), dtype=float).reshape(2, len(names)) / 100
     wheel, _ = batched_inputs(names, base, {}, jax.numpy.asarray(values))
     for j, n in enumerate(names):
         np.testing.assert_array_equal(np.asarray(getattr(wheel.joint.law, n.removeprefix("tire."))), values[:, j])
+    # and the transient slip's fields, tire.relaxation.*, set the joint's relaxation (a base that has one)
+    from jaxwheel.tire.transient import SlipRelaxation
+
+    relax = tuple(n for n in names_all() if n.startswith("tire.relaxation."))
+    assert relax == ("tire.relaxation.sigma_kappa", "tire.relaxation.sigma_alpha", "tire.relaxation.v_low")
+    base = jw.SlippingWheel(
+        jw.SlipWheelJoint(elastic_contact=True, law=MagicFormula(), relaxation=SlipRelaxation()),
+        base.body,
+        tau=base.tau,
+    )
+    values = np.array([[0.1, 0.2, 0.5], [0.3, 0.4, 2.0]])
+    wheel, _ = batched_inputs(relax, base, {}, jax.numpy.asarray(values))
+    for j, n in enumerate(relax):
+        np.testing.assert_array_equal(np.asarray(getattr(wheel.joint.relaxation, n.rpartition(".")[2])), values[:, j])
 
 
 def test_each_case_equals_an_unbatched_simulation(grid_spec, full_run):
