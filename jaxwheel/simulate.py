@@ -454,8 +454,15 @@ def _simulate_batch(
     engine = engine or (default_engine() if concrete else "vmap")
 
     def solve(w, s, group):
+        # one element is one solve whichever the engine: naming it so lets both engines share its program
+        one = math.prod(group) == 1
         static = dict(
-            max_steps=max_steps, solver=solver, batch_size=batch_size, batch=group, adjoint=adjoint, engine=engine
+            max_steps=max_steps,
+            solver=solver,
+            batch_size=batch_size,
+            batch=group,
+            adjoint=adjoint,
+            engine="map" if one else engine,
         )
         args = (w, s, ts, np.float64(rtol) if concrete else rtol, np.float64(atol) if concrete else atol)
         solved = packed_call(batched_solve, args, static)
