@@ -5,12 +5,13 @@
     tir = "tires/car.tir"      # a TYDEX property file, relative to the config (optional)
     PDX1 = 1.05                # any coefficient inline (overrides the file's)
     relaxation = "tir"         # transient slip (optional): the file's PTX*/PTY* lengths, or
-                               # relaxation = {sigma_kappa = 0.3, sigma_alpha = 0.5} [m]
+                               # relaxation = {sigma_kappa = 0.3, sigma_alpha = 0.5} [m]; false: off
 
 `check_tire` needs no JAX (it reads the `.tir` file); `tire_law` builds the law module.
 In a vehicle config the same keys sit in [tire] beside the joint's fields.
 """
 
+import math
 from pathlib import Path
 
 from ..tire import DEFAULT, LAWS, law_fields, law_switches
@@ -27,13 +28,21 @@ SWITCHES = {name: law_switches(name) for name in LAWS if name != DEFAULT}
 KEYS = LAW_KEYS + tuple(dict.fromkeys(k for law in COEFFICIENTS for k in COEFFICIENTS[law] + SWITCHES[law]))
 """Every law key of [tire]."""
 AXLES = ("front", "rear")
-"""A vehicle config's [tire.front] and [tire.rear]: law keys for one axle, replacing [tire]'s there."""
+"""A vehicle config's [tire.front] and [tire.rear]: law keys (and `relaxation`) for one axle, replacing
+[tire]'s there."""
+AXLE_KEYS = KEYS + ("relaxation",)
+"""The keys of an axle's table: the law keys and the transient slip's `relaxation`."""
 
 
 def axle_tables(table: dict) -> tuple[dict, dict]:
     """The law keys of the front and the rear axle: [tire]'s, with [tire.front] / [tire.rear] replacing them."""
-    base = {k: v for k, v in table.items() if k in KEYS or k == "relaxation"}
+    base = {k: v for k, v in table.items() if k in AXLE_KEYS}
     return tuple({**base, **table.get(axle, {})} for axle in AXLES)  # type: ignore[return-value]
+
+
+def relaxed(table: dict) -> bool:
+    """A [tire] table (or an axle's merged one) with transient slip: a `relaxation` that is not false."""
+    return table.get("relaxation", False) is not False
 
 
 def check_axles(table: dict, where: str, base_dir=None) -> None:
@@ -42,11 +51,11 @@ def check_axles(table: dict, where: str, base_dir=None) -> None:
         sub = table.get(axle, {})
         if not isinstance(sub, dict):
             raise ValueError(f"{where}: [tire] {axle} must be a [tire.{axle}] table")
-        bad = [k for k in sub if k not in KEYS]
+        bad = [k for k in sub if k not in AXLE_KEYS]
         if bad:
             raise ValueError(
-                f"{where}: [tire.{axle}] {', '.join(bad)}: an axle's table takes the law keys only "
-                "(law, tir, coefficients); the tire's joint fields are [tire]'s"
+                f"{where}: [tire.{axle}] {', '.join(bad)}: an axle's table takes the law keys (law, tir, "
+                "coefficients) and relaxation only; the tire's joint fields are [tire]'s"
             )
     if any(axle in table for axle in AXLES):
         laws = [t.get("law", DEFAULT) for t in axle_tables(table)]
@@ -57,6 +66,14 @@ def check_axles(table: dict, where: str, base_dir=None) -> None:
             )
     for axle, t in zip(AXLES, axle_tables(table)):
         check_tire(t, where, base_dir, f"tire.{axle}" if axle in table else "tire")
+    on = [relaxed(t) for t in axle_tables(table)]
+    if on[0] != on[1]:
+        has, off = AXLES[on.index(True)], AXLES[on.index(False)]
+        raise ValueError(
+            f"{where}: the {has} tires have a relaxation (transient slip) and the {off} tires none: the four "
+            "corners are one batch (one state vector), so give both axles a relaxation (lengths of their own: "
+            "[tire.front] relaxation = ..., [tire.rear] relaxation = ...) or neither"
+        )
 
 
 def law_values(table: dict, where: str, base_dir, section: str = "tire") -> tuple[str, dict]:
@@ -203,7 +220,7 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
     for n in names:
         relax = n.removeprefix("tire.relaxation.")
         if relax in ("sigma_kappa", "sigma_alpha"):  # the transient slip's lengths (time-series runs)
-            if "relaxation" not in raw.get("tire", {}):
+            if not relaxed(raw.get("tire", {})):
                 from ..parameters import no_relaxation
 
                 raise ValueError(f"{where}: [fit] parameters: {no_relaxation('tire.relaxation.' + relax)}")
@@ -264,11 +281,12 @@ RELAXATION_KEYS = ("sigma_kappa", "sigma_alpha", "v_low")
 
 
 def relaxation_values(table: dict, where: str, base_dir, section: str = "tire") -> dict | None:
-    """The transient slip of a [tire] table, no JAX: None without `relaxation`; else the SlipRelaxation's
-    keyword arguments, from `relaxation = "tir"` (the .tir file's PTX*/PTY* at its nominal load) or a table
-    {sigma_kappa, sigma_alpha, v_low} [m, m, m/s]. ValueError naming the key and its bound."""
+    """The transient slip of a [tire] table, no JAX: None without `relaxation` (or `relaxation = false`); else
+    the SlipRelaxation's keyword arguments, from `relaxation = "tir"` (the .tir file's PTX*/PTY* at its nominal
+    load) or a table {sigma_kappa, sigma_alpha, v_low} [m, m, m/s] that gives both lengths (v_low is optional).
+    ValueError naming the key and its bound."""
     r = table.get("relaxation")
-    if r is None:
+    if r is None or r is False:
         return None
     name = f"[{section}] relaxation"
     if r == "tir":
@@ -280,18 +298,28 @@ def relaxation_values(table: dict, where: str, base_dir, section: str = "tire") 
         return {"sigma_kappa": sk, "sigma_alpha": sa}
     if not isinstance(r, dict):
         raise ValueError(
-            f"{where}: {name} = {r!r}: must be 'tir' (the lengths of the .tir file) or a table "
-            "{sigma_kappa = ..., sigma_alpha = ...} [m]"
+            f"{where}: {name} = {r!r}: must be 'tir' (the lengths of the .tir file), a table "
+            "{sigma_kappa = ..., sigma_alpha = ...} [m] or false (no transient slip)"
         )
     bad = [k for k in r if k not in RELAXATION_KEYS]
     if bad:
         raise ValueError(f"{where}: {name}: unknown key(s) {', '.join(bad)}; it takes {', '.join(RELAXATION_KEYS)}")
+    missing = [k for k in ("sigma_kappa", "sigma_alpha") if k not in r]
+    if missing:
+        raise ValueError(
+            f"{where}: {name} = {r!r}: gives no {' and no '.join(missing)}: a table gives both lengths [m] "
+            "(or relaxation = 'tir' takes them from the .tir file)"
+        )
     out = {}
     for key, v in r.items():
-        x = float(toml.number(where, f"{name} {key}", v))
-        if not x > 0:
-            unit = "m/s" if key == "v_low" else "m"
-            raise ValueError(f"{where}: {name} {key} = {v!r}: must be > 0 [{unit}] (SlipRelaxation's bound {key} > 0)")
+        unit = "m/s" if key == "v_low" else "m"
+        if not toml.is_number(v):
+            raise ValueError(f"{where}: {name} {key} = {v!r}: must be a number [{unit}]")
+        x = float(v)
+        if not (math.isfinite(x) and x > 0):
+            raise ValueError(
+                f"{where}: {name} {key} = {v!r}: must be > 0 [{unit}] and finite (SlipRelaxation's bound {key} > 0)"
+            )
         out[key] = x
     return out
 

@@ -347,6 +347,8 @@ def parse_sweep(
         raise _err(where, f"parameter(s) {sorted(dup)} swept twice")
     idx = np.indices([b[1].shape[0] for b in blocks]).reshape(len(blocks), -1)
     cases = np.concatenate([b[1][i] for b, i in zip(blocks, idx)], axis=1)
+    if sweep_kind == "vehicle":
+        _vehicle.check_values(names, cases, where)
     pure_grid = not random and "table" not in sweep
 
     outputs = raw.get("output", {})

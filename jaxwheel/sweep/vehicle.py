@@ -239,10 +239,17 @@ def set_value(tables: dict, path: str, value: float, base_dir=None) -> None:
     section, _, key = path.partition(".")
     table = tables.setdefault(section, {})
     if parameters.is_relaxation(path):  # [tire] relaxation = {...}: "tir" becomes the file's lengths
-        from ..config.tire import relaxation_values
+        from ..config.tire import AXLES, axle_tables, relaxation_values
 
-        relax = relaxation_values(table, "the sweep's base config", base_dir) or {}
-        table["relaxation"] = {**relax, path.rpartition(".")[2]: value}
+        key = path.rpartition(".")[2]
+        if not any(axle in table for axle in AXLES):
+            relax = relaxation_values(table, "the sweep's base config", base_dir) or {}
+            table["relaxation"] = {**relax, key: value}
+            return
+        # per-axle tires: all four tires take the value, each axle's other lengths its own (its "tir" its file's)
+        for axle, merged in zip(AXLES, axle_tables(table)):
+            relax = relaxation_values(merged, "the sweep's base config", base_dir, f"tire.{axle}") or {}
+            table[axle] = {**table.get(axle, {}), "relaxation": {**relax, key: value}}
         return
     if key.endswith("]"):
         key, _, i = key[:-1].partition("[")
@@ -302,6 +309,22 @@ def make_solver(spec, *, batch_size: int | str = "spec"):
     return solve
 
 
+def check_values(spec_names, cases, where) -> None:
+    """Case values no case can take, before anything compiles: a relaxation length (or v_low) that is not
+    finite and > 0 (`SlipRelaxation`'s bounds; each case's config would refuse it mid-sweep)."""
+    for j, name in enumerate(spec_names):
+        if not parameters.is_relaxation(name):
+            continue
+        col = np.asarray(cases, dtype=np.float64).reshape(len(cases), -1)[:, j]
+        bad = col[~(np.isfinite(col) & (col > 0))]
+        if bad.size:
+            key = name.rpartition(".")[2]
+            raise ValueError(
+                f"{where}: [sweep.parameters] {name} = {float(bad[0])!r}: must be > 0 [{unit(name)}] and finite "
+                f"(SlipRelaxation's bound {key} > 0)"
+            )
+
+
 def check_names(spec_names, base_tables, where) -> None:
     """Cases that cannot be built from this base config fail here, before anything compiles."""
     for name in spec_names:
@@ -312,7 +335,9 @@ def check_names(spec_names, base_tables, where) -> None:
                 f"([{section}] value = ..., not times/values)"
             )
         if parameters.is_relaxation(name):
-            if "relaxation" not in base_tables.get("tire", {}):
+            from ..config.tire import axle_tables, relaxed
+
+            if not all(relaxed(t) for t in axle_tables(base_tables.get("tire", {}))):
                 raise ValueError(f"{where}: {parameters.no_relaxation(name)}")
             continue
         if section == "tire" and key not in TIRE_KEYS:
