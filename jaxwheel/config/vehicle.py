@@ -10,8 +10,8 @@ Sections and keys (unknown ones are errors):
                    rebound_clearance, stop_stiffness, stop_onset (the bump and rebound stops)
     [quarter_car]  sprung_mass, stiffness, damping, preload (default: the sprung weight), speed, g
     [tire]         any numeric SlipWheelJoint field (radius, c_z, d_z, mu_A, mu_S, sAdhesion, ...), and the
-                   slip law: law, tir, its coefficients (`jaxwheel.config.tire`); [tire.front] and
-                   [tire.rear]: law keys of one axle;
+                   slip law: law, tir, its coefficients, relaxation (`jaxwheel.config.tire`);
+                   [tire.front] and [tire.rear]: law keys and relaxation of one axle;
                    elastic_contact = true and angular_state = false are implied
     [wheel]        m (unsprung mass), I_axis, I_long
     [road]         the one [road] parser of `jaxwheel.config.road` (every road type, height_map

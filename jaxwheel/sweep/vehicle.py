@@ -93,7 +93,7 @@ def registry() -> dict[str, tuple[str, str]]:
         if parameters.is_relaxation(path):
             out[path] = (
                 wheel_reg[path].unit,
-                f"[tire] relaxation {path.rpartition('.')[2]}, all four tires (the base config's [tire] needs a relaxation)",
+                f"[tire] relaxation {path.rpartition('.')[2]}, all four tires (the base config's tires need a relaxation)",
             )
         elif path not in out:
             out[path] = (

@@ -81,13 +81,34 @@ def test_each_axle_takes_its_own_relaxation():
 @pytest.mark.parametrize(
     "rear, message",
     [
-        ("relaxation = {sigma_kappa = 0.25, sigma_alpha = nan}", "[tire.rear] relaxation sigma_alpha = nan: must be > 0 [m] and finite"),
-        ("relaxation = {sigma_kappa = 0.25, sigma_alpha = inf}", "[tire.rear] relaxation sigma_alpha = inf: must be > 0 [m] and finite"),
-        ("relaxation = {sigma_kappa = 0.0, sigma_alpha = 0.5}", "[tire.rear] relaxation sigma_kappa = 0.0: must be > 0 [m]"),
-        ("relaxation = {sigma_kappa = -0.1, sigma_alpha = 0.5}", "[tire.rear] relaxation sigma_kappa = -0.1: must be > 0 [m]"),
-        ("relaxation = {sigma_kappa = 0.25, sigma_alpha = 0.5, v_low = -1.0}", "[tire.rear] relaxation v_low = -1.0: must be > 0 [m/s]"),
-        ('relaxation = {sigma_kappa = "0.25", sigma_alpha = 0.5}', "[tire.rear] relaxation sigma_kappa = '0.25': must be a number [m]"),
-        ("relaxation = {sigma_kappa = true, sigma_alpha = 0.5}", "[tire.rear] relaxation sigma_kappa = True: must be a number [m]"),
+        (
+            "relaxation = {sigma_kappa = 0.25, sigma_alpha = nan}",
+            "[tire.rear] relaxation sigma_alpha = nan: must be > 0 [m] and finite",
+        ),
+        (
+            "relaxation = {sigma_kappa = 0.25, sigma_alpha = inf}",
+            "[tire.rear] relaxation sigma_alpha = inf: must be > 0 [m] and finite",
+        ),
+        (
+            "relaxation = {sigma_kappa = 0.0, sigma_alpha = 0.5}",
+            "[tire.rear] relaxation sigma_kappa = 0.0: must be > 0 [m]",
+        ),
+        (
+            "relaxation = {sigma_kappa = -0.1, sigma_alpha = 0.5}",
+            "[tire.rear] relaxation sigma_kappa = -0.1: must be > 0 [m]",
+        ),
+        (
+            "relaxation = {sigma_kappa = 0.25, sigma_alpha = 0.5, v_low = -1.0}",
+            "[tire.rear] relaxation v_low = -1.0: must be > 0 [m/s]",
+        ),
+        (
+            'relaxation = {sigma_kappa = "0.25", sigma_alpha = 0.5}',
+            "[tire.rear] relaxation sigma_kappa = '0.25': must be a number [m]",
+        ),
+        (
+            "relaxation = {sigma_kappa = true, sigma_alpha = 0.5}",
+            "[tire.rear] relaxation sigma_kappa = True: must be a number [m]",
+        ),
         ("relaxation = {sigma_kappa = 0.25}", "gives no sigma_alpha: a table gives both lengths [m]"),
         ("relaxation = {sigma_alpha = 0.5, length = 1.0}", "[tire.rear] relaxation: unknown key(s) length"),
         ("relaxation = true", "[tire.rear] relaxation = True: must be 'tir'"),
