@@ -90,7 +90,10 @@ def test_vehicle_config_takes_a_law_per_axle(tmp_path):
     with pytest.raises(ValueError, match=r"\[tire.front\] law = 'magic_formula' and \[tire.rear\] law = 'triple_s'"):
         schema.check(p, "simulate")
     p.write_text(text.replace("[tire.rear]", "[tire.rear]\nmu_A = 0.9"))
-    with pytest.raises(ValueError, match=r"\[tire.rear\] mu_A: an axle's table takes the law keys only"):
+    with pytest.raises(
+        ValueError,
+        match=r"\[tire.rear\] mu_A: an axle's table takes the law keys \(law, tir, coefficients\) and relaxation only",
+    ):
         schema.check(p, "simulate")
 
 

@@ -76,6 +76,9 @@ def test_each_axle_takes_its_own_relaxation():
     off = parse_vehicle_config(car("relaxation = false", "relaxation = false"), "car.toml", base_dir=ROOT / "configs")
     none = parse_vehicle_config(car("", ""), "car.toml", base_dir=ROOT / "configs")
     assert all(c.joint.relaxation is None for m in (off.model, none.model) for c in m.corners)
+    from jaxwheel.config.tire import tire_relaxation
+
+    assert tire_relaxation({"relaxation": False}, "w.toml", None) is None  # a wheel's [tire] too
 
 
 @pytest.mark.parametrize(
