@@ -225,6 +225,11 @@ def check_law_fit(raw: dict, where: str, base_dir=None) -> None:
 
                 raise ValueError(f"{where}: [fit] parameters: {no_relaxation('tire.relaxation.' + relax)}")
             continue
+        if relax == "v_low":
+            raise ValueError(
+                f"{where}: [fit] parameters: {n}: the floor of the relaxation's rate is swept, not fitted "
+                "(the fittable lengths: tire.relaxation.sigma_kappa, tire.relaxation.sigma_alpha)"
+            )
         if n not in COEFFICIENTS[law]:
             near = toml.suggest(n, COEFFICIENTS[law])
             hint = f"; did you mean {' or '.join(map(repr, near))}?" if near else ""

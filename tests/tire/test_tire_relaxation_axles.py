@@ -176,3 +176,16 @@ def test_a_car_sweep_over_sigma_alpha_delays_the_yaw_response(tmp_path):
     tau = np.asarray(SIGMAS) / SPEED
     closed = T1 - tau * (1 - np.exp(-T1 / tau))
     np.testing.assert_allclose(yaw[1:] / yaw[0], closed[1:] / closed[0], rtol=0.05)
+
+
+def test_a_law_fit_says_v_low_is_swept_not_fitted():
+    """A rig/time-series fit naming tire.relaxation.v_low: the message says why (it named a law coefficient)."""
+    from jaxwheel.config import schema, toml
+
+    text = (
+        '[fit]\nlaw = "magic_formula"\nparameters = ["tire.relaxation.sigma_kappa", "tire.relaxation.v_low"]\n'
+        "[tire]\nFNOMIN = 981.0\nrelaxation = {sigma_kappa = 0.3, sigma_alpha = 0.5}\n[joint]\nelastic_contact = true\n"
+        '[[runs]]\nname = "brake"\nkind = "time_series"\nfile = "brake.csv"\n'
+    )
+    with pytest.raises(ValueError, match=r"tire.relaxation.v_low: the floor of the relaxation's rate is swept, not"):
+        schema.check_fit(toml.loads(text, "fit.toml"), "fit.toml")
