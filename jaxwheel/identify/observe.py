@@ -130,6 +130,7 @@ def observe_vehicle(
     max_steps: int,
     mode: str = "reverse",
     dtmax: float | None = None,
+    checked=None,
 ):
     """The named signals (`VEHICLE_SIGNALS`) of one (unbatched) car at the times `ts`.
 
@@ -139,6 +140,8 @@ def observe_vehicle(
     - `y0`: its packed initial state (`jaxwheel.vehicle.simulate.initial_array`).
     - `ts`, `signals`, `rtol`, `atol`, `max_steps`, `mode`: as for `observe`.
     - `dtmax`: the largest solver step [s] (`jaxwheel.identify.problem.stable_dtmax`).
+    - `checked`: None (the car's own traced checks), or the bool that replaces them
+      (`jaxwheel.vehicle.simulate.solve_states`).
 
     **Returns:**
 
@@ -158,6 +161,7 @@ def observe_vehicle(
         outputs=outputs,
         adjoint=adjoint,
         dtmax=dtmax,
+        checked=checked,
     )
     # a wheel that lifts off and lands again is valid physics (elastic contact), not a failed solve
     ok = (out["status"] == VehicleStatus.success) | (out["status"] == VehicleStatus.wheel_lifted_off)

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import exported
+from .._validation import all_finite
 from ..road import FlatRoad, SplitMuRoad
 from ..state import initial_state
 from ..torque import ConstantTorque, PiecewiseLinearTorque
@@ -124,6 +125,11 @@ class VehicleRuns(eqx.Module):
         cars = [_with_inputs(c, [_table(fn, float(t), n) for fn in _inputs(c)]) for c, t in zip(cars, t_ends)]
         cars = _common_roads(cars)
         # the equilibrium of the car as configured (the tables hold its inputs' values at t0)
+        for r, c in zip(runs, cars):  # the solves check only the fitted values (`predict`): the rest here
+            try:
+                c.check()
+            except ValueError as e:
+                raise ValueError(f"run {r.name!r}: {e}") from None
         y0 = [initial_array(c, vehicle_initial_state(r.vehicle, **r.initial)) for c, r in zip(cars, runs)]
         try:
             models = stack_modules(cars)
@@ -138,6 +144,12 @@ class VehicleRuns(eqx.Module):
     def predict(self, values: dict, ts, signals: tuple, *, rtol, atol, max_steps, mode: str):
         """(signals (runs, len(signals), samples), ok (runs,)) with the tire parameters `values`."""
 
+        # The cars were checked concretely when the runs were built (`build`) and the fitted values stay
+        # in their box (the parametrisation), so the solve's traced checks are the fitted values'
+        # finiteness alone: the checks of every parameter of four Magic Formula tires took the compile of
+        # the fit's tangent program past 7 GB (docs/performance.md, 2026-12-22, third session).
+        checked = all_finite(values)
+
         def one(car, y0, t):
             return observe_vehicle(
                 apply(car, values),
@@ -149,6 +161,7 @@ class VehicleRuns(eqx.Module):
                 max_steps=max_steps,
                 mode=mode,
                 dtmax=self.dtmax,
+                checked=checked,
             )
 
         return jax.vmap(one)(self.models, self.y0, ts)

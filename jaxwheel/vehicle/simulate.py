@@ -173,7 +173,9 @@ OUTPUTS = tuple(name for name in VehicleTrajectory.__dataclass_fields__ if name 
 """Names of the per-time variables a VehicleTrajectory can carry (the `outputs` choices)."""
 
 
-def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, dtmax=None, v_stop=None) -> dict:
+def solve_states(
+    model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, dtmax=None, v_stop=None, checked=None
+) -> dict:
     """The vehicle's one `diffrax.diffeqsolve`: the states at `ts` and the solve's outcome, no outputs.
 
     Events: a wheel lying flat (the spec's assert) and invalid inputs end the solve; with
@@ -181,9 +183,17 @@ def solve_states(model, y0, ts, rtol, atol, *, max_steps, solver, adjoint=None, 
     time of the stop is differentiable: `stopping.stop`). Returns `ys` (times, n), `y_end`,
     `t_end`, `valid`, the diffrax `result`, `lying_flat`, `slowed` (the v_stop event fired),
     `liftoff_impulse` and the step counts.
+
+    `checked`: None, or a traced bool that stands for the model's own checks (`valid()` and every
+    leaf finite) where the caller knows the rest of the model holds: a fit, whose car was checked
+    concretely and whose fitted values stay in their box, passes their finiteness alone. The checks
+    of every parameter of a Magic Formula car are a few thousand operations; fed into the tangent
+    program of the car fit, they took XLA:CPU's fusion pass past 7 GB (docs/performance.md,
+    2026-12-22, third session).
     """
     n_w, n_q = model.n_wheels, model.n_q
-    valid = model.valid() & all_finite(model) & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
+    own = model.valid() & all_finite(model) if checked is None else checked
+    valid = own & jnp.all(jnp.isfinite(y0)) & (ts[-1] > ts[0])
     jump_ts = model.jump_times()
     if jump_ts is not None:
         valid = valid & jnp.all(jnp.isfinite(jump_ts))
@@ -268,20 +278,34 @@ def _observe_states(model, solved, y0, ts, outputs) -> dict:
     )
 
 
-def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None):
-    solved = solve_states(model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint, dtmax=dtmax)
+def _solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs, adjoint=None, dtmax=None, checked=None):
+    solved = solve_states(
+        model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, adjoint=adjoint, dtmax=dtmax, checked=checked
+    )
     return _observe_states(model, solved, y0, ts, outputs)
 
 
-def solve_one(model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None, dtmax=None) -> dict:
+def solve_one(
+    model, y0, ts, rtol, atol, *, max_steps, solver, outputs=None, adjoint=None, dtmax=None, checked=None
+) -> dict:
     """One (unbatched) vehicle solve from the packed initial array `y0` (`pack` plus the lift-off
     integrals), traceable: {output: (times, ...)} plus status, t_end, step counts and lift-off.
     `adjoint`: a diffrax adjoint (`diffrax.ForwardMode()` for forward-mode derivatives); the
     one place, with `simulate_vehicle`, that solves a vehicle (`jaxwheel.identify.observe.observe_vehicle` uses it).
     `dtmax`: the largest step [s] (None: no cap; the step-size controller sees the solution only,
-    not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`)."""
+    not its derivatives, see `jaxwheel.identify.problem.stable_dtmax`). `checked`: as for `solve_states`."""
     return _solve_one(
-        model, y0, ts, rtol, atol, max_steps=max_steps, solver=solver, outputs=outputs, adjoint=adjoint, dtmax=dtmax
+        model,
+        y0,
+        ts,
+        rtol,
+        atol,
+        max_steps=max_steps,
+        solver=solver,
+        outputs=outputs,
+        adjoint=adjoint,
+        dtmax=dtmax,
+        checked=checked,
     )
 
 

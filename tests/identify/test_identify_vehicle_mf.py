@@ -65,6 +65,43 @@ def test_the_data_files_hold_the_runs_signals_at_50_hz(cfg):
     assert np.mean(s["omega_body_y"][-10:]) > 0.1
 
 
+def _count(jaxpr, primitive: str) -> int:
+    """Equations of `primitive` in a jaxpr and every sub-jaxpr (loop bodies, conds, jitted calls)."""
+    from jax.extend.core import ClosedJaxpr, Jaxpr
+
+    n = 0
+    for eqn in jaxpr.eqns:
+        n += eqn.primitive.name == primitive
+        for v in eqn.params.values():
+            for sub in v if isinstance(v, (tuple, list)) else (v,):
+                if isinstance(sub, (ClosedJaxpr, Jaxpr)):
+                    n += _count(sub.jaxpr if isinstance(sub, ClosedJaxpr) else sub, primitive)
+    return n
+
+
+def test_the_fit_program_checks_the_fitted_values_only(cfg):
+    """The cause of the Magic Formula car's compile past 7 GB (docs/performance.md, 2026-12-22, third
+    session): the solve's traced checks of every parameter of the car (finiteness and bounds of ~130
+    coefficients per tire, four tires), fed into the fit's tangent program, which XLA:CPU's fusion pass
+    could not digest. A fit's cars are checked when the problem is built, and its solves check the fitted
+    values alone: the residual program of the Magic Formula car has as many finiteness checks as the
+    triple-S car's (configs/fit_car.toml), plus one per extra fitted parameter (8 against 4), where it
+    had 1 513 against 397 before. Traced only (no compilation)."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxwheel.identify.problem import Problem
+
+    counts = {}
+    for name, c in (("mf", cfg), ("triple_s", load_fit_config(ROOT / "configs" / "fit_car.toml"))):
+        pb = Problem.build(None, c.runs, c.param, rtol=c.rtol, atol=c.atol, max_steps=c.max_steps)
+        theta = jnp.asarray(c.param.unconstrained(c.start))
+        jaxpr = jax.make_jaxpr(lambda th, pb=pb: pb.residuals(th, "forward"))(theta)
+        counts[name] = (_count(jaxpr.jaxpr, "is_finite"), len(c.param.names))
+    (n_mf, p_mf), (n_ts, p_ts) = counts["mf"], counts["triple_s"]
+    assert n_mf - n_ts == p_mf - p_ts, counts
+
+
 def test_nuts_is_refused_on_a_vehicle_fit_before_anything_compiles(tmp_path):
     """A car's posterior is the Laplace approximation: [fit.posterior] method = "nuts" on a vehicle fit is
     an error (exit 2) naming the key and the alternative, before anything compiles."""
