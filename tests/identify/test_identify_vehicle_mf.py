@@ -1,7 +1,8 @@
 """A car's Magic Formula tires identified per axle from vehicle tests (issue 31, item 3):
 configs/fit_car_mf.toml and its data (experiments/identify_car_mf.py).
 
-The default run checks the config and its data files without solving a car (the fit compiles the
+The default run checks the config, its data files and the fit's program (traced, not compiled) without
+solving a car (the fit compiles the
 car's forward-mode Jacobian in eight directions: minutes, docs/performance.md); the fit itself is the
 real `jaxwheel fit` command, `slow`.
 """
@@ -86,7 +87,7 @@ def test_the_fit_program_checks_the_fitted_values_only(cfg):
     could not digest. A fit's cars are checked when the problem is built, and its solves check the fitted
     values alone: the residual program of the Magic Formula car has as many finiteness checks as the
     triple-S car's (configs/fit_car.toml), plus one per extra fitted parameter (8 against 4), where it
-    had 1 513 against 397 before. Traced only (no compilation)."""
+    had 1 520 against 252 before. Traced only (no compilation)."""
     import jax
     import jax.numpy as jnp
 
