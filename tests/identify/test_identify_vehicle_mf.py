@@ -2,9 +2,8 @@
 configs/fit_car_mf.toml and its data (experiments/identify_car_mf.py).
 
 The default run checks the config, its data files and the fit's program (traced, not compiled) without
-solving a car (the fit compiles the
-car's forward-mode Jacobian in eight directions: minutes, docs/performance.md); the fit itself is the
-real `jaxwheel fit` command, `slow`.
+solving a car (the fit compiles the car's forward-mode Jacobian in eight directions: minutes,
+docs/performance.md); the fit itself is the real `jaxwheel fit` command, `slow`.
 """
 
 import json
