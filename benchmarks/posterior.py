@@ -18,7 +18,7 @@ for wheel fits), then one chain per variant, each compiled before it is timed:
 Columns: leapfrog steps per draw, milliseconds per gradient (wall / leapfrog steps of the draws),
 milliseconds per iteration, and the projection to 4 chains x (1000 draws + 1000 warmup) on the
 machine's cores (iterations x ms per iteration x 4 / cores). `--full` also times the shipped
-`sample_posterior` with 4 chains x 1000 draws after 1000 warmup. The machine's load is printed.
+`sample_posterior` with 4 chains x 1000 draws after 1000 warmup (`--full-warmups 1000,200`: after each). The machine's load is printed.
 """
 
 import argparse
@@ -101,6 +101,11 @@ def main():
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--draws", type=int, default=200)
     ap.add_argument("--full", action="store_true")
+    ap.add_argument(
+        "--full-warmups",
+        default="1000",
+        help="with --full: the warmup lengths to time the shipped sampler with (4 x 1000 draws each), e.g. 1000,200",
+    )
     ap.add_argument("--variants", default="forward,reverse,depth 3,step only")
     args = ap.parse_args()
     print(f"load before: {os.getloadavg()}")
@@ -143,13 +148,14 @@ def main():
             f"load {os.getloadavg()[0]:.1f}",
             flush=True,
         )
-    if args.full:
-        s = post.PosteriorSettings(draws=1000, warmup=1000, chains=4)
+    for warmup in map(int, args.full_warmups.split(",")) if args.full else ():
+        s = post.PosteriorSettings(draws=1000, warmup=warmup, chains=4)
         p = post.sample_posterior(
             problem, res.theta, res.residuals, s, known_noise=cfg.known_noise, jacobian=res.jacobian
         )
         print(
-            f"shipped 4 x (1000 + 1000): {p.wall_time:.1f} s after {p.compile_time:.1f} s compile; load {os.getloadavg()}"
+            f"shipped 4 x (1000 + {warmup}): {p.wall_time:.1f} s after {p.compile_time:.1f} s compile; "
+            f"load {os.getloadavg()}"
         )
         print(p.table())
     print(f"load after: {os.getloadavg()}")
