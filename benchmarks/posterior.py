@@ -54,11 +54,7 @@ class ReverseTarget(eqx.Module):
     z_opt: jax.Array
 
     def __call__(self, x):
-        z = self.z_opt + self.W @ x
-        u = jax.nn.sigmoid(z)
-        theta = jnp.arcsin(2.0 * u - 1.0)
-        _, log_span = self.problem.param.from_unit(u)
-        logj = log_span + jnp.sum(jax.nn.log_sigmoid(z) + jax.nn.log_sigmoid(-z))
+        theta, _, logj = post.unwhiten(self.problem, self.z_opt, self.W, x)
         r = self.problem.residuals(theta, "reverse")
         return -0.5 * (self.inv_c * r) @ r + logj
 

@@ -175,6 +175,19 @@ def _loglik_vjp():
     return _LOGLIK
 
 
+def unwhiten(problem, z_opt, W, x):
+    """(theta, physical values, log Jacobian of the uniform prior) at the whitened point x: z = z_opt + W x,
+    u = sigmoid(z) in (0, 1), theta = arcsin(2 u - 1), the values `problem.param.from_unit(u)`. The log
+    Jacobian is that of the map z -> values: d p_k / d z_k = |d p_k / d u_k| u_k (1 - u_k)."""
+    import jax
+    import jax.numpy as jnp
+
+    z = z_opt + W @ x
+    u = jax.nn.sigmoid(z)
+    p, log_span = problem.param.from_unit(u)
+    return jnp.arcsin(2.0 * u - 1.0), p, log_span + jnp.sum(jax.nn.log_sigmoid(z) + jax.nn.log_sigmoid(-z))
+
+
 def _target_class():
     import equinox as eqx
     import jax
@@ -191,12 +204,7 @@ def _target_class():
         priors: tuple = eqx.field(static=True)
 
         def __call__(self, x):
-            z = self.z_opt + self.W @ x
-            u = jax.nn.sigmoid(z)
-            theta = jnp.arcsin(2.0 * u - 1.0)
-            p, log_span = self.problem.param.from_unit(u)
-            # d p_k / d z_k = |d p_k / d u_k| u_k (1 - u_k): the uniform prior on the feasible set
-            logj = log_span + jnp.sum(jax.nn.log_sigmoid(z) + jax.nn.log_sigmoid(-z))
+            theta, p, logj = unwhiten(self.problem, self.z_opt, self.W, x)  # the uniform prior on the feasible set
             for n, pr in self.priors:
                 if pr.kind == "normal":
                     logj = logj - 0.5 * ((p[n] - pr.a) / pr.b) ** 2
