@@ -312,10 +312,11 @@ def make_solver(spec, *, batch_size: int | str = "spec"):
 def check_values(spec_names, cases, where) -> None:
     """Case values no case can take, before anything compiles: a relaxation length (or v_low) that is not
     finite and > 0 (`SlipRelaxation`'s bounds; each case's config would refuse it mid-sweep)."""
+    values = np.asarray(cases, dtype=np.float64).reshape(len(cases), -1)
     for j, name in enumerate(spec_names):
         if not parameters.is_relaxation(name):
             continue
-        col = np.asarray(cases, dtype=np.float64).reshape(len(cases), -1)[:, j]
+        col = values[:, j]
         bad = col[~(np.isfinite(col) & (col > 0))]
         if bad.size:
             key = name.rpartition(".")[2]
